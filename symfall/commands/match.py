@@ -1,0 +1,195 @@
+"""``symfall match``: moment-matched velocity distributions, and a model file's mixture.
+
+Two forms:
+
+* ``symfall match FAMILY --mean M --var S [--midpoint H] [--json]`` prints the distribution of
+  FAMILY (uniform, wigner, triangular) with mean M and variance S (Example 2 of the paper); the
+  triangular family also needs H, the midpoint (a + b)/2 of its support ("keeping the geometrical
+  center").
+* ``symfall match --model MODEL.json --family FAMILY [--rule-of-thumb "1,4:7,9"] [--modes 2.5,8]
+  [--discretisation paper|consistent]`` builds the two-part superposition from the model's
+  ``parts`` (moment matched; or Example 1's fixed supports with ``--rule-of-thumb``), takes v̄ and
+  σ_η² as its mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² with the fit's c and d, solves ε, and
+  writes the ``mixture`` object (docs/model-file.md) into the model file, atomically.  No
+  admissible ε: exit status 3 and the model file is left unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from ..errors import InadmissibleError, SymfallError
+
+DESCRIPTION = __doc__
+
+
+def register(subparsers) -> None:
+    """Add the ``match`` sub-command."""
+    p = subparsers.add_parser(
+        "match",
+        help="moment-matched velocity distributions; a model's mixture and its ε",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("family", nargs="?", metavar="FAMILY",
+                   help="uniform, wigner or triangular (or --family with --model)")
+    p.add_argument("--mean", type=float, metavar="M", help="target mean m (velocity)")
+    p.add_argument("--var", type=float, metavar="S", help="target variance σ² > 0 (velocity²)")
+    p.add_argument("--midpoint", type=float, metavar="H",
+                   help="triangular only: the support's midpoint h = (a + b)/2 (velocity)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--model", metavar="MODEL.json",
+                   help="model file whose parts are matched; its mixture is written in place")
+    p.add_argument("--family", dest="family_opt", metavar="FAMILY",
+                   help="with --model: uniform, wigner or triangular")
+    p.add_argument("--rule-of-thumb", nargs="?", const="1,4:7,9", default=None, metavar="SUPPORTS",
+                   help='with --model: Example 1\'s fixed supports "a1,b1:a2,b2" instead of moment '
+                        'matching (default "1,4:7,9")')
+    p.add_argument("--modes", metavar="C1,C2",
+                   help="with --rule-of-thumb, triangular: the two modes (default the supports' "
+                        "midpoints, 2.5,8 for Example 1)")
+    p.add_argument("--midpoints", metavar="H1,H2",
+                   help="with --model, triangular, moment matched: the two supports' midpoints "
+                        "(default the midpoints of the parts' observed ranges)")
+    p.add_argument("--weight", type=float, metavar="W",
+                   help="with --model: weight w of the first part (default the model's parts.weight)")
+    p.add_argument("--discretisation", choices=("paper", "consistent"), default=None,
+                   help="with --model: the soft-Lasso discretisation ε is solved for (default the "
+                        "model's)")
+    p.set_defaults(func=run)
+
+
+def _numbers(text: str, n: int, what: str) -> list[float]:
+    parts = text.split(",")
+    if len(parts) != n:
+        raise SymfallError(f"{what} needs {n} comma-separated numbers, got {text!r}")
+    try:
+        values = [float(x) for x in parts]
+    except ValueError:
+        raise SymfallError(f"{what} needs numbers, got {text!r}") from None
+    if not all(math.isfinite(x) for x in values):
+        raise SymfallError(f"{what} needs finite numbers, got {text!r}")
+    return values
+
+
+def _supports(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
+    halves = text.split(":")
+    if len(halves) != 2:
+        raise SymfallError(f'--rule-of-thumb needs two supports "a1,b1:a2,b2", got {text!r}')
+    s1, s2 = (tuple(_numbers(h, 2, "--rule-of-thumb support")) for h in halves)
+    return s1, s2
+
+
+def run(args) -> int:
+    """Run ``symfall match``; returns the exit status."""
+    if args.model is not None:
+        return _run_model(args)
+    for flag, value in (("--family", args.family_opt), ("--rule-of-thumb", args.rule_of_thumb),
+                        ("--modes", args.modes), ("--midpoints", args.midpoints),
+                        ("--weight", args.weight), ("--discretisation", args.discretisation)):
+        if value is not None:
+            raise SymfallError(f"{flag} needs --model")
+    if args.family is None:
+        raise SymfallError("give a FAMILY (uniform, wigner, triangular) with --mean and --var, "
+                           "or --model MODEL.json --family FAMILY")
+    if args.mean is None or args.var is None:
+        raise SymfallError("give both --mean and --var")
+    from ..matching import match_moments
+
+    dist = match_moments(args.family, args.mean, args.var, args.midpoint)
+    result = {"family": dist.family, **dist.to_dict()}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        names = [n for n in ("a", "mode", "b") if n in result]
+        fields = ", ".join(f"{n} = {result[n]:.10g}" for n in names)
+        print(f"{dist.family}: {fields}  (mean {dist.mean:.10g}, variance {dist.variance:.10g})")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# --model
+# --------------------------------------------------------------------------------------------
+def _param(model, key: str) -> float:
+    value = model.params.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SymfallError(f"model params.{key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _run_model(args) -> int:
+    from dataclasses import replace
+
+    from .. import symbolic
+    from ..epsilon import solve_epsilon
+    from ..matching import rule_of_thumb, superposition_for_parts
+    from ..model import load_model, save_model
+
+    if args.mean is not None or args.var is not None or args.midpoint is not None:
+        raise SymfallError("--mean, --var and --midpoint do not apply with --model (the model's "
+                           "parts give the moments; see --midpoints)")
+    if args.family is not None and args.family_opt is not None and args.family != args.family_opt:
+        raise SymfallError(f"two families given: {args.family} and {args.family_opt}")
+    family = args.family_opt or args.family
+    if family is None:
+        raise SymfallError("--model needs --family (uniform, wigner, triangular)")
+    path = args.model
+    model = load_model(path)
+    if not model.admissible:
+        raise InadmissibleError(f"model {path} is not admissible: {model.reason or 'no reason given'}")
+    omega2, lam = _param(model, "omega2"), _param(model, "lam")
+    c, d = _param(model, "c"), _param(model, "d")
+    parts = model.parts
+
+    if args.rule_of_thumb is not None:
+        if args.midpoints is not None:
+            raise SymfallError("--midpoints applies to moment matching, not --rule-of-thumb")
+        supports = _supports(args.rule_of_thumb)
+        modes = _numbers(args.modes, 2, "--modes") if args.modes is not None else None
+        weight = args.weight if args.weight is not None else parts["weight"]
+        mix = rule_of_thumb(family, supports, modes, weight)
+        source = "rule-of-thumb"
+    else:
+        if args.modes is not None:
+            raise SymfallError("--modes applies to --rule-of-thumb only")
+        midpoints = _numbers(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None
+        if args.weight is not None:
+            parts = {**parts, "weight": args.weight}
+        mix = superposition_for_parts(family, parts, midpoints)
+        source = "moment-matched"
+
+    discretisation = args.discretisation or model.discretisation
+    vbar, sigma2 = mix.mean, mix.variance
+    k2 = float(symbolic.k2_expression(sigma2, vbar, c, d))
+    if not (math.isfinite(k2) and k2 > 0):
+        raise InadmissibleError(
+            f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 for this mixture "
+            f"(v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})"
+        )
+    solution = solve_epsilon(omega2, lam, k2, discretisation)
+    eps = solution.require_admissible()
+
+    mixture = {
+        **mix.to_dict(),
+        "source": source,
+        "mean": vbar,
+        "variance": sigma2,
+        "k2": k2,
+        "epsilon": solution.to_dict(),
+    }
+    save_model(replace(model, discretisation=discretisation).with_extra(mixture=mixture), path)
+
+    if args.json:
+        print(json.dumps(mixture))
+    else:
+        comps = "; ".join(
+            "(" + ", ".join(f"{v:.6g}" for v in comp.values()) + ")" for comp in mixture["components"]
+        )
+        print(f"{family} {source} mixture, w = {mix.weight:.6g}: {comps}")
+        print(f"v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, k² = {k2:.6g}, ε = {eps:.6g} "
+              f"({discretisation} discretisation)")
+        print(f"wrote mixture to {path}", file=sys.stderr)
+    return 0
