@@ -1,0 +1,80 @@
+"""``symfall fit DATA -o MODEL.json``: learn the ADE from a velocity series, write the model file.
+
+Exit status 0 when the model is admissible, 3 when the fit cannot drive the recursion (the model
+file is still written, with ``"admissible": false`` and the reason), 2 for bad input (nothing is
+written).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+DESCRIPTION = """\
+Learn the quadric ADE  b1 v + b2 v' + ... + b9 v''^2 = 0  (b9 = 1) from a velocity series with
+an L1 fit (cvxpy), reformulate it as the paper's soft-Lasso model (omega^2, c, d, k^2), split the
+velocity distribution in two parts, test stationarity, and write the model file
+(schema symfall.model/1, see docs/model-file.md).  Derivatives are in step units
+(v'_n = (v_{n+1}-v_{n-1})/2, v''_n = v_{n+1}-2v_n+v_{n-1}), within each trajectory.
+"""
+
+EPILOG = """\
+alpha: a number >= 0 (absolute L1 weight), 'path' (31 log-spaced values from alpha_max down to
+1e-6 alpha_max, minimum BIC on the least-squares refit of each support), or the default
+1e-3 alpha_max, where alpha_max = max_j |G_j9| is the smallest alpha that zeroes every free term.
+Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
+"""
+
+
+def register(subparsers) -> None:
+    """Add the ``fit`` sub-command."""
+    p = subparsers.add_parser(
+        "fit", help="learn the ADE from a velocity series and write a model file",
+        description=DESCRIPTION, epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("data", metavar="DATA", help="velocity series (CSV, ;, tab or whitespace; # comments)")
+    p.add_argument("-o", "--output", metavar="MODEL.json", required=True, help="model file to write")
+    g = p.add_argument_group("reading")
+    g.add_argument("--time-col", metavar="NAME", help="time column [s] (default: 't', else the first numeric column)")
+    g.add_argument("--velocity-col", metavar="NAME", help="velocity column (default: 'v', else the second numeric column)")
+    g.add_argument("--group", metavar="NAME", help="column labelling trajectories (derivatives never cross two)")
+    g.add_argument("--delimiter", metavar="D", help="comma, semicolon, tab or whitespace (default: detected)")
+    g.add_argument("--drop-nonfinite", action="store_true", help="drop rows with NaN or inf instead of refusing")
+    g.add_argument("--no-resample", action="store_true", help="refuse jittered sampling (> 1%%) instead of resampling")
+    g.add_argument("--sign", choices=("auto", "keep", "flip"), default="auto",
+                   help="auto (default): fit the speed -v of a mostly negative series; keep; flip")
+    g.add_argument("--smooth", metavar="WINDOW,ORDER", help="Savitzky-Golay smoothing before differencing")
+    f = p.add_argument_group("fit")
+    f.add_argument("--alpha", metavar="A|path", default=None, help="L1 weight (see below)")
+    f.add_argument("--terms", choices=("all", "paper"), default="all",
+                   help="all nine library terms (default) or the paper's four (v, ddv, v*ddv, ddv^2)")
+    f.add_argument("--standardize", action="store_true", help="penalize coefficients of unit-RMS columns")
+    f.add_argument("--debias", action="store_true", help="refit least squares on the selected support")
+    f.add_argument("--split", metavar="V", type=float, help="two-part split threshold (default: Otsu)")
+    f.add_argument("--discretisation", choices=("paper", "consistent"), default="paper",
+                   help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Fit, write the model atomically, print the summary; exit 3 if inadmissible."""
+    from ..derivatives import parse_smooth
+    from ..errors import InadmissibleError
+    from ..fit import fit
+    from ..model import save_model
+    from .show import format_model
+
+    model = fit(
+        args.data, time_col=args.time_col, velocity_col=args.velocity_col, group_col=args.group,
+        delimiter=args.delimiter, drop_nonfinite=args.drop_nonfinite,
+        resample=not args.no_resample, sign=args.sign, smooth=parse_smooth(args.smooth),
+        alpha=args.alpha, terms=args.terms, standardize=args.standardize, debias=args.debias,
+        split=args.split, discretisation=args.discretisation,
+    )
+    save_model(model, args.output)
+    if not args.quiet:
+        print(format_model(model, args.output))
+    if not model.admissible:
+        raise InadmissibleError(f"the fit is not admissible: {model.reason} (model written to {args.output})")
+    return 0

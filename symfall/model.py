@@ -1,0 +1,234 @@
+"""The model file ``symfall.model/1`` (docs/model-file.md): one JSON object, one frozen object.
+
+:class:`Model` is the fitted model exactly as the JSON stores it: :meth:`Model.to_dict` is the
+file's content, :meth:`Model.from_dict` validates a parsed file back into a model.  Keys other
+commands add (``mixture`` by ``symfall match``, or any future key) are kept intact in
+:attr:`Model.extra`, so reading and re-saving a model never loses them.
+
+:func:`load_model` refuses a missing, corrupt, wrong-schema or incomplete file with a one-line
+:class:`~symfall.errors.SymfallError`; :func:`save_model` writes atomically
+(:func:`symfall.io.atomic_write_json`).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import SymfallError
+from .io import atomic_write_json
+from .symbolic import DISCRETISATIONS, TERM_NAMES
+
+__all__ = ["SCHEMA", "Model", "load_model", "save_model"]
+
+#: The schema tag of every model file.
+SCHEMA = "symfall.model/1"
+
+_TOP_KEYS = ("schema", "symfall_version", "data", "fit", "params", "parts", "diagnostics",
+             "admissible", "reason", "discretisation")
+_DATA_KEYS = ("path", "sha256", "n", "dt", "units", "resampled", "sign", "groups", "smooth")
+_FIT_KEYS = ("alpha", "alpha_rule", "normalization", "terms", "support", "coefficients",
+             "residual", "standardize", "debias", "path")
+_PARAM_KEYS = ("vbar", "sigma2", "lam", "omega2", "c", "d", "k2")
+_PARTS_KEYS = ("threshold", "weight", "m1", "var1", "m2", "var2", "range1", "range2")
+
+
+def _version() -> str:
+    from . import __version__
+    return __version__
+
+
+@dataclass(frozen=True)
+class Model:
+    """A fitted soft-Lasso model, as stored in a ``symfall.model/1`` file.
+
+    Attributes
+    ----------
+    data, fit, params, parts, diagnostics : dict
+        The file's objects of those names (see docs/model-file.md for every key and unit).
+    admissible : bool
+        False when the fit cannot drive the recursion (β9 = 0, ω² ≤ 0, β3 or β6 zero, k² ≤ 0).
+    reason : str or None
+        Why the model is not admissible.
+    discretisation : str
+        ``"paper"`` or ``"consistent"`` (the soft-Lasso discretisation, NOTES.md §3).
+    symfall_version : str
+        Version that wrote the model.
+    extra : dict
+        Every other top-level key (``mixture`` …), kept as read.
+    """
+
+    data: dict
+    fit: dict
+    params: dict
+    parts: dict
+    diagnostics: dict
+    admissible: bool
+    reason: str | None = None
+    discretisation: str = "paper"
+    symfall_version: str = field(default_factory=_version)
+    extra: dict = field(default_factory=dict)
+
+    schema = SCHEMA  # class attribute, not a field
+
+    # ---- convenience views --------------------------------------------------------------
+    @property
+    def coefficients(self) -> dict[str, float]:
+        """Coefficient b_j of each library term in Σ b_j θ_j = 0 (all nine names)."""
+        return dict(self.fit["coefficients"])
+
+    @property
+    def stationary(self) -> bool:
+        """``diagnostics.stationary``."""
+        return bool(self.diagnostics["stationary"])
+
+    @property
+    def mixture(self) -> dict | None:
+        """The ``mixture`` object written by ``symfall match``, or None."""
+        return self.extra.get("mixture")
+
+    def __getitem__(self, key: str):
+        """Dictionary-style access to the top-level keys of the JSON (``model["params"]``)."""
+        d = self.to_dict()
+        if key not in d:
+            raise KeyError(key)
+        return d[key]
+
+    def with_extra(self, **keys: Any) -> "Model":
+        """A copy with top-level keys added or replaced in :attr:`extra` (e.g. ``mixture=...``)."""
+        extra = copy.deepcopy(self.extra)
+        extra.update(copy.deepcopy(keys))
+        return replace(self, extra=extra)
+
+    # ---- JSON ---------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The model file's JSON object (a deep copy; keys in docs/model-file.md order)."""
+        d = {
+            "schema": SCHEMA,
+            "symfall_version": self.symfall_version,
+            "data": self.data,
+            "fit": self.fit,
+            "params": self.params,
+            "parts": self.parts,
+            "diagnostics": self.diagnostics,
+            "admissible": bool(self.admissible),
+            "reason": self.reason,
+            "discretisation": self.discretisation,
+        }
+        for k, v in self.extra.items():
+            if k not in d:
+                d[k] = v
+        return copy.deepcopy(d)
+
+    @classmethod
+    def from_dict(cls, obj: Mapping, source: str = "model") -> "Model":
+        """Validate a parsed model file; raise a one-line SymfallError naming what is wrong."""
+        if not isinstance(obj, Mapping):
+            raise SymfallError(f"{source} is not a symfall model file (not a JSON object)")
+        schema = obj.get("schema")
+        if schema != SCHEMA:
+            if schema is None:
+                raise SymfallError(f"{source} is not a symfall model file (no 'schema' key)")
+            raise SymfallError(f"{source}: schema is {schema!r}, expected {SCHEMA!r}")
+        for key in _TOP_KEYS:
+            if key not in obj:
+                raise SymfallError(f"{source} is incomplete: missing key {key!r}")
+        for key, keys in (("data", _DATA_KEYS), ("fit", _FIT_KEYS), ("params", _PARAM_KEYS),
+                          ("parts", _PARTS_KEYS), ("diagnostics", ("stationary",))):
+            sub = obj[key]
+            if not isinstance(sub, Mapping):
+                raise SymfallError(f"{source}: {key!r} is not an object")
+            for k in keys:
+                if k not in sub:
+                    raise SymfallError(f"{source} is incomplete: missing key '{key}.{k}'")
+        if not isinstance(obj["admissible"], bool):
+            raise SymfallError(f"{source}: 'admissible' is not true or false")
+        if not isinstance(obj["diagnostics"]["stationary"], bool):
+            raise SymfallError(f"{source}: 'diagnostics.stationary' is not true or false")
+        if obj["reason"] is not None and not isinstance(obj["reason"], str):
+            raise SymfallError(f"{source}: 'reason' is not a string or null")
+        if obj["discretisation"] not in DISCRETISATIONS:
+            raise SymfallError(
+                f"{source}: discretisation {obj['discretisation']!r} is not one of "
+                f"{', '.join(DISCRETISATIONS)}"
+            )
+        coefs = obj["fit"]["coefficients"]
+        if not isinstance(coefs, Mapping):
+            raise SymfallError(f"{source}: 'fit.coefficients' is not an object")
+        for name in TERM_NAMES:
+            if name not in coefs:
+                raise SymfallError(f"{source} is incomplete: missing coefficient '{name}'")
+            if not _is_finite_number(coefs[name]):
+                raise SymfallError(f"{source}: coefficient '{name}' is not a finite number")
+        unknown = set(coefs) - set(TERM_NAMES)
+        if unknown:
+            raise SymfallError(f"{source}: unknown library term(s) {', '.join(sorted(unknown))}")
+        for k in _PARAM_KEYS:
+            val = obj["params"][k]
+            if val is not None and not _is_finite_number(val):
+                raise SymfallError(f"{source}: 'params.{k}' is not a finite number or null")
+            if obj["admissible"] and val is None:
+                raise SymfallError(f"{source}: admissible model without 'params.{k}'")
+        if obj["admissible"] and not (obj["params"]["omega2"] > 0 and obj["params"]["k2"] > 0):
+            raise SymfallError(f"{source}: marked admissible but omega2 or k2 is not positive")
+        if "mixture" in obj and not isinstance(obj["mixture"], Mapping):
+            raise SymfallError(f"{source}: 'mixture' is not an object")
+        extra = {k: copy.deepcopy(v) for k, v in obj.items() if k not in _TOP_KEYS}
+        return cls(
+            data=copy.deepcopy(dict(obj["data"])), fit=copy.deepcopy(dict(obj["fit"])),
+            params=copy.deepcopy(dict(obj["params"])), parts=copy.deepcopy(dict(obj["parts"])),
+            diagnostics=copy.deepcopy(dict(obj["diagnostics"])), admissible=obj["admissible"],
+            reason=obj["reason"], discretisation=obj["discretisation"],
+            symfall_version=str(obj["symfall_version"]), extra=extra,
+        )
+
+
+def _is_finite_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def load_model(path: str | os.PathLike) -> Model:
+    """Read and validate a model file.
+
+    Raises
+    ------
+    SymfallError
+        One line, for a missing, unreadable, non-JSON, wrong-schema or incomplete file.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise SymfallError(f"no such model file: {p}")
+    if not p.is_file():
+        raise SymfallError(f"not a file: {p}")
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
+    if not raw.strip():
+        raise SymfallError(f"{p} is empty, not a symfall model file")
+    try:
+        obj = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise SymfallError(f"{p} is not a symfall model file (binary data)") from None
+    except json.JSONDecodeError as exc:
+        raise SymfallError(
+            f"{p} is not a symfall model file (invalid JSON at line {exc.lineno}, column {exc.colno})"
+        ) from None
+    return Model.from_dict(obj, source=str(p))
+
+
+def save_model(model: Model | Mapping, path: str | os.PathLike) -> Path:
+    """Write ``model`` to ``path`` atomically (validated first; nothing written on error)."""
+    if not isinstance(model, Model):
+        model = Model.from_dict(model)
+    else:
+        Model.from_dict(model.to_dict())  # the same checks a reader will make
+    try:
+        return atomic_write_json(path, model.to_dict())
+    except ValueError as exc:  # NaN or inf slipped into the JSON
+        raise SymfallError(f"cannot write {path}: {exc}") from None

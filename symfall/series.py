@@ -1,0 +1,551 @@
+r"""Reading and validating a velocity series: the first stage of symfall's pipeline.
+
+A velocity series is a text table (CSV and friends) with a time column (seconds) and a velocity
+column, optionally a group column when one file holds several trajectories (one per drop, say).
+:func:`read_series` turns such a file into a validated, frozen :class:`Series`; the checks are
+made here, at the door, so every later stage may trust its input:
+
+* the file exists, is not empty and is text (a binary file is refused);
+* the delimiter is detected (comma, semicolon, tab, else whitespace), lines starting with ``#``
+  are comments, a header line is recognised when its fields are not all numbers;
+* the columns: ``--time-col`` / ``--velocity-col`` by name (or 1-based position), by default the
+  columns named ``t`` and ``v``, else the first two numeric columns (the group column excluded);
+* NaN or infinite values are refused, or dropped with ``drop_nonfinite=True``;
+* time strictly increases within each trajectory;
+* the velocity is not constant;
+* sampling that is not uniform (a step more than 1 % away from the median step) is resampled
+  linearly onto the median step, with a warning (``resample=False`` refuses instead);
+* a series whose velocities are mostly negative is a fall recorded with an up-positive
+  convention: the speed −v is used, with a warning (``sign="keep"`` keeps v as it is).
+
+Units.  Time in seconds; :attr:`Series.dt` is the time step in seconds per sample.  Velocities are
+in the data's unit (:attr:`Series.velocity_unit`, guessed from the column name when it says, for
+example ``velocity_m_per_s`` or ``v [m/s]``).  Later stages measure time in samples (one step =
+one sample, as in the paper's recursions).
+
+Every problem raises :class:`~symfall.errors.SymfallError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+import re
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import SymfallError
+
+__all__ = [
+    "Series",
+    "read_series",
+    "series_from_arrays",
+    "JITTER_TOLERANCE",
+    "SIGN_MODES",
+]
+
+#: Largest relative deviation of a time step from the median step still taken as uniform (1 %).
+JITTER_TOLERANCE: float = 0.01
+
+#: Sign handling: ``auto`` flips a mostly negative series, ``keep`` never flips, ``flip`` always.
+SIGN_MODES: tuple[str, ...] = ("auto", "keep", "flip")
+
+_DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
+_BINARY_PROBE = 8192
+
+
+@dataclass(frozen=True, eq=False)
+class Series:
+    """A validated, uniformly sampled velocity series, possibly of several trajectories.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s], strictly increasing within each trajectory, uniform step :attr:`dt`.
+    v : numpy.ndarray
+        Velocity [data unit] at each sample, after the sign handling (the speed −v if flipped).
+    group_index : numpy.ndarray
+        Integer trajectory index of each sample (0 … len(groups)−1; all 0 without groups).
+        Samples of one trajectory are contiguous and in time order.
+    groups : tuple of str
+        Group labels in order of first appearance; empty when the file has no group column.
+    dt : float
+        Time step [s per sample] (the median step of the raw data).
+    path : str or None
+        The file read, or None for arrays.
+    sha256 : str or None
+        SHA-256 of the file's bytes, or None for arrays.
+    columns : dict
+        ``{"time": name, "velocity": name, "group": name or None}``.
+    velocity_unit : str
+        Unit of v, guessed from the column name (``"unknown"`` when it does not say).
+    resampled : bool
+        True when the raw steps jittered by more than 1 % and the series was resampled.
+    jitter : float
+        Largest relative deviation of a raw time step from the median step (dimensionless).
+    sign : str
+        ``"keep"`` or ``"flipped"`` (the speed −v is stored in :attr:`v`).
+    n_raw : int
+        Rows read from the file (before dropping non-finite rows and resampling).
+    n_dropped : int
+        Rows dropped because of NaN or infinite values (``drop_nonfinite``).
+    delimiter : str
+        ``"comma"``, ``"semicolon"``, ``"tab"``, ``"whitespace"`` (``"arrays"`` for arrays).
+    """
+
+    t: np.ndarray
+    v: np.ndarray
+    group_index: np.ndarray
+    groups: tuple[str, ...]
+    dt: float
+    path: str | None = None
+    sha256: str | None = None
+    columns: dict = field(default_factory=lambda: {"time": "t", "velocity": "v", "group": None})
+    velocity_unit: str = "unknown"
+    resampled: bool = False
+    jitter: float = 0.0
+    sign: str = "keep"
+    n_raw: int = 0
+    n_dropped: int = 0
+    delimiter: str = "arrays"
+
+    @property
+    def n(self) -> int:
+        """Number of samples (after resampling)."""
+        return int(self.v.size)
+
+    @property
+    def n_groups(self) -> int:
+        """Number of trajectories (1 when the series has no group column)."""
+        return max(1, len(self.groups))
+
+    def segments(self) -> list[slice]:
+        """One slice per trajectory into :attr:`t` / :attr:`v` (contiguous, in time order)."""
+        if self.v.size == 0:
+            return []
+        edges = np.flatnonzero(np.diff(self.group_index)) + 1
+        bounds = [0, *edges.tolist(), self.v.size]
+        return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+    def to_dict(self) -> dict:
+        """The model file's ``data`` object, without ``smooth`` (set by the fit)."""
+        return {
+            "path": self.path,
+            "sha256": self.sha256,
+            "n": self.n,
+            "dt": self.dt,
+            "units": {"time": "s", "velocity": self.velocity_unit},
+            "resampled": self.resampled,
+            "jitter": self.jitter,
+            "sign": self.sign,
+            "groups": list(self.groups),
+            "columns": dict(self.columns),
+            "delimiter": self.delimiter,
+            "n_raw": self.n_raw,
+            "n_dropped": self.n_dropped,
+        }
+
+
+# --------------------------------------------------------------------------------------------
+# Reading the table
+# --------------------------------------------------------------------------------------------
+def _split_fields(line: str, delimiter: str | None) -> list[str]:
+    if delimiter is None:
+        return line.split()
+    return [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _detect_delimiter(sample: Sequence[str]) -> str | None:
+    """Comma, semicolon or tab if it occurs in every sample line (preferring one that splits
+    every line into the same number of fields), else whitespace (None)."""
+    present = [d for d in (",", ";", "\t") if all(d in line for line in sample)]
+    for d in present:
+        if len({len(_split_fields(line, d)) for line in sample}) == 1:
+            return d
+    return present[0] if present else None
+
+
+def _velocity_unit(name: str) -> str:
+    m = re.search(r"[\[(]\s*([^\])]+?)\s*[\])]\s*$", name)
+    if m:
+        return m.group(1)
+    m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name)
+    if m:
+        return f"{m.group(1)}/{m.group(2)}"
+    return "unknown"
+
+
+def _resolve(name: str, names: list[str], what: str, path: str) -> int:
+    if name in names:
+        return names.index(name)
+    lowered = [n.lower() for n in names]
+    if name.lower() in lowered:
+        return lowered.index(name.lower())
+    if name.isdigit() and 1 <= int(name) <= len(names):
+        return int(name) - 1
+    raise SymfallError(
+        f"{path}: no {what} column {name!r}; columns are {', '.join(repr(n) for n in names)}"
+    )
+
+
+def _parse_table(text: str, delimiter: str | None, first_data_line: int, ncols: int, path: str):
+    """All columns as lists: numeric columns as float arrays, others as str arrays.
+
+    Fast path: numpy's C parser on the whole numeric block.  Slow path (quoted or non-numeric
+    fields, empty fields): the csv module, empty fields read as NaN.
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            block = np.loadtxt(
+                io.StringIO(text), delimiter=delimiter, comments="#", skiprows=first_data_line,
+                ndmin=2, dtype=float,
+            )
+        if block.shape[1] == ncols:
+            return [block[:, j] for j in range(ncols)], [True] * ncols
+    except (ValueError, UserWarning):
+        pass
+    lines = text.splitlines()
+    rows: list[list[str]] = []
+    for lineno in range(first_data_line, len(lines)):
+        line = lines[lineno]
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        fields = _split_fields(line, delimiter)
+        if len(fields) != ncols:
+            raise SymfallError(
+                f"{path}: line {lineno + 1} has {len(fields)} fields, expected {ncols}"
+            )
+        rows.append(fields)
+    if not rows:
+        raise SymfallError(f"{path}: no data rows (only a header and comments)")
+    columns, numeric = [], []
+    for j in range(ncols):
+        raw = [r[j] for r in rows]
+        try:
+            columns.append(np.array([float(x) if x != "" else math.nan for x in raw]))
+            numeric.append(True)
+        except ValueError:
+            columns.append(np.array(raw, dtype=object))
+            numeric.append(False)
+    return columns, numeric
+
+
+def _label(x) -> str:
+    if isinstance(x, (float, np.floating)) and math.isfinite(x) and float(x).is_integer():
+        return str(int(x))
+    return str(x)
+
+
+def read_series(
+    path: str | os.PathLike,
+    *,
+    time_col: str | None = None,
+    velocity_col: str | None = None,
+    group_col: str | None = None,
+    delimiter: str | None = None,
+    drop_nonfinite: bool = False,
+    resample: bool = True,
+    sign: str = "auto",
+) -> Series:
+    """Read a velocity series from a text table and validate it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The table: CSV, semicolon- or tab-separated, or whitespace-separated; ``#`` lines are
+        comments; an optional header line names the columns.
+    time_col, velocity_col : str, optional
+        Column names (or 1-based positions).  Default: the columns named ``t`` and ``v``, else the
+        first two numeric columns (not counting the group column).  Time is in seconds.
+    group_col : str, optional
+        Column that labels the trajectory of each row (for example one per drop).  Derivatives
+        are later taken within a trajectory, never across two.
+    delimiter : str, optional
+        Force ``","``, ``";"``, ``"\\t"`` or ``"whitespace"`` instead of detecting it.
+    drop_nonfinite : bool
+        Drop rows whose time or velocity is NaN or infinite instead of refusing the file.
+    resample : bool
+        Resample a jittered series (> 1 % step deviation) linearly onto the median step (with a
+        warning); False refuses such a series.
+    sign : {"auto", "keep", "flip"}
+        ``auto`` fits the speed −v of a mostly negative series (a fall recorded up-positive).
+
+    Returns
+    -------
+    Series
+
+    Raises
+    ------
+    SymfallError
+        For every problem with the file or its content (one-line message).
+    """
+    spath = str(path)
+    p = Path(path)
+    if not p.exists():
+        raise SymfallError(f"no such file: {spath}")
+    if not p.is_file():
+        raise SymfallError(f"not a file: {spath}")
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise SymfallError(f"cannot read {spath}: {exc.strerror or exc}") from None
+    if not raw.strip():
+        raise SymfallError(f"{spath} is empty")
+    if b"\x00" in raw[:_BINARY_PROBE]:
+        raise SymfallError(f"{spath} is not a text table (binary data)")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        try:
+            text = raw.decode("latin-1")
+        except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes every byte
+            raise SymfallError(f"{spath} is not a text table (binary data)") from None
+        printable = sum(ch.isprintable() or ch in "\r\n\t" for ch in text[:_BINARY_PROBE])
+        if printable < 0.95 * min(len(text), _BINARY_PROBE):
+            raise SymfallError(f"{spath} is not a text table (binary data)")
+    sha256 = hashlib.sha256(raw).hexdigest()
+
+    # Only the head of the file is split here (a 10⁶-row file is parsed by numpy's C reader).
+    head = text[:65536]
+    lines = head.splitlines()
+    if len(head) < len(text):
+        lines = lines[:-1]  # the last line of the head may be cut
+    content = [i for i, line in enumerate(lines)
+               if line.strip() and not line.lstrip().startswith("#")][:6]
+    if len(content) < 2 and len(head) < len(text):
+        lines = text.splitlines()
+        content = [i for i, line in enumerate(lines)
+                   if line.strip() and not line.lstrip().startswith("#")][:6]
+    if not content:
+        raise SymfallError(f"{spath} is empty (only comments)")
+    if delimiter is None:
+        delim = _detect_delimiter([lines[i] for i in content])
+    else:
+        aliases = {",": ",", "comma": ",", ";": ";", "semicolon": ";", "\t": "\t", "\\t": "\t",
+                   "tab": "\t", "whitespace": None, "space": None, " ": None}
+        if delimiter not in aliases:
+            raise SymfallError(f"unknown delimiter {delimiter!r}; use comma, semicolon, tab or whitespace")
+        delim = aliases[delimiter]
+    first = _split_fields(lines[content[0]], delim)
+    has_header = not all(_is_number(f) for f in first if f != "") or all(f == "" for f in first)
+    ncols = len(first)
+    if has_header:
+        names = [f.strip().strip('"').strip("'") or f"column{j + 1}" for j, f in enumerate(first)]
+        if len(content) < 2:
+            raise SymfallError(f"{spath}: no data rows (only a header and comments)")
+        first_data = content[0] + 1
+    else:
+        names = [f"column{j + 1}" for j in range(ncols)]
+        first_data = content[0]
+    columns, numeric = _parse_table(text, delim, first_data, ncols, spath)
+    n_raw = int(columns[0].size)
+
+    g_idx = _resolve(group_col, names, "group", spath) if group_col is not None else None
+    if time_col is not None:
+        t_idx = _resolve(time_col, names, "time", spath)
+    if velocity_col is not None:
+        v_idx = _resolve(velocity_col, names, "velocity", spath)
+    if time_col is None or velocity_col is None:
+        taken = {g_idx} | ({t_idx} if time_col is not None else set()) | (
+            {v_idx} if velocity_col is not None else set())
+        if time_col is None and velocity_col is None and "t" in names and "v" in names:
+            t_idx, v_idx = names.index("t"), names.index("v")
+        else:
+            candidates = [j for j in range(ncols) if numeric[j] and j not in taken]
+            if not any(numeric):
+                raise SymfallError(f"{spath}: no numeric columns")
+            if time_col is None and "t" in names and names.index("t") not in taken:
+                t_idx = names.index("t")
+                taken.add(t_idx)
+                candidates = [j for j in candidates if j != t_idx]
+            elif time_col is None:
+                if not candidates:
+                    raise SymfallError(f"{spath}: no numeric column left for the time (--time-col)")
+                t_idx = candidates.pop(0)
+            if velocity_col is None and "v" in names and names.index("v") not in taken | {t_idx}:
+                v_idx = names.index("v")
+            elif velocity_col is None:
+                candidates = [j for j in candidates if j != t_idx]
+                if not candidates:
+                    raise SymfallError(
+                        f"{spath}: only one numeric column ({names[t_idx]!r}); a time and a "
+                        "velocity column are needed (--time-col, --velocity-col)"
+                    )
+                v_idx = candidates[0]
+    if t_idx == v_idx:
+        raise SymfallError(f"{spath}: the time and velocity columns are the same ({names[t_idx]!r})")
+    for idx, what in ((t_idx, "time"), (v_idx, "velocity")):
+        if not numeric[idx]:
+            bad = next(x for x in columns[idx] if not _is_number(x or "nan"))
+            raise SymfallError(f"{spath}: {what} column {names[idx]!r} is not numeric (value {bad!r})")
+    labels = None
+    if g_idx is not None:
+        if g_idx in (t_idx, v_idx):
+            raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or velocity column")
+        labels = columns[g_idx]
+    return series_from_arrays(
+        columns[t_idx], columns[v_idx], group=labels, drop_nonfinite=drop_nonfinite,
+        resample=resample, sign=sign, path=spath, sha256=sha256,
+        columns={"time": names[t_idx], "velocity": names[v_idx],
+                 "group": names[g_idx] if g_idx is not None else None},
+        velocity_unit=_velocity_unit(names[v_idx]), delimiter=_DELIMITERS[delim], n_raw=n_raw,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Validation (shared by files and arrays)
+# --------------------------------------------------------------------------------------------
+def series_from_arrays(
+    t,
+    v,
+    *,
+    group=None,
+    drop_nonfinite: bool = False,
+    resample: bool = True,
+    sign: str = "auto",
+    path: str | None = None,
+    sha256: str | None = None,
+    columns: dict | None = None,
+    velocity_unit: str = "unknown",
+    delimiter: str = "arrays",
+    n_raw: int | None = None,
+) -> Series:
+    """Validate time [s] and velocity arrays (and optional group labels) into a :class:`Series`.
+
+    The same checks as :func:`read_series` (which calls this): finite values, time strictly
+    increasing within each trajectory, non-constant velocity, resampling of a jittered series,
+    sign handling.  ``where`` in messages is ``path`` (or ``"series"``).
+    """
+    where = path or "series"
+    if sign not in SIGN_MODES:
+        raise SymfallError(f"unknown sign mode {sign!r}; choose one of {', '.join(SIGN_MODES)}")
+    t = np.asarray(t, dtype=float).ravel()
+    v = np.asarray(v, dtype=float).ravel()
+    if t.shape != v.shape:
+        raise SymfallError(f"{where}: time and velocity have different lengths ({t.size}, {v.size})")
+    if t.size == 0:
+        raise SymfallError(f"{where}: no samples")
+    n_raw = int(t.size) if n_raw is None else int(n_raw)
+    if group is not None:
+        group = np.asarray(group, dtype=object).ravel()
+        if group.shape != t.shape:
+            raise SymfallError(f"{where}: the group column has {group.size} rows, expected {t.size}")
+        group = np.array([_label(g) for g in group], dtype=object)
+
+    bad = ~(np.isfinite(t) & np.isfinite(v))
+    n_dropped = 0
+    if bad.any():
+        nbad = int(bad.sum())
+        if not drop_nonfinite:
+            first = int(np.flatnonzero(bad)[0])
+            raise SymfallError(
+                f"{where}: {nbad} row(s) with NaN or infinite time or velocity (first at data row "
+                f"{first + 1}); use --drop-nonfinite to drop them"
+            )
+        keep = ~bad
+        t, v = t[keep], v[keep]
+        if group is not None:
+            group = group[keep]
+        n_dropped = nbad
+        if t.size == 0:
+            raise SymfallError(f"{where}: no finite samples left after dropping {nbad} row(s)")
+
+    if group is not None:
+        labels, first_seen, codes = np.unique(group.astype(str), return_index=True, return_inverse=True)
+        order_of_label = np.argsort(first_seen, kind="stable")
+        rank = np.empty_like(order_of_label)
+        rank[order_of_label] = np.arange(order_of_label.size)
+        gidx = rank[codes.ravel()]
+        groups = tuple(str(labels[i]) for i in order_of_label)
+        perm = np.argsort(gidx, kind="stable")
+        t, v, gidx = t[perm], v[perm], gidx[perm]
+    else:
+        gidx = np.zeros(t.size, dtype=np.int64)
+        groups = ()
+
+    edges = np.flatnonzero(np.diff(gidx)) + 1
+    bounds = [0, *edges.tolist(), t.size]
+    segs = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+    steps = []
+    for k, s in enumerate(segs):
+        d = np.diff(t[s])
+        if d.size and (d <= 0).any():
+            i = int(np.flatnonzero(d <= 0)[0])
+            g = f" in group {groups[k]!r}" if groups else ""
+            raise SymfallError(
+                f"{where}: time is not increasing{g} (t = {t[s][i + 1]:g} s after {t[s][i]:g} s)"
+            )
+        steps.append(d)
+    all_steps = np.concatenate(steps)
+    if all_steps.size == 0:
+        raise SymfallError(f"{where}: every trajectory has a single sample; no time step")
+    if np.ptp(v) == 0:
+        raise SymfallError(f"{where}: the velocity is constant (v = {v[0]:g}); there is nothing to fit")
+    dt = float(np.median(all_steps))
+    jitter = float(np.max(np.abs(all_steps - dt)) / dt)
+    resampled = False
+    if jitter > JITTER_TOLERANCE:
+        if not resample:
+            raise SymfallError(
+                f"{where}: sampling is not uniform (a step deviates {100 * jitter:.3g}% from the "
+                f"median step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%); drop --no-resample "
+                "to resample it"
+            )
+        new_t, new_v, new_g = [], [], []
+        for k, s in enumerate(segs):
+            ts, vs = t[s], v[s]
+            m = int(np.floor((ts[-1] - ts[0]) / dt * (1 + 1e-12))) + 1
+            grid = ts[0] + dt * np.arange(m)
+            new_t.append(grid)
+            new_v.append(np.interp(grid, ts, vs))
+            new_g.append(np.full(m, k, dtype=np.int64))
+        t, v, gidx = np.concatenate(new_t), np.concatenate(new_v), np.concatenate(new_g)
+        resampled = True
+        warnings.warn(
+            f"{where}: sampling is not uniform (a step deviates {100 * jitter:.3g}% from the median "
+            f"step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%): resampled linearly onto the "
+            f"median step ({t.size} samples)",
+            stacklevel=2,
+        )
+
+    flipped = False
+    if sign == "flip":
+        flipped = True
+    elif sign == "auto":
+        share = float(np.mean(v < 0))
+        if share > 0.5:
+            flipped = True
+            warnings.warn(
+                f"{where}: {100 * share:.0f}% of the velocities are negative (a fall recorded "
+                "up-positive): fitting the speed -v (use --sign keep to keep the sign)",
+                stacklevel=2,
+            )
+    if flipped:
+        v = -v
+    t.setflags(write=False)
+    v.setflags(write=False)
+    gidx.setflags(write=False)
+    return Series(
+        t=t, v=v, group_index=gidx, groups=groups, dt=dt, path=path, sha256=sha256,
+        columns=dict(columns or {"time": "t", "velocity": "v", "group": None}),
+        velocity_unit=velocity_unit, resampled=resampled, jitter=jitter,
+        sign="flipped" if flipped else "keep", n_raw=n_raw, n_dropped=n_dropped,
+        delimiter=delimiter,
+    )
