@@ -1,0 +1,151 @@
+"""``symfall simulate``: trajectories of the soft-Lasso recursion (newmain), or of a baseline.
+
+``symfall simulate MODEL.json --steps N [--trajectories M] [--seed S] [--v0 A --v1 B]
+[--random-init] [--burn-in K] [--backend python|casadi|c] [--discretisation paper|consistent]
+[--model NAME [--param NAME=VALUE ...]] [-o OUT.npy|OUT.csv]``
+
+Without ``-o`` the velocities are printed, one step a line (``%.17g``; M > 1: the M trajectories
+of a step comma-separated).  ``-o`` writes ``.npy`` (shape (N,), or (M, N) with --trajectories)
+or ``.csv`` (a header ``step,v`` or ``step,traj_0,…``, then one row a step, ``%.17g``),
+atomically.  Trajectory j uses the stream PCG64(SeedSequence(S, spawn_key=(j,))); without --seed
+a fresh seed is drawn.  ``--model`` picks a baseline (newton, stokes, lee, hard-lasso, quadric;
+see ``symfall.baselines``) instead of the soft-Lasso recursion (``soft-lasso``, the default).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+
+from ..errors import SymfallError
+
+DESCRIPTION = __doc__
+
+#: The number format of every text output of the simulator (round-trips a double exactly).
+FLOAT_FORMAT = "%.17g"
+
+
+def register(subparsers) -> None:
+    """Add the ``simulate`` sub-command."""
+    p = subparsers.add_parser(
+        "simulate", help="simulate the soft-Lasso recursion (or a baseline model)",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("model_file", metavar="MODEL.json", help="model file with a mixture")
+    p.add_argument("--steps", "-n", type=int, required=True, metavar="N",
+                   help="number of velocities N >= 1 (one per step = one sample)")
+    p.add_argument("--trajectories", "-m", type=int, default=None, metavar="M",
+                   help="number of independent trajectories M >= 1")
+    p.add_argument("--seed", type=int, default=None, metavar="S",
+                   help="seed (integer >= 0); default: fresh entropy")
+    p.add_argument("--v0", type=float, default=None, metavar="A", help="initial value v_0")
+    p.add_argument("--v1", type=float, default=None, metavar="B", help="initial value v_1")
+    p.add_argument("--random-init", action="store_true",
+                   help="draw v_0, v_1 from the mixture (each trajectory's stream, first)")
+    p.add_argument("--burn-in", type=int, default=0, metavar="K",
+                   help="steps simulated and dropped before the N returned (default 0)")
+    p.add_argument("--backend", choices=("python", "casadi", "c"), default=None,
+                   help="soft-lasso only: python (reference), casadi (VM) or c (generated C, "
+                        "the default)")
+    p.add_argument("--discretisation", choices=("paper", "consistent"), default=None,
+                   help="soft-lasso only: overrides the model's (ε is solved again if needed)")
+    p.add_argument("--model", dest="baseline", default="soft-lasso", metavar="NAME",
+                   help="soft-lasso (default), newton, stokes, lee, hard-lasso (hysteresis) or "
+                        "quadric")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="baselines: override a parameter (repeatable)")
+    p.add_argument("-o", "--output", default=None, metavar="OUT",
+                   help="write .npy or .csv instead of printing")
+    p.set_defaults(func=run)
+
+
+def _load(path: str):
+    from ..model import load_model
+
+    return load_model(path)
+
+
+def _parse_params(items) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise SymfallError(f"--param needs NAME=VALUE, got {item!r}")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise SymfallError(f"--param {name.strip()}: {value!r} is not a number") from None
+    return out
+
+
+def format_text(values) -> str:
+    """Rows of ``%.17g`` numbers: one step a line, trajectories comma-separated."""
+    import numpy as np
+
+    arr = np.asarray(values, dtype=float)
+    rows = arr[:, None] if arr.ndim == 1 else arr.T
+    return "".join(",".join(FLOAT_FORMAT % x for x in row) + "\n" for row in rows.tolist())
+
+
+def format_csv(values) -> str:
+    """CSV: header ``step,v`` (or ``step,traj_0,…``), then ``n,%.17g…`` one row a step."""
+    import numpy as np
+
+    arr = np.asarray(values, dtype=float)
+    rows = arr[:, None] if arr.ndim == 1 else arr.T
+    header = "step,v" if arr.ndim == 1 else "step," + ",".join(
+        f"traj_{j}" for j in range(arr.shape[0]))
+    buf = io.StringIO()
+    buf.write(header + "\n")
+    for i, row in enumerate(rows.tolist()):
+        buf.write(f"{i}," + ",".join(FLOAT_FORMAT % x for x in row) + "\n")
+    return buf.getvalue()
+
+
+def write_output(path: str, values) -> None:
+    """Write ``values`` to ``path`` by its extension (.npy, .csv), atomically."""
+    import numpy as np
+
+    from ..io import atomic_write, atomic_write_text
+
+    lower = path.lower()
+    if lower.endswith(".npy"):
+        arr = np.asarray(values, dtype=float)
+        atomic_write(path, lambda fh: np.save(fh, arr))
+    elif lower.endswith(".csv"):
+        atomic_write_text(path, format_csv(values))
+    else:
+        raise SymfallError(f"cannot tell the format of {path}: use a .npy or .csv extension")
+
+
+def run(args) -> int:
+    """Run ``symfall simulate``."""
+    out = args.output
+    if out is not None and not out.lower().endswith((".npy", ".csv")):
+        raise SymfallError(f"cannot tell the format of {out}: use a .npy or .csv extension")
+    model = _load(args.model_file)
+    common = dict(steps=args.steps, seed=args.seed, v0=args.v0, v1=args.v1,
+                  burn_in=args.burn_in, trajectories=args.trajectories,
+                  random_init=args.random_init)
+    if args.baseline == "soft-lasso":
+        if args.param:
+            raise SymfallError("--param is for the baseline models (--model NAME)")
+        from ..simulate import simulate
+
+        values = simulate(model, backend=args.backend or "c",
+                          discretisation=args.discretisation, **common)
+    else:
+        if args.backend not in (None, "python"):
+            raise SymfallError(f"the baseline models run in Python only, not --backend "
+                               f"{args.backend}")
+        if args.discretisation is not None:
+            raise SymfallError("--discretisation is for the soft-lasso model")
+        from ..baselines import simulate_baseline
+
+        values = simulate_baseline(args.baseline, model, params=_parse_params(args.param),
+                                   **common)
+    if out is None:
+        sys.stdout.write(format_text(values))
+    else:
+        write_output(out, values)
+    return 0

@@ -1,0 +1,213 @@
+/* symfall_driver.c -- the C loop that drives the generated soft-Lasso step (hand-written part).
+ *
+ * This file is appended, in one translation unit, to the C that CasADi's CodeGenerator writes
+ * for symfall_coefficients_paper, symfall_coefficients_consistent ((eps, omega2, lam, vbar, k) ->
+ * (phi1, phi2, psi, mu), computed once per parameter set) and symfall_step ((v_prev, v_n, eta,
+ * phi1, phi2, psi, mu) -> v_next, the recursion (newmain) solved for v_{n+1}), so that the
+ * compiler inlines the generated step into the loop below.
+ *
+ * Per trajectory: the initial values v_0, v_1 (given, or with random_init two draws V of the
+ * mixture, before any noise), then for each step the noise eta_n = V_n - E V (one draw of the
+ * mixture, in step order) and v_{n+1} = step(v_{n-1}, v_n, eta_n).  The first burn_in values
+ * after v_1 are dropped, the next n are written.  Trajectory j reads only its own stream, so the
+ * result does not depend on how trajectories are shared among threads.
+ *
+ * Threads (pthreads) only when compiled with -DSYMFALL_THREADS -pthread.
+ */
+#include <stddef.h>
+#include <stdint.h>
+#include "symfall_mixture.h"
+#include "symfall.h"
+
+#ifdef SYMFALL_THREADS
+#include <pthread.h>
+#endif
+
+int symfall_coefficients(int discretisation, const double params[5], double coef[4])
+{
+    const double *arg[5];
+    double *res[4];
+    int i;
+    for (i = 0; i < 5; ++i) {
+        arg[i] = params + i;
+    }
+    for (i = 0; i < 4; ++i) {
+        res[i] = coef + i;
+    }
+    if (discretisation == SYMFALL_PAPER) {
+        return symfall_coefficients_paper(arg, res, 0, 0, 0);
+    }
+    if (discretisation == SYMFALL_CONSISTENT) {
+        return symfall_coefficients_consistent(arg, res, 0, 0, 0);
+    }
+    return -1;
+}
+
+/* One trajectory: burn_in + n steps of the generated step, noise drawn in step order. */
+static void symfall_trajectory(const double coef[4], const symfall_mixture *mix, int random_init,
+                               double v0, double v1, int64_t burn_in, int64_t n,
+                               symfall_pcg64 *rng, double *out)
+{
+    double v_prev, v_n, eta, v_next;
+    double phi1 = coef[0], phi2 = coef[1], psi = coef[2], mu = coef[3];
+    const double *arg[7];
+    double *res[1];
+    int64_t i;
+
+    arg[0] = &v_prev;
+    arg[1] = &v_n;
+    arg[2] = &eta;
+    arg[3] = &phi1;
+    arg[4] = &phi2;
+    arg[5] = &psi;
+    arg[6] = &mu;
+    res[0] = &v_next;
+    if (random_init) {
+        v_prev = symfall_mixture_sample(mix, rng);
+        v_n = symfall_mixture_sample(mix, rng);
+    } else {
+        v_prev = v0;
+        v_n = v1;
+    }
+    for (i = 0; i < burn_in; ++i) {
+        eta = symfall_mixture_sample(mix, rng) - mix->mean;
+        symfall_step(arg, res, 0, 0, 0);
+        v_prev = v_n;
+        v_n = v_next;
+    }
+    for (i = 0; i < n; ++i) {
+        eta = symfall_mixture_sample(mix, rng) - mix->mean;
+        symfall_step(arg, res, 0, 0, 0);
+        out[i] = v_next;
+        v_prev = v_n;
+        v_n = v_next;
+    }
+}
+
+typedef struct {
+    const double *coef;
+    const symfall_mixture *mix;
+    int random_init;
+    double v0, v1;
+    int64_t burn_in, n, j0, j1;
+    const uint64_t *states; /* 4 per trajectory, or NULL: seed from seed and j */
+    uint64_t seed;
+    double *out;
+} symfall_job;
+
+static void symfall_do_job(const symfall_job *job)
+{
+    int64_t j;
+    for (j = job->j0; j < job->j1; ++j) {
+        symfall_pcg64 rng;
+        if (job->states != NULL) {
+            rng.state_hi = job->states[4 * j];
+            rng.state_lo = job->states[4 * j + 1];
+            rng.inc_hi = job->states[4 * j + 2];
+            rng.inc_lo = job->states[4 * j + 3];
+        } else {
+            symfall_pcg64_seed(job->seed, (uint64_t)j, &rng);
+        }
+        symfall_trajectory(job->coef, job->mix, job->random_init, job->v0, job->v1,
+                           job->burn_in, job->n, &rng, job->out + j * job->n);
+    }
+}
+
+#ifdef SYMFALL_THREADS
+static void *symfall_thread(void *job)
+{
+    symfall_do_job((const symfall_job *)job);
+    return NULL;
+}
+#endif
+
+static int symfall_run_jobs(const double coef[4], int family, const double mixture[8],
+                            int random_init, double v0, double v1, int64_t burn_in, int64_t n,
+                            int64_t m, const uint64_t *states, uint64_t seed, double *out,
+                            int nthreads)
+{
+    symfall_mixture mix;
+    symfall_job jobs[SYMFALL_MAX_THREADS];
+    int t;
+
+    if (n < 1 || m < 1 || burn_in < 0 || out == NULL) {
+        return -1;
+    }
+    if (symfall_mixture_init(&mix, family, mixture) != 0) {
+        return -1;
+    }
+    if (nthreads < 1) {
+        nthreads = 1;
+    }
+    if (nthreads > SYMFALL_MAX_THREADS) {
+        nthreads = SYMFALL_MAX_THREADS;
+    }
+    if ((int64_t)nthreads > m) {
+        nthreads = (int)m;
+    }
+#ifndef SYMFALL_THREADS
+    nthreads = 1;
+#endif
+    for (t = 0; t < nthreads; ++t) {
+        jobs[t].coef = coef;
+        jobs[t].mix = &mix;
+        jobs[t].random_init = random_init;
+        jobs[t].v0 = v0;
+        jobs[t].v1 = v1;
+        jobs[t].burn_in = burn_in;
+        jobs[t].n = n;
+        jobs[t].j0 = m * t / nthreads;
+        jobs[t].j1 = m * (t + 1) / nthreads;
+        jobs[t].states = states;
+        jobs[t].seed = seed;
+        jobs[t].out = out;
+    }
+#ifdef SYMFALL_THREADS
+    {
+        pthread_t threads[SYMFALL_MAX_THREADS];
+        int started[SYMFALL_MAX_THREADS];
+        for (t = 1; t < nthreads; ++t) {
+            started[t] = pthread_create(&threads[t], NULL, symfall_thread, &jobs[t]) == 0;
+            if (!started[t]) {
+                symfall_do_job(&jobs[t]); /* no thread: do it here, same result */
+            }
+        }
+        symfall_do_job(&jobs[0]);
+        for (t = 1; t < nthreads; ++t) {
+            if (started[t]) {
+                pthread_join(threads[t], NULL);
+            }
+        }
+    }
+#else
+    for (t = 0; t < nthreads; ++t) {
+        symfall_do_job(&jobs[t]);
+    }
+#endif
+    return 0;
+}
+
+int symfall_run(int discretisation, const double params[5], int family, const double mixture[8],
+                int random_init, double v0, double v1, int64_t burn_in, int64_t n, int64_t m,
+                const uint64_t *states, double *out, int nthreads)
+{
+    double coef[4];
+    if (states == NULL || symfall_coefficients(discretisation, params, coef) != 0) {
+        return -1;
+    }
+    return symfall_run_jobs(coef, family, mixture, random_init, v0, v1, burn_in, n, m, states, 0,
+                            out, nthreads);
+}
+
+int symfall_simulate(int discretisation, const double params[5], int family,
+                     const double mixture[8], int random_init, double v0, double v1,
+                     int64_t burn_in, int64_t n, int64_t m, uint64_t seed, double *out,
+                     int nthreads)
+{
+    double coef[4];
+    if (symfall_coefficients(discretisation, params, coef) != 0) {
+        return -1;
+    }
+    return symfall_run_jobs(coef, family, mixture, random_init, v0, v1, burn_in, n, m, NULL, seed,
+                            out, nthreads);
+}
