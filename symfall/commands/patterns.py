@@ -1,0 +1,111 @@
+"""``symfall patterns``: pattern statistics of a trajectory.
+
+``symfall patterns [TRAJ] [--json] [-o OUT.json] [--threshold V] [--model MODEL.json]
+[--windows W] [--chunk C]``
+
+TRAJ is a ``.npy`` (shape (N,) or (M, N), read memory-mapped in chunks) or a ``.csv`` (one
+trajectory per column, or the ``v`` column of a ``t,v`` series), e.g. written by
+``symfall simulate``; default: the shipped benchmark series.  Prints mean, variance,
+autocorrelation to lag 10, the share of time above the split threshold (sudden accelerations),
+the rate (per 1000 steps) and mean duration (steps) of those excursions, the Wasserstein-1
+distance to the target distribution, and the spread across windows and across runs.  With
+``--model``, the threshold defaults to the model's ``parts.threshold`` and the target is its
+``mixture``; otherwise the threshold is Otsu's.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+DESCRIPTION = __doc__
+
+
+def register(subparsers) -> None:
+    """Add the ``patterns`` sub-command."""
+    p = subparsers.add_parser(
+        "patterns", help="pattern statistics of a trajectory (level, memory, sudden accelerations, W1)",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("traj", nargs="?", metavar="TRAJ",
+                   help=".npy or .csv trajectory (default: the shipped benchmark series)")
+    p.add_argument("--json", action="store_true", help="print the statistics as JSON")
+    p.add_argument("-o", "--output", metavar="OUT.json", help="also write the JSON here (atomically)")
+    p.add_argument("--threshold", type=float, metavar="V",
+                   help="split threshold (velocity); default the model's parts.threshold, else Otsu's")
+    p.add_argument("--model", metavar="MODEL.json",
+                   help="model file: its parts.threshold and its mixture (the W1 target)")
+    p.add_argument("--windows", type=int, default=9, metavar="W",
+                   help="consecutive windows per trajectory for the long-time spread (default 9)")
+    p.add_argument("--chunk", type=int, default=1 << 20, metavar="C",
+                   help="samples read at a time (bounds the memory; default 1048576)")
+    p.set_defaults(func=run)
+
+
+def _model_inputs(path):
+    from ..errors import SymfallError
+    from ..model import load_model
+
+    model = load_model(path)
+    thr = model.parts.get("threshold") if isinstance(model.parts, dict) else None
+    target = None
+    mixture = model.mixture
+    if mixture is not None:
+        from ..distributions import superposition_from_dict
+
+        target = superposition_from_dict(mixture)
+    if thr is None and target is None:
+        raise SymfallError(f"{path} has neither parts.threshold nor a mixture")
+    return thr, target
+
+
+def format_text(stats) -> str:
+    """The statistics as a few lines a person reads at a glance."""
+    d = stats.to_dict()
+
+    def g(x, fmt=".4g"):
+        return "n/a" if x is None else format(x, fmt)
+
+    acf = " ".join(g(x, ".3f") for x in d["acf"][1:])
+    lines = [
+        f"trajectories: {d['runs']} x {d['steps']} steps",
+        f"mean {g(d['mean'])}   variance {g(d['variance'])}",
+        f"acf lags 1-{len(d['acf']) - 1}: {acf}",
+        f"threshold {g(d['threshold'])} ({d['threshold_rule']}): share above {g(d['share_above'])}, "
+        f"{d['excursions']} excursions, {g(d['excursion_rate_per_1000_steps'])} per 1000 steps, "
+        f"mean duration {g(d['excursion_mean_duration_steps'])} steps",
+        f"W1 to target: {g(d['w1'])}" + ("" if d["w1"] is None
+                                          else f" (grid error <= {g(2 * d['w1_bin_width'], '.2g')})"),
+        f"spread over {d['windows']} windows (std): mean {g(d['window_spread']['mean'])}, "
+        f"variance {g(d['window_spread']['variance'])}, share above {g(d['window_spread']['share_above'])}",
+    ]
+    if d["run_spread"] is not None:
+        r = d["run_spread"]
+        lines.append(f"spread over runs (std): mean {g(r['mean'])}, variance {g(r['variance'])}, "
+                     f"share above {g(r['share_above'])}, lag-1 acf {g(r['lag1'])}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    import json
+
+    from ..io import atomic_write_json
+    from ..patterns import pattern_statistics
+
+    traj = args.traj
+    if traj is None:
+        from ..benchmark_data import benchmark_path
+
+        traj = benchmark_path()
+    threshold, target, rule = args.threshold, None, None
+    if args.model is not None:
+        model_thr, target = _model_inputs(args.model)
+        if threshold is None and model_thr is not None:
+            threshold, rule = model_thr, "model"
+    stats = pattern_statistics(traj, threshold=threshold, target=target, windows=args.windows,
+                               chunk=args.chunk, threshold_rule=rule)
+    d = stats.to_dict()
+    d["source"] = str(traj)
+    if args.output:
+        atomic_write_json(args.output, d)
+    print(json.dumps(d, indent=2) if args.json else format_text(stats))
+    return 0
