@@ -46,9 +46,12 @@ __all__ = [
     "EXAMPLE1_SUPPORTS",
     "EXAMPLE1_MODES",
     "EXAMPLE2_PARTS",
+    "EXAMPLE2_TABLE",
+    "EXAMPLE2_MIDPOINTS",
     "match_moments",
     "rule_of_thumb",
     "superposition_for_parts",
+    "mixture_for_model",
 ]
 
 #: Example 1's rule-of-thumb supports (velocity) and triangular modes.
@@ -59,6 +62,16 @@ EXAMPLE1_MODES: tuple[float, float] = (2.5, 8.0)
 EXAMPLE2_PARTS: dict[str, float] = {
     "weight": PAPER_WEIGHT, "m1": 2.0431, "var1": 0.7461, "m2": 7.0094, "var2": 0.7991,
 }
+
+#: Example 2's printed table (NOTES.md §5): family → ((a1, b1), (a2, b2)), triangular (a, c, b).
+EXAMPLE2_TABLE: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    "wigner": ((0.3155, 3.7706), (5.2216, 8.7973)),
+    "uniform": ((0.5470, 3.5392), (5.4610, 8.5577)),
+    "triangular": ((0.6740, 0.9752, 4.4800), (5.1118, 6.5112, 9.4053)),
+}
+
+#: The supports' midpoints (a + b)/2 that Example 2's triangular rows keep ("geometrical center").
+EXAMPLE2_MIDPOINTS: tuple[float, float] = (2.5770, 7.25855)
 
 _CLASSES = {"uniform": Uniform, "wigner": Wigner, "triangular": Triangular}
 
@@ -252,3 +265,76 @@ def superposition_for_parts(family: str, parts: Mapping[str, Any],
         except SymfallError as exc:
             raise SymfallError(f"part {i}: {exc}") from None
     return Superposition(_finite("parts.weight", parts["weight"]), *comps)
+
+
+# --------------------------------------------------------------------------------------------
+# A model's mixture: the superposition, its moments, k² and ε (what `symfall match --model` writes)
+# --------------------------------------------------------------------------------------------
+def _model_param(model, key: str, where: str) -> float:
+    value = model.params.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SymfallError(f"{where}: params.{key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=None,
+                      weight: float | None = None, discretisation: str | None = None,
+                      where: str = "model"):
+    """The model with its ``mixture`` object set: the two-part superposition of ``family`` and ε.
+
+    Moment matched to the model's ``parts`` (Example 2; triangular midpoints default to the
+    midpoints of the parts' observed ranges), or with ``supports=((a1, b1), (a2, b2))``
+    Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
+    weight w defaults to ``parts.weight``.  Then (NOTES.md §3) v̄ and σ_η² are the superposition's
+    mean and variance, k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves
+    (epsilonequation) for the model's discretisation (or ``discretisation``), the admissible
+    root with the smallest spectral radius selected.
+
+    Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
+    :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
+    or no admissible ε, :class:`~symfall.errors.SymfallError` for infeasible inputs.
+    """
+    from dataclasses import replace
+
+    from . import symbolic
+    from .epsilon import solve_epsilon
+    from .errors import InadmissibleError
+
+    if not model.admissible:
+        raise InadmissibleError(f"{where} is not admissible: {model.reason or 'no reason given'}")
+    omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
+    c, d = _model_param(model, "c", where), _model_param(model, "d", where)
+    parts = model.parts
+    if supports is not None:
+        if midpoints is not None:
+            raise SymfallError("midpoints apply to moment matching, not to a rule of thumb")
+        w = weight if weight is not None else parts["weight"]
+        mix = rule_of_thumb(family, supports, modes, w)
+        source = "rule-of-thumb"
+    else:
+        if modes is not None:
+            raise SymfallError("modes apply to a rule of thumb only")
+        if weight is not None:
+            parts = {**parts, "weight": weight}
+        mix = superposition_for_parts(family, parts, midpoints)
+        source = "moment-matched"
+
+    discretisation = discretisation or model.discretisation
+    vbar, sigma2 = mix.mean, mix.variance
+    k2 = float(symbolic.k2_expression(sigma2, vbar, c, d))
+    if not (math.isfinite(k2) and k2 > 0):
+        raise InadmissibleError(
+            f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 for this mixture "
+            f"(v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})"
+        )
+    solution = solve_epsilon(omega2, lam, k2, discretisation)
+    solution.require_admissible()
+    mixture = {
+        **mix.to_dict(),
+        "source": source,
+        "mean": vbar,
+        "variance": sigma2,
+        "k2": k2,
+        "epsilon": solution.to_dict(),
+    }
+    return replace(model, discretisation=discretisation).with_extra(mixture=mixture)

@@ -21,7 +21,7 @@ import json
 import math
 import sys
 
-from ..errors import InadmissibleError, SymfallError
+from ..errors import SymfallError
 
 DESCRIPTION = __doc__
 
@@ -113,19 +113,8 @@ def run(args) -> int:
 # --------------------------------------------------------------------------------------------
 # --model
 # --------------------------------------------------------------------------------------------
-def _param(model, key: str) -> float:
-    value = model.params.get(key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SymfallError(f"model params.{key} must be a finite number, got {value!r}")
-    return float(value)
-
-
 def _run_model(args) -> int:
-    from dataclasses import replace
-
-    from .. import symbolic
-    from ..epsilon import solve_epsilon
-    from ..matching import rule_of_thumb, superposition_for_parts
+    from ..matching import mixture_for_model
     from ..model import load_model, save_model
 
     if args.mean is not None or args.var is not None or args.midpoint is not None:
@@ -136,51 +125,25 @@ def _run_model(args) -> int:
     family = args.family_opt or args.family
     if family is None:
         raise SymfallError("--model needs --family (uniform, wigner, triangular)")
-    path = args.model
-    model = load_model(path)
-    if not model.admissible:
-        raise InadmissibleError(f"model {path} is not admissible: {model.reason or 'no reason given'}")
-    omega2, lam = _param(model, "omega2"), _param(model, "lam")
-    c, d = _param(model, "c"), _param(model, "d")
-    parts = model.parts
-
     if args.rule_of_thumb is not None:
         if args.midpoints is not None:
             raise SymfallError("--midpoints applies to moment matching, not --rule-of-thumb")
-        supports = _supports(args.rule_of_thumb)
-        modes = _numbers(args.modes, 2, "--modes") if args.modes is not None else None
-        weight = args.weight if args.weight is not None else parts["weight"]
-        mix = rule_of_thumb(family, supports, modes, weight)
-        source = "rule-of-thumb"
-    else:
-        if args.modes is not None:
-            raise SymfallError("--modes applies to --rule-of-thumb only")
-        midpoints = _numbers(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None
-        if args.weight is not None:
-            parts = {**parts, "weight": args.weight}
-        mix = superposition_for_parts(family, parts, midpoints)
-        source = "moment-matched"
-
-    discretisation = args.discretisation or model.discretisation
-    vbar, sigma2 = mix.mean, mix.variance
-    k2 = float(symbolic.k2_expression(sigma2, vbar, c, d))
-    if not (math.isfinite(k2) and k2 > 0):
-        raise InadmissibleError(
-            f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 for this mixture "
-            f"(v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})"
-        )
-    solution = solve_epsilon(omega2, lam, k2, discretisation)
-    eps = solution.require_admissible()
-
-    mixture = {
-        **mix.to_dict(),
-        "source": source,
-        "mean": vbar,
-        "variance": sigma2,
-        "k2": k2,
-        "epsilon": solution.to_dict(),
-    }
-    save_model(replace(model, discretisation=discretisation).with_extra(mixture=mixture), path)
+    elif args.modes is not None:
+        raise SymfallError("--modes applies to --rule-of-thumb only")
+    path = args.model
+    model = load_model(path)
+    updated = mixture_for_model(
+        model, family,
+        supports=_supports(args.rule_of_thumb) if args.rule_of_thumb is not None else None,
+        modes=_numbers(args.modes, 2, "--modes") if args.modes is not None else None,
+        midpoints=_numbers(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None,
+        weight=args.weight, discretisation=args.discretisation, where=str(path),
+    )
+    save_model(updated, path)
+    mixture = updated.mixture
+    source, vbar, sigma2, k2 = mixture["source"], mixture["mean"], mixture["variance"], mixture["k2"]
+    eps = mixture["epsilon"]["selected"]
+    discretisation = updated.discretisation
 
     if args.json:
         print(json.dumps(mixture))
@@ -188,7 +151,7 @@ def _run_model(args) -> int:
         comps = "; ".join(
             "(" + ", ".join(f"{v:.6g}" for v in comp.values()) + ")" for comp in mixture["components"]
         )
-        print(f"{family} {source} mixture, w = {mix.weight:.6g}: {comps}")
+        print(f"{family} {source} mixture, w = {mixture['weight']:.6g}: {comps}")
         print(f"v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, k² = {k2:.6g}, ε = {eps:.6g} "
               f"({discretisation} discretisation)")
         print(f"wrote mixture to {path}", file=sys.stderr)

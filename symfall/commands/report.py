@@ -1,0 +1,56 @@
+"""``symfall report``: the main job — the whole method on one series, as a Markdown report.
+
+``symfall report [--data CSV] [-o DIR] [--models DIR] [--seed S] [--replicates B]
+[--stats-steps N] [--stats-runs M] [--quiet]`` fits the paper's four-term ADE, derives the
+parameters, builds the six superpositions of Examples 1 and 2 with their ε, simulates them with
+the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``, Figures 1–12 in
+``DIR/figures/`` and the model files with their exported C in ``--models`` (default
+``DIR/models``).  Default data: the shipped synthetic benchmark series.  Progress goes to stderr,
+one line a stage.  Folders are replaced as a whole at the end, never left half-written.
+
+Regenerate the committed output::
+
+    symfall report -o reports/default --models models
+"""
+
+from __future__ import annotations
+
+import argparse
+
+DESCRIPTION = __doc__
+
+
+def register(subparsers) -> None:
+    """Add the ``report`` sub-command."""
+    from ..report import BOOTSTRAP_REPLICATES, DEFAULT_SEED
+
+    p = subparsers.add_parser(
+        "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-12",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--data", metavar="CSV",
+                   help="velocity series (columns t [s] and v); default the shipped benchmark")
+    p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
+                   help="report folder (default ./symfall-report; replaced as a whole)")
+    p.add_argument("--models", metavar="DIR", default=None,
+                   help="folder for the model files and their C (default DIR/models)")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help=f"seed of every random thing (default {DEFAULT_SEED})")
+    p.add_argument("--replicates", type=int, default=BOOTSTRAP_REPLICATES,
+                   help=f"bootstrap replicates (default {BOOTSTRAP_REPLICATES})")
+    p.add_argument("--stats-steps", type=int, default=100_000,
+                   help="steps per run of each superposition's pattern statistics (default 100000)")
+    p.add_argument("--stats-runs", type=int, default=8,
+                   help="runs (random initial values) per superposition (default 8)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Run ``symfall report``; returns the exit status."""
+    from ..report import run_report
+
+    run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
+               replicates=args.replicates, stats_steps=args.stats_steps,
+               stats_runs=args.stats_runs, progress=not args.quiet)
+    return 0
