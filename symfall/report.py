@@ -37,7 +37,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -297,12 +297,12 @@ def _fill_data_matching(rows: list[dict], models: Mapping) -> None:
         row["from_data_parts"] = [float(comp[k]) for k in keys]
 
 
-def _read(data) -> tuple[Any, bool, str]:
+def _read(data, columns: Mapping[str, str | None]) -> tuple[Any, bool, str]:
     from .benchmark_data import benchmark_path
     from .series import read_series
 
     path = Path(data) if data is not None else benchmark_path()
-    series = read_series(path)
+    series = read_series(path, **columns)
     shipped = benchmark_path()
     synthetic = shipped.is_file() and path.is_file() and _sha256(path) == _sha256(shipped)
     label = "the shipped synthetic benchmark series" if synthetic else str(path)
@@ -312,8 +312,8 @@ def _read(data) -> tuple[Any, bool, str]:
 def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike = "symfall-report",
                models_dir: str | os.PathLike | None = None, seed: int = DEFAULT_SEED,
                replicates: int = BOOTSTRAP_REPLICATES, stats_steps: int = 100_000,
-               stats_runs: int = 8, progress: bool = True,
-               log: Callable[[str], None] | None = None) -> dict:
+               stats_runs: int = 8, progress: bool = True, time_col: str | None = None,
+               velocity_col: str | None = None, group_col: str | None = None) -> dict:
     """Run the whole method on a series and write the report (module docstring).
 
     Parameters
@@ -335,6 +335,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         pattern statistics.
     progress : bool
         Print one line per stage on stderr.
+    time_col, velocity_col, group_col : str, optional
+        Columns of ``data`` (as ``symfall fit``'s ``--time-col``, ``--velocity-col``, ``--group``).
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
     :class:`InadmissibleError` when the four-term fit is not admissible.
@@ -355,7 +357,9 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     step = _Progress(total=6, enabled=progress)
 
     with step("reading the series and fitting the four-term ADE (least squares, β9 = 1)"):
-        series, synthetic, label = _read(data)
+        series, synthetic, label = _read(data, {"time_col": time_col,
+                                                "velocity_col": velocity_col,
+                                                "group_col": group_col})
         model = fit_series(series, alpha=0.0, terms="paper")
         if not model.admissible:
             raise InadmissibleError(f"the four-term fit is not admissible: {model.reason}")
@@ -735,8 +739,10 @@ def _markdown(r: Mapping) -> str:
         ["k² = (σ² + 2v̄c(1−d))/σ² (data moments)", p["k2"], "1", "—"],
     ]))
     add("")
-    add(f"Stationarity diagnostic: {'stationary' if r['stationary'] else 'NOT stationary'} "
-        "(drift test between halves and an augmented Dickey–Fuller test; `symfall show`).")
+    add(f"Stationarity diagnostic: {'stationary' if r['stationary'] else '**NOT stationary**'} "
+        "(drift test between halves and an augmented Dickey–Fuller test; `symfall show`)."
+        + ("" if r["stationary"] else " The soft-Lasso model assumes a stationary regime: read "
+           "what follows as the model of a series it does not describe."))
     add("")
     add("## 3. The two parts of the velocity distribution, beside the paper's")
     add("")

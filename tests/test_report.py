@@ -195,3 +195,18 @@ def test_bootstrap_standard_error_matches_least_squares_theory():
     se_boot = reps[:, 0].std(ddof=1)
     se_ols = sigma / math.sqrt(np.sum(x * x))
     assert abs(se_boot / se_ols - 1) < 5 / math.sqrt(2 * (B - 1)) + 1 / math.sqrt(n)
+
+
+DROPS = ROOT.parent / "shared" / "data" / "ball-drops-air"
+
+
+@pytest.mark.skipif(not DROPS.is_dir(), reason="../shared/data/ball-drops-air absent")
+def test_report_on_real_drops_says_they_are_not_stationary(tmp_path):
+    out = tmp_path / "rep"
+    with pytest.warns(UserWarning):
+        result = run_report(data=DROPS / "golf-ball.csv", out_dir=out, time_col="t_s",
+                            velocity_col="velocity_m_per_s", group_col="drop", replicates=99,
+                            stats_steps=2000, stats_runs=2, progress=False)
+    assert result["data"]["synthetic"] is False and result["stationary"] is False
+    md = (out / "report.md").read_text()
+    assert "NOT stationary" in md and "synthetic" not in md.split("\n", 3)[2].lower()

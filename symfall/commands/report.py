@@ -1,6 +1,6 @@
 """``symfall report``: the main job — the whole method on one series, as a Markdown report.
 
-``symfall report [--data CSV] [-o DIR] [--models DIR] [--seed S] [--replicates B]
+``symfall report [--data CSV [--time-col T] [--velocity-col V] [--group G]] [-o DIR] [--models DIR] [--seed S] [--replicates B]
 [--stats-steps N] [--stats-runs M] [--quiet]`` fits the paper's four-term ADE, derives the
 parameters, builds the six superpositions of Examples 1 and 2 with their ε, simulates them with
 the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``, Figures 1–12 in
@@ -30,6 +30,9 @@ def register(subparsers) -> None:
     )
     p.add_argument("--data", metavar="CSV",
                    help="velocity series (columns t [s] and v); default the shipped benchmark")
+    p.add_argument("--time-col", metavar="NAME", help="time column [s] (as symfall fit)")
+    p.add_argument("--velocity-col", metavar="NAME", help="velocity column (as symfall fit)")
+    p.add_argument("--group", metavar="NAME", help="trajectory column (as symfall fit)")
     p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
                    help="report folder (default ./symfall-report; replaced as a whole)")
     p.add_argument("--models", metavar="DIR", default=None,
@@ -52,5 +55,6 @@ def run(args) -> int:
 
     run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
                replicates=args.replicates, stats_steps=args.stats_steps,
-               stats_runs=args.stats_runs, progress=not args.quiet)
+               stats_runs=args.stats_runs, progress=not args.quiet, time_col=args.time_col,
+               velocity_col=args.velocity_col, group_col=args.group)
     return 0
