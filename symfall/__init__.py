@@ -23,6 +23,10 @@ _LAZY = {
     "read_series": "symfall.series",
     "simulate": "symfall.simulate",
     "pattern_statistics": "symfall.patterns",
+    "save_model": "symfall.model",
+    "match_moments": "symfall.matching",
+    "mixture_for_model": "symfall.matching",
+    "run_report": "symfall.report",
 }
 
 __all__ = ["__version__", *_LAZY]
