@@ -51,6 +51,8 @@ __all__ = [
     "match_moments",
     "rule_of_thumb",
     "superposition_for_parts",
+    "build_superposition",
+    "mixture_object",
     "mixture_for_model",
 ]
 
@@ -277,50 +279,52 @@ def _model_param(model, key: str, where: str) -> float:
     return float(value)
 
 
-def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=None,
-                      weight: float | None = None, discretisation: str | None = None,
-                      where: str = "model"):
-    """The model with its ``mixture`` object set: the two-part superposition of ``family`` and ε.
+def build_superposition(family: str, source: str, parts: Mapping[str, Any] | None = None,
+                        supports=None, modes=None, midpoints=None,
+                        weight: float | None = None) -> Superposition:
+    """The two-part superposition of ``family`` by ``source``.
 
-    Moment matched to the model's ``parts`` (Example 2; triangular midpoints default to the
-    midpoints of the parts' observed ranges), or with ``supports=((a1, b1), (a2, b2))``
-    Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
-    weight w defaults to ``parts.weight``.  Then (NOTES.md §3) v̄ and σ_η² are the superposition's
-    mean and variance, k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves
-    (epsilonequation) for the model's discretisation (or ``discretisation``), the admissible
-    root with the smallest spectral radius selected.
-
-    Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
-    :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
-    or no admissible ε, :class:`~symfall.errors.SymfallError` for infeasible inputs.
+    ``"moment-matched"`` (Example 2): each of ``parts`` (``weight``, ``m1``, ``var1``, ``m2``,
+    ``var2`` and, for triangular's default midpoints, ``range1``/``range2``) matched by
+    :func:`superposition_for_parts`.  ``"rule-of-thumb"`` (Example 1): :func:`rule_of_thumb` on
+    ``supports`` (default [1, 4] and [7, 9]), triangular ``modes`` defaulting to the supports'
+    midpoints.  ``weight`` overrides ``parts.weight``.
     """
-    from dataclasses import replace
+    parts = dict(parts or {})
+    if source == "rule-of-thumb":
+        if midpoints is not None:
+            raise SymfallError("midpoints apply to moment matching, not to a rule of thumb")
+        w = weight if weight is not None else parts.get("weight")
+        if w is None:
+            raise SymfallError("a rule of thumb needs the weight w (the model's parts.weight)")
+        return rule_of_thumb(family, supports if supports is not None else EXAMPLE1_SUPPORTS,
+                             modes, w)
+    if source == "moment-matched":
+        if modes is not None:
+            raise SymfallError("modes apply to a rule of thumb only")
+        if supports is not None:
+            raise SymfallError("supports apply to a rule of thumb only")
+        if weight is not None:
+            parts["weight"] = weight
+        return superposition_for_parts(family, parts, midpoints)
+    raise SymfallError(f"unknown superposition source {source!r} "
+                       "(moment-matched or rule-of-thumb)")
 
+
+def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c: float,
+                   d: float, discretisation: str = "paper") -> dict:
+    """The model file's ``mixture`` object of a superposition (docs/model-file.md).
+
+    NOTES.md §3: v̄ and σ_η² are the superposition's mean and variance,
+    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
+    ``discretisation``; the admissible root with the smallest spectral radius is selected.
+    Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.
+    """
     from . import symbolic
     from .epsilon import solve_epsilon
     from .errors import InadmissibleError
 
-    if not model.admissible:
-        raise InadmissibleError(f"{where} is not admissible: {model.reason or 'no reason given'}")
-    omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
-    c, d = _model_param(model, "c", where), _model_param(model, "d", where)
-    parts = model.parts
-    if supports is not None:
-        if midpoints is not None:
-            raise SymfallError("midpoints apply to moment matching, not to a rule of thumb")
-        w = weight if weight is not None else parts["weight"]
-        mix = rule_of_thumb(family, supports, modes, w)
-        source = "rule-of-thumb"
-    else:
-        if modes is not None:
-            raise SymfallError("modes apply to a rule of thumb only")
-        if weight is not None:
-            parts = {**parts, "weight": weight}
-        mix = superposition_for_parts(family, parts, midpoints)
-        source = "moment-matched"
-
-    discretisation = discretisation or model.discretisation
-    vbar, sigma2 = mix.mean, mix.variance
+    vbar, sigma2 = float(mix.mean), float(mix.variance)
     k2 = float(symbolic.k2_expression(sigma2, vbar, c, d))
     if not (math.isfinite(k2) and k2 > 0):
         raise InadmissibleError(
@@ -329,7 +333,7 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
         )
     solution = solve_epsilon(omega2, lam, k2, discretisation)
     solution.require_admissible()
-    mixture = {
+    return {
         **mix.to_dict(),
         "source": source,
         "mean": vbar,
@@ -337,4 +341,33 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
         "k2": k2,
         "epsilon": solution.to_dict(),
     }
+
+
+def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=None,
+                      weight: float | None = None, discretisation: str | None = None,
+                      where: str = "model"):
+    """The model with its ``mixture`` object set: the two-part superposition of ``family`` and ε.
+
+    Moment matched to the model's ``parts`` (Example 2; triangular midpoints default to the
+    midpoints of the parts' observed ranges), or with ``supports=((a1, b1), (a2, b2))``
+    Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
+    weight w defaults to ``parts.weight``.  Then :func:`mixture_object`: v̄, σ_η², k² and ε for
+    the model's discretisation (or ``discretisation``).
+
+    Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
+    :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
+    or no admissible ε, :class:`~symfall.errors.SymfallError` for infeasible inputs.
+    """
+    from dataclasses import replace
+
+    from .errors import InadmissibleError
+
+    if not model.admissible:
+        raise InadmissibleError(f"{where} is not admissible: {model.reason or 'no reason given'}")
+    omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
+    c, d = _model_param(model, "c", where), _model_param(model, "d", where)
+    source = "rule-of-thumb" if supports is not None else "moment-matched"
+    mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
+    discretisation = discretisation or model.discretisation
+    mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation)
     return replace(model, discretisation=discretisation).with_extra(mixture=mixture)
