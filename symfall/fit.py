@@ -722,3 +722,8 @@ def fit(
         delimiter=delimiter, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign,
     )
     return fit_series(series, **fit_options)
+
+
+from ._callable import make_callable as _make_callable  # noqa: E402
+
+_make_callable(__name__, fit)

@@ -511,3 +511,8 @@ def simulate(model: Any, steps: int, seed: Any = None, backend: str = "c",
     if not np.isfinite(out[:, -1]).all():
         raise SymfallError("the simulated trajectory is not finite")
     return out[0] if trajectories is None else out
+
+
+from ._callable import make_callable as _make_callable  # noqa: E402
+
+_make_callable(__name__, simulate)
