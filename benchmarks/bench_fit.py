@@ -12,12 +12,19 @@ end (interpreter start, imports and CSV reading included); the best of ``--repea
 reported.  symfall also does everything else its model file holds (derived parameters, the
 two-part split, the stationarity diagnostic, the SHA-256 of the data).
 
-Prints both times and the largest relative coefficient difference (target 1e-4).
+Prints both times and the largest relative coefficient difference (target 1e-4).  The reference
+scikit-learn script runs coordinate descent to ``tol=1e-12`` (a script that must agree with
+another solver to 1e-4 needs a tight tolerance).  For context, unless ``--no-variants``, two more
+plain scripts are timed on the same CSV and reported beside it, each with its own coefficient
+difference: scikit-learn's defaults (``tol=1e-4``: faster, but it stops far from the minimiser)
+and ``precompute=True`` at ``tol=1e-12`` (coordinate descent on the Gram matrix, symfall's own
+strategy).
 scikit-learn is not a symfall dependency: ``pip install scikit-learn`` to run this benchmark.
 
 Usage::
 
     python benchmarks/bench_fit.py [--n 1000000] [--repeat 3] [--seed 0] [--alpha-ratio 1e-3]
+                                   [--no-variants]
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ import json, sys
 import numpy as np
 from sklearn.linear_model import Lasso
 path, alpha = sys.argv[1], float(sys.argv[2])
+options = json.loads(sys.argv[3]) if len(sys.argv) > 3 else {"tol": 1e-12, "max_iter": 200000}
 data = np.loadtxt(path, delimiter=",", skiprows=1)
 v = data[:, 1]
 dv = 0.5 * (v[2:] - v[:-2])
@@ -47,7 +55,7 @@ ddv = v[2:] - 2.0 * v[1:-1] + v[:-2]
 v = v[1:-1]
 X = np.column_stack([v, dv, ddv, v * dv, v * ddv, dv * ddv, v * v, dv * dv])
 y = -(ddv * ddv)
-model = Lasso(alpha=alpha, fit_intercept=False, tol=1e-12, max_iter=200000).fit(X, y)
+model = Lasso(alpha=alpha, fit_intercept=False, **options).fit(X, y)
 print(json.dumps({"coef": model.coef_.tolist(), "n_iter": int(model.n_iter_)}))
 '''
 
@@ -73,6 +81,14 @@ def alpha_for(v: np.ndarray, ratio: float) -> float:
     return ratio * max(abs(float(c @ t9)) / t9.size for c in cols)
 
 
+def relative_difference(ours: np.ndarray, theirs: np.ndarray) -> tuple[float, float]:
+    """(largest |a − b| / max(|a|, |b|) over the nonzero coefficients, ‖a − b‖/‖b‖)."""
+    scale = np.maximum(np.abs(ours), np.abs(theirs))
+    on = scale > 0
+    rel = float(np.max(np.abs(ours - theirs)[on] / scale[on])) if on.any() else 0.0
+    return rel, float(np.linalg.norm(ours - theirs) / max(np.linalg.norm(theirs), 1e-300))
+
+
 def timed(cmd: list[str], env=None) -> tuple[float, str]:
     t0 = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -88,6 +104,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per side; the best is reported")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--alpha-ratio", type=float, default=1e-3, help="alpha as a fraction of alpha_max")
+    ap.add_argument("--no-variants", action="store_true",
+                    help="time only the reference scikit-learn script (not the default-tol and "
+                         "precompute=True variants)")
     args = ap.parse_args(argv)
     try:
         import sklearn  # noqa: F401
@@ -114,19 +133,25 @@ def main(argv=None) -> int:
         sym_cmd = [sys.executable, "-m", "symfall", "fit", str(csv), "-o", str(model_path),
                    "--alpha", repr(alpha), "-q"]
         skl_cmd = [sys.executable, str(script), str(tmp / "plain.csv"), repr(alpha)]
+        variants = {} if args.no_variants else {
+            "sklearn defaults (tol 1e-4)": {},
+            "sklearn precompute=True": {"tol": 1e-12, "max_iter": 200000, "precompute": True},
+        }
         sym_times, skl_times = [], []
-        for _ in range(args.repeat):
+        var_times: dict[str, list[float]] = {k: [] for k in variants}
+        var_out: dict[str, str] = {}
+        for _ in range(args.repeat):  # interleaved rounds: a passing load hits every side alike
             sym_times.append(timed(sym_cmd, env)[0])
             dt, out = timed(skl_cmd)
             skl_times.append(dt)
+            for name, opts in variants.items():
+                dt_v, var_out[name] = timed(skl_cmd + [json.dumps(opts)])
+                var_times[name].append(dt_v)
         skl = json.loads(out)
         model = json.loads(model_path.read_text())
         ours = np.array([model["fit"]["coefficients"][k] for k in NAMES])
         theirs = np.array(skl["coef"])
-        scale = np.maximum(np.abs(ours), np.abs(theirs))
-        on = scale > 0
-        rel = float(np.max(np.abs(ours - theirs)[on] / scale[on])) if on.any() else 0.0
-        norm_rel = float(np.linalg.norm(ours - theirs) / max(np.linalg.norm(theirs), 1e-300))
+        rel, norm_rel = relative_difference(ours, theirs)
 
     print(f"samples            {args.n}   (CSV {csv.name}, alpha = {alpha:.6g} = {args.alpha_ratio:g} alpha_max)")
     print(f"symfall fit        {min(sym_times):.3f} s  (best of {args.repeat}: "
@@ -138,7 +163,17 @@ def main(argv=None) -> int:
     print(f"support            symfall {model['fit']['support']}, "
           f"sklearn {[k for k, b in zip(NAMES, theirs) if b != 0] + ['ddv^2']}")
     print(f"max relative coefficient difference {rel:.3g}  (norm-relative {norm_rel:.3g}; target 1e-4)")
-    return 0 if rel <= 1e-4 else 1
+    for name in variants:
+        coef = np.array(json.loads(var_out[name])["coef"])
+        v_rel, _ = relative_difference(ours, coef)
+        ts = var_times[name]
+        print(f"  context: {name:<28} {min(ts):.3f} s  (best of {args.repeat}; "
+              f"{json.loads(var_out[name])['n_iter']} sweeps; max relative difference from "
+              f"symfall {v_rel:.3g})")
+    fast = min(sym_times) <= min(skl_times)
+    print(f"target time  symfall <= scikit-learn reference: {'met' if fast else 'NOT met'}")
+    print(f"target coefficients  max relative difference <= 1e-4: {'met' if rel <= 1e-4 else 'NOT met'}")
+    return 0 if rel <= 1e-4 and fast else 1
 
 
 if __name__ == "__main__":

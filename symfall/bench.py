@@ -9,10 +9,14 @@ Each benchmark is a function ``(options) -> BenchResult`` registered in :data:`B
 * ns per step of the pipeline a user would otherwise write with numpy and scipy: vectorised
   sampling of the mixture (``Superposition.sample``) then the IIR filter
   ``scipy.signal.lfilter`` of the AR(2) form of (newmain);
+* for context, ns per step of the same pipeline with the leanest numpy sampler (one
+  ``np.where`` between the parts' transforms), not a target;
 * ns per step of a plain hand-written C loop of the same recursion and sampling
   (``symfall/csrc/bench_plain.c``), the reference the generated kernel is measured against;
 * the first compile of the kernel (into an empty cache) and a cached load (sources regenerated,
-  hash, ``dlopen``), in ms;
+  hash, ``dlopen``), in ms, each timed around ``load_kernel()`` in a fresh interpreter (so that
+  nothing is cached in the process and the library is really mapped; the interpreter's start and
+  imports are not counted);
 * the wall time of M = 2 trajectories against M = 1 (the C loop runs trajectories in threads;
   on two free cores the ratio is about 1).
 
@@ -23,10 +27,14 @@ c ≤ 1.3 × plain C, ≥ 8 × faster than numpy + lfilter, first compile < 1 s,
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -124,6 +132,65 @@ def _numpy_lfilter(model: dict, setup, steps: int, seed: int) -> np.ndarray:
     return lfilter([1.0], a, x, zi=zi)[0]
 
 
+_FRESH_LOAD = """\
+import json, time
+import symfall.ckernel as ck
+t0 = time.perf_counter()
+kernel = ck.load_kernel()
+print(json.dumps({"ms": (time.perf_counter() - t0) * 1e3, "compiled": kernel.info.compiled}))
+"""
+
+
+def _fresh_load(cache: Path) -> tuple[float, bool]:
+    """(ms, compiled) of :func:`symfall.ckernel.load_kernel` in a new Python process whose cache
+    directory is ``cache``: with an empty directory a true cold compile (CasADi code generation,
+    the compiler, the atomic move, ``dlopen``); with a filled one a cached load as a new session
+    sees it (code generation, hash, ``dlopen`` of a library not yet mapped)."""
+    env = dict(os.environ, XDG_CACHE_HOME=str(cache))
+    root = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    proc = subprocess.run([sys.executable, "-c", _FRESH_LOAD], env=env, capture_output=True,
+                          text=True, timeout=300)
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"the kernel could not be built in a fresh process: {last}")
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    return float(out["ms"]), bool(out["compiled"])
+
+
+def _numpy_where_lfilter(model: dict, setup, steps: int, seed: int) -> np.ndarray:
+    """The same pipeline with the leanest numpy sampler a user might write: one ``np.where``
+    between the two parts' transforms (each evaluated on every draw) instead of the masked
+    assignments of ``transform_uniforms``; the same stream contract and operations, so the
+    same numbers."""
+    from scipy.signal import lfilter, lfiltic
+
+    from .simulate import trajectory_generators
+
+    phi1, phi2, psi, mu = setup.coefficients
+    rng = trajectory_generators(seed, 1)[0]
+    u = rng.random((steps, 3))
+    u0, u1, u2 = u[:, 0], u[:, 1], u[:, 2]
+    (a1, b1, m1), (a2, b2, m2) = setup.components
+    with np.errstate(invalid="ignore"):  # the triangular branch not taken may be sqrt(< 0)
+        if setup.family == "uniform":
+            x1, x2 = a1 + (b1 - a1) * u1, a2 + (b2 - a2) * u1
+        elif setup.family == "wigner":
+            c = np.cos(2 * np.pi * u2)
+            r = np.sqrt(u1)
+            x1 = 0.5 * (a1 + b1) + 0.5 * (b1 - a1) * r * c
+            x2 = 0.5 * (a2 + b2) + 0.5 * (b2 - a2) * r * c
+        else:
+            x1, x2 = (np.where(u1 < (m - a) / (b - a), a + np.sqrt(u1 * (b - a) * (m - a)),
+                               b - np.sqrt((1 - u1) * (b - a) * (b - m)))
+                      for a, b, m in ((a1, b1, m1), (a2, b2, m2)))
+    v = np.where(u0 < setup.weight, x1, x2)
+    x = psi * (v - setup.vbar) + mu
+    a = [1.0, -phi1, -phi2]
+    zi = lfiltic([1.0], a, y=[setup.vbar, setup.vbar])
+    return lfilter([1.0], a, x, zi=zi)[0]
+
+
 def _plain_kernel():
     from importlib import resources
 
@@ -133,7 +200,8 @@ def _plain_kernel():
 
     src = resources.files("symfall").joinpath("csrc", "bench_plain.c").read_text()
     path, _ = compile_shared({"bench_plain.c": src}, "bench_plain.c", "symfall-bench-plain",
-                             flags=("-std=gnu99", "-O3", "-ffp-contract=off", "-fPIC", "-shared"))
+                             flags=("-std=gnu99", "-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC",
+                                    "-shared"))
     lib = ctypes.CDLL(str(path))
     dp = ctypes.POINTER(ctypes.c_double)
     up = ctypes.POINTER(ctypes.c_uint64)
@@ -157,34 +225,20 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     units: dict[str, str] = {}
     notes: list[str] = []
 
-    # --- compile into an empty cache, then a cached load -------------------------------------
-    old = os.environ.get("XDG_CACHE_HOME")
+    # --- compile into an empty cache, then a cached load, each in a fresh interpreter ----------
     with tempfile.TemporaryDirectory(prefix="symfall-bench-cache-") as tmp:
-        os.environ["XDG_CACHE_HOME"] = tmp
-        try:
-            for f in (ckernel._load, ckernel.kernel_sources, ckernel.generated_source):
-                f.cache_clear()
-            t0 = time.perf_counter()
-            first = load_kernel()
-            fig["first compile + load"] = (time.perf_counter() - t0) * 1e3
-            loads = []
-            for _ in range(repeat):
-                for f in (ckernel._load, ckernel.kernel_sources, ckernel.generated_source):
-                    f.cache_clear()
-                t0 = time.perf_counter()
-                again = load_kernel()
-                loads.append(time.perf_counter() - t0)
-                assert not again.info.compiled
-            fig["cached load"] = min(loads) * 1e3
-        finally:
-            if old is None:
-                os.environ.pop("XDG_CACHE_HOME", None)
-            else:
-                os.environ["XDG_CACHE_HOME"] = old
-            for f in (ckernel._load, ckernel.kernel_sources, ckernel.generated_source):
-                f.cache_clear()
+        colds = [_fresh_load(Path(tmp, f"cold{i}")) for i in range(max(1, min(3, repeat)))]
+        warm_dir = Path(tmp, "cold0")
+        warms = [_fresh_load(warm_dir) for _ in range(max(1, min(5, repeat)))]
+    if not all(c for _, c in colds) or any(c for _, c in warms):
+        raise RuntimeError("the compile benchmark did not compile into the empty caches, or "
+                           "recompiled from a full one")
+    fig["first compile + load"] = min(t for t, _ in colds)
+    fig["cached load"] = min(t for t, _ in warms)
     units["first compile + load"] = units["cached load"] = "ms"
-    notes.append(f"first build compiled={first.info.compiled}; compiler {ckernel.compiler_command()}")
+    notes.append(f"compile and cached load: load_kernel() timed inside a fresh interpreter (imports "
+                 f"excluded) with an empty / a filled cache directory, best of {len(colds)} / "
+                 f"{len(warms)}; compiler {ckernel.compiler_command()}")
     load_kernel()  # the user's cache, for the runs below
 
     # --- per-step costs ---------------------------------------------------------------------
@@ -209,6 +263,7 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     best, outs = _interleaved({
         "c": lambda: simulate(model, steps=steps, seed=seed, backend="c"),
         "numpy": lambda: _numpy_lfilter(model, setup, steps, seed),
+        "numpy_where": lambda: _numpy_where_lfilter(model, setup, steps, seed),
         "plain": plain,
         "m1": lambda: simulate(model, steps=steps, seed=seed, trajectories=1),
         "m2": lambda: simulate(model, steps=steps, seed=seed, trajectories=2),
@@ -220,8 +275,10 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     np.testing.assert_allclose(v_ca, v_c[:small], rtol=0, atol=1e-9)
     np.testing.assert_allclose(v_plain, v_c, rtol=0, atol=1e-9)
     np.testing.assert_allclose(v_np, v_c, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(outs["numpy_where"], v_c, rtol=0, atol=1e-6)
     for label, t, n in (("python backend", t_py, small), ("casadi backend", t_ca, small),
                         ("c backend", t_c, steps), ("numpy + lfilter", t_np, steps),
+                        ("numpy(where) + lfilter", best["numpy_where"], steps),
                         ("plain C loop", t_plain, steps)):
         fig[label] = t / n * 1e9
         units[label] = "ns/step"
@@ -231,7 +288,8 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     units["wall M=2 / wall M=1"] = units["throughput speedup M=2"] = "x"
     fig["c / plain C"] = t_c / t_plain
     fig["numpy+lfilter / c"] = t_np / t_c
-    units["c / plain C"] = units["numpy+lfilter / c"] = "x"
+    fig["numpy(where)+lfilter / c"] = best["numpy_where"] / t_c
+    units["c / plain C"] = units["numpy+lfilter / c"] = units["numpy(where)+lfilter / c"] = "x"
     try:
         cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):

@@ -14,7 +14,12 @@ The C source has two parts, in one translation unit ``symfall_kernel.c``:
   ``-DSYMFALL_THREADS``).
 
 Because the step is defined in the same translation unit as the loop, the compiler inlines it
-(``symfall bench`` measures the loop against a plain hand-written one).
+(``symfall bench`` measures the loop against a plain hand-written one).  The loop is specialised
+per mixture family, keeps the mixture in a local copy (the stores to the output cannot alias it)
+and carries the generator with precomputed LCG jumps (``symfall_pcg64_ahead``): the three draws of
+a sample come from one state by independent multiply-adds instead of a chain of three, and the
+draw that the uniform and triangular transforms do not use is skipped (the stream advances all
+the same).  The numbers are the same, bit for bit, as drawing one by one.
 
 Build and cache.  The library is compiled with ``$CC`` (default ``cc``) at ``-O3`` into the user's
 cache directory (``$XDG_CACHE_HOME/symfall`` or ``~/.cache/symfall``), named by the SHA-256 of its

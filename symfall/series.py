@@ -18,10 +18,14 @@ made here, at the door, so every later stage may trust its input:
 * a series whose velocities are mostly negative is a fall recorded with an up-positive
   convention: the speed −v is used, with a warning (``sign="keep"`` keeps v as it is).
 
-Units.  Time in seconds; :attr:`Series.dt` is the time step in seconds per sample.  Velocities are
-in the data's unit (:attr:`Series.velocity_unit`, guessed from the column name when it says, for
-example ``velocity_m_per_s`` or ``v [m/s]``).  Later stages measure time in samples (one step =
-one sample, as in the paper's recursions).
+Units.  Time in seconds; :attr:`Series.dt` is the time step in seconds per sample.  A time column
+that says it is in another unit (ms, us, ns, min, h), by a comment line ``# units: t in ms`` or by
+its name (``t [ms]``, ``time_ms``), is converted to seconds; a stated unit that is not a time unit
+is refused.  Velocities are in the data's unit (:attr:`Series.velocity_unit`): the one a comment
+line ``# units: t in s, v in cm/s (downward positive)`` gives for the velocity column (a trailing
+parenthesised note is dropped), else the one its name says (``velocity_m_per_s``, ``v [m/s]``),
+else ``"unknown"``.  Later stages measure time in samples (one step = one sample, as in the
+paper's recursions).
 
 Every problem raises :class:`~symfall.errors.SymfallError` with a one-line message.
 """
@@ -85,7 +89,8 @@ class Series:
     columns : dict
         ``{"time": name, "velocity": name, "group": name or None}``.
     velocity_unit : str
-        Unit of v, guessed from the column name (``"unknown"`` when it does not say).
+        Unit of v, from a ``# units: … v in cm/s`` comment or the column name (``"unknown"``
+        when neither says).
     resampled : bool
         True when the raw steps jittered by more than 1 % and the series was resampled.
     jitter : float
@@ -180,14 +185,109 @@ def _detect_delimiter(sample: Sequence[str]) -> str | None:
     return present[0] if present else None
 
 
-def _velocity_unit(name: str) -> str:
+def _bracket_unit(name: str) -> str | None:
+    """The unit a column name states in brackets at its end (``v [m/s]``, ``t (ms)``)."""
     m = re.search(r"[\[(]\s*([^\])]+?)\s*[\])]\s*$", name)
-    if m:
-        return m.group(1)
+    return m.group(1) if m else None
+
+
+def _velocity_unit(name: str, declared: dict[str, str] | None = None) -> str:
+    """Unit of the velocity column: a ``# units:`` comment naming the column, else the column
+    name (``v [m/s]``, ``velocity_m_per_s``), else ``"unknown"``."""
+    unit = _lookup_unit(declared or {}, name)
+    if unit is not None:
+        return unit
+    unit = _bracket_unit(name)
+    if unit is not None:
+        return unit
     m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name)
     if m:
         return f"{m.group(1)}/{m.group(2)}"
     return "unknown"
+
+
+#: Time units understood, as (multiplier, divisor) to seconds (exact: t·m/d, no rounded 1e-3).
+_TIME_UNITS: dict[str, tuple[int, int]] = {
+    **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), (1, 1)),
+    **dict.fromkeys(("ms", "msec", "millisecond", "milliseconds"), (1, 1000)),
+    **dict.fromkeys(("us", "\u00b5s", "\u03bcs", "microsecond", "microseconds"), (1, 1_000_000)),
+    **dict.fromkeys(("ns", "nanosecond", "nanoseconds"), (1, 1_000_000_000)),
+    **dict.fromkeys(("min", "mins", "minute", "minutes"), (60, 1)),
+    **dict.fromkeys(("h", "hr", "hrs", "hour", "hours"), (3600, 1)),
+}
+
+_UNITS_COMMENT = re.compile(r"^\s*#+\s*units?\s*:\s*(?P<body>.*?)\s*$", re.IGNORECASE)
+_UNIT_ITEM = re.compile(r"^\s*(?P<col>\S.*?)\s+in\s+(?P<unit>\S.*?)\s*$")
+
+
+def _split_top_level(text: str) -> list[str]:
+    """Split at commas and semicolons that are not inside parentheses or brackets."""
+    items, depth, cur = [], 0, []
+    for ch in text:
+        if ch in "([{":
+            depth += 1
+        elif ch in ")]}":
+            depth = max(0, depth - 1)
+        if ch in ",;" and depth == 0:
+            items.append("".join(cur))
+            cur = []
+        else:
+            cur.append(ch)
+    items.append("".join(cur))
+    return items
+
+
+def _declared_units(lines: Sequence[str]) -> dict[str, str]:
+    """Column units stated by comment lines of the form ``# units: t in s, v in cm/s (note)``.
+
+    Returns ``{column name: unit}``; a trailing parenthesised note after a unit (``(downward
+    positive)``) is dropped.  The first statement of a column wins.
+    """
+    out: dict[str, str] = {}
+    for line in lines:
+        m = _UNITS_COMMENT.match(line)
+        if not m:
+            continue
+        for item in _split_top_level(m.group("body")):
+            mi = _UNIT_ITEM.match(item)
+            if not mi:
+                continue
+            unit = re.sub(r"\s*\([^()]*\)\s*$", "", mi.group("unit")).strip()
+            if unit:
+                out.setdefault(mi.group("col").strip(), unit)
+    return out
+
+
+def _lookup_unit(declared: dict[str, str], name: str) -> str | None:
+    if name in declared:
+        return declared[name]
+    lowered = {k.lower(): u for k, u in declared.items()}
+    return lowered.get(name.lower())
+
+
+def _time_scale(name: str, declared: dict[str, str], path: str) -> tuple[int, int]:
+    """(multiplier, divisor) turning the time column into seconds.
+
+    The unit is the ``# units:`` comment's for the column, else the one in brackets at the end of
+    its name (``t [ms]``), else a recognised suffix (``t_s``, ``time_ms``), else seconds.  A unit
+    stated in the comment or in brackets that is not a time unit is refused.
+    """
+    for unit, source in ((_lookup_unit(declared, name), "the '# units:' comment"),
+                         (_bracket_unit(name), "the column name")):
+        if unit is None:
+            continue
+        key = unit.strip()
+        key = key if key in _TIME_UNITS else key.lower()
+        if key in _TIME_UNITS:
+            return _TIME_UNITS[key]
+        raise SymfallError(
+            f"{path}: time column {name!r} is in {unit!r} ({source}), not a time unit symfall "
+            f"knows ({', '.join(('s', 'ms', 'us', 'ns', 'min', 'h'))}); convert it to seconds"
+        )
+    m = re.search(r"_([A-Za-z]+)$", name)
+    if m and m.group(1).lower() in _TIME_UNITS:
+        return _TIME_UNITS[m.group(1).lower()]
+    return (1, 1)
 
 
 def _resolve(name: str, names: list[str], what: str, path: str) -> int:
@@ -306,7 +406,7 @@ def read_series(
         raw = p.read_bytes()
     except OSError as exc:
         raise SymfallError(f"cannot read {spath}: {exc.strerror or exc}") from None
-    if not raw.strip():
+    if not raw or raw.isspace():  # (no copy of a large file, unlike raw.strip())
         raise SymfallError(f"{spath} is empty")
     if b"\x00" in raw[:_BINARY_PROBE]:
         raise SymfallError(f"{spath} is not a text table (binary data)")
@@ -395,17 +495,22 @@ def read_series(
         if not numeric[idx]:
             bad = next(x for x in columns[idx] if not _is_number(x or "nan"))
             raise SymfallError(f"{spath}: {what} column {names[idx]!r} is not numeric (value {bad!r})")
+    declared = _declared_units([line for line in lines if line.lstrip().startswith("#")])
+    mul, div = _time_scale(names[t_idx], declared, spath)
+    t_col = columns[t_idx]
+    if (mul, div) != (1, 1):
+        t_col = t_col * mul if div == 1 else t_col / div
     labels = None
     if g_idx is not None:
         if g_idx in (t_idx, v_idx):
             raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or velocity column")
         labels = columns[g_idx]
     return series_from_arrays(
-        columns[t_idx], columns[v_idx], group=labels, drop_nonfinite=drop_nonfinite,
+        t_col, columns[v_idx], group=labels, drop_nonfinite=drop_nonfinite,
         resample=resample, sign=sign, path=spath, sha256=sha256,
         columns={"time": names[t_idx], "velocity": names[v_idx],
                  "group": names[g_idx] if g_idx is not None else None},
-        velocity_unit=_velocity_unit(names[v_idx]), delimiter=_DELIMITERS[delim], n_raw=n_raw,
+        velocity_unit=_velocity_unit(names[v_idx], declared), delimiter=_DELIMITERS[delim], n_raw=n_raw,
     )
 
 

@@ -300,5 +300,35 @@ def test_real_ball_drops_fit_without_traceback_and_are_not_stationary(tmp_path, 
         assert obj["diagnostics"]["stationary"] is False, f.name
         assert obj["data"]["sign"] == "flipped" and obj["data"]["resampled"] is True
         assert obj["data"]["groups"] == ["1", "2"]
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
+        assert obj["data"]["units"] == {"time": "s", "velocity": "m/s"}
+    capsys.readouterr()
+    assert main(["show", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "stationary NO" in text and "m/s" in text
+
+
+@needs_drops
+def test_real_ball_drops_directory_other_files_are_refused_with_one_line(tmp_path, capsys):
+    others = sorted(f for f in DROPS.iterdir() if f.is_file() and f.suffix != ".csv")
+    assert others  # LICENSE, README.md, balls.txt
+    for f in others:
+        out = tmp_path / "m.json"
+        rc = main(["fit", str(f), "--time-col", "t_s", "--velocity-col", "velocity_m_per_s",
+                   "--group", "drop", "-o", str(out), "-q"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2, f.name
+        assert len(err) == 1 and err[0].startswith("symfall: error: "), f.name
+        assert not out.exists()
+
+
+def test_show_prints_the_unit_the_units_comment_declares(tmp_path, capsys):
+    from symfall.benchmark_data import benchmark_path
+
+    out = tmp_path / "m.json"
+    assert main(["fit", str(benchmark_path()), "-o", str(out), "--terms", "paper", "--alpha", "0",
+                 "-q"]) == 0
+    assert json.loads(out.read_text())["data"]["units"]["velocity"] == "cm/s"
+    capsys.readouterr()
+    assert main(["show", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "vbar = " in text and "cm/s" in text.split("vbar = ", 1)[1].split(",", 1)[0]

@@ -210,3 +210,36 @@ def test_real_ball_drops_are_read_flipped_and_resampled():
         assert s.sign == "flipped" and s.resampled, f.name
         assert np.mean(s.v > 0) > 0.9
         assert {str(w.message).split(": ", 1)[1][:8] for w in caught} >= {"sampling"}
+
+
+def test_units_comment_gives_the_velocity_unit_and_converts_the_time(tmp_path):
+    rows = [f"{i * 20},{1 + (i % 3) * 0.5}" for i in range(8)]
+    text = "# units: t in ms, v in cm/s (downward positive)\nt,v\n" + "\n".join(rows) + "\n"
+    s = read_series(_write(tmp_path, text))
+    assert s.velocity_unit == "cm/s"
+    np.testing.assert_array_equal(s.t, np.arange(8) * 20 / 1000)  # ms → s, exactly t/1000
+    assert s.dt == pytest.approx(0.02, rel=1e-12) and s.to_dict()["units"]["time"] == "s"
+    # "Units:" or "units:", items split at commas or semicolons, columns named case-insensitively
+    text = "# Units: Time in min; Speed in m/s\ntime,speed\n" + "\n".join(rows) + "\n"
+    s = read_series(_write(tmp_path, text, "b.csv"))
+    assert s.velocity_unit == "m/s"
+    np.testing.assert_array_equal(s.t, np.arange(8) * 20 * 60.0)
+    # a time column in brackets or with a unit suffix is converted too; no statement: seconds
+    for header, scale in (("t [ms],v", 1e-3), ("time_ms,v", 1e-3), ("t_s,v", 1.0), ("t,v", 1.0)):
+        s = read_series(_write(tmp_path, header + "\n" + "\n".join(rows) + "\n", "c.csv"))
+        np.testing.assert_allclose(s.t, np.arange(8) * 20 * scale, rtol=1e-15)
+        assert s.velocity_unit == "unknown"
+
+
+def test_a_stated_time_unit_that_is_not_a_time_is_refused(tmp_path):
+    rows = "\n".join(f"{i},{1 + (i % 3) * 0.5}" for i in range(8))
+    for text in (f"# units: t in frames, v in px/frame\nt,v\n{rows}\n", f"t [m],v\n{rows}\n"):
+        with pytest.raises(SymfallError, match="not a time unit"):
+            read_series(_write(tmp_path, text))
+
+
+def test_shipped_benchmark_declares_cm_per_s():
+    from symfall.benchmark_data import benchmark_path
+
+    s = read_series(benchmark_path())
+    assert s.velocity_unit == "cm/s" and s.to_dict()["units"] == {"time": "s", "velocity": "cm/s"}

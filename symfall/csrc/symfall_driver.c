@@ -43,17 +43,30 @@ int symfall_coefficients(int discretisation, const double params[5], double coef
     return -1;
 }
 
-/* One trajectory: burn_in + n steps of the generated step, noise drawn in step order. */
-static void symfall_trajectory(const double coef[4], const symfall_mixture *mix, int random_init,
-                               double v0, double v1, int64_t burn_in, int64_t n,
-                               symfall_pcg64 *rng, double *out)
+/* burn_in + n steps of the generated step from (v_prev, v_n), noise drawn in step order; the
+ * family is a constant at each call site below, so each family gets its own loop.  The generator
+ * is carried as t, the state of the next sample's first draw (symfall_mixture_sample_at). */
+SYMFALL_INLINE void symfall_steps(const double coef[4], const symfall_mixture *mixture,
+                                  int family, symfall_pcg64 *rng, double v_prev, double v_n,
+                                  int64_t burn_in, int64_t n, double *out)
 {
-    double v_prev, v_n, eta, v_next;
+    double eta, v_next;
     double phi1 = coef[0], phi2 = coef[1], psi = coef[2], mu = coef[3];
     const double *arg[7];
     double *res[1];
+    /* a local copy: the stores to out[] cannot alias it, so it stays in registers */
+    const symfall_mixture mix_copy = *mixture;
+    const symfall_mixture *mix = &mix_copy;
+    symfall_pcg64_ahead ahead;
+    symfall_w128 t, last;
     int64_t i;
 
+    if (burn_in + n < 1) {
+        return;
+    }
+    symfall_pcg64_ahead_init(rng, &ahead);
+    t = symfall_pcg64_peek(rng, &ahead, 1);
+    last = t;
     arg[0] = &v_prev;
     arg[1] = &v_n;
     arg[2] = &eta;
@@ -62,6 +75,35 @@ static void symfall_trajectory(const double coef[4], const symfall_mixture *mix,
     arg[5] = &psi;
     arg[6] = &mu;
     res[0] = &v_next;
+    for (i = 0; i < burn_in; ++i) {
+        eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
+        last = t;
+        t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
+        symfall_step(arg, res, 0, 0, 0);
+        v_prev = v_n;
+        v_n = v_next;
+    }
+    for (i = 0; i < n; ++i) {
+        eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
+        last = t;
+        t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
+        symfall_step(arg, res, 0, 0, 0);
+        out[i] = v_next;
+        v_prev = v_n;
+        v_n = v_next;
+    }
+    /* the generator after the last sample's third draw */
+    last = symfall_w128_muladd(last, ahead.m2, ahead.c2);
+    rng->state_hi = last.hi;
+    rng->state_lo = last.lo;
+}
+
+/* One trajectory: the initial values, then burn_in + n steps. */
+static void symfall_trajectory(const double coef[4], const symfall_mixture *mix, int random_init,
+                               double v0, double v1, int64_t burn_in, int64_t n,
+                               symfall_pcg64 *rng, double *out)
+{
+    double v_prev, v_n;
     if (random_init) {
         v_prev = symfall_mixture_sample(mix, rng);
         v_n = symfall_mixture_sample(mix, rng);
@@ -69,18 +111,16 @@ static void symfall_trajectory(const double coef[4], const symfall_mixture *mix,
         v_prev = v0;
         v_n = v1;
     }
-    for (i = 0; i < burn_in; ++i) {
-        eta = symfall_mixture_sample(mix, rng) - mix->mean;
-        symfall_step(arg, res, 0, 0, 0);
-        v_prev = v_n;
-        v_n = v_next;
-    }
-    for (i = 0; i < n; ++i) {
-        eta = symfall_mixture_sample(mix, rng) - mix->mean;
-        symfall_step(arg, res, 0, 0, 0);
-        out[i] = v_next;
-        v_prev = v_n;
-        v_n = v_next;
+    switch (mix->family) {
+    case SYMFALL_TRIANGULAR:
+        symfall_steps(coef, mix, SYMFALL_TRIANGULAR, rng, v_prev, v_n, burn_in, n, out);
+        break;
+    case SYMFALL_WIGNER:
+        symfall_steps(coef, mix, SYMFALL_WIGNER, rng, v_prev, v_n, burn_in, n, out);
+        break;
+    default:
+        symfall_steps(coef, mix, SYMFALL_UNIFORM, rng, v_prev, v_n, burn_in, n, out);
+        break;
     }
 }
 

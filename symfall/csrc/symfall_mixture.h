@@ -86,4 +86,29 @@ static inline double symfall_mixture_sample(const symfall_mixture *m, symfall_pc
     }
 }
 
+/* The same draw as symfall_mixture_sample, bit for bit, from t, the state of its first draw (the
+ * second and third draws' states are M t + inc and M^2 t + c2, symfall_pcg64_ahead), the family
+ * given as an argument: called with a constant family, the compiler specialises the loop around
+ * it, and the third double, which only the Wigner transform uses, is not formed for the others.
+ * The caller advances t by three draws (t <- M^3 t + c3). */
+SYMFALL_INLINE double symfall_mixture_sample_at(const symfall_mixture *m, int family,
+                                                symfall_w128 t, const symfall_pcg64_ahead *ahead)
+{
+    const double u0 = symfall_pcg64_output_double(t);
+    const double u1 = symfall_pcg64_output_double(symfall_w128_muladd(t, ahead->m1, ahead->c1));
+    const symfall_part *p = &m->part[u0 < m->weight ? 0 : 1];
+    switch (family) {
+    case SYMFALL_TRIANGULAR:
+        if (u1 < p->split) {
+            return p->a + sqrt(u1 * p->b_a * p->mode_a);
+        }
+        return p->b - sqrt((1.0 - u1) * p->b_a * p->b_mode);
+    case SYMFALL_WIGNER:
+        return p->centre + p->half * sqrt(u1) * cos(0x1.921fb54442d18p+2 * symfall_pcg64_output_double(
+                                                        symfall_w128_muladd(t, ahead->m2, ahead->c2)));
+    default:
+        return p->a + p->b_a * u1;
+    }
+}
+
 #endif /* SYMFALL_MIXTURE_H */

@@ -76,6 +76,81 @@ static inline double symfall_pcg64_double(symfall_pcg64 *r)
     return (double)(symfall_pcg64_next64(r) >> 11) * 0x1.0p-53;
 }
 
+/* ---- draws ahead ----------------------------------------------------------------------------
+ * The LCG jumps: k draws after state s the state is M^k s + inc (M^(k-1) + ... + 1).  With those
+ * constants precomputed for k = 1, 2, 3 (symfall_pcg64_ahead, from the increment only), a loop
+ * that takes three draws a sample carries t, the state of the sample's first draw, computes the
+ * second draw's state M t + inc (and the third's, M^2 t + c2, only where it is used), and moves
+ * on with t <- M^3 t + c3: the serial chain of the generator is one 128-bit multiply-add per
+ * sample instead of three, and a draw whose value is not used costs nothing.  The values are
+ * those of successive symfall_pcg64_next64 calls, bit for bit. */
+#if defined(__GNUC__) || defined(__clang__)
+#define SYMFALL_INLINE static inline __attribute__((always_inline))
+#else
+#define SYMFALL_INLINE static inline
+#endif
+
+typedef struct {
+    uint64_t hi, lo;
+} symfall_w128;
+
+/* x * m + c (mod 2^128) */
+SYMFALL_INLINE symfall_w128 symfall_w128_muladd(symfall_w128 x, symfall_w128 m, symfall_w128 c)
+{
+    symfall_w128 out;
+#if defined(__SIZEOF_INT128__)
+    const symfall_u128 r = (((symfall_u128)x.hi << 64) | x.lo) * (((symfall_u128)m.hi << 64) | m.lo)
+                           + (((symfall_u128)c.hi << 64) | c.lo);
+    out.hi = (uint64_t)(r >> 64);
+    out.lo = (uint64_t)r;
+#else
+    uint64_t hi, lo;
+    symfall_umul64(x.lo, m.lo, &hi, &lo);
+    hi += x.hi * m.lo + x.lo * m.hi;
+    lo += c.lo;
+    hi += c.hi + (lo < c.lo);
+    out.hi = hi;
+    out.lo = lo;
+#endif
+    return out;
+}
+
+/* XSL-RR output of a state, as a double in [0, 1) (numpy's Generator.random()). */
+SYMFALL_INLINE double symfall_pcg64_output_double(symfall_w128 s)
+{
+    const uint64_t x = s.hi ^ s.lo;
+    const unsigned rot = (unsigned)(s.hi >> 58);
+    return (double)(((x >> rot) | (x << ((64u - rot) & 63u))) >> 11) * 0x1.0p-53;
+}
+
+typedef struct {
+    symfall_w128 m1, c1, m2, c2, m3, c3; /* state k draws later = m_k * state + c_k */
+} symfall_pcg64_ahead;
+
+static inline void symfall_pcg64_ahead_init(const symfall_pcg64 *r, symfall_pcg64_ahead *a)
+{
+    const symfall_w128 zero = {0, 0};
+    a->m1.hi = SYMFALL_PCG_MULT_HI;
+    a->m1.lo = SYMFALL_PCG_MULT_LO;
+    a->c1.hi = r->inc_hi;
+    a->c1.lo = r->inc_lo;
+    a->m2 = symfall_w128_muladd(a->m1, a->m1, zero);
+    a->c2 = symfall_w128_muladd(a->c1, a->m1, a->c1);
+    a->m3 = symfall_w128_muladd(a->m2, a->m1, zero);
+    a->c3 = symfall_w128_muladd(a->c2, a->m1, a->c1);
+}
+
+/* The state k draws after the generator's current state (k = 1, 2, 3). */
+SYMFALL_INLINE symfall_w128 symfall_pcg64_peek(const symfall_pcg64 *r, const symfall_pcg64_ahead *a,
+                                               int k)
+{
+    symfall_w128 x;
+    x.hi = r->state_hi;
+    x.lo = r->state_lo;
+    return symfall_w128_muladd(x, k == 1 ? a->m1 : k == 2 ? a->m2 : a->m3,
+                               k == 1 ? a->c1 : k == 2 ? a->c2 : a->c3);
+}
+
 /* ---- numpy.random.SeedSequence (pool size 4, 32-bit words) ------------------------------- */
 #define SYMFALL_SS_INIT_A UINT32_C(0x43b0d7e5)
 #define SYMFALL_SS_MULT_A UINT32_C(0x931e8875)
