@@ -45,7 +45,7 @@ def _num(x, digits: int = 6) -> str:
         return str(x)
     if not math.isfinite(x):
         return str(x)
-    return f"{x:.{digits}g}"
+    return f"{x + 0.0:.{digits}g}"  # + 0.0 prints a negative zero (−1 × 0) as 0
 
 
 _PRETTY = {"v": "v", "dv": "v'", "ddv": "v''", "v*dv": "v v'", "v*ddv": "v v''",
@@ -114,7 +114,7 @@ def format_model(model, path: str | None = None) -> str:
 
     lam, om = params.get("lam"), params.get("omega2")
     lines.append(
-        f"params     vbar = {_num(params.get('vbar'))} {vunit}, sigma2 = {_num(params.get('sigma2'))}, "
+        f"params     vbar = {_num(params.get('vbar'))} {vunit}, sigma2 = {_num(params.get('sigma2'))} ({vunit})², "
         f"lam = {_num(lam)} /step ({_num(params.get('lam_per_s'))} /s)")
     lines.append(
         f"           omega2 = {_num(om)} /step² ({_num(params.get('omega2_per_s2'))} /s²), "
