@@ -759,7 +759,8 @@ def _markdown(r: Mapping) -> str:
     add("v̄ and σ_η² are the superposition's mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² with "
         "the fit's c and d (NOTES.md §3); every root of the ε equation is listed with its "
         "admissibility (ε > 0, 0 < ω² + ελ < 2) and the spectral radius ρ of the AR(2) "
-        "recursion; the admissible root with the smallest ρ is selected.")
+        "recursion; the admissible root with the smallest ρ is selected. The model files (with "
+        f"their exported C in `c/`) are in `{r['models_dir']}/`.")
     add("")
     rows = []
     for s in r["superpositions"]:

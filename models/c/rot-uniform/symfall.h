@@ -1,0 +1,44 @@
+/* symfall.h -- the soft-Lasso simulator of symfall as a C library.
+ *
+ * The recursion (newmain) of Wu & Yang, "A soft Lasso model for the motion of a ball falling in
+ * the non-Newtonian fluid": v_{n+1} = mu + phi1 v_n + phi2 v_{n-1} + psi eta_n with
+ * (phi1, phi2, psi, mu) computed once from (eps, omega2, lam, vbar, k) by the CasADi-generated
+ * coefficient function, and eta_n = V_n - E V drawn from a two-part mixture.  Time in samples
+ * (one step = one sample): omega2 per step^2, lam per step; eps and k dimensionless; velocities
+ * in the data's unit.
+ */
+#ifndef SYMFALL_H
+#define SYMFALL_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum { SYMFALL_PAPER = 0, SYMFALL_CONSISTENT = 1 };
+#define SYMFALL_MAX_THREADS 64
+
+/* (phi1, phi2, psi, mu) from params = (eps, omega2, lam, vbar, k); 0 on success. */
+int symfall_coefficients(int discretisation, const double params[5], double coef[4]);
+
+/* m trajectories of n velocities into out (m x n, row-major), after burn_in dropped steps.
+ * family: 0 uniform, 1 triangular, 2 wigner; mixture = (weight, a1, b1, mode1, a2, b2, mode2,
+ * mean).  Initial values v0, v1, or two draws of the mixture when random_init != 0.
+ * symfall_run takes each trajectory's PCG64 state (state_hi, state_lo, inc_hi, inc_lo per
+ * trajectory, 4*m words); symfall_simulate seeds trajectory j with
+ * numpy.random.PCG64(numpy.random.SeedSequence(seed, spawn_key=(j,))).
+ * Returns 0, or -1 for bad arguments. */
+int symfall_run(int discretisation, const double params[5], int family, const double mixture[8],
+                int random_init, double v0, double v1, int64_t burn_in, int64_t n, int64_t m,
+                const uint64_t *states, double *out, int nthreads);
+int symfall_simulate(int discretisation, const double params[5], int family,
+                     const double mixture[8], int random_init, double v0, double v1,
+                     int64_t burn_in, int64_t n, int64_t m, uint64_t seed, double *out,
+                     int nthreads);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SYMFALL_H */

@@ -1,0 +1,114 @@
+/* symfall_mixture.h -- sampling the two-part velocity mixture, bit for bit as symfall.distributions.
+ *
+ * The stream contract of Superposition.sample(n, rng): each sample takes three doubles
+ * (u0, u1, u2) from the stream, in order; it comes from the first part if u0 < weight, else from
+ * the second; then, on that part's (a, b) (and mode for the triangular family):
+ *   uniform     a + (b - a) * u1
+ *   triangular  a + sqrt(u1 * (b - a) * (mode - a))        if u1 < (mode - a) / (b - a)
+ *               b - sqrt((1 - u1) * (b - a) * (b - mode))  otherwise
+ *   wigner      0.5 * (a + b) + 0.5 * (b - a) * sqrt(u1) * cos(2 * pi * u2)
+ * The operations are written in the same order as numpy evaluates them (left to right), so the
+ * values agree to the last bit except where libm's cos and numpy's differ (at most an ulp).
+ * Hand-written, C99.
+ */
+#ifndef SYMFALL_MIXTURE_H
+#define SYMFALL_MIXTURE_H
+
+#include <math.h>
+#include "symfall_pcg64.h"
+
+enum { SYMFALL_UNIFORM = 0, SYMFALL_TRIANGULAR = 1, SYMFALL_WIGNER = 2 };
+
+/* One part, with the constants the transforms use precomputed (same values numpy computes). */
+typedef struct {
+    double a, b, mode;
+    double b_a;      /* b - a */
+    double mode_a;   /* mode - a */
+    double b_mode;   /* b - mode */
+    double split;    /* (mode - a) / (b - a) */
+    double centre;   /* 0.5 * (a + b) */
+    double half;     /* 0.5 * (b - a) */
+} symfall_part;
+
+typedef struct {
+    int family;      /* SYMFALL_UNIFORM, SYMFALL_TRIANGULAR or SYMFALL_WIGNER */
+    double weight;   /* w: probability of the first (low-velocity) part */
+    double mean;     /* E V: the noise is eta = V - mean */
+    symfall_part part[2];
+} symfall_mixture;
+
+static inline void symfall_part_init(symfall_part *p, double a, double b, double mode)
+{
+    p->a = a;
+    p->b = b;
+    p->mode = mode;
+    p->b_a = b - a;
+    p->mode_a = mode - a;
+    p->b_mode = b - mode;
+    p->split = p->mode_a / p->b_a;
+    p->centre = 0.5 * (a + b);
+    p->half = 0.5 * (b - a);
+}
+
+/* params: weight, a1, b1, mode1, a2, b2, mode2, mean (mode ignored unless triangular).
+ * Returns 0, or -1 for an unknown family. */
+static inline int symfall_mixture_init(symfall_mixture *m, int family, const double *params)
+{
+    if (family != SYMFALL_UNIFORM && family != SYMFALL_TRIANGULAR && family != SYMFALL_WIGNER) {
+        return -1;
+    }
+    m->family = family;
+    m->weight = params[0];
+    symfall_part_init(&m->part[0], params[1], params[2], params[3]);
+    symfall_part_init(&m->part[1], params[4], params[5], params[6]);
+    m->mean = params[7];
+    return 0;
+}
+
+/* One draw V of the mixture (three doubles of the stream). */
+static inline double symfall_mixture_sample(const symfall_mixture *m, symfall_pcg64 *rng)
+{
+    const double u0 = symfall_pcg64_double(rng);
+    const double u1 = symfall_pcg64_double(rng);
+    const double u2 = symfall_pcg64_double(rng);
+    const symfall_part *p = &m->part[u0 < m->weight ? 0 : 1];
+    switch (m->family) {
+    case SYMFALL_TRIANGULAR:
+        if (u1 < p->split) {
+            return p->a + sqrt(u1 * p->b_a * p->mode_a);
+        }
+        return p->b - sqrt((1.0 - u1) * p->b_a * p->b_mode);
+    case SYMFALL_WIGNER:
+        /* 0x1.921fb54442d18p+2 is 2 * pi rounded to double, as numpy's 2 * np.pi */
+        return p->centre + p->half * sqrt(u1) * cos(0x1.921fb54442d18p+2 * u2);
+    default:
+        return p->a + p->b_a * u1;
+    }
+}
+
+/* The same draw as symfall_mixture_sample, bit for bit, from t, the state of its first draw (the
+ * second and third draws' states are M t + inc and M^2 t + c2, symfall_pcg64_ahead), the family
+ * given as an argument: called with a constant family, the compiler specialises the loop around
+ * it, and the third double, which only the Wigner transform uses, is not formed for the others.
+ * The caller advances t by three draws (t <- M^3 t + c3). */
+SYMFALL_INLINE double symfall_mixture_sample_at(const symfall_mixture *m, int family,
+                                                symfall_w128 t, const symfall_pcg64_ahead *ahead)
+{
+    const double u0 = symfall_pcg64_output_double(t);
+    const double u1 = symfall_pcg64_output_double(symfall_w128_muladd(t, ahead->m1, ahead->c1));
+    const symfall_part *p = &m->part[u0 < m->weight ? 0 : 1];
+    switch (family) {
+    case SYMFALL_TRIANGULAR:
+        if (u1 < p->split) {
+            return p->a + sqrt(u1 * p->b_a * p->mode_a);
+        }
+        return p->b - sqrt((1.0 - u1) * p->b_a * p->b_mode);
+    case SYMFALL_WIGNER:
+        return p->centre + p->half * sqrt(u1) * cos(0x1.921fb54442d18p+2 * symfall_pcg64_output_double(
+                                                        symfall_w128_muladd(t, ahead->m2, ahead->c2)));
+    default:
+        return p->a + p->b_a * u1;
+    }
+}
+
+#endif /* SYMFALL_MIXTURE_H */
