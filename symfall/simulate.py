@@ -156,6 +156,22 @@ def _spectral_radius(phi1: float, phi2: float) -> float:
     return float(max(abs(z) for z in np.roots([1.0, -phi1, -phi2])))
 
 
+def _solves_epsilon_equation(eps: float, omega2: float, lam: float, k2: float, disc: str,
+                             rel_tol: float = 1e-8) -> bool:
+    """Whether ε is a root of (epsilonequation): |P(ε)| ≤ rel_tol · Σ_i |c_i ε^i|.
+
+    P's coefficients c_i come from the derived polynomial
+    (:func:`symfall.derivations.epsilon_polynomial_function`); a root stored to double
+    precision has a relative residual near 1e-16, one rounded to a few digits fails.
+    """
+    from .derivations import epsilon_polynomial_function
+
+    c = np.asarray(epsilon_polynomial_function(disc)(omega2, lam, k2), dtype=float).ravel()
+    terms = c * eps ** np.arange(c.size)
+    scale = float(np.sum(np.abs(terms)))
+    return bool(scale > 0 and abs(float(np.sum(terms))) <= rel_tol * scale)
+
+
 def setup_from_model(model: Any, discretisation: str | None = None) -> SimulationSetup:
     """Validate a model (``symfall.model.Model`` or its dict) and derive the recursion's setup.
 
@@ -238,14 +254,10 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     if not rho < 1.0:
         raise SymfallError(f"inadmissible ε = {eps:g}: the recursion is not stationary "
                            f"(spectral radius {rho:.6g} >= 1)")
-    if disc == solved_disc:
-        from .epsilon import solve_epsilon
-
-        roots = solve_epsilon(omega2, lam, k2, disc).roots
-        if not any(math.isclose(eps, r, rel_tol=1e-7, abs_tol=1e-12) for r in roots):
-            raise SymfallError(f"inadmissible ε = {eps:g}: it does not solve the ε equation "
-                               f"(epsilonequation) for this model's ω², λ and k² (re-run "
-                               f"`symfall match`)")
+    if disc == solved_disc and not _solves_epsilon_equation(eps, omega2, lam, k2, disc):
+        raise SymfallError(f"inadmissible ε = {eps:g}: it does not solve the ε equation "
+                           f"(epsilonequation) for this model's ω², λ and k² (re-run "
+                           f"`symfall match`)")
     return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family, weight,
                            (parts[0], parts[1]), coef, rho)
 
