@@ -127,6 +127,11 @@ class SimulationSetup:
 
 
 def _as_dict(model: Any) -> Mapping:
+    from .model import Model
+
+    if isinstance(model, Model):  # the three keys the setup reads, without a deep copy
+        return {"params": model.params, "mixture": model.mixture,
+                "discretisation": model.discretisation}
     m = model.to_dict() if hasattr(model, "to_dict") else model
     if not isinstance(m, Mapping):
         raise SymfallError(f"a model must be a symfall Model or a dict, got {type(model).__name__}")
