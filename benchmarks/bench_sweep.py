@@ -37,6 +37,8 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # before numpy is imported; as in Dask's workers
 
 import argparse
+import contextlib
+import io
 import shutil
 import sys
 import tempfile
@@ -54,7 +56,9 @@ def make_model(directory: Path) -> tuple[Path, Path]:
         raise SystemExit("symfall fit failed")
     matched = directory / "matched.json"
     shutil.copy(model, matched)
-    if main(["match", "--model", str(matched), "--family", "uniform", "--json"]) != 0:
+    with contextlib.redirect_stdout(io.StringIO()):  # the mixture summary is not a figure
+        status = main(["match", "--model", str(matched), "--family", "uniform"])
+    if status != 0:
         raise SystemExit("symfall match failed")
     return model, matched
 
