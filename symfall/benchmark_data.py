@@ -164,6 +164,9 @@ def _check_count(samples) -> int:
         raise SymfallError(f"--samples must be an integer, got {samples!r}") from None
     if n != samples or n < 100:
         raise SymfallError(f"the benchmark needs at least 100 samples, got {samples}")
+    from .io import check_memory
+
+    check_memory(64 * n, f"a benchmark series of {n} samples")  # a few float arrays of n
     return n
 
 

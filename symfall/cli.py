@@ -75,6 +75,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:  # e.g. `symfall simulate ... | head`
         return 0
+    except MemoryError:
+        print("symfall: error: not enough memory for this request (fewer steps, trajectories or "
+              "samples)", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the environment, not the input: a full disk, /dev/full, …
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"symfall: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

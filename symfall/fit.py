@@ -126,7 +126,8 @@ def library_matrix(d: Derivatives, terms: Sequence[str] = TERM_NAMES) -> np.ndar
     The terms are computed by :func:`symfall.symbolic.library_terms` — the same function that
     builds the CasADi expressions — applied to numpy arrays (vectorised over the n rows).
     """
-    cols = dict(zip(TERM_NAMES, library_terms(d.v, d.dv, d.ddv)))
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is refused by gram_matrix
+        cols = dict(zip(TERM_NAMES, library_terms(d.v, d.dv, d.ddv)))
     out = np.empty((len(terms), d.n))
     for i, name in enumerate(terms):
         out[i] = cols[name]
@@ -138,7 +139,12 @@ def gram_matrix(d: Derivatives, terms: Sequence[str] = TERM_NAMES) -> np.ndarray
     if d.n == 0:
         raise SymfallError("no library rows to fit")
     th = library_matrix(d, terms)
-    g = th @ th.T / d.n
+    with np.errstate(over="ignore", invalid="ignore"):
+        g = th @ th.T / d.n
+    if not np.all(np.isfinite(g)):
+        raise SymfallError("the library's products overflow (velocities or derivatives too large "
+                           f"for double precision, |v| up to {np.max(np.abs(d.v)):.3g}): rescale "
+                           "the series (another velocity unit)")
     return 0.5 * (g + g.T)
 
 

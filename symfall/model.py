@@ -219,6 +219,8 @@ def load_model(path: str | os.PathLike) -> Model:
         raise SymfallError(
             f"{p} is not a symfall model file (invalid JSON at line {exc.lineno}, column {exc.colno})"
         ) from None
+    except (ValueError, RecursionError) as exc:  # a 5000-digit number, nesting 10⁵ deep
+        raise SymfallError(f"{p} is not a symfall model file ({exc})") from None
     return Model.from_dict(obj, source=str(p))
 
 
@@ -230,5 +232,7 @@ def save_model(model: Model | Mapping, path: str | os.PathLike) -> Path:
         Model.from_dict(model.to_dict())  # the same checks a reader will make
     try:
         return atomic_write_json(path, model.to_dict())
+    except SymfallError:
+        raise
     except ValueError as exc:  # NaN or inf slipped into the JSON
         raise SymfallError(f"cannot write {path}: {exc}") from None

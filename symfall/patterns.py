@@ -484,6 +484,11 @@ def pattern_statistics(
         for block in _chunks(arr[r], chunk):
             lo, hi = min(lo, float(block.min())), max(hi, float(block.max()))
     ref = float(arr[0, 0])
+    span = hi - lo
+    if not math.isfinite(span) or (span > 0 and 2 * math.log10(span)
+                                   + math.log10(max(M * N, 1)) > 306):
+        raise SymfallError(f"the trajectory's range [{lo:.3g}, {hi:.3g}] is too wide for "
+                           "double-precision moments: rescale it (another velocity unit)")
 
     # threshold
     if threshold is None:

@@ -223,6 +223,28 @@ def _sha256(path: Path) -> str:
 # --------------------------------------------------------------------------------------------
 # Output folders, atomically
 # --------------------------------------------------------------------------------------------
+def _replaceable(folder, marker: str, flag: str) -> Path:
+    """The absolute path of an output folder that a report may replace as a whole.
+
+    It may not exist yet, be empty, or hold a previous output (its ``marker`` file:
+    ``report.json`` of a report folder, ``fit.json`` of a models folder); anything else — a file,
+    a folder of other things, the current directory or one above it — is refused, so a report
+    never deletes what it did not write.
+    """
+    target = Path(os.path.abspath(folder))
+    cwd = Path.cwd().resolve()
+    if target.exists():
+        if not target.is_dir():
+            raise SymfallError(f"cannot write {flag} {folder}: it exists and is not a directory")
+        if target.resolve() == cwd or target.resolve() in cwd.parents:
+            raise SymfallError(f"{flag} {folder} is the current directory or above it; name a "
+                               "new folder for the output")
+        if any(target.iterdir()) and not (target / marker).is_file():
+            raise SymfallError(f"{flag} {folder} exists and holds other files (no {marker} of a "
+                               "previous run): name a new or empty folder")
+    return target
+
+
 def _staging(target: Path) -> Path:
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
@@ -351,8 +373,13 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                                ("stats_steps", stats_steps, 1000), ("stats_runs", stats_runs, 2)):
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
             raise SymfallError(f"{name} must be an integer >= {least}, got {value!r}")
-    out_dir = Path(out_dir)
-    models_target = Path(models_dir) if models_dir is not None else None
+    out_label = str(out_dir)
+    out_dir = _replaceable(out_dir, "report.json", "-o")
+    models_target = _replaceable(models_dir, "fit.json", "--models") if models_dir is not None else None
+    if models_target is not None and (models_target == out_dir or out_dir in models_target.parents
+                                      or models_target in out_dir.parents):
+        raise SymfallError(f"--models {models_dir} and -o {out_label} must not be one inside the "
+                           "other (leave --models out for DIR/models)")
     t_start = time.perf_counter()
     step = _Progress(total=6, enabled=progress)
 
@@ -388,8 +415,10 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                                 + "; ".join(f"{k}: {v}" for k, v in run.failed.items()))
 
     staging = _staging(out_dir)
-    models_staging = _staging(models_target) if models_target is not None else staging / "models"
+    models_staging = None
     try:
+        models_staging = (_staging(models_target) if models_target is not None
+                          else staging / "models")
         figdir = staging / "figures"
         figdir.mkdir()
         models_staging.mkdir(exist_ok=True)
@@ -410,7 +439,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
             matching = _matching_rows(model.parts)
             _fill_data_matching(matching, run.models)
             result = _result(run, intervals, matching, data_stats, sims, figure_files, skipped,
-                             seed, replicates, stats_steps, stats_runs, out_dir, models_target)
+                             seed, replicates, stats_steps, stats_runs, out_dir, models_dir)
             result["seconds"] = round(time.perf_counter() - t_start, 2)
             (staging / "report.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
             (staging / "report.md").write_text(_markdown(result))
@@ -419,11 +448,11 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         _commit(staging, out_dir)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
-        if models_target is not None:
+        if models_target is not None and models_staging is not None:
             shutil.rmtree(models_staging, ignore_errors=True)
         raise
     if progress:
-        print(f"report written to {out_dir}/report.md ({result['seconds']:.1f} s)", file=sys.stderr)
+        print(f"report written to {Path(out_label) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
     return result
 
 
@@ -588,7 +617,7 @@ def _result(run: _Run, intervals, matching, data_stats, sims, figure_files, skip
                      "stats_steps": stats_steps, "stats_runs": stats_runs},
         "figures": figure_files,
         "skipped_figures": skipped,
-        "models_dir": str(models_target) if models_target is not None else "models",
+        "models_dir": str(models_target) if models_target is not None else "models",  # as given
     }
 
 

@@ -507,6 +507,9 @@ def simulate(model: Any, steps: int, seed: Any = None, backend: str = "c",
     steps = _count(steps, "the number of steps N", 1)
     burn_in = _count(burn_in, "the burn-in", 0)
     m = 1 if trajectories is None else _count(trajectories, "the number of trajectories M", 1)
+    from .io import check_memory
+
+    check_memory(8 * m * steps, f"{m} trajector{'y' if m == 1 else 'ies'} of {steps} steps")
     if random_init and (v0 is not None or v1 is not None):
         raise SymfallError("give either initial values (v0, v1) or random_init, not both")
     setup = setup_from_model(model, discretisation)

@@ -72,6 +72,8 @@ __all__ = [
     "run_task",
     "run_tasks",
     "bundle_size",
+    "MAX_TASKS",
+    "MAX_STEPS",
     "open_store",
     "read_results",
     "require_dask",
@@ -92,6 +94,12 @@ DEFAULT_CHUNK = 1 << 20
 #: Samples the statistics read at a time, at most (a cache-sized block: the statistics make
 #: about thirty passes over each block, 20 % faster than with 2²⁰ samples).
 STATS_CHUNK = 1 << 16
+
+#: The most tasks one sweep may hold (its spec is expanded and checked in memory first).
+MAX_TASKS: int = 1_000_000
+
+#: The most steps one task may simulate (its trajectory may spill to disk, 8 bytes a step).
+MAX_STEPS: int = 10**10
 
 #: Steps of work a Dask task (a bundle of sweep tasks) aims at (:func:`bundle_size`).
 BUNDLE_STEPS = 4_000_000
@@ -368,7 +376,11 @@ def _parse_value(name: str, value, where: str):
         return value
     if kind == "int":
         least = {"seed": 0, "steps": MAX_LAG + 2, "burn_in": 0, "windows": 1}[name]
-        return _int(value, what, least)
+        number = _int(value, what, least)
+        if name in ("steps", "burn_in") and number > MAX_STEPS:
+            raise SymfallError(f"{what} = {number} is more than a task may simulate "
+                               f"({MAX_STEPS:.0e} steps)")
+        return number
     if kind == "threshold":
         if value in ("model", "otsu"):
             return value
@@ -391,11 +403,17 @@ def _axis(name: str, value, where: str) -> list:
         if kind == "int" and set(value) == {"start", "count"}:
             start = _int(value["start"], f"{where}: {name}.start", 0)
             count = _int(value["count"], f"{where}: {name}.count", 1)
+            if count > MAX_TASKS:
+                raise SymfallError(f"{where}: {name}.count = {count} is more than a sweep may hold "
+                                   f"({MAX_TASKS} tasks); split it into several sweeps")
             return [_parse_value(name, start + i, where) for i in range(count)]
         if kind == "float" and set(value) == {"start", "stop", "num"}:
             lo = _float(value["start"], f"{where}: {name}.start")
             hi = _float(value["stop"], f"{where}: {name}.stop")
             num = _int(value["num"], f"{where}: {name}.num", 1)
+            if num > MAX_TASKS:
+                raise SymfallError(f"{where}: {name}.num = {num} is more than a sweep may hold "
+                                   f"({MAX_TASKS} tasks)")
             return [float(x) for x in np.linspace(lo, hi, num)]
         form = ("{start, count}" if kind == "int" else
                 "{start, stop, num}" if kind == "float" else "a list")
@@ -591,6 +609,10 @@ def parse_spec(doc: Mapping[str, Any], base: str | os.PathLike = ".",
         where = f"grid {i}"
         axes = {k: _axis(k, v, where) for k, v in grid.items()}
         names = list(axes)
+        size = math.prod(len(a) for a in axes.values())
+        if len(tasks) + size > MAX_TASKS:
+            raise SymfallError(f"{where}: {size} tasks make the sweep larger than it may be "
+                               f"({MAX_TASKS} tasks); split it into several sweeps")
         for combo in itertools.product(*(axes[n] for n in names)):
             tasks.append(_resolve({**defaults, **dict(zip(names, combo))}, where, base, models,
                                   mixtures))
@@ -1466,7 +1488,7 @@ def run_sweep(spec: str | os.PathLike | Sweep, output: str | os.PathLike, *,
                 if scheduler is not None:
                     try:
                         own_client = client = Client(scheduler, timeout="30s")
-                    except (OSError, TimeoutError) as exc:
+                    except (OSError, TimeoutError, ValueError) as exc:
                         raise SymfallError(f"cannot connect to the scheduler {scheduler}: "
                                            f"{_one_line(exc)}") from None
                 else:

@@ -115,19 +115,40 @@ def test_save_refuses_an_invalid_model_and_writes_nothing(model, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_show_prints_mixture_and_epsilon_when_present(model, tmp_path, capsys):
-    eps = {"roots": [0.12, 3.4], "admissible": [True, False], "spectral_radius": [0.8, 1.2],
-           "selected": 0.12, "selected_index": 0, "discretisation": "paper", "omega2": 0.1,
-           "lam": 0.4, "k2": 3.0}
+def _with_mixture(model):
+    from symfall.epsilon import solve_epsilon
+
+    omega2, lam = model.params["omega2"], model.params["lam"]
+    sol = solve_epsilon(omega2, lam, 3.0, "paper")
     mixture = {"family": "triangular", "source": "moment-matched", "weight": 0.9683,
                "components": [{"a": 0.674, "b": 4.48, "mode": 0.9752},
                               {"a": 5.1118, "b": 9.4053, "mode": 6.5112}],
-               "mean": 2.2, "variance": 1.5, "k2": 3.0, "epsilon": eps}
-    p = save_model(model.with_extra(mixture=mixture), tmp_path / "m.json")
+               "mean": 2.2, "variance": 1.5, "k2": 3.0, "epsilon": sol.to_dict()}
+    return model.with_extra(mixture=mixture), sol
+
+
+def test_show_prints_mixture_and_epsilon_when_present(model, tmp_path, capsys):
+    m, sol = _with_mixture(model)
+    p = save_model(m, tmp_path / "m.json")
     assert main(["show", str(p)]) == 0
     out = capsys.readouterr().out
     assert "mixture    triangular (moment-matched), w = 0.9683" in out
-    assert "epsilon    0.12 (roots: 0.12*, 3.4 (not admissible)" in out
+    assert f"epsilon    {sol.selected:.6g} (roots: " in out and "*" in out
+
+
+@pytest.mark.parametrize("path, value, words", [
+    (("mixture", "weight"), 5.0, "weight"),
+    (("mixture", "family"), "cauchy", "family"),
+    (("mixture", "epsilon", "selected"), -0.5, "ε"),
+])
+def test_show_refuses_an_invalid_mixture_with_one_line(model, tmp_path, capsys, path, value,
+                                                        words):
+    m, _ = _with_mixture(model)
+    p = tmp_path / "m.json"
+    p.write_text(json.dumps(_mutate(m.to_dict(), path, value)))
+    assert main(["show", str(p)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("symfall: error:") and words in err[0]
 
 
 def test_model_is_frozen(model):

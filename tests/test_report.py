@@ -210,3 +210,27 @@ def test_report_on_real_drops_says_they_are_not_stationary(tmp_path):
     assert result["data"]["synthetic"] is False and result["stationary"] is False
     md = (out / "report.md").read_text()
     assert "NOT stationary" in md and "synthetic" not in md.split("\n", 3)[2].lower()
+
+
+@pytest.mark.parametrize("setup, argv, words", [
+    (lambda d: (d / "victim").mkdir() or (d / "victim" / "precious.txt").write_text("x"),
+     ["--models", "victim"], "holds other files"),
+    (lambda d: (d / "afile").write_text("x"), ["--models", "afile"], "not a directory"),
+    (lambda d: None, ["--models", "nodir/x"], "does not exist"),
+    (lambda d: None, ["--models", "."], "current directory"),
+    (lambda d: None, ["--models", "rep/m"], "inside"),
+    (lambda d: (d / "other").mkdir() or (d / "other" / "notes.txt").write_text("x"),
+     ["-o", "other"], "holds other files"),
+])
+def test_report_never_replaces_what_it_did_not_write(tmp_path, monkeypatch, capsys, setup, argv,
+                                                      words):
+    monkeypatch.chdir(tmp_path)
+    setup(tmp_path)
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    args = ["report", "-o", "rep", "--quiet", "--replicates", "99", "--stats-steps", "1000",
+            "--stats-runs", "2"]
+    assert main([*args, *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("symfall: error:") and words in err[0]
+    after = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    assert after == before  # nothing deleted, no staging folder left behind

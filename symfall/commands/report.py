@@ -6,7 +6,9 @@ parameters, builds the six superpositions of Examples 1 and 2 with their ε, sim
 the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``, Figures 1–12 in
 ``DIR/figures/`` and the model files with their exported C in ``--models`` (default
 ``DIR/models``).  Default data: the shipped synthetic benchmark series.  Progress goes to stderr,
-one line a stage.  Folders are replaced as a whole at the end, never left half-written.
+one line a stage.  Folders are replaced as a whole at the end, never left half-written; an
+existing folder is replaced only when it is empty or holds a previous output (``report.json``,
+``fit.json``), never a folder of other files.
 
 Regenerate the committed output::
 
@@ -34,9 +36,11 @@ def register(subparsers) -> None:
     p.add_argument("--velocity-col", metavar="NAME", help="velocity column (as symfall fit)")
     p.add_argument("--group", metavar="NAME", help="trajectory column (as symfall fit)")
     p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
-                   help="report folder (default ./symfall-report; replaced as a whole)")
+                   help="report folder (default ./symfall-report); an existing one is replaced as a "
+                        "whole if it is empty or holds a previous report, else refused")
     p.add_argument("--models", metavar="DIR", default=None,
-                   help="folder for the model files and their C (default DIR/models)")
+                   help="folder for the model files and their C (default DIR/models); replaced as a "
+                        "whole if empty or a previous models folder (fit.json), else refused")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"seed of every random thing (default {DEFAULT_SEED})")
     p.add_argument("--replicates", type=int, default=BOOTSTRAP_REPLICATES,

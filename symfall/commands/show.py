@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import math
 
+from ..errors import SymfallError
+
 
 def register(subparsers) -> None:
     """Add the ``show`` sub-command."""
@@ -29,8 +31,19 @@ def run(args) -> int:
     from ..model import load_model
 
     model = load_model(args.model)
+    if model.mixture is not None:  # the checks `symfall simulate` makes of a mixture
+        from ..simulate import setup_from_model
+
+        try:
+            setup_from_model(model)
+        except SymfallError as exc:
+            raise SymfallError(f"{args.model}: invalid mixture: {exc}") from None
     if args.json:
-        print(json.dumps(model.to_dict(), indent=2))
+        try:
+            print(json.dumps(model.to_dict(), indent=2, allow_nan=False))
+        except ValueError:
+            raise SymfallError(f"{args.model} holds NaN or infinite numbers: not valid JSON "
+                               "output") from None
     else:
         print(format_model(model, args.model))
     return 0
@@ -43,6 +56,8 @@ def _num(x, digits: int = 6) -> str:
         return "yes" if x else "no"
     if isinstance(x, int):
         return str(x)
+    if not isinstance(x, float):
+        return repr(x)
     if not math.isfinite(x):
         return str(x)
     return f"{x + 0.0:.{digits}g}"  # + 0.0 prints a negative zero (−1 × 0) as 0
