@@ -117,6 +117,16 @@ _OVERRIDES = ("omega2", "lam", "c", "d", "epsilon")
 # The spec
 # ============================================================================================
 #: Every key a task may set (in [defaults], a [[grid]] or a [[task]]) and its kind.
+#: Values a task key can never take (checked with the spec): (test, what it must be).
+_FLOAT_RULES = {
+    "weight": (lambda x: 0.0 < x < 1.0, "in (0, 1)"),
+    "omega2": (lambda x: x > 0.0, "> 0 (ω², per step²)"),
+    "lam": (lambda x: x >= 0.0, ">= 0 (λ, per step)"),
+    "epsilon": (lambda x: x > 0.0, "> 0 (ε)"),
+    "v0": (lambda x: abs(x) <= 1e12, "a velocity of at most 1e12 in size"),
+    "v1": (lambda x: abs(x) <= 1e12, "a velocity of at most 1e12 in size"),
+}
+
 TASK_KEYS: dict[str, str] = {
     "model": "path",
     "family": "family",
@@ -369,7 +379,11 @@ def _parse_value(name: str, value, where: str):
     if kind == "pair":
         return _numbers(value, 2, what)
     if kind == "float":
-        return _float(value, what)
+        number = _float(value, what)
+        rule = _FLOAT_RULES.get(name)
+        if rule is not None and not rule[0](number):
+            raise SymfallError(f"{what} must be {rule[1]}, got {number:g}")
+        return number
     if kind == "bool":
         if not isinstance(value, bool):
             raise SymfallError(f"{what} must be true or false, got {value!r}")

@@ -103,3 +103,16 @@ def test_sweep_refuses_oversized_specs_and_bad_addresses(tmp_path, capsys, grid,
     assert main(argv) == 2
     _one_error_line(capsys, words)
     assert not (tmp_path / "r.csv").exists()
+
+
+@pytest.mark.parametrize("line, words", [
+    ("epsilon = -0.3", "epsilon"), ("omega2 = -1.0", "omega2"), ("v0 = 1e308", "v0"),
+    ("weight = 1.5", "weight"),
+])
+def test_sweep_refuses_impossible_values_with_the_spec(tmp_path, capsys, line, words):
+    pytest.importorskip("distributed")
+    spec = tmp_path / "s.toml"
+    spec.write_text(f'[defaults]\nmodel = "{MODEL}"\nsteps = 1000\nseed = 1\n[[grid]]\n'
+                    f'family = "uniform"\n{line}\n')
+    assert main(["sweep", str(spec), "-o", str(tmp_path / "r.csv"), "--dry-run"]) == 2
+    _one_error_line(capsys, words)

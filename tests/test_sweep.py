@@ -238,7 +238,7 @@ def test_an_epsilon_override_replaces_the_solved_epsilon(models):
 @pytest.mark.parametrize("change, words", [
     ({"omega2": 3.0}, "no admissible ε"),
     ({"c": -5.0}, "k²"),
-    ({"epsilon": -0.1}, "ε must be > 0"),
+    ({"epsilon": 0.3, "omega2": 3.0}, "not stationary"),
 ])
 def test_a_failing_task_is_a_row_with_its_error(models, change, words):
     (task,) = sw.parse_spec(_doc(**change), models).tasks
