@@ -1405,12 +1405,15 @@ def local_cluster(workers: int | None = None):
     its workers by default, which turns off glibc's dynamic mmap threshold: every trajectory-
     sized array is then a fresh mmap and its pages are faulted in again, and a task of 10⁶ steps
     takes about 1.4 times as long; the sweep's workers run without it (their memory is bounded
-    by the chunk, see :func:`run_task`).
+    by the chunk, see :func:`run_task`).  Dask's statistical profiler (a stack sample every
+    10 ms, for the dashboard the local cluster does not serve) is off as well: a few per cent per
+    task on this machine's two cores.
     """
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                          "distributed.worker.profile.enabled": False}):
         return LocalCluster(n_workers=workers or _cores(), threads_per_worker=1, processes=True,
                             dashboard_address=None, silence_logs=logging.ERROR,
                             scheduler_kwargs={"dashboard_address": ":0"})
