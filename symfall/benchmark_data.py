@@ -316,10 +316,8 @@ def calibration_targets() -> dict:
 
     ``weight``: 0.9683 ± 0.01 (absolute); the four part moments each within 10% (relative).
     """
-    return {
-        "weight": (0.9683, 0.01, "abs"),
-        "m1": (2.0431, 0.10, "rel"),
-        "var1": (0.7461, 0.10, "rel"),
-        "m2": (7.0094, 0.10, "rel"),
-        "var2": (0.7991, 0.10, "rel"),
-    }
+    from .matching import EXAMPLE2_PARTS
+
+    return {key: (EXAMPLE2_PARTS[key], 0.01 if key == "weight" else 0.10,
+                  "abs" if key == "weight" else "rel")
+            for key in ("weight", "m1", "var1", "m2", "var2")}

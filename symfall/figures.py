@@ -28,7 +28,6 @@ streams PCG64(SeedSequence(S, spawn_key=(F, j))) for its runs j (see :func:`symf
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -97,14 +96,6 @@ def velocity_unit(model) -> str:
     return unit if unit and unit != "unknown" else "velocity units"
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def series_for_model(model, data: str | Path | None = None):
     """The :class:`~symfall.series.Series` a model was fitted to, read as the fit read it.
 
@@ -113,6 +104,7 @@ def series_for_model(model, data: str | Path | None = None):
     moved between machines).  Raises :class:`SymfallError` when the data cannot be found.
     """
     from .benchmark_data import benchmark_path
+    from .io import file_sha256
     from .series import read_series
 
     d = model.data
@@ -122,15 +114,15 @@ def series_for_model(model, data: str | Path | None = None):
     else:
         candidates = [Path(d["path"])] if d.get("path") else []
         candidates.append(benchmark_path())
-        path = next((p for p in candidates if p.is_file() and (want is None or _sha256(p) == want)),
-                    None)
+        path = next((p for p in candidates
+                     if p.is_file() and (want is None or file_sha256(p) == want)), None)
         if path is None:
             raise SymfallError(f"the model's data {d.get('path')!r} (sha256 {str(want)[:12]}…) "
                                f"is not found here; pass the series with --data")
     cols = d.get("columns") or {}
     return read_series(path, time_col=cols.get("time"), velocity_col=cols.get("velocity"),
-                       group_col=cols.get("group"), sign=d.get("sign", "auto")
-                       if d.get("sign") in ("keep", "flip") else "auto")
+                       group_col=cols.get("group"),
+                       sign="flip" if d.get("sign") == "flipped" else "keep")  # as the fit did
 
 
 def _panel_letters(axes) -> None:

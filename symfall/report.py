@@ -27,7 +27,6 @@ says seconds; velocities in the data's unit.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -46,7 +45,6 @@ from .errors import InadmissibleError, SymfallError
 __all__ = [
     "DEFAULT_SEED",
     "BOOTSTRAP_REPLICATES",
-    "PAPER_PARTS",
     "SUPERPOSITIONS",
     "block_bootstrap",
     "block_length",
@@ -60,12 +58,6 @@ DEFAULT_SEED: int = 2026
 
 #: Bootstrap replicates of the coefficient intervals.
 BOOTSTRAP_REPLICATES: int = 999
-
-#: The paper's two parts (NOTES.md §5) and the tolerances the benchmark is calibrated to.
-PAPER_PARTS: dict[str, float] = {"weight": 0.9683, "m1": 2.0431, "var1": 0.7461,
-                                 "m2": 7.0094, "var2": 0.7991}
-_PART_TOLERANCE = {"weight": ("abs", 0.01), "m1": ("rel", 0.10), "var1": ("rel", 0.10),
-                   "m2": ("rel", 0.10), "var2": ("rel", 0.10)}
 
 #: The six superpositions: (name, family, source, figure number).
 SUPERPOSITIONS: tuple[tuple[str, str, str, int], ...] = tuple(
@@ -163,7 +155,7 @@ def block_bootstrap(theta: np.ndarray, fixed: int, replicates: int, block: int,
 def _coefficient_intervals(series, model, replicates: int, rng) -> dict:
     from .derivatives import derivatives
     from .fit import library_matrix
-    from .symbolic import PAPER_TERM_SIGNS, PAPER_TERMS, paper_betas
+    from .symbolic import PAPER_TERM_SIGNS, PAPER_TERMS, paper_betas, reformulation
 
     terms = list(model.fit["terms"])
     d = derivatives(series, None)
@@ -172,11 +164,7 @@ def _coefficient_intervals(series, model, replicates: int, rng) -> dict:
     reps = block_bootstrap(theta, terms.index("ddv^2"), replicates, L, rng)
     coef = {t: reps[:, i] for i, t in enumerate(terms)}
     betas = {b: PAPER_TERM_SIGNS[b] * coef[PAPER_TERMS[b]] for b in _PAPER_BETAS}
-    derived = {
-        "omega2": betas["beta6"] / (2 * betas["beta9"]),
-        "c": betas["beta3"] / betas["beta6"],
-        "d": 1 - 2 * betas["beta1"] * betas["beta9"] / (betas["beta3"] * betas["beta6"]),
-    }
+    derived = dict(zip(("omega2", "c", "d"), reformulation(*(betas[b] for b in _PAPER_BETAS))))
     point = paper_betas(model.fit["coefficients"])
     point_derived = {k: model.params[k] for k in derived}
     rows = {}
@@ -210,14 +198,6 @@ def _table(header: list[str], rows: list[list[Any]]) -> str:
     for r in rows:
         out.append("| " + " | ".join(c if isinstance(c, str) else _g(c) for c in r) + " |")
     return "\n".join(out)
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for blk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(blk)
-    return h.hexdigest()
 
 
 # --------------------------------------------------------------------------------------------
@@ -279,17 +259,18 @@ class _Run:
 
 
 def _part_rows(parts: Mapping) -> list[dict]:
+    from .benchmark_data import calibration_targets
+
     rows = []
-    for key, paper in PAPER_PARTS.items():
+    for key, (paper, tol, kind) in calibration_targets().items():
         ours = float(parts[key])
-        kind, tol = _PART_TOLERANCE[key]
         dev = abs(ours - paper) if kind == "abs" else abs(ours - paper) / abs(paper)
         rows.append({"quantity": key, "data": ours, "paper": paper, "deviation": dev,
                      "kind": kind, "tolerance": tol, "within": bool(dev <= tol)})
     return rows
 
 
-def _matching_rows(parts: Mapping) -> list[dict]:
+def _matching_rows() -> list[dict]:
     from .matching import EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE, match_moments
 
     rows = []
@@ -303,7 +284,7 @@ def _matching_rows(parts: Mapping) -> list[dict]:
             diff = max(abs(x - y) for x, y in zip(from_paper, printed[i - 1]))
             row = {"family": family, "part": i, "paper": list(printed[i - 1]),
                    "from_paper_moments": list(from_paper), "max_abs_difference": diff,
-                   "agrees_to_4_decimals": bool(diff <= 0.5e-4 + 1e-4)}
+                   "within_1e-4": bool(diff <= 1e-4 + 1e-12)}
             row["from_data_parts"] = None
             rows.append(row)
     return rows
@@ -323,10 +304,12 @@ def _read(data, columns: Mapping[str, str | None]) -> tuple[Any, bool, str]:
     from .benchmark_data import benchmark_path
     from .series import read_series
 
+    from .io import file_sha256
+
     path = Path(data) if data is not None else benchmark_path()
-    series = read_series(path, **columns)
+    series = read_series(path, **columns)  # its sha256 is the file's, hashed as it was read
     shipped = benchmark_path()
-    synthetic = shipped.is_file() and path.is_file() and _sha256(path) == _sha256(shipped)
+    synthetic = shipped.is_file() and series.sha256 == file_sha256(shipped)
     label = "the shipped synthetic benchmark series" if synthetic else str(path)
     return series, synthetic, label
 
@@ -436,7 +419,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                 stats_runs=stats_runs, failed=run.failed)
 
         with step("report.md and report.json"):
-            matching = _matching_rows(model.parts)
+            matching = _matching_rows()
             _fill_data_matching(matching, run.models)
             result = _result(run, intervals, matching, data_stats, sims, figure_files, skipped,
                              seed, replicates, stats_steps, stats_runs, out_dir, models_dir)
