@@ -52,6 +52,7 @@ __all__ = [
     "rule_of_thumb",
     "superposition_for_parts",
     "build_superposition",
+    "mixture_k2",
     "mixture_object",
     "mixture_for_model",
 ]
@@ -311,17 +312,13 @@ def build_superposition(family: str, source: str, parts: Mapping[str, Any] | Non
                        "(moment-matched or rule-of-thumb)")
 
 
-def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c: float,
-                   d: float, discretisation: str = "paper") -> dict:
-    """The model file's ``mixture`` object of a superposition (docs/model-file.md).
+def mixture_k2(mix: Superposition, c: float, d: float) -> tuple[float, float, float]:
+    """(v̄, σ_η², k²) of a superposition (NOTES.md §3): its mean and variance, and
+    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² (newmainresult) with the fit's c and d.
 
-    NOTES.md §3: v̄ and σ_η² are the superposition's mean and variance,
-    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
-    ``discretisation``; the admissible root with the smallest spectral radius is selected.
-    Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.
+    Raises :class:`~symfall.errors.InadmissibleError` when k² is not > 0.
     """
     from . import symbolic
-    from .epsilon import solve_epsilon
     from .errors import InadmissibleError
 
     vbar, sigma2 = float(mix.mean), float(mix.variance)
@@ -331,6 +328,21 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
             f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 for this mixture "
             f"(v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})"
         )
+    return vbar, sigma2, k2
+
+
+def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c: float,
+                   d: float, discretisation: str = "paper") -> dict:
+    """The model file's ``mixture`` object of a superposition (docs/model-file.md).
+
+    NOTES.md §3: v̄ and σ_η² are the superposition's mean and variance,
+    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
+    ``discretisation``; the admissible root with the smallest spectral radius is selected.
+    Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.
+    """
+    from .epsilon import solve_epsilon
+
+    vbar, sigma2, k2 = mixture_k2(mix, c, d)
     solution = solve_epsilon(omega2, lam, k2, discretisation)
     solution.require_admissible()
     return {

@@ -754,18 +754,14 @@ def _setup_cached(disc: str, family: str, mixture_json: str, model_params: tuple
     from .distributions import superposition_from_dict
     from .epsilon import solve_epsilon, spectral_radius
     from .errors import InadmissibleError
+    from .matching import mixture_k2
     from .simulate import SimulationSetup, setup_from_model
 
     mixture = json.loads(mixture_json)
     sp = superposition_from_dict(mixture)
     params = {**dict(model_params), **dict(overrides)}
     omega2, lam, c, d = (float(params[n]) for n in ("omega2", "lam", "c", "d"))
-    vbar, sigma2 = float(sp.mean), float(sp.variance)
-    k2 = float(sym.k2_expression(sigma2, vbar, c, d))
-    if not (math.isfinite(k2) and k2 > 0):
-        raise InadmissibleError(
-            f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 (v̄ = {vbar:.6g}, "
-            f"σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})")
+    vbar, sigma2, k2 = mixture_k2(sp, c, d)
     info = {"vbar": vbar, "sigma2": sigma2, "k2": k2, "omega2": omega2, "lam": lam, "c": c,
             "d": d}
     if "epsilon" not in params:
