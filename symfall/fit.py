@@ -267,7 +267,8 @@ def otsu_threshold(v) -> float:
     """Otsu's threshold of the sample v (exact, on the sorted values, no histogram bins).
 
     Maximises the between-part variance w₁w₂(m₁ − m₂)² over every split between two distinct
-    consecutive sorted values; the threshold is the midpoint of that gap (low part: v ≤ threshold).
+    consecutive sorted values; the threshold is the midpoint of that gap (low part: v ≤ threshold),
+    or the gap's lower value when the midpoint is not representable strictly inside it.
     """
     x = np.sort(np.asarray(v, dtype=float))
     n = x.size
@@ -282,7 +283,10 @@ def otsu_threshold(v) -> float:
     between = w1 * (1 - w1) * (m1 - m2) ** 2
     between[x[1:] == x[:-1]] = -np.inf  # only split between distinct values
     k = int(np.argmax(between))
-    return float(0.5 * (x[k] + x[k + 1]))
+    mid = 0.5 * (x[k] + x[k + 1])
+    # two neighbours closer than the float resolution (e.g. −5e−324 and 0): the midpoint rounds
+    # onto the upper one and the high part would be empty; the lower value splits the same way
+    return float(mid if x[k] <= mid < x[k + 1] else x[k])
 
 
 def two_parts(v, threshold: float | None = None) -> dict:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 from scipy.signal import lfilter
 
 from symfall.cli import main
@@ -166,6 +166,7 @@ def test_too_few_samples_states_the_true_minimum():
 
 @settings(max_examples=30, deadline=None)
 @given(st.lists(st.floats(-50, 50), min_size=2, max_size=25))
+@example([0.0, -5e-324])  # neighbours closer than a midpoint can resolve
 def test_otsu_threshold_maximises_the_between_part_variance(values):
     v = np.array(values)
     if np.ptp(v) == 0:
@@ -178,7 +179,7 @@ def test_otsu_threshold_maximises_the_between_part_variance(values):
         w = lo.size / v.size
         return w * (1 - w) * (lo.mean() - hi.mean()) ** 2
     xs = np.unique(v)
-    brute = max(between(0.5 * (a + b)) for a, b in zip(xs[:-1], xs[1:]))
+    brute = max(between(a) for a in xs[:-1])  # every split "v <= a" between distinct values
     assert between(thr) >= brute - 1e-9 * (1 + brute)
 
 
