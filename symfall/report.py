@@ -75,11 +75,17 @@ _PAPER_BETAS = ("beta9", "beta6", "beta3", "beta1")
 # Progress
 # --------------------------------------------------------------------------------------------
 class _Progress:
-    """One line per stage on stderr: ``[ 3/9] stage … done (1.2 s)``."""
+    """One line per stage on stderr: ``[ 3/6] stage … done (1.2 s)``.
+
+    On a terminal the line starts when the stage does and is finished when it ends; a stage that
+    fails clears its line, so the error is the only line left.  Elsewhere (a pipe, a log) the
+    line is written once the stage is done.
+    """
 
     def __init__(self, total: int, stream=None, enabled: bool = True):
         self.total, self.k, self.stream, self.enabled = total, 0, stream or sys.stderr, enabled
-        self.t0 = time.perf_counter()
+        isatty = getattr(self.stream, "isatty", None)
+        self.live = bool(isatty and isatty())
 
     def __call__(self, text: str) -> "_Stage":
         self.k += 1
@@ -90,18 +96,26 @@ class _Stage:
     def __init__(self, progress: _Progress, text: str):
         self.p, self.text = progress, text
 
+    @property
+    def head(self) -> str:
+        return f"[{self.p.k:2d}/{self.p.total}] {self.text} …"
+
     def __enter__(self):
         self.start = time.perf_counter()
-        if self.p.enabled:
-            print(f"[{self.p.k:2d}/{self.p.total}] {self.text} …", end="", file=self.p.stream,
-                  flush=True)
+        if self.p.enabled and self.p.live:
+            print(self.head, end="", file=self.p.stream, flush=True)
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        if self.p.enabled:
-            took = time.perf_counter() - self.start
-            status = "done" if exc_type is None else "failed"
-            print(f" {status} ({took:.1f} s)", file=self.p.stream, flush=True)
+        if not self.p.enabled:
+            return False
+        took = time.perf_counter() - self.start
+        if exc_type is not None:
+            if self.p.live:
+                print("\r\033[K", end="", file=self.p.stream, flush=True)
+            return False
+        done = f" done ({took:.1f} s)"
+        print(done if self.p.live else self.head + done, file=self.p.stream, flush=True)
         return False
 
 

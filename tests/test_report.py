@@ -234,3 +234,11 @@ def test_report_never_replaces_what_it_did_not_write(tmp_path, monkeypatch, caps
     assert len(err) == 1 and err[0].startswith("symfall: error:") and words in err[0]
     after = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
     assert after == before  # nothing deleted, no staging folder left behind
+
+
+def test_progress_lines_on_a_pipe_and_a_failure_leaves_only_the_error(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"garbage\x00\x01")
+    assert main(["report", "--data", str(bad), "-o", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"symfall: error: {bad} is not a text table (binary data)"]
