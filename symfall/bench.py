@@ -15,7 +15,8 @@ Each benchmark is a function ``(options) -> BenchResult`` registered in :data:`B
   (``symfall/csrc/bench_plain.c``), the reference the generated kernel is measured against;
 * the first compile of the kernel (into an empty cache) and a cached load (sources regenerated,
   hash, ``dlopen``), in ms, each timed around ``load_kernel()`` in a fresh interpreter (so that
-  nothing is cached in the process and the library is really mapped; the interpreter's start and
+  nothing is cached in the process and the library is really mapped; a cached load includes the
+  check of the cache entry, SHA-256 of the library against its record; the interpreter's start and
   imports are not counted);
 * the wall time of M = 2 trajectories against M = 1 (the C loop runs trajectories in threads;
   on two free cores the ratio is about 1).
@@ -31,13 +32,14 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+
+from .io import make_temp_dir, remove_temp_dir
 
 __all__ = ["BenchResult", "BENCHMARKS", "bench_simulate", "demo_model", "run_benchmarks"]
 
@@ -198,16 +200,38 @@ def _plain_kernel():
 
     from .ckernel import compile_shared
 
+    from .ckernel import CompilerUnavailable
+    from .errors import SymfallError
+
     src = resources.files("symfall").joinpath("csrc", "bench_plain.c").read_text()
-    path, _ = compile_shared({"bench_plain.c": src}, "bench_plain.c", "symfall-bench-plain",
-                             flags=("-std=gnu99", "-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC",
-                                    "-shared"))
+    try:
+        path, _ = compile_shared({"bench_plain.c": src}, "bench_plain.c", "symfall-bench-plain",
+                                 flags=("-std=gnu99", "-O3", "-ffp-contract=off",
+                                        "-fno-math-errno", "-fPIC", "-shared"))
+    except CompilerUnavailable as exc:
+        raise SymfallError(f"cannot build the plain C loop of the simulate benchmark: {exc}") \
+            from None
     lib = ctypes.CDLL(str(path))
     dp = ctypes.POINTER(ctypes.c_double)
     up = ctypes.POINTER(ctypes.c_uint64)
     lib.plain_run.restype = None
     lib.plain_run.argtypes = [dp, ctypes.c_int, dp, up, ctypes.c_int64, dp]
     return lib, dp, up
+
+
+def _require_compiler() -> None:
+    """The c backend and the plain C loop are half of this benchmark: without a working compiler
+    it cannot run (one error line naming $CC, not a traceback or figures without them)."""
+    from .ckernel import CompilerUnavailable, load_kernel
+    from .errors import SymfallError
+
+    try:
+        load_kernel()
+    except CompilerUnavailable as exc:
+        cc = os.environ.get("CC", "").strip()
+        which = f"$CC={cc!r}" if cc else "cc ($CC is unset)"
+        raise SymfallError(f"the simulate benchmark needs a working C compiler for the c "
+                           f"backend and the plain C loop; {which}: {exc}") from None
 
 
 def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
@@ -221,15 +245,19 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     model = demo_model() if model is None else (model.to_dict() if hasattr(model, "to_dict")
                                                 else model)
     setup = setup_from_model(model)
+    _require_compiler()
     fig: dict[str, float] = {}
     units: dict[str, str] = {}
     notes: list[str] = []
 
     # --- compile into an empty cache, then a cached load, each in a fresh interpreter ----------
-    with tempfile.TemporaryDirectory(prefix="symfall-bench-cache-") as tmp:
+    tmp = make_temp_dir("bench-cache")
+    try:
         colds = [_fresh_load(Path(tmp, f"cold{i}")) for i in range(max(1, min(3, repeat)))]
         warm_dir = Path(tmp, "cold0")
         warms = [_fresh_load(warm_dir) for _ in range(max(1, min(5, repeat)))]
+    finally:
+        remove_temp_dir(tmp)
     if not all(c for _, c in colds) or any(c for _, c in warms):
         raise RuntimeError("the compile benchmark did not compile into the empty caches, or "
                            "recompiled from a full one")

@@ -22,11 +22,30 @@ draw that the uniform and triangular transforms do not use is skipped (the strea
 the same).  The numbers are the same, bit for bit, as drawing one by one.
 
 Build and cache.  The library is compiled with ``$CC`` (default ``cc``) at ``-O3`` into the user's
-cache directory (``$XDG_CACHE_HOME/symfall`` or ``~/.cache/symfall``), named by the SHA-256 of its
-sources, compiler and flags; it is compiled to a temporary name and moved into place with
-``os.replace``, so concurrent processes never load a half-written library.  Later runs load the
-cached file.  When no compiler works, :class:`CompilerUnavailable` is raised (the simulator then
-falls back to the ``casadi`` backend with a warning).
+cache directory (``$XDG_CACHE_HOME/symfall`` or ``~/.cache/symfall``).  A cache entry is two files:
+
+* the library ``lib<tag>-<key>-<sha16>.so``, where ``<key>`` (24 hex digits) is the SHA-256 of its
+  sources, compiler command and flags, and ``<sha16>`` the first 16 hex digits of the SHA-256 of
+  the library's own bytes (content-addressed: a name always stands for the same bytes);
+* its record ``lib<tag>-<key>.json``: ``{"schema": "symfall.kernel-cache/1", "so": <the
+  library's file name>, "sha256": <full SHA-256 of its bytes>, "cc": [...], "flags": [...]}``.
+
+The compiler runs in a temporary folder ``symfall-tmp-build-*`` of :func:`tempfile.gettempdir`
+(:func:`symfall.io.make_temp_dir`: stale ones a killed run left are removed then); the library,
+then its record, are written atomically (:func:`symfall.io.atomic_write_bytes`), so a record only
+ever describes a complete library and concurrent processes never see a half-written file.  The
+files get mode ``0o666 & ~umask``.  Before loading, the record must parse, name this entry's library,
+match the compiler and flags, and the library's SHA-256 must equal the recorded one; otherwise
+(a truncated or damaged library, a bad or foreign record, a library more than a minute old
+without its record) the entry is rebuilt, with one warning ``cached kernel … is corrupt (…);
+rebuilt``, and never loaded.  When no compiler works (``$CC`` missing, failing or not a parsable command),
+:class:`CompilerUnavailable` is raised (the simulator then falls back to the ``casadi`` backend
+with a warning).
+
+Interruption.  The C loop reads a stop flag every 2^16 steps (``symfall_interrupt``; status
+``SYMFALL_INTERRUPTED`` = −2).  :meth:`Kernel.run` runs a long call (more than
+:data:`THREADED_STEPS` steps in all) in a worker thread and waits for it in short slices, so
+that Ctrl-C sets the flag, waits for the loop to stop and re-raises :class:`KeyboardInterrupt`.
 """
 
 from __future__ import annotations
@@ -34,6 +53,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
+import json
 import os
 import re
 import shlex
@@ -50,7 +70,8 @@ import casadi as ca
 import numpy as np
 
 from . import symbolic as sym
-from .io import atomic_write_bytes
+from .errors import SymfallError
+from .io import atomic_write_bytes, make_temp_dir, remove_temp_dir
 
 __all__ = [
     "CompilerUnavailable",
@@ -66,6 +87,8 @@ __all__ = [
     "Kernel",
     "BuildInfo",
     "compile_shared",
+    "THREADED_STEPS",
+    "KERNEL_INTERRUPTED",
 ]
 
 #: The mixture family codes of ``symfall_mixture.h``.
@@ -175,10 +198,25 @@ def kernel_sources() -> dict[str, str]:
 # --------------------------------------------------------------------------------------------
 # Compile and cache
 # --------------------------------------------------------------------------------------------
+_CACHE_SCHEMA = "symfall.kernel-cache/1"
+#: A library younger than this without its record may be a concurrent writer's (record next).
+_ORPHAN_GRACE_S = 60.0
+
+
 def compiler_command() -> list[str]:
-    """``$CC`` split as a shell would (default ``cc``)."""
+    """``$CC`` split as a shell would (default ``cc``).
+
+    Raises :class:`CompilerUnavailable` when ``$CC`` is not a parsable command (an unterminated
+    quote) or names no program (``""``).
+    """
     cc = os.environ.get("CC", "").strip() or "cc"
-    return shlex.split(cc)
+    try:
+        cmd = shlex.split(cc)
+    except ValueError as exc:
+        raise CompilerUnavailable(f"$CC={cc!r} is not a valid command ({exc})") from None
+    if not cmd or not cmd[0]:
+        raise CompilerUnavailable(f"$CC={cc!r} names no command")
+    return cmd
 
 
 def cache_dir() -> Path:
@@ -198,14 +236,65 @@ class BuildInfo:
     seconds: float
 
 
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _check_entry(directory: Path, stem: str, cc: list[str], flags: tuple[str, ...]
+                 ) -> tuple[Path | None, str | None]:
+    """``(library, None)`` for a good cache entry ``stem``; ``(None, reason)`` for a bad one;
+    ``(None, None)`` for none (not built yet, or a concurrent writer's library not yet
+    recorded)."""
+    record_path = directory / f"{stem}.json"
+    try:
+        text = record_path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        orphans = []
+        for lib in directory.glob(f"{stem}-*.so"):
+            try:
+                if time.time() - lib.stat().st_mtime > _ORPHAN_GRACE_S:
+                    orphans.append(lib)
+            except OSError:
+                continue
+        if orphans:
+            return None, f"{orphans[0].name} has no record {record_path.name}"
+        return None, None
+    except (OSError, UnicodeDecodeError) as exc:
+        return None, f"unreadable record: {getattr(exc, 'strerror', None) or exc}"
+    try:
+        record = json.loads(text)
+    except ValueError:
+        return None, "its record is not valid JSON"
+    if not isinstance(record, dict):
+        return None, "its record is not a JSON object"
+    name, digest = record.get("so"), record.get("sha256")
+    if (not isinstance(name, str) or not isinstance(digest, str)
+            or not re.fullmatch(re.escape(stem) + r"-[0-9a-f]{16}\.so", name)
+            or not re.fullmatch(r"[0-9a-f]{64}", digest) or not name.endswith(f"-{digest[:16]}.so")):
+        return None, "its record does not describe this entry's library"
+    if record.get("cc") != list(cc) or record.get("flags") != list(flags):
+        return None, (f"its record is for another compiler or flags: {record.get('cc')!r} "
+                      f"{record.get('flags')!r}")
+    lib = directory / name
+    try:
+        data = lib.read_bytes()
+    except FileNotFoundError:
+        return None, f"{name} is missing"
+    except OSError as exc:
+        return None, f"{name} is unreadable: {exc.strerror or exc}"
+    if _sha256(data) != digest:
+        return None, f"{name} has {len(data)} bytes whose SHA-256 differs from the recorded one"
+    return lib, None
+
+
 def compile_shared(sources: dict[str, str], main: str, tag: str,
                    flags: tuple[str, ...] = CFLAGS) -> tuple[Path, bool]:
     """Compile ``sources[main]`` (with the other files beside it) to a cached shared library.
 
-    Returns ``(path, compiled)``.  The name is ``lib<tag>-<sha256>.so`` with the hash over the
-    sources, the compiler command and the flags; the library is built in a temporary directory
-    and moved into the cache with :func:`os.replace` (atomic).  Raises
-    :class:`CompilerUnavailable` when the compiler is missing or fails.
+    Returns ``(path, compiled)``.  The cache entry (module doc) is keyed by the SHA-256 of the
+    sources, the compiler command and the flags; a good entry is returned without compiling, a
+    bad one is rebuilt with one warning.  Raises :class:`CompilerUnavailable` when the compiler
+    is missing or fails, or the cache cannot be written.
     """
     cc = compiler_command()
     digest = hashlib.sha256()
@@ -214,33 +303,66 @@ def compile_shared(sources: dict[str, str], main: str, tag: str,
     for name in sorted(sources):
         digest.update(name.encode() + b"\0" + sources[name].encode() + b"\0")
     directory = cache_dir()
-    path = directory / f"lib{tag}-{digest.hexdigest()[:24]}.so"
-    if path.exists():
-        return path, False
+    stem = f"lib{tag}-{digest.hexdigest()[:24]}"
+    found, bad = _check_entry(directory, stem, cc, flags)
+    if found is not None:
+        return found, False
     if shutil.which(cc[0]) is None:
-        raise CompilerUnavailable(f"C compiler {cc[0]!r} not found")
+        raise CompilerUnavailable(f"C compiler {cc[0]!r} not found ($CC)")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CompilerUnavailable(f"cannot create the cache directory {directory}: {exc}") from None
-    with tempfile.TemporaryDirectory(prefix="symfall-build-") as build:
+    build = make_temp_dir("build")  # (stale ones removed; symfall.io)
+    try:
         for name, text in sources.items():
             Path(build, name).write_text(text, encoding="utf-8")
-        out = Path(build, path.name)
-        cmd = [*cc, *flags, "-o", str(out), str(Path(build, main)), "-lm"]
+        out = "out.so"
+        # relative names in the build folder: the library's bytes do not depend on its path
+        cmd = [*cc, *flags, "-o", out, main, "-lm"]
         try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=build)
         except (OSError, subprocess.TimeoutExpired) as exc:
             raise CompilerUnavailable(f"{cc[0]} failed: {exc}") from None
-        if proc.returncode != 0 or not out.exists():
+        if proc.returncode != 0 or not Path(build, out).exists():
             first = (proc.stderr.strip().splitlines() or ["no output"])[0]
             raise CompilerUnavailable(f"{cc[0]} failed (status {proc.returncode}): {first}")
-        atomic_write_bytes(path, out.read_bytes())
+        data = Path(build, out).read_bytes()
+    finally:
+        remove_temp_dir(build)
+    sha = _sha256(data)
+    path = directory / f"{stem}-{sha[:16]}.so"
+    record = {"schema": _CACHE_SCHEMA, "so": path.name, "sha256": sha, "cc": list(cc),
+              "flags": list(flags)}
+    try:
+        atomic_write_bytes(path, data)  # the library first: a record only describes a whole one
+        atomic_write_bytes(directory / f"{stem}.json",
+                           (json.dumps(record, indent=1) + "\n").encode("utf-8"))
+    except (OSError, SymfallError) as exc:
+        raise CompilerUnavailable(f"cannot write the kernel cache {directory}: "
+                                  f"{getattr(exc, 'strerror', None) or exc}") from None
+    for other in directory.glob(f"{stem}-*.so"):  # unrecorded libraries of this entry
+        try:
+            if other != path and time.time() - other.stat().st_mtime > _ORPHAN_GRACE_S:
+                other.unlink()
+        except OSError:
+            pass
+    if bad is not None:
+        import warnings
+
+        warnings.warn(f"cached kernel {directory / stem}.* is corrupt ({bad}); rebuilt",
+                      stacklevel=2)
     return path, True
 
 
 _c_double_p = ctypes.POINTER(ctypes.c_double)
 _c_uint64_p = ctypes.POINTER(ctypes.c_uint64)
+
+#: Calls of more steps than this in all (trajectories × (burn-in + steps)) run in a worker
+#: thread, so that Ctrl-C can stop them; smaller ones are called directly.
+THREADED_STEPS = 1_000_000
+#: The status of a C call stopped by ``symfall_interrupt`` (``SYMFALL_INTERRUPTED``).
+KERNEL_INTERRUPTED = -2
 
 
 class Kernel:
@@ -264,6 +386,9 @@ class Kernel:
         self._lib.symfall_simulate.restype = ctypes.c_int
         self._lib.symfall_simulate.argtypes = [*run_args, ctypes.c_uint64, _c_double_p,
                                                ctypes.c_int]
+        for name in ("symfall_interrupt", "symfall_clear_interrupt"):
+            getattr(self._lib, name).restype = None
+            getattr(self._lib, name).argtypes = []
 
     @staticmethod
     def _doubles(values, n: int) -> np.ndarray:
@@ -292,6 +417,11 @@ class Kernel:
         trajectory's PCG64 state; without it, ``seed`` seeds trajectory j as
         ``PCG64(SeedSequence(seed, spawn_key=(j,)))`` in C.  ``mixture`` = (w, a1, b1, mode1,
         a2, b2, mode2, E V).  The GIL is released during the call.
+
+        A call of more than :data:`THREADED_STEPS` steps in all runs in a worker thread while
+        this thread waits in 50 ms slices: a :class:`KeyboardInterrupt` (Ctrl-C) then stops the
+        C loop (``symfall_interrupt``, read every 2^16 steps), waits for it, clears the flag and
+        is re-raised.  A call stopped by another thread's interrupt raises :class:`RuntimeError`.
         """
         p = self._doubles(params, 5)
         mix = self._doubles(mixture, 8)
@@ -303,16 +433,49 @@ class Kernel:
             st = np.ascontiguousarray(states, dtype=np.uint64)
             if st.shape != (trajectories, 4):
                 raise ValueError(f"states must have shape ({trajectories}, 4), got {st.shape}")
-            status = self._lib.symfall_run(*common, st.ctypes.data_as(_c_uint64_p),
-                                           out.ctypes.data_as(_c_double_p), int(nthreads))
+            call = functools.partial(self._lib.symfall_run, *common,
+                                     st.ctypes.data_as(_c_uint64_p),
+                                     out.ctypes.data_as(_c_double_p), int(nthreads))
         else:
             if seed is None or not 0 <= int(seed) < 2**64:
                 raise ValueError("seed must be an integer in [0, 2**64)")
-            status = self._lib.symfall_simulate(*common, int(seed),
-                                                out.ctypes.data_as(_c_double_p), int(nthreads))
+            call = functools.partial(self._lib.symfall_simulate, *common, int(seed),
+                                     out.ctypes.data_as(_c_double_p), int(nthreads))
+        total = max(0, int(trajectories)) * (max(0, int(burn_in)) + max(0, int(steps)))
+        status = self._interruptible(call) if total > THREADED_STEPS else call()
+        if status == KERNEL_INTERRUPTED:
+            raise RuntimeError("the C loop was interrupted (symfall_interrupt) by another thread")
         if status != 0:
             raise ValueError("symfall_run rejected its arguments")
         return out
+
+    def _interruptible(self, call) -> int:
+        """``call()`` in a worker thread; Ctrl-C here stops it (see :meth:`run`)."""
+        result: list = []
+
+        def work():
+            try:
+                result.append(call())
+            except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
+                result.append(exc)
+
+        worker = threading.Thread(target=work, name="symfall-kernel", daemon=True)
+        worker.start()
+        try:
+            while worker.is_alive():
+                worker.join(0.05)
+        except KeyboardInterrupt:
+            self._lib.symfall_interrupt()
+            while worker.is_alive():  # the loop stops within 2^16 steps; a second Ctrl-C waits
+                try:
+                    worker.join(0.05)
+                except KeyboardInterrupt:
+                    pass
+            self._lib.symfall_clear_interrupt()
+            raise
+        if isinstance(result[0], BaseException):
+            raise result[0]
+        return result[0]
 
 
 _LOCK = threading.Lock()

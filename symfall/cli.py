@@ -11,12 +11,18 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
+import threading
+import time
 import warnings
+from pathlib import Path
 from typing import Sequence
 
 from . import __version__
 from .errors import SymfallError
+from .io import command_inputs
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
 COMMANDS: tuple[str, ...] = (
@@ -32,8 +38,32 @@ class _Parser(argparse.ArgumentParser):
         raise SymfallError(message)
 
 
-def _warning_line(message, category, filename, lineno, file=None, line=None):
-    print(f"symfall: warning: {message}", file=sys.stderr if file is None else file)
+class _Warnings:
+    """Warnings of one command, held back and printed as ``symfall: warning: …`` lines.
+
+    They are printed when the command ends normally, each once, unless ``--quiet``; when it
+    fails, its ``symfall: error:`` line is the first line on stderr and they are dropped (they
+    were about work that did not come to anything).  Warnings from numpy and CasADi are reworded
+    with where symfall met them.
+    """
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def show(self, message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if " encountered in " in text:  # numpy's floating-point warnings
+            text = (f"numerical warning at {Path(filename).name}:{lineno}: {text} (a result may "
+                    "be inf or NaN)")
+        line_ = f"symfall: warning: {text}"
+        if line_ not in self.lines:
+            self.lines.append(line_)
+
+    def flush(self, quiet: bool) -> None:
+        if not quiet:
+            for line_ in self.lines:
+                print(line_, file=sys.stderr)
+        self.lines.clear()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,6 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
         "non-Newtonian fluid (the soft-Lasso model of Wu & Yang).",
     )
     parser.add_argument("--version", action="version", version=f"symfall {__version__}")
+    parser.add_argument("-q", "--quiet", dest="global_quiet", action="store_true",
+                        help="print no warnings (errors are always printed)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         try:
@@ -58,31 +90,105 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    warnings.showwarning = _warning_line
+    held = _Warnings()
+    _ERROR_PRINTED.clear()
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = held.show
+        status, args = _run(argv)
+    if status == 0 or status is None:
+        quiet = bool(getattr(args, "quiet", False) or getattr(args, "global_quiet", False))
+        held.flush(quiet)
+    return int(status or 0)
+
+
+def _run(argv: Sequence[str] | None) -> tuple[int, argparse.Namespace | None]:
+    """Parse and run one command; every failure becomes one ``symfall: error:`` line."""
+    args = None
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
-            return 2
-        return int(args.func(args) or 0)
+            return 2, args
+        with command_inputs():  # no output of the command may replace one of its inputs
+            return int(args.func(args) or 0), args
     except SymfallError as exc:
-        message = " ".join(str(exc).split())  # always one line
-        print(f"symfall: error: {message}", file=sys.stderr)
-        return exc.exit_status
+        return _error(" ".join(str(exc).split()), exc.exit_status), args  # always one line
     except KeyboardInterrupt:
-        print("symfall: error: interrupted", file=sys.stderr)
-        return 130
+        return _error("interrupted", 130), args
     except BrokenPipeError:  # e.g. `symfall simulate ... | head`
-        return 0
+        return 0, args
     except MemoryError:
-        print("symfall: error: not enough memory for this request (fewer steps, trajectories or "
-              "samples)", file=sys.stderr)
-        return 2
+        return _error("not enough memory for this request (fewer steps, trajectories or "
+                      "samples)", 2), args
+    except RecursionError:
+        return _error("the input is nested too deeply to be read", 2), args
     except OSError as exc:  # the environment, not the input: a full disk, /dev/full, …
+        if _INTERRUPTED.is_set():
+            return _error("interrupted", 130), args
         where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"symfall: error: {exc.strerror or exc}{where}", file=sys.stderr)
-        return 2
+        return _error(f"{exc.strerror or exc}{where}", 2), args
+    except Exception:
+        if _INTERRUPTED.is_set():  # a library turned the KeyboardInterrupt into its own error
+            return _error("interrupted", 130), args
+        raise
+
+
+def _error(message: str, status: int) -> int:
+    with _EXIT_LOCK:
+        if not _ERROR_PRINTED.is_set():
+            _ERROR_PRINTED.set()
+            print(f"symfall: error: {message}", file=sys.stderr, flush=True)
+    return status
+
+
+# --------------------------------------------------------------------------------------------
+# Ctrl-C: the console entry point
+# --------------------------------------------------------------------------------------------
+#: Seconds from SIGINT after which the watchdog ends the process itself (the bound is 1 s).
+INTERRUPT_GRACE_S = 0.6
+_EXIT_LOCK = threading.Lock()
+_INTERRUPTED = threading.Event()
+_ERROR_PRINTED = threading.Event()
+
+
+def _watchdog() -> None:
+    """After Ctrl-C: if the command has not ended by itself within the grace time (a library
+    that swallowed the KeyboardInterrupt, a long call without a check), remove this process's
+    temporaries and staging folders and exit with status 130, the error line printed once."""
+    time.sleep(INTERRUPT_GRACE_S)
+    from .io import remove_live
+
+    with _EXIT_LOCK:
+        remove_live()
+        if not _ERROR_PRINTED.is_set():
+            print("symfall: error: interrupted", file=sys.stderr, flush=True)
+        os._exit(130)
+
+
+def _on_sigint(signum, frame) -> None:
+    if not _INTERRUPTED.is_set():
+        _INTERRUPTED.set()
+        threading.Thread(target=_watchdog, name="symfall-interrupt", daemon=True).start()
+    raise KeyboardInterrupt
+
+
+def console_main() -> None:
+    """The ``symfall`` console script and ``python -m symfall``: :func:`main`, with Ctrl-C bounded.
+
+    SIGINT raises KeyboardInterrupt as usual (every output's staging is removed on the way out)
+    and starts a watchdog that ends the process within a second in any case.  An interrupted
+    command exits at once after its error line, without the interpreter's slow teardown.
+    """
+    signal.signal(signal.SIGINT, _on_sigint)
+    status = main()
+    if status == 130 or _INTERRUPTED.is_set():
+        with _EXIT_LOCK:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
+    sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover

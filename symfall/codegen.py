@@ -22,7 +22,7 @@ from typing import Any
 
 from .ckernel import DISCRETISATION_CODES, FAMILY_CODES, kernel_sources
 from .errors import SymfallError
-from .io import atomic_write_text
+from .io import OutputFolder
 from .simulate import SimulationSetup, setup_from_model
 
 __all__ = ["export_sources", "export_c", "main_source", "MAKEFILE"]
@@ -136,7 +136,10 @@ def export_sources(model: Any, discretisation: str | None = None,
     """File name → text of the standalone export of ``model`` (validated first)."""
     setup = setup_from_model(model, discretisation)
     m = model.to_dict() if hasattr(model, "to_dict") else model
-    units = str(((m.get("data") or {}).get("units") or {}).get("velocity") or "velocity units")
+    data = m.get("data")
+    units = data.get("units") if isinstance(data, dict) else None
+    velocity = units.get("velocity") if isinstance(units, dict) else None
+    units = velocity if isinstance(velocity, str) and velocity else "velocity units"
     files = dict(kernel_sources())
     files["main.c"] = main_source(setup, source=source, units=units)
     files["Makefile"] = MAKEFILE
@@ -145,20 +148,16 @@ def export_sources(model: Any, discretisation: str | None = None,
 
 def export_c(model: Any, directory: str | Path, discretisation: str | None = None,
              source: str = "a model") -> list[Path]:
-    """Write the standalone export into ``directory`` (created if missing; files atomic).
+    """Write the standalone export into ``directory``, swapped in whole with a manifest.
 
-    Returns the paths written.  Raises :class:`SymfallError` for an invalid model (nothing is
-    written then) or an unusable directory.
+    The folder may be new, empty or a previous export left unchanged
+    (:class:`symfall.io.OutputFolder`); one holding anything else (a user's Makefile) is
+    refused.  Returns the paths written.  Raises :class:`SymfallError` for an invalid model or
+    an unusable directory; nothing is written then.
     """
     files = export_sources(model, discretisation, source)
-    out = Path(directory)
-    if out.exists() and not out.is_dir():
-        raise SymfallError(f"cannot write the export: {out} exists and is not a directory")
-    if not out.exists():
-        if not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise SymfallError(f"cannot create {out}: its parent directory does not exist")
-        try:
-            out.mkdir()
-        except OSError as exc:
-            raise SymfallError(f"cannot create {out}: {exc.strerror or exc}") from None
-    return [atomic_write_text(out / name, text) for name, text in files.items()]
+    folder = OutputFolder(directory, "-o")
+    with folder as staging:
+        for name, text in files.items():
+            (staging / name).write_text(text, encoding="utf-8")
+    return [Path(directory) / name for name in files]

@@ -130,7 +130,8 @@ def _newton(discretisation: str) -> ca.Function:
     return ca.rootfinder(
         f"epsilon_newton_{discretisation}", "newton",
         {"x": eps, "p": ca.vertcat(omega2, lam, k2, scale), "g": poly / scale},
-        {"error_on_fail": False, "abstol": 1e-15, "abstolStep": 0.0, "max_iter": 60},
+        {"error_on_fail": False, "abstol": 1e-15, "abstolStep": 0.0, "max_iter": 60,
+         "show_eval_warnings": False},
     )
 
 

@@ -110,7 +110,8 @@ def _rootfinder(family: str) -> ca.Function:
     g = ca.Function(f"match_{family}_equations", [xi, p], [ca.vertcat(*residual)])
     return ca.rootfinder(
         f"match_{family}", "newton", g,
-        {"abstol": 1e-14, "abstolStep": 1e-14, "max_iter": 100, "error_on_fail": False},
+        {"abstol": 1e-14, "abstolStep": 1e-14, "max_iter": 100, "error_on_fail": False,
+         "show_eval_warnings": False},
     )
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .errors import SymfallError
-from .io import atomic_write_json
+from .io import atomic_write_json, note_input
 from .symbolic import DISCRETISATIONS, TERM_NAMES
 
 __all__ = ["SCHEMA", "Model", "load_model", "save_model"]
@@ -146,6 +146,11 @@ class Model:
             for k in keys:
                 if k not in sub:
                     raise SymfallError(f"{source} is incomplete: missing key '{key}.{k}'")
+        units = obj["data"]["units"]
+        if units is not None and not (isinstance(units, Mapping)
+                                      and all(isinstance(u, str) for u in units.values())):
+            raise SymfallError(f"{source}: 'data.units' is not an object of unit names (such as "
+                               "{\"time\": \"s\", \"velocity\": \"cm/s\"})")
         if not isinstance(obj["admissible"], bool):
             raise SymfallError(f"{source}: 'admissible' is not true or false")
         if not isinstance(obj["diagnostics"]["stationary"], bool):
@@ -209,10 +214,11 @@ def load_model(path: str | os.PathLike) -> Model:
         raw = p.read_bytes()
     except OSError as exc:
         raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
+    note_input(p)
     if not raw.strip():
         raise SymfallError(f"{p} is empty, not a symfall model file")
     try:
-        obj = json.loads(raw.decode("utf-8"))
+        obj = json.loads(raw.decode("utf-8-sig"))  # a BOM (Windows editors) is accepted
     except UnicodeDecodeError:
         raise SymfallError(f"{p} is not a symfall model file (binary data)") from None
     except json.JSONDecodeError as exc:
@@ -224,14 +230,20 @@ def load_model(path: str | os.PathLike) -> Model:
     return Model.from_dict(obj, source=str(p))
 
 
-def save_model(model: Model | Mapping, path: str | os.PathLike) -> Path:
-    """Write ``model`` to ``path`` atomically (validated first; nothing written on error)."""
+def save_model(model: Model | Mapping, path: str | os.PathLike, *,
+               replace_input: bool = False) -> Path:
+    """Write ``model`` to ``path`` atomically (validated first; nothing written on error).
+
+    ``replace_input=True`` allows ``path`` to be a file the running command read (an update in
+    place, as ``symfall match --model`` makes); otherwise :func:`symfall.io.atomic_write` refuses
+    to overwrite one of the command's inputs.
+    """
     if not isinstance(model, Model):
         model = Model.from_dict(model)
     else:
         Model.from_dict(model.to_dict())  # the same checks a reader will make
     try:
-        return atomic_write_json(path, model.to_dict())
+        return atomic_write_json(path, model.to_dict(), replace_input=replace_input)
     except SymfallError:
         raise
     except ValueError as exc:  # NaN or inf slipped into the JSON

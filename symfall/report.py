@@ -17,8 +17,9 @@ r"""The main job: the whole method on one series, as figures, tables and model f
    files (the fit, and one per superposition with its mixture) with their exported C
    (:func:`symfall.codegen.export_c`).
 
-Everything is written into a staging folder beside the output and moved into place at the end,
-so an error leaves no half-written report.  Every random thing derives from ``seed``: bootstrap
+Everything is written into a staging folder beside the output and moved into place at the end
+(:class:`symfall.io.OutputFolder`), so an error leaves no half-written report; the folders carry a
+manifest, and a folder holding anything the manifest does not list is refused, never replaced.  Every random thing derives from ``seed``: bootstrap
 resampling uses PCG64(SeedSequence(seed, spawn_key=(0,))), Figure F's runs use
 SeedSequence(seed, spawn_key=(F, j)), the pattern statistics of superposition i use
 SeedSequence(seed, spawn_key=(12, i)).  Units: time in steps (one step = one sample) unless it
@@ -27,12 +28,11 @@ says seconds; velocities in the data's unit.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
-import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +41,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import InadmissibleError, SymfallError
+from .io import OutputFolder
 
 __all__ = [
     "DEFAULT_SEED",
@@ -215,51 +216,6 @@ def _table(header: list[str], rows: list[list[Any]]) -> str:
 
 
 # --------------------------------------------------------------------------------------------
-# Output folders, atomically
-# --------------------------------------------------------------------------------------------
-def _replaceable(folder, marker: str, flag: str) -> Path:
-    """The absolute path of an output folder that a report may replace as a whole.
-
-    It may not exist yet, be empty, or hold a previous output (its ``marker`` file:
-    ``report.json`` of a report folder, ``fit.json`` of a models folder); anything else — a file,
-    a folder of other things, the current directory or one above it — is refused, so a report
-    never deletes what it did not write.
-    """
-    target = Path(os.path.abspath(folder))
-    cwd = Path.cwd().resolve()
-    if target.exists():
-        if not target.is_dir():
-            raise SymfallError(f"cannot write {flag} {folder}: it exists and is not a directory")
-        if target.resolve() == cwd or target.resolve() in cwd.parents:
-            raise SymfallError(f"{flag} {folder} is the current directory or above it; name a "
-                               "new folder for the output")
-        if any(target.iterdir()) and not (target / marker).is_file():
-            raise SymfallError(f"{flag} {folder} exists and holds other files (no {marker} of a "
-                               "previous run): name a new or empty folder")
-    return target
-
-
-def _staging(target: Path) -> Path:
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise SymfallError(f"cannot write {target}: directory {parent} does not exist")
-    if target.exists() and not target.is_dir():
-        raise SymfallError(f"cannot write {target}: it exists and is not a directory")
-    return Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
-
-
-def _commit(staging: Path, target: Path) -> None:
-    """Move ``staging`` to ``target``, replacing an existing folder as a whole."""
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        os.replace(target, old)
-    os.replace(staging, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-# --------------------------------------------------------------------------------------------
 # The report
 # --------------------------------------------------------------------------------------------
 @dataclass
@@ -332,7 +288,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                models_dir: str | os.PathLike | None = None, seed: int = DEFAULT_SEED,
                replicates: int = BOOTSTRAP_REPLICATES, stats_steps: int = 100_000,
                stats_runs: int = 8, progress: bool = True, time_col: str | None = None,
-               velocity_col: str | None = None, group_col: str | None = None) -> dict:
+               velocity_col: str | None = None, group_col: str | None = None,
+               max_gap: float | None = None) -> dict:
     """Run the whole method on a series and write the report (module docstring).
 
     Parameters
@@ -341,10 +298,11 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         The velocity series (``symfall fit``'s reader: columns ``t`` [s] and ``v``); default the
         shipped synthetic benchmark.
     out_dir : path
-        Report folder (``report.md``, ``report.json``, ``figures/``); replaced as a whole.
+        Report folder (``report.md``, ``report.json``, ``figures/``); replaced as a whole when
+        it is new, empty or a previous output unchanged (its manifest), else refused.
     models_dir : path, optional
         Where the model files and their exported C go (replaced as a whole); default
-        ``out_dir/models``.
+        ``out_dir/models``; the same rule as ``out_dir``.
     seed : int
         The seed every random thing derives from (module docstring).
     replicates : int
@@ -356,6 +314,9 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         Print one line per stage on stderr.
     time_col, velocity_col, group_col : str, optional
         Columns of ``data`` (as ``symfall fit``'s ``--time-col``, ``--velocity-col``, ``--group``).
+    max_gap : float, optional
+        Longest gap (median time steps) the reader's resampling fills (``--max-gap``; default
+        :data:`symfall.series.MAX_GAP_STEPS`).
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
     :class:`InadmissibleError` when the four-term fit is not admissible.
@@ -371,8 +332,10 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
             raise SymfallError(f"{name} must be an integer >= {least}, got {value!r}")
     out_label = str(out_dir)
-    out_dir = _replaceable(out_dir, "report.json", "-o")
-    models_target = _replaceable(models_dir, "fit.json", "--models") if models_dir is not None else None
+    out_folder = OutputFolder(out_dir, "-o")
+    models_folder = OutputFolder(models_dir, "--models") if models_dir is not None else None
+    out_dir = out_folder.target
+    models_target = models_folder.target if models_folder is not None else None
     if models_target is not None and (models_target == out_dir or out_dir in models_target.parents
                                       or models_target in out_dir.parents):
         raise SymfallError(f"--models {models_dir} and -o {out_label} must not be one inside the "
@@ -383,7 +346,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     with step("reading the series and fitting the four-term ADE (least squares, β9 = 1)"):
         series, synthetic, label = _read(data, {"time_col": time_col,
                                                 "velocity_col": velocity_col,
-                                                "group_col": group_col})
+                                                "group_col": group_col,
+                                                "max_gap": max_gap})
         model = fit_series(series, alpha=0.0, terms="paper")
         if not model.admissible:
             raise InadmissibleError(f"the four-term fit is not admissible: {model.reason}")
@@ -411,10 +375,9 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         raise InadmissibleError("no superposition has an admissible ε: "
                                 + "; ".join(f"{k}: {v}" for k, v in run.failed.items()))
 
-    staging = _staging(out_dir)
-    models_staging = None
-    try:
-        models_staging = (_staging(models_target) if models_target is not None
+    with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
+        staging = stack.enter_context(out_folder)
+        models_staging = (stack.enter_context(models_folder) if models_folder is not None
                           else staging / "models")
         figdir = staging / "figures"
         figdir.mkdir()
@@ -440,14 +403,6 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
             result["seconds"] = round(time.perf_counter() - t_start, 2)
             (staging / "report.json").write_text(json.dumps(_jsonable(result), indent=2) + "\n")
             (staging / "report.md").write_text(_markdown(result))
-        if models_target is not None:
-            _commit(models_staging, models_target)
-        _commit(staging, out_dir)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        if models_target is not None and models_staging is not None:
-            shutil.rmtree(models_staging, ignore_errors=True)
-        raise
     if progress:
         print(f"report written to {Path(out_label) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
     return result

@@ -14,7 +14,10 @@ made here, at the door, so every later stage may trust its input:
 * time strictly increases within each trajectory;
 * the velocity is not constant;
 * sampling that is not uniform (a step more than 1 % away from the median step) is resampled
-  linearly onto the median step, with a warning (``resample=False`` refuses instead);
+  linearly onto the median step, with a warning (``resample=False`` refuses instead); a gap
+  longer than ``max_gap`` median steps (default :data:`MAX_GAP_STEPS`) is refused rather than
+  filled with interpolated samples, and so is a resampled series too large for the memory, both
+  before anything is allocated;
 * a series whose velocities are mostly negative is a fall recorded with an up-positive
   convention: the speed −v is used, with a warning (``sign="keep"`` keeps v as it is).
 
@@ -46,23 +49,63 @@ from typing import Sequence
 import numpy as np
 
 from .errors import SymfallError
+from .io import note_input
 
 __all__ = [
     "Series",
     "read_series",
     "series_from_arrays",
     "JITTER_TOLERANCE",
+    "MAX_GAP_STEPS",
+    "wide_text_encoding",
     "SIGN_MODES",
 ]
 
 #: Largest relative deviation of a time step from the median step still taken as uniform (1 %).
 JITTER_TOLERANCE: float = 0.01
 
+#: Longest gap between two samples (in median time steps) the resampler fills by default; a
+#: longer one is refused (``max_gap`` / ``--max-gap STEPS`` allows it).
+MAX_GAP_STEPS: float = 100
+
+#: Bytes the resampler holds per resampled sample (t, v, group index; the parts and the whole).
+_RESAMPLE_BYTES_PER_SAMPLE = 48
+
+#: Column names that usually label trajectories (suggested as ``--group`` when time goes back).
+_GROUP_LIKE = ("drop", "drops", "particle", "group", "trajectory", "traj", "run", "trial", "id")
+
 #: Sign handling: ``auto`` flips a mostly negative series, ``keep`` never flips, ``flip`` always.
 SIGN_MODES: tuple[str, ...] = ("auto", "keep", "flip")
 
 _DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
 _BINARY_PROBE = 8192
+
+
+def wide_text_encoding(raw: bytes) -> str | None:
+    """``"UTF-16"`` or ``"UTF-32"`` when ``raw`` starts like text in one of those encodings: a
+    byte-order mark, or ASCII with a NUL byte after (or before) every character; else None."""
+    if raw[:4] in (b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"):
+        return "UTF-32"
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        return "UTF-16"
+    probe = raw[:_BINARY_PROBE]
+    probe = probe[: len(probe) - len(probe) % 2]
+    if len(probe) < 8:
+        return None
+    text_bytes = set(range(0x20, 0x7F)) | {0x09, 0x0A, 0x0D}
+    for chars, nuls in ((probe[0::2], probe[1::2]), (probe[1::2], probe[0::2])):
+        if not nuls.strip(b"\x00") and all(b in text_bytes for b in chars):
+            return "UTF-16"
+    return None
+
+
+def _group_advice(names: Sequence[str]) -> str:
+    """``; … pass --group NAME …`` for the first column whose name labels trajectories."""
+    for name in names:
+        if name.strip().lower() in _GROUP_LIKE:
+            return (f"; if column {name!r} labels separate trajectories (drops, runs), pass "
+                    f"--group {name}")
+    return ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -363,6 +406,7 @@ def read_series(
     drop_nonfinite: bool = False,
     resample: bool = True,
     sign: str = "auto",
+    max_gap: float | None = None,
 ) -> Series:
     """Read a velocity series from a text table and validate it.
 
@@ -386,6 +430,9 @@ def read_series(
         warning); False refuses such a series.
     sign : {"auto", "keep", "flip"}
         ``auto`` fits the speed −v of a mostly negative series (a fall recorded up-positive).
+    max_gap : float, optional
+        Longest gap between two samples, in median time steps, that the resampler fills
+        (default :data:`MAX_GAP_STEPS`; ``--max-gap STEPS``).  A longer gap is refused.
 
     Returns
     -------
@@ -406,8 +453,13 @@ def read_series(
         raw = p.read_bytes()
     except OSError as exc:
         raise SymfallError(f"cannot read {spath}: {exc.strerror or exc}") from None
+    note_input(p)  # an output of this command may not replace it (symfall.io)
     if not raw or raw.isspace():  # (no copy of a large file, unlike raw.strip())
         raise SymfallError(f"{spath} is empty")
+    wide = wide_text_encoding(raw)
+    if wide is not None:
+        raise SymfallError(f"{spath} looks like {wide} text; save it as UTF-8 (for example "
+                           "'CSV UTF-8' in a spreadsheet, or iconv -t UTF-8) and read that")
     if b"\x00" in raw[:_BINARY_PROBE]:
         raise SymfallError(f"{spath} is not a text table (binary data)")
     try:
@@ -462,6 +514,7 @@ def read_series(
         t_idx = _resolve(time_col, names, "time", spath)
     if velocity_col is not None:
         v_idx = _resolve(velocity_col, names, "velocity", spath)
+    time_default = time_col is None and "t" not in names
     if time_col is None or velocity_col is None:
         taken = {g_idx} | ({t_idx} if time_col is not None else set()) | (
             {v_idx} if velocity_col is not None else set())
@@ -511,6 +564,10 @@ def read_series(
         columns={"time": names[t_idx], "velocity": names[v_idx],
                  "group": names[g_idx] if g_idx is not None else None},
         velocity_unit=_velocity_unit(names[v_idx], declared), delimiter=_DELIMITERS[delim], n_raw=n_raw,
+        max_gap=max_gap,
+        _advice={"time_default": time_default,
+                 "other_columns": [n for j, n in enumerate(names)
+                                   if j != v_idx and (j != t_idx or time_default)]},
     )
 
 
@@ -531,16 +588,24 @@ def series_from_arrays(
     velocity_unit: str = "unknown",
     delimiter: str = "arrays",
     n_raw: int | None = None,
+    max_gap: float | None = None,
+    _advice: dict | None = None,
 ) -> Series:
     """Validate time [s] and velocity arrays (and optional group labels) into a :class:`Series`.
 
     The same checks as :func:`read_series` (which calls this): finite values, time strictly
     increasing within each trajectory, non-constant velocity, resampling of a jittered series,
-    sign handling.  ``where`` in messages is ``path`` (or ``"series"``).
+    sign handling.  ``where`` in messages is ``path`` (or ``"series"``).  ``max_gap`` is the
+    longest gap (in median time steps) the resampler fills (default :data:`MAX_GAP_STEPS`).
+    ``_advice`` (from :func:`read_series`, messages only): ``time_default`` (the time column was
+    chosen by default) and ``other_columns`` (the file's other column names).
     """
     where = path or "series"
     if sign not in SIGN_MODES:
         raise SymfallError(f"unknown sign mode {sign!r}; choose one of {', '.join(SIGN_MODES)}")
+    max_gap = _check_max_gap(max_gap)
+    advice = dict(_advice or {})
+    tname = (columns or {}).get("time") or "t"
     t = np.asarray(t, dtype=float).ravel()
     v = np.asarray(v, dtype=float).ravel()
     if t.shape != v.shape:
@@ -553,6 +618,7 @@ def series_from_arrays(
         if group.shape != t.shape:
             raise SymfallError(f"{where}: the group column has {group.size} rows, expected {t.size}")
         group = np.array([_label(g) for g in group], dtype=object)
+    rows = np.arange(t.size)  # data row (0-based) of each sample, for messages
 
     bad = ~(np.isfinite(t) & np.isfinite(v))
     n_dropped = 0
@@ -565,7 +631,7 @@ def series_from_arrays(
                 f"{first + 1}); use --drop-nonfinite to drop them"
             )
         keep = ~bad
-        t, v = t[keep], v[keep]
+        t, v, rows = t[keep], v[keep], rows[keep]
         if group is not None:
             group = group[keep]
         n_dropped = nbad
@@ -580,7 +646,7 @@ def series_from_arrays(
         gidx = rank[codes.ravel()]
         groups = tuple(str(labels[i]) for i in order_of_label)
         perm = np.argsort(gidx, kind="stable")
-        t, v, gidx = t[perm], v[perm], gidx[perm]
+        t, v, gidx, rows = t[perm], v[perm], gidx[perm], rows[perm]
     else:
         gidx = np.zeros(t.size, dtype=np.int64)
         groups = ()
@@ -594,8 +660,13 @@ def series_from_arrays(
         if d.size and (d <= 0).any():
             i = int(np.flatnonzero(d <= 0)[0])
             g = f" in group {groups[k]!r}" if groups else ""
+            row = int(rows[s][i + 1]) + 1
+            chosen = (" (taken as the time by default; pick another with --time-col)"
+                      if advice.get("time_default") else "")
+            hint = "" if groups else _group_advice(advice.get("other_columns", ()))
             raise SymfallError(
-                f"{where}: time is not increasing{g} (t = {t[s][i + 1]:g} s after {t[s][i]:g} s)"
+                f"{where}: time is not increasing{g}: column {tname!r}{chosen} goes from "
+                f"{t[s][i]:g} s to {t[s][i + 1]:g} s at data row {row}{hint}"
             )
         steps.append(d)
     all_steps = np.concatenate(steps)
@@ -613,10 +684,18 @@ def series_from_arrays(
                 f"median step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%); drop --no-resample "
                 "to resample it"
             )
+        _check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname)
+        spans = [float(np.floor((t[s][-1] - t[s][0]) / dt * (1 + 1e-12))) + 1 for s in segs]
+        from .io import check_memory
+
+        total = sum(spans)
+        check_memory(_RESAMPLE_BYTES_PER_SAMPLE * total,
+                     f"{where}: resampling onto the median step {dt:g} s ({total:.4g} samples)")
+        lengths = [int(m) for m in spans]
         new_t, new_v, new_g = [], [], []
         for k, s in enumerate(segs):
             ts, vs = t[s], v[s]
-            m = int(np.floor((ts[-1] - ts[0]) / dt * (1 + 1e-12))) + 1
+            m = lengths[k]
             grid = ts[0] + dt * np.arange(m)
             new_t.append(grid)
             new_v.append(np.interp(grid, ts, vs))
@@ -654,3 +733,39 @@ def series_from_arrays(
         sign="flipped" if flipped else "keep", n_raw=n_raw, n_dropped=n_dropped,
         delimiter=delimiter,
     )
+
+
+def _check_max_gap(max_gap) -> float:
+    """``max_gap`` as a float > 0 (inf allowed), default :data:`MAX_GAP_STEPS`."""
+    if max_gap is None:
+        return float(MAX_GAP_STEPS)
+    try:
+        value = float(max_gap)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(max_gap, bool) or not value > 0:
+        raise SymfallError(f"max_gap (--max-gap) must be a number of time steps > 0, got {max_gap!r}")
+    return value
+
+
+def _check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname) -> None:
+    """Refuse the first time step longer than ``max_gap`` median steps ``dt`` (``steps``: the
+    time steps of each trajectory, already computed)."""
+    for k, (s, d) in enumerate(zip(segs, steps)):
+        long = np.flatnonzero(d > max_gap * dt)
+        if not long.size:
+            continue
+        i = int(long[0])
+        gap = float(d[i])
+        n_steps = gap / dt
+        more = f" (and {long.size - 1} more)" if long.size > 1 else ""
+        g = f" in group {groups[k]!r}" if groups else ""
+        row = int(rows[s][i + 1]) + 1
+        least = math.ceil(n_steps) if math.isfinite(n_steps) else n_steps
+        raise SymfallError(
+            f"{where}: a gap of {gap:g} s ({n_steps:.3g} steps of {dt:g} s) in the time column "
+            f"{tname!r}{g} before data row {row}{more}, longer than the {max_gap:g} steps the "
+            f"resampler fills; pass --max-gap STEPS (at least {least}) to resample "
+            "over it with interpolated samples, or split the file into trajectories at the gap "
+            "(a group column, --group NAME)"
+        )

@@ -45,7 +45,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import symbolic as sym
-from .errors import SymfallError
+from .errors import InadmissibleError, SymfallError
 
 __all__ = ["simulate", "SimulationSetup", "setup_from_model", "trajectory_generators",
            "BACKENDS", "FAMILIES"]
@@ -129,9 +129,10 @@ class SimulationSetup:
 def _as_dict(model: Any) -> Mapping:
     from .model import Model
 
-    if isinstance(model, Model):  # the three keys the setup reads, without a deep copy
+    if isinstance(model, Model):  # the keys the setup reads, without a deep copy
         return {"params": model.params, "mixture": model.mixture,
-                "discretisation": model.discretisation}
+                "discretisation": model.discretisation, "admissible": model.admissible,
+                "reason": model.reason}
     m = model.to_dict() if hasattr(model, "to_dict") else model
     if not isinstance(m, Mapping):
         raise SymfallError(f"a model must be a symfall Model or a dict, got {type(model).__name__}")
@@ -187,10 +188,15 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     ------
     SymfallError
         No mixture, a missing or non-finite parameter, an unknown family or discretisation,
-        an invalid component, k² ≤ 0, or an inadmissible ε (ε ≤ 0 or a non-stationary
-        recursion).
+        an invalid component, k² ≤ 0, or a stored ε that does not solve the ε equation.
+    InadmissibleError
+        (exit status 3; the one rule of docs/model-file.md) A model marked not admissible, or
+        no admissible ε: none selected, ε ≤ 0, or a non-stationary recursion.
     """
     m = _as_dict(model)
+    if m.get("admissible") is False:
+        raise InadmissibleError(f"the model is not admissible: "
+                                f"{m.get('reason') or 'no reason recorded'}")
     params = _section(m, "params", "")
     mixture = m.get("mixture")
     if not isinstance(mixture, Mapping):
@@ -238,29 +244,30 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     if disc == solved_disc:
         eps_raw = eps_info.get("selected")
         if eps_raw is None:
-            raise SymfallError("model: the mixture has no admissible ε (mixture.epsilon.selected "
-                               "is null)")
+            raise InadmissibleError("model: the mixture has no admissible ε "
+                                    "(mixture.epsilon.selected is null)")
         eps = _number(eps_raw, "mixture.epsilon.selected (ε)")
     else:
         from .epsilon import solve_epsilon
 
         sol = solve_epsilon(omega2, lam, k2, disc)
         if sol.selected is None:
-            raise SymfallError(f"no admissible ε for the {disc} discretisation: "
-                               f"{sol.failure_reason()}")
+            raise InadmissibleError(f"no admissible ε for the {disc} discretisation: "
+                                    f"{sol.failure_reason()}")
         eps = float(sol.selected)
     coef = tuple(float(c) for c in sym.ar2_coefficients_function(disc)(
         eps, omega2, lam, vbar, math.sqrt(k2)))
     if not all(math.isfinite(c) for c in coef):
-        raise SymfallError(f"inadmissible ε = {eps:g}: the recursion's coefficients are not finite")
+        raise InadmissibleError(f"inadmissible ε = {eps:g}: the recursion's coefficients are not "
+                                "finite")
     rho = _spectral_radius(coef[0], coef[1])
     if eps <= 0:
-        raise SymfallError(f"inadmissible ε = {eps:g}: ε must be > 0")
+        raise InadmissibleError(f"inadmissible ε = {eps:g}: ε must be > 0")
     if not rho < 1.0:
-        raise SymfallError(f"inadmissible ε = {eps:g}: the recursion is not stationary "
-                           f"(spectral radius {rho:.6g} >= 1)")
+        raise InadmissibleError(f"inadmissible ε = {eps:g}: the recursion is not stationary "
+                                f"(spectral radius {rho:.6g} >= 1)")
     if disc == solved_disc and not _solves_epsilon_equation(eps, omega2, lam, k2, disc):
-        raise SymfallError(f"inadmissible ε = {eps:g}: it does not solve the ε equation "
+        raise SymfallError(f"inconsistent model: ε = {eps:g} does not solve the ε equation "
                            f"(epsilonequation) for this model's ω², λ and k² (re-run "
                            f"`symfall match`)")
     return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family, weight,

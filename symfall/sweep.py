@@ -45,7 +45,7 @@ import numbers
 import os
 import socket
 import sys
-import tempfile
+import re
 import time
 import tomllib
 import uuid
@@ -56,7 +56,7 @@ from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .errors import SymfallError
+from .errors import InadmissibleError, SymfallError
 
 __all__ = [
     "SCHEMA",
@@ -453,7 +453,7 @@ def _load_model_info(path_text: str, base: Path) -> ModelInfo:
     file = p if p.is_absolute() else base / p
     model = load_model(file)
     if not model.admissible:
-        raise SymfallError(f"model {path_text} is not admissible: "
+        raise InadmissibleError(f"model {path_text} is not admissible: "
                            f"{model.reason or 'no reason given'}")
     values = {}
     for name in ("omega2", "lam", "c", "d"):
@@ -653,8 +653,14 @@ def load_spec(path: str | os.PathLike) -> Sweep:
         raise SymfallError(f"{p} is not a TOML sweep spec (binary data)") from None
     except tomllib.TOMLDecodeError as exc:
         raise SymfallError(f"{p} is not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nested array or table
+        raise SymfallError(f"{p} is not a usable sweep spec: its arrays or tables are nested too "
+                           "deeply") from None
     except OSError as exc:
         raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
+    from .io import note_input
+
+    note_input(p)
     return parse_spec(doc, p.parent, str(p))
 
 
@@ -855,7 +861,9 @@ def run_task(task: Task, chunk: int = DEFAULT_CHUNK) -> dict:
         if task.steps <= chunk:
             traj = next(blocks)
         else:
-            tmpdir = tempfile.mkdtemp(prefix="symfall-sweep-")
+            from .io import make_temp_dir
+
+            tmpdir = str(make_temp_dir("sweep"))
             path = os.path.join(tmpdir, "trajectory.npy")
             mm = np.lib.format.open_memmap(path, mode="w+", dtype=np.float64,
                                            shape=(task.steps,))
@@ -900,9 +908,9 @@ def run_task(task: Task, chunk: int = DEFAULT_CHUNK) -> dict:
         return _failed_row(task, _one_line(exc), time.perf_counter() - t0, worker)
     finally:
         if tmpdir is not None:
-            import shutil
+            from .io import remove_temp_dir
 
-            shutil.rmtree(tmpdir, ignore_errors=True)
+            remove_temp_dir(tmpdir)
 
 
 # ============================================================================================
@@ -1004,6 +1012,12 @@ class ParquetStore(_Store):
         self.path = path
         if path.exists() and not path.is_dir():
             raise SymfallError(f"{path} is a file: Parquet results are a directory of part files")
+        if path.is_dir():  # symfall deletes parts when it compacts: nothing else may be there
+            for entry in sorted(path.iterdir()):
+                if not (entry.is_file() and not entry.is_symlink()
+                        and _PART_NAME.fullmatch(entry.name)):
+                    raise SymfallError(f"{path} holds {entry.name}, which symfall sweep did not "
+                                       "write: Parquet results need a folder of their own")
 
     def _parts(self) -> list[Path]:
         if not self.path.is_dir():
@@ -1067,6 +1081,10 @@ class ParquetStore(_Store):
         for part in old:
             if part != new:
                 part.unlink(missing_ok=True)
+
+
+#: The names of the files of a Parquet results folder: parts, and a part being written.
+_PART_NAME = re.compile(r"\.?part-\d{20}-(batch|compact)-[0-9a-f]{8}\.parquet(\.tmp)?")
 
 
 class CsvStore(_Store):

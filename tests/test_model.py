@@ -139,7 +139,6 @@ def test_show_prints_mixture_and_epsilon_when_present(model, tmp_path, capsys):
 @pytest.mark.parametrize("path, value, words", [
     (("mixture", "weight"), 5.0, "weight"),
     (("mixture", "family"), "cauchy", "family"),
-    (("mixture", "epsilon", "selected"), -0.5, "ε"),
 ])
 def test_show_refuses_an_invalid_mixture_with_one_line(model, tmp_path, capsys, path, value,
                                                         words):
@@ -149,6 +148,19 @@ def test_show_refuses_an_invalid_mixture_with_one_line(model, tmp_path, capsys, 
     assert main(["show", str(p)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("symfall: error:") and words in err[0]
+
+
+def test_show_prints_an_inadmissible_epsilon_instead_of_refusing(model, tmp_path, capsys):
+    """The one admissibility rule (docs/model-file.md): show never refuses a well-formed file."""
+    m, _ = _with_mixture(model)
+    p = tmp_path / "m.json"
+    p.write_text(json.dumps(_mutate(m.to_dict(), ("mixture", "epsilon", "selected"), -0.5)))
+    assert main(["show", str(p)]) == 0
+    captured = capsys.readouterr()
+    assert "simulable  NO: inadmissible ε = -0.5: ε must be > 0" in captured.out
+    assert captured.err == ""
+    assert main(["simulate", str(p), "--steps", "5", "-o", str(tmp_path / "t.npy")]) == 3
+    assert not (tmp_path / "t.npy").exists()
 
 
 def test_model_is_frozen(model):

@@ -326,8 +326,10 @@ def test_kernel_is_compiled_once_and_cached_atomically(tmp_path, monkeypatch):
         ckernel._load.cache_clear()
         second = ckernel.load_kernel()
         assert not second.info.compiled and second.info.path == first.info.path
-        files = os.listdir(tmp_path / "symfall")
-        assert files == [Path(first.info.path).name]  # no temporary left behind
+        files = sorted(os.listdir(tmp_path / "symfall"))
+        lib = Path(first.info.path).name
+        record = lib.rsplit("-", 1)[0] + ".json"  # the entry's record (its hash, cc, flags)
+        assert files == sorted([lib, record])  # no temporary left behind
     finally:
         ckernel._load.cache_clear()
 

@@ -25,6 +25,26 @@ Exit status: 0 admissible model, 3 inadmissible model (file written, reason give
 """
 
 
+def max_gap_type(text: str) -> float:
+    """``--max-gap STEPS``: a number of time steps > 0 (``inf`` allowed)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a number of time steps > 0, got {text!r}")
+    return value
+
+
+def add_max_gap_argument(group) -> None:
+    """The ``--max-gap STEPS`` option of the series reader (``fit``, ``report``)."""
+    from ..series import MAX_GAP_STEPS
+
+    group.add_argument("--max-gap", metavar="STEPS", type=max_gap_type, default=None,
+                       help="longest gap between two samples, in median time steps, that "
+                            f"resampling fills (default {MAX_GAP_STEPS:g}); a longer one is refused")
+
+
 def register(subparsers) -> None:
     """Add the ``fit`` sub-command."""
     p = subparsers.add_parser(
@@ -41,6 +61,7 @@ def register(subparsers) -> None:
     g.add_argument("--delimiter", metavar="D", help="comma, semicolon, tab or whitespace (default: detected)")
     g.add_argument("--drop-nonfinite", action="store_true", help="drop rows with NaN or inf instead of refusing")
     g.add_argument("--no-resample", action="store_true", help="refuse jittered sampling (> 1%%) instead of resampling")
+    add_max_gap_argument(g)
     g.add_argument("--sign", choices=("auto", "keep", "flip"), default="auto",
                    help="auto (default): fit the speed -v of a mostly negative series; keep; flip")
     g.add_argument("--smooth", metavar="WINDOW,ORDER", help="Savitzky-Golay smoothing before differencing")
@@ -61,16 +82,21 @@ def run(args) -> int:
     """Fit, write the model atomically, print the summary; exit 3 if inadmissible."""
     from ..derivatives import parse_smooth
     from ..errors import InadmissibleError
-    from ..fit import fit
+    from ..fit import fit_series
     from ..model import save_model
+    from ..series import read_series
     from .show import format_model
 
-    model = fit(
+    smooth = parse_smooth(args.smooth)
+    # symfall.fit.fit(path, ...) is read_series + fit_series; read here for --max-gap
+    series = read_series(
         args.data, time_col=args.time_col, velocity_col=args.velocity_col, group_col=args.group,
         delimiter=args.delimiter, drop_nonfinite=args.drop_nonfinite,
-        resample=not args.no_resample, sign=args.sign, smooth=parse_smooth(args.smooth),
-        alpha=args.alpha, terms=args.terms, standardize=args.standardize, debias=args.debias,
-        split=args.split, discretisation=args.discretisation,
+        resample=not args.no_resample, sign=args.sign, max_gap=args.max_gap,
+    )
+    model = fit_series(
+        series, smooth=smooth, alpha=args.alpha, terms=args.terms, standardize=args.standardize,
+        debias=args.debias, split=args.split, discretisation=args.discretisation,
     )
     save_model(model, args.output)
     if not args.quiet:

@@ -139,7 +139,7 @@ def _run_model(args) -> int:
         midpoints=_numbers(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None,
         weight=args.weight, discretisation=args.discretisation, where=str(path),
     )
-    save_model(updated, path)
+    save_model(updated, path, replace_input=True)  # the mixture is written into the model file
     mixture = updated.mixture
     source, vbar, sigma2, k2 = mixture["source"], mixture["mean"], mixture["variance"], mixture["k2"]
     eps = mixture["epsilon"]["selected"]

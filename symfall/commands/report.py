@@ -25,6 +25,7 @@ DESCRIPTION = __doc__
 def register(subparsers) -> None:
     """Add the ``report`` sub-command."""
     from ..report import BOOTSTRAP_REPLICATES, DEFAULT_SEED
+    from .fit import add_max_gap_argument
 
     p = subparsers.add_parser(
         "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-12",
@@ -35,6 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--time-col", metavar="NAME", help="time column [s] (as symfall fit)")
     p.add_argument("--velocity-col", metavar="NAME", help="velocity column (as symfall fit)")
     p.add_argument("--group", metavar="NAME", help="trajectory column (as symfall fit)")
+    add_max_gap_argument(p)
     p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
                    help="report folder (default ./symfall-report); an existing one is replaced as a "
                         "whole if it is empty or holds a previous report, else refused")
@@ -60,5 +62,5 @@ def run(args) -> int:
     run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
                replicates=args.replicates, stats_steps=args.stats_steps,
                stats_runs=args.stats_runs, progress=not args.quiet, time_col=args.time_col,
-               velocity_col=args.velocity_col, group_col=args.group)
+               velocity_col=args.velocity_col, group_col=args.group, max_gap=args.max_gap)
     return 0

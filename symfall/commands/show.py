@@ -31,11 +31,15 @@ def run(args) -> int:
     from ..model import load_model
 
     model = load_model(args.model)
+    inadmissible = None
     if model.mixture is not None:  # the checks `symfall simulate` makes of a mixture
+        from ..errors import InadmissibleError
         from ..simulate import setup_from_model
 
         try:
             setup_from_model(model)
+        except InadmissibleError as exc:  # shown, not refused (docs/model-file.md)
+            inadmissible = str(exc)
         except SymfallError as exc:
             raise SymfallError(f"{args.model}: invalid mixture: {exc}") from None
     if args.json:
@@ -46,6 +50,8 @@ def run(args) -> int:
                                "output") from None
     else:
         print(format_model(model, args.model))
+        if inadmissible is not None and model.admissible:
+            print(f"simulable  NO: {inadmissible}")
     return 0
 
 
@@ -154,7 +160,7 @@ def format_model(model, path: str | None = None) -> str:
         lines.append(f"           E v'' / sd v'' = {_num(diag.get('mean_ddv_over_sd'), 3)} "
                      "(the decomposition assumes E v'' = 0)")
     adm = d["admissible"]
-    lines.append(f"admissible {'yes' if adm else 'NO: ' + str(d.get('reason'))}")
+    lines.append(f"admissible {'yes' if adm else 'NO: ' + (d.get('reason') or 'no reason recorded')}")
     lines.append(f"discretisation {d.get('discretisation')}")
 
     mix = d.get("mixture")

@@ -118,11 +118,46 @@ def write_output(path: str, values) -> None:
         raise SymfallError(f"cannot tell the format of {path}: use a .npy or .csv extension")
 
 
+def check_sizes(args) -> None:
+    """Refuse, before anything runs, a request past the sweep's caps (one line).
+
+    ``--burn-in`` and ``--steps`` x ``--trajectories`` may each be at most
+    :data:`symfall.sweep.MAX_STEPS` (the most steps a sweep task may simulate), and the
+    returned array (plus, for the Python backends and the baselines, one trajectory with its
+    burn-in) must fit in this machine's memory.
+    """
+    from ..io import check_memory
+    from ..sweep import MAX_STEPS
+
+    steps, burn_in = args.steps, args.burn_in
+    m = 1 if args.trajectories is None else args.trajectories
+    if steps < 1 or m < 1 or burn_in < 0:
+        return  # the simulator says what is wrong
+    if burn_in > MAX_STEPS:
+        raise SymfallError(f"--burn-in {burn_in} is more than one run may simulate "
+                           f"({MAX_STEPS:.0e} steps, the sweep's cap); use a shorter burn-in")
+    if steps * m > MAX_STEPS:
+        raise SymfallError(f"--steps {steps} x --trajectories {m} = {steps * m:.3g} steps "
+                           f"({8 * steps * m / 2**30:.3g} GiB of memory) is more than one run may "
+                           f"return ({MAX_STEPS:.0e} steps, the sweep's cap); ask for fewer, or "
+                           "run several seeds")
+    soft = args.baseline == "soft-lasso"
+    # the C kernel writes straight into the result; the others hold a trajectory with its
+    # burn-in (the Python backend as a list: about 32 bytes a step)
+    per_step = 0 if soft and args.backend in (None, "c") else (
+        32 if soft and args.backend == "python" else 8)
+    what = f"{m} trajector{'y' if m == 1 else 'ies'} of {steps} steps"
+    if per_step and burn_in:
+        what += f" after a burn-in of {burn_in}"
+    check_memory(8 * m * steps + per_step * (burn_in + steps), what)
+
+
 def run(args) -> int:
     """Run ``symfall simulate``."""
     out = args.output
     if out is not None and not out.lower().endswith((".npy", ".csv")):
         raise SymfallError(f"cannot tell the format of {out}: use a .npy or .csv extension")
+    check_sizes(args)
     model = _load(args.model_file)
     common = dict(steps=args.steps, seed=args.seed, v0=args.v0, v1=args.v1,
                   burn_in=args.burn_in, trajectories=args.trajectories,

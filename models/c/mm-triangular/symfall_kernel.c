@@ -425,7 +425,13 @@ CASADI_SYMBOL_EXPORT int symfall_step_work_bytes(casadi_int *sz_arg, casadi_int*
  * result does not depend on how trajectories are shared among threads.
  *
  * Threads (pthreads) only when compiled with -DSYMFALL_THREADS -pthread.
+ *
+ * Interruption: every thread reads the stop flag (symfall_interrupt) before each chunk of
+ * SYMFALL_POLL_STEPS steps, burn-in included, and before each trajectory; when it is set the
+ * call returns SYMFALL_INTERRUPTED and the output is incomplete.  The steps inside a chunk are
+ * the same loop as without the flag, so the numbers and the speed do not change.
  */
+#include <signal.h>
 #include <stddef.h>
 #include <stdint.h>
 #include "symfall_mixture.h"
@@ -434,6 +440,22 @@ CASADI_SYMBOL_EXPORT int symfall_step_work_bytes(casadi_int *sz_arg, casadi_int*
 #ifdef SYMFALL_THREADS
 #include <pthread.h>
 #endif
+
+/* Steps between two reads of the stop flag (2^16: a fraction of a millisecond). */
+#define SYMFALL_POLL_STEPS ((int64_t)1 << 16)
+
+/* Set by symfall_interrupt (from any thread or a signal handler), read by the loops. */
+static volatile sig_atomic_t symfall_stop_flag = 0;
+
+void symfall_interrupt(void)
+{
+    symfall_stop_flag = 1;
+}
+
+void symfall_clear_interrupt(void)
+{
+    symfall_stop_flag = 0;
+}
 
 int symfall_coefficients(int discretisation, const double params[5], double coef[4])
 {
@@ -457,10 +479,12 @@ int symfall_coefficients(int discretisation, const double params[5], double coef
 
 /* burn_in + n steps of the generated step from (v_prev, v_n), noise drawn in step order; the
  * family is a constant at each call site below, so each family gets its own loop.  The generator
- * is carried as t, the state of the next sample's first draw (symfall_mixture_sample_at). */
-SYMFALL_INLINE void symfall_steps(const double coef[4], const symfall_mixture *mixture,
-                                  int family, symfall_pcg64 *rng, double v_prev, double v_n,
-                                  int64_t burn_in, int64_t n, double *out)
+ * is carried as t, the state of the next sample's first draw (symfall_mixture_sample_at).  The
+ * steps run in chunks of SYMFALL_POLL_STEPS with a read of the stop flag before each; returns 0,
+ * or SYMFALL_INTERRUPTED when the flag was set (out and rng are then incomplete). */
+SYMFALL_INLINE int symfall_steps(const double coef[4], const symfall_mixture *mixture,
+                                 int family, symfall_pcg64 *rng, double v_prev, double v_n,
+                                 int64_t burn_in, int64_t n, double *out)
 {
     double eta, v_next;
     double phi1 = coef[0], phi2 = coef[1], psi = coef[2], mu = coef[3];
@@ -471,10 +495,10 @@ SYMFALL_INLINE void symfall_steps(const double coef[4], const symfall_mixture *m
     const symfall_mixture *mix = &mix_copy;
     symfall_pcg64_ahead ahead;
     symfall_w128 t, last;
-    int64_t i;
+    int64_t i, end;
 
     if (burn_in + n < 1) {
-        return;
+        return 0;
     }
     symfall_pcg64_ahead_init(rng, &ahead);
     t = symfall_pcg64_peek(rng, &ahead, 1);
@@ -487,31 +511,44 @@ SYMFALL_INLINE void symfall_steps(const double coef[4], const symfall_mixture *m
     arg[5] = &psi;
     arg[6] = &mu;
     res[0] = &v_next;
-    for (i = 0; i < burn_in; ++i) {
-        eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
-        last = t;
-        t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
-        symfall_step(arg, res, 0, 0, 0);
-        v_prev = v_n;
-        v_n = v_next;
+    for (i = 0; i < burn_in;) {
+        if (symfall_stop_flag) {
+            return SYMFALL_INTERRUPTED;
+        }
+        end = burn_in - i > SYMFALL_POLL_STEPS ? i + SYMFALL_POLL_STEPS : burn_in;
+        for (; i < end; ++i) {
+            eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
+            last = t;
+            t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
+            symfall_step(arg, res, 0, 0, 0);
+            v_prev = v_n;
+            v_n = v_next;
+        }
     }
-    for (i = 0; i < n; ++i) {
-        eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
-        last = t;
-        t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
-        symfall_step(arg, res, 0, 0, 0);
-        out[i] = v_next;
-        v_prev = v_n;
-        v_n = v_next;
+    for (i = 0; i < n;) {
+        if (symfall_stop_flag) {
+            return SYMFALL_INTERRUPTED;
+        }
+        end = n - i > SYMFALL_POLL_STEPS ? i + SYMFALL_POLL_STEPS : n;
+        for (; i < end; ++i) {
+            eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
+            last = t;
+            t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
+            symfall_step(arg, res, 0, 0, 0);
+            out[i] = v_next;
+            v_prev = v_n;
+            v_n = v_next;
+        }
     }
     /* the generator after the last sample's third draw */
     last = symfall_w128_muladd(last, ahead.m2, ahead.c2);
     rng->state_hi = last.hi;
     rng->state_lo = last.lo;
+    return 0;
 }
 
-/* One trajectory: the initial values, then burn_in + n steps. */
-static void symfall_trajectory(const double coef[4], const symfall_mixture *mix, int random_init,
+/* One trajectory: the initial values, then burn_in + n steps; 0 or SYMFALL_INTERRUPTED. */
+static int symfall_trajectory(const double coef[4], const symfall_mixture *mix, int random_init,
                                double v0, double v1, int64_t burn_in, int64_t n,
                                symfall_pcg64 *rng, double *out)
 {
@@ -525,14 +562,11 @@ static void symfall_trajectory(const double coef[4], const symfall_mixture *mix,
     }
     switch (mix->family) {
     case SYMFALL_TRIANGULAR:
-        symfall_steps(coef, mix, SYMFALL_TRIANGULAR, rng, v_prev, v_n, burn_in, n, out);
-        break;
+        return symfall_steps(coef, mix, SYMFALL_TRIANGULAR, rng, v_prev, v_n, burn_in, n, out);
     case SYMFALL_WIGNER:
-        symfall_steps(coef, mix, SYMFALL_WIGNER, rng, v_prev, v_n, burn_in, n, out);
-        break;
+        return symfall_steps(coef, mix, SYMFALL_WIGNER, rng, v_prev, v_n, burn_in, n, out);
     default:
-        symfall_steps(coef, mix, SYMFALL_UNIFORM, rng, v_prev, v_n, burn_in, n, out);
-        break;
+        return symfall_steps(coef, mix, SYMFALL_UNIFORM, rng, v_prev, v_n, burn_in, n, out);
     }
 }
 
@@ -545,13 +579,19 @@ typedef struct {
     const uint64_t *states; /* 4 per trajectory, or NULL: seed from seed and j */
     uint64_t seed;
     double *out;
+    int status; /* 0, or SYMFALL_INTERRUPTED */
 } symfall_job;
 
-static void symfall_do_job(const symfall_job *job)
+static void symfall_do_job(symfall_job *job)
 {
     int64_t j;
+    job->status = 0;
     for (j = job->j0; j < job->j1; ++j) {
         symfall_pcg64 rng;
+        if (symfall_stop_flag) {
+            job->status = SYMFALL_INTERRUPTED;
+            return;
+        }
         if (job->states != NULL) {
             rng.state_hi = job->states[4 * j];
             rng.state_lo = job->states[4 * j + 1];
@@ -560,15 +600,18 @@ static void symfall_do_job(const symfall_job *job)
         } else {
             symfall_pcg64_seed(job->seed, (uint64_t)j, &rng);
         }
-        symfall_trajectory(job->coef, job->mix, job->random_init, job->v0, job->v1,
-                           job->burn_in, job->n, &rng, job->out + j * job->n);
+        if (symfall_trajectory(job->coef, job->mix, job->random_init, job->v0, job->v1,
+                               job->burn_in, job->n, &rng, job->out + j * job->n) != 0) {
+            job->status = SYMFALL_INTERRUPTED;
+            return;
+        }
     }
 }
 
 #ifdef SYMFALL_THREADS
 static void *symfall_thread(void *job)
 {
-    symfall_do_job((const symfall_job *)job);
+    symfall_do_job((symfall_job *)job);
     return NULL;
 }
 #endif
@@ -613,6 +656,7 @@ static int symfall_run_jobs(const double coef[4], int family, const double mixtu
         jobs[t].states = states;
         jobs[t].seed = seed;
         jobs[t].out = out;
+        jobs[t].status = 0;
     }
 #ifdef SYMFALL_THREADS
     {
@@ -636,6 +680,11 @@ static int symfall_run_jobs(const double coef[4], int family, const double mixtu
         symfall_do_job(&jobs[t]);
     }
 #endif
+    for (t = 0; t < nthreads; ++t) {
+        if (jobs[t].status != 0) {
+            return SYMFALL_INTERRUPTED;
+        }
+    }
     return 0;
 }
 

@@ -18,6 +18,8 @@ extern "C" {
 
 enum { SYMFALL_PAPER = 0, SYMFALL_CONSISTENT = 1 };
 #define SYMFALL_MAX_THREADS 64
+/* The status of a run stopped by symfall_interrupt. */
+#define SYMFALL_INTERRUPTED (-2)
 
 /* (phi1, phi2, psi, mu) from params = (eps, omega2, lam, vbar, k); 0 on success. */
 int symfall_coefficients(int discretisation, const double params[5], double coef[4]);
@@ -28,7 +30,8 @@ int symfall_coefficients(int discretisation, const double params[5], double coef
  * symfall_run takes each trajectory's PCG64 state (state_hi, state_lo, inc_hi, inc_lo per
  * trajectory, 4*m words); symfall_simulate seeds trajectory j with
  * numpy.random.PCG64(numpy.random.SeedSequence(seed, spawn_key=(j,))).
- * Returns 0, or -1 for bad arguments. */
+ * Returns 0, -1 for bad arguments, or SYMFALL_INTERRUPTED (-2) when symfall_interrupt was
+ * called before or during the run (out is then incomplete). */
 int symfall_run(int discretisation, const double params[5], int family, const double mixture[8],
                 int random_init, double v0, double v1, int64_t burn_in, int64_t n, int64_t m,
                 const uint64_t *states, double *out, int nthreads);
@@ -36,6 +39,13 @@ int symfall_simulate(int discretisation, const double params[5], int family,
                      const double mixture[8], int random_init, double v0, double v1,
                      int64_t burn_in, int64_t n, int64_t m, uint64_t seed, double *out,
                      int nthreads);
+
+/* Ask every running (and later) symfall_run / symfall_simulate to stop: each thread reads the
+ * flag every 2^16 steps and before each trajectory, and the call returns SYMFALL_INTERRUPTED.
+ * Async-signal-safe (one store to a volatile sig_atomic_t).  The flag stays set until
+ * symfall_clear_interrupt. */
+void symfall_interrupt(void);
+void symfall_clear_interrupt(void);
 
 #ifdef __cplusplus
 }
