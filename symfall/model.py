@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 from .errors import SymfallError
 from .io import atomic_write_json, note_input
-from .symbolic import DISCRETISATIONS, TERM_NAMES
+from .symbolic.expressions import DISCRETISATIONS, TERM_NAMES
 
 __all__ = ["SCHEMA", "Model", "load_model", "save_model"]
 

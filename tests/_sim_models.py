@@ -11,8 +11,8 @@ from __future__ import annotations
 import copy
 
 from symfall import symbolic as sym
-from symfall.distributions import superposition_from_dict
-from symfall.epsilon import solve_epsilon
+from symfall.mixtures.distributions import superposition_from_dict
+from symfall.symbolic.epsilon import solve_epsilon
 
 OMEGA2, LAM, C, D = 0.05, 0.1, 1.0, 0.9
 WEIGHT = 0.9683

@@ -36,7 +36,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run ``symfall bench``."""
-    from ..bench import BENCHMARKS, run_benchmarks
+    from ..simulation.bench import BENCHMARKS, run_benchmarks
 
     unknown = [n for n in args.names if n not in BENCHMARKS]
     if unknown:

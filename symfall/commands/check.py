@@ -23,7 +23,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..identities import check_identities
+    from ..symbolic.identities import check_identities
 
     discs = ("paper", "consistent") if args.discretisation == "both" else (args.discretisation,)
     results = check_identities(discs, negative=args.negative)

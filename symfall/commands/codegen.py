@@ -34,7 +34,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run ``symfall codegen``."""
-    from ..codegen import export_c
+    from ..simulation.export import export_c
     from ..model import load_model
 
     model = load_model(args.model_file)

@@ -47,7 +47,7 @@ def run_missing(args) -> int:
 
 
 def run_benchmark(args) -> int:
-    from .. import benchmark_data as bd
+    from ..series import synthetic as bd
 
     seed = bd.DEFAULT_SEED if args.seed is None else args.seed
     samples = bd.DEFAULT_SAMPLES if args.samples is None else args.samples
@@ -57,7 +57,7 @@ def run_benchmark(args) -> int:
 
 
 def run_path(args) -> int:
-    from ..benchmark_data import benchmark_path
+    from ..series.synthetic import benchmark_path
 
     print(benchmark_path())
     return 0

@@ -23,7 +23,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..epsilon import solve_epsilon
+    from ..symbolic.epsilon import solve_epsilon
 
     sol = solve_epsilon(args.omega2, args.lam, args.k2, args.discretisation)
     if args.json:

@@ -38,7 +38,7 @@ def max_gap_type(text: str) -> float:
 
 def add_max_gap_argument(group) -> None:
     """The ``--max-gap STEPS`` option of the series reader (``fit``, ``report``)."""
-    from ..series import MAX_GAP_STEPS
+    from ..series.reading import MAX_GAP_STEPS
 
     group.add_argument("--max-gap", metavar="STEPS", type=max_gap_type, default=None,
                        help="longest gap between two samples, in median time steps, that "
@@ -80,11 +80,11 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Fit, write the model atomically, print the summary; exit 3 if inadmissible."""
-    from ..derivatives import parse_smooth
+    from ..series.differences import parse_smooth
     from ..errors import InadmissibleError
-    from ..fit import fit_series
+    from ..learning.estimator import fit_series
     from ..model import save_model
-    from ..series import read_series
+    from ..series.reading import read_series
     from .show import format_model
 
     smooth = parse_smooth(args.smooth)

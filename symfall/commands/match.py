@@ -97,7 +97,7 @@ def run(args) -> int:
                            "or --model MODEL.json --family FAMILY")
     if args.mean is None or args.var is None:
         raise SymfallError("give both --mean and --var")
-    from ..matching import match_moments
+    from ..mixtures.matching import match_moments
 
     dist = match_moments(args.family, args.mean, args.var, args.midpoint)
     result = {"family": dist.family, **dist.to_dict()}
@@ -114,7 +114,7 @@ def run(args) -> int:
 # --model
 # --------------------------------------------------------------------------------------------
 def _run_model(args) -> int:
-    from ..matching import mixture_for_model
+    from ..mixtures.matching import mixture_for_model
     from ..model import load_model, save_model
 
     if args.mean is not None or args.var is not None or args.midpoint is not None:

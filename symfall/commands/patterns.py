@@ -50,7 +50,7 @@ def _model_inputs(path):
     target = None
     mixture = model.mixture
     if mixture is not None:
-        from ..distributions import superposition_from_dict
+        from ..mixtures.distributions import superposition_from_dict
 
         target = superposition_from_dict(mixture)
     if thr is None and target is None:
@@ -89,11 +89,11 @@ def run(args) -> int:
     import json
 
     from ..io import atomic_write_json
-    from ..patterns import pattern_statistics
+    from ..patterns.statistics import pattern_statistics
 
     traj = args.traj
     if traj is None:
-        from ..benchmark_data import benchmark_path
+        from ..series.synthetic import benchmark_path
 
         traj = benchmark_path()
     threshold, target, rule = args.threshold, None, None

@@ -24,7 +24,7 @@ DESCRIPTION = __doc__
 
 def register(subparsers) -> None:
     """Add the ``report`` sub-command."""
-    from ..report import BOOTSTRAP_REPLICATES, DEFAULT_SEED
+    from ..report.pipeline import BOOTSTRAP_REPLICATES, DEFAULT_SEED
     from .fit import add_max_gap_argument
 
     p = subparsers.add_parser(
@@ -57,7 +57,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run ``symfall report``; returns the exit status."""
-    from ..report import run_report
+    from ..report.pipeline import run_report
 
     run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
                replicates=args.replicates, stats_steps=args.stats_steps,

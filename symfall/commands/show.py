@@ -34,7 +34,7 @@ def run(args) -> int:
     inadmissible = None
     if model.mixture is not None:  # the checks `symfall simulate` makes of a mixture
         from ..errors import InadmissibleError
-        from ..simulate import setup_from_model
+        from ..simulation.setup import setup_from_model
 
         try:
             setup_from_model(model)
@@ -82,7 +82,7 @@ def _signed(value: float, term: str, first: bool) -> str:
 
 def format_model(model, path: str | None = None) -> str:
     """The human-readable summary of a :class:`~symfall.model.Model` (several lines)."""
-    from ..symbolic import PAPER_TERMS, TERM_NAMES, paper_betas
+    from ..symbolic.expressions import PAPER_TERMS, TERM_NAMES, paper_betas
 
     d = model.to_dict()
     data, fit, params, parts, diag = d["data"], d["fit"], d["params"], d["parts"], d["diagnostics"]

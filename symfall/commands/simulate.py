@@ -127,7 +127,7 @@ def check_sizes(args) -> None:
     burn-in) must fit in this machine's memory.
     """
     from ..io import check_memory
-    from ..sweep import MAX_STEPS
+    from ..sweep.driver import MAX_STEPS
 
     steps, burn_in = args.steps, args.burn_in
     m = 1 if args.trajectories is None else args.trajectories
@@ -165,7 +165,7 @@ def run(args) -> int:
     if args.baseline == "soft-lasso":
         if args.param:
             raise SymfallError("--param is for the baseline models (--model NAME)")
-        from ..simulate import simulate
+        from ..simulation.setup import simulate
 
         values = simulate(model, backend=args.backend or "c",
                           discretisation=args.discretisation, **common)
@@ -175,7 +175,7 @@ def run(args) -> int:
                                f"{args.backend}")
         if args.discretisation is not None:
             raise SymfallError("--discretisation is for the soft-lasso model")
-        from ..baselines import simulate_baseline
+        from ..simulation.baselines import simulate_baseline
 
         values = simulate_baseline(args.baseline, model, params=_parse_params(args.param),
                                    **common)

@@ -59,7 +59,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run ``symfall sweep``; returns the exit status."""
-    from .. import sweep as sw
+    from ..sweep import driver as sw
 
     sw.require_dask()
     if args.workers is not None and args.workers < 1:

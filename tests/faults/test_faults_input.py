@@ -19,13 +19,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _sim_models import make_model  # noqa: E402
 
-from symfall.benchmark_data import benchmark_path  # noqa: E402
+from symfall.series.synthetic import benchmark_path  # noqa: E402
 from symfall.errors import SymfallError  # noqa: E402
-from symfall.series import read_series, series_from_arrays  # noqa: E402
-from symfall.sweep import MAX_STEPS  # noqa: E402
+from symfall.series.reading import read_series, series_from_arrays  # noqa: E402
+from symfall.sweep.driver import MAX_STEPS  # noqa: E402
 
 
 def _symfall(*args, cwd=None, timeout=120):
@@ -126,7 +125,7 @@ def test_a_huge_resampled_length_is_refused_up_front_even_with_max_gap(tmp_path)
 
 
 def test_max_gap_allows_a_gap_and_the_default_is_one_hundred_steps(tmp_path):
-    from symfall.series import MAX_GAP_STEPS
+    from symfall.series.reading import MAX_GAP_STEPS
 
     assert MAX_GAP_STEPS == 100
     v = 3 + np.sin(np.arange(400) / 7.0)

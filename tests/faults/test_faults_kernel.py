@@ -24,11 +24,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _sim_models import make_model  # noqa: E402
 
-from symfall import ckernel  # noqa: E402
-from symfall.simulate import simulate  # noqa: E402
+from symfall.simulation import kernel as ckernel  # noqa: E402
+from symfall.simulation.setup import simulate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 TAG = "symfall-fault-tiny"
@@ -311,7 +310,7 @@ def test_kernel_exports_the_interrupt_flag(model_file):
     setup_args = dict(random_init=False, v0=4.0, v1=4.0, burn_in=0, steps=100, seed=1)
     model = json.loads(model_file.read_text())
     want = simulate(model, steps=100, seed=1)
-    from symfall.simulate import setup_from_model
+    from symfall.simulation.setup import setup_from_model
 
     s = setup_from_model(model)
     kernel._lib.symfall_interrupt()

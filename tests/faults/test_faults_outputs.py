@@ -50,7 +50,7 @@ def _cli(*argv, cwd=None, umask=None, env=None) -> subprocess.CompletedProcess:
 
 @pytest.fixture
 def data_file(tmp_path) -> Path:
-    from symfall.benchmark_data import benchmark_path
+    from symfall.series.synthetic import benchmark_path
 
     path = tmp_path / "mydata.csv"
     path.write_bytes(benchmark_path().read_bytes())

@@ -1,0 +1,6 @@
+"""Stage 4, the distribution of v: the uniform, Wigner and triangular families and their
+two-part superpositions (:mod:`~symfall.mixtures.distributions`), moment matching and the
+model's mixture with its ε (:mod:`~symfall.mixtures.matching`).
+"""
+
+from __future__ import annotations

@@ -1,0 +1,386 @@
+r"""Moment matching of the velocity distributions (Section 3, Examples 1 and 2).
+
+Example 2 of the paper finds, for each of the two parts of the velocity series, the distribution of
+one family whose mean and variance are the part's sample mean m and variance σ² [velocity,
+velocity²]:
+
+* uniform and Wigner: (m, σ²) → (a, b) from  E V(a, b) = m,  var V(a, b) = σ²;
+* triangular: (m, σ², h) → (a, c, b) from  E V = m,  var V = σ²  and the paper's "keeping the
+  geometrical center" condition, read as (a + b)/2 = h (NOTES.md §5).  The default h of a part is
+  the midpoint of that part's observed range.
+
+The equations are built from the CasADi mean and variance expressions of
+:mod:`symfall.distributions` and solved with CasADi's Newton ``rootfinder`` in standard units
+(location-scale equivariance: parameters m + σξ, with ξ solving the equations for mean 0 and
+variance 1), from the neutral start a = m − σ, b = m + σ (and c = m).
+
+Feasibility.  With a = h − r, b = h + r and δ = c − h, the triangular equations read c = 3m − 2h
+and 18σ² = 3r² + δ², so the mode lies in [a, b] (|δ| ≤ r) exactly when |m − h| ≤ σ/√2; a request
+outside that band is refused before solving, naming the condition.
+
+:func:`rule_of_thumb` builds Example 1's superpositions (fixed supports [1, 4] and [7, 9], modes 2.5
+and 8), and :func:`superposition_for_parts` the moment-matched one from a model file's ``parts``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Any, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .distributions import (
+    FAMILIES,
+    PAPER_WEIGHT,
+    Superposition,
+    Triangular,
+    Uniform,
+    Wigner,
+    family_expressions,
+)
+from ..errors import SymfallError
+
+__all__ = [
+    "EXAMPLE1_SUPPORTS",
+    "EXAMPLE1_MODES",
+    "EXAMPLE2_PARTS",
+    "EXAMPLE2_TABLE",
+    "EXAMPLE2_MIDPOINTS",
+    "match_moments",
+    "rule_of_thumb",
+    "superposition_for_parts",
+    "build_superposition",
+    "mixture_k2",
+    "mixture_object",
+    "mixture_for_model",
+]
+
+#: Example 1's rule-of-thumb supports (velocity) and triangular modes.
+EXAMPLE1_SUPPORTS: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 4.0), (7.0, 9.0))
+EXAMPLE1_MODES: tuple[float, float] = (2.5, 8.0)
+
+#: Example 2's part moments (m1, σ1²) and (m2, σ2²), and the weight w (NOTES.md §5).
+EXAMPLE2_PARTS: dict[str, float] = {
+    "weight": PAPER_WEIGHT, "m1": 2.0431, "var1": 0.7461, "m2": 7.0094, "var2": 0.7991,
+}
+
+#: Example 2's printed table (NOTES.md §5): family → ((a1, b1), (a2, b2)), triangular (a, c, b).
+EXAMPLE2_TABLE: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    "wigner": ((0.3155, 3.7706), (5.2216, 8.7973)),
+    "uniform": ((0.5470, 3.5392), (5.4610, 8.5577)),
+    "triangular": ((0.6740, 0.9752, 4.4800), (5.1118, 6.5112, 9.4053)),
+}
+
+#: The supports' midpoints (a + b)/2 that Example 2's triangular rows keep ("geometrical center").
+EXAMPLE2_MIDPOINTS: tuple[float, float] = (2.5770, 7.25855)
+
+_CLASSES = {"uniform": Uniform, "wigner": Wigner, "triangular": Triangular}
+
+
+def _finite(name: str, value) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise SymfallError(f"{name} must be a number, got {value!r}") from None
+    if isinstance(value, bool) or not math.isfinite(x):
+        raise SymfallError(f"{name} must be a finite number, got {value!r}")
+    return x
+
+
+@functools.lru_cache(maxsize=None)
+def _rootfinder(family: str) -> ca.Function:
+    """CasADi Newton rootfinder (ξ0, p) -> ξ of the standardised matching equations of ``family``.
+
+    Every family here is a location-scale family, so the request (m, σ²[, h]) is solved in
+    standard units: parameters θ = m + σ ξ, where ξ solves E V(ξ) = 0, var V(ξ) = 1 [and
+    (ξ_a + ξ_b)/2 = p with p = (h − m)/σ].  The residuals are the family's CasADi mean and
+    variance expressions evaluated at ξ; solving at m = 0, σ = 1 avoids the cancellation that
+    E V(m + σξ) − m suffers when |m| ≫ σ.  p is empty for the uniform and Wigner families.
+    """
+    e = family_expressions(family)
+    k = len(e.params)
+    xi = ca.SX.sym("xi", k)
+    p = ca.SX.sym("p", 1 if family == "triangular" else 0)
+    subst = lambda expr: ca.substitute(expr, ca.vertcat(*e.params), xi)  # noqa: E731
+    residual = [subst(e.mean), subst(e.variance) - 1]
+    if family == "triangular":
+        residual.append((xi[0] + xi[2]) / 2 - p[0])
+    g = ca.Function(f"match_{family}_equations", [xi, p], [ca.vertcat(*residual)])
+    return ca.rootfinder(
+        f"match_{family}", "newton", g,
+        {"abstol": 1e-14, "abstolStep": 1e-14, "max_iter": 100, "error_on_fail": False,
+         "show_eval_warnings": False},
+    )
+
+
+def match_moments(family: str, mean: float, var: float, midpoint: float | None = None):
+    """The distribution of ``family`` with mean ``mean`` and variance ``var`` (Example 2).
+
+    Parameters
+    ----------
+    family : {"uniform", "wigner", "triangular"}
+    mean : float
+        m, the target mean (velocity).
+    var : float
+        σ² > 0, the target variance (velocity²).
+    midpoint : float, optional
+        h, the midpoint (a + b)/2 of the triangular support (velocity), the paper's "geometrical
+        center"; required for (and only for) the triangular family.
+
+    Returns
+    -------
+    Uniform | Wigner | Triangular
+
+    Raises
+    ------
+    SymfallError
+        Unknown family, non-finite input, σ² ≤ 0, a missing (or superfluous) midpoint, a mode that
+        would fall outside [a, b] (|m − h| > σ/√2), or a failed solve; the message names it.
+    """
+    if family not in FAMILIES:
+        raise SymfallError(f"unknown distribution family {family!r}; choose one of {', '.join(FAMILIES)}")
+    m = _finite("mean", mean)
+    s2 = _finite("variance", var)
+    if not s2 > 0:
+        raise SymfallError(f"variance must be > 0, got {s2:g}")
+    s = math.sqrt(s2)
+    p: list[float] = []
+    if family == "triangular":
+        if midpoint is None:
+            raise SymfallError("the triangular family needs a midpoint h = (a + b)/2 (--midpoint)")
+        h = _finite("midpoint", midpoint)
+        # slack: the rounding of m − h (a few ulps of |m| + |h|) and of σ/√2
+        slack = 4 * np.finfo(float).eps * (abs(m) + abs(h) + s)
+        if abs(m - h) > s / math.sqrt(2) + slack:
+            raise SymfallError(
+                f"the mode would fall outside [a, b]: a triangular distribution with midpoint "
+                f"h = {h:g} and mean m = {m:g} needs |m - h| <= sigma/sqrt(2) = {s / math.sqrt(2):g}, "
+                f"got {abs(m - h):g}"
+            )
+        p.append((h - m) / s)
+        x0 = [-1.0, 0.0, 1.0]
+    else:
+        if midpoint is not None:
+            raise SymfallError(
+                f"a midpoint applies to the triangular family only (the {family} support is "
+                "centred on its mean)"
+            )
+        x0 = [-1.0, 1.0]
+    rf = _rootfinder(family)
+    xi = np.asarray(rf(ca.DM(x0), ca.DM(p))).ravel()
+    values = m + s * xi
+    if not (rf.stats().get("success", False) and np.all(np.isfinite(values))):
+        raise SymfallError(f"moment matching of the {family} family did not converge "
+                           f"(mean {m:g}, variance {s2:g})")
+    if family == "triangular":
+        a, c, b = values
+        c = min(max(c, a), b)  # the boundary case |m − h| = σ/√2: c = a or b up to rounding
+        dist = Triangular(a=float(a), mode=float(c), b=float(b))
+    else:
+        dist = _CLASSES[family](a=float(values[0]), b=float(values[1]))
+    # Guard: the solution reproduces the requested moments (it is the rootfinder's, check it).
+    if abs(dist.mean - m) > 1e-9 * max(1.0, abs(m)) + 1e-9 * s or abs(dist.variance - s2) > 1e-9 * s2:
+        raise SymfallError(f"moment matching of the {family} family did not reproduce the moments")
+    return dist
+
+
+def _pair(name: str, value, n: int = 2) -> tuple[float, ...]:
+    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != n:
+        raise SymfallError(f"{name} must be a list of {n} numbers, got {value!r}")
+    return tuple(_finite(name, x) for x in value)
+
+
+def rule_of_thumb(family: str, supports=EXAMPLE1_SUPPORTS, modes=None,
+                  weight: float = PAPER_WEIGHT) -> Superposition:
+    """Example 1's superposition: fixed supports (default [1, 4] and [7, 9]), weight w.
+
+    Parameters
+    ----------
+    family : {"uniform", "wigner", "triangular"}
+    supports : two (a, b) pairs (velocity)
+    modes : two modes (velocity), triangular only; default the supports' midpoints (for the
+        default supports these are the paper's 2.5 and 8).
+    weight : w on the first part (default the paper's 0.9683).
+
+    Returns
+    -------
+    Superposition
+        F_{u2}(v, w, (a1, b1), (a2, b2)), F_{W2}(…) or F_{t2}(v, w, (a1, c1, b1), (a2, c2, b2)).
+    """
+    if family not in FAMILIES:
+        raise SymfallError(f"unknown distribution family {family!r}; choose one of {', '.join(FAMILIES)}")
+    if not isinstance(supports, Sequence) or len(supports) != 2:
+        raise SymfallError(f"rule of thumb needs two supports (a, b), got {supports!r}")
+    (a1, b1), (a2, b2) = (_pair("support", s) for s in supports)
+    if family == "triangular":
+        c1, c2 = ((a1 + b1) / 2, (a2 + b2) / 2) if modes is None else _pair("modes", modes)
+        parts = (Triangular(a1, c1, b1), Triangular(a2, c2, b2))
+    else:
+        if modes is not None:
+            raise SymfallError(f"modes apply to the triangular family only, not {family}")
+        parts = (_CLASSES[family](a1, b1), _CLASSES[family](a2, b2))
+    return Superposition(weight, *parts)
+
+
+def superposition_for_parts(family: str, parts: Mapping[str, Any],
+                            midpoints: Sequence[float] | None = None) -> Superposition:
+    """The moment-matched superposition of a model file's ``parts`` (Example 2).
+
+    Parameters
+    ----------
+    family : {"uniform", "wigner", "triangular"}
+    parts : mapping
+        A model file's ``parts`` object: ``weight`` (w), ``m1``, ``var1``, ``m2``, ``var2`` and,
+        for the default triangular midpoints, ``range1`` and ``range2`` (``[min, max]``).
+    midpoints : (h1, h2), optional
+        The triangular supports' midpoints; default the midpoints of ``range1`` and ``range2``.
+
+    Returns
+    -------
+    Superposition
+        Weight w, part i matched to (m_i, var_i) (and h_i).
+    """
+    if not isinstance(parts, Mapping):
+        raise SymfallError("model parts must be an object")
+    for key in ("weight", "m1", "var1", "m2", "var2"):
+        if key not in parts:
+            raise SymfallError(f"model parts is missing {key!r}")
+    hs: tuple[float | None, float | None] = (None, None)
+    if family == "triangular":
+        if midpoints is not None:
+            hs = _pair("midpoints", midpoints)
+        else:
+            ranges = []
+            for key in ("range1", "range2"):
+                if key not in parts:
+                    raise SymfallError(f"model parts is missing {key!r} (needed for the default "
+                                       "triangular midpoint; or give the midpoints)")
+                lo, hi = _pair(f"parts.{key}", parts[key])
+                ranges.append((lo + hi) / 2)
+            hs = tuple(ranges)
+    elif midpoints is not None:
+        raise SymfallError(f"midpoints apply to the triangular family only, not {family}")
+    comps = []
+    for i in (1, 2):
+        try:
+            comps.append(match_moments(family, parts[f"m{i}"], parts[f"var{i}"], hs[i - 1]))
+        except SymfallError as exc:
+            raise SymfallError(f"part {i}: {exc}") from None
+    return Superposition(_finite("parts.weight", parts["weight"]), *comps)
+
+
+# --------------------------------------------------------------------------------------------
+# A model's mixture: the superposition, its moments, k² and ε (what `symfall match --model` writes)
+# --------------------------------------------------------------------------------------------
+def _model_param(model, key: str, where: str) -> float:
+    value = model.params.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SymfallError(f"{where}: params.{key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def build_superposition(family: str, source: str, parts: Mapping[str, Any] | None = None,
+                        supports=None, modes=None, midpoints=None,
+                        weight: float | None = None) -> Superposition:
+    """The two-part superposition of ``family`` by ``source``.
+
+    ``"moment-matched"`` (Example 2): each of ``parts`` (``weight``, ``m1``, ``var1``, ``m2``,
+    ``var2`` and, for triangular's default midpoints, ``range1``/``range2``) matched by
+    :func:`superposition_for_parts`.  ``"rule-of-thumb"`` (Example 1): :func:`rule_of_thumb` on
+    ``supports`` (default [1, 4] and [7, 9]), triangular ``modes`` defaulting to the supports'
+    midpoints.  ``weight`` overrides ``parts.weight``.
+    """
+    parts = dict(parts or {})
+    if source == "rule-of-thumb":
+        if midpoints is not None:
+            raise SymfallError("midpoints apply to moment matching, not to a rule of thumb")
+        w = weight if weight is not None else parts.get("weight")
+        if w is None:
+            raise SymfallError("a rule of thumb needs the weight w (the model's parts.weight)")
+        return rule_of_thumb(family, supports if supports is not None else EXAMPLE1_SUPPORTS,
+                             modes, w)
+    if source == "moment-matched":
+        if modes is not None:
+            raise SymfallError("modes apply to a rule of thumb only")
+        if supports is not None:
+            raise SymfallError("supports apply to a rule of thumb only")
+        if weight is not None:
+            parts["weight"] = weight
+        return superposition_for_parts(family, parts, midpoints)
+    raise SymfallError(f"unknown superposition source {source!r} "
+                       "(moment-matched or rule-of-thumb)")
+
+
+def mixture_k2(mix: Superposition, c: float, d: float) -> tuple[float, float, float]:
+    """(v̄, σ_η², k²) of a superposition (NOTES.md §3): its mean and variance, and
+    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² (newmainresult) with the fit's c and d.
+
+    Raises :class:`~symfall.errors.InadmissibleError` when k² is not > 0.
+    """
+    from .. import symbolic
+    from ..errors import InadmissibleError
+
+    vbar, sigma2 = float(mix.mean), float(mix.variance)
+    k2 = float(symbolic.k2_expression(sigma2, vbar, c, d))
+    if not (math.isfinite(k2) and k2 > 0):
+        raise InadmissibleError(
+            f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 for this mixture "
+            f"(v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})"
+        )
+    return vbar, sigma2, k2
+
+
+def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c: float,
+                   d: float, discretisation: str = "paper") -> dict:
+    """The model file's ``mixture`` object of a superposition (docs/model-file.md).
+
+    NOTES.md §3: v̄ and σ_η² are the superposition's mean and variance,
+    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
+    ``discretisation``; the admissible root with the smallest spectral radius is selected.
+    Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.
+    """
+    from ..symbolic.epsilon import solve_epsilon
+
+    vbar, sigma2, k2 = mixture_k2(mix, c, d)
+    solution = solve_epsilon(omega2, lam, k2, discretisation)
+    solution.require_admissible()
+    return {
+        **mix.to_dict(),
+        "source": source,
+        "mean": vbar,
+        "variance": sigma2,
+        "k2": k2,
+        "epsilon": solution.to_dict(),
+    }
+
+
+def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=None,
+                      weight: float | None = None, discretisation: str | None = None,
+                      where: str = "model"):
+    """The model with its ``mixture`` object set: the two-part superposition of ``family`` and ε.
+
+    Moment matched to the model's ``parts`` (Example 2; triangular midpoints default to the
+    midpoints of the parts' observed ranges), or with ``supports=((a1, b1), (a2, b2))``
+    Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
+    weight w defaults to ``parts.weight``.  Then :func:`mixture_object`: v̄, σ_η², k² and ε for
+    the model's discretisation (or ``discretisation``).
+
+    Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
+    :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
+    or no admissible ε, :class:`~symfall.errors.SymfallError` for infeasible inputs.
+    """
+    from dataclasses import replace
+
+    from ..errors import InadmissibleError
+
+    if not model.admissible:
+        raise InadmissibleError(f"{where} is not admissible: {model.reason or 'no reason given'}")
+    omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
+    c, d = _model_param(model, "c", where), _model_param(model, "d", where)
+    source = "rule-of-thumb" if supports is not None else "moment-matched"
+    mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
+    discretisation = discretisation or model.discretisation
+    mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation)
+    return replace(model, discretisation=discretisation).with_extra(mixture=mixture)

@@ -1,0 +1,51 @@
+"""The public API: lazy top-level names, functions that stay functions, old module names."""
+
+import subprocess
+import sys
+
+
+def test_fit_and_simulate_are_functions_whatever_was_imported_before():
+    code = (
+        "import symfall, symfall.learning.estimator, symfall.simulation.setup\n"
+        "import symfall.epsilon, symfall.ckernel\n"
+        "assert callable(symfall.simulate) and callable(symfall.fit)\n"
+        "assert type(symfall.fit).__name__ == type(symfall.simulate).__name__ == 'function'\n"
+        "import numpy as np\n"
+        "from symfall.series.synthetic import benchmark_path\n"
+        "m = symfall.fit(benchmark_path(), alpha=0.0, terms='paper')\n"
+        "assert m.fit['coefficients'] == symfall.learning.estimator.fit(\n"
+        "    benchmark_path(), alpha=0.0, terms='paper').fit['coefficients']\n"
+        "m = symfall.mixture_for_model(m, 'uniform')\n"
+        "np.testing.assert_array_equal(symfall.simulate(m, steps=5, seed=1),\n"
+        "                              symfall.simulation.setup.simulate(m, steps=5, seed=1))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_lazy_names_resolve_and_are_listed():
+    import symfall
+
+    for name in symfall.__all__:
+        assert getattr(symfall, name) is not None
+    assert {"fit", "simulate", "read_series", "Model"} <= set(dir(symfall))
+
+
+def test_old_module_names_are_the_new_modules():
+    """Users' `from symfall.epsilon import …` keeps working: the same module object."""
+    import importlib
+
+    import symfall
+
+    for old, new in symfall.MOVED.items():
+        assert importlib.import_module(old) is importlib.import_module(new), old
+        assert getattr(symfall, old.split(".", 1)[1]) is importlib.import_module(new)
+    from symfall.epsilon import solve_epsilon
+    from symfall.symbolic.epsilon import solve_epsilon as same
+
+    assert solve_epsilon is same
+    from symfall import symbolic as sym
+    from symfall.symbolic import expressions
+
+    assert sym.TERM_NAMES is expressions.TERM_NAMES and sym.recursion_step is \
+        expressions.recursion_step
