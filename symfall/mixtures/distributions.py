@@ -75,11 +75,7 @@ __all__ = [
     "transform_uniforms",
 ]
 
-#: The three families of Section 3.1, by the names the model file uses.
-FAMILIES: tuple[str, ...] = ("uniform", "wigner", "triangular")
-
-#: The paper's weight on the low-velocity part (NOTES.md §5), used by Examples 1 and 2.
-PAPER_WEIGHT: float = 0.9683
+from ..vocabulary import FAMILIES, PAPER_WEIGHT  # noqa: E402 - re-exported (docs/paper.md §4, §5)
 
 #: Parameter names of each family, in the order the CasADi expressions take them.
 _PARAM_NAMES: dict[str, tuple[str, ...]] = {

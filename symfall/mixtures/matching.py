@@ -57,24 +57,9 @@ __all__ = [
     "mixture_for_model",
 ]
 
-#: Example 1's rule-of-thumb supports (velocity) and triangular modes.
-EXAMPLE1_SUPPORTS: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 4.0), (7.0, 9.0))
-EXAMPLE1_MODES: tuple[float, float] = (2.5, 8.0)
-
-#: Example 2's part moments (m1, σ1²) and (m2, σ2²), and the weight w (NOTES.md §5).
-EXAMPLE2_PARTS: dict[str, float] = {
-    "weight": PAPER_WEIGHT, "m1": 2.0431, "var1": 0.7461, "m2": 7.0094, "var2": 0.7991,
-}
-
-#: Example 2's printed table (NOTES.md §5): family → ((a1, b1), (a2, b2)), triangular (a, c, b).
-EXAMPLE2_TABLE: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    "wigner": ((0.3155, 3.7706), (5.2216, 8.7973)),
-    "uniform": ((0.5470, 3.5392), (5.4610, 8.5577)),
-    "triangular": ((0.6740, 0.9752, 4.4800), (5.1118, 6.5112, 9.4053)),
-}
-
-#: The supports' midpoints (a + b)/2 that Example 2's triangular rows keep ("geometrical center").
-EXAMPLE2_MIDPOINTS: tuple[float, float] = (2.5770, 7.25855)
+from ..vocabulary import (  # noqa: E402 - the paper's tables, re-exported here
+    EXAMPLE1_MODES, EXAMPLE1_SUPPORTS, EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE,
+)
 
 _CLASSES = {"uniform": Uniform, "wigner": Wigner, "triangular": Triangular}
 

@@ -316,7 +316,7 @@ def calibration_targets() -> dict:
 
     ``weight``: 0.9683 ± 0.01 (absolute); the four part moments each within 10% (relative).
     """
-    from ..mixtures.matching import EXAMPLE2_PARTS
+    from ..vocabulary import EXAMPLE2_PARTS
 
     return {key: (EXAMPLE2_PARTS[key], 0.01 if key == "weight" else 0.10,
                   "abs" if key == "weight" else "rel")

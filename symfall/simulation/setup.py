@@ -52,8 +52,7 @@ __all__ = ["simulate", "SimulationSetup", "setup_from_model", "trajectory_genera
 
 #: The simulator backends.
 BACKENDS: tuple[str, ...] = ("python", "casadi", "c")
-#: The mixture families.
-FAMILIES: tuple[str, ...] = ("uniform", "triangular", "wigner")
+from ..vocabulary import FAMILIES  # noqa: E402 - re-exported
 
 _CHUNK = 1 << 15  # draws per numpy sampling call (bounded memory for long runs)
 _CASADI_CHUNK = 4096

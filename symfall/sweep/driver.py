@@ -108,7 +108,7 @@ BUNDLE_STEPS = 4_000_000
 MAX_LAG = 10
 
 _SUPERPOSITIONS = ("moment-matched", "rule-of-thumb", "model")
-_FAMILIES = ("uniform", "wigner", "triangular")
+from ..vocabulary import FAMILIES as _FAMILIES  # noqa: E402
 _DISCRETISATIONS = ("paper", "consistent", "model")
 _OVERRIDES = ("omega2", "lam", "c", "d", "epsilon")
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .. import symbolic as sym
+from . import expressions as sym
 from .algebra import Frac, degree_bound, expectation, taylor_coefficients
 
 __all__ = ["RecursionDerivation", "derive", "epsilon_polynomial", "epsilon_polynomial_function",

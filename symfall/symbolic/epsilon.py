@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .. import symbolic as sym
+from . import expressions as sym
 from .derivations import epsilon_polynomial, epsilon_polynomial_function
 from ..errors import InadmissibleError, SymfallError
 

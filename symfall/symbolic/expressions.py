@@ -81,8 +81,7 @@ PAPER_TERMS: dict[str, str] = {"beta9": "ddv^2", "beta6": "v*ddv", "beta3": "ddv
 #: Sign with which each paper label enters (model-equation): β9 v''² + β6 v''v − β3 v'' − β1 v.
 PAPER_TERM_SIGNS: dict[str, float] = {"beta9": 1.0, "beta6": 1.0, "beta3": -1.0, "beta1": -1.0}
 
-#: The two discretisations of the soft-Lasso term (NOTES.md §3).
-DISCRETISATIONS: tuple[str, ...] = ("paper", "consistent")
+from ..vocabulary import DISCRETISATIONS  # noqa: E402 - re-exported (docs/paper.md §3)
 
 
 # --------------------------------------------------------------------------------------------

@@ -34,7 +34,7 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from .. import symbolic as sym
+from . import expressions as sym
 from .algebra import Frac, degree_bound, expectation, symbols_of, taylor_coefficients
 from .derivations import derive, effective_omega2
 

@@ -1,0 +1,39 @@
+"""The words every stage shares: the mixture families, the discretisations and the paper's
+tables (Examples 1 and 2 of the paper, docs/paper.md §5), defined once.
+
+The numbers are the paper's as printed; velocities are in the paper's unit (cm/s).
+"""
+
+from __future__ import annotations
+
+__all__ = ["FAMILIES", "DISCRETISATIONS", "PAPER_WEIGHT", "EXAMPLE1_SUPPORTS", "EXAMPLE1_MODES",
+           "EXAMPLE2_PARTS", "EXAMPLE2_TABLE", "EXAMPLE2_MIDPOINTS"]
+
+#: The distribution families of a part of the velocity (Section 3.1 of the paper).
+FAMILIES: tuple[str, ...] = ("uniform", "wigner", "triangular")
+
+#: The soft-Lasso discretisations: as printed (2ω² in the soft-Lasso term), or consistent with
+#: the plain second difference (ω²); docs/paper.md §3.
+DISCRETISATIONS: tuple[str, ...] = ("paper", "consistent")
+
+#: The paper's weight w of the low-velocity part (the share of time spent there).
+PAPER_WEIGHT: float = 0.9683
+
+#: Example 1's rule-of-thumb supports (velocity) and triangular modes.
+EXAMPLE1_SUPPORTS: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 4.0), (7.0, 9.0))
+EXAMPLE1_MODES: tuple[float, float] = (2.5, 8.0)
+
+#: Example 2's part moments (m1, σ1²) and (m2, σ2²), and the weight w.
+EXAMPLE2_PARTS: dict[str, float] = {
+    "weight": PAPER_WEIGHT, "m1": 2.0431, "var1": 0.7461, "m2": 7.0094, "var2": 0.7991,
+}
+
+#: Example 2's printed table: family → ((a1, b1), (a2, b2)); triangular rows are (a, c, b).
+EXAMPLE2_TABLE: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
+    "wigner": ((0.3155, 3.7706), (5.2216, 8.7973)),
+    "uniform": ((0.5470, 3.5392), (5.4610, 8.5577)),
+    "triangular": ((0.6740, 0.9752, 4.4800), (5.1118, 6.5112, 9.4053)),
+}
+
+#: The supports' midpoints (a + b)/2 that Example 2's triangular rows keep ("geometrical center").
+EXAMPLE2_MIDPOINTS: tuple[float, float] = (2.5770, 7.25855)
