@@ -22,6 +22,7 @@ from typing import Sequence
 
 from . import __version__
 from .errors import SymfallError
+from .commands.arguments import Parser
 from .io import command_inputs
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
@@ -29,13 +30,6 @@ COMMANDS: tuple[str, ...] = (
     "report", "check", "epsilon", "fit", "show", "match", "simulate", "codegen", "patterns",
     "data", "bench", "sweep",
 )
-
-
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line ``symfall: error: …``, exit status 2."""
-
-    def error(self, message: str):  # noqa: D401 - argparse API
-        raise SymfallError(message)
 
 
 class _Warnings:
@@ -68,7 +62,7 @@ class _Warnings:
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser, with every available sub-command registered."""
-    parser = _Parser(
+    parser = Parser(
         prog="symfall",
         description="Data-driven symbolic stochastic models of a ball falling in a "
         "non-Newtonian fluid (the soft-Lasso model of Wu & Yang).",
@@ -76,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"symfall {__version__}")
     parser.add_argument("-q", "--quiet", dest="global_quiet", action="store_true",
                         help="print no warnings (errors are always printed)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for name in COMMANDS:
         try:
             module = importlib.import_module(f"symfall.commands.{name}")

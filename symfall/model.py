@@ -7,7 +7,8 @@ commands add (``mixture`` by ``symfall match``, or any future key) are kept inta
 
 :func:`load_model` refuses a missing, corrupt, wrong-schema or incomplete file with a one-line
 :class:`~symfall.errors.SymfallError`; :func:`save_model` writes atomically
-(:func:`symfall.io.atomic_write_json`).
+(:func:`symfall.io.atomic_write_json`).  :meth:`Model.summary` is the model readable at a glance
+(what ``symfall show`` prints).
 """
 
 from __future__ import annotations
@@ -20,9 +21,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
+from .checks import is_finite_number
 from .errors import SymfallError
 from .io import atomic_write_json, note_input
-from .symbolic.expressions import DISCRETISATIONS, TERM_NAMES
+from .symbolic.expressions import PAPER_TERMS, TERM_NAMES, paper_betas
+from .vocabulary import DISCRETISATIONS
 
 __all__ = ["SCHEMA", "Model", "load_model", "save_model"]
 
@@ -56,7 +59,7 @@ class Model:
     reason : str or None
         Why the model is not admissible.
     discretisation : str
-        ``"paper"`` or ``"consistent"`` (the soft-Lasso discretisation, NOTES.md §3).
+        ``"paper"`` or ``"consistent"`` (the soft-Lasso discretisation, docs/paper.md §3).
     symfall_version : str
         Version that wrote the model.
     extra : dict
@@ -105,6 +108,35 @@ class Model:
         extra.update(copy.deepcopy(keys))
         return replace(self, extra=extra)
 
+    def __repr__(self) -> str:
+        """One line (under 200 characters): schema, support, ω², k², admissible, mixture family."""
+        support = self.fit.get("support")
+        support = (", ".join(map(str, support)) if isinstance(support, (list, tuple))
+                   else str(support)) or "none"
+        mix = self.mixture
+        family = f", mixture {str(mix.get('family'))[:24]}" if isinstance(mix, Mapping) else ""
+        text = (f"Model({SCHEMA}, support [{support}], ω² = {_num(self.params.get('omega2'), 4)}, "
+                f"k² = {_num(self.params.get('k2'), 4)}, "
+                f"{'admissible' if self.admissible else 'not admissible'}{family})")
+        return text if len(text) < 200 else text[:197] + "…)"
+
+    def summary(self, path: str | None = None) -> str:
+        """The model readable at a glance, several lines (what ``symfall show`` prints).
+
+        The fitted equation in the paper's form β9 v''² + β6 v''v − β3 v'' − β1 v = 0 (the other
+        library terms too when the fit kept some), the parameters, the two parts, the
+        diagnostics, and the mixture and ε when ``symfall match`` has added them; ``path`` is
+        the file named on the first line.
+        """
+        d = self.to_dict()
+        vunit = (d["data"].get("units") or {}).get("velocity", "?")
+        lines = [*_summary_source(d, path), *_summary_fit(d["fit"]),
+                 *_summary_equation(d["fit"]["coefficients"]),
+                 *_summary_params(d["params"], d["parts"], vunit),
+                 *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
+                 *_summary_mixture(d)]
+        return "\n".join(lines)
+
     # ---- JSON ---------------------------------------------------------------------------
     def to_dict(self) -> dict:
         """The model file's JSON object (a deep copy; keys in docs/model-file.md order)."""
@@ -128,59 +160,11 @@ class Model:
     @classmethod
     def from_dict(cls, obj: Mapping, source: str = "model") -> "Model":
         """Validate a parsed model file; raise a one-line SymfallError naming what is wrong."""
-        if not isinstance(obj, Mapping):
-            raise SymfallError(f"{source} is not a symfall model file (not a JSON object)")
-        schema = obj.get("schema")
-        if schema != SCHEMA:
-            if schema is None:
-                raise SymfallError(f"{source} is not a symfall model file (no 'schema' key)")
-            raise SymfallError(f"{source}: schema is {schema!r}, expected {SCHEMA!r}")
-        for key in _TOP_KEYS:
-            if key not in obj:
-                raise SymfallError(f"{source} is incomplete: missing key {key!r}")
-        for key, keys in (("data", _DATA_KEYS), ("fit", _FIT_KEYS), ("params", _PARAM_KEYS),
-                          ("parts", _PARTS_KEYS), ("diagnostics", ("stationary",))):
-            sub = obj[key]
-            if not isinstance(sub, Mapping):
-                raise SymfallError(f"{source}: {key!r} is not an object")
-            for k in keys:
-                if k not in sub:
-                    raise SymfallError(f"{source} is incomplete: missing key '{key}.{k}'")
-        units = obj["data"]["units"]
-        if units is not None and not (isinstance(units, Mapping)
-                                      and all(isinstance(u, str) for u in units.values())):
-            raise SymfallError(f"{source}: 'data.units' is not an object of unit names (such as "
-                               "{\"time\": \"s\", \"velocity\": \"cm/s\"})")
-        if not isinstance(obj["admissible"], bool):
-            raise SymfallError(f"{source}: 'admissible' is not true or false")
-        if not isinstance(obj["diagnostics"]["stationary"], bool):
-            raise SymfallError(f"{source}: 'diagnostics.stationary' is not true or false")
-        if obj["reason"] is not None and not isinstance(obj["reason"], str):
-            raise SymfallError(f"{source}: 'reason' is not a string or null")
-        if obj["discretisation"] not in DISCRETISATIONS:
-            raise SymfallError(
-                f"{source}: discretisation {obj['discretisation']!r} is not one of "
-                f"{', '.join(DISCRETISATIONS)}"
-            )
-        coefs = obj["fit"]["coefficients"]
-        if not isinstance(coefs, Mapping):
-            raise SymfallError(f"{source}: 'fit.coefficients' is not an object")
-        for name in TERM_NAMES:
-            if name not in coefs:
-                raise SymfallError(f"{source} is incomplete: missing coefficient '{name}'")
-            if not _is_finite_number(coefs[name]):
-                raise SymfallError(f"{source}: coefficient '{name}' is not a finite number")
-        unknown = set(coefs) - set(TERM_NAMES)
-        if unknown:
-            raise SymfallError(f"{source}: unknown library term(s) {', '.join(sorted(unknown))}")
-        for k in _PARAM_KEYS:
-            val = obj["params"][k]
-            if val is not None and not _is_finite_number(val):
-                raise SymfallError(f"{source}: 'params.{k}' is not a finite number or null")
-            if obj["admissible"] and val is None:
-                raise SymfallError(f"{source}: admissible model without 'params.{k}'")
-        if obj["admissible"] and not (obj["params"]["omega2"] > 0 and obj["params"]["k2"] > 0):
-            raise SymfallError(f"{source}: marked admissible but omega2 or k2 is not positive")
+        _check_schema(obj, source)
+        _check_keys(obj, source)
+        _check_flags(obj, source)
+        _check_coefficients(obj["fit"]["coefficients"], source)
+        _check_params(obj, source)
         if "mixture" in obj and not isinstance(obj["mixture"], Mapping):
             raise SymfallError(f"{source}: 'mixture' is not an object")
         extra = {k: copy.deepcopy(v) for k, v in obj.items() if k not in _TOP_KEYS}
@@ -193,8 +177,239 @@ class Model:
         )
 
 
+# --------------------------------------------------------------------------------------------
+# The checks of Model.from_dict, in the order it makes them
+# --------------------------------------------------------------------------------------------
 def _is_finite_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    """A finite JSON number (int or float, not a bool): what a model file may hold."""
+    return isinstance(x, (int, float)) and is_finite_number(x)
+
+
+def _check_schema(obj, source: str) -> None:
+    """The file is a JSON object tagged ``symfall.model/1``."""
+    if not isinstance(obj, Mapping):
+        raise SymfallError(f"{source} is not a symfall model file (not a JSON object)")
+    schema = obj.get("schema")
+    if schema != SCHEMA:
+        if schema is None:
+            raise SymfallError(f"{source} is not a symfall model file (no 'schema' key)")
+        raise SymfallError(f"{source}: schema is {schema!r}, expected {SCHEMA!r}")
+
+
+def _check_keys(obj: Mapping, source: str) -> None:
+    """Every top-level key, and every key of data, fit, params, parts and diagnostics."""
+    for key in _TOP_KEYS:
+        if key not in obj:
+            raise SymfallError(f"{source} is incomplete: missing key {key!r}")
+    for key, keys in (("data", _DATA_KEYS), ("fit", _FIT_KEYS), ("params", _PARAM_KEYS),
+                      ("parts", _PARTS_KEYS), ("diagnostics", ("stationary",))):
+        sub = obj[key]
+        if not isinstance(sub, Mapping):
+            raise SymfallError(f"{source}: {key!r} is not an object")
+        for k in keys:
+            if k not in sub:
+                raise SymfallError(f"{source} is incomplete: missing key '{key}.{k}'")
+
+
+def _check_flags(obj: Mapping, source: str) -> None:
+    """The units are names, the flags true or false, the reason text, a known discretisation."""
+    units = obj["data"]["units"]
+    if units is not None and not (isinstance(units, Mapping)
+                                  and all(isinstance(u, str) for u in units.values())):
+        raise SymfallError(f"{source}: 'data.units' is not an object of unit names (such as "
+                           "{\"time\": \"s\", \"velocity\": \"cm/s\"})")
+    if not isinstance(obj["admissible"], bool):
+        raise SymfallError(f"{source}: 'admissible' is not true or false")
+    if not isinstance(obj["diagnostics"]["stationary"], bool):
+        raise SymfallError(f"{source}: 'diagnostics.stationary' is not true or false")
+    if obj["reason"] is not None and not isinstance(obj["reason"], str):
+        raise SymfallError(f"{source}: 'reason' is not a string or null")
+    if obj["discretisation"] not in DISCRETISATIONS:
+        raise SymfallError(
+            f"{source}: discretisation {obj['discretisation']!r} is not one of "
+            f"{', '.join(DISCRETISATIONS)}"
+        )
+
+
+def _check_coefficients(coefs, source: str) -> None:
+    """A finite coefficient b_j for each of the nine library terms, and no other term."""
+    if not isinstance(coefs, Mapping):
+        raise SymfallError(f"{source}: 'fit.coefficients' is not an object")
+    for name in TERM_NAMES:
+        if name not in coefs:
+            raise SymfallError(f"{source} is incomplete: missing coefficient '{name}'")
+        if not _is_finite_number(coefs[name]):
+            raise SymfallError(f"{source}: coefficient '{name}' is not a finite number")
+    unknown = set(coefs) - set(TERM_NAMES)
+    if unknown:
+        raise SymfallError(f"{source}: unknown library term(s) {', '.join(sorted(unknown))}")
+
+
+def _check_params(obj: Mapping, source: str) -> None:
+    """Finite parameters (or null); an admissible model has them all, with ω² > 0 and k² > 0."""
+    for k in _PARAM_KEYS:
+        val = obj["params"][k]
+        if val is not None and not _is_finite_number(val):
+            raise SymfallError(f"{source}: 'params.{k}' is not a finite number or null")
+        if obj["admissible"] and val is None:
+            raise SymfallError(f"{source}: admissible model without 'params.{k}'")
+    if obj["admissible"] and not (obj["params"]["omega2"] > 0 and obj["params"]["k2"] > 0):
+        raise SymfallError(f"{source}: marked admissible but omega2 or k2 is not positive")
+
+
+# --------------------------------------------------------------------------------------------
+# Model.summary, line by line
+# --------------------------------------------------------------------------------------------
+def _num(x, digits: int = 6) -> str:
+    """A number to ``digits`` significant digits (- for none, yes/no for a flag)."""
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int):
+        return str(x)
+    if not isinstance(x, float):
+        return repr(x)
+    if not math.isfinite(x):
+        return str(x)
+    return f"{x + 0.0:.{digits}g}"  # + 0.0 prints a negative zero (−1 × 0) as 0
+
+
+_PRETTY = {"v": "v", "dv": "v'", "ddv": "v''", "v*dv": "v v'", "v*ddv": "v v''",
+           "dv*ddv": "v' v''", "v^2": "v²", "dv^2": "v'²", "ddv^2": "v''²"}
+
+
+def _signed(value: float, term: str, first: bool) -> str:
+    """One term of an equation, ``± |value| term`` (no sign before a positive first term)."""
+    mag = _num(abs(value))
+    if first:
+        return f"{'-' if value < 0 else ''}{mag} {term}"
+    return f"{'-' if value < 0 else '+'} {mag} {term}"
+
+
+def _summary_source(d: Mapping, path: str | None) -> list[str]:
+    """The ``model`` and ``data`` lines: the file, schema, version, series and its treatment."""
+    data = d["data"]
+    groups = data.get("groups") or []
+    src = [f"{data.get('path')}", f"n = {data.get('n')} samples"]
+    if groups:
+        src.append(f"{len(groups)} trajectories ({', '.join(map(str, groups))})")
+    src.append(f"dt = {_num(data.get('dt'))} s")
+    if data.get("resampled"):
+        src.append("resampled onto the median step")
+    if data.get("sign") == "flipped":
+        src.append("sign flipped (the speed -v was fitted)")
+    if data.get("smooth"):
+        src.append(f"Savitzky-Golay {data['smooth'][0]},{data['smooth'][1]}")
+    return [f"model      {path or ''}  (schema {d['schema']}, symfall {d['symfall_version']})",
+            "data       " + ", ".join(src)]
+
+
+def _summary_fit(fit: Mapping) -> list[str]:
+    """The ``fit`` lines: α (and its rule), the terms, the residual (1/2n)‖Θb‖², the support."""
+    rule = f"  ({fit['alpha_rule']})" if fit.get("alpha_rule") else ""
+    extras = [f"terms: {'paper (4)' if len(fit.get('terms', [])) == 4 else 'all nine'}",
+              f"residual (1/2n)|Theta b|^2 = {_num(fit.get('residual'))}"]
+    if fit.get("standardize"):
+        extras.append("standardized")
+    if fit.get("debias"):
+        extras.append("debiased")
+    return [f"fit        alpha = {_num(fit['alpha'])}{rule}", "           " + ", ".join(extras),
+            f"           support: {', '.join(fit.get('support') or []) or '(none)'}"]
+
+
+def _summary_equation(coefs: Mapping) -> list[str]:
+    """The ``equation`` lines: the paper's form with β9, β6, β3, β1, and any other kept term."""
+    betas = paper_betas(coefs)
+    lines = ["equation   paper's form  β9 v''² + β6 v''v − β3 v'' − β1 v = 0   (NOTES.md §1 labels)",
+             "           β9 = {}, β6 = {}, β3 = {}, β1 = {}".format(
+                 *(_num(betas[k]) for k in ("beta9", "beta6", "beta3", "beta1")))]
+    parts_eq = [f"{_num(betas['beta9'])} v''²",
+                f"{_num(betas['beta6'])} v''v" if betas["beta6"] >= 0 else f"({_num(betas['beta6'])}) v''v",
+                f"{_num(betas['beta3'])} v''" if betas["beta3"] >= 0 else f"({_num(betas['beta3'])}) v''",
+                f"{_num(betas['beta1'])} v" if betas["beta1"] >= 0 else f"({_num(betas['beta1'])}) v"]
+    lines.append(f"           {parts_eq[0]} + {parts_eq[1]} − {parts_eq[2]} − {parts_eq[3]} = 0")
+    others = [t for t in TERM_NAMES if t not in PAPER_TERMS.values() and coefs.get(t, 0.0) != 0.0]
+    if others:
+        full, first = [], True
+        for t in TERM_NAMES:
+            if coefs.get(t, 0.0) != 0.0:
+                full.append(_signed(coefs[t], _PRETTY[t], first))
+                first = False
+        lines.append("           with the other terms kept by the fit:")
+        lines.append("           " + " ".join(full) + " = 0")
+    return lines
+
+
+def _summary_params(params: Mapping, parts: Mapping, vunit: str) -> list[str]:
+    """The ``params`` and ``parts`` lines: v̄, σ², λ [1/step], ω² [1/step²], c, d, k², the split."""
+    lam, om = params.get("lam"), params.get("omega2")
+    return [
+        f"params     vbar = {_num(params.get('vbar'))} {vunit}, sigma2 = {_num(params.get('sigma2'))} ({vunit})², "
+        f"lam = {_num(lam)} /step ({_num(params.get('lam_per_s'))} /s)",
+        f"           omega2 = {_num(om)} /step² ({_num(params.get('omega2_per_s2'))} /s²), "
+        f"c = {_num(params.get('c'))} {vunit}, d = {_num(params.get('d'))}, k2 = {_num(params.get('k2'))}",
+        f"parts      threshold {_num(parts.get('threshold'))} {vunit}: w = {_num(parts.get('weight'), 4)}, "
+        f"low (m1, var1) = ({_num(parts.get('m1'))}, {_num(parts.get('var1'))}), "
+        f"high (m2, var2) = ({_num(parts.get('m2'))}, {_num(parts.get('var2'))})"]
+
+
+def _summary_diagnostics(diag: Mapping) -> list[str]:
+    """The ``stationary`` lines: each series' drift and ADF tests, and E v''/sd v''."""
+    st = diag.get("stationary")
+    lines = [f"stationary {'yes' if st else 'NO (the soft-Lasso model assumes a stationary regime)'}"]
+    for t in diag.get("tests", []):
+        label = f"trajectory {t['group']}" if t.get("group") is not None else "series"
+        dr, adf = t.get("drift", {}), t.get("adf", {})
+        crit = (adf.get("critical_values") or {}).get("5%")
+        lines.append(
+            f"           {label} (n = {t.get('n')}): drift z = {_num(dr.get('z'), 3)} "
+            f"({'ok' if dr.get('passed') else 'drift'}), ADF t = {_num(adf.get('statistic'), 4)} "
+            f"vs {_num(crit, 4)} at 5%, {adf.get('lags')} lags "
+            f"({'no unit root' if adf.get('passed') else 'unit root not rejected'})")
+    if "mean_ddv_over_sd" in diag:
+        lines.append(f"           E v'' / sd v'' = {_num(diag.get('mean_ddv_over_sd'), 3)} "
+                     "(the decomposition assumes E v'' = 0)")
+    return lines
+
+
+def _summary_admissibility(d: Mapping) -> list[str]:
+    """The ``admissible`` (with the reason when not) and ``discretisation`` lines."""
+    adm = d["admissible"]
+    return [f"admissible {'yes' if adm else 'NO: ' + (d.get('reason') or 'no reason recorded')}",
+            f"discretisation {d.get('discretisation')}"]
+
+
+def _summary_epsilon(eps, discretisation) -> list[str]:
+    """The ``epsilon`` line: the selected ε and every root (* selected, admissible or not)."""
+    if not isinstance(eps, dict):
+        return []
+    roots = eps.get("roots") or []
+    adm_r = eps.get("admissible") or []
+    rs = ", ".join(
+        f"{_num(r)}{'*' if i == eps.get('selected_index') else ''}"
+        f"{'' if (i < len(adm_r) and adm_r[i]) else ' (not admissible)'}"
+        for i, r in enumerate(roots) if isinstance(r, (int, float)))
+    return [f"epsilon    {_num(eps.get('selected'))} (roots: {rs}; * selected, "
+            f"{eps.get('discretisation', discretisation)} discretisation)"]
+
+
+def _summary_mixture(d: Mapping) -> list[str]:
+    """The ``mixture`` and ``epsilon`` lines, when ``symfall match`` has added a mixture."""
+    mix = d.get("mixture")
+    if not isinstance(mix, dict):
+        return []
+    desc = []
+    for c in mix.get("components") or []:
+        if isinstance(c, dict):
+            mode = f", mode {_num(c.get('mode'))}" if c.get("mode") is not None else ""
+            desc.append(f"({_num(c.get('a'))}, {_num(c.get('b'))}{mode})")
+    return [
+        f"mixture    {mix.get('family')} ({mix.get('source')}), w = {_num(mix.get('weight'), 4)}, "
+        f"components {' '.join(desc)}",
+        f"           mean = {_num(mix.get('mean'))}, variance = {_num(mix.get('variance'))}, "
+        f"k2 = {_num(mix.get('k2'))}",
+        *_summary_epsilon(mix.get("epsilon"), d.get("discretisation"))]
 
 
 def load_model(path: str | os.PathLike) -> Model:

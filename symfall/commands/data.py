@@ -17,13 +17,13 @@ DESCRIPTION = __doc__
 
 def register(subparsers) -> None:
     """Add the ``data`` sub-command."""
-    from ..cli import _Parser  # parser class whose errors are one line
+    from .arguments import Parser  # parser class whose errors are one line
 
     p = subparsers.add_parser(
         "data", help="the shipped synthetic benchmark series (write it, locate it)",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = p.add_subparsers(dest="dataset", metavar="DATASET", parser_class=_Parser)
+    sub = p.add_subparsers(dest="dataset", metavar="DATASET", parser_class=Parser)
     b = sub.add_parser(
         "benchmark", help="write the synthetic micellar settling series as CSV",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from .arguments import add_max_gap_argument
+
 DESCRIPTION = """\
 Learn the quadric ADE  b1 v + b2 v' + ... + b9 v''^2 = 0  (b9 = 1) from a velocity series with
 an L1 fit (cvxpy), reformulate it as the paper's soft-Lasso model (omega^2, c, d, k^2), split the
@@ -23,26 +25,6 @@ alpha: a number >= 0 (absolute L1 weight), 'path' (31 log-spaced values from alp
 1e-3 alpha_max, where alpha_max = max_j |G_j9| is the smallest alpha that zeroes every free term.
 Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
 """
-
-
-def max_gap_type(text: str) -> float:
-    """``--max-gap STEPS``: a number of time steps > 0 (``inf`` allowed)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be a number of time steps > 0, got {text!r}")
-    return value
-
-
-def add_max_gap_argument(group) -> None:
-    """The ``--max-gap STEPS`` option of the series reader (``fit``, ``report``)."""
-    from ..series.reading import MAX_GAP_STEPS
-
-    group.add_argument("--max-gap", metavar="STEPS", type=max_gap_type, default=None,
-                       help="longest gap between two samples, in median time steps, that "
-                            f"resampling fills (default {MAX_GAP_STEPS:g}); a longer one is refused")
 
 
 def register(subparsers) -> None:

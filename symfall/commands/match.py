@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
+from ..checks import number_list
 from ..errors import SymfallError
 
 DESCRIPTION = __doc__
@@ -62,24 +62,12 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _numbers(text: str, n: int, what: str) -> list[float]:
-    parts = text.split(",")
-    if len(parts) != n:
-        raise SymfallError(f"{what} needs {n} comma-separated numbers, got {text!r}")
-    try:
-        values = [float(x) for x in parts]
-    except ValueError:
-        raise SymfallError(f"{what} needs numbers, got {text!r}") from None
-    if not all(math.isfinite(x) for x in values):
-        raise SymfallError(f"{what} needs finite numbers, got {text!r}")
-    return values
-
-
 def _supports(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The two supports (a1, b1), (a2, b2) [velocity] of ``--rule-of-thumb "a1,b1:a2,b2"``."""
     halves = text.split(":")
     if len(halves) != 2:
         raise SymfallError(f'--rule-of-thumb needs two supports "a1,b1:a2,b2", got {text!r}')
-    s1, s2 = (tuple(_numbers(h, 2, "--rule-of-thumb support")) for h in halves)
+    s1, s2 = (number_list(h, 2, "--rule-of-thumb support") for h in halves)
     return s1, s2
 
 
@@ -135,8 +123,8 @@ def _run_model(args) -> int:
     updated = mixture_for_model(
         model, family,
         supports=_supports(args.rule_of_thumb) if args.rule_of_thumb is not None else None,
-        modes=_numbers(args.modes, 2, "--modes") if args.modes is not None else None,
-        midpoints=_numbers(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None,
+        modes=number_list(args.modes, 2, "--modes") if args.modes is not None else None,
+        midpoints=number_list(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None,
         weight=args.weight, discretisation=args.discretisation, where=str(path),
     )
     save_model(updated, path, replace_input=True)  # the mixture is written into the model file

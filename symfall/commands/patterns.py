@@ -86,6 +86,7 @@ def format_text(stats) -> str:
 
 
 def run(args) -> int:
+    """Run ``symfall patterns``."""
     import json
 
     from ..io import atomic_write_json

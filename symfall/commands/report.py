@@ -25,7 +25,7 @@ DESCRIPTION = __doc__
 def register(subparsers) -> None:
     """Add the ``report`` sub-command."""
     from ..report.pipeline import BOOTSTRAP_REPLICATES, DEFAULT_SEED
-    from .fit import add_max_gap_argument
+    from .arguments import add_max_gap_argument
 
     p = subparsers.add_parser(
         "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-12",

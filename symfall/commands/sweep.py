@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import SymfallError
+from ..checks import integer
 
 DESCRIPTION = __doc__
 
@@ -59,15 +59,14 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run ``symfall sweep``; returns the exit status."""
-    from ..sweep import driver as sw
+    from .. import sweep as sw
 
     sw.require_dask()
-    if args.workers is not None and args.workers < 1:
-        raise SymfallError(f"--workers must be >= 1, got {args.workers}")
-    if args.chunk < 1:
-        raise SymfallError(f"--chunk must be >= 1, got {args.chunk}")
-    if args.batch is not None and args.batch < 1:
-        raise SymfallError(f"--batch must be >= 1, got {args.batch}")
+    if args.workers is not None:
+        integer(args.workers, "--workers", 1)
+    integer(args.chunk, "--chunk", 1)
+    if args.batch is not None:
+        integer(args.batch, "--batch", 1)
     spec = sw.load_spec(args.spec)
     if args.dry_run:
         store = sw.open_store(args.output)

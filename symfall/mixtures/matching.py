@@ -6,11 +6,11 @@ velocity²]:
 
 * uniform and Wigner: (m, σ²) → (a, b) from  E V(a, b) = m,  var V(a, b) = σ²;
 * triangular: (m, σ², h) → (a, c, b) from  E V = m,  var V = σ²  and the paper's "keeping the
-  geometrical center" condition, read as (a + b)/2 = h (NOTES.md §5).  The default h of a part is
+  geometrical center" condition, read as (a + b)/2 = h (docs/paper.md §5).  The default h of a part is
   the midpoint of that part's observed range.
 
 The equations are built from the CasADi mean and variance expressions of
-:mod:`symfall.distributions` and solved with CasADi's Newton ``rootfinder`` in standard units
+:mod:`symfall.mixtures.expressions` and solved with CasADi's Newton ``rootfinder`` in standard units
 (location-scale equivariance: parameters m + σξ, with ξ solving the equations for mean 0 and
 variance 1), from the neutral start a = m − σ, b = m + σ (and c = m).
 
@@ -31,15 +31,10 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from .distributions import (
-    FAMILIES,
-    PAPER_WEIGHT,
-    Superposition,
-    Triangular,
-    Uniform,
-    Wigner,
-    family_expressions,
-)
+from .expressions import check_family, family_expressions
+from .families import FAMILY_CLASSES, Triangular
+from .superposition import Superposition
+from ..checks import is_finite_number
 from ..errors import SymfallError
 
 __all__ = [
@@ -59,12 +54,13 @@ __all__ = [
 
 from ..vocabulary import (  # noqa: E402 - the paper's tables, re-exported here
     EXAMPLE1_MODES, EXAMPLE1_SUPPORTS, EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE,
+    PAPER_WEIGHT,
 )
-
-_CLASSES = {"uniform": Uniform, "wigner": Wigner, "triangular": Triangular}
 
 
 def _finite(name: str, value) -> float:
+    """``value`` as a finite float; this stage's messages ("must be a finite number", also for a
+    bool), which :func:`symfall.checks.finite_number` words differently."""
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -100,6 +96,54 @@ def _rootfinder(family: str) -> ca.Function:
     )
 
 
+def _standard_problem(family: str, m: float, s: float, midpoint) -> tuple[list[float], list[float]]:
+    """(ξ0, p): the neutral start and the rootfinder's parameter p = ((h − m)/σ) in standard units.
+
+    For the triangular family the midpoint h (velocity) is required and |m − h| ≤ σ/√2 (the mode
+    in [a, b], docs/paper.md §5) is checked; for the others a midpoint is refused.
+    """
+    if family == "triangular":
+        if midpoint is None:
+            raise SymfallError("the triangular family needs a midpoint h = (a + b)/2 (--midpoint)")
+        h = _finite("midpoint", midpoint)
+        # slack: the rounding of m − h (a few ulps of |m| + |h|) and of σ/√2
+        slack = 4 * np.finfo(float).eps * (abs(m) + abs(h) + s)
+        if abs(m - h) > s / math.sqrt(2) + slack:
+            raise SymfallError(
+                f"the mode would fall outside [a, b]: a triangular distribution with midpoint "
+                f"h = {h:g} and mean m = {m:g} needs |m - h| <= sigma/sqrt(2) = {s / math.sqrt(2):g}, "
+                f"got {abs(m - h):g}"
+            )
+        return [-1.0, 0.0, 1.0], [(h - m) / s]
+    if midpoint is not None:
+        raise SymfallError(
+            f"a midpoint applies to the triangular family only (the {family} support is "
+            "centred on its mean)"
+        )
+    return [-1.0, 1.0], []
+
+
+def _solve_parameters(family: str, x0: list[float], p: list[float], m: float, s: float,
+                      s2: float) -> np.ndarray:
+    """The parameters θ = m + σ ξ (velocity), ξ from the Newton rootfinder started at ξ0."""
+    rf = _rootfinder(family)
+    xi = np.asarray(rf(ca.DM(x0), ca.DM(p))).ravel()
+    values = m + s * xi
+    if not (rf.stats().get("success", False) and np.all(np.isfinite(values))):
+        raise SymfallError(f"moment matching of the {family} family did not converge "
+                           f"(mean {m:g}, variance {s2:g})")
+    return values
+
+
+def _distribution(family: str, values: np.ndarray):
+    """The distribution of ``family`` with the solved parameters (a, b) or (a, c, b)."""
+    if family == "triangular":
+        a, c, b = values
+        c = min(max(c, a), b)  # the boundary case |m − h| = σ/√2: c = a or b up to rounding
+        return Triangular(a=float(a), mode=float(c), b=float(b))
+    return FAMILY_CLASSES[family](a=float(values[0]), b=float(values[1]))
+
+
 def match_moments(family: str, mean: float, var: float, midpoint: float | None = None):
     """The distribution of ``family`` with mean ``mean`` and variance ``var`` (Example 2).
 
@@ -124,47 +168,14 @@ def match_moments(family: str, mean: float, var: float, midpoint: float | None =
         Unknown family, non-finite input, σ² ≤ 0, a missing (or superfluous) midpoint, a mode that
         would fall outside [a, b] (|m − h| > σ/√2), or a failed solve; the message names it.
     """
-    if family not in FAMILIES:
-        raise SymfallError(f"unknown distribution family {family!r}; choose one of {', '.join(FAMILIES)}")
+    check_family(family)
     m = _finite("mean", mean)
     s2 = _finite("variance", var)
     if not s2 > 0:
         raise SymfallError(f"variance must be > 0, got {s2:g}")
     s = math.sqrt(s2)
-    p: list[float] = []
-    if family == "triangular":
-        if midpoint is None:
-            raise SymfallError("the triangular family needs a midpoint h = (a + b)/2 (--midpoint)")
-        h = _finite("midpoint", midpoint)
-        # slack: the rounding of m − h (a few ulps of |m| + |h|) and of σ/√2
-        slack = 4 * np.finfo(float).eps * (abs(m) + abs(h) + s)
-        if abs(m - h) > s / math.sqrt(2) + slack:
-            raise SymfallError(
-                f"the mode would fall outside [a, b]: a triangular distribution with midpoint "
-                f"h = {h:g} and mean m = {m:g} needs |m - h| <= sigma/sqrt(2) = {s / math.sqrt(2):g}, "
-                f"got {abs(m - h):g}"
-            )
-        p.append((h - m) / s)
-        x0 = [-1.0, 0.0, 1.0]
-    else:
-        if midpoint is not None:
-            raise SymfallError(
-                f"a midpoint applies to the triangular family only (the {family} support is "
-                "centred on its mean)"
-            )
-        x0 = [-1.0, 1.0]
-    rf = _rootfinder(family)
-    xi = np.asarray(rf(ca.DM(x0), ca.DM(p))).ravel()
-    values = m + s * xi
-    if not (rf.stats().get("success", False) and np.all(np.isfinite(values))):
-        raise SymfallError(f"moment matching of the {family} family did not converge "
-                           f"(mean {m:g}, variance {s2:g})")
-    if family == "triangular":
-        a, c, b = values
-        c = min(max(c, a), b)  # the boundary case |m − h| = σ/√2: c = a or b up to rounding
-        dist = Triangular(a=float(a), mode=float(c), b=float(b))
-    else:
-        dist = _CLASSES[family](a=float(values[0]), b=float(values[1]))
+    x0, p = _standard_problem(family, m, s, midpoint)
+    dist = _distribution(family, _solve_parameters(family, x0, p, m, s, s2))
     # Guard: the solution reproduces the requested moments (it is the rootfinder's, check it).
     if abs(dist.mean - m) > 1e-9 * max(1.0, abs(m)) + 1e-9 * s or abs(dist.variance - s2) > 1e-9 * s2:
         raise SymfallError(f"moment matching of the {family} family did not reproduce the moments")
@@ -194,8 +205,7 @@ def rule_of_thumb(family: str, supports=EXAMPLE1_SUPPORTS, modes=None,
     Superposition
         F_{u2}(v, w, (a1, b1), (a2, b2)), F_{W2}(…) or F_{t2}(v, w, (a1, c1, b1), (a2, c2, b2)).
     """
-    if family not in FAMILIES:
-        raise SymfallError(f"unknown distribution family {family!r}; choose one of {', '.join(FAMILIES)}")
+    check_family(family)
     if not isinstance(supports, Sequence) or len(supports) != 2:
         raise SymfallError(f"rule of thumb needs two supports (a, b), got {supports!r}")
     (a1, b1), (a2, b2) = (_pair("support", s) for s in supports)
@@ -205,7 +215,7 @@ def rule_of_thumb(family: str, supports=EXAMPLE1_SUPPORTS, modes=None,
     else:
         if modes is not None:
             raise SymfallError(f"modes apply to the triangular family only, not {family}")
-        parts = (_CLASSES[family](a1, b1), _CLASSES[family](a2, b2))
+        parts = (FAMILY_CLASSES[family](a1, b1), FAMILY_CLASSES[family](a2, b2))
     return Superposition(weight, *parts)
 
 
@@ -260,8 +270,9 @@ def superposition_for_parts(family: str, parts: Mapping[str, Any],
 # A model's mixture: the superposition, its moments, k² and ε (what `symfall match --model` writes)
 # --------------------------------------------------------------------------------------------
 def _model_param(model, key: str, where: str) -> float:
+    """The model's ``params[key]`` as a float; "{where}: params.{key} must be a finite number"."""
     value = model.params.get(key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite_number(value):
         raise SymfallError(f"{where}: params.{key} must be a finite number, got {value!r}")
     return float(value)
 
@@ -299,7 +310,7 @@ def build_superposition(family: str, source: str, parts: Mapping[str, Any] | Non
 
 
 def mixture_k2(mix: Superposition, c: float, d: float) -> tuple[float, float, float]:
-    """(v̄, σ_η², k²) of a superposition (NOTES.md §3): its mean and variance, and
+    """(v̄, σ_η², k²) of a superposition (docs/paper.md §3): its mean and variance, and
     k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² (newmainresult) with the fit's c and d.
 
     Raises :class:`~symfall.errors.InadmissibleError` when k² is not > 0.
@@ -321,7 +332,7 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
                    d: float, discretisation: str = "paper") -> dict:
     """The model file's ``mixture`` object of a superposition (docs/model-file.md).
 
-    NOTES.md §3: v̄ and σ_η² are the superposition's mean and variance,
+    docs/paper.md §3: v̄ and σ_η² are the superposition's mean and variance,
     k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
     ``discretisation``; the admissible root with the smallest spectral radius is selected.
     Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.

@@ -74,6 +74,7 @@ _FAMILY_COLOURS = {"wigner": "#1f77b4", "uniform": "#2ca02c", "triangular": "#d6
 # Labels and data
 # --------------------------------------------------------------------------------------------
 def _mixture(model) -> Mapping:
+    """The model's mixture; refused when the model has none."""
     mix = model.mixture
     if not mix:
         raise SymfallError("this figure needs a model with a mixture (run symfall match first)")
@@ -126,6 +127,7 @@ def series_for_model(model, data: str | Path | None = None):
 
 
 def _panel_letters(axes) -> None:
+    """Label the panels (a), (b), … in order."""
     for i, ax in enumerate(axes):
         ax.set_title(f"({chr(ord('a') + i)})", loc="left", fontsize=9)
 
@@ -153,18 +155,20 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     return fig
 
 
-def figure_scatter(series, model, max_points: int = 20000, seed: int = 0) -> Figure:
+def figure_scatter(series, model, max_points: int = 20000, seed: int = 0, *,
+                   derivatives=None) -> Figure:
     """Figure 2: the (v, v'') data and the fitted curve of (model-equation).
 
-    With the paper's labels (NOTES.md §1) the four-term equation
+    With the paper's labels (docs/paper.md §1) the four-term equation
     β9 v''² + β6 v'' v − β3 v'' − β1 v = 0 solves for v as
     v = −(β9 v'' − β3) v''/(β6 v'' − β1); v'' in velocity per step² (step = one sample).
-    At most ``max_points`` points are drawn (a seeded subsample).
+    At most ``max_points`` points are drawn (a seeded subsample).  ``derivatives``: the
+    series' :class:`~symfall.series.differences.Derivatives` when already computed (with the
+    model's ``data.smooth``), else they are computed here.
     """
-    from ..series.differences import derivatives
     from ..symbolic.expressions import paper_betas
 
-    d = derivatives(series, model.data.get("smooth") and tuple(model.data["smooth"]))
+    d = derivatives if derivatives is not None else _model_derivatives(series, model)
     b = paper_betas(model.fit["coefficients"])
     unit = velocity_unit(model)
     rng = np.random.default_rng(seed)
@@ -192,7 +196,15 @@ def figure_scatter(series, model, max_points: int = 20000, seed: int = 0) -> Fig
     return fig
 
 
+def _model_derivatives(series, model):
+    """v, v', v'' (per step) of ``series`` as the model's fit computed them (``data.smooth``)."""
+    from ..series.differences import derivatives
+
+    return derivatives(series, model.data.get("smooth") and tuple(model.data["smooth"]))
+
+
 def _superposition(mixture: Mapping):
+    """The superposition (a distribution with ``pdf``) of a model file's mixture."""
     from ..mixtures.distributions import superposition_from_dict
 
     return superposition_from_dict(mixture)
@@ -233,6 +245,7 @@ def figure_histogram(series, models: Sequence, bins: int = 120) -> Figure:
 # Figures 4–11: simulations
 # --------------------------------------------------------------------------------------------
 def _seed(seed: int, figure: int) -> np.random.SeedSequence:
+    """SeedSequence(seed, spawn_key=(figure,)): the streams of one figure's runs."""
     return np.random.SeedSequence(int(seed), spawn_key=(int(figure),))
 
 

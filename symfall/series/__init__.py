@@ -1,11 +1,17 @@
-"""Stage 2, the measured series: reading a CSV into a validated :class:`Series`, its numerical
-derivatives (:mod:`~symfall.series.differences`), the two-part split of its velocity
+"""Stage 2, the measured series: reading a CSV into a validated :class:`Series`
+(:mod:`~symfall.series.reading`, with :mod:`~symfall.series.columns` for the table's layout and
+units and :mod:`~symfall.series.resampling` for its time grid), its numerical derivatives
+(:mod:`~symfall.series.differences`), the two-part split of its velocity
 (:mod:`~symfall.series.parts`) and the shipped synthetic benchmark (:mod:`~symfall.series.synthetic`).
 
-Re-exports :mod:`symfall.series.reading` (the old ``symfall.series`` module).
+Re-exports :mod:`symfall.series.reading` (the old ``symfall.series`` module) and the two parts
+(:func:`otsu_threshold`, :func:`two_parts`).
 """
 
 from __future__ import annotations
 
+from . import parts, reading
+from .parts import *  # noqa: F401,F403
 from .reading import *  # noqa: F401,F403
-from .reading import __all__  # noqa: F401
+
+__all__ = [*reading.__all__, *parts.__all__]

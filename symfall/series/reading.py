@@ -35,21 +35,38 @@ Every problem raises :class:`~symfall.errors.SymfallError` with a one-line messa
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import math
 import os
-import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from ..errors import SymfallError
 from ..io import note_input
+from .columns import (
+    DELIMITER_NAMES,
+    check_numeric,
+    choose_columns,
+    declared_units,
+    parse_table,
+    table_delimiter,
+    table_header,
+    table_lines,
+    time_scale,
+    velocity_unit as column_velocity_unit,
+)
+from .resampling import (
+    JITTER_TOLERANCE,
+    MAX_GAP_STEPS,
+    check_max_gap,
+    median_step,
+    resample_jittered,
+    time_steps,
+    trajectory_slices,
+)
 
 __all__ = [
     "Series",
@@ -61,23 +78,9 @@ __all__ = [
     "SIGN_MODES",
 ]
 
-#: Largest relative deviation of a time step from the median step still taken as uniform (1 %).
-JITTER_TOLERANCE: float = 0.01
-
-#: Longest gap between two samples (in median time steps) the resampler fills by default; a
-#: longer one is refused (``max_gap`` / ``--max-gap STEPS`` allows it).
-MAX_GAP_STEPS: float = 100
-
-#: Bytes the resampler holds per resampled sample (t, v, group index; the parts and the whole).
-_RESAMPLE_BYTES_PER_SAMPLE = 48
-
-#: Column names that usually label trajectories (suggested as ``--group`` when time goes back).
-_GROUP_LIKE = ("drop", "drops", "particle", "group", "trajectory", "traj", "run", "trial", "id")
-
 #: Sign handling: ``auto`` flips a mostly negative series, ``keep`` never flips, ``flip`` always.
 SIGN_MODES: tuple[str, ...] = ("auto", "keep", "flip")
 
-_DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
 _BINARY_PROBE = 8192
 
 
@@ -98,14 +101,6 @@ def wide_text_encoding(raw: bytes) -> str | None:
             return "UTF-16"
     return None
 
-
-def _group_advice(names: Sequence[str]) -> str:
-    """``; … pass --group NAME …`` for the first column whose name labels trajectories."""
-    for name in names:
-        if name.strip().lower() in _GROUP_LIKE:
-            return (f"; if column {name!r} labels separate trajectories (drops, runs), pass "
-                    f"--group {name}")
-    return ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,199 +196,85 @@ class Series:
         }
 
 
+
 # --------------------------------------------------------------------------------------------
 # Reading the table
 # --------------------------------------------------------------------------------------------
-def _split_fields(line: str, delimiter: str | None) -> list[str]:
-    if delimiter is None:
-        return line.split()
-    return [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
-
-
-def _is_number(text: str) -> bool:
+def _file_bytes(p: Path, spath: str) -> bytes:
+    """The file's bytes; refuses a missing, unreadable or empty file."""
+    if not p.exists():
+        raise SymfallError(f"no such file: {spath}")
+    if not p.is_file():
+        raise SymfallError(f"not a file: {spath}")
     try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise SymfallError(f"cannot read {spath}: {exc.strerror or exc}") from None
+    note_input(p)  # an output of this command may not replace it (symfall.io)
+    if not raw or raw.isspace():  # (no copy of a large file, unlike raw.strip())
+        raise SymfallError(f"{spath} is empty")
+    return raw
 
 
-def _detect_delimiter(sample: Sequence[str]) -> str | None:
-    """Comma, semicolon or tab if it occurs in every sample line (preferring one that splits
-    every line into the same number of fields), else whitespace (None)."""
-    present = [d for d in (",", ";", "\t") if all(d in line for line in sample)]
-    for d in present:
-        if len({len(_split_fields(line, d)) for line in sample}) == 1:
-            return d
-    return present[0] if present else None
-
-
-def _bracket_unit(name: str) -> str | None:
-    """The unit a column name states in brackets at its end (``v [m/s]``, ``t (ms)``)."""
-    m = re.search(r"[\[(]\s*([^\])]+?)\s*[\])]\s*$", name)
-    return m.group(1) if m else None
-
-
-def _velocity_unit(name: str, declared: dict[str, str] | None = None) -> str:
-    """Unit of the velocity column: a ``# units:`` comment naming the column, else the column
-    name (``v [m/s]``, ``velocity_m_per_s``), else ``"unknown"``."""
-    unit = _lookup_unit(declared or {}, name)
-    if unit is not None:
-        return unit
-    unit = _bracket_unit(name)
-    if unit is not None:
-        return unit
-    m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name)
-    if m:
-        return f"{m.group(1)}/{m.group(2)}"
-    return "unknown"
-
-
-#: Time units understood, as (multiplier, divisor) to seconds (exact: t·m/d, no rounded 1e-3).
-_TIME_UNITS: dict[str, tuple[int, int]] = {
-    **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), (1, 1)),
-    **dict.fromkeys(("ms", "msec", "millisecond", "milliseconds"), (1, 1000)),
-    **dict.fromkeys(("us", "\u00b5s", "\u03bcs", "microsecond", "microseconds"), (1, 1_000_000)),
-    **dict.fromkeys(("ns", "nanosecond", "nanoseconds"), (1, 1_000_000_000)),
-    **dict.fromkeys(("min", "mins", "minute", "minutes"), (60, 1)),
-    **dict.fromkeys(("h", "hr", "hrs", "hour", "hours"), (3600, 1)),
-}
-
-_UNITS_COMMENT = re.compile(r"^\s*#+\s*units?\s*:\s*(?P<body>.*?)\s*$", re.IGNORECASE)
-_UNIT_ITEM = re.compile(r"^\s*(?P<col>\S.*?)\s+in\s+(?P<unit>\S.*?)\s*$")
-
-
-def _split_top_level(text: str) -> list[str]:
-    """Split at commas and semicolons that are not inside parentheses or brackets."""
-    items, depth, cur = [], 0, []
-    for ch in text:
-        if ch in "([{":
-            depth += 1
-        elif ch in ")]}":
-            depth = max(0, depth - 1)
-        if ch in ",;" and depth == 0:
-            items.append("".join(cur))
-            cur = []
-        else:
-            cur.append(ch)
-    items.append("".join(cur))
-    return items
-
-
-def _declared_units(lines: Sequence[str]) -> dict[str, str]:
-    """Column units stated by comment lines of the form ``# units: t in s, v in cm/s (note)``.
-
-    Returns ``{column name: unit}``; a trailing parenthesised note after a unit (``(downward
-    positive)``) is dropped.  The first statement of a column wins.
-    """
-    out: dict[str, str] = {}
-    for line in lines:
-        m = _UNITS_COMMENT.match(line)
-        if not m:
-            continue
-        for item in _split_top_level(m.group("body")):
-            mi = _UNIT_ITEM.match(item)
-            if not mi:
-                continue
-            unit = re.sub(r"\s*\([^()]*\)\s*$", "", mi.group("unit")).strip()
-            if unit:
-                out.setdefault(mi.group("col").strip(), unit)
-    return out
-
-
-def _lookup_unit(declared: dict[str, str], name: str) -> str | None:
-    if name in declared:
-        return declared[name]
-    lowered = {k.lower(): u for k, u in declared.items()}
-    return lowered.get(name.lower())
-
-
-def _time_scale(name: str, declared: dict[str, str], path: str) -> tuple[int, int]:
-    """(multiplier, divisor) turning the time column into seconds.
-
-    The unit is the ``# units:`` comment's for the column, else the one in brackets at the end of
-    its name (``t [ms]``), else a recognised suffix (``t_s``, ``time_ms``), else seconds.  A unit
-    stated in the comment or in brackets that is not a time unit is refused.
-    """
-    for unit, source in ((_lookup_unit(declared, name), "the '# units:' comment"),
-                         (_bracket_unit(name), "the column name")):
-        if unit is None:
-            continue
-        key = unit.strip()
-        key = key if key in _TIME_UNITS else key.lower()
-        if key in _TIME_UNITS:
-            return _TIME_UNITS[key]
-        raise SymfallError(
-            f"{path}: time column {name!r} is in {unit!r} ({source}), not a time unit symfall "
-            f"knows ({', '.join(('s', 'ms', 'us', 'ns', 'min', 'h'))}); convert it to seconds"
-        )
-    m = re.search(r"_([A-Za-z]+)$", name)
-    if m and m.group(1).lower() in _TIME_UNITS:
-        return _TIME_UNITS[m.group(1).lower()]
-    return (1, 1)
-
-
-def _resolve(name: str, names: list[str], what: str, path: str) -> int:
-    if name in names:
-        return names.index(name)
-    lowered = [n.lower() for n in names]
-    if name.lower() in lowered:
-        return lowered.index(name.lower())
-    if name.isdigit() and 1 <= int(name) <= len(names):
-        return int(name) - 1
-    raise SymfallError(
-        f"{path}: no {what} column {name!r}; columns are {', '.join(repr(n) for n in names)}"
-    )
-
-
-def _parse_table(text: str, delimiter: str | None, first_data_line: int, ncols: int, path: str):
-    """All columns as lists: numeric columns as float arrays, others as str arrays.
-
-    Fast path: numpy's C parser on the whole numeric block.  Slow path (quoted or non-numeric
-    fields, empty fields): the csv module, empty fields read as NaN.
-    """
+def _decoded_text(raw: bytes, spath: str) -> str:
+    """The bytes as text (UTF-8, else Latin-1); refuses UTF-16/32 and binary data."""
+    wide = wide_text_encoding(raw)
+    if wide is not None:
+        raise SymfallError(f"{spath} looks like {wide} text; save it as UTF-8 (for example "
+                           "'CSV UTF-8' in a spreadsheet, or iconv -t UTF-8) and read that")
+    if b"\x00" in raw[:_BINARY_PROBE]:
+        raise SymfallError(f"{spath} is not a text table (binary data)")
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            block = np.loadtxt(
-                io.StringIO(text), delimiter=delimiter, comments="#", skiprows=first_data_line,
-                ndmin=2, dtype=float,
-            )
-        if block.shape[1] == ncols:
-            return [block[:, j] for j in range(ncols)], [True] * ncols
-    except (ValueError, UserWarning):
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
         pass
-    lines = text.splitlines()
-    rows: list[list[str]] = []
-    for lineno in range(first_data_line, len(lines)):
-        line = lines[lineno]
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        fields = _split_fields(line, delimiter)
-        if len(fields) != ncols:
-            raise SymfallError(
-                f"{path}: line {lineno + 1} has {len(fields)} fields, expected {ncols}"
-            )
-        rows.append(fields)
-    if not rows:
-        raise SymfallError(f"{path}: no data rows (only a header and comments)")
-    columns, numeric = [], []
-    for j in range(ncols):
-        raw = [r[j] for r in rows]
-        try:
-            columns.append(np.array([float(x) if x != "" else math.nan for x in raw]))
-            numeric.append(True)
-        except ValueError:
-            columns.append(np.array(raw, dtype=object))
-            numeric.append(False)
-    return columns, numeric
+    try:
+        text = raw.decode("latin-1")
+    except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes every byte
+        raise SymfallError(f"{spath} is not a text table (binary data)") from None
+    printable = sum(ch.isprintable() or ch in "\r\n\t" for ch in text[:_BINARY_PROBE])
+    if printable < 0.95 * min(len(text), _BINARY_PROBE):
+        raise SymfallError(f"{spath} is not a text table (binary data)")
+    return text
 
 
 def _label(x) -> str:
+    """A group label as text (a float that is an integer without its ``.0``)."""
     if isinstance(x, (float, np.floating)) and math.isfinite(x) and float(x).is_integer():
         return str(int(x))
     return str(x)
+
+
+def _table_columns(text: str, spath: str, delimiter: str | None, time_col: str | None,
+                   velocity_col: str | None, group_col: str | None):
+    """(time [s], velocity, the other arguments of :func:`series_from_arrays`) of a table."""
+    lines, content = table_lines(text, spath)
+    delim = table_delimiter(lines, content, delimiter)
+    names, first_data = table_header(lines, content, delim, spath)
+    columns, numeric = parse_table(text, delim, first_data, len(names), spath)
+    t_idx, v_idx, g_idx = choose_columns(names, numeric, time_col, velocity_col, group_col, spath)
+    check_numeric(columns, numeric, names, t_idx, v_idx, spath)
+    declared = declared_units([line for line in lines if line.lstrip().startswith("#")])
+    mul, div = time_scale(names[t_idx], declared, spath)
+    t_col = columns[t_idx]
+    if (mul, div) != (1, 1):
+        t_col = t_col * mul if div == 1 else t_col / div
+    labels = None
+    if g_idx is not None:
+        if g_idx in (t_idx, v_idx):
+            raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or velocity column")
+        labels = columns[g_idx]
+    time_default = time_col is None and "t" not in names
+    return t_col, columns[v_idx], {
+        "group": labels,
+        "columns": {"time": names[t_idx], "velocity": names[v_idx],
+                    "group": names[g_idx] if g_idx is not None else None},
+        "velocity_unit": column_velocity_unit(names[v_idx], declared),
+        "delimiter": DELIMITER_NAMES[delim], "n_raw": int(columns[0].size),
+        "_advice": {"time_default": time_default,
+                    "other_columns": [n for j, n in enumerate(names)
+                                      if j != v_idx and (j != t_idx or time_default)]},
+    }
 
 
 def read_series(
@@ -444,136 +325,92 @@ def read_series(
         For every problem with the file or its content (one-line message).
     """
     spath = str(path)
-    p = Path(path)
-    if not p.exists():
-        raise SymfallError(f"no such file: {spath}")
-    if not p.is_file():
-        raise SymfallError(f"not a file: {spath}")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise SymfallError(f"cannot read {spath}: {exc.strerror or exc}") from None
-    note_input(p)  # an output of this command may not replace it (symfall.io)
-    if not raw or raw.isspace():  # (no copy of a large file, unlike raw.strip())
-        raise SymfallError(f"{spath} is empty")
-    wide = wide_text_encoding(raw)
-    if wide is not None:
-        raise SymfallError(f"{spath} looks like {wide} text; save it as UTF-8 (for example "
-                           "'CSV UTF-8' in a spreadsheet, or iconv -t UTF-8) and read that")
-    if b"\x00" in raw[:_BINARY_PROBE]:
-        raise SymfallError(f"{spath} is not a text table (binary data)")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        try:
-            text = raw.decode("latin-1")
-        except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes every byte
-            raise SymfallError(f"{spath} is not a text table (binary data)") from None
-        printable = sum(ch.isprintable() or ch in "\r\n\t" for ch in text[:_BINARY_PROBE])
-        if printable < 0.95 * min(len(text), _BINARY_PROBE):
-            raise SymfallError(f"{spath} is not a text table (binary data)")
-    sha256 = hashlib.sha256(raw).hexdigest()
-
-    # Only the head of the file is split here (a 10⁶-row file is parsed by numpy's C reader).
-    head = text[:65536]
-    lines = head.splitlines()
-    if len(head) < len(text):
-        lines = lines[:-1]  # the last line of the head may be cut
-    content = [i for i, line in enumerate(lines)
-               if line.strip() and not line.lstrip().startswith("#")][:6]
-    if len(content) < 2 and len(head) < len(text):
-        lines = text.splitlines()
-        content = [i for i, line in enumerate(lines)
-                   if line.strip() and not line.lstrip().startswith("#")][:6]
-    if not content:
-        raise SymfallError(f"{spath} is empty (only comments)")
-    if delimiter is None:
-        delim = _detect_delimiter([lines[i] for i in content])
-    else:
-        aliases = {",": ",", "comma": ",", ";": ";", "semicolon": ";", "\t": "\t", "\\t": "\t",
-                   "tab": "\t", "whitespace": None, "space": None, " ": None}
-        if delimiter not in aliases:
-            raise SymfallError(f"unknown delimiter {delimiter!r}; use comma, semicolon, tab or whitespace")
-        delim = aliases[delimiter]
-    first = _split_fields(lines[content[0]], delim)
-    has_header = not all(_is_number(f) for f in first if f != "") or all(f == "" for f in first)
-    ncols = len(first)
-    if has_header:
-        names = [f.strip().strip('"').strip("'") or f"column{j + 1}" for j, f in enumerate(first)]
-        if len(content) < 2:
-            raise SymfallError(f"{spath}: no data rows (only a header and comments)")
-        first_data = content[0] + 1
-    else:
-        names = [f"column{j + 1}" for j in range(ncols)]
-        first_data = content[0]
-    columns, numeric = _parse_table(text, delim, first_data, ncols, spath)
-    n_raw = int(columns[0].size)
-
-    g_idx = _resolve(group_col, names, "group", spath) if group_col is not None else None
-    if time_col is not None:
-        t_idx = _resolve(time_col, names, "time", spath)
-    if velocity_col is not None:
-        v_idx = _resolve(velocity_col, names, "velocity", spath)
-    time_default = time_col is None and "t" not in names
-    if time_col is None or velocity_col is None:
-        taken = {g_idx} | ({t_idx} if time_col is not None else set()) | (
-            {v_idx} if velocity_col is not None else set())
-        if time_col is None and velocity_col is None and "t" in names and "v" in names:
-            t_idx, v_idx = names.index("t"), names.index("v")
-        else:
-            candidates = [j for j in range(ncols) if numeric[j] and j not in taken]
-            if not any(numeric):
-                raise SymfallError(f"{spath}: no numeric columns")
-            if time_col is None and "t" in names and names.index("t") not in taken:
-                t_idx = names.index("t")
-                taken.add(t_idx)
-                candidates = [j for j in candidates if j != t_idx]
-            elif time_col is None:
-                if not candidates:
-                    raise SymfallError(f"{spath}: no numeric column left for the time (--time-col)")
-                t_idx = candidates.pop(0)
-            if velocity_col is None and "v" in names and names.index("v") not in taken | {t_idx}:
-                v_idx = names.index("v")
-            elif velocity_col is None:
-                candidates = [j for j in candidates if j != t_idx]
-                if not candidates:
-                    raise SymfallError(
-                        f"{spath}: only one numeric column ({names[t_idx]!r}); a time and a "
-                        "velocity column are needed (--time-col, --velocity-col)"
-                    )
-                v_idx = candidates[0]
-    if t_idx == v_idx:
-        raise SymfallError(f"{spath}: the time and velocity columns are the same ({names[t_idx]!r})")
-    for idx, what in ((t_idx, "time"), (v_idx, "velocity")):
-        if not numeric[idx]:
-            bad = next(x for x in columns[idx] if not _is_number(x or "nan"))
-            raise SymfallError(f"{spath}: {what} column {names[idx]!r} is not numeric (value {bad!r})")
-    declared = _declared_units([line for line in lines if line.lstrip().startswith("#")])
-    mul, div = _time_scale(names[t_idx], declared, spath)
-    t_col = columns[t_idx]
-    if (mul, div) != (1, 1):
-        t_col = t_col * mul if div == 1 else t_col / div
-    labels = None
-    if g_idx is not None:
-        if g_idx in (t_idx, v_idx):
-            raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or velocity column")
-        labels = columns[g_idx]
+    raw = _file_bytes(Path(path), spath)
+    t, v, table = _table_columns(_decoded_text(raw, spath), spath, delimiter,
+                                 time_col, velocity_col, group_col)
     return series_from_arrays(
-        t_col, columns[v_idx], group=labels, drop_nonfinite=drop_nonfinite,
-        resample=resample, sign=sign, path=spath, sha256=sha256,
-        columns={"time": names[t_idx], "velocity": names[v_idx],
-                 "group": names[g_idx] if g_idx is not None else None},
-        velocity_unit=_velocity_unit(names[v_idx], declared), delimiter=_DELIMITERS[delim], n_raw=n_raw,
-        max_gap=max_gap,
-        _advice={"time_default": time_default,
-                 "other_columns": [n for j, n in enumerate(names)
-                                   if j != v_idx and (j != t_idx or time_default)]},
-    )
+        t, v, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign, path=spath,
+        sha256=hashlib.sha256(raw).hexdigest(), max_gap=max_gap, **table)
 
 
 # --------------------------------------------------------------------------------------------
 # Validation (shared by files and arrays)
 # --------------------------------------------------------------------------------------------
+def _sample_arrays(t, v, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """Time [s] and velocity as flat float arrays of one length, not empty."""
+    t = np.asarray(t, dtype=float).ravel()
+    v = np.asarray(v, dtype=float).ravel()
+    if t.shape != v.shape:
+        raise SymfallError(f"{where}: time and velocity have different lengths ({t.size}, {v.size})")
+    if t.size == 0:
+        raise SymfallError(f"{where}: no samples")
+    return t, v
+
+
+def _group_labels(group, t: np.ndarray, where: str):
+    """The group column as text labels, one per sample (None without groups)."""
+    if group is None:
+        return None
+    group = np.asarray(group, dtype=object).ravel()
+    if group.shape != t.shape:
+        raise SymfallError(f"{where}: the group column has {group.size} rows, expected {t.size}")
+    return np.array([_label(g) for g in group], dtype=object)
+
+
+def _finite_rows(t, v, rows, group, drop_nonfinite: bool, where: str):
+    """(t, v, rows, group, dropped): NaN or infinite rows refused, or dropped when asked."""
+    bad = ~(np.isfinite(t) & np.isfinite(v))
+    if not bad.any():
+        return t, v, rows, group, 0
+    nbad = int(bad.sum())
+    if not drop_nonfinite:
+        first = int(np.flatnonzero(bad)[0])
+        raise SymfallError(
+            f"{where}: {nbad} row(s) with NaN or infinite time or velocity (first at data row "
+            f"{first + 1}); use --drop-nonfinite to drop them"
+        )
+    keep = ~bad
+    t, v, rows = t[keep], v[keep], rows[keep]
+    if group is not None:
+        group = group[keep]
+    if t.size == 0:
+        raise SymfallError(f"{where}: no finite samples left after dropping {nbad} row(s)")
+    return t, v, rows, group, nbad
+
+
+def _trajectories(t, v, rows, group):
+    """(t, v, trajectory index, rows, labels): samples sorted stably by trajectory, the
+    trajectories in order of first appearance."""
+    if group is None:
+        return t, v, np.zeros(t.size, dtype=np.int64), rows, ()
+    labels, first_seen, codes = np.unique(group.astype(str), return_index=True, return_inverse=True)
+    order_of_label = np.argsort(first_seen, kind="stable")
+    rank = np.empty_like(order_of_label)
+    rank[order_of_label] = np.arange(order_of_label.size)
+    gidx = rank[codes.ravel()]
+    groups = tuple(str(labels[i]) for i in order_of_label)
+    perm = np.argsort(gidx, kind="stable")
+    return t[perm], v[perm], gidx[perm], rows[perm], groups
+
+
+def _signed(v: np.ndarray, sign: str, where: str) -> tuple[np.ndarray, bool]:
+    """(v or the speed −v, flipped): ``flip`` always, ``auto`` when most velocities are < 0
+    (with a warning naming the caller's caller)."""
+    flipped = False
+    if sign == "flip":
+        flipped = True
+    elif sign == "auto":
+        share = float(np.mean(v < 0))
+        if share > 0.5:
+            flipped = True
+            warnings.warn(
+                f"{where}: {100 * share:.0f}% of the velocities are negative (a fall recorded "
+                "up-positive): fitting the speed -v (use --sign keep to keep the sign)",
+                stacklevel=3,
+            )
+    return (-v if flipped else v), flipped
+
+
 def series_from_arrays(
     t,
     v,
@@ -601,128 +438,25 @@ def series_from_arrays(
     chosen by default) and ``other_columns`` (the file's other column names).
     """
     where = path or "series"
+    where = path or "series"
     if sign not in SIGN_MODES:
         raise SymfallError(f"unknown sign mode {sign!r}; choose one of {', '.join(SIGN_MODES)}")
-    max_gap = _check_max_gap(max_gap)
+    max_gap = check_max_gap(max_gap)
     advice = dict(_advice or {})
     tname = (columns or {}).get("time") or "t"
-    t = np.asarray(t, dtype=float).ravel()
-    v = np.asarray(v, dtype=float).ravel()
-    if t.shape != v.shape:
-        raise SymfallError(f"{where}: time and velocity have different lengths ({t.size}, {v.size})")
-    if t.size == 0:
-        raise SymfallError(f"{where}: no samples")
+    t, v = _sample_arrays(t, v, where)
     n_raw = int(t.size) if n_raw is None else int(n_raw)
-    if group is not None:
-        group = np.asarray(group, dtype=object).ravel()
-        if group.shape != t.shape:
-            raise SymfallError(f"{where}: the group column has {group.size} rows, expected {t.size}")
-        group = np.array([_label(g) for g in group], dtype=object)
+    group = _group_labels(group, t, where)
     rows = np.arange(t.size)  # data row (0-based) of each sample, for messages
-
-    bad = ~(np.isfinite(t) & np.isfinite(v))
-    n_dropped = 0
-    if bad.any():
-        nbad = int(bad.sum())
-        if not drop_nonfinite:
-            first = int(np.flatnonzero(bad)[0])
-            raise SymfallError(
-                f"{where}: {nbad} row(s) with NaN or infinite time or velocity (first at data row "
-                f"{first + 1}); use --drop-nonfinite to drop them"
-            )
-        keep = ~bad
-        t, v, rows = t[keep], v[keep], rows[keep]
-        if group is not None:
-            group = group[keep]
-        n_dropped = nbad
-        if t.size == 0:
-            raise SymfallError(f"{where}: no finite samples left after dropping {nbad} row(s)")
-
-    if group is not None:
-        labels, first_seen, codes = np.unique(group.astype(str), return_index=True, return_inverse=True)
-        order_of_label = np.argsort(first_seen, kind="stable")
-        rank = np.empty_like(order_of_label)
-        rank[order_of_label] = np.arange(order_of_label.size)
-        gidx = rank[codes.ravel()]
-        groups = tuple(str(labels[i]) for i in order_of_label)
-        perm = np.argsort(gidx, kind="stable")
-        t, v, gidx, rows = t[perm], v[perm], gidx[perm], rows[perm]
-    else:
-        gidx = np.zeros(t.size, dtype=np.int64)
-        groups = ()
-
-    edges = np.flatnonzero(np.diff(gidx)) + 1
-    bounds = [0, *edges.tolist(), t.size]
-    segs = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
-    steps = []
-    for k, s in enumerate(segs):
-        d = np.diff(t[s])
-        if d.size and (d <= 0).any():
-            i = int(np.flatnonzero(d <= 0)[0])
-            g = f" in group {groups[k]!r}" if groups else ""
-            row = int(rows[s][i + 1]) + 1
-            chosen = (" (taken as the time by default; pick another with --time-col)"
-                      if advice.get("time_default") else "")
-            hint = "" if groups else _group_advice(advice.get("other_columns", ()))
-            raise SymfallError(
-                f"{where}: time is not increasing{g}: column {tname!r}{chosen} goes from "
-                f"{t[s][i]:g} s to {t[s][i + 1]:g} s at data row {row}{hint}"
-            )
-        steps.append(d)
-    all_steps = np.concatenate(steps)
-    if all_steps.size == 0:
-        raise SymfallError(f"{where}: every trajectory has a single sample; no time step")
-    if np.ptp(v) == 0:
-        raise SymfallError(f"{where}: the velocity is constant (v = {v[0]:g}); there is nothing to fit")
-    dt = float(np.median(all_steps))
-    jitter = float(np.max(np.abs(all_steps - dt)) / dt)
-    resampled = False
-    if jitter > JITTER_TOLERANCE:
-        if not resample:
-            raise SymfallError(
-                f"{where}: sampling is not uniform (a step deviates {100 * jitter:.3g}% from the "
-                f"median step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%); drop --no-resample "
-                "to resample it"
-            )
-        _check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname)
-        spans = [float(np.floor((t[s][-1] - t[s][0]) / dt * (1 + 1e-12))) + 1 for s in segs]
-        from ..io import check_memory
-
-        total = sum(spans)
-        check_memory(_RESAMPLE_BYTES_PER_SAMPLE * total,
-                     f"{where}: resampling onto the median step {dt:g} s ({total:.4g} samples)")
-        lengths = [int(m) for m in spans]
-        new_t, new_v, new_g = [], [], []
-        for k, s in enumerate(segs):
-            ts, vs = t[s], v[s]
-            m = lengths[k]
-            grid = ts[0] + dt * np.arange(m)
-            new_t.append(grid)
-            new_v.append(np.interp(grid, ts, vs))
-            new_g.append(np.full(m, k, dtype=np.int64))
-        t, v, gidx = np.concatenate(new_t), np.concatenate(new_v), np.concatenate(new_g)
-        resampled = True
-        warnings.warn(
-            f"{where}: sampling is not uniform (a step deviates {100 * jitter:.3g}% from the median "
-            f"step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%): resampled linearly onto the "
-            f"median step ({t.size} samples)",
-            stacklevel=2,
-        )
-
-    flipped = False
-    if sign == "flip":
-        flipped = True
-    elif sign == "auto":
-        share = float(np.mean(v < 0))
-        if share > 0.5:
-            flipped = True
-            warnings.warn(
-                f"{where}: {100 * share:.0f}% of the velocities are negative (a fall recorded "
-                "up-positive): fitting the speed -v (use --sign keep to keep the sign)",
-                stacklevel=2,
-            )
-    if flipped:
-        v = -v
+    t, v, rows, group, n_dropped = _finite_rows(t, v, rows, group, drop_nonfinite, where)
+    t, v, gidx, rows, groups = _trajectories(t, v, rows, group)
+    segs = trajectory_slices(gidx)
+    steps = time_steps(t, rows, segs, groups, where, tname, advice)
+    dt, jitter = median_step(steps, v, where)
+    t, v, gidx, resampled = resample_jittered(
+        t, v, gidx, steps=steps, rows=rows, segs=segs, groups=groups, dt=dt, jitter=jitter,
+        resample=resample, max_gap=max_gap, where=where, tname=tname)
+    v, flipped = _signed(v, sign, where)
     t.setflags(write=False)
     v.setflags(write=False)
     gidx.setflags(write=False)
@@ -733,39 +467,3 @@ def series_from_arrays(
         sign="flipped" if flipped else "keep", n_raw=n_raw, n_dropped=n_dropped,
         delimiter=delimiter,
     )
-
-
-def _check_max_gap(max_gap) -> float:
-    """``max_gap`` as a float > 0 (inf allowed), default :data:`MAX_GAP_STEPS`."""
-    if max_gap is None:
-        return float(MAX_GAP_STEPS)
-    try:
-        value = float(max_gap)
-    except (TypeError, ValueError):
-        value = math.nan
-    if isinstance(max_gap, bool) or not value > 0:
-        raise SymfallError(f"max_gap (--max-gap) must be a number of time steps > 0, got {max_gap!r}")
-    return value
-
-
-def _check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname) -> None:
-    """Refuse the first time step longer than ``max_gap`` median steps ``dt`` (``steps``: the
-    time steps of each trajectory, already computed)."""
-    for k, (s, d) in enumerate(zip(segs, steps)):
-        long = np.flatnonzero(d > max_gap * dt)
-        if not long.size:
-            continue
-        i = int(long[0])
-        gap = float(d[i])
-        n_steps = gap / dt
-        more = f" (and {long.size - 1} more)" if long.size > 1 else ""
-        g = f" in group {groups[k]!r}" if groups else ""
-        row = int(rows[s][i + 1]) + 1
-        least = math.ceil(n_steps) if math.isfinite(n_steps) else n_steps
-        raise SymfallError(
-            f"{where}: a gap of {gap:g} s ({n_steps:.3g} steps of {dt:g} s) in the time column "
-            f"{tname!r}{g} before data row {row}{more}, longer than the {max_gap:g} steps the "
-            f"resampler fills; pass --max-gap STEPS (at least {least}) to resample "
-            "over it with interpolated samples, or split the file into trajectories at the gap "
-            "(a group column, --group NAME)"
-        )

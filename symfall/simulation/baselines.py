@@ -50,6 +50,7 @@ import casadi as ca
 import numpy as np
 
 from .. import symbolic as sym
+from ..checks import finite_number, integer
 from ..errors import SymfallError
 
 __all__ = ["BASELINES", "ALIASES", "Baseline", "baseline_parameters", "simulate_baseline",
@@ -97,7 +98,12 @@ def canonical_name(name: str) -> str:
 # The iterations, derived from symfall.symbolic
 # --------------------------------------------------------------------------------------------
 def _solve_affine(residual, unknown):
-    """x with residual(x) = 0 for a residual affine in x: (−R|_{x=0}, ∂R/∂x), x = first/second."""
+    """x with residual(x) = 0 for a residual affine in x: (−R|_{x=0}, ∂R/∂x), x = first/second.
+
+    :func:`symfall.symbolic.algebra.solve_affine` gives the quotient itself; the iterations
+    below need its numerator and denominator apart (their Taylor coefficients, and the
+    division-by-zero check of the hard-Lasso step), so the two are kept here.
+    """
     slope = ca.jacobian(residual, unknown)
     return -ca.substitute(residual, unknown, ca.SX(0)), slope
 
@@ -156,18 +162,6 @@ def _numbers(f: ca.Function, *args) -> tuple[float, ...]:
 # --------------------------------------------------------------------------------------------
 # Parameters
 # --------------------------------------------------------------------------------------------
-def _number(value, what: str) -> float:
-    if isinstance(value, bool) or value is None:
-        raise SymfallError(f"{what} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise SymfallError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise SymfallError(f"{what} must be finite, got {value!r}")
-    return x
-
-
 def baseline_parameters(name: str, model: Any,
                         overrides: Mapping[str, float] | None = None) -> dict[str, float]:
     """The baseline's parameters: defaults from the model (module doc), then ``overrides``."""
@@ -185,12 +179,12 @@ def baseline_parameters(name: str, model: Any,
     fit = m.get("fit") if isinstance(m.get("fit"), Mapping) else {}
 
     def p(k):
-        return _number(params.get(k), f"model: params.{k}")
+        return finite_number(params.get(k), f"model: params.{k}")
 
     out: dict[str, float] = {}
     for k in spec.parameters:
         if k in overrides:
-            out[k] = _number(overrides[k], f"parameter {k}")
+            out[k] = finite_number(overrides[k], f"parameter {k}")
             continue
         if k == "g":
             out[k] = p("lam") * p("vbar")
@@ -212,7 +206,7 @@ def baseline_parameters(name: str, model: Any,
             coefs = fit.get("coefficients")
             if not isinstance(coefs, Mapping):
                 raise SymfallError("model has no fit.coefficients for the β's")
-            betas = sym.paper_betas({t: _number(c, f"model: coefficient {t}")
+            betas = sym.paper_betas({t: finite_number(c, f"model: coefficient {t}")
                                      for t, c in coefs.items()})
             out[k] = betas[k]
     return out
@@ -336,26 +330,28 @@ def simulate_baseline(name: str, model: Any, steps: int, seed: Any = None,
     SymfallError
         Bad input, or a step that divides by zero, leaves the reals or overflows.
     """
-    from .setup import _count, _initial_value, trajectory_generators
+    from .setup import initial_value
+    from .streams import trajectory_generators
 
     key = canonical_name(name)
-    steps = _count(steps, "the number of steps N", 1)
-    burn_in = _count(burn_in, "the burn-in", 0)
-    m = 1 if trajectories is None else _count(trajectories, "the number of trajectories M", 1)
+    steps = integer(steps, "the number of steps N", 1)
+    burn_in = integer(burn_in, "the burn-in", 0)
+    m = 1 if trajectories is None else integer(trajectories, "the number of trajectories M", 1)
     if random_init and (v0 is not None or v1 is not None):
         raise SymfallError("give either initial values (v0, v1) or random_init, not both")
     prm = baseline_parameters(key, model, params)
     md = model.to_dict() if hasattr(model, "to_dict") else (model or {})
     vbar_raw = (md.get("params") or {}).get("vbar") if isinstance(md, Mapping) else None
-    model_vbar = None if vbar_raw is None else _number(vbar_raw, "model: params.vbar")
-    a = None if v0 is None else _initial_value(v0, 0.0, "v0")
-    b = None if v1 is None else _initial_value(v1, 0.0, "v1")
+    model_vbar = None if vbar_raw is None else finite_number(vbar_raw, "model: params.vbar")
+    a = None if v0 is None else initial_value(v0, 0.0, "v0")
+    b = None if v1 is None else initial_value(v1, 0.0, "v1")
     gens = trajectory_generators(seed, m)
     sample = None
     if random_init:
-        from .setup import _sampler, setup_from_model
+        from .setup import setup_from_model
+        from .streams import sampler
 
-        sample = _sampler(setup_from_model(model))
+        sample = sampler(setup_from_model(model))
     out = np.empty((m, steps))
     for j, rng in enumerate(gens):
         if sample is not None:

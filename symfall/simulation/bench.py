@@ -3,7 +3,7 @@ r"""Benchmarks (``symfall bench``): figures printed, never asserted.
 Each benchmark is a function ``(options) -> BenchResult`` registered in :data:`BENCHMARKS`;
 ``symfall bench NAME`` runs one, ``symfall bench`` all of them.
 
-``simulate`` (the simulator of issue 5), in one run:
+``simulate`` (the simulator), in one run:
 
 * ns per step of the ``python``, ``casadi`` and ``c`` backends of :func:`symfall.simulate`;
 * ns per step of the pipeline a user would otherwise write with numpy and scipy: vectorised
@@ -22,7 +22,7 @@ Each benchmark is a function ``(options) -> BenchResult`` registered in :data:`B
   on two free cores the ratio is about 1).
 
 Every timing is the best of ``repeat`` runs (wall clock, ``time.perf_counter``); the numbers of
-the backends are checked against each other before they are reported.  Targets (issue 5):
+the backends are checked against each other before they are reported.  Targets:
 c ≤ 1.3 × plain C, ≥ 8 × faster than numpy + lfilter, first compile < 1 s, cached load < 50 ms.
 """
 
@@ -123,7 +123,7 @@ def _numpy_lfilter(model: dict, setup, steps: int, seed: int) -> np.ndarray:
     from scipy.signal import lfilter, lfiltic
 
     from ..mixtures.distributions import superposition_from_dict
-    from .setup import trajectory_generators
+    from .streams import trajectory_generators
 
     phi1, phi2, psi, mu = setup.coefficients
     rng = trajectory_generators(seed, 1)[0]
@@ -167,7 +167,7 @@ def _numpy_where_lfilter(model: dict, setup, steps: int, seed: int) -> np.ndarra
     same numbers."""
     from scipy.signal import lfilter, lfiltic
 
-    from .setup import trajectory_generators
+    from .streams import trajectory_generators
 
     phi1, phi2, psi, mu = setup.coefficients
     rng = trajectory_generators(seed, 1)[0]
@@ -198,10 +198,8 @@ def _plain_kernel():
 
     import ctypes
 
-    from .kernel import compile_shared
-
-    from .kernel import CompilerUnavailable
     from ..errors import SymfallError
+    from .build import CompilerUnavailable, compile_shared
 
     src = resources.files("symfall.simulation").joinpath("csrc", "bench_plain.c").read_text()
     try:
@@ -222,8 +220,9 @@ def _plain_kernel():
 def _require_compiler() -> None:
     """The c backend and the plain C loop are half of this benchmark: without a working compiler
     it cannot run (one error line naming $CC, not a traceback or figures without them)."""
-    from .kernel import CompilerUnavailable, load_kernel
     from ..errors import SymfallError
+    from .build import CompilerUnavailable
+    from .kernel import load_kernel
 
     try:
         load_kernel()
@@ -234,23 +233,11 @@ def _require_compiler() -> None:
                            f"backend and the plain C loop; {which}: {exc}") from None
 
 
-def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
-                   seed: int = 1) -> BenchResult:
-    """The simulator benchmark (module doc).  ``steps`` for the fast pipelines; the python and
-    casadi backends run steps/10 (at least 10⁴)."""
+def _compile_figures(repeat: int, fig: dict, units: dict, notes: list) -> None:
+    """The first compile + load and a cached load of the kernel (ms), each in a fresh
+    interpreter with an empty / a filled cache directory."""
     from . import kernel as ckernel
-    from .kernel import FAMILY_CODES, load_kernel, states_of
-    from .setup import setup_from_model, simulate, trajectory_generators
 
-    model = demo_model() if model is None else (model.to_dict() if hasattr(model, "to_dict")
-                                                else model)
-    setup = setup_from_model(model)
-    _require_compiler()
-    fig: dict[str, float] = {}
-    units: dict[str, str] = {}
-    notes: list[str] = []
-
-    # --- compile into an empty cache, then a cached load, each in a fresh interpreter ----------
     tmp = make_temp_dir("bench-cache")
     try:
         colds = [_fresh_load(Path(tmp, f"cold{i}")) for i in range(max(1, min(3, repeat)))]
@@ -267,14 +254,13 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     notes.append(f"compile and cached load: load_kernel() timed inside a fresh interpreter (imports "
                  f"excluded) with an empty / a filled cache directory, best of {len(colds)} / "
                  f"{len(warms)}; compiler {ckernel.compiler_command()}")
-    load_kernel()  # the user's cache, for the runs below
 
-    # --- per-step costs ---------------------------------------------------------------------
-    small = max(10_000, steps // 10)
-    t_py, v_py = _best(lambda: simulate(model, steps=small, seed=seed, backend="python"),
-                       max(1, repeat // 2))
-    t_ca, v_ca = _best(lambda: simulate(model, steps=small, seed=seed, backend="casadi"),
-                       max(1, repeat // 2))
+
+def _plain_run(setup, steps: int, seed: int) -> Callable[[], np.ndarray]:
+    """The plain C loop of ``steps`` steps from trajectory 0's stream, a fresh output each run."""
+    from .kernel import FAMILY_CODES, states_of
+    from .streams import trajectory_generators
+
     lib, dp, up = _plain_kernel()
     coef = np.array(setup.coefficients)
     mix = np.array(setup.mixture_vector)
@@ -287,6 +273,19 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
                       plain_out.ctypes.data_as(dp))
         return plain_out
 
+    return plain
+
+
+def _timed_runs(model, setup, steps: int, small: int, repeat: int, seed: int):
+    """Best wall times (s) and outputs of every pipeline: python and casadi on ``small`` steps,
+    then interleaved rounds of the fast ones on ``steps``."""
+    from .backends import simulate
+
+    t_py, v_py = _best(lambda: simulate(model, steps=small, seed=seed, backend="python"),
+                       max(1, repeat // 2))
+    t_ca, v_ca = _best(lambda: simulate(model, steps=small, seed=seed, backend="casadi"),
+                       max(1, repeat // 2))
+    plain = _plain_run(setup, steps, seed)
     # interleaved rounds, best of each: a load that comes and goes hits all pipelines alike
     best, outs = _interleaved({
         "c": lambda: simulate(model, steps=steps, seed=seed, backend="c"),
@@ -296,15 +295,26 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
         "m1": lambda: simulate(model, steps=steps, seed=seed, trajectories=1),
         "m2": lambda: simulate(model, steps=steps, seed=seed, trajectories=2),
     }, repeat)
-    t_c, t_np, t_plain, t1, t2 = (best[k] for k in ("c", "numpy", "plain", "m1", "m2"))
-    v_c, v_np, v_plain = outs["c"], outs["numpy"], outs["plain"]
-    # the figures are only worth reporting if every pipeline computed the same trajectory
-    np.testing.assert_allclose(v_py, v_c[:small], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(v_ca, v_c[:small], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(v_plain, v_c, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(v_np, v_c, rtol=0, atol=1e-6)
+    best.update(python=t_py, casadi=t_ca)
+    outs.update(python=v_py, casadi=v_ca)
+    return best, outs
+
+
+def _check_agreement(outs: dict, small: int) -> None:
+    """The figures are only worth reporting if every pipeline computed the same trajectory."""
+    v_c = outs["c"]
+    np.testing.assert_allclose(outs["python"], v_c[:small], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(outs["casadi"], v_c[:small], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(outs["plain"], v_c, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(outs["numpy"], v_c, rtol=0, atol=1e-6)
     np.testing.assert_allclose(outs["numpy_where"], v_c, rtol=0, atol=1e-6)
-    for label, t, n in (("python backend", t_py, small), ("casadi backend", t_ca, small),
+
+
+def _step_figures(best: dict, steps: int, small: int, fig: dict, units: dict) -> None:
+    """ns per step of each pipeline, and the ratios between them (x)."""
+    t_c, t_np, t_plain, t1, t2 = (best[k] for k in ("c", "numpy", "plain", "m1", "m2"))
+    for label, t, n in (("python backend", best["python"], small),
+                        ("casadi backend", best["casadi"], small),
                         ("c backend", t_c, steps), ("numpy + lfilter", t_np, steps),
                         ("numpy(where) + lfilter", best["numpy_where"], steps),
                         ("plain C loop", t_plain, steps)):
@@ -318,26 +328,58 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     fig["numpy+lfilter / c"] = t_np / t_c
     fig["numpy(where)+lfilter / c"] = best["numpy_where"] / t_c
     units["c / plain C"] = units["numpy+lfilter / c"] = units["numpy(where)+lfilter / c"] = "x"
+
+
+def _machine_notes(setup, steps: int, small: int, repeat: int) -> list[str]:
+    """The run's size, the cores and the load average (the timings are wall clock)."""
     try:
         cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         cores = os.cpu_count() or 1
-    notes.append(f"{steps} steps (python, casadi: {small}); best of {repeat}; {cores} cores; "
-                 f"family {setup.family}, discretisation {setup.discretisation}")
+    notes = [f"{steps} steps (python, casadi: {small}); best of {repeat}; {cores} cores; "
+             f"family {setup.family}, discretisation {setup.discretisation}"]
     try:
         load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     except (AttributeError, OSError):
         load = "unknown"
     notes.append(f"load average {load} (timings are wall clock: a shared machine slows them; "
                  f"rerun for stable figures)")
-    targets = {
+    return notes
+
+
+def _targets(fig: dict) -> dict[str, tuple[str, bool]]:
+    """The simulator's targets (module doc) and whether each is met."""
+    return {
         "c vs plain C": ("<= 1.3x", fig["c / plain C"] <= 1.3),
         "c vs numpy+lfilter": (">= 8x faster", fig["numpy+lfilter / c"] >= 8),
         "first compile": ("< 1000 ms", fig["first compile + load"] < 1000),
         "cached load": ("< 50 ms", fig["cached load"] < 50),
         "M=2 uses both cores": ("speedup >= 1.6", fig["throughput speedup M=2"] >= 1.6),
     }
-    return BenchResult("simulate", fig, units, tuple(notes), targets)
+
+
+def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
+                   seed: int = 1) -> BenchResult:
+    """The simulator benchmark (module doc).  ``steps`` for the fast pipelines; the python and
+    casadi backends run steps/10 (at least 10⁴)."""
+    from .kernel import load_kernel
+    from .setup import setup_from_model
+
+    model = demo_model() if model is None else (model.to_dict() if hasattr(model, "to_dict")
+                                                else model)
+    setup = setup_from_model(model)
+    _require_compiler()
+    fig: dict[str, float] = {}
+    units: dict[str, str] = {}
+    notes: list[str] = []
+    _compile_figures(repeat, fig, units, notes)
+    load_kernel()  # the user's cache, for the runs below
+    small = max(10_000, steps // 10)
+    best, outs = _timed_runs(model, setup, steps, small, repeat, seed)
+    _check_agreement(outs, small)
+    _step_figures(best, steps, small, fig, units)
+    notes.extend(_machine_notes(setup, steps, small, repeat))
+    return BenchResult("simulate", fig, units, tuple(notes), _targets(fig))
 
 
 #: name → benchmark function (keyword options: steps, repeat, model).

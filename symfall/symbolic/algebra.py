@@ -333,9 +333,27 @@ def expectation(expr, randoms: Sequence, moments: Mapping[tuple[int, ...], objec
     return total
 
 
-def solve_affine(equation, unknown):
-    """The root of ``equation`` (= 0), which must be affine in ``unknown``: −E(0)/E'."""
+def solve_affine(equation, unknown, *, form: str = "root"):
+    """The root of ``equation`` (= 0), which must be affine in ``unknown``: −E(0)/E'.
+
+    The one affine solve of symfall: E = E(0) + E'·unknown, with E' = ∂E/∂unknown checked free of
+    ``unknown`` (``ValueError`` otherwise).  A :class:`Frac` equation is solved through its
+    numerator (a/b = 0 iff a = 0 where b ≠ 0).  ``form`` chooses what is returned:
+
+    * ``"root"`` (default): the root −E(0)/E' as one SX (with a division);
+    * ``"fraction"``: the root as the :class:`Frac` (−E(0), E'), never divided;
+    * ``"parts"``: the pair (E(0), E'), both without division.
+    """
+    if form not in ("root", "fraction", "parts"):
+        raise ValueError(f"unknown form {form!r} (root, fraction or parts)")
+    if isinstance(equation, Frac):
+        equation = equation.num
     slope = ca.jacobian(equation, unknown)
     if ca.depends_on(slope, unknown):
         raise ValueError(f"equation is not affine in {unknown}")
-    return -ca.substitute(equation, unknown, ca.SX(0)) / slope
+    at_zero = ca.substitute(equation, unknown, ca.SX(0))
+    if form == "parts":
+        return at_zero, slope
+    if form == "fraction":
+        return Frac(-at_zero, slope)
+    return -at_zero / slope

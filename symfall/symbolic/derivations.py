@@ -1,7 +1,7 @@
 r"""The paper's derivations, carried out symbolically from the recursion.
 
 Nothing here types in a result of the paper.  Starting from the recursion built in
-:mod:`symfall.symbolic` (soft-Lasso term + ε · Stokes term, solved for v_{n+1}), the expectation
+:mod:`symfall.symbolic.expressions` (soft-Lasso term + ε · Stokes term, solved for v_{n+1}), the expectation
 operator of a stationary second-order process is applied to the step and to its products with the
 state, and the resulting linear equations are solved symbolically:
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from . import expressions as sym
-from .algebra import Frac, degree_bound, expectation, taylor_coefficients
+from .algebra import Frac, degree_bound, expectation, solve_affine, taylor_coefficients
 
 __all__ = ["RecursionDerivation", "derive", "epsilon_polynomial", "epsilon_polynomial_function",
            "effective_omega2"]
@@ -71,7 +71,7 @@ class RecursionDerivation:
     char_at_1, char_at_minus1 : p(1), p(−1) of the characteristic polynomial p(z) = z² − φ1 z − φ2
         (Frac).
 
-    Fracs (:class:`symfall.algebra.Frac`) keep numerator and denominator apart, so identities
+    Fracs (:class:`symfall.symbolic.algebra.Frac`) keep numerator and denominator apart, so identities
     between them are checked as polynomial identities after clearing denominators.
     """
 
@@ -97,14 +97,6 @@ class RecursionDerivation:
     char_at_minus1: Frac
 
 
-def _affine_parts(expr, unknown):
-    """(e0, e1) with expr = e0 + e1·unknown (checked affine), both without division."""
-    e1 = ca.jacobian(expr, unknown)
-    if ca.depends_on(e1, unknown):
-        raise ValueError(f"expression is not affine in {unknown}")
-    return ca.substitute(expr, unknown, ca.SX(0)), e1
-
-
 @functools.lru_cache(maxsize=None)
 def derive(discretisation: str = "paper") -> RecursionDerivation:
     """Run the paper's derivation on the recursion of ``discretisation`` ("paper"/"consistent")."""
@@ -112,7 +104,7 @@ def derive(discretisation: str = "paper") -> RecursionDerivation:
     x_prev, x_n = ca.SX.sym("x_prev"), ca.SX.sym("x_n")
     gamma0, gamma1, var_eta = ca.SX.sym("gamma0"), ca.SX.sym("gamma1"), ca.SX.sym("var_eta")
     residual = sym.newmain_residual(s, discretisation)
-    r0, l1 = _affine_parts(residual, s.v_next)
+    r0, l1 = solve_affine(residual, s.v_next, form="parts")
     # L1 (v̄ + x_{n+1}) + r0 = 0  =>  L1 x_{n+1} = −r0 − L1 v̄ =: N, in centred states
     numerator = ca.substitute(-r0 - l1 * s.vbar, ca.vertcat(s.v_prev, s.v_n),
                               ca.vertcat(s.vbar + x_prev, s.vbar + x_n))
@@ -124,12 +116,12 @@ def derive(discretisation: str = "paper") -> RecursionDerivation:
     }
     mean_next = s.vbar + Frac(expectation(numerator, randoms, moments), l1)
     covariance_equation = expectation(x_n * numerator, randoms, moments) - l1 * gamma1
-    c0, c1 = _affine_parts(covariance_equation, gamma1)
+    c0, c1 = solve_affine(covariance_equation, gamma1, form="parts")
     gamma1_solved = Frac(-c0, c1)
     raw_variance = expectation(numerator * numerator, randoms, moments) - l1 * l1 * gamma0
-    v0, v1 = _affine_parts(raw_variance, gamma1)
+    v0, v1 = solve_affine(raw_variance, gamma1, form="parts")
     variance_equation = v0 * c1 - v1 * c0  # γ(1) eliminated: resultant of the two equations
-    g0, g1 = _affine_parts(variance_equation, gamma0)
+    g0, g1 = solve_affine(variance_equation, gamma0, form="parts")
     gamma0_solved = Frac(-g0, g1)
     variance_ratio = gamma0_solved / var_eta
     step = sym.recursion_step(s, discretisation)

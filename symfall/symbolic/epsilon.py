@@ -1,6 +1,6 @@
 r"""The ε solver of (epsilonequation).
 
-The ε equation is derived from the recursion in :mod:`symfall.derivations` (never typed in): its
+The ε equation is derived from the recursion in :mod:`symfall.symbolic.derivations` (never typed in): its
 polynomial form P(ε) = 0 is, for the printed discretisation, 8 times the paper's
 (2 − ω² − ελ)(ω² + ελ)ε − ω⁴k² = 0, a cubic in ε (a quadratic when λ = 0).
 
@@ -14,7 +14,7 @@ Algorithm
    polynomial z² − φ1 z − φ2 has both roots inside the unit circle (spectral radius ρ < 1); for
    the printed discretisation this is the region ε > 0, 0 < ω² + ελ < 2.
 4. The selected root is the admissible one with the smallest spectral radius: the fastest-mixing
-   recursion (NOTES.md §3: the other admissible root tends to put a characteristic root near −1).
+   recursion (docs/paper.md §3: the other admissible root tends to put a characteristic root near −1).
 
 Units: ω² per step², λ per step, ε and k² dimensionless.
 """
@@ -191,7 +191,7 @@ def solve_epsilon(omega2: float, lam: float, k2: float,
     omega2 : ω² > 0, per step² (ω² = β6/(2β9), new-model1).
     lam : λ >= 0, per step (λ = sqrt(E v'² / E (v − v̄)²)); λ = 0 is valid (the cubic degenerates).
     k2 : k² > 0, dimensionless (k² = (σ_η² + 2v̄c(1−d))/σ_η², newmainresult).
-    discretisation : "paper" (as printed) or "consistent" (NOTES.md §3).
+    discretisation : "paper" (as printed) or "consistent" (docs/paper.md §3).
 
     Raises
     ------

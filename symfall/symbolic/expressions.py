@@ -17,7 +17,7 @@ Contents
 * The discrete soft-Lasso term (discrete-soft-Lasso), the discrete Stokes term
   (discrete-newton-stokes), their combination (newmain) and the solved one-step recursion.
 
-The paper's numbering mismatch (NOTES.md §1).  The paper's library lists
+The paper's numbering mismatch (docs/paper.md §1).  The paper's library lists
 {v, v', v'', vv', vv'', v'v'', v², v'², v''²} as β1…β9, so β6 is v'v''.  Its compressed model
 β9 v''² + β6 v''v − β3 v'' − β1 v = 0 however uses "β6" for the v·v'' term (β5 in its own list).
 symfall numbers the library as listed and maps the four surviving terms explicitly:
@@ -43,6 +43,8 @@ from typing import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
+
+from .algebra import solve_affine
 
 __all__ = [
     "TERM_NAMES",
@@ -75,7 +77,7 @@ __all__ = [
 #: The nine quadric terms of the ADE library, in the paper's order β1 … β9.
 TERM_NAMES: tuple[str, ...] = ("v", "dv", "ddv", "v*dv", "v*ddv", "dv*ddv", "v^2", "dv^2", "ddv^2")
 
-#: The paper's four-term labels (model-equation) mapped to symfall's term names (NOTES.md §1).
+#: The paper's four-term labels (model-equation) mapped to symfall's term names (docs/paper.md §1).
 PAPER_TERMS: dict[str, str] = {"beta9": "ddv^2", "beta6": "v*ddv", "beta3": "ddv", "beta1": "v"}
 
 #: Sign with which each paper label enters (model-equation): β9 v''² + β6 v''v − β3 v'' − β1 v.
@@ -132,7 +134,7 @@ def evaluate_library(v, dv, ddv) -> np.ndarray:
 # The compressed model and its reformulation
 # --------------------------------------------------------------------------------------------
 def paper_betas(coefficients: Mapping[str, float]) -> dict[str, float]:
-    """The paper's (β9, β6, β3, β1) from fitted coefficients keyed by term name (NOTES.md §1).
+    """The paper's (β9, β6, β3, β1) from fitted coefficients keyed by term name (docs/paper.md §1).
 
     ``coefficients`` holds the coefficient b_j of each library term in Σ b_j θ_j = 0, so
     β9 = b[ddv^2], β6 = b[v*ddv], β3 = −b[ddv], β1 = −b[v].
@@ -238,7 +240,7 @@ def soft_lasso_term(s: RecursionSymbols, discretisation: str = "paper"):
 
     ``consistent``: the plain second difference v_{n+1} − 2v_n + v_{n−1} ≈ v'' of a unit step
     turns v''/ω² + (v − v̄) = kη into v_{n+1} − 2v_n + v_{n−1} + ω²(v_n − v̄) − ω²kη_n (ω² in place
-    of the printed 2ω² on both sides; NOTES.md §3).
+    of the printed 2ω² on both sides; docs/paper.md §3).
     """
     _check_discretisation(discretisation)
     w = 2 * s.omega2 if discretisation == "paper" else s.omega2
@@ -278,13 +280,10 @@ def newmain1_printed(s: RecursionSymbols):
 def recursion_step(s: RecursionSymbols, discretisation: str = "paper"):
     """v_{n+1} as a function of (v_{n−1}, v_n, η_n), solved from (newmain).
 
-    The residual is affine in v_{n+1}; the solve is done symbolically:
-    v_{n+1} = −R|_{v_{n+1}=0} / (∂R/∂v_{n+1}).
+    The residual is affine in v_{n+1}; the solve is done symbolically
+    (:func:`symfall.symbolic.algebra.solve_affine`): v_{n+1} = −R|_{v_{n+1}=0} / (∂R/∂v_{n+1}).
     """
-    r = newmain_residual(s, discretisation)
-    slope = ca.jacobian(r, s.v_next)
-    r0 = ca.substitute(r, s.v_next, ca.SX(0))
-    return -r0 / slope
+    return solve_affine(newmain_residual(s, discretisation), s.v_next)
 
 
 def ar2_coefficients(s: RecursionSymbols, discretisation: str = "paper"):

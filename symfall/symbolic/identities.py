@@ -1,15 +1,16 @@
 r"""The paper's identities, each checked exactly and with a second, random-point witness.
 
-Every identity compares a form derived symbolically (from :mod:`symfall.symbolic` and
-:mod:`symfall.derivations`) with the paper's printed form, typed in here *only* as the reference
-it is checked against.  For the consistent discretisation the printed forms are taken with
-ω² replaced by ω²/2 (:func:`symfall.derivations.effective_omega2`).
+Every identity compares a form derived symbolically (from :mod:`symfall.symbolic.expressions`
+and :mod:`symfall.symbolic.derivations`) with the paper's printed form, typed in here *only* as
+the reference it is checked against.  For the consistent discretisation the printed forms are
+taken with ω² replaced by ω²/2 (:func:`symfall.symbolic.derivations.effective_omega2`).
 
 How an identity F := lhs − rhs ≡ 0 is checked
 --------------------------------------------
-1. Exactly: both sides are kept as fractions a/b and c/d (:class:`symfall.algebra.Frac`: the
-   paper's formulas evaluated on Fracs never divide), so lhs ≡ rhs is the polynomial identity
-   a·d ≡ c·b after clearing denominators.  :func:`symfall.algebra.degree_bound` gives its degree
+1. Exactly: both sides are kept as fractions a/b and c/d
+   (:class:`symfall.symbolic.algebra.Frac`: the paper's formulas evaluated on Fracs never
+   divide), so lhs ≡ rhs is the polynomial identity a·d ≡ c·b after clearing denominators.
+   :func:`symfall.symbolic.algebra.degree_bound` gives its degree
    D, and every Taylor coefficient of a·d and of c·b up to total degree D is computed with CasADi
    derivatives at the origin; the identity holds iff they agree (to 1e-9 relative to the
    largest coefficient).  The denominators b, d must not vanish identically (checked).
@@ -35,8 +36,10 @@ import casadi as ca
 import numpy as np
 
 from . import expressions as sym
-from .algebra import Frac, degree_bound, expectation, symbols_of, taylor_coefficients
-from .derivations import derive, effective_omega2
+from .algebra import (Frac, degree_bound, expectation, solve_affine, symbols_of,
+                      taylor_coefficients)
+from .derivations import RecursionDerivation, derive, effective_omega2
+from .epsilon import spectral_radius
 
 __all__ = ["Identity", "CheckResult", "identities", "check", "check_identities"]
 
@@ -82,7 +85,6 @@ class RegionWitness:
 
     def holds(self, seed: int = 0) -> tuple[bool, str]:
         rng = np.random.default_rng(seed)
-        f = sym.ar2_coefficients_function(self.discretisation)
         n_checked = 0
         for _ in range(400):
             eps = rng.uniform(-0.9, 3.0)
@@ -93,8 +95,7 @@ class RegionWitness:
             margin = min(abs(eps), abs(s), abs(s - 2), abs(s - self.upper))
             if margin < 1e-3:
                 continue  # too close to a boundary to judge in floating point
-            phi1, phi2, _, _ = f(eps, omega2, lam, 0.0, 1.0)
-            rho = float(np.max(np.abs(np.roots([1.0, -float(phi1), -float(phi2)]))))
+            rho = spectral_radius(eps, omega2, lam, self.discretisation)
             predicted = eps > 0 and 0 < s < self.upper
             n_checked += 1
             if predicted != (rho < 1):
@@ -128,19 +129,10 @@ class CheckResult:
 # --------------------------------------------------------------------------------------------
 # The catalogue
 # --------------------------------------------------------------------------------------------
-def _solve(equation, unknown) -> Frac:
-    """The root of an equation affine in ``unknown`` (SX or Frac), as a Frac: −e0/e1."""
-    eq = Frac.of(equation)
-    e1 = ca.jacobian(eq.num, unknown)
-    if ca.depends_on(e1, unknown):
-        raise ValueError(f"equation is not affine in {unknown}")
-    return Frac(-ca.substitute(eq.num, unknown, ca.SX(0)), e1)
-
-
 def _substitute_affine(expr, unknown, value: Frac) -> Frac:
     """``expr`` (SX, affine in ``unknown``) with ``unknown`` replaced by the Frac ``value``."""
-    e1 = ca.jacobian(expr, unknown)
-    return ca.substitute(expr, unknown, ca.SX(0)) + e1 * value
+    e0, e1 = solve_affine(expr, unknown, form="parts")
+    return e0 + e1 * value
 
 
 def _reformulation_identities() -> list[Identity]:
@@ -188,7 +180,7 @@ def _soft_lasso_identities() -> list[Identity]:
         description="E ζ = E ξ² − E η² − 2v̄c(1−d) given E v'' = 0, E v = v̄",
     )]
     # E ζ = 0 fixes E x²; then E ξ² = k² E η² with the printed k²
-    m20_solved = _solve(e_zeta, m20)
+    m20_solved = solve_affine(e_zeta, m20, form="fraction")
     k2_derived = _substitute_affine(e_xi2, m20, m20_solved) / e_eta2
     k2_printed = sym.k2_expression(Frac(sigma2), vbar, c, d)
     k2_wrong = (Frac(sigma2) - 2 * vbar * c * (1 - d)) / sigma2  # sign flipped
@@ -203,78 +195,120 @@ _PARAM_DOMAIN = {"eps": (0.05, 2.0), "omega2": (0.05, 1.5), "lam": (0.0, 1.0),
                  "k": (0.2, 2.0), "gamma0": (0.1, 3.0), "var_eta": (0.1, 3.0)}
 
 
-def _recursion_identities(discretisation: str) -> list[Identity]:
+@dataclass(frozen=True)
+class _PrintedTerms:
+    """The symbols and shared subexpressions the printed recursion forms are written in."""
+
+    d: RecursionDerivation  # the derivation from the recursion of one discretisation
+    e: ca.SX                # ε (dimensionless)
+    lam: ca.SX              # λ (per step)
+    k: ca.SX                # k (dimensionless)
+    vbar: ca.SX             # v̄ (velocity)
+    w: ca.SX                # ω² of the printed forms (per step², effective_omega2)
+    a: ca.SX                # 1 − ω² − ελ, the printed lag-1 factor (relation0and1)
+    g0: ca.SX               # γ(0) (velocity²)
+    g1: ca.SX               # γ(1) (velocity²)
+    s2: ca.SX               # var(η) (velocity²)
+
+
+def _printed_terms(discretisation: str) -> _PrintedTerms:
+    """The derivation of ``discretisation`` and the terms (ε, λ, k, v̄, ω̃², 1 − ω̃² − ελ, γ's)."""
     d = derive(discretisation)
     s = d.s
     e, lam, k, vbar = s.eps, s.lam, s.k, s.vbar
     w = effective_omega2(s.omega2, discretisation)  # ω² of the printed forms
     a = 1 - w - e * lam
-    g0, g1, s2 = d.gamma0, d.gamma1, d.var_eta
-    out = []
-    # (newmain) and (newmain1) as printed, against the residual built from its two terms
-    resid = sym.newmain_residual(s, discretisation)
-    printed = ((1 + e) * s.v_next - 2 * a * s.v_n + (1 - e) * s.v_prev - 2 * (w + e * lam) * vbar
+    return _PrintedTerms(d, e, lam, k, vbar, w, a, d.gamma0, d.gamma1, d.var_eta)
+
+
+def _recursion_form_identities(t: _PrintedTerms) -> list[Identity]:
+    """(newmain) and (newmain1) as printed, against the residual built from its two terms."""
+    d, e, w, k, vbar, a = t.d, t.e, t.w, t.k, t.vbar, t.a
+    s, disc = d.s, d.discretisation
+    resid = sym.newmain_residual(s, disc)
+    printed = ((1 + e) * s.v_next - 2 * a * s.v_n + (1 - e) * s.v_prev - 2 * (w + e * t.lam) * vbar
                - 2 * w * k * s.eta)
     wrong = printed + 2 * e * s.v_prev  # sign of (1−ε) flipped to (1+ε)
-    out.append(Identity(
-        "soft-Lasso term + ε·Stokes term", "newmain", discretisation, resid, printed, wrong,
-        _PARAM_DOMAIN, description="(discrete-soft-Lasso) + ε (discrete-newton-stokes) = (newmain)",
-    ))
     printed1 = ((1 + e) * (s.v_next - vbar)
                 - (2 * a * (s.v_n - vbar) - (1 - e) * (s.v_prev - vbar) + 2 * w * k * s.eta))
     wrong1 = printed1 + 2 * w * k * s.eta - w * k * s.eta  # factor 2 dropped on the noise
-    out.append(Identity(
-        "centred form", "newmain1", discretisation, resid, printed1, wrong1, _PARAM_DOMAIN,
+    return [Identity(
+        "soft-Lasso term + ε·Stokes term", "newmain", disc, resid, printed, wrong,
+        _PARAM_DOMAIN, description="(discrete-soft-Lasso) + ε (discrete-newton-stokes) = (newmain)",
+    ), Identity(
+        "centred form", "newmain1", disc, resid, printed1, wrong1, _PARAM_DOMAIN,
         description="(newmain) rewritten in v − v̄",
-    ))
-    # unbiasedness: E v_{n+1} = v̄
-    out.append(Identity(
-        "unbiasedness", "newmain1", discretisation, d.mean_next, vbar, -vbar, _PARAM_DOMAIN,
+    )]
+
+
+def _moment_identities(t: _PrintedTerms) -> list[Identity]:
+    """Unbiasedness (newmain1), the lag-1 covariance (relation0and1) and the variance identity."""
+    d, e, w, k, a, g0, g1 = t.d, t.e, t.w, t.k, t.a, t.g0, t.g1
+    disc = d.discretisation
+    out = [Identity(  # unbiasedness: E v_{n+1} = v̄
+        "unbiasedness", "newmain1", disc, d.mean_next, t.vbar, -t.vbar, _PARAM_DOMAIN,
         description="E v_{n+1} = v̄ given E v_n = E v_{n−1} = v̄, E η = 0 (the step is affine)",
-    ))
+    )]
     # covariance equation (1+ε)γ(1) = 2aγ(0) − (1−ε)γ(1), solved for γ(1) on both sides
-    cov_printed = (1 + e) * g1 - (2 * a * g0 - (1 - e) * g1)
-    cov_wrong = (1 + e) * g1 - (2 * a * g0 + (1 - e) * g1)  # sign flipped
+    cov_printed = solve_affine((1 + e) * g1 - (2 * a * g0 - (1 - e) * g1), g1, form="fraction")
+    cov_wrong = solve_affine((1 + e) * g1 - (2 * a * g0 + (1 - e) * g1), g1,  # sign flipped
+                             form="fraction")
     out.append(Identity(
-        "lag-1 covariance equation", "relation0and1 (the display before it)", discretisation,
-        d.gamma1_solved, _solve(cov_printed, g1), _solve(cov_wrong, g1),
+        "lag-1 covariance equation", "relation0and1 (the display before it)", disc,
+        d.gamma1_solved, cov_printed, cov_wrong,
         _PARAM_DOMAIN, description="Cov(v_n − v̄, newmain1): (1+ε)γ(1) = 2(1−ω²−ελ)γ(0) − (1−ε)γ(1)",
     ))
     out.append(Identity(
-        "lag-1 covariance", "relation0and1", discretisation, d.gamma1_solved, a * g0,
-        (1 - 2 * w - e * lam) * g0, _PARAM_DOMAIN,
+        "lag-1 covariance", "relation0and1", disc, d.gamma1_solved, a * g0,
+        (1 - 2 * w - e * t.lam) * g0, _PARAM_DOMAIN,
         description="γ(1) = (1 − ω² − ελ) γ(0)",
     ))
     # variance identity εγ(0) = a²εγ(0) + ω⁴k²var(η), solved for γ(0) on both sides
-    var_printed = e * g0 - (a**2 * e * g0 + w**2 * k**2 * s2)
-    var_wrong = e * g0 - (a**2 * e * g0 + 2 * w**2 * k**2 * s2)  # a factor 2 too many
+    var_printed = solve_affine(e * g0 - (a**2 * e * g0 + w**2 * k**2 * t.s2), g0, form="fraction")
+    var_wrong = solve_affine(e * g0 - (a**2 * e * g0 + 2 * w**2 * k**2 * t.s2), g0,  # factor 2 more
+                             form="fraction")
     out.append(Identity(
-        "variance identity", "epsilonequation (the display before it)", discretisation,
-        d.gamma0_solved, _solve(var_printed, g0), _solve(var_wrong, g0),
+        "variance identity", "epsilonequation (the display before it)", disc,
+        d.gamma0_solved, var_printed, var_wrong,
         _PARAM_DOMAIN, description="εγ(0) = (1−ω²−ελ)² εγ(0) + ω⁴k² var(η)",
     ))
-    # (epsilonequation): γ(0) = var(η)  <=>  (2−ω²−ελ)(ω²+ελ)ε = ω⁴k²
-    printed_ratio = Frac(w**2 * k**2) / ((2 - w - e * lam) * (w + e * lam) * e)
-    wrong_ratio = Frac(w**2 * k**2) / ((2 + w - e * lam) * (w + e * lam) * e)  # sign flipped
-    out.append(Identity(
-        "ε equation", "epsilonequation", discretisation, d.variance_ratio, printed_ratio,
+    return out
+
+
+def _epsilon_identity(t: _PrintedTerms) -> Identity:
+    """(epsilonequation): γ(0) = var(η)  <=>  (2−ω²−ελ)(ω²+ελ)ε = ω⁴k²."""
+    e, w, lam = t.e, t.w, t.lam
+    printed_ratio = Frac(w**2 * t.k**2) / ((2 - w - e * lam) * (w + e * lam) * e)
+    wrong_ratio = Frac(w**2 * t.k**2) / ((2 + w - e * lam) * (w + e * lam) * e)  # sign flipped
+    return Identity(
+        "ε equation", "epsilonequation", t.d.discretisation, t.d.variance_ratio, printed_ratio,
         wrong_ratio, _PARAM_DOMAIN,
         description="γ(0)/var(η) = ω⁴k² / ((2−ω²−ελ)(ω²+ελ)ε), so γ(0) = var(η) iff "
         "(2−ω²−ελ)(ω²+ελ)ε = ω⁴k²",
-    ))
-    # stationarity: Jury conditions of z² − φ1 z − φ2 factorised in the paper's terms
+    )
+
+
+def _stationarity_identity(t: _PrintedTerms) -> Identity:
+    """Stationarity: the Jury conditions of z² − φ1 z − φ2 factorised in the paper's terms."""
+    d, e, w, lam = t.d, t.e, t.w, t.lam
     jury_lhs = [d.char_at_1 * (1 + e), d.char_at_minus1 * (1 + e), (1 - d.phi2**2) * (1 + e) ** 2]
     jury_rhs = [2 * (w + e * lam), 2 * (2 - w - e * lam), 4 * e]
     jury_wrong = [2 * (w + e * lam), 2 * (1 - w - e * lam), 4 * e]  # factor 2 dropped
-    out.append(Identity(
-        "stationarity region", "newmain (AR(2) characteristic polynomial)", discretisation,
+    return Identity(
+        "stationarity region", "newmain (AR(2) characteristic polynomial)", d.discretisation,
         jury_lhs, jury_rhs, jury_wrong, {"eps": (-0.5, 2.0), **{kk: vv for kk, vv in
                                          _PARAM_DOMAIN.items() if kk != "eps"}},
         description="(1+ε)p(1) = 2(ω²+ελ), (1+ε)p(−1) = 2(2−ω²−ελ), (1+ε)²(1−φ2²) = 4ε: "
         "stationary iff ε > 0 and 0 < ω²+ελ < 2",
-        region=RegionWitness(discretisation),
-    ))
-    return out
+        region=RegionWitness(d.discretisation),
+    )
+
+
+def _recursion_identities(discretisation: str) -> list[Identity]:
+    """The recursion's identities for one discretisation, in the paper's order (newmain …)."""
+    t = _printed_terms(discretisation)
+    return [*_recursion_form_identities(t), *_moment_identities(t), _epsilon_identity(t),
+            _stationarity_identity(t)]
 
 
 @functools.lru_cache(maxsize=None)

@@ -1,4 +1,4 @@
-"""The house rules, checked by walking the package with ``ast`` (issue 15's redesign).
+"""The house rules of the stage layout, checked by walking the package with ``ast``.
 
 1. A stage imports only from the stages before it: symbolic → series → model → learning →
    mixtures → simulation → patterns → report / sweep → commands and the command line; the

@@ -1,0 +1,155 @@
+"""``report.json``: every number of the report, gathered from one run of the method.
+
+:class:`ReportRun` holds what the stages of :func:`symfall.report.run_report` made (the series,
+the fit, the superpositions' models and the failures); :func:`report_result` gathers it with the
+intervals, the Example 2 comparison (:func:`matching_rows`) and the pattern statistics into the
+``report.json`` content, and :func:`jsonable` makes that content JSON (NaN and ∞ as null).
+Velocities in the data's unit, time in steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..vocabulary import EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE
+from .settings import SUPERPOSITIONS
+
+__all__ = ["ReportRun", "part_rows", "matching_rows", "fill_data_matching", "jsonable",
+           "report_result"]
+
+
+@dataclass
+class ReportRun:
+    """What the report's stages made: the series, the fit and the superpositions' models."""
+
+    series: Any
+    model: Any
+    synthetic: bool
+    data_label: str
+    models: dict = field(default_factory=dict)  # name -> Model with mixture
+    failed: dict = field(default_factory=dict)  # name -> reason
+
+
+def part_rows(parts: Mapping) -> list[dict]:
+    """The two parts' moments beside the paper's, with the deviation and the tolerance."""
+    from ..series.synthetic import calibration_targets
+
+    rows = []
+    for key, (paper, tol, kind) in calibration_targets().items():
+        ours = float(parts[key])
+        dev = abs(ours - paper) if kind == "abs" else abs(ours - paper) / abs(paper)
+        rows.append({"quantity": key, "data": ours, "paper": paper, "deviation": dev,
+                     "kind": kind, "tolerance": tol, "within": bool(dev <= tol)})
+    return rows
+
+
+def matching_rows() -> list[dict]:
+    """Example 2's printed supports beside symfall's, matched from the paper's part moments."""
+    from ..mixtures.matching import match_moments
+
+    rows = []
+    for family, printed in EXAMPLE2_TABLE.items():
+        for i in (1, 2):
+            mid = EXAMPLE2_MIDPOINTS[i - 1] if family == "triangular" else None
+            ours = match_moments(family, EXAMPLE2_PARTS[f"m{i}"], EXAMPLE2_PARTS[f"var{i}"], mid)
+            od = ours.to_dict()
+            keys = ("a", "mode", "b") if family == "triangular" else ("a", "b")
+            from_paper = tuple(float(od[k]) for k in keys)
+            diff = max(abs(x - y) for x, y in zip(from_paper, printed[i - 1]))
+            row = {"family": family, "part": i, "paper": list(printed[i - 1]),
+                   "from_paper_moments": list(from_paper), "max_abs_difference": diff,
+                   "within_1e-4": bool(diff <= 1e-4 + 1e-12)}
+            row["from_data_parts"] = None
+            rows.append(row)
+    return rows
+
+
+def fill_data_matching(rows: list[dict], models: Mapping) -> None:
+    """Add the supports moment matched to this data's parts (the ``mm-`` models) to ``rows``."""
+    for row in rows:
+        m = models.get(f"mm-{row['family']}")
+        if m is None:
+            continue
+        comp = m.mixture["components"][row["part"] - 1]
+        keys = ("a", "mode", "b") if row["family"] == "triangular" else ("a", "b")
+        row["from_data_parts"] = [float(comp[k]) for k in keys]
+
+
+def jsonable(x):
+    """``x`` with numpy arrays and scalars as Python lists and numbers, NaN and ∞ as None."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _compact_stats(d: Mapping) -> dict:
+    """The pattern statistics the report keeps (steps, velocity units)."""
+    keep = ("runs", "steps", "threshold", "mean", "variance", "acf", "share_above",
+            "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions", "w1",
+            "w1_bin_width", "windows", "window_spread", "run_spread")
+    return {k: d.get(k) for k in keep}
+
+
+def _superposition_entries(run: ReportRun) -> list[dict]:
+    """One entry per superposition: its mixture, v̄, σ_η², k² and ε, or why it failed."""
+    from .figures import mixture_label
+
+    supers = []
+    for name, family, source, fig in SUPERPOSITIONS:
+        m = run.models.get(name)
+        if m is None:
+            supers.append({"name": name, "family": family, "source": source, "figure": fig,
+                           "failed": run.failed[name]})
+            continue
+        mix = m.mixture
+        supers.append({"name": name, "family": family, "source": source, "figure": fig,
+                       "label": mixture_label(mix), "weight": mix["weight"],
+                       "components": mix["components"], "mean": mix["mean"],
+                       "variance": mix["variance"], "k2": mix["k2"], "epsilon": mix["epsilon"],
+                       "model_file": f"{name}.json"})
+    return supers
+
+
+def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_files, skipped,
+                  seed, replicates, stats_steps, stats_runs, out_dir, models_target) -> dict:
+    """The ``report.json`` content (before :func:`jsonable`; ``seconds`` is added after)."""
+    from .. import __version__
+    from ..symbolic.expressions import paper_betas
+
+    model = run.model
+    supers = _superposition_entries(run)
+    return {
+        "symfall_version": __version__,
+        "data": {"label": run.data_label, "synthetic": run.synthetic, **model.data},
+        "seed": seed,
+        "fit": {"terms": model.fit["terms"], "alpha": model.fit["alpha"],
+                "coefficients": model.fit["coefficients"],
+                "paper_betas": paper_betas(model.fit["coefficients"]),
+                "residual": model.fit["residual"]},
+        "intervals": intervals,
+        "params": model.params,
+        "parts": model.parts,
+        "parts_vs_paper": part_rows(model.parts),
+        "stationary": model.diagnostics.get("stationary"),
+        "superpositions": supers,
+        "matching": matching,
+        "patterns": {"data": _compact_stats(data_stats),
+                     "simulations": {k: _compact_stats(v) for k, v in sims.items()},
+                     "stats_steps": stats_steps, "stats_runs": stats_runs},
+        "figures": figure_files,
+        "skipped_figures": skipped,
+        "models_dir": str(models_target) if models_target is not None else "models",  # as given
+    }

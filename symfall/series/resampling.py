@@ -1,0 +1,163 @@
+r"""The time grid of a velocity series: increasing time, the median step, jitter, gaps, resampling.
+
+Time is in seconds.  Within each trajectory time must strictly increase; the time step dt [s] is
+the median of the raw steps, and the jitter the largest relative deviation of a step from dt.
+Sampling whose jitter exceeds :data:`JITTER_TOLERANCE` (1 %) is resampled linearly onto the median
+step, unless a gap is longer than ``max_gap`` median steps (default :data:`MAX_GAP_STEPS`) or the
+resampled series would not fit in memory; both are refused before anything is allocated.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import SymfallError
+from ..io import check_memory
+from .columns import group_advice
+
+__all__ = [
+    "JITTER_TOLERANCE",
+    "MAX_GAP_STEPS",
+    "check_max_gap",
+    "trajectory_slices",
+    "time_steps",
+    "median_step",
+    "check_gaps",
+    "resample_jittered",
+]
+
+#: Largest relative deviation of a time step from the median step still taken as uniform (1 %).
+JITTER_TOLERANCE: float = 0.01
+
+#: Longest gap between two samples (in median time steps) the resampler fills by default; a
+#: longer one is refused (``max_gap`` / ``--max-gap STEPS`` allows it).
+MAX_GAP_STEPS: float = 100
+
+#: Bytes the resampler holds per resampled sample (t, v, group index; the parts and the whole).
+_RESAMPLE_BYTES_PER_SAMPLE = 48
+
+
+def check_max_gap(max_gap) -> float:
+    """``max_gap`` as a float > 0 (inf allowed), default :data:`MAX_GAP_STEPS`."""
+    if max_gap is None:
+        return float(MAX_GAP_STEPS)
+    try:
+        value = float(max_gap)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(max_gap, bool) or not value > 0:
+        raise SymfallError(f"max_gap (--max-gap) must be a number of time steps > 0, got {max_gap!r}")
+    return value
+
+
+def trajectory_slices(gidx: np.ndarray) -> list[slice]:
+    """One slice per run of equal trajectory indices (the trajectories, contiguous)."""
+    edges = np.flatnonzero(np.diff(gidx)) + 1
+    bounds = [0, *edges.tolist(), gidx.size]
+    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def time_steps(t: np.ndarray, rows: np.ndarray, segs: Sequence[slice], groups: Sequence[str],
+               where: str, tname: str, advice: dict) -> list[np.ndarray]:
+    """The time steps [s] of each trajectory; refuses time that does not strictly increase."""
+    steps = []
+    for k, s in enumerate(segs):
+        d = np.diff(t[s])
+        if d.size and (d <= 0).any():
+            i = int(np.flatnonzero(d <= 0)[0])
+            g = f" in group {groups[k]!r}" if groups else ""
+            row = int(rows[s][i + 1]) + 1
+            chosen = (" (taken as the time by default; pick another with --time-col)"
+                      if advice.get("time_default") else "")
+            hint = "" if groups else group_advice(advice.get("other_columns", ()))
+            raise SymfallError(
+                f"{where}: time is not increasing{g}: column {tname!r}{chosen} goes from "
+                f"{t[s][i]:g} s to {t[s][i + 1]:g} s at data row {row}{hint}"
+            )
+        steps.append(d)
+    return steps
+
+
+def median_step(steps: Sequence[np.ndarray], v: np.ndarray, where: str) -> tuple[float, float]:
+    """(dt [s], jitter): the median step and the largest relative deviation from it.
+
+    Refuses a series with no time step, or whose velocity is constant.
+    """
+    all_steps = np.concatenate(steps)
+    if all_steps.size == 0:
+        raise SymfallError(f"{where}: every trajectory has a single sample; no time step")
+    if np.ptp(v) == 0:
+        raise SymfallError(f"{where}: the velocity is constant (v = {v[0]:g}); there is nothing to fit")
+    dt = float(np.median(all_steps))
+    jitter = float(np.max(np.abs(all_steps - dt)) / dt)
+    return dt, jitter
+
+
+def check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname) -> None:
+    """Refuse the first time step longer than ``max_gap`` median steps ``dt`` (``steps``: the
+    time steps of each trajectory, already computed)."""
+    for k, (s, d) in enumerate(zip(segs, steps)):
+        long = np.flatnonzero(d > max_gap * dt)
+        if not long.size:
+            continue
+        i = int(long[0])
+        gap = float(d[i])
+        n_steps = gap / dt
+        more = f" (and {long.size - 1} more)" if long.size > 1 else ""
+        g = f" in group {groups[k]!r}" if groups else ""
+        row = int(rows[s][i + 1]) + 1
+        least = math.ceil(n_steps) if math.isfinite(n_steps) else n_steps
+        raise SymfallError(
+            f"{where}: a gap of {gap:g} s ({n_steps:.3g} steps of {dt:g} s) in the time column "
+            f"{tname!r}{g} before data row {row}{more}, longer than the {max_gap:g} steps the "
+            f"resampler fills; pass --max-gap STEPS (at least {least}) to resample "
+            "over it with interpolated samples, or split the file into trajectories at the gap "
+            "(a group column, --group NAME)"
+        )
+
+
+def _jitter_text(where: str, jitter: float, dt: float) -> str:
+    """``{where}: sampling is not uniform (…)``, the start of the jitter messages."""
+    return (f"{where}: sampling is not uniform (a step deviates {100 * jitter:.3g}% from the "
+            f"median step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%)")
+
+
+def _resample_onto(t, v, segs, dt, where):
+    """Each trajectory interpolated linearly onto t₀ + dt·i: (t, v, trajectory index)."""
+    spans = [float(np.floor((t[s][-1] - t[s][0]) / dt * (1 + 1e-12))) + 1 for s in segs]
+    total = sum(spans)
+    check_memory(_RESAMPLE_BYTES_PER_SAMPLE * total,
+                 f"{where}: resampling onto the median step {dt:g} s ({total:.4g} samples)")
+    lengths = [int(m) for m in spans]
+    new_t, new_v, new_g = [], [], []
+    for k, s in enumerate(segs):
+        ts, vs = t[s], v[s]
+        m = lengths[k]
+        grid = ts[0] + dt * np.arange(m)
+        new_t.append(grid)
+        new_v.append(np.interp(grid, ts, vs))
+        new_g.append(np.full(m, k, dtype=np.int64))
+    return np.concatenate(new_t), np.concatenate(new_v), np.concatenate(new_g)
+
+
+def resample_jittered(t, v, gidx, *, steps, rows, segs, groups, dt: float, jitter: float,
+                      resample: bool, max_gap: float, where: str, tname: str):
+    """(t, v, trajectory index, resampled): the series as is when its jitter is within 1 %, else
+    resampled onto the median step dt [s] with a warning (refused when ``resample`` is False or
+    a gap is longer than ``max_gap`` steps).  The warning names the caller's caller."""
+    if not jitter > JITTER_TOLERANCE:
+        return t, v, gidx, False
+    if not resample:
+        raise SymfallError(f"{_jitter_text(where, jitter, dt)}; drop --no-resample to resample it")
+    check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname)
+    t, v, gidx = _resample_onto(t, v, segs, dt, where)
+    warnings.warn(
+        f"{_jitter_text(where, jitter, dt)}: resampled linearly onto the median step "
+        f"({t.size} samples)",
+        stacklevel=3,
+    )
+    return t, v, gidx, True

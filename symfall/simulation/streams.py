@@ -1,0 +1,123 @@
+r"""The random streams of the simulator and the draws V of the mixture they feed.
+
+The seed rule.  Trajectory j (0-based) reads its own stream
+``numpy.random.Generator(numpy.random.PCG64(numpy.random.SeedSequence(seed, spawn_key=(j,))))``;
+a single trajectory is trajectory 0.  So ``simulate(m, seed=s, trajectories=M)[j]`` equals
+``simulate(m, seed=s, trajectories=j + 1)[j]`` for every M, and ``simulate(m, seed=s)`` equals
+``simulate(m, seed=s, trajectories=M)[0]``.
+
+The stream contract.  Within a stream: with ``random_init`` first the two initial values v_0, v_1
+(two draws V of the mixture, in that order), then the noise η_n = V_n − v̄ of each step in step
+order, burn-in steps included.  Each draw V uses three doubles of the stream (the contract of
+:meth:`symfall.distributions.Superposition.sample`).  The C backend reproduces the stream bit
+for bit (``symfall/simulation/csrc/symfall_pcg64.h``).
+"""
+
+from __future__ import annotations
+
+import functools
+import numbers
+from typing import TYPE_CHECKING, Any, Callable, Iterator
+
+import numpy as np
+
+from ..errors import SymfallError
+
+if TYPE_CHECKING:
+    from .setup import SimulationSetup
+
+__all__ = ["trajectory_generators", "sampler", "noise_chunks", "CHUNK"]
+
+#: Draws per numpy sampling call (bounded memory for long runs).
+CHUNK = 1 << 15
+
+
+# --------------------------------------------------------------------------------------------
+# The streams (the seed rule)
+# --------------------------------------------------------------------------------------------
+def _entropy(seed: Any):
+    """(entropy, spawn_key prefix) of a seed: int >= 0, None, SeedSequence or Generator."""
+    if seed is None:
+        return np.random.SeedSequence().entropy, ()
+    if isinstance(seed, np.random.SeedSequence):
+        return seed.entropy, tuple(seed.spawn_key)
+    if isinstance(seed, np.random.Generator):
+        return int(seed.integers(0, 2**63)), ()
+    if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
+        if int(seed) < 0:
+            raise SymfallError(f"the seed must be >= 0, got {seed}")
+        return int(seed), ()
+    raise SymfallError(f"the seed must be a non-negative integer, a SeedSequence or a "
+                       f"numpy Generator, got {seed!r}")
+
+
+def trajectory_generators(seed: Any, trajectories: int) -> list[np.random.Generator]:
+    """The streams of trajectories 0 … M−1: PCG64(SeedSequence(seed, spawn_key=(j,))).
+
+    A ``numpy.random.Generator`` as seed is turned into one integer drawn from it (so the same
+    Generator state gives the same trajectories); a SeedSequence keeps its entropy and spawn key,
+    j is appended.
+    """
+    entropy, prefix = _entropy(seed)
+    return [np.random.Generator(np.random.PCG64(
+        np.random.SeedSequence(entropy, spawn_key=(*prefix, j)))) for j in range(trajectories)]
+
+
+# --------------------------------------------------------------------------------------------
+# Sampling V from the mixture (the stream contract)
+# --------------------------------------------------------------------------------------------
+def _contract_sample(setup: SimulationSetup, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n draws V of the mixture (velocity units) by the stream contract (module doc)."""
+    u = rng.random((n, 3))
+    first = u[:, 0] < setup.weight
+    out = np.empty(n)
+    for idx, (a, b, mode) in ((first, setup.components[0]), (~first, setup.components[1])):
+        u1, u2 = u[idx, 1], u[idx, 2]
+        if setup.family == "uniform":
+            out[idx] = a + (b - a) * u1
+        elif setup.family == "triangular":
+            lo = u1 < (mode - a) / (b - a)
+            out[idx] = np.where(lo, a + np.sqrt(u1 * (b - a) * (mode - a)),
+                                b - np.sqrt((1 - u1) * (b - a) * (b - mode)))
+        else:
+            out[idx] = 0.5 * (a + b) + 0.5 * (b - a) * np.sqrt(u1) * np.cos(2 * np.pi * u2)
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _superposition(key: tuple):
+    """The :class:`~symfall.mixtures.distributions.Superposition` of a hashable mixture key."""
+    from ..mixtures.distributions import superposition_from_dict  # type: ignore[import-not-found]
+
+    family, weight, comps = key
+    d = {"family": family, "weight": weight,
+         "components": [dict(c) for c in comps]}
+    return superposition_from_dict(d)
+
+
+def sampler(setup: SimulationSetup) -> Callable[[int, np.random.Generator], np.ndarray]:
+    """n, rng → n draws V of the setup's mixture (velocity units), by the stream contract.
+
+    :meth:`symfall.mixtures.distributions.Superposition.sample` when that module imports, else
+    the same transforms written here.
+    """
+    try:
+        import symfall.mixtures.distributions  # noqa: F401
+    except ImportError:
+        return functools.partial(_contract_sample, setup)
+    md = setup.mixture_dict()
+    key = (md["family"], md["weight"],
+           tuple(tuple(sorted(c.items())) for c in md["components"]))
+    sp = _superposition(key)
+    return lambda n, rng: np.asarray(sp.sample(n, rng), dtype=float)
+
+
+def noise_chunks(sample, setup: SimulationSetup, rng: np.random.Generator,
+                 total: int) -> Iterator[np.ndarray]:
+    """The noise η = V − v̄ (velocity units) in chunks of at most :data:`CHUNK`, in stream
+    order, ``total`` in all."""
+    done = 0
+    while done < total:
+        n = min(CHUNK, total - done)
+        yield sample(n, rng) - setup.vbar
+        done += n

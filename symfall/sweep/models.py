@@ -1,0 +1,110 @@
+r"""The model files and mixtures of a sweep, loaded and built once on the client.
+
+:func:`load_model_info` reads a model file (its ω², λ, c, d, ``parts`` and ``mixture``, and
+the SHA-256 of its bytes, which enters the task keys instead of its path);
+:func:`build_mixture` builds the two-part superposition a task draws its noise from
+(Section 3 of the paper, Examples 1 and 2).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..checks import is_finite_number
+from ..errors import InadmissibleError, SymfallError
+
+__all__ = ["ModelInfo", "load_model_info", "build_mixture"]
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """A model file of the sweep, loaded and checked once on the client.
+
+    Attributes
+    ----------
+    path : the path as the spec writes it; file : the resolved path.
+    sha256 : SHA-256 of the file's bytes (enters the task key instead of the path).
+    omega2 : ω² (per step²); lam : λ (per step); c, d : the fit's c and d (k², newmainresult).
+    threshold : ``parts.threshold`` (velocity), or None.
+    parts : the model's ``parts`` (moment matching, Example 2).
+    mixture : the model's ``mixture`` (``symfall match``), or None.
+    discretisation : the model's discretisation.
+    """
+
+    path: str
+    file: str
+    sha256: str
+    omega2: float
+    lam: float
+    c: float
+    d: float
+    threshold: float | None
+    parts: dict
+    mixture: dict | None
+    discretisation: str
+
+
+def load_model_info(path_text: str, base: Path) -> ModelInfo:
+    """The :class:`ModelInfo` of the model file ``path_text`` (relative to ``base``), checked."""
+    from ..model import load_model
+
+    p = Path(path_text)
+    file = p if p.is_absolute() else base / p
+    model = load_model(file)
+    if not model.admissible:
+        raise InadmissibleError(f"model {path_text} is not admissible: "
+                           f"{model.reason or 'no reason given'}")
+    values = {}
+    for name in ("omega2", "lam", "c", "d"):
+        v = model.params.get(name)
+        if not is_finite_number(v):
+            raise SymfallError(f"model {path_text}: params.{name} must be a finite number")
+        values[name] = float(v)
+    thr = model.parts.get("threshold")
+    thr = float(thr) if is_finite_number(thr) else None
+    digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    return ModelInfo(path_text, str(file), digest, values["omega2"], values["lam"], values["c"],
+                     values["d"], thr, dict(model.parts), model.mixture, model.discretisation)
+
+
+def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | None = None,
+                  supports=None, modes=None, midpoints=None, weight: float | None = None,
+                  mixture: Mapping[str, Any] | None = None):
+    """The two-part superposition a task draws its noise from (Section 3, Examples 1 and 2).
+
+    Parameters
+    ----------
+    family : "uniform", "wigner" or "triangular".
+    superposition : "moment-matched" (Example 2: each of the model's ``parts`` matched by
+        :func:`symfall.mixtures.matching.superposition_for_parts`, triangular ``midpoints``
+        (h1, h2) optional), "rule-of-thumb" (Example 1:
+        :func:`symfall.mixtures.matching.rule_of_thumb` on ``supports``, default [1, 4] and
+        [7, 9], triangular ``modes`` default their midpoints 2.5 and 8), or "model" (the model
+        file's ``mixture`` as it is).
+    parts : the model's ``parts`` (w = ``parts.weight`` unless ``weight`` is given).
+    weight : w, the first part's weight, overriding the model's.
+    mixture : the model's ``mixture`` object (superposition "model").
+
+    Returns
+    -------
+    symfall.mixtures.distributions.Superposition
+
+    The superposition step of :func:`symfall.mixtures.matching.mixture_for_model`
+    (``symfall match``).
+    """
+    from ..mixtures.matching import build_superposition
+
+    if superposition == "model":
+        from ..mixtures.distributions import superposition_from_dict
+
+        if mixture is None:
+            raise SymfallError("superposition \"model\" needs a model file with a mixture "
+                               "(run `symfall match` on it)")
+        sp = superposition_from_dict(mixture)
+        if sp.family != family:
+            raise SymfallError(f"the model's mixture is {sp.family}, not {family}")
+        return sp
+    return build_superposition(family, superposition, parts, supports, modes, midpoints, weight)
