@@ -1,4 +1,4 @@
-"""Stage 3, learning the ADE: the library matrix Θ (:mod:`~symfall.learning.library`), the
+"""Stage 4, learning the ADE: the library matrix Θ (:mod:`~symfall.learning.library`), the
 L1-penalised fit with cvxpy (:mod:`~symfall.learning.lasso`), the stationarity diagnostic
 (:mod:`~symfall.learning.stationarity`), the block bootstrap (:mod:`~symfall.learning.bootstrap`)
 and :func:`fit_series`/:func:`estimate`, which turn a :class:`~symfall.series.Series` into a

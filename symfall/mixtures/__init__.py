@@ -1,4 +1,4 @@
-"""Stage 4, the distribution of v: the uniform, Wigner and triangular families and their
+"""Stage 5, the distribution of v: the uniform, Wigner and triangular families and their
 two-part superpositions (:mod:`~symfall.mixtures.distributions`, which gathers
 :mod:`~symfall.mixtures.expressions`, :mod:`~symfall.mixtures.families`,
 :mod:`~symfall.mixtures.superposition` and the sampling stream contract of

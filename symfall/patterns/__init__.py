@@ -1,4 +1,4 @@
-"""Stage 6, pattern statistics of trajectories (mean, variance, autocorrelation, sudden
+"""Stage 7, pattern statistics of trajectories (mean, variance, autocorrelation, sudden
 accelerations, W1, long-time spread).  Re-exports :mod:`symfall.patterns.statistics` (the old
 ``symfall.patterns`` module).
 """

@@ -1,4 +1,4 @@
-"""Stage 7, the report: the whole method on one series as figures, tables and model files.
+"""Stage 8, the report: the whole method on one series as figures, tables and model files.
 Re-exports :mod:`symfall.report.pipeline` (the old ``symfall.report`` module).
 """
 

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import InadmissibleError, SymfallError
 from ..io import OutputFolder
+from ..learning.bootstrap import block_bootstrap, block_length, coefficient_intervals  # noqa: F401
 from ..vocabulary import EXAMPLE1_MODES, EXAMPLE1_SUPPORTS
 from .markdown import report_markdown
 from .progress import Progress
@@ -64,12 +65,6 @@ __all__ = [
 
 #: The least count of each of run_report's counts (an integer at least this).
 _LEAST = {"seed": 0, "replicates": 99, "stats_steps": 1000, "stats_runs": 2}
-
-
-# --------------------------------------------------------------------------------------------
-# Moving-block bootstrap of the least-squares fit (β9 = 1)
-# --------------------------------------------------------------------------------------------
-from ..learning.bootstrap import block_bootstrap, block_length, coefficient_intervals as _coefficient_intervals  # noqa: E402,F401
 
 
 # --------------------------------------------------------------------------------------------
@@ -135,7 +130,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     step = Progress(total=6, enabled=progress)
     run = _read_and_fit(step, data, {"time_col": time_col, "velocity_col": velocity_col,
                                      "group_col": group_col, "max_gap": max_gap})
-    intervals = _bootstrap_intervals(step, run.series, run.model, seed, replicates)
+    intervals = _bootstrap_intervals(step, run, seed, replicates)
     _superpose(step, run)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
@@ -174,23 +169,27 @@ def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | N
 
 def _read_and_fit(step: Progress, data, columns: Mapping[str, Any]) -> ReportRun:
     """Stage 1: read the series and fit the four-term ADE (model-equation), least squares, β9 = 1."""
-    from ..learning.estimator import fit_series
+    from ..learning.estimator import estimate
 
     with step("reading the series and fitting the four-term ADE (least squares, β9 = 1)"):
         series, synthetic, label = _read(data, columns)
-        model = fit_series(series, alpha=0.0, terms="paper")
+        fitted = estimate(series, alpha=0.0, terms="paper")  # Θ and the differences passed on
+        model = fitted.model
         if not model.admissible:
             raise InadmissibleError(f"the four-term fit is not admissible: {model.reason}")
         if data is None:
             model = _portable_data_path(model)
-    return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label)
+    return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label,
+                     fit_result=fitted)
 
 
-def _bootstrap_intervals(step: Progress, series, model, seed: int, replicates: int) -> dict:
-    """Stage 2: moving-block bootstrap 95 % intervals of the β's and of ω², c, d (stream (0,))."""
+def _bootstrap_intervals(step: Progress, run: ReportRun, seed: int, replicates: int) -> dict:
+    """Stage 2: moving-block bootstrap 95 % intervals of the β's and of ω², c, d (stream (0,)),
+    on the fit's own library matrix."""
     with step(f"block-bootstrap 95 % intervals ({replicates} replicates)"):
         rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(0,))))
-        intervals = _coefficient_intervals(series, model, replicates, rng)
+        intervals = coefficient_intervals(run.series, run.model, replicates, rng,
+                                          fit_result=run.fit_result)
     return intervals
 
 
@@ -246,7 +245,8 @@ def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: 
     with step("Figures 1–12 and the pattern statistics "
               f"({stats_runs} runs × {stats_steps} steps per superposition)"):
         return draw_figures(run.series, run.model, run.models, figdir, seed=seed,
-                            stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed)
+                            stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed,
+                            derivatives=run.fit_result.derivatives)
 
 
 def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict, drawn: tuple,
@@ -294,12 +294,14 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
 def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  seed: int = DEFAULT_SEED, which: set[int] | None = None,
                  stats_steps: int = 100_000, stats_runs: int = 8,
-                 failed: Mapping[str, str] | None = None):
+                 failed: Mapping[str, str] | None = None, derivatives=None):
     """Draw Figures 1–12 (:mod:`symfall.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
     names (``rot-wigner`` … ``mm-triangular``) to models with their mixture; ``which`` limits
-    the figures drawn.  Used by ``symfall report`` and by ``reports/make_figures.py``.
+    the figures drawn; ``derivatives``, the fit's own differences (its
+    :class:`~symfall.learning.estimator.FitResult`), are reused by Figure 2 instead of computed
+    again.  Used by ``symfall report`` and by ``reports/make_figures.py``.
     Returns (figure files by number, skipped figures with the reason, data statistics,
     simulation statistics) — the statistics are empty unless Figure 12 is drawn.
     """
@@ -315,15 +317,42 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
         fig.savefig(figdir / name)
         files[str(number)] = f"figures/{name}"
 
+    _data_figures(save, want, skipped, series, fit_model, models, seed, derivatives)
+    _simulation_figures(save, want, skipped, models, seed, failed)
+    data_stats, sims = {}, {}
+    if 12 in want:
+        data_stats, sims = pattern_comparison(series, fit_model, models, seed, stats_steps,
+                                              stats_runs)
+        if sims:
+            save(F.figure_patterns(data_stats, sims, F.velocity_unit(fit_model)),
+                 "fig12-patterns.png", 12)
+        else:
+            skipped["12"] = "no superposition"
+    return files, skipped, data_stats, sims
+
+
+def _data_figures(save, want: set[int], skipped: dict, series, fit_model, models: Mapping,
+                  seed: int, derivatives) -> None:
+    """Figures 1–3: the series, the (v, v'') scatter and the histogram with the superpositions."""
+    from . import figures as F
+
     if 1 in want:
         save(F.figure_series(series, fit_model), "fig01-series.png", 1)
     if 2 in want:
-        save(F.figure_scatter(series, fit_model, seed=seed), "fig02-scatter.png", 2)
+        save(F.figure_scatter(series, fit_model, seed=seed, derivatives=derivatives),
+             "fig02-scatter.png", 2)
     if 3 in want:
         if models:
             save(F.figure_histogram(series, list(models.values())), "fig03-histogram.png", 3)
         else:
             skipped["3"] = "no superposition"
+
+
+def _simulation_figures(save, want: set[int], skipped: dict, models: Mapping, seed: int,
+                        failed: Mapping[str, str]) -> None:
+    """Figures 4–11: one simulation per superposition, the initial values and the long run."""
+    from . import figures as F
+
     for name, family, source, number in SUPERPOSITIONS:
         if number not in want:
             continue
@@ -341,16 +370,6 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
             skipped[str(number)] = failed.get("mm-triangular", "no model mm-triangular")
         else:
             save(draw(tri, seed), fname, number)
-    data_stats, sims = {}, {}
-    if 12 in want:
-        data_stats, sims = pattern_comparison(series, fit_model, models, seed, stats_steps,
-                                              stats_runs)
-        if sims:
-            save(F.figure_patterns(data_stats, sims, F.velocity_unit(fit_model)),
-                 "fig12-patterns.png", 12)
-        else:
-            skipped["12"] = "no superposition"
-    return files, skipped, data_stats, sims
 
 
 def _portable_data_path(model):

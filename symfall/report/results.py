@@ -32,6 +32,7 @@ class ReportRun:
     data_label: str
     models: dict = field(default_factory=dict)  # name -> Model with mixture
     failed: dict = field(default_factory=dict)  # name -> reason
+    fit_result: Any = None  # the fit's FitResult (differences, Θ, Gram), passed forward
 
 
 def part_rows(parts: Mapping) -> list[dict]:

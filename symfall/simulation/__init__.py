@@ -1,4 +1,4 @@
-"""Stage 5, simulation of the recursion (newmain): the setup from a model
+"""Stage 6, simulation of the recursion (newmain): the setup from a model
 (:mod:`~symfall.simulation.setup`), the random streams (:mod:`~symfall.simulation.streams`), the
 three backends and :func:`simulate` (:mod:`~symfall.simulation.backends`), the generated C kernel
 (:mod:`~symfall.simulation.kernel`, built and cached by :mod:`~symfall.simulation.build`), the

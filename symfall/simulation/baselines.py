@@ -50,6 +50,7 @@ import casadi as ca
 import numpy as np
 
 from .. import symbolic as sym
+from ..symbolic.algebra import solve_affine
 from ..checks import finite_number, integer
 from ..errors import SymfallError
 
@@ -97,15 +98,12 @@ def canonical_name(name: str) -> str:
 # --------------------------------------------------------------------------------------------
 # The iterations, derived from symfall.symbolic
 # --------------------------------------------------------------------------------------------
-def _solve_affine(residual, unknown):
-    """x with residual(x) = 0 for a residual affine in x: (−R|_{x=0}, ∂R/∂x), x = first/second.
-
-    :func:`symfall.symbolic.algebra.solve_affine` gives the quotient itself; the iterations
-    below need its numerator and denominator apart (their Taylor coefficients, and the
-    division-by-zero check of the hard-Lasso step), so the two are kept here.
-    """
-    slope = ca.jacobian(residual, unknown)
-    return -ca.substitute(residual, unknown, ca.SX(0)), slope
+def _numerator_and_slope(residual, unknown):
+    """(−R|_{x=0}, ∂R/∂x) of a residual affine in x: its root is first/second.  The iterations
+    need the two apart (their Taylor coefficients, the hard-Lasso division check), so this is
+    :func:`symfall.symbolic.algebra.solve_affine` in its undivided ``fraction`` form."""
+    root = solve_affine(residual, unknown, form="fraction")
+    return root.num, root.den
 
 
 def _taylor(expr, x, degree: int) -> list:
@@ -128,7 +126,7 @@ def _taylor(expr, x, degree: int) -> list:
 def _stokes_function() -> ca.Function:
     """(λ, v̄) → (c_0, c_prev, c_n, slope): v_{n+1} = (c_0 + c_prev v_{n−1} + c_n v_n) / slope."""
     s = sym.recursion_symbols()
-    num, slope = _solve_affine(sym.stokes_term(s), s.v_next)  # (discrete-newton-stokes)
+    num, slope = _numerator_and_slope(sym.stokes_term(s), s.v_next)  # (discrete-newton-stokes)
     c0 = ca.substitute(num, ca.vertcat(s.v_prev, s.v_n), ca.SX.zeros(2))
     return ca.Function("stokes_coefficients", [s.lam, s.vbar],
                        [c0, ca.jacobian(num, s.v_prev), ca.jacobian(num, s.v_n), slope])
@@ -140,7 +138,7 @@ def _hysteresis_function() -> ca.Function:
     x = v''_{n−1}, from (model-equation) solved for v (model-equation1)."""
     v, ddv = ca.SX.sym("v"), ca.SX.sym("ddv")
     b = [ca.SX.sym(n) for n in ("beta9", "beta6", "beta3", "beta1")]
-    num, slope = _solve_affine(sym.model_equation(v, ddv, *b), v)
+    num, slope = _numerator_and_slope(sym.model_equation(v, ddv, *b), v)
     return ca.Function("hysteresis_coefficients", b, [*_taylor(num, ddv, 2), *_taylor(slope, ddv, 1)])
 
 

@@ -39,6 +39,7 @@ import numpy as np
 from .. import symbolic as sym
 from ..checks import finite_number
 from ..errors import InadmissibleError, SymfallError
+from ..symbolic.epsilon import ar2_spectral_radius
 from ..vocabulary import DISCRETISATIONS, FAMILIES
 from .streams import trajectory_generators
 
@@ -138,16 +139,6 @@ def _section(m: Mapping, key: str, what: str) -> Mapping:
     if not isinstance(sec, Mapping):
         raise SymfallError(f"model has no {key!r} object{what}")
     return sec
-
-
-def _spectral_radius(phi1: float, phi2: float) -> float:
-    """ρ = max |z| over the roots of z² − φ1 z − φ2 (< 1: the recursion is stationary).
-
-    Not :func:`symfall.symbolic.epsilon.spectral_radius`: that one takes ``np.abs`` of both
-    roots at once, whose vectorised modulus can differ from this one (``abs`` of each root) in
-    the last bit, and ``SimulationSetup.spectral_radius`` is reported as it always was.
-    """
-    return float(max(abs(z) for z in np.roots([1.0, -phi1, -phi2])))
 
 
 def _solves_epsilon_equation(eps: float, omega2: float, lam: float, k2: float, disc: str,
@@ -267,7 +258,7 @@ def _stationary_recursion(eps: float, omega2: float, lam: float, vbar: float, k2
     if not all(math.isfinite(c) for c in coef):
         raise InadmissibleError(f"inadmissible ε = {eps:g}: the recursion's coefficients are not "
                                 "finite")
-    rho = _spectral_radius(coef[0], coef[1])
+    rho = ar2_spectral_radius(coef[0], coef[1])
     if eps <= 0:
         raise InadmissibleError(f"inadmissible ε = {eps:g}: ε must be > 0")
     if not rho < 1.0:

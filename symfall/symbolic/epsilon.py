@@ -32,7 +32,8 @@ from . import expressions as sym
 from .derivations import epsilon_polynomial, epsilon_polynomial_function
 from ..errors import InadmissibleError, SymfallError
 
-__all__ = ["EpsilonSolution", "solve_epsilon", "spectral_radius", "polynomial_coefficients"]
+__all__ = ["EpsilonSolution", "solve_epsilon", "spectral_radius", "ar2_spectral_radius",
+           "polynomial_coefficients"]
 
 _IMAG_TOL = 1e-7
 
@@ -141,7 +142,13 @@ def spectral_radius(eps: float, omega2: float, lam: float, discretisation: str =
     (φ1, φ2) come from :func:`symfall.symbolic.ar2_coefficients_function`; v̄ and k do not enter.
     """
     phi1, phi2, _, _ = sym.ar2_coefficients_function(discretisation)(eps, omega2, lam, 0.0, 1.0)
-    roots = np.roots([1.0, -float(phi1), -float(phi2)])
+    return ar2_spectral_radius(float(phi1), float(phi2))
+
+
+def ar2_spectral_radius(phi1: float, phi2: float) -> float:
+    """ρ = max |z| over the roots of the AR(2) characteristic polynomial z² − φ1 z − φ2 of
+    (newmain1): the recursion is stationary iff ρ < 1.  The one definition symfall uses."""
+    roots = np.roots([1.0, -phi1, -phi2])
     return float(np.max(np.abs(roots)))
 
 
