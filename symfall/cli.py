@@ -9,6 +9,7 @@ status (2 for bad input, 3 for an inadmissible result).
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import importlib
 import os
@@ -168,6 +169,16 @@ def _on_sigint(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(args) -> None:
+    """A KeyboardInterrupt raised where Python cannot propagate it (a weakref callback, a
+    finaliser) is not printed and lost: it is delivered again, from another thread, a moment
+    later, where it can unwind the command (the watchdog still bounds the time)."""
+    if isinstance(args.exc_value, KeyboardInterrupt):
+        threading.Timer(0.01, _thread.interrupt_main).start()
+        return
+    sys.__unraisablehook__(args)
+
+
 def console_main() -> None:
     """The ``symfall`` console script and ``python -m symfall``: :func:`main`, with Ctrl-C bounded.
 
@@ -176,6 +187,7 @@ def console_main() -> None:
     command exits at once after its error line, without the interpreter's slow teardown.
     """
     signal.signal(signal.SIGINT, _on_sigint)
+    sys.unraisablehook = _unraisable
     status = main()
     if status == 130 or _INTERRUPTED.is_set():
         with _EXIT_LOCK:
