@@ -23,6 +23,9 @@ EPILOG = """\
 alpha: a number >= 0 (absolute L1 weight), 'path' (31 log-spaced values from alpha_max down to
 1e-6 alpha_max, minimum BIC on the least-squares refit of each support), or the default
 1e-3 alpha_max, where alpha_max = max_j |G_j9| is the smallest alpha that zeroes every free term.
+constraint: soft-lasso adds m.b = 0 (m the column means of the library), i.e. E zeta = 0; a
+nine-term fit that keeps terms outside v, ddv, v*ddv, ddv^2 takes omega^2, c, d, k^2 from the
+least-squares refit on those four (with a warning; the coefficients stay the nine-term fit's).
 Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
 """
 
@@ -46,7 +49,9 @@ def register(subparsers) -> None:
     add_max_gap_argument(g)
     g.add_argument("--sign", choices=("auto", "keep", "flip"), default="auto",
                    help="auto (default): fit the speed -v of a mostly negative series; keep; flip")
-    g.add_argument("--smooth", metavar="WINDOW,ORDER", help="Savitzky-Golay smoothing before differencing")
+    g.add_argument("--smooth", metavar="auto|WINDOW,ORDER",
+                   help="Savitzky-Golay smoothing before differencing: a window,order, or auto "
+                        "(chosen from the series' own white tracking-noise estimate)")
     f = p.add_argument_group("fit")
     f.add_argument("--alpha", metavar="A|path", default=None, help="L1 weight (see below)")
     f.add_argument("--terms", choices=("all", "paper"), default="all",
@@ -54,6 +59,9 @@ def register(subparsers) -> None:
     f.add_argument("--standardize", action="store_true", help="penalize coefficients of unit-RMS columns")
     f.add_argument("--debias", action="store_true", help="refit least squares on the selected support")
     f.add_argument("--split", metavar="V", type=float, help="two-part split threshold (default: Otsu)")
+    f.add_argument("--constraint", choices=("none", "soft-lasso"), default="none",
+                   help="soft-lasso: also require the sample mean of Theta b to be zero, the soft "
+                        "Lasso's E zeta = 0 (docs/paper.md §2); none (default): the plain fit")
     f.add_argument("--discretisation", choices=("paper", "consistent"), default="paper",
                    help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
@@ -79,6 +87,7 @@ def run(args) -> int:
     model = fit_series(
         series, smooth=smooth, alpha=args.alpha, terms=args.terms, standardize=args.standardize,
         debias=args.debias, split=args.split, discretisation=args.discretisation,
+        constraint=args.constraint,
     )
     save_model(model, args.output)
     if not args.quiet:

@@ -93,7 +93,10 @@ def run(args) -> int:
         print(json.dumps(result))
     else:
         names = [n for n in ("a", "mode", "b") if n in result]
-        fields = ", ".join(f"{n} = {result[n]:.10g}" for n in names)
+        values = [result[n] for n in names]
+        # 10 digits, or all 17 where 10 would print distinct parameters alike (|m| >> sigma)
+        digits = 10 if len({f"{v:.10g}" for v in values}) == len(set(values)) else 17
+        fields = ", ".join(f"{n} = {v:.{digits}g}" for n, v in zip(names, values))
         print(f"{dist.family}: {fields}  (mean {dist.mean:.10g}, variance {dist.variance:.10g})")
     return 0
 

@@ -37,12 +37,19 @@ def register(subparsers) -> None:
     p.add_argument("--velocity-col", metavar="NAME", help="velocity column (as symfall fit)")
     p.add_argument("--group", metavar="NAME", help="trajectory column (as symfall fit)")
     add_max_gap_argument(p)
+    p.add_argument("--constraint", choices=("soft-lasso", "none"), default="soft-lasso",
+                   help="the fit's constraint: soft-lasso (default; E zeta = 0) or none")
+    p.add_argument("--smooth", metavar="auto|none|WINDOW,ORDER", default="auto",
+                   help="derivatives of the fit: auto (default; Savitzky-Golay chosen from the "
+                        "series' own tracking-noise estimate), none (central differences) or a "
+                        "window,order")
     p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
                    help="report folder (default ./symfall-report); an existing one is replaced as a "
-                        "whole if it is empty or holds a previous report, else refused")
+                        "whole only if it is empty or a previous symfall output, unchanged (its "
+                        "manifest), else refused")
     p.add_argument("--models", metavar="DIR", default=None,
-                   help="folder for the model files and their C (default DIR/models); replaced as a "
-                        "whole if empty or a previous models folder (fit.json), else refused")
+                   help="folder for the model files and their C (default DIR/models); the same "
+                        "rule as -o")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"seed of every random thing (default {DEFAULT_SEED})")
     p.add_argument("--replicates", type=int, default=BOOTSTRAP_REPLICATES,
@@ -55,6 +62,13 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _smooth(text: str):
+    """``--smooth``: "auto", "none" (plain differences) or "WINDOW,ORDER"."""
+    from ..series.differences import parse_smooth
+
+    return None if text.strip().lower() == "none" else parse_smooth(text)
+
+
 def run(args) -> int:
     """Run ``symfall report``; returns the exit status."""
     from ..report.pipeline import run_report
@@ -62,5 +76,6 @@ def run(args) -> int:
     run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
                replicates=args.replicates, stats_steps=args.stats_steps,
                stats_runs=args.stats_runs, progress=not args.quiet, time_col=args.time_col,
-               velocity_col=args.velocity_col, group_col=args.group, max_gap=args.max_gap)
+               velocity_col=args.velocity_col, group_col=args.group, max_gap=args.max_gap,
+               constraint=args.constraint, smooth=_smooth(args.smooth))
     return 0

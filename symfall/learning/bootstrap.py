@@ -45,38 +45,53 @@ def block_length(v: np.ndarray, n_rows: int, cutoff: float = 0.05) -> int:
 
 
 def block_bootstrap(theta: np.ndarray, fixed: int, replicates: int, block: int,
-                    rng: np.random.Generator) -> np.ndarray:
+                    rng: np.random.Generator, constrained: bool = False) -> np.ndarray:
     """Moving-block bootstrap replicates of the least-squares fit with coefficient ``fixed`` = 1.
 
     ``theta`` is Θᵀ (terms × rows).  Each replicate joins ⌈n/L⌉ blocks of L consecutive rows
     with uniformly drawn starts; its Gram matrix is a sum of block Gram matrices (prefix sums of
     the rows' outer products), and its coefficients solve G_ff b_f = −G_f,fixed (the normal
-    equations of min ‖Θ b‖² with b_fixed = 1).  Returns an array (replicates, terms).
+    equations of min ‖Θ b‖² with b_fixed = 1).  ``constrained``: under the soft-Lasso equality
+    m·b = 0 too, m the replicate's column sums (the KKT system [[G_ff, m_f], [m_fᵀ, 0]]).
+    Returns an array (replicates, terms).
     """
     k, n = theta.shape
     if n < 2 * block:
         raise SymfallError(f"the bootstrap needs at least {2 * block} rows, got {n}")
     outer = (theta[:, None, :] * theta[None, :, :]).reshape(k * k, n)
-    prefix = np.zeros((n + 1, k * k))
-    np.cumsum(outer.T, axis=0, out=prefix[1:])
+    cols = np.vstack([outer, theta]) if constrained else outer
+    prefix = np.zeros((n + 1, cols.shape[0]))
+    np.cumsum(cols.T, axis=0, out=prefix[1:])
     blocks = int(math.ceil(n / block))
     starts = rng.integers(0, n - block + 1, size=(replicates, blocks))
-    grams = (prefix[starts + block] - prefix[starts]).sum(axis=1).reshape(replicates, k, k)
+    sums = (prefix[starts + block] - prefix[starts]).sum(axis=1)
+    grams = sums[:, : k * k].reshape(replicates, k, k)
     free = [i for i in range(k) if i != fixed]
     gff = grams[:, free][:, :, free]
     gf9 = grams[:, free, fixed]
-    bf = -np.linalg.solve(gff, gf9[..., None])[..., 0]
     out = np.ones((replicates, k))
-    out[:, free] = bf
+    if constrained:
+        m = sums[:, k * k:]
+        p = len(free)
+        kkt = np.zeros((replicates, p + 1, p + 1))
+        kkt[:, :p, :p], kkt[:, :p, p], kkt[:, p, :p] = gff, m[:, free], m[:, free]
+        rhs = np.concatenate([-gf9, -m[:, [fixed]]], axis=1)
+        out[:, free] = np.linalg.solve(kkt, rhs[..., None])[:, :p, 0]
+    else:
+        out[:, free] = -np.linalg.solve(gff, gf9[..., None])[..., 0]
     return out
 
 
 def _rows_and_theta(series: Series, terms: list[str],
                     fit_result: FitResult | None) -> tuple[int, np.ndarray]:
-    """(rows n, Θᵀ over ``terms``) of the unsmoothed series: the fit's own when it has them."""
-    if (fit_result is not None and fit_result.derivatives.smooth is None
-            and list(fit_result.model.fit["terms"]) == terms):
-        return fit_result.derivatives.n, fit_result.theta
+    """(rows n, Θᵀ over ``terms``): the fit's own library rows when it has them (smoothed when
+    the fit was: the bootstrap then resamples blocks of those rows, not the smoothing itself),
+    else those of the unsmoothed series."""
+    fitted = list(fit_result.model.fit["terms"]) if fit_result is not None else []
+    if fit_result is not None and all(t in fitted for t in terms):
+        rows = [fitted.index(t) for t in terms]
+        theta = fit_result.theta if rows == list(range(len(fitted))) else fit_result.theta[rows]
+        return fit_result.derivatives.n, theta
     from ..series.differences import derivatives
     from .library import library_matrix
 
@@ -90,19 +105,24 @@ def coefficient_intervals(series: Series, model: Model, replicates: int, rng: np
 
     ``fit_result`` (the :class:`~symfall.learning.estimator.FitResult` of ``model``): its
     derivatives and Θᵀ are reused instead of recomputed (when the fit was not smoothed; the
-    bootstrap resamples the raw series' rows), with identical results.
+    bootstrap resamples the raw series' rows), with identical results.  A model whose
+    parameters come from the refit on the paper's four terms (``diagnostics.paper_refit``) is
+    bootstrapped on those four terms, with the refit's β as the point estimates; a fit under
+    the soft-Lasso constraint (``fit.constraint``) is refitted under it in every replicate.
     """
     from ..symbolic.expressions import PAPER_TERM_SIGNS, PAPER_TERMS, paper_betas, reformulation
-    from .library import FIXED_TERM
+    from .library import FIXED_TERM, TERM_SETS
 
-    terms = list(model.fit["terms"])
+    refit = model.diagnostics.get("paper_refit")
+    terms = list(TERM_SETS["paper"]) if refit else list(model.fit["terms"])
+    constrained = model.fit.get("constraint", "none") == "soft-lasso"
     n_rows, theta = _rows_and_theta(series, terms, fit_result)
     L = block_length(series.v, n_rows)
-    reps = block_bootstrap(theta, terms.index(FIXED_TERM), replicates, L, rng)
+    reps = block_bootstrap(theta, terms.index(FIXED_TERM), replicates, L, rng, constrained)
     coef = {t: reps[:, i] for i, t in enumerate(terms)}
     betas = {b: PAPER_TERM_SIGNS[b] * coef[PAPER_TERMS[b]] for b in PAPER_BETAS}
     derived = dict(zip(("omega2", "c", "d"), reformulation(*(betas[b] for b in PAPER_BETAS))))
-    point = paper_betas(model.fit["coefficients"])
+    point = paper_betas(refit["coefficients"] if refit else model.fit["coefficients"])
     point_derived = {k: model.params[k] for k in derived}
     rows = {}
     for name, sample in (*betas.items(), *derived.items()):
@@ -110,5 +130,7 @@ def coefficient_intervals(series: Series, model: Model, replicates: int, rng: np
         est = point.get(name, point_derived.get(name))
         rows[name] = {"estimate": float(est), "lo": float(lo), "hi": float(hi),
                       "se": float(np.std(sample, ddof=1))}
-    return {"block_length": L, "replicates": replicates, "rows": rows, "method":
-            "moving-block bootstrap, percentile 95 % intervals, least squares with beta9 = 1"}
+    method = ("moving-block bootstrap, percentile 95 % intervals, least squares with beta9 = 1"
+              + (" and E Theta b = 0" if constrained else "")
+              + (" on the paper's four terms (the refit)" if refit else ""))
+    return {"block_length": L, "replicates": replicates, "rows": rows, "method": method}

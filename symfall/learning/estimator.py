@@ -11,6 +11,13 @@ it was computed from (:class:`FitResult`), so later steps need not recompute the
 * ``terms="paper"`` keeps only the four terms of the compressed model ``v``, ``ddv``, ``v*ddv``,
   ``ddv^2``; with α = 0 it is plain least squares (α, ``standardize`` and ``debias``:
   :mod:`symfall.learning.lasso`).
+* ``constraint="soft-lasso"`` adds the soft Lasso's E ζ = 0 as m·b = 0, m the column means of Θ
+  (docs/paper.md §2, :mod:`symfall.learning.lasso`); ``"none"`` (default) is the plain fit.
+* When the nine-term fit keeps a term outside the paper's four, the derived parameters and the
+  admissibility are those of the least-squares refit on the four (same constraint), recorded in
+  ``diagnostics.paper_refit`` with a warning (:mod:`symfall.learning.soft_lasso`); the ``fit``
+  section stays the nine-term fit's.  ``diagnostics.soft_lasso`` holds E ζ/sd ζ, the k² of the
+  formula and the measured E ξ²/E η².
 
 Derived parameters
 ------------------
@@ -34,7 +41,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import SymfallError
-from ..model import Model
+from ..model import Model, paper_refit_line
 from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.parts import otsu_threshold, two_parts
 from ..series.reading import Series, read_series
@@ -46,10 +53,12 @@ from .lasso import (
     PATH_RATIO,
     LassoFit,
     alpha_mode,
+    constraint_mode,
     lasso_gram,
     penalized_fit,
 )
 from .library import FIXED_TERM, TERM_SETS, gram_matrix, library_gram, library_matrix, minimum_samples
+from .soft_lasso import paper_refit, soft_lasso_diagnostics
 from .stationarity import MIN_TRAJECTORY, adf_test, drift_test, stationarity
 
 __all__ = [
@@ -87,12 +96,15 @@ class FitResult:
         Θᵀ over the fitted terms (``model.fit["terms"]``), shape (terms, rows).
     gram : numpy.ndarray
         G = ΘᵀΘ/n on the raw scale (symmetrized), terms × terms.
+    means : numpy.ndarray
+        m_j = E θ_j, the column means of Θ over the fitted terms (the soft-Lasso constraint m·b = 0).
     """
 
     model: Model
     derivatives: Derivatives
     theta: np.ndarray
     gram: np.ndarray
+    means: np.ndarray | None = None
 
 
 # --------------------------------------------------------------------------------------------
@@ -199,7 +211,16 @@ def _diagnostics(series: Series, d: Derivatives, g_raw: np.ndarray, fixed: int,
         "gram_condition": float(w[-1] / w[0]) if w[0] > 0 else None,
         "polished": bool(polished),
     })
+    if d.noise is not None:  # smooth="auto": the noise estimate behind the chosen smoothing
+        diag["measurement_noise"] = {k: _json_number(x) for k, x in d.noise.items()}
     return diag
+
+
+def _json_number(x):
+    """A number as the model file stores it: a float, or null when not finite (JSON has no NaN)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.floating)):
+        return x
+    return float(x) if np.isfinite(x) else None
 
 
 def _warn_if_not_stationary(series: Series, diag: dict) -> None:
@@ -228,7 +249,25 @@ def _fit_section(lasso: LassoFit, names: Sequence[str], coefficients: dict, resi
         "path": lasso.path,
         "rows": rows,
         "solver": options["solver"],
+        "constraint": lasso.constraint,
     }
+
+
+def _derive(series: Series, d: Derivatives, theta: np.ndarray, g_raw: np.ndarray,
+            means: np.ndarray, names: Sequence[str], lasso: LassoFit):
+    """(params, reason, the ``soft_lasso`` and ``paper_refit`` diagnostics): from the fit's
+    coefficients, or from the four-term refit's when the fit keeps other terms (warned)."""
+    coefficients = _coefficients(names, lasso.b)
+    refit = paper_refit(g_raw, names, lasso.b, means, lasso.constraint)
+    source = coefficients if refit is None else refit[0]
+    params, reason = _parameters(d, source, series.dt)
+    soft = soft_lasso_diagnostics(theta, names, source, d, params)
+    if soft is not None:
+        soft.update(coefficients_from="fit" if refit is None else "paper_refit",
+                    constraint=lasso.constraint)
+    if refit is not None:
+        warnings.warn(paper_refit_line(refit[1]), stacklevel=4)
+    return params, reason, soft, None if refit is None else refit[1]
 
 
 def _estimate(series: Series, options: dict) -> FitResult:
@@ -236,19 +275,26 @@ def _estimate(series: Series, options: dict) -> FitResult:
     terms, discretisation = options["terms"], options["discretisation"]
     _check_choices(terms, discretisation)
     mode = alpha_mode(options["alpha"])
+    constraint = constraint_mode(options["constraint"])
     names = TERM_SETS[terms]
     _check_samples(series, names)
     d = _derivatives(series, options["smooth"])
     theta = library_matrix(d, names)
     g_raw = library_gram(theta, d)
+    means = theta.mean(axis=1)
     lasso = penalized_fit(g_raw, names, mode, standardize=options["standardize"],
-                          debias=options["debias"], solver=options["solver"], rows=d.n)
+                          debias=options["debias"], solver=options["solver"], rows=d.n,
+                          means=means, constraint=constraint)
     b = lasso.b
     coefficients = _coefficients(names, b)
     residual = 0.5 * float(b @ g_raw @ b)
-    params, reason = _parameters(d, coefficients, series.dt)
+    params, reason, soft, refit = _derive(series, d, theta, g_raw, means, names, lasso)
     parts = two_parts(d.v, options["split"])
     diag = _diagnostics(series, d, g_raw, names.index(FIXED_TERM), lasso.polished)
+    if soft is not None:
+        diag["soft_lasso"] = soft
+    if refit is not None:
+        diag["paper_refit"] = refit
     _warn_if_not_stationary(series, diag)
     data = series.to_dict()
     data["smooth"] = list(d.smooth) if d.smooth is not None else None
@@ -257,7 +303,7 @@ def _estimate(series: Series, options: dict) -> FitResult:
         params=params, parts=parts, diagnostics=diag,
         admissible=reason is None, reason=reason, discretisation=discretisation,
     )
-    return FitResult(model=model, derivatives=d, theta=theta, gram=g_raw)
+    return FitResult(model=model, derivatives=d, theta=theta, gram=g_raw, means=means)
 
 
 # --------------------------------------------------------------------------------------------
@@ -274,11 +320,14 @@ def estimate(
     split: float | None = None,
     discretisation: str = "paper",
     solver: str = "CLARABEL",
+    constraint: str = "none",
 ) -> FitResult:
-    """:func:`fit_series`, returning the model with its derivatives, Θᵀ and G (:class:`FitResult`)."""
+    """:func:`fit_series`, returning the model with its derivatives, Θᵀ, G and the column means
+    of Θ (:class:`FitResult`)."""
     return _estimate(series, {
         "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
-        "smooth": smooth, "split": split, "discretisation": discretisation, "solver": solver})
+        "smooth": smooth, "split": split, "discretisation": discretisation, "solver": solver,
+        "constraint": constraint})
 
 
 def fit_series(
@@ -292,6 +341,7 @@ def fit_series(
     split: float | None = None,
     discretisation: str = "paper",
     solver: str = "CLARABEL",
+    constraint: str = "none",
 ) -> Model:
     """Fit the ADE to a validated series and return the model (what the model file stores).
 
@@ -314,6 +364,9 @@ def fit_series(
         Threshold of the two-part split (velocity units); default Otsu's.
     discretisation : {"paper", "consistent"}
         Recorded for the later ε solve (docs/paper.md §3).
+    constraint : {"none", "soft-lasso"}
+        ``"soft-lasso"``: also require the sample mean of Θb to vanish (m·b = 0, m the column
+        means of Θ), the soft Lasso's E ζ = 0 (docs/paper.md §2); recorded as ``fit.constraint``.
 
     Returns
     -------
@@ -321,15 +374,21 @@ def fit_series(
         ``admissible`` False (with ``reason``) when the fit cannot drive the recursion; it is not
         an exception here: the CLI writes the model and then exits with status 3.
 
+    Warns
+    -----
+    UserWarning
+        A non-stationary series; a nine-term fit that keeps terms outside the paper's four (the
+        parameters are then the four-term refit's, ``diagnostics.paper_refit``).
+
     Raises
     ------
     SymfallError
-        Bad arguments or too few samples.
+        Bad arguments (an unknown term set, discretisation or constraint) or too few samples.
     """
     return _estimate(series, {
         "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
         "smooth": smooth, "split": split, "discretisation": discretisation,
-        "solver": solver}).model
+        "solver": solver, "constraint": constraint}).model
 
 
 def fit(
@@ -342,14 +401,16 @@ def fit(
     drop_nonfinite: bool = False,
     resample: bool = True,
     sign: str = "auto",
+    constraint: str = "none",
     **fit_options,
 ) -> Model:
     """Read a series file (:func:`symfall.series.read_series`) and fit it (:func:`fit_series`).
 
-    Keyword arguments after the reading ones go to :func:`fit_series`.
+    ``constraint`` (``"none"`` or ``"soft-lasso"``) and the keyword arguments after the reading
+    ones go to :func:`fit_series`.
     """
     series = read_series(
         path, time_col=time_col, velocity_col=velocity_col, group_col=group_col,
         delimiter=delimiter, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign,
     )
-    return fit_series(series, **fit_options)
+    return fit_series(series, constraint=constraint, **fit_options)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from typing import Any, Mapping, Sequence
 
 import casadi as ca
@@ -35,7 +36,7 @@ from .expressions import check_family, family_expressions
 from .families import FAMILY_CLASSES, Triangular
 from .superposition import Superposition
 from ..checks import is_finite_number
-from ..errors import SymfallError
+from ..errors import InadmissibleError, SymfallError
 
 __all__ = [
     "EXAMPLE1_SUPPORTS",
@@ -124,15 +125,16 @@ def _standard_problem(family: str, m: float, s: float, midpoint) -> tuple[list[f
 
 
 def _solve_parameters(family: str, x0: list[float], p: list[float], m: float, s: float,
-                      s2: float) -> np.ndarray:
-    """The parameters θ = m + σ ξ (velocity), ξ from the Newton rootfinder started at ξ0."""
+                      s2: float) -> tuple[np.ndarray, np.ndarray]:
+    """(θ, ξ): the parameters θ = m + σ ξ (velocity) and ξ in standard units, from the Newton
+    rootfinder started at ξ0."""
     rf = _rootfinder(family)
     xi = np.asarray(rf(ca.DM(x0), ca.DM(p))).ravel()
     values = m + s * xi
     if not (rf.stats().get("success", False) and np.all(np.isfinite(values))):
         raise SymfallError(f"moment matching of the {family} family did not converge "
                            f"(mean {m:g}, variance {s2:g})")
-    return values
+    return values, xi
 
 
 def _distribution(family: str, values: np.ndarray):
@@ -167,6 +169,12 @@ def match_moments(family: str, mean: float, var: float, midpoint: float | None =
     SymfallError
         Unknown family, non-finite input, σ² ≤ 0, a missing (or superfluous) midpoint, a mode that
         would fall outside [a, b] (|m − h| > σ/√2), or a failed solve; the message names it.
+    InadmissibleError
+        The request cannot be represented in double precision: rounding the parameters to doubles
+        could move σ² by more than 1 % (σ/|m| below ~1e-14), or the result misses the moments by
+        more than the attainable precision (see :func:`_check_moments`).  When σ/|m| is small
+        enough that only a precision worse than a relative 1e-9 is attainable, the result comes
+        with a warning naming it.
     """
     check_family(family)
     m = _finite("mean", mean)
@@ -175,11 +183,70 @@ def match_moments(family: str, mean: float, var: float, midpoint: float | None =
         raise SymfallError(f"variance must be > 0, got {s2:g}")
     s = math.sqrt(s2)
     x0, p = _standard_problem(family, m, s, midpoint)
-    dist = _distribution(family, _solve_parameters(family, x0, p, m, s, s2))
-    # Guard: the solution reproduces the requested moments (it is the rootfinder's, check it).
-    if abs(dist.mean - m) > 1e-9 * max(1.0, abs(m)) + 1e-9 * s or abs(dist.variance - s2) > 1e-9 * s2:
-        raise SymfallError(f"moment matching of the {family} family did not reproduce the moments")
+    values, xi = _solve_parameters(family, x0, p, m, s, s2)
+    allowance = _rounding_allowance(family, values, xi, s)
+    if not allowance[1] <= _REPRESENTABLE * s2:
+        raise InadmissibleError(
+            f"a {family} distribution with mean {m:g} and variance {s2:g} cannot be represented in "
+            f"double precision: rounding its parameters {_params_text(values)} to doubles alone "
+            f"moves the variance by up to {allowance[1]:.3g} ({allowance[1] / s2:.2g} of it; "
+            f"sigma/|m| = {s / max(abs(m), s):.3g})")
+    dist = _distribution(family, values)
+    _check_moments(family, dist, m, s, s2, allowance)
     return dist
+
+
+#: The largest rounding allowance on σ² (relative) for which a request is representable: the
+#: double parameters then carry the variance to two significant digits (docs/paper.md §5).
+_REPRESENTABLE = 1e-2
+
+
+@functools.lru_cache(maxsize=None)
+def _moment_gradients(family: str) -> ca.Function:
+    """CasADi Function θ -> (|∂E V/∂θ|, |∂var V/∂θ|) of the family's mean and variance."""
+    e = family_expressions(family)
+    theta = ca.vertcat(*e.params)
+    return ca.Function(f"match_{family}_gradients", [theta],
+                       [ca.fabs(ca.gradient(e.mean, theta)), ca.fabs(ca.gradient(e.variance, theta))])
+
+
+def _rounding_allowance(family: str, values: np.ndarray, xi: np.ndarray,
+                        s: float) -> tuple[float, float]:
+    """(B_mean, B_var): how far rounding the parameters θ = m + σξ to doubles (half an ulp each)
+    can move the mean and the variance, Σ_i |∂/∂θ_i| · ulp(θ_i)/2, to first order.
+
+    The derivatives are taken at the exact solution in standard units (∂E/∂θ = ∂E/∂ξ,
+    ∂var/∂θ = σ ∂var/∂ξ), so a support that collapses in rounding (a = b) still has its allowance.
+    """
+    half_ulp = np.spacing(np.abs(values)) / 2
+    g_mean, g_var = (np.asarray(g).ravel() for g in _moment_gradients(family)(xi))
+    return float(g_mean @ half_ulp), float(s * (g_var @ half_ulp))
+
+
+def _params_text(values: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:.17g}" for v in values) + ")"
+
+
+def _check_moments(family: str, dist, m: float, s: float, s2: float,
+                   allowance: tuple[float, float]) -> None:
+    """Guard: the solution reproduces the requested moments to the attainable precision.
+
+    Tolerances: 64 ulps (64 eps) of max(|m|, σ) for the mean, 64 eps σ² for the variance (the
+    standardised Newton solve stops at 1e-14), each plus 4 times the rounding allowance of the
+    parameters.  A miss is an :class:`InadmissibleError`; a result within tolerance but worse than a
+    relative 1e-9 (|m| ≫ σ) is returned with a warning that names the precision reached.
+    """
+    eps = np.finfo(float).eps
+    dm, dv = abs(dist.mean - m), abs(dist.variance - s2)
+    if dm > 64 * eps * max(abs(m), s) + 4 * allowance[0] or dv > 64 * eps * s2 + 4 * allowance[1]:
+        raise InadmissibleError(
+            f"moment matching of the {family} family cannot reproduce mean {m:g} and variance "
+            f"{s2:g} in double precision: got mean {dist.mean:.17g}, variance {dist.variance:.17g}")
+    if dm > 1e-9 * s or dv > 1e-9 * s2:
+        warnings.warn(
+            f"moment matching of the {family} family: in double precision the parameters reproduce "
+            f"the variance only to a relative {dv / s2:.2g} and the mean to {dm / s:.2g} sigma "
+            f"(sigma/|m| = {s / max(abs(m), s):.3g})", stacklevel=3)
 
 
 def _pair(name: str, value, n: int = 2) -> tuple[float, ...]:
@@ -261,8 +328,8 @@ def superposition_for_parts(family: str, parts: Mapping[str, Any],
     for i in (1, 2):
         try:
             comps.append(match_moments(family, parts[f"m{i}"], parts[f"var{i}"], hs[i - 1]))
-        except SymfallError as exc:
-            raise SymfallError(f"part {i}: {exc}") from None
+        except SymfallError as exc:  # keep the class: exit status 2 or 3
+            raise type(exc)(f"part {i}: {exc}") from None
     return Superposition(_finite("parts.weight", parts["weight"]), *comps)
 
 

@@ -90,34 +90,31 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                replicates: int = BOOTSTRAP_REPLICATES, stats_steps: int = 100_000,
                stats_runs: int = 8, progress: bool = True, time_col: str | None = None,
                velocity_col: str | None = None, group_col: str | None = None,
-               max_gap: float | None = None) -> dict:
+               max_gap: float | None = None, constraint: str = "soft-lasso",
+               smooth: str | tuple[int, int] | None = "auto") -> dict:
     """Run the whole method on a series and write the report (module docstring).
 
     Parameters
     ----------
     data : path, optional
-        The velocity series (``symfall fit``'s reader: columns ``t`` [s] and ``v``); default the
-        shipped synthetic benchmark.
-    out_dir : path
-        Report folder (``report.md``, ``report.json``, ``figures/``); replaced as a whole when
-        it is new, empty or a previous output unchanged (its manifest), else refused.
-    models_dir : path, optional
-        Where the model files and their exported C go (replaced as a whole); default
-        ``out_dir/models``; the same rule as ``out_dir``.
-    seed : int
-        The seed every random thing derives from (module docstring).
-    replicates : int
-        Bootstrap replicates of the coefficient intervals.
+        The velocity series (``symfall fit``'s reader); default the shipped benchmark.
+    out_dir, models_dir : path
+        Report folder (``report.md``, ``report.json``, ``figures/``) and model files with their
+        C (default ``out_dir/models``): each new, empty or a previous output unchanged (its
+        manifest), else refused.
+    seed, replicates : int
+        The seed every random thing derives from (module docstring); bootstrap replicates.
     stats_steps, stats_runs : int
-        Length (steps) and number of runs (random initial values) of each superposition's
-        pattern statistics.
+        Steps and runs (random initial values) of each superposition's pattern statistics.
     progress : bool
         Print one line per stage on stderr.
-    time_col, velocity_col, group_col : str, optional
-        Columns of ``data`` (as ``symfall fit``'s ``--time-col``, ``--velocity-col``, ``--group``).
-    max_gap : float, optional
-        Longest gap (median time steps) the reader's resampling fills (``--max-gap``; default
-        :data:`symfall.series.MAX_GAP_STEPS`).
+    time_col, velocity_col, group_col, max_gap :
+        As ``symfall fit``'s ``--time-col``, ``--velocity-col``, ``--group``, ``--max-gap``.
+    constraint : {"soft-lasso", "none"}
+        The fit's constraint, by default the soft Lasso's E ζ = 0 (docs/paper.md §2); the
+        unconstrained fit on raw differences is shown beside it.
+    smooth : "auto", None or (window, order)
+        The fit's derivatives; "auto" chooses them from the series' tracking-noise estimate.
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
     :class:`InadmissibleError` when the four-term fit is not admissible.
@@ -128,7 +125,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     out_folder, models_folder = _output_folders(out_dir, models_dir)
     t_start = time.perf_counter()
     step = Progress(total=6, enabled=progress)
-    run = _read_and_fit(step, data, {"time_col": time_col, "velocity_col": velocity_col,
+    run = _read_and_fit(step, data, {"constraint": constraint, "smooth": smooth},
+                        {"time_col": time_col, "velocity_col": velocity_col,
                                      "group_col": group_col, "max_gap": max_gap})
     intervals = _bootstrap_intervals(step, run, seed, replicates)
     _superpose(step, run)
@@ -167,20 +165,23 @@ def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | N
     return out_folder, models_folder
 
 
-def _read_and_fit(step: Progress, data, columns: Mapping[str, Any]) -> ReportRun:
-    """Stage 1: read the series and fit the four-term ADE (model-equation), least squares, β9 = 1."""
+def _read_and_fit(step: Progress, data, fit_options: Mapping[str, Any],
+                  columns: Mapping[str, Any]) -> ReportRun:
+    """Stage 1: read the series and fit the four-term ADE (model-equation), β9 = 1, α = 0, with
+    the report's constraint and smoothing; the unconstrained fit on raw differences beside it."""
     from ..learning.estimator import estimate
 
     with step("reading the series and fitting the four-term ADE (least squares, β9 = 1)"):
         series, synthetic, label = _read(data, columns)
-        fitted = estimate(series, alpha=0.0, terms="paper")  # Θ and the differences passed on
+        fitted = estimate(series, alpha=0.0, terms="paper", **fit_options)
+        plain = estimate(series, alpha=0.0, terms="paper")  # shown beside it
         model = fitted.model
         if not model.admissible:
             raise InadmissibleError(f"the four-term fit is not admissible: {model.reason}")
         if data is None:
             model = _portable_data_path(model)
     return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label,
-                     fit_result=fitted)
+                     fit_result=fitted, comparison=plain.model)
 
 
 def _bootstrap_intervals(step: Progress, run: ReportRun, seed: int, replicates: int) -> dict:
@@ -272,13 +273,19 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
     :data:`SUPERPOSITIONS` is simulated for ``stats_runs`` runs of ``stats_steps`` steps from
     random initial values (1000 burn-in steps dropped) with SeedSequence(seed, spawn_key=(12, i));
     its W1 target is the data's sample.  Returns (data statistics, {name: statistics}) as
-    :meth:`symfall.patterns.PatternStatistics.to_dict` dictionaries.
+    :meth:`symfall.patterns.PatternStatistics.to_dict` dictionaries, with the memory numbers
+    added (:mod:`symfall.report.memory`): ``correlation_time`` (the data's: Sokal's estimate of
+    τ; a simulation's: the estimate and the exact τ of its recursion) and, for a simulation,
+    ``initial_values`` (the initial-value test, streams SeedSequence(seed, spawn_key=(13, i, j))).
     """
+    from ..patterns.memory import sokal_integrated_time
     from ..patterns.statistics import pattern_statistics
     from ..simulation.setup import simulate
+    from .memory import correlation_time, initial_value_comparison
 
     thr = float(fit_model.parts["threshold"])
     data_stats = pattern_statistics(series.v, threshold=thr, threshold_rule="model").to_dict()
+    data_stats["correlation_time"] = {"estimate": sokal_integrated_time(series.v)}
     sims = {}
     for i, (name, _family, _source, _fig) in enumerate(SUPERPOSITIONS):
         if name not in models:
@@ -288,6 +295,8 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
                         random_init=True, burn_in=1000)
         sims[name] = pattern_statistics(traj, threshold=thr, target=series.v,
                                         threshold_rule="model").to_dict()
+        sims[name]["correlation_time"] = correlation_time(traj, models[name])
+        sims[name]["initial_values"] = initial_value_comparison(models[name], seed, (13, i))
     return data_stats, sims
 
 

@@ -5,6 +5,25 @@ the fit, the superpositions' models and the failures); :func:`report_result` gat
 intervals, the Example 2 comparison (:func:`matching_rows`) and the pattern statistics into the
 ``report.json`` content, and :func:`jsonable` makes that content JSON (NaN and ∞ as null).
 Velocities in the data's unit, time in steps.
+
+The memory numbers (:mod:`symfall.report.memory`, :mod:`symfall.patterns.memory`), under
+``patterns``:
+
+* ``patterns.data.correlation_time.estimate`` and
+  ``patterns.simulations.NAME.correlation_time.estimate``: the integrated autocorrelation time
+  τ̂ = 1 + 2 Σ_{k=1}^{W} ρ̂_k with Sokal's automatic window, ``{"tau", "se", "window" (W, lags),
+  "window_found", "tau_lag10" (the sum cut at lag 10), "samples"}``;
+* ``patterns.simulations.NAME.correlation_time``: also ``exact`` (τ of the recursion (newmain)
+  as an AR(2), in closed form from ``phi1``, ``phi2``) and ``spectral_radius`` ρ;
+* ``patterns.simulations.NAME.initial_values``: the initial-value test (Figure 10):
+  ``spectral_radius``, ``transient_steps`` L = ceil(5/(1 − ρ)), ``starts`` (v0 = v1, the
+  mixture's quantiles 0, 1/8, …, 1), ``runs_per_start``, ``stationary_runs``,
+  ``stationary_burn_in``, and for the windows ``first`` (steps 0 … L − 1) and ``after``
+  (L … 2L − 1): ``steps``, ``mean_difference``, ``se_difference``, ``z_mean``, ``z_spread``,
+  ``z_max``, ``critical_z``, ``depends``, ``exact_shift``, ``expected_z_mean``.
+
+``findings`` holds the sentences of ``report.md``'s section 7 (:mod:`symfall.report.findings`),
+each computed from these numbers.
 """
 
 from __future__ import annotations
@@ -18,8 +37,8 @@ import numpy as np
 from ..vocabulary import EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE
 from .settings import SUPERPOSITIONS
 
-__all__ = ["ReportRun", "part_rows", "matching_rows", "fill_data_matching", "jsonable",
-           "report_result"]
+__all__ = ["fit_summary", "ReportRun", "part_rows", "matching_rows", "fill_data_matching",
+           "jsonable", "report_result"]
 
 
 @dataclass
@@ -33,6 +52,7 @@ class ReportRun:
     models: dict = field(default_factory=dict)  # name -> Model with mixture
     failed: dict = field(default_factory=dict)  # name -> reason
     fit_result: Any = None  # the fit's FitResult (differences, Θ, Gram), passed forward
+    comparison: Any = None  # the unconstrained fit on raw differences, shown beside the fit
 
 
 def part_rows(parts: Mapping) -> list[dict]:
@@ -101,7 +121,9 @@ def _compact_stats(d: Mapping) -> dict:
     keep = ("runs", "steps", "threshold", "mean", "variance", "acf", "share_above",
             "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions", "w1",
             "w1_bin_width", "windows", "window_spread", "run_spread")
-    return {k: d.get(k) for k in keep}
+    out = {k: d.get(k) for k in keep}
+    out.update({k: d[k] for k in ("correlation_time", "initial_values") if k in d})
+    return out
 
 
 def _superposition_entries(run: ReportRun) -> list[dict]:
@@ -124,22 +146,44 @@ def _superposition_entries(run: ReportRun) -> list[dict]:
     return supers
 
 
+def fit_summary(model) -> dict:
+    """One fit's row of ``fits_compared``: how it was made (constraint, smoothing), the paper's
+    β's, ω² [1/step²], c, d, λ [1/step], k², and the soft-Lasso check E ζ/sd ζ with the formula
+    k² against the measured E ξ²/E η² (docs/paper.md §2)."""
+    from ..symbolic.expressions import paper_betas
+
+    soft = model.diagnostics.get("soft_lasso") or {}
+    return {"constraint": model.fit.get("constraint", "none"), "smooth": model.data.get("smooth"),
+            "paper_betas": paper_betas(model.fit["coefficients"]),
+            **{k: model.params.get(k) for k in ("omega2", "c", "d", "lam", "k2")},
+            "E_zeta_over_sd_zeta": soft.get("E_zeta_over_sd_zeta"),
+            "k2_formula": soft.get("k2_formula"),
+            "xi2_over_eta2_measured": soft.get("xi2_over_eta2_measured"),
+            "residual": model.fit["residual"]}
+
+
 def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_files, skipped,
                   seed, replicates, stats_steps, stats_runs, out_dir, models_target) -> dict:
     """The ``report.json`` content (before :func:`jsonable`; ``seconds`` is added after)."""
     from .. import __version__
     from ..symbolic.expressions import paper_betas
 
+    from .findings import findings
+
     model = run.model
     supers = _superposition_entries(run)
-    return {
+    result = {
         "symfall_version": __version__,
         "data": {"label": run.data_label, "synthetic": run.synthetic, **model.data},
         "seed": seed,
         "fit": {"terms": model.fit["terms"], "alpha": model.fit["alpha"],
+                "constraint": model.fit.get("constraint", "none"),
+                "smooth": model.data.get("smooth"),
+                "measurement_noise": model.diagnostics.get("measurement_noise"),
                 "coefficients": model.fit["coefficients"],
                 "paper_betas": paper_betas(model.fit["coefficients"]),
                 "residual": model.fit["residual"]},
+        "fits_compared": [fit_summary(m) for m in (model, run.comparison) if m is not None],
         "intervals": intervals,
         "params": model.params,
         "parts": model.parts,
@@ -154,3 +198,5 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
         "skipped_figures": skipped,
         "models_dir": str(models_target) if models_target is not None else "models",  # as given
     }
+    result["findings"] = findings(result) if sims else []
+    return result

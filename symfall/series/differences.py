@@ -12,7 +12,9 @@ difference ever spans two trajectories.  Per-second values are v'/dt [velocity/s
 
 Noisy tracking data may be smoothed first with a Savitzky–Golay filter
 (:func:`scipy.signal.savgol_filter`, window and polynomial order in samples), applied to v within
-each trajectory; the differences are then taken of the smoothed velocity.
+each trajectory; the differences are then taken of the smoothed velocity.  ``smooth="auto"``
+estimates the white measurement noise σ_m from the series and picks the filter (or none) of least
+estimated mean-squared error of v', v'' (:mod:`symfall.series.noise`).
 """
 
 from __future__ import annotations
@@ -45,6 +47,14 @@ class Derivatives:
         Time step [s per sample].
     smooth : tuple of int or None
         ``(window, order)`` of the Savitzky–Golay filter, or None.
+    noise : dict or None
+        None unless ``derivatives(series, "auto")`` made them; then the white-noise estimate and
+        the choice (:func:`symfall.series.noise.noise_report`): ``sigma_m`` [velocity unit],
+        ``sigma_m_se``, ``method``, ``share_ddv2`` and ``share_dv2`` (the share of the raw
+        E v''², E v'² the estimated noise explains), ``share_ddv2_after`` and
+        ``share_dv2_after`` (the same for the chosen derivatives), ``chosen`` (``"W,O"`` or
+        ``"none"``) and the estimated relative errors ``rel_mse_dv``, ``rel_mse_ddv`` (chosen)
+        and ``rel_mse_dv_raw``, ``rel_mse_ddv_raw`` (none).
     """
 
     v: np.ndarray
@@ -53,6 +63,7 @@ class Derivatives:
     group_index: np.ndarray
     dt: float
     smooth: tuple[int, int] | None = None
+    noise: dict | None = None
 
     @property
     def n(self) -> int:
@@ -80,10 +91,13 @@ def central_differences(v) -> tuple[np.ndarray, np.ndarray]:
     return dv, ddv
 
 
-def parse_smooth(text: str | None) -> tuple[int, int] | None:
-    """Parse ``"WINDOW,ORDER"`` (``--smooth``) into a validated pair, or None for None/``"none"``."""
+def parse_smooth(text: str | None) -> tuple[int, int] | str | None:
+    """Parse ``"WINDOW,ORDER"`` (``--smooth``) into a validated pair, None for None/``"none"``,
+    ``"auto"`` for ``"auto"`` (the smoothing chosen from the series' noise level)."""
     if text is None or str(text).strip().lower() in ("", "none", "off"):
         return None
+    if str(text).strip().lower() == "auto":
+        return "auto"
     parts = str(text).replace(" ", "").split(",")
     try:
         window, order = (int(x) for x in parts)
@@ -101,7 +115,7 @@ def _check_smooth(smooth) -> tuple[int, int]:
     return window, order
 
 
-def derivatives(series: Series, smooth: tuple[int, int] | None = None) -> Derivatives:
+def derivatives(series: Series, smooth: tuple[int, int] | str | None = None) -> Derivatives:
     """Step-unit derivatives of a :class:`~symfall.series.Series`, trajectory by trajectory.
 
     Parameters
@@ -111,13 +125,21 @@ def derivatives(series: Series, smooth: tuple[int, int] | None = None) -> Deriva
     smooth : (window, order), optional
         Savitzky–Golay smoothing of v (window in samples, odd; polynomial order < window) within
         each trajectory before differencing.  Every trajectory must hold at least ``window``
-        samples.
+        samples.  ``"auto"``: σ_m estimated from the series and the filter (or none) of least
+        estimated error chosen (:func:`symfall.series.noise.auto_derivatives`); the result's
+        ``smooth`` is the choice and its ``noise`` the estimate.
 
     Returns
     -------
     Derivatives
         One row per interior sample (m − 2 rows for a trajectory of m samples).
     """
+    if isinstance(smooth, str):
+        if smooth.strip().lower() != "auto":
+            raise SymfallError(f"smooth takes (WINDOW, ORDER), None or 'auto', got {smooth!r}")
+        from .noise import auto_derivatives
+
+        return auto_derivatives(series)
     if smooth is not None:
         smooth = _check_smooth(smooth)
         from scipy.signal import savgol_filter

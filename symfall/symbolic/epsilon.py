@@ -2,19 +2,33 @@ r"""The ε solver of (epsilonequation).
 
 The ε equation is derived from the recursion in :mod:`symfall.symbolic.derivations` (never typed in): its
 polynomial form P(ε) = 0 is, for the printed discretisation, 8 times the paper's
-(2 − ω² − ελ)(ω² + ελ)ε − ω⁴k² = 0, a cubic in ε (a quadratic when λ = 0).
+(2 − ω² − ελ)(ω² + ελ)ε − ω⁴k² = 0, a cubic in ε, linear when λ = 0 (docs/paper.md §3).
 
 Algorithm
 ---------
-1. The coefficients of P come from one CasADi Function of (ω², λ, k²).
-2. Every root of P is seeded by the eigenvalues of its companion matrix (numpy), the real ones
-   (up to a relative imaginary part of 1e-7) are polished with CasADi's Newton ``rootfinder`` on
-   P itself, and duplicates merged.
-3. Each real root is judged: admissible iff ε > 0 and the recursion's AR(2) characteristic
-   polynomial z² − φ1 z − φ2 has both roots inside the unit circle (spectral radius ρ < 1); for
-   the printed discretisation this is the region ε > 0, 0 < ω² + ελ < 2.
-4. The selected root is the admissible one with the smallest spectral radius: the fastest-mixing
-   recursion (docs/paper.md §3: the other admissible root tends to put a characteristic root near −1).
+1. P's monomials (integers times (ω²)^j λ^l (k²)^m, per power of ε) are read off the derived
+   coefficient function :func:`~symfall.symbolic.derivations.epsilon_polynomial_function` once,
+   and P's coefficients are evaluated *exactly* (rational arithmetic) at the given (ω², λ, k²):
+   no cancellation, e.g. in 16ω² − 8ω⁴ = 8ω²(2 − ω²) near ω² = 2.
+2. λ = 0: P is linear; its root −P₀/P₁ is the limit λ → 0, ε = ω²k²/(2 − ω²) (printed
+   discretisation), rounded once.
+3. λ > 0: every real root is bracketed by exact signs of P (:mod:`symfall.symbolic.realroots`:
+   Cauchy bounds, cuts at the roots of P′, geometric bisection), so the roots at ≈ −ω²/λ, ≈ (2 − ω²)/λ
+   and the finite one are found however far apart they are.  Each bracket is shrunk to relative
+   width 2⁻²⁰ and the root polished by CasADi's Newton ``rootfinder`` on P (scaled, with the exact
+   coefficients rounded once); the result is kept when exact signs of P confirm a root within a
+   relative 2⁻⁴² of it, else the bracket is bisected to adjacent floats.  Every real root of odd
+   multiplicity is so found to 2.3e-13 relative.  Roots closer than 4 ulps (relative) are merged.
+4. Admissibility is decided exactly for the true root: ε > 0 and 0 < ω² + ελ < 2 (ω²/2 in place of
+   ω² for the consistent discretisation), the region where the recursion's AR(2) characteristic
+   polynomial z² − φ1 z − φ2 has both roots inside the unit circle.  P = −8ω⁴k² ≠ 0 on these
+   boundaries, so the true root is never on one, and comparing it with a boundary point B is the sign
+   of P(B) within its bracket: no rounded spectral radius enters.
+5. The selected root is the admissible one with the smallest spectral radius ρ, the fastest-mixing
+   recursion (docs/paper.md §3: the other admissible root tends to put a characteristic root near
+   −1).  ρ is compared through the spectral gap 1 − ρ, evaluated without cancellation (so ρ ≈ 1 − 1e-12
+   is still ordered); gaps equal within 8 ulps (relative) are a tie, broken by the smaller ε (the
+   weaker Stokes term).
 
 Units: ω² per step², λ per step, ε and k² dimensionless.
 """
@@ -24,18 +38,23 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
 
 from . import expressions as sym
-from .derivations import epsilon_polynomial, epsilon_polynomial_function
+from . import realroots
+from .algebra import degree_bound, taylor_coefficients
+from .derivations import effective_omega2, epsilon_polynomial_function
 from ..errors import InadmissibleError, SymfallError
 
 __all__ = ["EpsilonSolution", "solve_epsilon", "spectral_radius", "ar2_spectral_radius",
            "polynomial_coefficients"]
 
-_IMAG_TOL = 1e-7
+_ULP = np.finfo(float).eps
+_HANDOFF = 2.0 ** -20  # relative bracket width at which Newton takes over
+_VERIFY = 2.0 ** -42  # relative distance within which exact signs must confirm Newton's root
 
 
 @dataclass(frozen=True)
@@ -45,8 +64,10 @@ class EpsilonSolution:
     Attributes
     ----------
     roots : real roots ε of (epsilonequation), ascending.
-    admissible : for each root, whether ε > 0 and the recursion is stationary (ρ < 1).
-    spectral_radius : for each root, ρ = max |z| over the roots of z² − φ1 z − φ2.
+    admissible : for each root, whether ε > 0 and 0 < ω² + ελ < 2 (ω²/2 for the consistent
+        discretisation), decided exactly for the true root: the recursion is stationary (ρ < 1).
+    spectral_radius : for each root, ρ = max |z| over the roots of z² − φ1 z − φ2; for an
+        admissible root 1 − (1 − ρ) with the gap 1 − ρ free of cancellation (it may round to 1).
     conditions : for each root, the stationarity condition it fails ("" if admissible).
     selected : the admissible root with the smallest ρ (None when none is admissible).
     selected_index : its index in ``roots`` (None when none is admissible).
@@ -118,22 +139,107 @@ def _validate(omega2: float, lam: float, k2: float, discretisation: str) -> tupl
     return omega2, lam, k2
 
 
+@functools.lru_cache(maxsize=None)
+def _monomials(discretisation: str) -> tuple[tuple[tuple[int, int, int, int], int], ...]:
+    """P's monomials ((i, j, l, m), c): c ε^i (ω²)^j λ^l (k²)^m, c an integer.
+
+    Read off :func:`~symfall.symbolic.derivations.epsilon_polynomial_function` as Taylor
+    coefficients at the origin in (ω², λ, k²) (exact for a polynomial, up to its degree bound).
+    """
+    w, lam, k2 = ca.SX.sym("omega2"), ca.SX.sym("lam"), ca.SX.sym("k2")
+    coeffs = epsilon_polynomial_function(discretisation)(w, lam, k2)
+    degree = max(degree_bound(coeffs[i], [w, lam, k2])[0] for i in range(coeffs.numel()))
+    out = []
+    for i, taylor in enumerate(taylor_coefficients(coeffs, [w, lam, k2], degree)):
+        for alpha, c in taylor.coefficients.items():
+            if not math.isfinite(c) or abs(c - round(c)) > 1e-9 * max(1.0, abs(c)):
+                raise ValueError(f"the ε polynomial's coefficient {c!r} is not an integer")
+            if round(c):
+                out.append(((i, *(alpha.count(v) for v in range(3))), int(round(c))))
+    return tuple(sorted(out))
+
+
+def _exact_coefficients(omega2: float, lam: float, k2: float,
+                        discretisation: str) -> list[Fraction]:
+    """P's coefficients, ascending powers of ε, exactly at the given (binary) ω², λ, k²."""
+    x = (Fraction(omega2), Fraction(lam), Fraction(k2))
+    degree = max(i for (i, _, _, _), _ in _monomials(discretisation))
+    coeffs = [Fraction(0)] * (degree + 1)
+    for (i, j, l, m), c in _monomials(discretisation):
+        coeffs[i] += c * x[0] ** j * x[1] ** l * x[2] ** m
+    return coeffs
+
+
 def polynomial_coefficients(omega2: float, lam: float, k2: float,
                             discretisation: str = "paper") -> np.ndarray:
-    """P(ε)'s coefficients, ascending powers of ε, from the derived ε equation."""
-    return np.asarray(epsilon_polynomial_function(discretisation)(omega2, lam, k2)).ravel()
+    """P(ε)'s coefficients, ascending powers of ε, from the derived ε equation (each the exact
+    value rounded once)."""
+    return np.array([float(c) for c in _exact_coefficients(omega2, lam, k2, discretisation)])
 
 
 @functools.lru_cache(maxsize=None)
-def _newton(discretisation: str) -> ca.Function:
-    poly, eps, omega2, lam, k2 = epsilon_polynomial(discretisation)
-    scale = ca.SX.sym("scale")  # size of P's terms near the root: makes the tolerance relative
+def _newton(degree: int) -> ca.Function:
+    """CasADi Newton rootfinder (x0, d) -> x of Σ d_i x^i = 0 (P(S x)/N, scaled so that x ≈ 1
+    and max |d_i| = 1: an absolute tolerance on it is relative to the size of P's terms)."""
+    x = ca.SX.sym("x")
+    d = ca.SX.sym("d", degree + 1)
+    g = d[degree]
+    for i in range(degree - 1, -1, -1):
+        g = g * x + d[i]
     return ca.rootfinder(
-        f"epsilon_newton_{discretisation}", "newton",
-        {"x": eps, "p": ca.vertcat(omega2, lam, k2, scale), "g": poly / scale},
-        {"error_on_fail": False, "abstol": 1e-15, "abstolStep": 0.0, "max_iter": 60,
+        f"epsilon_newton_{degree}", "newton", {"x": x, "p": d, "g": g},
+        {"error_on_fail": False, "abstol": 1e-15, "abstolStep": 0.0, "max_iter": 30,
          "show_eval_warnings": False},
     )
+
+
+def _polish(coeffs: list[Fraction], bracket: realroots.Bracket) -> tuple[float, realroots.Bracket]:
+    """The root in ``bracket`` and a bracket around it no wider than a relative 2⁻⁴² (or the
+    adjacent floats): CasADi's Newton from the shrunk bracket, confirmed by exact signs."""
+    b = realroots.shrink(coeffs, bracket, _HANDOFF)
+    if b.exact:
+        return b.lo, b
+    mid = b.lo / 2 + b.hi / 2
+    scale = 2.0 ** math.frexp(abs(mid))[1]  # a power of 2: ε = S x is exact
+    scaled = [c * Fraction(scale) ** i for i, c in enumerate(coeffs)]
+    norm = max(abs(c) for c in scaled)
+    d = [float(c / norm) for c in scaled]
+    x = float(_newton(len(d) - 1)(mid / scale, d))
+    root = x * scale
+    if math.isfinite(root) and bracket.lo <= root <= bracket.hi:
+        lo, hi = root - _VERIFY * abs(root), root + _VERIFY * abs(root)
+        if bracket.lo <= lo and hi <= bracket.hi:
+            s_lo, s_hi = realroots.sign_at(coeffs, lo), realroots.sign_at(coeffs, hi)
+            if s_lo == bracket.sign_lo and s_hi == -bracket.sign_lo:
+                return root, realroots.Bracket(lo, hi, s_lo)
+    b = realroots.shrink(coeffs, b)  # Newton not confirmed: bisect to adjacent floats
+    return (b.lo if b.exact else b.lo / 2 + b.hi / 2), b
+
+
+def _roots(coeffs: list[Fraction]) -> list[tuple[float, realroots.Bracket]]:
+    """Every real root (ascending) with its bracket; the linear case (λ = 0) in closed form."""
+    c = realroots.trim(coeffs)
+    if len(c) == 2:  # λ = 0: the limit λ → 0 of the cubic, one root
+        r = -c[0] / c[1]
+        return [(float(r), realroots.Bracket(float(r), float(r), 0))] if abs(r) <= \
+            Fraction(np.finfo(float).max) else []
+    out: list[tuple[float, realroots.Bracket]] = []
+    for bracket in realroots.real_root_brackets(c):
+        root, b = _polish(c, bracket)
+        if out and abs(root - out[-1][0]) <= 4 * _ULP * max(abs(root), abs(out[-1][0])):
+            continue  # the same root twice (an exact zero at a cut)
+        out.append((root, b))
+    return out
+
+
+def _root_vs(coeffs: list[Fraction], root: float, bracket: realroots.Bracket, point) -> int:
+    """Sign of (true root − point); a closed-form root (λ = 0) is compared through its exact
+    value."""
+    c = realroots.trim(coeffs)
+    if len(c) == 2:
+        r = -c[0] / c[1]
+        return (r > point) - (r < point)
+    return realroots.compare_root(c, bracket, point)
 
 
 def spectral_radius(eps: float, omega2: float, lam: float, discretisation: str = "paper") -> float:
@@ -152,41 +258,67 @@ def ar2_spectral_radius(phi1: float, phi2: float) -> float:
     return float(np.max(np.abs(roots)))
 
 
-def _condition(eps: float, omega2: float, lam: float, rho: float, discretisation: str) -> str:
-    """The stationarity condition a root fails, in the paper's terms ("" if none)."""
-    w = omega2 if discretisation == "paper" else omega2 / 2
+def _spectral_gap(eps: float, omega2: float, lam: float, k2: float, discretisation: str) -> float:
+    """1 − ρ at an admissible root, without cancellation (ρ ≈ 1 − 1e-12 keeps its digits).
+
+    With s = w + ελ (w = ω², or ω²/2 for the consistent discretisation), a = 1 − s,
+    φ1 = 2a/(1 + ε), φ2 = −(1 − ε)/(1 + ε) (docs/paper.md §3), and at a root of (epsilonequation)
+    s(2 − s) = 1 − a² = q := w²k²/ε, so that X = a² + ε² − 1 = ε² − q = (1 + ε)²(φ1² + 4φ2)/4:
+    complex roots (X < 0): ρ² = (1 − ε)/(1 + ε), 1 − ρ = (2ε/(1 + ε))/(1 + ρ);
+    real roots: ρ = (|a| + √X)/(1 + ε), 1 − ρ = 2m/(ε + m + √X) with m = min(s, 2 − s) = 1 − |a|.
+    m is taken from s where s is away from 0 and 2, else as the small root q/(1 + √(1 − q)) of
+    m(2 − m) = q: near a boundary it then inherits ε's relative accuracy, not the rounding of
+    ε λ against w or 2 (the root ε ≈ (2 − w)/λ).  Differences are exact (rational arithmetic).
+    """
+    e = Fraction(eps)
+    w = effective_omega2(Fraction(omega2), discretisation)
+    s = w + e * Fraction(lam)
+    q = w * w * Fraction(k2) / e
+    x = e * e - q
+    if x < 0:
+        rho = math.sqrt(float((1 - e) / (1 + e)))
+        return float(2 * e / (1 + e)) / (1 + rho)
+    if Fraction(1, 4) <= s <= Fraction(7, 4):
+        m = float(min(s, 2 - s))
+    else:
+        m = float(q) / (1 + math.sqrt(max(0.0, float(1 - q))))
+    return 2 * m / (float(e) + m + _sqrt(x))
+
+
+def _sqrt(x: Fraction) -> float:
+    """√x of a rational x >= 0, also beyond the double range of x itself (ε ~ 1/λ, λ tiny)."""
+    shift = max(0, (x.numerator.bit_length() - x.denominator.bit_length() - 1000) // 2)
+    return math.sqrt(float(x / 4 ** shift)) * 2.0 ** shift
+
+
+def _condition(coeffs: list[Fraction], root: float, bracket: realroots.Bracket, omega2: float,
+               lam: float, discretisation: str) -> str:
+    """The stationarity condition the true root fails, in the paper's terms ("" if none):
+    ε > 0, 0 < ω² + ελ, ω² + ελ < 2 (ω²/2 for the consistent discretisation), decided exactly."""
+    w = effective_omega2(Fraction(omega2), discretisation)
     w_name = "ω²" if discretisation == "paper" else "ω²/2"
-    if not eps > 0:
+    s = float(w + Fraction(root) * Fraction(lam))  # for the message
+    if _root_vs(coeffs, root, bracket, 0) <= 0:
         return "ε > 0"
-    s = w + eps * lam
-    if not s > 0:
+    if lam == 0:
+        return "" if w < 2 else f"{w_name}+ελ < 2 (= {s:.6g})"
+    if _root_vs(coeffs, root, bracket, -w / Fraction(lam)) <= 0:
         return f"0 < {w_name}+ελ (= {s:.6g})"
-    if not s < 2:
+    if _root_vs(coeffs, root, bracket, (2 - w) / Fraction(lam)) >= 0:
         return f"{w_name}+ελ < 2 (= {s:.6g})"
-    if not rho < 1:  # on the boundary within rounding
-        return f"spectral radius < 1 (= {rho:.6g})"
     return ""
 
 
-def _real_roots(coeffs: np.ndarray) -> list[float]:
-    """Real roots of the ascending-coefficient polynomial, seeded by companion eigenvalues."""
-    c = np.asarray(coeffs, dtype=float)
-    if not np.any(c):
-        return []
-    # degenerate leading terms: exactly zero for λ = 0; so small (λ below ~1e-150) that the
-    # monic form overflows, i.e. a root beyond the floating-point range, which is dropped
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        while c.size > 1 and (c[-1] == 0 or not np.all(np.isfinite(c[:-1] / c[-1]))):
-            c = c[:-1]
-    degree = c.size - 1
-    if degree < 1:
-        return []
-    monic = c[:-1] / c[-1]
-    companion = np.zeros((degree, degree))
-    companion[1:, :-1] = np.eye(degree - 1)
-    companion[:, -1] = -monic
-    eig = np.linalg.eigvals(companion)
-    return [float(z.real) for z in eig if abs(z.imag) <= _IMAG_TOL * max(1.0, abs(z))]
+def _select(roots: tuple[float, ...], admissible: tuple[bool, ...],
+            gaps: list[float]) -> int | None:
+    """The admissible root with the largest spectral gap (smallest ρ); gaps within 8 ulps
+    (relative) tie, and the smaller ε wins."""
+    candidates = [i for i, ok in enumerate(admissible) if ok]
+    if not candidates:
+        return None
+    best = max(gaps[i] for i in candidates)
+    tied = [i for i in candidates if gaps[i] >= best * (1 - 8 * _ULP)]
+    return min(tied, key=lambda i: roots[i])
 
 
 def solve_epsilon(omega2: float, lam: float, k2: float,
@@ -196,9 +328,13 @@ def solve_epsilon(omega2: float, lam: float, k2: float,
     Parameters
     ----------
     omega2 : ω² > 0, per step² (ω² = β6/(2β9), new-model1).
-    lam : λ >= 0, per step (λ = sqrt(E v'² / E (v − v̄)²)); λ = 0 is valid (the cubic degenerates).
+    lam : λ >= 0, per step (λ = sqrt(E v'² / E (v − v̄)²)); λ = 0 is valid (the cubic degenerates
+        to a linear equation, root ω²k²/(2 − ω²) for the printed discretisation).
     k2 : k² > 0, dimensionless (k² = (σ_η² + 2v̄c(1−d))/σ_η², newmainresult).
     discretisation : "paper" (as printed) or "consistent" (docs/paper.md §3).
+
+    Every real root is found to a relative 2.3e-13 (see the module's algorithm); roots beyond the
+    double range (|ε| > 1.8e308, only for λ below ~1e-308) are dropped.
 
     Raises
     ------
@@ -207,26 +343,25 @@ def solve_epsilon(omega2: float, lam: float, k2: float,
     :class:`InadmissibleError` then.
     """
     omega2, lam, k2 = _validate(omega2, lam, k2, discretisation)
-    coeffs = polynomial_coefficients(omega2, lam, k2, discretisation)
-    newton = _newton(discretisation)
-    polished: list[float] = []
-    residual = np.polynomial.polynomial.Polynomial(coeffs)
-    magnitude = np.polynomial.polynomial.Polynomial(np.abs(coeffs))
-    for seed in _real_roots(coeffs):
-        root = float(newton(seed, [omega2, lam, k2, magnitude(abs(seed)) or 1.0]))
-        if not (math.isfinite(root) and abs(residual(root)) <= abs(residual(seed))
-                and abs(root - seed) <= 1e-2 * max(1.0, abs(seed))):
-            root = seed  # Newton did not improve on the eigenvalue (e.g. a double root)
-        if all(abs(root - r) > 1e-9 * max(1.0, abs(r)) for r in polished):
-            polished.append(root)
-    polished.sort()
-    rhos = tuple(spectral_radius(r, omega2, lam, discretisation) for r in polished)
-    conditions = tuple(_condition(r, omega2, lam, rho, discretisation)
-                       for r, rho in zip(polished, rhos))
+    coeffs = _exact_coefficients(omega2, lam, k2, discretisation)
+    found = _roots(coeffs)
+    roots = tuple(r for r, _ in found)
+    conditions = tuple(_condition(coeffs, r, b, omega2, lam, discretisation) for r, b in found)
     admissible = tuple(c == "" for c in conditions)
-    candidates = [i for i, ok in enumerate(admissible) if ok]
-    index = min(candidates, key=lambda i: rhos[i]) if candidates else None
+    gaps = [_spectral_gap(r, omega2, lam, k2, discretisation) if ok else 0.0
+            for r, ok in zip(roots, admissible)]
+    rhos = tuple(1.0 - g if ok else spectral_radius(r, omega2, lam, discretisation)
+                 for r, g, ok in zip(roots, gaps, admissible))
+    index = _select(roots, admissible, gaps)
     return EpsilonSolution(
-        omega2, lam, k2, discretisation, tuple(polished), admissible, rhos, conditions,
-        polished[index] if index is not None else None, index, tuple(float(x) for x in coeffs),
+        omega2, lam, k2, discretisation, roots, admissible, rhos, conditions,
+        roots[index] if index is not None else None, index, tuple(_as_float(c) for c in coeffs),
     )
+
+
+def _as_float(c) -> float:
+    """An exact coefficient as a float, ±inf beyond the double range (λ near 1e300: λ³ overflows)."""
+    try:
+        return float(c)
+    except OverflowError:
+        return math.inf if c > 0 else -math.inf

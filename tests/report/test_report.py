@@ -242,3 +242,21 @@ def test_progress_lines_on_a_pipe_and_a_failure_leaves_only_the_error(tmp_path, 
     assert main(["report", "--data", str(bad), "-o", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"symfall: error: {bad} is not a text table (binary data)"]
+
+
+def test_the_reports_fit_keeps_the_soft_lasso_premise_and_shows_both_fits(tmp_path):
+    """The default report fits with E ζ = 0 (docs/paper.md §2) on auto-smoothed derivatives and
+    shows the unconstrained raw fit beside it, with the formula and the measured k²."""
+    out = tmp_path / "rep"
+    r = run_report(out_dir=out, replicates=99, stats_steps=1000, stats_runs=2, progress=False)
+    ours, plain = r["fits_compared"]
+    assert r["fit"]["constraint"] == ours["constraint"] == "soft-lasso"
+    assert plain["constraint"] == "none" and plain["smooth"] is None
+    assert ours["smooth"] is not None and r["fit"]["measurement_noise"]["sigma_m"] > 0
+    assert abs(ours["E_zeta_over_sd_zeta"]) < 1e-9 < abs(plain["E_zeta_over_sd_zeta"])
+    # with E ζ = 0 the formula k² and the measured E ξ²/E η² differ only by the E v'' term
+    assert ours["k2_formula"] == pytest.approx(ours["xi2_over_eta2_measured"], rel=1e-2)
+    assert abs(plain["k2_formula"] / plain["xi2_over_eta2_measured"] - 1) > 0.05
+    assert r["params"]["k2"] == ours["k2"]
+    md = (out / "report.md").read_text()
+    assert "The two fits side by side" in md and "constrained to E ζ = 0" in md

@@ -12,13 +12,13 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.2119454372002343, 0.04473773458450271, 0.11633793563169915, 2.196577259487975, 3.7665951127453634};
+static const double params[5] = {0.03368980844983771, 0.03838727657551147, 0.10454940077139334, 2.196578514869663, 1.3697292189382342};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: triangular */
 static const int family = 1;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662233111655583, 0.11058478973847441, 4.238737210261526, 1.7393420621264273, 4.500599130630221, 8.771707869369779, 7.651076912657291, 2.196577259487975};
+static const double mixture[8] = {0.9662733136656833, 0.16228779553231742, 4.260487412809092, 1.6672500495910767, 4.434512859472149, 8.732477020375615, 7.739500942567108, 2.196578514869663};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -12,13 +12,13 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.2119454372002343, 0.04473773458450271, 0.11633793563169915, 2.1965772594879747, 3.7665951127453634};
+static const double params[5] = {0.0336898084498377, 0.03838727657551147, 0.10454940077139334, 2.196578514869663, 1.3697292189382342};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: uniform */
 static const int family = 0;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662233111655583, 0.5592523158106948, 3.4998570589402567, 0.0, 5.408583119984927, 8.540339488453267, 0.0, 2.1965772594879747};
+static const double mixture[8] = {0.9662733136656833, 0.5641460021885438, 3.495870836433114, 0.0, 5.377671271793609, 8.559989276482973, 0.0, 2.196578514869663};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -12,13 +12,13 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.2119454372002343, 0.04473773458450271, 0.11633793563169915, 2.1965772594879747, 3.766595112745363};
+static const double params[5] = {0.03368980844983771, 0.03838727657551147, 0.10454940077139334, 2.196578514869663, 1.3697292189382342};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: wigner */
 static const int family = 2;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662233111655583, 0.3317957473493327, 3.7273136274016188, 0.0, 5.166340921847576, 8.782581686590618, 0.0, 2.1965772594879747};
+static const double mixture[8] = {0.9662733136656833, 0.3373762970698153, 3.722640541551842, 0.0, 5.131518117483894, 8.806142430792688, 0.0, 2.196578514869663};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -12,13 +12,13 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.2635414682675716, 0.04473773458450271, 0.11633793563169915, 2.6857717885894297, 4.371190946354894};
+static const double params[5] = {0.03898497075422462, 0.03838727657551147, 0.10454940077139334, 2.685496774838742, 1.4829356000002993};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: triangular */
 static const int family = 1;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662233111655583, 1.0, 4.0, 2.5, 7.0, 9.0, 8.0, 2.6857717885894297};
+static const double mixture[8] = {0.9662733136656833, 1.0, 4.0, 2.5, 7.0, 9.0, 8.0, 2.685496774838742};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

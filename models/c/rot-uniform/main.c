@@ -12,13 +12,13 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.2235088644087629, 0.04473773458450271, 0.11633793563169915, 2.6857717885894297, 3.9039312943459334};
+static const double params[5] = {0.03479328145367485, 0.03838727657551147, 0.10454940077139334, 2.685496774838742, 1.3938540011615075};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: uniform */
 static const int family = 0;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662233111655583, 1.0, 4.0, 0.0, 7.0, 9.0, 0.0, 2.6857717885894297};
+static const double mixture[8] = {0.9662733136656833, 1.0, 4.0, 0.0, 7.0, 9.0, 0.0, 2.685496774838742};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -15,22 +15,25 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from .checks import is_finite_number
-from .errors import SymfallError
-from .io import atomic_write_json, note_input
-from .symbolic.expressions import PAPER_TERMS, TERM_NAMES, paper_betas
-from .vocabulary import DISCRETISATIONS
+from ..checks import is_finite_number
+from ..errors import SymfallError
+from ..io import atomic_write_json, note_input
+from ..symbolic.expressions import TERM_NAMES
+from ..vocabulary import DISCRETISATIONS
+from .summary import number_text as _num, paper_refit_line, summary_text
 
-__all__ = ["SCHEMA", "Model", "load_model", "save_model"]
+__all__ = ["SCHEMA", "CONSTRAINTS", "Model", "load_model", "paper_refit_line", "save_model"]
 
 #: The schema tag of every model file.
 SCHEMA = "symfall.model/1"
+#: ``fit.constraint``: none, or the soft Lasso's E ζ = 0 as m·b = 0 (docs/paper.md §2); a file
+#: without the key was fitted without a constraint.
+CONSTRAINTS = ("none", "soft-lasso")
 
 _TOP_KEYS = ("schema", "symfall_version", "data", "fit", "params", "parts", "diagnostics",
              "admissible", "reason", "discretisation")
@@ -42,7 +45,7 @@ _PARTS_KEYS = ("threshold", "weight", "m1", "var1", "m2", "var2", "range1", "ran
 
 
 def _version() -> str:
-    from . import __version__
+    from .. import __version__
     return __version__
 
 
@@ -128,14 +131,7 @@ class Model:
         diagnostics, and the mixture and ε when ``symfall match`` has added them; ``path`` is
         the file named on the first line.
         """
-        d = self.to_dict()
-        vunit = (d["data"].get("units") or {}).get("velocity", "?")
-        lines = [*_summary_source(d, path), *_summary_fit(d["fit"]),
-                 *_summary_equation(d["fit"]["coefficients"]),
-                 *_summary_params(d["params"], d["parts"], vunit),
-                 *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
-                 *_summary_mixture(d)]
-        return "\n".join(lines)
+        return summary_text(self.to_dict(), path)
 
     # ---- JSON ---------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -163,6 +159,7 @@ class Model:
         _check_schema(obj, source)
         _check_keys(obj, source)
         _check_flags(obj, source)
+        _check_optional(obj, source)
         _check_coefficients(obj["fit"]["coefficients"], source)
         _check_params(obj, source)
         if "mixture" in obj and not isinstance(obj["mixture"], Mapping):
@@ -231,6 +228,15 @@ def _check_flags(obj: Mapping, source: str) -> None:
         )
 
 
+def _check_optional(obj: Mapping, source: str) -> None:
+    """``fit.constraint`` (if any) is one of CONSTRAINTS, ``diagnostics.soft_lasso``/``paper_refit`` objects."""
+    if (constraint := obj["fit"].get("constraint", "none")) not in CONSTRAINTS:
+        raise SymfallError(f"{source}: fit.constraint {constraint!r} is not one of {', '.join(CONSTRAINTS)}")
+    for key in ("soft_lasso", "paper_refit"):
+        if key in obj["diagnostics"] and not isinstance(obj["diagnostics"][key], Mapping):
+            raise SymfallError(f"{source}: 'diagnostics.{key}' is not an object")
+
+
 def _check_coefficients(coefs, source: str) -> None:
     """A finite coefficient b_j for each of the nine library terms, and no other term."""
     if not isinstance(coefs, Mapping):
@@ -255,161 +261,6 @@ def _check_params(obj: Mapping, source: str) -> None:
             raise SymfallError(f"{source}: admissible model without 'params.{k}'")
     if obj["admissible"] and not (obj["params"]["omega2"] > 0 and obj["params"]["k2"] > 0):
         raise SymfallError(f"{source}: marked admissible but omega2 or k2 is not positive")
-
-
-# --------------------------------------------------------------------------------------------
-# Model.summary, line by line
-# --------------------------------------------------------------------------------------------
-def _num(x, digits: int = 6) -> str:
-    """A number to ``digits`` significant digits (- for none, yes/no for a flag)."""
-    if x is None:
-        return "-"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, int):
-        return str(x)
-    if not isinstance(x, float):
-        return repr(x)
-    if not math.isfinite(x):
-        return str(x)
-    return f"{x + 0.0:.{digits}g}"  # + 0.0 prints a negative zero (−1 × 0) as 0
-
-
-_PRETTY = {"v": "v", "dv": "v'", "ddv": "v''", "v*dv": "v v'", "v*ddv": "v v''",
-           "dv*ddv": "v' v''", "v^2": "v²", "dv^2": "v'²", "ddv^2": "v''²"}
-
-
-def _signed(value: float, term: str, first: bool) -> str:
-    """One term of an equation, ``± |value| term`` (no sign before a positive first term)."""
-    mag = _num(abs(value))
-    if first:
-        return f"{'-' if value < 0 else ''}{mag} {term}"
-    return f"{'-' if value < 0 else '+'} {mag} {term}"
-
-
-def _summary_source(d: Mapping, path: str | None) -> list[str]:
-    """The ``model`` and ``data`` lines: the file, schema, version, series and its treatment."""
-    data = d["data"]
-    groups = data.get("groups") or []
-    src = [f"{data.get('path')}", f"n = {data.get('n')} samples"]
-    if groups:
-        src.append(f"{len(groups)} trajectories ({', '.join(map(str, groups))})")
-    src.append(f"dt = {_num(data.get('dt'))} s")
-    if data.get("resampled"):
-        src.append("resampled onto the median step")
-    if data.get("sign") == "flipped":
-        src.append("sign flipped (the speed -v was fitted)")
-    if data.get("smooth"):
-        src.append(f"Savitzky-Golay {data['smooth'][0]},{data['smooth'][1]}")
-    return [f"model      {path or ''}  (schema {d['schema']}, symfall {d['symfall_version']})",
-            "data       " + ", ".join(src)]
-
-
-def _summary_fit(fit: Mapping) -> list[str]:
-    """The ``fit`` lines: α (and its rule), the terms, the residual (1/2n)‖Θb‖², the support."""
-    rule = f"  ({fit['alpha_rule']})" if fit.get("alpha_rule") else ""
-    extras = [f"terms: {'paper (4)' if len(fit.get('terms', [])) == 4 else 'all nine'}",
-              f"residual (1/2n)|Theta b|^2 = {_num(fit.get('residual'))}"]
-    if fit.get("standardize"):
-        extras.append("standardized")
-    if fit.get("debias"):
-        extras.append("debiased")
-    return [f"fit        alpha = {_num(fit['alpha'])}{rule}", "           " + ", ".join(extras),
-            f"           support: {', '.join(fit.get('support') or []) or '(none)'}"]
-
-
-def _summary_equation(coefs: Mapping) -> list[str]:
-    """The ``equation`` lines: the paper's form with β9, β6, β3, β1, and any other kept term."""
-    betas = paper_betas(coefs)
-    lines = ["equation   paper's form  β9 v''² + β6 v''v − β3 v'' − β1 v = 0   (NOTES.md §1 labels)",
-             "           β9 = {}, β6 = {}, β3 = {}, β1 = {}".format(
-                 *(_num(betas[k]) for k in ("beta9", "beta6", "beta3", "beta1")))]
-    parts_eq = [f"{_num(betas['beta9'])} v''²",
-                f"{_num(betas['beta6'])} v''v" if betas["beta6"] >= 0 else f"({_num(betas['beta6'])}) v''v",
-                f"{_num(betas['beta3'])} v''" if betas["beta3"] >= 0 else f"({_num(betas['beta3'])}) v''",
-                f"{_num(betas['beta1'])} v" if betas["beta1"] >= 0 else f"({_num(betas['beta1'])}) v"]
-    lines.append(f"           {parts_eq[0]} + {parts_eq[1]} − {parts_eq[2]} − {parts_eq[3]} = 0")
-    others = [t for t in TERM_NAMES if t not in PAPER_TERMS.values() and coefs.get(t, 0.0) != 0.0]
-    if others:
-        full, first = [], True
-        for t in TERM_NAMES:
-            if coefs.get(t, 0.0) != 0.0:
-                full.append(_signed(coefs[t], _PRETTY[t], first))
-                first = False
-        lines.append("           with the other terms kept by the fit:")
-        lines.append("           " + " ".join(full) + " = 0")
-    return lines
-
-
-def _summary_params(params: Mapping, parts: Mapping, vunit: str) -> list[str]:
-    """The ``params`` and ``parts`` lines: v̄, σ², λ [1/step], ω² [1/step²], c, d, k², the split."""
-    lam, om = params.get("lam"), params.get("omega2")
-    return [
-        f"params     vbar = {_num(params.get('vbar'))} {vunit}, sigma2 = {_num(params.get('sigma2'))} ({vunit})², "
-        f"lam = {_num(lam)} /step ({_num(params.get('lam_per_s'))} /s)",
-        f"           omega2 = {_num(om)} /step² ({_num(params.get('omega2_per_s2'))} /s²), "
-        f"c = {_num(params.get('c'))} {vunit}, d = {_num(params.get('d'))}, k2 = {_num(params.get('k2'))}",
-        f"parts      threshold {_num(parts.get('threshold'))} {vunit}: w = {_num(parts.get('weight'), 4)}, "
-        f"low (m1, var1) = ({_num(parts.get('m1'))}, {_num(parts.get('var1'))}), "
-        f"high (m2, var2) = ({_num(parts.get('m2'))}, {_num(parts.get('var2'))})"]
-
-
-def _summary_diagnostics(diag: Mapping) -> list[str]:
-    """The ``stationary`` lines: each series' drift and ADF tests, and E v''/sd v''."""
-    st = diag.get("stationary")
-    lines = [f"stationary {'yes' if st else 'NO (the soft-Lasso model assumes a stationary regime)'}"]
-    for t in diag.get("tests", []):
-        label = f"trajectory {t['group']}" if t.get("group") is not None else "series"
-        dr, adf = t.get("drift", {}), t.get("adf", {})
-        crit = (adf.get("critical_values") or {}).get("5%")
-        lines.append(
-            f"           {label} (n = {t.get('n')}): drift z = {_num(dr.get('z'), 3)} "
-            f"({'ok' if dr.get('passed') else 'drift'}), ADF t = {_num(adf.get('statistic'), 4)} "
-            f"vs {_num(crit, 4)} at 5%, {adf.get('lags')} lags "
-            f"({'no unit root' if adf.get('passed') else 'unit root not rejected'})")
-    if "mean_ddv_over_sd" in diag:
-        lines.append(f"           E v'' / sd v'' = {_num(diag.get('mean_ddv_over_sd'), 3)} "
-                     "(the decomposition assumes E v'' = 0)")
-    return lines
-
-
-def _summary_admissibility(d: Mapping) -> list[str]:
-    """The ``admissible`` (with the reason when not) and ``discretisation`` lines."""
-    adm = d["admissible"]
-    return [f"admissible {'yes' if adm else 'NO: ' + (d.get('reason') or 'no reason recorded')}",
-            f"discretisation {d.get('discretisation')}"]
-
-
-def _summary_epsilon(eps, discretisation) -> list[str]:
-    """The ``epsilon`` line: the selected ε and every root (* selected, admissible or not)."""
-    if not isinstance(eps, dict):
-        return []
-    roots = eps.get("roots") or []
-    adm_r = eps.get("admissible") or []
-    rs = ", ".join(
-        f"{_num(r)}{'*' if i == eps.get('selected_index') else ''}"
-        f"{'' if (i < len(adm_r) and adm_r[i]) else ' (not admissible)'}"
-        for i, r in enumerate(roots) if isinstance(r, (int, float)))
-    return [f"epsilon    {_num(eps.get('selected'))} (roots: {rs}; * selected, "
-            f"{eps.get('discretisation', discretisation)} discretisation)"]
-
-
-def _summary_mixture(d: Mapping) -> list[str]:
-    """The ``mixture`` and ``epsilon`` lines, when ``symfall match`` has added a mixture."""
-    mix = d.get("mixture")
-    if not isinstance(mix, dict):
-        return []
-    desc = []
-    for c in mix.get("components") or []:
-        if isinstance(c, dict):
-            mode = f", mode {_num(c.get('mode'))}" if c.get("mode") is not None else ""
-            desc.append(f"({_num(c.get('a'))}, {_num(c.get('b'))}{mode})")
-    return [
-        f"mixture    {mix.get('family')} ({mix.get('source')}), w = {_num(mix.get('weight'), 4)}, "
-        f"components {' '.join(desc)}",
-        f"           mean = {_num(mix.get('mean'))}, variance = {_num(mix.get('variance'))}, "
-        f"k2 = {_num(mix.get('k2'))}",
-        *_summary_epsilon(mix.get("epsilon"), d.get("discretisation"))]
 
 
 def load_model(path: str | os.PathLike) -> Model:
