@@ -142,7 +142,7 @@ def _error(message: str, status: int) -> int:
 # Ctrl-C: the console entry point
 # --------------------------------------------------------------------------------------------
 #: Seconds from SIGINT after which the watchdog ends the process itself (the bound is 1 s).
-INTERRUPT_GRACE_S = 0.6
+INTERRUPT_GRACE_S = 0.8
 _EXIT_LOCK = threading.Lock()
 _INTERRUPTED = threading.Event()
 _ERROR_PRINTED = threading.Event()
