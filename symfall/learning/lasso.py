@@ -227,17 +227,7 @@ def lasso_gram(
         return _lasso_gram_equality(g, alphas, fixed, fixed_value, solver, means)
     import cvxpy as cp
 
-    k = g.shape[0]
-    free = np.array([j for j in range(k) if j != fixed])
-    # The minimiser is unchanged when G and α are divided by the same number: scale G to unit
-    # largest diagonal so that the solver sees numbers of order one whatever the data's units.
-    unit = float(np.max(np.abs(np.diag(g)), initial=0.0)) or 1.0
-    g_scaled = g / unit
-    r = _sqrt_psd(g_scaled)
-    r_free, r_fixed = r[:, free], r[:, fixed] * fixed_value
-    gff = g_scaled[np.ix_(free, free)]
-    gvec = g_scaled[free, fixed] * fixed_value
-    scale = np.sqrt(np.clip(np.diag(gff), 1e-300, None))
+    k, free, unit, r_free, r_fixed, gff, gvec, scale = _scaled_problem(g, fixed, fixed_value)
     alpha_max = float(np.max(np.abs(gvec), initial=0.0))
     x = cp.Variable(free.size)
     a = cp.Parameter(nonneg=True)
@@ -262,20 +252,29 @@ def lasso_gram(
     return out
 
 
+def _scaled_problem(g: np.ndarray, fixed: int, fixed_value: float) -> tuple:
+    """The fit's quadratic part on a unit scale: (k, free indices, the scale unit, R_free,
+    R_fixed·b_fixed, G_ff, G_f,fixed·b_fixed, sqrt(diag G_ff)), with RᵀR = G/unit.
+
+    The minimiser is unchanged when G and α are divided by the same number: G is scaled to unit
+    largest diagonal so that the solver sees numbers of order one whatever the data's units.
+    """
+    k = g.shape[0]
+    free = np.array([j for j in range(k) if j != fixed])
+    unit = float(np.max(np.abs(np.diag(g)), initial=0.0)) or 1.0
+    g_scaled = g / unit
+    r = _sqrt_psd(g_scaled)
+    gff = g_scaled[np.ix_(free, free)]
+    return (k, free, unit, r[:, free], r[:, fixed] * fixed_value, gff,
+            g_scaled[free, fixed] * fixed_value, np.sqrt(np.clip(np.diag(gff), 1e-300, None)))
+
+
 def _lasso_gram_equality(g, alphas, fixed, fixed_value, solver, means):
     """:func:`lasso_gram` with the equality mᵀb = 0 (a cvxpy equality constraint, then the
     KKT polish :func:`_kkt_polish_equality`; if that fails, a projection onto the constraint)."""
     import cvxpy as cp
 
-    k = g.shape[0]
-    free = np.array([j for j in range(k) if j != fixed])
-    unit = float(np.max(np.abs(np.diag(g)), initial=0.0)) or 1.0
-    g_scaled = g / unit
-    r_mat = _sqrt_psd(g_scaled)
-    r_free, r_fixed = r_mat[:, free], r_mat[:, fixed] * fixed_value
-    gff = g_scaled[np.ix_(free, free)]
-    gvec = g_scaled[free, fixed] * fixed_value
-    scale = np.sqrt(np.clip(np.diag(gff), 1e-300, None))
+    k, free, unit, r_free, r_fixed, gff, gvec, scale = _scaled_problem(g, fixed, fixed_value)
     mf, r = _unit_constraint(means, free, fixed, fixed_value)
     x = cp.Variable(free.size)
     a = cp.Parameter(nonneg=True)

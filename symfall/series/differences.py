@@ -102,7 +102,7 @@ def parse_smooth(text: str | None) -> tuple[int, int] | str | None:
     try:
         window, order = (int(x) for x in parts)
     except ValueError:
-        raise SymfallError(f"--smooth takes WINDOW,ORDER (two integers), got {text!r}") from None
+        raise SymfallError(f"--smooth takes auto or WINDOW,ORDER (two integers), got {text!r}") from None
     return _check_smooth((window, order))
 
 
