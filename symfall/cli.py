@@ -188,6 +188,10 @@ def console_main() -> None:
     """
     signal.signal(signal.SIGINT, _on_sigint)
     sys.unraisablehook = _unraisable
+    # multiprocessing's resource tracker (started by a sweep's local cluster) takes its warning
+    # options from here: after a Ctrl-C it still unlinks what the workers left, without a
+    # "leaked semaphore objects" line after the error line
+    sys.warnoptions.append("ignore::UserWarning:multiprocessing.resource_tracker")
     status = main()
     if status == 130 or _INTERRUPTED.is_set():
         with _EXIT_LOCK:
