@@ -172,6 +172,11 @@ def main(argv=None) -> int:
               f"symfall {v_rel:.3g})")
     fast = min(sym_times) <= min(skl_times)
     print(f"target time  symfall <= scikit-learn reference: {'met' if fast else 'NOT met'}")
+    if "sklearn precompute=True" in variants:
+        pre = min(var_times["sklearn precompute=True"])
+        print(f"target time  symfall <= 0.5 x scikit-learn precompute=True: "
+              f"{'met' if min(sym_times) <= 0.5 * pre else 'NOT met'} "
+              f"(ratio {min(sym_times) / pre:.2f})")
     print(f"target coefficients  max relative difference <= 1e-4: {'met' if rel <= 1e-4 else 'NOT met'}")
     return 0 if rel <= 1e-4 and fast else 1
 

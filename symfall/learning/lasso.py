@@ -221,8 +221,14 @@ def lasso_gram(
     One cvxpy problem (α a parameter), compiled once and re-solved along ``alphas``.  Returns a
     list of (b, polished) with b the full coefficient vector and ``polished`` True when the KKT
     polish replaced cvxpy's solution.  ``means`` (m, on the same scale as G): also require
-    mᵀb = 0, the soft Lasso's E Θb = 0 (docs/paper.md §2).
+    mᵀb = 0, the soft Lasso's E Θb = 0 (docs/paper.md §2).  At α = 0 the minimiser is the
+    (equality-constrained) least squares, solved exactly without cvxpy (nor its import).
     """
+    alphas = [float(a) for a in alphas]
+    if alphas and not any(alphas):
+        exact = _least_squares(g, fixed, fixed_value, means)
+        if exact is not None:
+            return [(exact.copy(), True) for _ in alphas]
     if means is not None:
         return _lasso_gram_equality(g, alphas, fixed, fixed_value, solver, means)
     import cvxpy as cp
@@ -250,6 +256,24 @@ def lasso_gram(
         b[free] = z
         out.append((b, polished))
     return out
+
+
+def _least_squares(g: np.ndarray, fixed: int, fixed_value: float,
+                   means: np.ndarray | None) -> np.ndarray | None:
+    """The α = 0 fit: the KKT polish on the full support (what it gives cvxpy's least-squares
+    solution, whose free coefficients are all non-zero), or None when that solve fails."""
+    k, free, _unit, _r_free, _r_fixed, gff, gvec, scale = _scaled_problem(g, fixed, fixed_value)
+    full = np.ones(free.size)
+    if means is None:
+        z = _kkt_polish(gff, gvec, 0.0, full, scale)
+    else:
+        mf, r = _unit_constraint(means, free, fixed, fixed_value)
+        z = _kkt_polish_equality(gff, gvec, 0.0, full, scale, mf, r)
+    if z is None or not np.all(np.isfinite(z)):
+        return None
+    b = np.empty(k)
+    b[fixed], b[free] = fixed_value, z
+    return b
 
 
 def _scaled_problem(g: np.ndarray, fixed: int, fixed_value: float) -> tuple:

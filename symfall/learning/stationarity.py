@@ -33,15 +33,20 @@ MIN_TRAJECTORY: int = 4
 
 
 # --------------------------------------------------------------------------------------------
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """Σ a_i b_i by numpy's own loop (a threaded BLAS dot stalls on a loaded machine)."""
+    return float(np.einsum("i,i->", a, b))
+
+
 def _long_run_variance(x: np.ndarray) -> tuple[float, int]:
     """Bartlett-kernel (Newey–West) long-run variance of x, bandwidth ⌊4(n/100)^{2/9}⌋."""
     n = x.size
     xc = x - x.mean()
     bw = int(math.floor(4.0 * (n / 100.0) ** (2.0 / 9.0)))
     bw = min(bw, n - 1)
-    lrv = float(xc @ xc) / n
+    lrv = _dot(xc, xc) / n
     for j in range(1, bw + 1):
-        lrv += 2.0 * (1.0 - j / (bw + 1.0)) * float(xc[j:] @ xc[:-j]) / n
+        lrv += 2.0 * (1.0 - j / (bw + 1.0)) * _dot(xc[j:], xc[:-j]) / n
     return max(lrv, 0.0), bw
 
 
@@ -78,13 +83,44 @@ def _adf_design(ys: np.ndarray, dy: np.ndarray, p: int, lo: int, hi: int) -> np.
     return x
 
 
+def _adf_normal_equations(ys: np.ndarray, dy: np.ndarray, p: int,
+                          start: int) -> tuple[np.ndarray, np.ndarray]:
+    """XᵀX and Xᵀ(Δy) of the ADF design, rows t = start..len(dy)−1, from sums of lagged products.
+
+    The design [1, y_t, Δy_{t−1}, …, Δy_{t−p}] is never built: with hi = len(dy), each entry of
+    the Δy–Δy block, S(i, j) = Σ_t Δy_{t−i} Δy_{t−j}, comes from S(i−1, j−1) by removing one
+    product at the end of the window and adding one at its start, so one dot product per lag
+    difference j − i suffices (O(n·p) work in all).
+    """
+    hi = dy.size
+    k = p + 2
+    cols = [ys[start:hi]] + [dy[start - i:hi - i] for i in range(1, p + 1)]  # views
+    target = dy[start:hi]
+    xtx = np.empty((k, k))
+    xty = np.empty(k)
+    xtx[0, 0] = float(hi - start)
+    xty[0] = float(target.sum())
+    xty[1:] = [_dot(c, target) for c in cols]
+    xtx[0, 1:] = xtx[1:, 0] = [float(c.sum()) for c in cols]
+    xtx[1, 1:] = xtx[1:, 1] = [_dot(cols[0], c) for c in cols]
+    for lag in range(p):  # S(i, i + lag), i = 1..p − lag
+        s = _dot(cols[1], cols[1 + lag])
+        xtx[2, 2 + lag] = xtx[2 + lag, 2] = s
+        for i in range(2, p + 1 - lag):
+            j = i + lag  # window of Δy_{t−i}: indices start−i .. hi−1−i
+            s += dy[start - i] * dy[start - j] - dy[hi - i] * dy[hi - j]
+            xtx[i + 1, j + 1] = xtx[j + 1, i + 1] = s
+    return xtx, xty
+
+
 def _adf_regression(ys, dy, p, start):
     """OLS of Δy_t on the ADF design with p lags, t = start..len(dy)−1.
 
     Returns (coef, se(ρ), rss, nobs, rss_nested) where rss_nested[q] is the residual sum of
     squares of the nested model with q ≤ p lags on the same sample (from one QR factorisation:
     the design's first q + 2 columns are model q).  Short series: Householder QR of the design;
-    long ones: chunked normal equations (Cholesky), the residual recomputed explicitly when
+    long ones: the normal equations from sums of lagged products (Cholesky), the residual
+    recomputed explicitly when
     the normal equations would cancel.
     """
     from scipy.linalg import solve_triangular
@@ -92,19 +128,13 @@ def _adf_regression(ys, dy, p, start):
     n_obs = dy.size - start
     k = p + 2
     target = dy[start:]
-    if n_obs * k <= 4_000_000:
+    if n_obs * k <= 400_000:
         x = _adf_design(ys, dy, p, start, dy.size)
         q, r = np.linalg.qr(x)
         qty = q.T @ target
         resid = target - q @ qty
     else:
-        xtx = np.zeros((k, k))
-        xty = np.zeros(k)
-        for lo in range(start, dy.size, 200_000):
-            hi = min(dy.size, lo + 200_000)
-            x = _adf_design(ys, dy, p, lo, hi)
-            xtx += x.T @ x
-            xty += x.T @ dy[lo:hi]
+        xtx, xty = _adf_normal_equations(ys, dy, p, start)
         try:
             r = np.linalg.cholesky(xtx).T
         except np.linalg.LinAlgError:
@@ -118,7 +148,7 @@ def _adf_regression(ys, dy, p, start):
     if resid is not None:
         rss = float(resid @ resid)
     else:
-        yty = float(target @ target)
+        yty = _dot(target, target)
         rss = yty - float(qty @ qty)
         if rss < 1e-6 * yty:  # cancellation: recompute the residual explicitly
             rss = 0.0

@@ -242,12 +242,14 @@ def _write_models(step: Progress, run: ReportRun, models_staging: Path) -> None:
 
 def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: int,
                             stats_steps: int, stats_runs: int) -> tuple:
-    """Stage 5: Figures 1–12 and the pattern statistics, as :func:`draw_figures` returns them."""
+    """Stage 5: Figures 1–12 and the pattern statistics, as :func:`draw_figures` returns them
+    (in worker processes, :mod:`symfall.report.rendering`; on a terminal "figure k of n")."""
     with step("Figures 1–12 and the pattern statistics "
-              f"({stats_runs} runs × {stats_steps} steps per superposition)"):
+              f"({stats_runs} runs × {stats_steps} steps per superposition)") as stage:
         return draw_figures(run.series, run.model, run.models, figdir, seed=seed,
                             stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed,
-                            derivatives=run.fit_result.derivatives)
+                            derivatives=run.fit_result.derivatives,
+                            on_figure=lambda k, n: stage.note(f"figure {k} of {n}"))
 
 
 def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict, drawn: tuple,
@@ -278,86 +280,145 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
     τ; a simulation's: the estimate and the exact τ of its recursion) and, for a simulation,
     ``initial_values`` (the initial-value test, streams SeedSequence(seed, spawn_key=(13, i, j))).
     """
+    thr = float(fit_model.parts["threshold"])
+    sims = {name: _superposition_patterns(models[name], i, series.v, thr, seed, stats_steps,
+                                          stats_runs)
+            for i, name in enumerate(s[0] for s in SUPERPOSITIONS) if name in models}
+    return _data_patterns(series.v, thr), sims
+
+
+def _data_patterns(v, threshold: float) -> dict:
+    """The data's pattern statistics and its correlation time (:func:`pattern_comparison`)."""
     from ..patterns.memory import sokal_integrated_time
+    from ..patterns.statistics import pattern_statistics
+
+    stats = pattern_statistics(v, threshold=threshold, threshold_rule="model").to_dict()
+    stats["correlation_time"] = {"estimate": sokal_integrated_time(v)}
+    return stats
+
+
+def _superposition_patterns(model, i: int, v, threshold: float, seed: int, stats_steps: int,
+                            stats_runs: int) -> dict:
+    """Superposition i's pattern statistics (:func:`pattern_comparison`; one job of
+    :func:`draw_figures`): streams SeedSequence(seed, spawn_key=(12, i)) and (13, i, j)."""
     from ..patterns.statistics import pattern_statistics
     from ..simulation.setup import simulate
     from .memory import correlation_time, initial_value_comparison
 
-    thr = float(fit_model.parts["threshold"])
-    data_stats = pattern_statistics(series.v, threshold=thr, threshold_rule="model").to_dict()
-    data_stats["correlation_time"] = {"estimate": sokal_integrated_time(series.v)}
-    sims = {}
-    for i, (name, _family, _source, _fig) in enumerate(SUPERPOSITIONS):
-        if name not in models:
-            continue
-        traj = simulate(models[name], steps=stats_steps, trajectories=stats_runs,
-                        seed=np.random.SeedSequence(seed, spawn_key=(12, i)),
-                        random_init=True, burn_in=1000)
-        sims[name] = pattern_statistics(traj, threshold=thr, target=series.v,
-                                        threshold_rule="model").to_dict()
-        sims[name]["correlation_time"] = correlation_time(traj, models[name])
-        sims[name]["initial_values"] = initial_value_comparison(models[name], seed, (13, i))
-    return data_stats, sims
+    traj = simulate(model, steps=stats_steps, trajectories=stats_runs,
+                    seed=np.random.SeedSequence(seed, spawn_key=(12, i)),
+                    random_init=True, burn_in=1000)
+    stats = pattern_statistics(traj, threshold=threshold, target=v,
+                               threshold_rule="model").to_dict()
+    stats["correlation_time"] = correlation_time(traj, model)
+    stats["initial_values"] = initial_value_comparison(model, seed, (13, i))
+    return stats
 
 
 def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  seed: int = DEFAULT_SEED, which: set[int] | None = None,
                  stats_steps: int = 100_000, stats_runs: int = 8,
-                 failed: Mapping[str, str] | None = None, derivatives=None):
+                 failed: Mapping[str, str] | None = None, derivatives=None,
+                 workers: int | None = None, on_figure=None):
     """Draw Figures 1–12 (:mod:`symfall.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
     names (``rot-wigner`` … ``mm-triangular``) to models with their mixture; ``which`` limits
     the figures drawn; ``derivatives``, the fit's own differences (its
     :class:`~symfall.learning.estimator.FitResult`), are reused by Figure 2 instead of computed
-    again.  Used by ``symfall report`` and by ``reports/make_figures.py``.
+    again.  The figures and the statistics are jobs run by ``workers`` processes (default
+    :func:`symfall.report.rendering.report_workers`; 1: serially here), the same bytes either
+    way; ``on_figure(k, n)`` is called when the k-th of the n figures is saved.
+    Used by ``symfall report`` and by ``reports/make_figures.py``.
     Returns (figure files by number, skipped figures with the reason, data statistics,
     simulation statistics) — the statistics are empty unless Figure 12 is drawn.
     """
-    from . import figures as F
+    from .rendering import report_workers, run_jobs
 
-    figdir = Path(figdir)
-    failed = dict(failed or {})
-    files: dict[str, str] = {}
+    jobs: list = []
     skipped: dict[str, str] = {}
     want = set(range(1, 13)) if which is None else set(which)
+    figure = _figure_jobs(jobs, Path(figdir))
+    stats_keys = []
+    if 12 in want:  # the longest jobs first (Figure 12's skip, if any, recorded last)
+        stats_keys = _statistics_jobs(jobs, figure, series, fit_model, models, seed,
+                                      stats_steps, stats_runs)
+    _data_figures(figure, want, skipped, series, fit_model, models, seed, derivatives)
+    _simulation_figures(figure, want, skipped, models, seed, dict(failed or {}))
+    if 12 in want and len(stats_keys) < 2:
+        skipped["12"] = "no superposition"
+    n_figures = sum(key.isdigit() for key, *_ in jobs)
+    saved = []
 
-    def save(fig, name: str, number: int) -> None:
-        fig.savefig(figdir / name)
-        files[str(number)] = f"figures/{name}"
+    def done(key: str) -> None:
+        if key.isdigit():
+            saved.append(key)
+            if on_figure is not None:
+                on_figure(len(saved), n_figures)
 
-    _data_figures(save, want, skipped, series, fit_model, models, seed, derivatives)
-    _simulation_figures(save, want, skipped, models, seed, failed)
-    data_stats, sims = {}, {}
-    if 12 in want:
-        data_stats, sims = pattern_comparison(series, fit_model, models, seed, stats_steps,
-                                              stats_runs)
-        if sims:
-            save(F.figure_patterns(data_stats, sims, F.velocity_unit(fit_model)),
-                 "fig12-patterns.png", 12)
+    results = run_jobs(jobs, report_workers() if workers is None else workers, done)
+    files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
+                                                                if k.isdigit()), key=int)}
+    if not stats_keys:
+        return files, skipped, {}, {}
+    return files, skipped, results["data"], {key: results[key] for key in stats_keys[1:]}
+
+
+def _figure_jobs(jobs: list, figdir: Path):
+    """The function that adds a figure's job to ``jobs``: ``figure(number, fname, draw, *args,
+    needs=(), **kwargs)`` (with ``needs``, ``args[0]`` builds the arguments from the results)."""
+    from .rendering import Job, save_figure
+
+    def figure(number: int, fname: str, draw, *args, needs: tuple = (), **kwargs) -> None:
+        if needs:
+            build = args[0]
+            jobs.append(Job(str(number), save_figure,
+                            lambda r: (str(figdir), fname, draw, build(r), kwargs), needs))
         else:
-            skipped["12"] = "no superposition"
-    return files, skipped, data_stats, sims
+            jobs.append(Job(str(number), save_figure, (str(figdir), fname, draw, args, kwargs)))
+    return figure
 
 
-def _data_figures(save, want: set[int], skipped: dict, series, fit_model, models: Mapping,
+def _statistics_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int,
+                     stats_steps: int, stats_runs: int) -> list[str]:
+    """The pattern statistics' jobs (:func:`pattern_comparison`'s, one per superposition) and
+    Figure 12's after them; returns their keys (the data's first)."""
+    from . import figures as F
+    from .rendering import Job
+
+    thr = float(fit_model.parts["threshold"])
+    keys = ["data"]
+    jobs.append(Job("data", _data_patterns, (series.v, thr)))
+    for i, (name, _family, _source, _fig) in enumerate(SUPERPOSITIONS):
+        if name in models:
+            jobs.append(Job(name, _superposition_patterns,
+                            (models[name], i, series.v, thr, seed, stats_steps, stats_runs)))
+            keys.append(name)
+    if len(keys) > 1:
+        figure(12, "fig12-patterns.png", F.figure_patterns,
+               lambda r: (r["data"], {k: r[k] for k in keys[1:]}, F.velocity_unit(fit_model)),
+               needs=tuple(keys))
+    return keys
+
+
+def _data_figures(figure, want: set[int], skipped: dict, series, fit_model, models: Mapping,
                   seed: int, derivatives) -> None:
     """Figures 1–3: the series, the (v, v'') scatter and the histogram with the superpositions."""
     from . import figures as F
 
     if 1 in want:
-        save(F.figure_series(series, fit_model), "fig01-series.png", 1)
+        figure(1, "fig01-series.png", F.figure_series, series, fit_model)
     if 2 in want:
-        save(F.figure_scatter(series, fit_model, seed=seed, derivatives=derivatives),
-             "fig02-scatter.png", 2)
+        figure(2, "fig02-scatter.png", F.figure_scatter, series, fit_model, seed=seed,
+               derivatives=derivatives)
     if 3 in want:
         if models:
-            save(F.figure_histogram(series, list(models.values())), "fig03-histogram.png", 3)
+            figure(3, "fig03-histogram.png", F.figure_histogram, series, list(models.values()))
         else:
             skipped["3"] = "no superposition"
 
 
-def _simulation_figures(save, want: set[int], skipped: dict, models: Mapping, seed: int,
+def _simulation_figures(figure, want: set[int], skipped: dict, models: Mapping, seed: int,
                         failed: Mapping[str, str]) -> None:
     """Figures 4–11: one simulation per superposition, the initial values and the long run."""
     from . import figures as F
@@ -368,8 +429,8 @@ def _simulation_figures(save, want: set[int], skipped: dict, models: Mapping, se
         if name not in models:
             skipped[str(number)] = failed.get(name, f"no model {name}")
             continue
-        save(F.figure_simulations(models[name], number, seed),
-             f"fig{number:02d}-{source}-{family}.png", number)
+        figure(number, f"fig{number:02d}-{source}-{family}.png", F.figure_simulations,
+               models[name], number, seed)
     tri = models.get("mm-triangular")
     for number, draw, fname in ((10, F.figure_initial_values, "fig10-initial-values.png"),
                                 (11, F.figure_long_time, "fig11-long-time.png")):
@@ -378,7 +439,7 @@ def _simulation_figures(save, want: set[int], skipped: dict, models: Mapping, se
         if tri is None:
             skipped[str(number)] = failed.get("mm-triangular", "no model mm-triangular")
         else:
-            save(draw(tri, seed), fname, number)
+            figure(number, fname, draw, tri, seed)
 
 
 def _portable_data_path(model):

@@ -1,4 +1,5 @@
-"""The report's progress lines: one line per stage on stderr, ``[ 3/6] stage … done (1.2 s)``."""
+"""The report's progress lines: one line per stage on stderr, ``[ 3/6] stage … done (1.2 s)``;
+on a terminal a running stage may show how far it is (:meth:`Stage.note`)."""
 
 from __future__ import annotations
 
@@ -38,8 +39,15 @@ class Stage:
         """The line's start, ``[k/total] text …``."""
         return f"[{self.p.k:2d}/{self.p.total}] {self.text} …"
 
+    def note(self, text: str) -> None:
+        """On a terminal, show ``text`` after the running stage's line (e.g. ``figure 3 of
+        12``), replacing the previous note; elsewhere nothing (the line stays as it was)."""
+        if self.p.enabled and self.p.live:
+            print(f"\r\033[K{self.head} {text}", end="", file=self.p.stream, flush=True)
+            self.noted = True
+
     def __enter__(self):
-        self.start = time.perf_counter()
+        self.start, self.noted = time.perf_counter(), False
         if self.p.enabled and self.p.live:
             print(self.head, end="", file=self.p.stream, flush=True)
         return self
@@ -53,5 +61,7 @@ class Stage:
                 print("\r\033[K", end="", file=self.p.stream, flush=True)
             return False
         done = f" done ({took:.1f} s)"
+        if self.p.live and getattr(self, "noted", False):  # the note gives way to "done"
+            done = f"\r\033[K{self.head}{done}"
         print(done if self.p.live else self.head + done, file=self.p.stream, flush=True)
         return False

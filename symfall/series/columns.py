@@ -106,7 +106,8 @@ def _content_lines(lines: Sequence[str]) -> list[int]:
 def table_lines(text: str, path: str) -> tuple[list[str], list[int]]:
     """(lines of the head of ``text``, indices of its first six content lines).
 
-    Only the head of the file is split here (a 10⁶-row file is parsed by numpy's C reader).
+    Only the head of the file is split here (a 10⁶-row file is parsed by pyarrow's or numpy's
+    C reader, :func:`parse_table`).
     """
     head = text[:65536]
     lines = head.splitlines()
@@ -148,9 +149,14 @@ def table_header(lines: Sequence[str], content: Sequence[int], delim: str | None
 def parse_table(text: str, delimiter: str | None, first_data_line: int, ncols: int, path: str):
     """All columns as lists: numeric columns as float arrays, others as str arrays.
 
-    Fast path: numpy's C parser on the whole numeric block.  Slow path (quoted or non-numeric
-    fields, empty fields): the csv module, empty fields read as NaN.
+    Fast paths: pyarrow's CSV reader (when installed) on a large, plain block of
+    finite numbers, else numpy's C parser on the whole numeric block; both read every decimal
+    number to the nearest double, so the columns are the same bit for bit.  Slow path (quoted or
+    non-numeric fields, empty fields): the csv module, empty fields read as NaN.
     """
+    block = _arrow_block(text, delimiter, first_data_line, ncols)
+    if block is not None:
+        return block, [True] * ncols
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")
@@ -163,6 +169,63 @@ def parse_table(text: str, delimiter: str | None, first_data_line: int, ncols: i
     except (ValueError, UserWarning):
         pass
     return _parse_rows(_table_rows(text, delimiter, first_data_line, ncols, path), ncols)
+
+
+_ARROW_MIN_CHARS = 1 << 20  # below this, importing pyarrow costs more than it saves
+
+
+def _data_offset(text: str, first_data_line: int) -> int | None:
+    """Index in ``text`` of line ``first_data_line`` (lines ending in ``\\n``), or None when
+    :meth:`str.splitlines` would count the lines before it differently."""
+    pos = 0
+    for _ in range(first_data_line):
+        pos = text.find("\n", pos) + 1
+        if pos == 0:
+            return None
+    return pos if len(text[:pos].splitlines()) == first_data_line else None
+
+
+def _arrow_block(text: str, delimiter: str | None, first_data_line: int, ncols: int):
+    """The columns of a large block of finite numbers read by pyarrow, or None (then numpy).
+
+    Only a plain block qualifies: ASCII, a single-character delimiter, no ``#`` (comments), no
+    carriage return, quote or empty field, ``ncols`` fields on every line, every value finite;
+    anything else is left to numpy's reader, which gives the messages.
+    """
+    if delimiter is None or len(text) < _ARROW_MIN_CHARS:
+        return None
+    try:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+    except ImportError:
+        return None
+    pos = _data_offset(text, first_data_line)
+    if pos is None:
+        return None
+    if any(text.find(c, pos) >= 0 for c in ('#', '\r', '"', "'")):
+        return None
+    try:
+        body = text[pos:].encode("ascii")
+        table = pacsv.read_csv(
+            pa.py_buffer(body),
+            read_options=pacsv.ReadOptions(autogenerate_column_names=True, use_threads=False),
+            parse_options=pacsv.ParseOptions(delimiter=delimiter, quote_char=False),
+            convert_options=pacsv.ConvertOptions(null_values=[], strings_can_be_null=False,
+                                                 quoted_strings_can_be_null=False),
+        )
+    except (UnicodeEncodeError, pa.ArrowException):
+        return None
+    if table.num_columns != ncols or table.num_rows == 0:
+        return None
+    columns = []
+    for col in table.columns:
+        if not (pa.types.is_floating(col.type) or pa.types.is_integer(col.type)) or col.null_count:
+            return None
+        values = np.array(col.to_numpy(), dtype=float)  # an own, writable copy
+        if not np.isfinite(values).all() or (pa.types.is_integer(col.type) and (values == 0).any()):
+            return None  # (an integer "-0" would lose the sign numpy keeps)
+        columns.append(values)
+    return columns
 
 
 def _table_rows(text: str, delimiter: str | None, first_data_line: int, ncols: int,

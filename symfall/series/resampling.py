@@ -87,13 +87,15 @@ def median_step(steps: Sequence[np.ndarray], v: np.ndarray, where: str) -> tuple
 
     Refuses a series with no time step, or whose velocity is constant.
     """
-    all_steps = np.concatenate(steps)
+    all_steps = steps[0] if len(steps) == 1 else np.concatenate(steps)
     if all_steps.size == 0:
         raise SymfallError(f"{where}: every trajectory has a single sample; no time step")
     if np.ptp(v) == 0:
         raise SymfallError(f"{where}: the velocity is constant (v = {v[0]:g}); there is nothing to fit")
     dt = float(np.median(all_steps))
-    jitter = float(np.max(np.abs(all_steps - dt)) / dt)
+    # max |d − dt| from the extreme steps: rounded subtraction is monotone, so this is the
+    # same number as the maximum over every step
+    jitter = max(float(all_steps.max()) - dt, dt - float(all_steps.min())) / dt
     return dt, jitter
 
 
