@@ -44,7 +44,7 @@ from .errors import SymfallError
 __all__ = ["atomic_write", "atomic_write_text", "atomic_write_bytes", "atomic_write_json",
            "check_memory", "file_sha256", "check_output_file", "check_output_folder",
            "OutputFolder", "MANIFEST", "TEMP_PREFIX", "STALE_AFTER_S", "command_inputs",
-           "note_input", "make_temp_dir", "remove_temp_dir", "remove_stale_temporaries",
+           "note_input", "input_file", "read_input", "make_temp_dir", "remove_temp_dir", "remove_stale_temporaries",
            "remove_live", "new_file_mode"]
 
 #: The manifest file of every folder symfall writes.
@@ -110,6 +110,28 @@ def note_input(path: str | os.PathLike) -> None:
     except OSError:
         return
     inputs[(st.st_dev, st.st_ino)] = str(path)
+
+
+def input_file(path: str | os.PathLike, what: str = "file", label: str | None = None) -> Path:
+    """``path`` as a readable input of the running command: refuses (one line) a missing path
+    ("no such {what}: …") or one that is not a file, and records it (:func:`note_input`).
+    ``label`` is how messages name it (default the path)."""
+    p, label = Path(path), label or str(path)
+    if not p.exists():
+        raise SymfallError(f"no such {what}: {label}")
+    if not p.is_file():
+        raise SymfallError(f"not a file: {label}")
+    note_input(p)
+    return p
+
+
+def read_input(path: str | os.PathLike, what: str = "file", label: str | None = None) -> bytes:
+    """The bytes of an input file (:func:`input_file`'s checks; an unreadable one refused)."""
+    p = input_file(path, what, label)
+    try:
+        return p.read_bytes()
+    except OSError as exc:
+        raise SymfallError(f"cannot read {label or p}: {exc.strerror or exc}") from None
 
 
 def _input_named(st: os.stat_result, extra: Iterable[str | os.PathLike]) -> str | None:

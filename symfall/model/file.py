@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 from ..checks import is_finite_number
 from ..errors import SymfallError
-from ..io import atomic_write_json, note_input
+from ..io import atomic_write_json, read_input
 from ..symbolic.expressions import TERM_NAMES
 from ..vocabulary import DISCRETISATIONS
 from .summary import number_text as _num, paper_refit_line, summary_text
@@ -272,15 +272,7 @@ def load_model(path: str | os.PathLike) -> Model:
         One line, for a missing, unreadable, non-JSON, wrong-schema or incomplete file.
     """
     p = Path(path)
-    if not p.exists():
-        raise SymfallError(f"no such model file: {p}")
-    if not p.is_file():
-        raise SymfallError(f"not a file: {p}")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
-    note_input(p)
+    raw = read_input(p, "model file")
     if not raw.strip():
         raise SymfallError(f"{p} is empty, not a symfall model file")
     try:

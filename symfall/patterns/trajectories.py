@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SymfallError
+from ..io import input_file
 
 __all__ = ["load_trajectory"]
 
@@ -23,14 +24,7 @@ def load_trajectory(path) -> np.ndarray:
     column named ``v`` is taken alone when there is one (e.g. the benchmark series' ``t,v``), and
     index columns (``step``, ``n``, ``t``, ``time``, ``t_s``) are dropped.  Returns shape (N,) or (M, N).
     """
-    p = Path(path)
-    if not p.exists():
-        raise SymfallError(f"no such trajectory file: {p}")
-    if not p.is_file():
-        raise SymfallError(f"not a file: {p}")
-    from ..io import note_input
-
-    note_input(p)  # an output of this command may not replace it
+    p = input_file(path, "trajectory file")  # noted: an output may not replace it (symfall.io)
     suffix = p.suffix.lower()
     if suffix == ".npy":
         return _read_npy(p)

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SymfallError
-from ..io import note_input
+from ..io import read_input
 from .columns import (
     DELIMITER_NAMES,
     check_numeric,
@@ -202,15 +202,7 @@ class Series:
 # --------------------------------------------------------------------------------------------
 def _file_bytes(p: Path, spath: str) -> bytes:
     """The file's bytes; refuses a missing, unreadable or empty file."""
-    if not p.exists():
-        raise SymfallError(f"no such file: {spath}")
-    if not p.is_file():
-        raise SymfallError(f"not a file: {spath}")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise SymfallError(f"cannot read {spath}: {exc.strerror or exc}") from None
-    note_input(p)  # an output of this command may not replace it (symfall.io)
+    raw = read_input(p, "file", spath)  # (noted: an output may not replace it, symfall.io)
     if not raw or raw.isspace():  # (no copy of a large file, unlike raw.strip())
         raise SymfallError(f"{spath} is empty")
     return raw

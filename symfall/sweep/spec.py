@@ -343,13 +343,12 @@ def parse_spec(doc: Mapping[str, Any], base: str | os.PathLike = ".",
 
 def load_spec(path: str | os.PathLike) -> Sweep:
     """Read a sweep spec (TOML, with :mod:`tomllib`) and validate it whole (:func:`parse_spec`)."""
+    from ..io import read_input
+
     p = Path(path)
-    if not p.exists():
-        raise SymfallError(f"no such sweep spec: {p}")
-    if not p.is_file():
-        raise SymfallError(f"not a file: {p}")
+    raw = read_input(p, "sweep spec")  # (noted: an output may not replace it, symfall.io)
     try:
-        doc = tomllib.loads(p.read_bytes().decode("utf-8"))
+        doc = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
         raise SymfallError(f"{p} is not a TOML sweep spec (binary data)") from None
     except tomllib.TOMLDecodeError as exc:
@@ -357,9 +356,4 @@ def load_spec(path: str | os.PathLike) -> Sweep:
     except RecursionError:  # tomllib recurses once per nested array or table
         raise SymfallError(f"{p} is not a usable sweep spec: its arrays or tables are nested too "
                            "deeply") from None
-    except OSError as exc:
-        raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
-    from ..io import note_input
-
-    note_input(p)
     return parse_spec(doc, p.parent, str(p))
