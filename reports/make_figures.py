@@ -32,8 +32,8 @@ def main(argv=None) -> int:
     p.add_argument("--models", default=str(ROOT / "models"), help="folder of the model files")
     p.add_argument("-o", "--output", default=str(ROOT / "reports" / "default" / "figures"),
                    help="folder for the PNG files (created)")
-    p.add_argument("--figure", type=int, action="append", choices=range(1, 13), metavar="N",
-                   help="a figure to draw, 1-12 (repeatable; default all)")
+    p.add_argument("--figure", type=int, action="append", choices=range(1, 14), metavar="N",
+                   help="a figure to draw, 1-13 (repeatable; default all)")
     p.add_argument("--data", help="the velocity series (default: from fit.json)")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"seed (default {DEFAULT_SEED})")
     args = p.parse_args(argv)

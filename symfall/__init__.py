@@ -7,11 +7,19 @@ simulate the recursion (newmain) with generated C.  See README.md for a tour.
 The package is laid out by the method's stages, each importing only from those before it:
 :mod:`symfall.symbolic` → :mod:`symfall.series` → :mod:`symfall.model` → :mod:`symfall.learning`
 → :mod:`symfall.mixtures` → :mod:`symfall.simulation` → :mod:`symfall.patterns` →
-:mod:`symfall.report` and :mod:`symfall.sweep` → :mod:`symfall.commands` (the command line).
+:mod:`symfall.report`, :mod:`symfall.sweep` and :mod:`symfall.notebook` →
+:mod:`symfall.commands` (the command line).
 
-The public API is imported lazily, so that ``symfall --help`` stays fast.  The modules of the
-earlier flat layout (``symfall.epsilon``, ``symfall.ckernel``, …) stay importable under their old
-names: each is the same module object as its new home (:data:`MOVED`).
+In a notebook::
+
+    import symfall
+    est = symfall.SoftLasso(terms="paper", alpha=0).fit(df, t="t", v="v", groups="drop")
+    print(est.summary(ci=True))
+    v = est.simulate(2000, seed=1)
+
+The public API (``dir(symfall)``) is imported lazily, so that ``symfall --help`` stays fast.
+The modules of the earlier flat layout (``symfall.epsilon``, ``symfall.ckernel``, …) stay
+importable under their old names: each is the same module object as its new home (:data:`MOVED`).
 """
 
 from __future__ import annotations
@@ -24,6 +32,10 @@ import sys
 __version__ = "0.1.0"
 
 _LAZY = {
+    "SoftLasso": "symfall.notebook.estimator",
+    "NotFittedError": "symfall.notebook.estimator",
+    "SymfallError": "symfall.errors",
+    "InadmissibleError": "symfall.errors",
     "solve_epsilon": "symfall.symbolic.epsilon",
     "EpsilonSolution": "symfall.symbolic.epsilon",
     "check_identities": "symfall.symbolic.identities",
@@ -34,9 +46,14 @@ _LAZY = {
     "Model": "symfall.model",
     "fit": "symfall.learning.estimator",
     "fit_series": "symfall.learning.estimator",
+    "estimate": "symfall.learning.estimator",
+    "series_from_arrays": "symfall.series.reading",
+    "series_from_data": "symfall.series.frames",
+    "benchmark_path": "symfall.series.synthetic",
+    "coefficient_intervals": "symfall.learning.bootstrap",
     "match_moments": "symfall.mixtures.matching",
     "mixture_for_model": "symfall.mixtures.matching",
-    "simulate": "symfall.simulation.setup",
+    "simulate": "symfall.patterns.fused",
     "setup_from_model": "symfall.simulation.setup",
     "export_c": "symfall.simulation.export",
     "pattern_statistics": "symfall.patterns.statistics",

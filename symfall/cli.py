@@ -24,6 +24,7 @@ from typing import Sequence
 from . import __version__
 from .errors import SymfallError
 from .commands.arguments import Parser
+from .commands.helptext import polish_parser
 from .io import command_inputs
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
@@ -64,7 +65,7 @@ class _Warnings:
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser, with every available sub-command registered."""
     parser = Parser(
-        prog="symfall",
+        prog="symfall", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Data-driven symbolic stochastic models of a ball falling in a "
         "non-Newtonian fluid (the soft-Lasso model of Wu & Yang).",
     )
@@ -80,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
+    polish_parser(parser)  # plain-text --help with an example each (symfall.commands.helptext)
     return parser
 
 

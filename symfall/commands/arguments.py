@@ -10,7 +10,8 @@ import argparse
 
 from ..errors import SymfallError
 
-__all__ = ["Parser", "max_gap_type", "add_max_gap_argument"]
+__all__ = ["Parser", "max_gap_type", "add_max_gap_argument", "add_input_arguments",
+           "read_options", "input_keywords", "print_input_line"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -33,8 +34,112 @@ def max_gap_type(text: str) -> float:
 
 def add_max_gap_argument(group) -> None:
     """The ``--max-gap STEPS`` option of the series reader (``fit``, ``report``)."""
-    from ..series.reading import MAX_GAP_STEPS
+    from ..vocabulary import MAX_GAP_STEPS
 
     group.add_argument("--max-gap", metavar="STEPS", type=max_gap_type, default=None,
                        help="longest gap between two samples, in median time steps, that "
                             f"resampling fills (default {MAX_GAP_STEPS:g}); a longer one is refused")
+
+
+def _fps_type(text: str) -> float:
+    """``--fps F``: frames per second > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a number of frames per second > 0, got {text!r}")
+    return value
+
+
+#: ``read_series`` keyword of each option :func:`add_input_arguments` adds (argparse ``dest``).
+_KEYWORDS = {"time_col": "time_col", "velocity_col": "velocity_col",
+             "position_col": "position_col", "group": "group_col", "fps": "fps", "scale": "scale",
+             "trim": "trim", "delimiter": "delimiter", "drop_nonfinite": "drop_nonfinite",
+             "no_resample": "resample", "max_gap": "max_gap", "sign": "sign"}
+#: The options every data-reading command had before positions and frames (``report`` passes
+#: them to its pipeline by name); :func:`input_keywords` leaves them out.
+BASE_OPTIONS = ("time_col", "velocity_col", "group_col", "max_gap")
+
+
+def _input_options() -> list[tuple[str, dict]]:
+    """(option string, argparse keywords) of every input option, in the order of ``--help``."""
+    return [
+        ("--time-col", dict(metavar="NAME", help=(
+            "time column (default: 't', else a name like time_ms or 't (s)', else 'frame', else "
+            "the first numeric column); unit from its name or a '# units:' line, else seconds"))),
+        ("--velocity-col", dict(metavar="NAME", help=(
+            "velocity column (default: 'v', else the next numeric column); unit from its name "
+            "(v_cm_s, 'v [mm/s]') or a '# units:' line"))),
+        ("--position-col", dict(metavar="NAME", help=(
+            "read positions from this column instead; the velocity is their central "
+            "difference, per group (needs a length: --scale, or a name such as y_mm or y_px)"))),
+        ("--group", dict(metavar="NAME", help=(
+            "column labelling trajectories (default: a 'particle'/'drop'-like column when the "
+            "time goes back)"))),
+        ("--fps", dict(metavar="F", type=_fps_type, default=None, help=(
+            "frames per second: the time column counts frames (such as 'frame')"))),
+        ("--scale", dict(metavar="LENGTH", help=(
+            "length of one position unit with its unit, e.g. 0.0125cm (one pixel is 0.0125 "
+            "cm), 1mm, 2.5e-4m; the velocity is then in cm/s, mm/s, m/s"))),
+        ("--trim", dict(metavar="auto|SECONDS", help=(
+            "drop the start of each group: SECONDS, or auto (until the running median of the "
+            "velocity enters its steady band; see docs/input-format.md)"))),
+        ("--delimiter", dict(metavar="D", help="comma, semicolon, tab or whitespace (default: detected)")),
+        ("--drop-nonfinite", dict(action="store_true", help="drop rows with NaN or inf instead of refusing")),
+        ("--no-resample", dict(action="store_true", help=(
+            "refuse jittered sampling or missing frames (> 1%%) instead of resampling"))),
+        ("--sign", dict(choices=("auto", "keep", "flip"), default="auto", help=(
+            "auto (default): fit the speed -v of a mostly negative series (image y up); keep; "
+            "flip"))),
+    ]
+
+
+def add_input_arguments(parser, *, title: str = "reading the data") -> None:
+    """The series reader's options, for every command that reads a data file (``fit``,
+    ``report --data``): columns, groups, frames, positions, units, trimming, resampling.
+
+    Options the parser already has (a command that defined ``--time-col`` itself) are left
+    as they are.  :func:`read_options` turns the parsed arguments into the keywords of
+    :func:`symfall.series.read_series`.  ``--smooth`` is not among them (the fit's option).
+    """
+    have = {s for a in parser._actions for s in a.option_strings}
+    g = parser.add_argument_group(title)
+    for option, keywords in _input_options():
+        if option not in have:
+            g.add_argument(option, **keywords)
+    if "--max-gap" not in have:
+        add_max_gap_argument(g)
+
+
+def read_options(args) -> dict:
+    """The keywords of :func:`symfall.series.read_series` from :func:`add_input_arguments`'
+    parsed arguments (checked here, before any file is read: a bad value is one
+    ``symfall: error:`` line)."""
+    from ..series.trimming import parse_trim
+    from ..series.units import parse_scale
+
+    out = {}
+    for dest, keyword in _KEYWORDS.items():
+        if hasattr(args, dest):
+            value = getattr(args, dest)
+            out[keyword] = (not value) if dest == "no_resample" else value
+    parse_scale(out.get("scale"))
+    parse_trim(out.get("trim"))
+    return out
+
+
+def input_keywords(args) -> dict:
+    """:func:`read_options` without :data:`BASE_OPTIONS` (which ``report`` passes by name)."""
+    return {k: v for k, v in read_options(args).items() if k not in BASE_OPTIONS}
+
+
+def print_input_line(series, quiet: bool = False) -> None:
+    """``symfall: read FILE: time …; velocity …`` on stderr (the columns and units chosen).
+
+    Printed once the command has succeeded (after its output is written), so that a failing
+    command's ``symfall: error:`` line stays the only line it prints."""
+    import sys
+
+    if not quiet:
+        print(f"symfall: read {series.describe()}", file=sys.stderr)

@@ -1,9 +1,15 @@
 """``symfall bench``: benchmarks, printed (never timed assertions).
 
 ``symfall bench [NAME ...] [--steps N] [--repeat R] [--model MODEL.json] [--json]`` runs the
-named benchmarks (default: all).  ``simulate``: ns per step of the python, casadi and c backends,
-of a numpy + scipy.signal.lfilter pipeline and of a plain hand-written C loop; the first compile
-and a cached load of the C kernel; two trajectories against one (see ``symfall.bench``).
+named benchmarks (default: all), each figure beside its baseline in the same run, with the
+machine's load.  ``simulate``: ns per step of the python, casadi and c backends, of numpy +
+scipy.signal.lfilter pipelines and of a plain hand-written C loop; the first compile and a
+cached load of the C kernel; two trajectories against one; four on one thread in one call
+against four calls (see ``symfall.bench``).  ``statistics``: a sweep task's statistics fused
+into the simulation against the bare simulation, and ``pattern_statistics`` of an array in C
+against the Python reference (``symfall.patterns.bench``; ``--steps`` / 2, at least 10⁵).
+The fit and report figures of issue 14 are measured by ``benchmarks/bench_fit.py`` (it needs
+scikit-learn) and ``benchmarks/bench_report.py`` in the repository.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ import json
 from ..errors import SymfallError
 
 DESCRIPTION = __doc__
-NAMES = ("simulate",)  # keep in step with symfall.bench.BENCHMARKS (checked at run time)
+NAMES = ("simulate", "statistics")  # keep in step with benchmarks() (checked at run time)
 
 
 def register(subparsers) -> None:
@@ -34,14 +40,27 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def benchmarks() -> dict:
+    """name → benchmark function (options steps, repeat, model): the simulator's and the
+    pattern statistics'."""
+    from ..patterns.bench import bench_statistics
+    from ..simulation.bench import BENCHMARKS
+
+    def statistics(steps: int, repeat: int, model=None):
+        return bench_statistics(steps=max(100_000, steps // 2), repeat=max(1, (repeat + 1) // 2),
+                                model=model)
+
+    return {**BENCHMARKS, "statistics": statistics}
+
+
 def run(args) -> int:
     """Run ``symfall bench``."""
-    from ..simulation.bench import BENCHMARKS, run_benchmarks
+    table = benchmarks()
 
-    unknown = [n for n in args.names if n not in BENCHMARKS]
+    unknown = [n for n in args.names if n not in table]
     if unknown:
         raise SymfallError(f"unknown benchmark {', '.join(unknown)}; choose from "
-                           f"{', '.join(BENCHMARKS)}")
+                           f"{', '.join(table)}")
     if args.steps < 1000:
         raise SymfallError(f"--steps must be >= 1000, got {args.steps}")
     if args.repeat < 1:
@@ -51,8 +70,8 @@ def run(args) -> int:
         from ..model import load_model
 
         model = load_model(args.model)
-    results = run_benchmarks(args.names or None, steps=args.steps, repeat=args.repeat,
-                             model=model)
+    chosen = list(args.names) or list(table)
+    results = [table[n](steps=args.steps, repeat=args.repeat, model=model) for n in chosen]
     if args.json:
         print(json.dumps([r.to_dict() for r in results], indent=2))
     else:

@@ -10,7 +10,9 @@ def register(subparsers) -> None:
         "check", help="check the paper's identities symbolically",
         description="Derive the paper's identities from the recursion with CasADi and check each "
         "exactly (cleared denominators, all Taylor coefficients) and at random points. One line "
-        "per identity; exit 0 iff all hold.",
+        "per identity; exit 0 iff all hold. The rows named 'markov: …' are the regime-switching "
+        "model's (beyond the paper): the chain-driven recursion's moments and the generalised ε "
+        "equation, and their reduction to the paper's at κ = 0.",
     )
     p.add_argument("--json", action="store_true", help="print a JSON list of objects "
                    "{name, label, holds, method, ...}")

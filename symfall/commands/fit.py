@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from .arguments import add_max_gap_argument
+from .arguments import add_input_arguments, print_input_line, read_options
 
 DESCRIPTION = """\
 Learn the quadric ADE  b1 v + b2 v' + ... + b9 v''^2 = 0  (b9 = 1) from a velocity series with
@@ -27,6 +27,14 @@ constraint: soft-lasso adds m.b = 0 (m the column means of the library), i.e. E 
 nine-term fit that keeps terms outside v, ddv, v*ddv, ddv^2 takes omega^2, c, d, k^2 from the
 least-squares refit on those four (with a warning; the coefficients stay the nine-term fit's).
 Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
+Reading: the columns, units, groups, frames, positions and trimming are in docs/input-format.md;
+what was read is printed on stderr ('symfall: read ...') and recorded in the model's data.input.
+
+Examples:
+  symfall fit drops.csv -o model.json                       (columns t, v; or time_ms, v_cm_s, drop)
+  symfall fit drops.csv --trim auto -o model.json           (drop each group's release transient)
+  symfall fit tracker.csv --position-col y --fps 50 --scale 0.0125cm -o model.json
+                                                            (Tracker frame,y in pixels of 0.0125 cm)
 """
 
 
@@ -37,21 +45,14 @@ def register(subparsers) -> None:
         description=DESCRIPTION, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("data", metavar="DATA", help="velocity series (CSV, ;, tab or whitespace; # comments)")
+    p.add_argument("data", metavar="DATA", help="velocity or position series (CSV, ;, tab or whitespace; # comments)")
     p.add_argument("-o", "--output", metavar="MODEL.json", required=True, help="model file to write")
-    g = p.add_argument_group("reading")
-    g.add_argument("--time-col", metavar="NAME", help="time column [s] (default: 't', else the first numeric column)")
-    g.add_argument("--velocity-col", metavar="NAME", help="velocity column (default: 'v', else the second numeric column)")
-    g.add_argument("--group", metavar="NAME", help="column labelling trajectories (derivatives never cross two)")
-    g.add_argument("--delimiter", metavar="D", help="comma, semicolon, tab or whitespace (default: detected)")
-    g.add_argument("--drop-nonfinite", action="store_true", help="drop rows with NaN or inf instead of refusing")
-    g.add_argument("--no-resample", action="store_true", help="refuse jittered sampling (> 1%%) instead of resampling")
-    add_max_gap_argument(g)
-    g.add_argument("--sign", choices=("auto", "keep", "flip"), default="auto",
-                   help="auto (default): fit the speed -v of a mostly negative series; keep; flip")
+    add_input_arguments(p)
+    g = p.add_argument_group("derivatives")
     g.add_argument("--smooth", metavar="auto|WINDOW,ORDER",
-                   help="Savitzky-Golay smoothing before differencing: a window,order, or auto "
-                        "(chosen from the series' own white tracking-noise estimate)")
+                   help="Savitzky-Golay smoothing of the velocity before differencing: a "
+                        "window,order, or auto (chosen from the series' own white tracking-noise "
+                        "estimate); with --position-col it smooths the velocity of the positions")
     f = p.add_argument_group("fit")
     f.add_argument("--alpha", metavar="A|path", default=None, help="L1 weight (see below)")
     f.add_argument("--terms", choices=("all", "paper"), default="all",
@@ -78,18 +79,14 @@ def run(args) -> int:
     from .show import format_model
 
     smooth = parse_smooth(args.smooth)
-    # symfall.fit.fit(path, ...) is read_series + fit_series; read here for --max-gap
-    series = read_series(
-        args.data, time_col=args.time_col, velocity_col=args.velocity_col, group_col=args.group,
-        delimiter=args.delimiter, drop_nonfinite=args.drop_nonfinite,
-        resample=not args.no_resample, sign=args.sign, max_gap=args.max_gap,
-    )
+    series = read_series(args.data, **read_options(args))
     model = fit_series(
         series, smooth=smooth, alpha=args.alpha, terms=args.terms, standardize=args.standardize,
         debias=args.debias, split=args.split, discretisation=args.discretisation,
         constraint=args.constraint,
     )
     save_model(model, args.output)
+    print_input_line(series, args.quiet or getattr(args, "global_quiet", False))
     if not args.quiet:
         print(format_model(model, args.output))
     if not model.admissible:

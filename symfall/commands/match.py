@@ -12,6 +12,11 @@ Two forms:
   σ_η² as its mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² with the fit's c and d, solves ε, and
   writes the ``mixture`` object (docs/model-file.md) into the model file, atomically.  No
   admissible ε: exit status 3 and the model file is left unchanged.
+
+  ``--noise markov`` (beyond the paper, issue 13): the noise's part follows a two-state Markov
+  chain with the fit's persistence κ (``parts.chain.kappa``, or ``--kappa K``); the mixture gains
+  ``noise`` and ``chain`` and ε solves the generalised ε equation γ(0) = σ_η² for κ and the
+  persistent share r of σ_η².  ``--noise iid`` (default) is the paper's model.
 """
 
 from __future__ import annotations
@@ -59,6 +64,12 @@ def register(subparsers) -> None:
     p.add_argument("--discretisation", choices=("paper", "consistent"), default=None,
                    help="with --model: the soft-Lasso discretisation ε is solved for (default the "
                         "model's)")
+    p.add_argument("--noise", choices=("iid", "markov"), default=None,
+                   help="with --model: the paper's iid noise (default) or the regime-switching "
+                        "chain over the parts (beyond the paper)")
+    p.add_argument("--kappa", type=float, metavar="K",
+                   help="with --noise markov: the chain's persistence κ (default the fit's "
+                        "parts.chain.kappa)")
     p.set_defaults(func=run)
 
 
@@ -77,7 +88,8 @@ def run(args) -> int:
         return _run_model(args)
     for flag, value in (("--family", args.family_opt), ("--rule-of-thumb", args.rule_of_thumb),
                         ("--modes", args.modes), ("--midpoints", args.midpoints),
-                        ("--weight", args.weight), ("--discretisation", args.discretisation)):
+                        ("--weight", args.weight), ("--discretisation", args.discretisation),
+                        ("--noise", args.noise), ("--kappa", args.kappa)):
         if value is not None:
             raise SymfallError(f"{flag} needs --model")
     if args.family is None:
@@ -129,6 +141,7 @@ def _run_model(args) -> int:
         modes=number_list(args.modes, 2, "--modes") if args.modes is not None else None,
         midpoints=number_list(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None,
         weight=args.weight, discretisation=args.discretisation, where=str(path),
+        noise=args.noise or "iid", kappa=args.kappa,
     )
     save_model(updated, path, replace_input=True)  # the mixture is written into the model file
     mixture = updated.mixture
@@ -145,5 +158,9 @@ def _run_model(args) -> int:
         print(f"{family} {source} mixture, w = {mixture['weight']:.6g}: {comps}")
         print(f"v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, k² = {k2:.6g}, ε = {eps:.6g} "
               f"({discretisation} discretisation)")
+        if mixture.get("noise") == "markov":
+            chain = mixture["chain"]
+            print(f"regime-switching noise: κ = {chain['kappa']:.6g} (p = {chain['p']:.4g}, "
+                  f"q = {chain['q']:.4g} per step), r = {chain['r']:.4g}")
         print(f"wrote mixture to {path}", file=sys.stderr)
     return 0

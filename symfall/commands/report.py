@@ -1,14 +1,17 @@
 """``symfall report``: the main job — the whole method on one series, as a Markdown report.
 
-``symfall report [--data CSV [--time-col T] [--velocity-col V] [--group G]] [-o DIR] [--models DIR] [--seed S] [--replicates B]
-[--stats-steps N] [--stats-runs M] [--quiet]`` fits the paper's four-term ADE, derives the
-parameters, builds the six superpositions of Examples 1 and 2 with their ε, simulates them with
-the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``, Figures 1–12 in
-``DIR/figures/`` and the model files with their exported C in ``--models`` (default
-``DIR/models``).  Default data: the shipped synthetic benchmark series.  Progress goes to stderr,
-one line a stage.  Folders are replaced as a whole at the end, never left half-written; an
-existing folder is replaced only when it is empty or holds a previous output (``report.json``,
-``fit.json``), never a folder of other files.
+``symfall report [--data CSV [--time-col T] [--velocity-col V|--position-col Y] [--group G]
+[--fps F] [--scale LENGTH] [--trim auto|SECONDS] …] [-o DIR] [--models DIR] [--seed S] [--replicates B]
+[--stats-steps N] [--stats-runs M] [--supports A,B,C,D] [--figures LIST] [--quiet]`` fits the paper's four-term
+ADE, derives the parameters, builds the six superpositions of Examples 1 and 2 with their ε,
+simulates them with the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``,
+Figures 1–13 in ``DIR/figures/`` and the model files with their exported C in ``--models``
+(default ``DIR/models``).  Default data: the shipped synthetic benchmark series, whose parts are
+compared with the paper's and whose rule of thumb is the paper's (supports [1, 4] and [7, 9]);
+for any other series the rule-of-thumb supports are read off its own two parts unless
+``--supports`` gives them.  Progress goes to stderr, one line a stage.  Folders are replaced as a
+whole at the end, never left half-written; an existing folder is replaced only when it is empty
+or holds a previous output (``report.json``, ``fit.json``), never a folder of other files.
 
 Regenerate the committed output::
 
@@ -24,25 +27,32 @@ DESCRIPTION = __doc__
 
 def register(subparsers) -> None:
     """Add the ``report`` sub-command."""
-    from ..report.pipeline import BOOTSTRAP_REPLICATES, DEFAULT_SEED
-    from .arguments import add_max_gap_argument
+    from ..report.settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED
+    from .arguments import add_input_arguments
 
     p = subparsers.add_parser(
         "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-12",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--data", metavar="CSV",
-                   help="velocity series (columns t [s] and v); default the shipped benchmark")
-    p.add_argument("--time-col", metavar="NAME", help="time column [s] (as symfall fit)")
-    p.add_argument("--velocity-col", metavar="NAME", help="velocity column (as symfall fit)")
-    p.add_argument("--group", metavar="NAME", help="trajectory column (as symfall fit)")
-    add_max_gap_argument(p)
+                   help="the series: velocities or positions against time or frames, one or "
+                        "several groups (the options under 'reading the data', as symfall fit); "
+                        "default the shipped benchmark")
+    add_input_arguments(p, title="reading the data (with --data, as symfall fit)")
     p.add_argument("--constraint", choices=("soft-lasso", "none"), default="soft-lasso",
                    help="the fit's constraint: soft-lasso (default; E zeta = 0) or none")
     p.add_argument("--smooth", metavar="auto|none|WINDOW,ORDER", default="auto",
                    help="derivatives of the fit: auto (default; Savitzky-Golay chosen from the "
                         "series' own tracking-noise estimate), none (central differences) or a "
                         "window,order")
+    p.add_argument("--supports", metavar="A,B,C,D", default=None,
+                   help="the rule of thumb's supports [A, B] and [C, D] in the data's velocity "
+                        "unit (default: the paper's [1, 4] and [7, 9] for the shipped benchmark, "
+                        "else each part's central 95 %% of the data, rounded)")
+    p.add_argument("--figures", metavar="LIST", default=None, type=_figure_list,
+                   help="the figures to draw, e.g. 1,2,12 (default all thirteen; the pattern "
+                        "statistics and what the numbers say come with Figure 12, the "
+                        "persistent bursts with Figure 13)")
     p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
                    help="report folder (default ./symfall-report); an existing one is replaced as a "
                         "whole only if it is empty or a previous symfall output, unchanged (its "
@@ -62,6 +72,18 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _figure_list(text: str) -> set[int]:
+    """``--figures 1,2,12``: figure numbers from 1 to 13."""
+    try:
+        want = {int(x) for x in text.split(",") if x.strip()}
+    except ValueError:
+        want = set()
+    if not want or not want <= set(range(1, 14)):
+        raise argparse.ArgumentTypeError(f"must be figure numbers from 1 to 13, comma-separated, "
+                                         f"got {text!r}")
+    return want
+
+
 def _smooth(text: str):
     """``--smooth``: "auto", "none" (plain differences) or "WINDOW,ORDER"."""
     from ..series.differences import parse_smooth
@@ -72,10 +94,14 @@ def _smooth(text: str):
 def run(args) -> int:
     """Run ``symfall report``; returns the exit status."""
     from ..report.pipeline import run_report
+    from ..report.superpositions import parse_supports
 
+    from .arguments import read_options
+
+    supports = parse_supports(args.supports) if args.supports is not None else None
     run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
                replicates=args.replicates, stats_steps=args.stats_steps,
-               stats_runs=args.stats_runs, progress=not args.quiet, time_col=args.time_col,
-               velocity_col=args.velocity_col, group_col=args.group, max_gap=args.max_gap,
-               constraint=args.constraint, smooth=_smooth(args.smooth))
+               stats_runs=args.stats_runs, progress=not args.quiet,
+               constraint=args.constraint, smooth=_smooth(args.smooth), supports=supports,
+               read_options=read_options(args), figures=args.figures)
     return 0

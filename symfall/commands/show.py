@@ -2,8 +2,9 @@
 
 Prints the fitted equation in the paper's form β9 v''² + β6 v''v − β3 v'' − β1 v = 0 (with the
 numbers, and the other library terms when the fit kept some), the parameters, the two parts,
-the diagnostics, and the mixture and ε when ``symfall match`` has added them
-(:meth:`symfall.model.Model.summary`).
+the diagnostics, and the mixture and ε when ``symfall match`` has added them: the text of
+:meth:`symfall.model.Model.summary` (:mod:`symfall.model.summary`), with the checks
+``symfall simulate`` makes of a mixture.
 """
 
 from __future__ import annotations
@@ -49,9 +50,7 @@ def run(args) -> int:
             raise SymfallError(f"{args.model} holds NaN or infinite numbers: not valid JSON "
                                "output") from None
     else:
-        print(model.summary(args.model))
-        if inadmissible is not None and model.admissible:
-            print(f"simulable  NO: {inadmissible}")
+        print(model.summary(args.model, inadmissible))
     return 0
 
 

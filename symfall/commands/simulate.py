@@ -2,7 +2,7 @@
 
 ``symfall simulate MODEL.json --steps N [--trajectories M] [--seed S] [--v0 A --v1 B]
 [--random-init] [--burn-in K] [--backend python|casadi|c] [--discretisation paper|consistent]
-[--model NAME [--param NAME=VALUE ...]] [-o OUT.npy|OUT.csv]``
+[--model NAME [--param NAME=VALUE ...]] [-o OUT.npy|OUT.csv] [--stats-only [--json] [-o OUT.json]]``
 
 Without ``-o`` the velocities are printed, one step a line (``%.17g``; M > 1: the M trajectories
 of a step comma-separated).  ``-o`` writes ``.npy`` (shape (N,), or (M, N) with --trajectories)
@@ -10,6 +10,11 @@ or ``.csv`` (a header ``step,v`` or ``step,traj_0,…``, then one row a step, ``
 atomically.  Trajectory j uses the stream PCG64(SeedSequence(S, spawn_key=(j,))); without --seed
 a fresh seed is drawn.  ``--model`` picks a baseline (newton, stokes, lee, hard-lasso, quadric;
 see ``symfall.baselines``) instead of the soft-Lasso recursion (``soft-lasso``, the default).
+
+``--stats-only`` keeps no trajectory: the C loop feeds the pattern statistics as it simulates
+(``symfall.simulate(..., stats=True)``; threshold the model's ``parts.threshold``, else Otsu's;
+W1 target the model's mixture) and prints them as ``symfall patterns`` does (``--json``: the
+JSON); ``-o OUT.json`` writes the JSON, atomically.
 """
 
 from __future__ import annotations
@@ -55,7 +60,11 @@ def register(subparsers) -> None:
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="baselines: override a parameter (repeatable)")
     p.add_argument("-o", "--output", default=None, metavar="OUT",
-                   help="write .npy or .csv instead of printing")
+                   help="write .npy or .csv instead of printing (.json with --stats-only)")
+    p.add_argument("--stats-only", action="store_true",
+                   help="soft-lasso only: the pattern statistics of the trajectories, computed "
+                        "as they are simulated (none is kept)")
+    p.add_argument("--json", action="store_true", help="with --stats-only: print JSON")
     p.set_defaults(func=run)
 
 
@@ -152,8 +161,35 @@ def check_sizes(args) -> None:
     check_memory(8 * m * steps + per_step * (burn_in + steps), what)
 
 
+def run_stats_only(args, model) -> int:
+    """``symfall simulate --stats-only``: the statistics, printed or written as JSON."""
+    import json
+
+    from ..io import atomic_write_json
+    from ..patterns.fused import simulate
+    from .patterns import format_text as stats_text
+
+    if args.baseline != "soft-lasso":
+        raise SymfallError("--stats-only is for the soft-lasso model")
+    if args.output is not None and not args.output.lower().endswith(".json"):
+        raise SymfallError(f"--stats-only writes JSON: use a .json extension, not {args.output}")
+    stats = simulate(model, steps=args.steps, seed=args.seed, backend=args.backend or "c",
+                     v0=args.v0, v1=args.v1, burn_in=args.burn_in,
+                     trajectories=args.trajectories, random_init=args.random_init,
+                     discretisation=args.discretisation, stats=True)
+    d = stats.to_dict()
+    if args.output is not None:
+        atomic_write_json(args.output, d)
+    print(json.dumps(d, indent=2) if args.json else stats_text(stats))
+    return 0
+
+
 def run(args) -> int:
     """Run ``symfall simulate``."""
+    if args.stats_only:
+        return run_stats_only(args, _load(args.model_file))
+    if args.json:
+        raise SymfallError("--json is for --stats-only")
     out = args.output
     if out is not None and not out.lower().endswith((".npy", ".csv")):
         raise SymfallError(f"cannot tell the format of {out}: use a .npy or .csv extension")

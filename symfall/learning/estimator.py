@@ -45,6 +45,7 @@ from ..model import Model, paper_refit_line
 from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.parts import otsu_threshold, two_parts
 from ..series.reading import Series, read_series
+from ..series.regimes import estimate_chain
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
 from ..vocabulary import DISCRETISATIONS
 from .lasso import (
@@ -290,6 +291,7 @@ def _estimate(series: Series, options: dict) -> FitResult:
     residual = 0.5 * float(b @ g_raw @ b)
     params, reason, soft, refit = _derive(series, d, theta, g_raw, means, names, lasso)
     parts = two_parts(d.v, options["split"])
+    parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes (issue 13)
     diag = _diagnostics(series, d, g_raw, names.index(FIXED_TERM), lasso.polished)
     if soft is not None:
         diag["soft_lasso"] = soft
@@ -392,25 +394,43 @@ def fit_series(
 
 
 def fit(
-    path: str | os.PathLike,
+    data,
+    v=None,
     *,
+    dt: float | None = None,
+    groups=None,
     time_col: str | None = None,
     velocity_col: str | None = None,
     group_col: str | None = None,
+    position_col: str | None = None,
     delimiter: str | None = None,
     drop_nonfinite: bool = False,
     resample: bool = True,
     sign: str = "auto",
+    max_gap: float | None = None,
+    fps: float | None = None,
+    scale=None,
+    trim=None,
     constraint: str = "none",
     **fit_options,
 ) -> Model:
-    """Read a series file (:func:`symfall.series.read_series`) and fit it (:func:`fit_series`).
+    """Fit a series file, arrays or a DataFrame (:func:`symfall.series.frames.series_for_fit`,
+    then :func:`fit_series`).
 
-    ``constraint`` (``"none"`` or ``"soft-lasso"``) and the keyword arguments after the reading
-    ones go to :func:`fit_series`.
+    ``fit(path)`` reads a file (:func:`symfall.series.read_series`; ``time_col``,
+    ``velocity_col`` or ``position_col``, ``group_col``, ``delimiter``, ``fps``, ``scale``,
+    ``trim`` as there); ``fit(t, v)`` takes the sample times [s] and the velocities;
+    ``fit(v, dt=…)`` the velocities and the time step [s]; ``groups`` is one trajectory label
+    per sample; ``fit(df, time_col=…, velocity_col=…, group_col=…)`` a DataFrame (or a mapping
+    of columns), by default its columns ``t`` and ``v``, else as a file's.  ``constraint``
+    (``"none"`` or ``"soft-lasso"``) and the keyword arguments after the reading ones go to
+    :func:`fit_series`.  Anything else is refused with a :class:`~symfall.errors.SymfallError`.
     """
-    series = read_series(
-        path, time_col=time_col, velocity_col=velocity_col, group_col=group_col,
-        delimiter=delimiter, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign,
-    )
+    from ..series.frames import series_for_fit
+
+    series = series_for_fit(
+        data, v, dt=dt, groups=groups, time_col=time_col, velocity_col=velocity_col,
+        group_col=group_col, position_col=position_col, delimiter=delimiter, fps=fps,
+        scale=scale, trim=trim, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign,
+        max_gap=max_gap)
     return fit_series(series, constraint=constraint, **fit_options)

@@ -396,18 +396,32 @@ def mixture_k2(mix: Superposition, c: float, d: float) -> tuple[float, float, fl
 
 
 def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c: float,
-                   d: float, discretisation: str = "paper") -> dict:
+                   d: float, discretisation: str = "paper", chain: Mapping | None = None) -> dict:
     """The model file's ``mixture`` object of a superposition (docs/model-file.md).
 
     docs/paper.md §3: v̄ and σ_η² are the superposition's mean and variance,
     k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
     ``discretisation``; the admissible root with the smallest spectral radius is selected.
+
+    ``chain`` (beyond the paper, issue 13): ``{"kappa": κ, "estimator": …, …}`` makes the noise
+    the two-state chain over the parts (:mod:`symfall.mixtures.chain`): the object gains
+    ``"noise": "markov"`` and ``"chain"`` (κ, p, q for the mixture's weight, r the persistent share
+    of σ_η², the other keys given), and ε solves the generalised equation γ(0) = σ_η² for κ and r
+    (:func:`symfall.symbolic.epsilon.solve_epsilon`).  None: the paper's iid noise (no ``noise``
+    key, the object as before).
     Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.
     """
     from ..symbolic.epsilon import solve_epsilon
+    from .chain import chain_parameters, persistent_share
 
     vbar, sigma2, k2 = mixture_k2(mix, c, d)
-    solution = solve_epsilon(omega2, lam, k2, discretisation)
+    extra: dict = {}
+    kappa = r = 0.0
+    if chain is not None:
+        params = chain_parameters(mix.weight, chain.get("kappa"))
+        kappa, r = params["kappa"], persistent_share(mix)
+        extra = {"noise": "markov", "chain": {**dict(chain), **params, "r": r}}
+    solution = solve_epsilon(omega2, lam, k2, discretisation, kappa=kappa, r=r)
     solution.require_admissible()
     return {
         **mix.to_dict(),
@@ -415,20 +429,38 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
         "mean": vbar,
         "variance": sigma2,
         "k2": k2,
+        **extra,
         "epsilon": solution.to_dict(),
     }
 
 
+def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:
+    """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``."""
+    if noise not in ("iid", "markov"):
+        raise SymfallError(f"unknown noise {noise!r} (iid or markov)")
+    if noise == "iid":
+        if kappa is not None:
+            raise SymfallError("a chain persistence κ applies to --noise markov only")
+        return None
+    if kappa is not None:
+        return {"kappa": _finite("κ (--kappa)", kappa), "estimator": "given"}
+    chain = model.parts.get("chain")
+    if not isinstance(chain, Mapping) or "kappa" not in chain:
+        raise SymfallError(f"{where} has no parts.chain (re-run symfall fit, or give --kappa)")
+    return {k: chain[k] for k in ("kappa", "estimator", "se") if k in chain}
+
+
 def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=None,
                       weight: float | None = None, discretisation: str | None = None,
-                      where: str = "model"):
+                      where: str = "model", noise: str = "iid", kappa: float | None = None):
     """The model with its ``mixture`` object set: the two-part superposition of ``family`` and ε.
 
     Moment matched to the model's ``parts`` (Example 2; triangular midpoints default to the
     midpoints of the parts' observed ranges), or with ``supports=((a1, b1), (a2, b2))``
     Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
     weight w defaults to ``parts.weight``.  Then :func:`mixture_object`: v̄, σ_η², k² and ε for
-    the model's discretisation (or ``discretisation``).
+    the model's discretisation (or ``discretisation``).  ``noise="markov"``: the regime-switching
+    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (:func:`mixture_object`).
 
     Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
     :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
@@ -440,10 +472,11 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
 
     if not model.admissible:
         raise InadmissibleError(f"{where} is not admissible: {model.reason or 'no reason given'}")
+    chain = _model_chain(model, noise, kappa, where)
     omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
     c, d = _model_param(model, "c", where), _model_param(model, "d", where)
     source = "rule-of-thumb" if supports is not None else "moment-matched"
     mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
     discretisation = discretisation or model.discretisation
-    mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation)
+    mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation, chain)
     return replace(model, discretisation=discretisation).with_extra(mixture=mixture)

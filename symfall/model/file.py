@@ -25,7 +25,8 @@ from ..errors import SymfallError
 from ..io import atomic_write_json, read_input
 from ..symbolic.expressions import TERM_NAMES
 from ..vocabulary import DISCRETISATIONS
-from .summary import number_text as _num, paper_refit_line, summary_text
+from .chain import check_chain_keys
+from .summary import html_table, paper_refit_line, repr_text, summary_text
 
 __all__ = ["SCHEMA", "CONSTRAINTS", "Model", "load_model", "paper_refit_line", "save_model"]
 
@@ -112,26 +113,24 @@ class Model:
         return replace(self, extra=extra)
 
     def __repr__(self) -> str:
-        """One line (under 200 characters): schema, support, ω², k², admissible, mixture family."""
-        support = self.fit.get("support")
-        support = (", ".join(map(str, support)) if isinstance(support, (list, tuple))
-                   else str(support)) or "none"
-        mix = self.mixture
-        family = f", mixture {str(mix.get('family'))[:24]}" if isinstance(mix, Mapping) else ""
-        text = (f"Model({SCHEMA}, support [{support}], ω² = {_num(self.params.get('omega2'), 4)}, "
-                f"k² = {_num(self.params.get('k2'), 4)}, "
-                f"{'admissible' if self.admissible else 'not admissible'}{family})")
-        return text if len(text) < 200 else text[:197] + "…)"
+        """One line (at most 200 characters): the terms kept, v̄, ω² [1/step²], λ [1/step],
+        admissible, simulable (a mixture with its ε) and the data's source."""
+        return repr_text(self.to_dict())
 
-    def summary(self, path: str | None = None) -> str:
+    def _repr_html_(self) -> str:
+        """The summary as an HTML table (what a notebook shows), every text escaped."""
+        return html_table(self.to_dict())
+
+    def summary(self, path: str | None = None, unsimulable: str | None = None) -> str:
         """The model readable at a glance, several lines (what ``symfall show`` prints).
 
         The fitted equation in the paper's form β9 v''² + β6 v''v − β3 v'' − β1 v = 0 (the other
         library terms too when the fit kept some), the parameters, the two parts, the
         diagnostics, and the mixture and ε when ``symfall match`` has added them; ``path`` is
-        the file named on the first line.
+        the file named on the first line; ``unsimulable`` why the mixture cannot drive the
+        simulation (a last ``simulable  NO`` line).
         """
-        return summary_text(self.to_dict(), path)
+        return summary_text(self.to_dict(), path, unsimulable)
 
     # ---- JSON ---------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -164,6 +163,7 @@ class Model:
         _check_params(obj, source)
         if "mixture" in obj and not isinstance(obj["mixture"], Mapping):
             raise SymfallError(f"{source}: 'mixture' is not an object")
+        check_chain_keys(obj, source)  # parts.chain, mixture.noise/chain (issue 13)
         extra = {k: copy.deepcopy(v) for k, v in obj.items() if k not in _TOP_KEYS}
         return cls(
             data=copy.deepcopy(dict(obj["data"])), fit=copy.deepcopy(dict(obj["fit"])),

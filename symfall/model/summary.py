@@ -1,27 +1,34 @@
 """``Model.summary()``, line by line: the model file readable at a glance (what ``symfall show``
 prints): the fitted equation in the paper's form, the parameters with their units, the two parts,
-the diagnostics, admissibility, and the mixture and ε.  Works on the file's JSON object.
+the diagnostics, admissibility, and the mixture and ε.  Works on the file's JSON object.  Also
+the model's one-line ``repr`` (:func:`repr_text`) and the HTML table a notebook shows
+(:func:`html_table`, every text escaped).
 """
 
 from __future__ import annotations
 
+import html
 import math
 from typing import Mapping
 
 from ..checks import is_finite_number
 from ..symbolic.expressions import PAPER_TERMS, TERM_NAMES, paper_betas
 
-__all__ = ["summary_text", "number_text", "paper_refit_line"]
+__all__ = ["summary_text", "number_text", "paper_refit_line", "repr_text", "html_table"]
 
 
-def summary_text(d: Mapping, path: str | None = None) -> str:
-    """The lines of :meth:`symfall.model.Model.summary` for the model file's object ``d``."""
+def summary_text(d: Mapping, path: str | None = None, unsimulable: str | None = None) -> str:
+    """The lines of :meth:`symfall.model.Model.summary` for the model file's object ``d``;
+    ``unsimulable``: why an admissible model's mixture cannot drive the simulation (the last
+    line, ``simulable  NO: …``, as ``symfall show`` prints it)."""
     vunit = (d["data"].get("units") or {}).get("velocity", "?")
     lines = [*_summary_source(d, path), *_summary_fit(d["fit"]),
              *_summary_equation(d["fit"]["coefficients"]),
              *_summary_params(d["params"], d["parts"], vunit),
              *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
              *_summary_mixture(d)]
+    if unsimulable is not None and d["admissible"]:
+        lines.append(f"simulable  NO: {unsimulable}")
     return "\n".join(lines)
 
 
@@ -56,7 +63,8 @@ def _summary_source(d: Mapping, path: str | None) -> list[str]:
     """The ``model`` and ``data`` lines: the file, schema, version, series and its treatment."""
     data = d["data"]
     groups = data.get("groups") or []
-    src = [f"{data.get('path')}", f"n = {data.get('n')} samples"]
+    where = data.get("path") or f"({_source(d)} in memory)"
+    src = [f"{where}", f"n = {data.get('n')} samples"]
     if groups:
         src.append(f"{len(groups)} trajectories ({', '.join(map(str, groups))})")
     src.append(f"dt = {_num(data.get('dt'))} s")
@@ -207,3 +215,72 @@ def _summary_mixture(d: Mapping) -> list[str]:
 
 
 _num = number_text
+
+
+# --------------------------------------------------------------------------------------------
+# The one-line repr and the notebook's HTML table
+# --------------------------------------------------------------------------------------------
+def _simulable(d: Mapping) -> str:
+    """``simulable (family, source)`` when an admissible model has a mixture with a selected ε,
+    else why not (in a few words)."""
+    mix = d.get("mixture")
+    if not d.get("admissible"):
+        return "not simulable"
+    if not isinstance(mix, Mapping):
+        return "no mixture yet"
+    eps = mix.get("epsilon")
+    if not (isinstance(eps, Mapping) and is_finite_number(eps.get("selected"))
+            and not isinstance(eps.get("selected"), bool)):
+        return "mixture without epsilon"
+    return f"simulable ({str(mix.get('family'))[:12]}, {str(mix.get('source'))[:14]})"
+
+
+def _source(d: Mapping) -> str:
+    """The data file's name (not its folder), or ``arrays``."""
+    path = (d.get("data") or {}).get("path")
+    if not path:
+        given = ((d.get("data") or {}).get("input") or {}).get("source")
+        return str(given)[:12] if given else "arrays"
+    name = str(path).replace("\\", "/").rsplit("/", 1)[-1]
+    return name if len(name) <= 32 else name[:31] + "…"
+
+
+def repr_text(d: Mapping) -> str:
+    """``Model(terms …, v̄ = …, ω² = …, λ = …, admissible, simulable …, source …)``: one line
+    of at most 200 characters."""
+    fit, params = d.get("fit") or {}, d.get("params") or {}
+    terms = fit.get("support") if isinstance(fit.get("support"), (list, tuple)) else []
+    terms = ", ".join(map(str, terms)) or "none"
+    unit = ((d.get("data") or {}).get("units") or {}).get("velocity") or "?"
+    unit = "" if unit in ("?", "unknown") else f" {str(unit)[:12]}"
+    text = (f"Model(terms [{terms}], v̄ = {_num(params.get('vbar'), 4)}{unit}, "
+            f"ω² = {_num(params.get('omega2'), 4)} /step², λ = {_num(params.get('lam'), 4)} "
+            f"/step, {'admissible' if d.get('admissible') else 'not admissible'}, "
+            f"{_simulable(d)}, source {_source(d)})")
+    return text if len(text) <= 200 else text[:198] + "…)"
+
+
+def _html_rows(d: Mapping, path: str | None) -> list[tuple[str, str]]:
+    """(label, text) rows of the HTML table: the summary's lines, grouped by their label."""
+    rows: list[tuple[str, str]] = []
+    for line in summary_text(d, path).splitlines():
+        label, text = line[:11].strip(), line[11:].strip()
+        if label.startswith("discretisation"):
+            label, text = "discretisation", line[len("discretisation"):].strip()
+        if not label and rows:
+            rows[-1] = (rows[-1][0], rows[-1][1] + "\n" + text)
+        else:
+            rows.append((label, text))
+    return rows
+
+
+def html_table(d: Mapping, path: str | None = None) -> str:
+    """The model as an HTML table (``Model._repr_html_``): the one-line repr as caption, then
+    the summary's sections; every text is escaped."""
+    body = "".join(
+        f"<tr><th style='text-align:left;vertical-align:top'>{html.escape(label)}</th>"
+        f"<td style='text-align:left;white-space:pre-wrap'>{html.escape(text)}</td></tr>"
+        for label, text in _html_rows(d, path))
+    return (f"<table class='symfall-model'><caption style='text-align:left'>"
+            f"{html.escape(repr_text(d))}</caption>{body}</table>")
+

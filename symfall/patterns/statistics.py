@@ -7,6 +7,14 @@ excursions), the closeness of the velocity distribution to a target one (Wassers
 and the stability of all this over long times (spread across windows) and over initial values
 (spread across runs).
 
+Two engines compute the same numbers (to 1e-12 relative; tests): the C pass of
+:mod:`symfall.patterns.cstats` (``symfall_stats.h``, the default when a compiler works: the
+moments, lags, excursions, windows and the W1 histogram in one pass over cache-sized blocks, after
+a pass for the range when the threshold or the W1 grid needs it), and the Python reference
+accumulators of :mod:`symfall.patterns.accumulators` (``engine="python"``), described here.
+:mod:`symfall.patterns.fused` feeds the C pass as it simulates (``symfall.simulate(...,
+stats=True)``, the sweep), keeping no trajectory.
+
 Everything is computed in one streaming pass per statistic group over chunks of the input, with
 memory bounded by the chunk size (not the trajectory length), so a ``.npy`` file of 10⁹ samples
 opened with ``np.load(mmap_mode="r")`` (:mod:`symfall.patterns.trajectories`) is summarised
@@ -42,12 +50,18 @@ import numpy as np
 from ..errors import SymfallError
 from .accumulators import Moments, RunAccumulator
 from .trajectories import load_trajectory
+from .wasserstein import w1_edges, w1_from_counts, wasserstein1_samples
 
 __all__ = [
     "MAX_LAG",
     "PatternStatistics",
     "pattern_statistics",
     "otsu_threshold",
+    "statistics_from_accumulators",
+    "check_options",
+    "check_span",
+    "check_threshold",
+    "otsu_from_histogram",
     "wasserstein1_samples",
     "load_trajectory",
 ]
@@ -75,10 +89,10 @@ def otsu_threshold(v, bins: int | None = None) -> float:
 
         return exact_otsu(x)
     counts, edges = np.histogram(x, bins=int(bins))
-    return _otsu_from_histogram(counts, edges)
+    return otsu_from_histogram(counts, edges)
 
 
-def _otsu_from_histogram(counts: np.ndarray, edges: np.ndarray) -> float:
+def otsu_from_histogram(counts: np.ndarray, edges: np.ndarray) -> float:
     """Otsu's threshold of a histogram: the upper edge of the bin that maximises w₁w₂(m₁ − m₂)²."""
     centres = 0.5 * (edges[1:] + edges[:-1])
     p = counts / counts.sum()
@@ -89,20 +103,6 @@ def _otsu_from_histogram(counts: np.ndarray, edges: np.ndarray) -> float:
         between = (mt * w0 - mu0) ** 2 / (w0 * (1 - w0))
     between[~np.isfinite(between)] = -np.inf
     return float(edges[int(np.argmax(between)) + 1])
-
-
-def wasserstein1_samples(a, b) -> float:
-    """Exact W1 = ∫|F_a − F_b| dv between the empirical laws of two samples (velocity units)."""
-    a = np.sort(np.asarray(a, dtype=float).ravel())
-    b = np.sort(np.asarray(b, dtype=float).ravel())
-    if a.size == 0 or b.size == 0:
-        raise SymfallError("W1 needs two non-empty samples")
-    allv = np.concatenate([a, b])
-    allv.sort()
-    deltas = np.diff(allv)
-    fa = np.searchsorted(a, allv[:-1], side="right") / a.size
-    fb = np.searchsorted(b, allv[:-1], side="right") / b.size
-    return float(np.sum(np.abs(fa - fb) * deltas))
 
 
 # --------------------------------------------------------------------------------------------
@@ -241,24 +241,7 @@ def _chunks(row, chunk: int):
         yield block
 
 
-def _target_cdf_range(target, lo: float, hi: float):
-    """Extend [lo, hi] until the target cdf is ≈0 below and ≈1 above (for a cdf target)."""
-    width = max(hi - lo, 1e-12)
-    for _ in range(60):
-        if float(target.cdf(lo)) <= 1e-12:
-            break
-        lo -= width
-        width *= 2
-    width = max(hi - lo, 1e-12)
-    for _ in range(60):
-        if float(target.cdf(hi)) >= 1 - 1e-12:
-            break
-        hi += width
-        width *= 2
-    return lo, hi
-
-
-def _check_options(chunk, windows, bins, max_lag, M: int, N: int) -> tuple[int, int, int, int]:
+def check_options(chunk, windows, bins, max_lag, M: int, N: int) -> tuple[int, int, int, int]:
     """(chunk, windows, bins, max_lag) as ints, checked against each other and the shape."""
     for name, val, least in (("chunk", chunk, 1), ("windows", windows, 1), ("bins", bins, 2),
                              ("max_lag", max_lag, 0)):
@@ -282,7 +265,7 @@ def _value_range(arr, chunk: int) -> tuple[float, float]:
     return lo, hi
 
 
-def _check_span(lo: float, hi: float, samples: int) -> None:
+def check_span(lo: float, hi: float, samples: int) -> None:
     """Refuse a range so wide that the sums of squares would overflow a double."""
     span = hi - lo
     if not math.isfinite(span) or (span > 0 and 2 * math.log10(span)
@@ -301,20 +284,27 @@ def _histogram(arr, chunk: int, edges: np.ndarray) -> np.ndarray:
 
 
 def _split_threshold(arr, chunk: int, bins: int, lo: float, hi: float, threshold,
-                     threshold_rule: str | None) -> tuple[float, str]:
-    """(threshold, rule): the given one, checked, or Otsu's of a ``bins``-bin histogram."""
+                     threshold_rule: str | None, histogram=None) -> tuple[float, str]:
+    """(threshold, rule): the given one, checked, or Otsu's of a ``bins``-bin histogram
+    (``histogram(arr, chunk, edges)``: the counts; default the Python pass)."""
     if threshold is None:
         if lo == hi:
             raise SymfallError("the trajectory is constant: there is no split threshold")
         edges = np.linspace(lo, hi, bins + 1)
-        return _otsu_from_histogram(_histogram(arr, chunk, edges), edges), threshold_rule or "otsu"
+        counts = (histogram or _histogram)(arr, chunk, edges)
+        return otsu_from_histogram(counts, edges), threshold_rule or "otsu"
+    return check_threshold(threshold), threshold_rule or "given"
+
+
+def check_threshold(threshold) -> float:
+    """A given split threshold as a finite float (velocity units), else SymfallError."""
     try:
         threshold = float(threshold)
     except (TypeError, ValueError):
         raise SymfallError(f"threshold must be a number, got {threshold!r}") from None
     if not math.isfinite(threshold):
         raise SymfallError(f"threshold must be finite, got {threshold}")
-    return threshold, threshold_rule or "given"
+    return threshold
 
 
 def _accumulate(arr, chunk: int, threshold: float, ref: float, windows: int,
@@ -365,38 +355,72 @@ def _window_statistics(accs: list[RunAccumulator]):
     return wm, wv, ws, {"mean": _std(wm), "variance": _std(wv), "share_above": _std(ws)}
 
 
-def _w1_grid(target, lo: float, hi: float):
-    """(grid low, grid high, target sample or None) covering the trajectory and the target."""
-    if hasattr(target, "cdf"):
-        glo, ghi = _target_cdf_range(target, lo, hi)
-        sample = None
-    else:
-        sample = np.asarray(target, dtype=float).ravel()
-        if sample.size == 0 or not np.all(np.isfinite(sample)):
-            raise SymfallError("the W1 target sample must be non-empty and finite")
-        glo, ghi = min(lo, float(sample.min())), max(hi, float(sample.max()))
-    if ghi <= glo:
-        ghi = glo + 1.0
-    return glo, ghi, sample
+def _engine(engine: str | None) -> str:
+    """``"c"`` (the C pass of :mod:`symfall.patterns.cstats`) or ``"python"`` (the reference).
+
+    None: C when a compiler works, else Python.  ``"c"`` without a compiler is a SymfallError.
+    """
+    if engine not in (None, "c", "python"):
+        raise SymfallError(f"engine must be 'c' or 'python', got {engine!r}")
+    if engine == "python":
+        return engine
+    from ..simulation.kernel import CompilerUnavailable
+    from .cstats import stats_library
+
+    try:
+        stats_library()
+    except CompilerUnavailable as exc:
+        if engine == "c":
+            raise SymfallError(f"the C statistics need a working C compiler: {exc}") from None
+        return "python"
+    return "c"
 
 
-def _wasserstein1(arr, chunk: int, bins: int, lo: float, hi: float, target,
-                  total: int) -> tuple[float, float]:
-    """Pass 3: (W1 = ∫|F_traj − F_target| dv on a ``bins``-bin grid, the grid's bin width),
-    velocity units; the trapezoid rule on the exact F_traj at the edges."""
-    glo, ghi, sample = _w1_grid(target, lo, hi)
-    edges = np.linspace(glo, ghi, bins + 1)
-    counts = _histogram(arr, chunk, edges)
-    F = np.concatenate([[0.0], np.cumsum(counts) / total])
-    if sample is None:
-        G = np.clip(np.asarray(target.cdf(edges), dtype=float).ravel(), 0.0, 1.0)
-        if G.shape != edges.shape or not np.all(np.isfinite(G)):
-            raise SymfallError("the W1 target's cdf must return finite values")
+def _one_c_pass(arr, chunk: int, threshold, threshold_rule, ref: float, windows: int,
+                max_lag: int):
+    """A given threshold and no W1: one C pass, the range (checked after) taken in it."""
+    from . import cstats
+
+    threshold = check_threshold(threshold)
+    pooled, accs, _ = cstats.c_accumulate(arr, chunk, threshold, ref, windows, max_lag)
+    for acc in accs:
+        if acc.state.bad >= 0:
+            raise SymfallError(f"the trajectory has a non-finite value at step {acc.state.bad}")
+    lo = min(a.value_range[0] for a in accs)
+    hi = max(a.value_range[1] for a in accs)
+    check_span(lo, hi, arr.shape[0] * arr.shape[1])
+    return threshold, threshold_rule or "given", pooled, accs, None, None
+
+
+def _passes(arr, engine: str, chunk: int, bins: int, threshold, threshold_rule, target,
+            windows: int, max_lag: int):
+    """The passes over the data: the range, the threshold, the accumulators (and in C the W1
+    histogram in the same pass).  Returns (threshold, rule, pooled, accs, w1, width)."""
+    from . import cstats
+
+    M, N = arr.shape
+    ref = float(arr[0, 0])
+    if engine == "c" and threshold is not None and target is None:
+        return _one_c_pass(arr, chunk, threshold, threshold_rule, ref, windows, max_lag)
+    value_range = cstats.c_value_range if engine == "c" else _value_range
+    histogram = cstats.c_histogram_all if engine == "c" else _histogram
+    lo, hi = value_range(arr, chunk)
+    check_span(lo, hi, M * N)
+    threshold, rule = _split_threshold(arr, chunk, bins, lo, hi, threshold, threshold_rule,
+                                       histogram)
+    edges = sample = None
+    if target is not None:
+        edges, sample = w1_edges(target, bins, lo, hi)
+    if engine == "c":
+        pooled, accs, counts = cstats.c_accumulate(arr, chunk, threshold, ref, windows, max_lag,
+                                                   edges)
     else:
-        G = np.concatenate([[0.0], np.cumsum(np.histogram(sample, bins=edges)[0]) / sample.size])
-    h = np.abs(F - G)
-    width = float(edges[1] - edges[0])
-    return float(np.sum(0.5 * (h[1:] + h[:-1])) * width), width
+        pooled, accs = _accumulate(arr, chunk, threshold, ref, windows, max_lag)
+        counts = None if edges is None else _histogram(arr, chunk, edges)
+    w1 = width = None
+    if target is not None:
+        w1, width = w1_from_counts(counts, edges, target, sample, M * N)
+    return threshold, rule, pooled, accs, w1, width
 
 
 def pattern_statistics(
@@ -408,6 +432,7 @@ def pattern_statistics(
     bins: int = 4096,
     max_lag: int = MAX_LAG,
     threshold_rule: str | None = None,
+    engine: str | None = None,
 ) -> PatternStatistics:
     """Pattern statistics of a trajectory or an ensemble, in chunks with bounded memory.
 
@@ -417,29 +442,35 @@ def pattern_statistics(
     sample, or a distribution with ``.cdf`` such as a
     :class:`symfall.distributions.Superposition`), ``windows`` (per trajectory, for the
     long-time spread; 9 as Figure 11), ``chunk`` (samples read at a time: memory O(chunk +
-    bins)), ``bins`` (of the W1 grid and Otsu's histogram), ``max_lag`` (steps) and
-    ``threshold_rule`` (the label recorded; default ``"given"`` or ``"otsu"``).
+    bins)), ``bins`` (of the W1 grid and Otsu's histogram), ``max_lag`` (steps),
+    ``threshold_rule`` (the label recorded; default ``"given"`` or ``"otsu"``) and ``engine``
+    (``"c"``: the streaming C pass of :mod:`symfall.patterns.cstats`; ``"python"``: the
+    reference accumulators; default C when a compiler works; the two agree to 1e-12).
 
     Returns a :class:`PatternStatistics`; raises :class:`~symfall.errors.SymfallError` on bad
     shapes or types, non-finite values, too short a trajectory or bad options.
     """
     arr = _as_2d(traj)
     M, N = arr.shape
-    chunk, windows, bins, max_lag = _check_options(chunk, windows, bins, max_lag, M, N)
-    lo, hi = _value_range(arr, chunk)
-    ref = float(arr[0, 0])
-    _check_span(lo, hi, M * N)
-    threshold, rule = _split_threshold(arr, chunk, bins, lo, hi, threshold, threshold_rule)
-    pooled, accs = _accumulate(arr, chunk, threshold, ref, windows, max_lag)
+    chunk, windows, bins, max_lag = check_options(chunk, windows, bins, max_lag, M, N)
+    threshold, rule, pooled, accs, w1, width = _passes(
+        arr, _engine(engine), chunk, bins, threshold, threshold_rule, target, windows, max_lag)
+    return statistics_from_accumulators(pooled, accs, N, threshold, rule, windows, max_lag,
+                                        w1, width)
+
+
+def statistics_from_accumulators(pooled: Moments, accs: list, N: int, threshold: float,
+                                 rule: str, windows: int, max_lag: int, w1: float | None,
+                                 width: float | None) -> PatternStatistics:
+    """The :class:`PatternStatistics` of the runs' accumulators (:class:`RunAccumulator` or
+    :class:`symfall.patterns.cstats.CRunAccumulator`, N samples each), pooled in ``pooled``."""
+    M = len(accs)
     mean, var = pooled.mean, pooled.var
     above = sum(a.above for a in accs)
     excursions = sum(a.excursions for a in accs)
     total = M * N
     run_means, run_vars, run_shares, run_lag1, run_spread = _run_statistics(accs, N, max_lag)
     wm, wv, ws, window_spread = _window_statistics(accs)
-    w1 = width = None
-    if target is not None:
-        w1, width = _wasserstein1(arr, chunk, bins, lo, hi, target, total)
     return PatternStatistics(
         runs=M, steps=N, threshold=float(threshold), threshold_rule=rule,
         mean=float(mean), variance=float(var), acf=_pooled_acf(accs, mean),

@@ -8,14 +8,16 @@ scripts (``reports/make_figures.py``) as well as from ``symfall report``.
 Figures (numbers as in the paper, Section 2 and 3):
 
 ==========  =====================================================================================
-Figure 1    the velocity series v(t) (fig:vt), with the two-part split threshold
+Figure 1    the velocity series v(t) (fig:vt), one line per group, with the two-part split
+            threshold
 Figure 2    the (v, v'') scatter and the fitted curve v = −(β9 v'' − β3) v''/(β6 v'' − β1)
             (model-equation, the paper's labels; v'' in velocity per step²)
 Figure 3    the histogram of the velocity with the six superposition densities (v-histogram)
 Figure 4–9  simulated velocity (newmain) under F_W2, F_u2, F_t2 by rule of thumb (Example 1) and
             moment matched (Example 2), four independent runs each (twosc1 … twotr2)
-Figure 10   nine random initial values under the moment-matched F_t2 (initialtwotr2)
-Figure 11   one run of 6500 iterations in nine consecutive windows (longtimetwotr2)
+Figure 10   nine random initial values under the moment-matched F_t2 (initialtwotr2), or the
+            report's fallback superposition
+Figure 11   one run of 6500 iterations in nine consecutive windows (longtimetwotr2), the same
 Figure 12   (not in the paper) the pattern statistics of every simulation beside the data's
 ==========  =====================================================================================
 
@@ -42,7 +44,9 @@ __all__ = [
     "SIMULATION_FIGURES",
     "mixture_label",
     "velocity_unit",
+    "squared_unit",
     "series_for_model",
+    "series_segments",
     "figure_series",
     "figure_scatter",
     "figure_histogram",
@@ -97,6 +101,11 @@ def velocity_unit(model) -> str:
     return unit if unit and unit != "unknown" else "velocity units"
 
 
+def squared_unit(unit: str) -> str:
+    """The unit of a variance: ``(cm/s)²`` for cm/s, ``px²`` for px (never ``cm/s²``)."""
+    return f"({unit})²" if any(c in unit for c in "/ ·*^") else f"{unit}²"
+
+
 def series_for_model(model, data: str | Path | None = None):
     """The :class:`~symfall.series.Series` a model was fitted to, read as the fit read it.
 
@@ -120,6 +129,9 @@ def series_for_model(model, data: str | Path | None = None):
         if path is None:
             raise SymfallError(f"the model's data {d.get('path')!r} (sha256 {str(want)[:12]}…) "
                                f"is not found here; pass the series with --data")
+    options = (d.get("input") or {}).get("read_options")
+    if options:  # recorded by the reader: positions, frames, scale, trim, … as the fit read them
+        return read_series(path, **options)
     cols = d.get("columns") or {}
     return read_series(path, time_col=cols.get("time"), velocity_col=cols.get("velocity"),
                        group_col=cols.get("group"),
@@ -135,23 +147,64 @@ def _panel_letters(axes) -> None:
 # --------------------------------------------------------------------------------------------
 # Figures 1–3: the data
 # --------------------------------------------------------------------------------------------
+def series_segments(series) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Figure 1's lines: (time since the group's start [s], v) of each group (trajectory)."""
+    out = []
+    for sl in series.segments():
+        t = np.asarray(series.t[sl], dtype=float)
+        out.append((t - t[0], np.asarray(series.v[sl], dtype=float)))
+    return out
+
+
+def _end_to_end(segments, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The groups laid end to end on one time axis [s], a NaN between two groups (no line joins
+    the end of one drop to the start of the next), each starting one step after the last."""
+    ts, vs, start = [], [], 0.0
+    for k, (t, v) in enumerate(segments):
+        if k:
+            ts.append([start - dt / 2])
+            vs.append([np.nan])
+        ts.append(t + start)
+        vs.append(v)
+        start += float(t[-1]) + dt
+    return np.concatenate(ts), np.concatenate(vs)
+
+
 def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
-    """Figure 1 (fig:vt): the velocity series, all of it and its first ``zoom_s`` seconds."""
+    """Figure 1: the velocity series, all of it and the first ``zoom_s`` seconds of each group.
+
+    Each group (drop, particle) is its own line: on the top panel the groups are laid end to end,
+    with a break (NaN) and a dotted boundary between two of them; on the bottom one each group's
+    first ``zoom_s`` seconds are drawn over one another, time counted from the group's start.
+    Time in seconds.
+    """
     unit = velocity_unit(model)
     thr = model.parts.get("threshold")
+    segments = series_segments(series)
+    several = len(segments) > 1
     fig = Figure(figsize=(8.0, 4.6), dpi=_DPI, layout="constrained")
     top, bottom = fig.subplots(2, 1)
-    t, v = series.t - series.t[0], series.v
-    for ax, sel in ((top, slice(None)), (bottom, t <= zoom_s)):
-        ax.plot(t[sel], v[sel], lw=0.4 if ax is top else 0.8, color=_BLUE)
+    t_all, v_all = _end_to_end(segments, series.dt)
+    top.plot(t_all, v_all, lw=0.4, color=_BLUE)
+    if several:
+        for t0 in t_all[np.isnan(v_all)]:
+            top.axvline(t0, color=_GREY, lw=0.6, ls=":")
+    for k, (t, v) in enumerate(segments):
+        sel = t <= zoom_s
+        bottom.plot(t[sel], v[sel], lw=0.8, color=_BLUE if not several else f"C{k % 10}")
+    for ax in (top, bottom):
         if thr is not None:
             ax.axhline(thr, color=_RED, lw=0.8, ls="--", label=f"split threshold {thr:.3g} {unit}")
         ax.set_ylabel(f"v [{unit}]")
-    top.set_title(f"Figure 1. The velocity series ({series.n} samples, dt = {series.dt:.4g} s)",
-                  fontsize=10)
+    groups = f", {len(segments)} groups laid end to end" if several else ""
+    top.set_title(f"Figure 1. The velocity series ({series.n} samples, dt = {series.dt:.4g} s"
+                  f"{groups})", fontsize=10)
     top.legend(loc="upper right", fontsize=8)
-    bottom.set_xlabel("t [s]")
-    bottom.set_title(f"first {zoom_s:g} s", fontsize=9, loc="right")
+    if several:
+        top.set_xlabel("t [s], the groups one after another", fontsize=8)
+    bottom.set_xlabel("t since the start of each group [s]" if several else "t [s]")
+    bottom.set_title(f"first {zoom_s:g} s" + (" of each group" if several else ""), fontsize=9,
+                     loc="right")
     return fig
 
 
@@ -356,7 +409,7 @@ def figure_long_time(model, seed: int, steps: int = 6500, windows: int = 9) -> F
 # --------------------------------------------------------------------------------------------
 _PATTERN_PANELS = (
     ("mean", "mean v̄ [{u}]"),
-    ("variance", "variance γ(0) [{u}²]"),
+    ("variance", "variance γ(0) [{u2}]"),
     ("lag1", "lag-1 autocorrelation"),
     ("share_above", "share of time above the threshold"),
     ("excursion_rate", "excursions per 1000 steps"),
@@ -395,7 +448,7 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
         dv, _ = _stat(data_stats, key)
         if math.isfinite(dv):
             ax.axhline(dv, color=_RED, lw=1.0, ls="--", label="data")
-        ax.set_title(label.format(u=unit), fontsize=8)
+        ax.set_title(label.format(u=unit, u2=squared_unit(unit)), fontsize=8)
         ax.set_xticks(x, names, rotation=60, fontsize=6.5, ha="right")
         ax.tick_params(axis="y", labelsize=7)
     axes[0].legend(fontsize=7)

@@ -35,6 +35,8 @@ def findings(r: Mapping) -> list[str]:
         line = make(sims, data, runs) if sims else None
         if line is not None:
             out.append(line)
+    if "10" not in (r.get("figures") or {}):  # cite only a figure the report drew
+        out = [line.replace("Initial values (Figure 10)", "Initial values") for line in out]
     return out
 
 
@@ -64,7 +66,7 @@ def _lag1_finding(n: str, sim: Mapping, sup: Mapping, p: Mapping, data: Mapping)
     eps = sup["epsilon"]["selected"]
     a = 1 - p["omega2"] - eps * p["lam"]
     return (f"Lag-1 autocorrelation of `{n}`: {sim['acf'][1]:.4f}, the recursion's "
-            f"a = 1 − ω² − ελ = {a:.4f} (relation0and1); the data's is "
+            f"a = 1 − ω² − ελ = {a:.4f} (the recursion's lag-1 relation); the data's is "
             f"{data['acf'][1]:.4f}.")
 
 

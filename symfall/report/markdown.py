@@ -3,7 +3,8 @@
 Sections: 1 the fitted ADE (model-equation) with its bootstrap intervals, 2 the derived
 parameters, 3 the two parts beside the paper's, 4 the six superpositions and ε
 (epsilonequation), 5 moment matching beside Example 2, 6 the pattern statistics, 7 what the
-numbers say (:mod:`symfall.report.findings`), 8 the figures, and how to reproduce the report.
+numbers say (:mod:`symfall.report.findings`), 8 persistent bursts, beyond the paper
+(:mod:`symfall.report.burst_text`), 9 the figures, and how to reproduce the report.
 Velocities in the data's unit, time in steps unless it says seconds.
 """
 
@@ -14,24 +15,45 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .burst_text import bursts_section
+from .figures import squared_unit
 from .findings import findings
 
-__all__ = ["report_markdown"]
+__all__ = ["report_markdown", "figure_title", "cited_figures"]
 
 _FIGURE_TITLES = {
-    "1": "The velocity series (fig:vt)",
+    "1": "The velocity series, one line per group",
     "2": "The (v, v'') data and the fitted ADE",
-    "3": "The histogram of the velocity and the superpositions (v-histogram)",
-    "4": "Simulated velocity, F_W2 by rule of thumb (twosc1)",
-    "5": "Simulated velocity, F_u2 by rule of thumb (twoun1)",
-    "6": "Simulated velocity, F_t2 by rule of thumb (twotr1)",
-    "7": "Simulated velocity, F_W2 moment matched (twosc2)",
-    "8": "Simulated velocity, F_u2 moment matched (twoun2)",
-    "9": "Simulated velocity, F_t2 moment matched (twotr2)",
-    "10": "Nine random initial values (initialtwotr2)",
-    "11": "6500 iterations in nine windows (longtimetwotr2)",
+    "3": "The histogram of the velocity and the superpositions",
+    "4": "Simulated velocity, the two-part Wigner superposition F_W2 by rule of thumb",
+    "5": "Simulated velocity, the two-part uniform superposition F_u2 by rule of thumb",
+    "6": "Simulated velocity, the two-part triangular superposition F_t2 by rule of thumb",
+    "7": "Simulated velocity, the two-part Wigner superposition F_W2 moment matched",
+    "8": "Simulated velocity, the two-part uniform superposition F_u2 moment matched",
+    "9": "Simulated velocity, the two-part triangular superposition F_t2 moment matched",
+    "10": "Nine random initial values, {long_run}",
+    "11": "6500 iterations in nine windows, {long_run}",
     "12": "Pattern statistics of every simulation beside the data's (not in the paper)",
+    "13": "Persistent bursts: the data, the iid and the regime-switching simulations on one "
+          "time axis, and their autocorrelations to lag 50 (beyond the paper)",
 }
+
+
+def figure_title(r: Mapping, key: str) -> str:
+    """Figure ``key``'s caption in words (10 and 11 name the superposition they simulate)."""
+    long_run = r.get("long_run") or "mm-triangular"
+    what = ("the moment-matched triangular superposition" if long_run == "mm-triangular"
+            else f"the superposition `{long_run}` (fallback: no moment-matched triangular one)")
+    return _FIGURE_TITLES[key].format(long_run=what)
+
+
+def cited_figures(text: str) -> list[int]:
+    """The figure numbers ``text`` cites ("Figure N", "Fig. N"), outside the lines that say a
+    figure was not drawn."""
+    import re
+
+    return [int(m.group(1)) for line in text.splitlines() if "not drawn" not in line
+            for m in re.finditer(r"\bFig(?:ure|\.)\s+(\d+)", line)]
 
 
 # --------------------------------------------------------------------------------------------
@@ -68,7 +90,8 @@ def report_markdown(r: Mapping) -> str:
     unit = unit if unit and unit != "unknown" else "velocity units"
     L = [*_title(r, unit), *_fit_section(r, unit), *_parameters_section(r, unit),
          *_parts_section(r, unit), *_superpositions_section(r), *_matching_section(r),
-         *_patterns_section(r, unit), *_findings_section(r), *_figures_section(r),
+         *_patterns_section(r, unit), *_findings_section(r),
+         *bursts_section(r, 8, unit, squared_unit(unit)), *_figures_section(r),
          *_reproduce_section(r)]
     return "\n".join(L)
 
@@ -83,7 +106,11 @@ def _title(r: Mapping, unit: str) -> list[str]:
                  "micellar fluid (`symfall.benchmark_data`), not by the soft-Lasso recursion. Its "
                  "numbers are not the paper's measurements.")
     else:
-        L.append(f"Data: `{r['data']['path']}` (sha256 `{r['data']['sha256'][:16]}…`).")
+        groups = r["data"].get("groups") or []
+        column = (r["data"].get("columns") or {}).get("group")
+        L.append(f"Data: `{r['data']['path']}` (sha256 `{r['data']['sha256'][:16]}…`)"
+                 + (f", {len(groups)} groups (column `{column}`), each fitted and drawn on its "
+                    "own, never joined to the next" if len(groups) > 1 else "") + ".")
     L.append("")
     L.append(f"symfall {r['symfall_version']}, seed {r['seed']}, {r['data']['n']} samples at "
              f"dt = {r['data']['dt']:.4g} s; velocities in {unit}, time in steps (one step = one "
@@ -101,7 +128,7 @@ def _fit_section(r: Mapping, unit: str) -> list[str]:
              "omega2": "ω² = β6/(2β9) [1/step²]", "c": f"c = β3/β6 [{unit}]",
              "d": "d, 1 − d = 2β1β9/(β3β6)"}
     return [
-        "## 1. The fitted ADE (model-equation)", "",
+        "## 1. The fitted ADE (the paper's model equation)", "",
         f"{_fit_description(r['fit'], unit)}: β9 v''² + β6 v''v − β3 v'' − β1 v = 0 with "
         f"β9 = {b['beta9']:.6g}, β6 = {b['beta6']:.6g}, β3 = {b['beta3']:.6g}, "
         f"β1 = {b['beta1']:.6g} (the paper's labels, docs/paper.md §1). Residual "
@@ -155,7 +182,7 @@ def _parameters_section(r: Mapping, unit: str) -> list[str]:
         "## 2. Derived parameters", "",
         _table(["parameter", "value", "unit", "per second"], [
             ["v̄ (mean velocity)", p["vbar"], unit, "—"],
-            ["σ² (variance)", p["sigma2"], f"{unit}²", "—"],
+            ["σ² (variance)", p["sigma2"], squared_unit(unit), "—"],
             ["λ = sqrt(E v'² / E (v − v̄)²)", p["lam"], "1/step", _g(p["lam"] / dt) + " 1/s"],
             ["ω²", p["omega2"], "1/step²", _g(p["omega2"] / dt**2) + " 1/s²"],
             ["c", p["c"], unit, "—"],
@@ -170,45 +197,83 @@ def _parameters_section(r: Mapping, unit: str) -> list[str]:
 
 
 def _parts_section(r: Mapping, unit: str) -> list[str]:
-    """Section 3: Otsu's split and the two parts' moments beside the paper's."""
+    """Section 3: Otsu's split and the two parts' moments (beside the paper's for the benchmark
+    only: a user's data is never graded against the paper's numbers)."""
     parts = r["parts"]
-    return [
-        "## 3. The two parts of the velocity distribution, beside the paper's", "",
-        f"Otsu's threshold {parts['threshold']:.4g} {unit}: low part n1 = {parts.get('n1')}, "
-        f"high part n2 = {parts.get('n2')}.", "",
-        _table(["quantity", "data", "paper", "deviation", "tolerance", "within"],
-               [[row["quantity"], row["data"], row["paper"],
-                 _g(row["deviation"], 3) + (" (abs)" if row["kind"] == "abs" else " (rel)"),
-                 _g(row["tolerance"]), row["within"]] for row in r["parts_vs_paper"]]), "",
-    ]
+    head = [f"Otsu's threshold {parts['threshold']:.4g} {unit}: low part n1 = {parts.get('n1')}, "
+            f"high part n2 = {parts.get('n2')}.", ""]
+    if r.get("parts_vs_paper"):
+        return [
+            "## 3. The two parts of the velocity distribution, beside the paper's", "", *head,
+            _table(["quantity", "data", "paper", "deviation", "tolerance", "within"],
+                   [[row["quantity"], row["data"], row["paper"],
+                     _g(row["deviation"], 3) + (" (abs)" if row["kind"] == "abs" else " (rel)"),
+                     _g(row["tolerance"]), row["within"]] for row in r["parts_vs_paper"]]), "",
+        ]
+    u2 = squared_unit(unit)
+    rows = [["weight w (share of the low part)", parts["weight"], "1"]]
+    for i in (1, 2):
+        lo, hi = parts.get(f"range{i}") or (None, None)
+        rows += [[f"m{i} (mean of part {i})", parts[f"m{i}"], unit],
+                 [f"var{i} (variance of part {i})", parts[f"var{i}"], u2],
+                 [f"range of part {i}", f"[{_g(lo)}, {_g(hi)}]", unit]]
+    return ["## 3. The two parts of the velocity distribution", "", *head,
+            _table(["quantity", "value", "unit"], rows), ""]
 
 
-def _superposition_row(s: Mapping) -> list:
-    """One superposition's row: v̄, σ_η², k², every ε root (admissible ✓, ρ), the selected ε."""
+def _superposition_row(s: Mapping, figures: Mapping) -> list:
+    """One superposition's row: v̄, σ_η², k², every ε root (admissible ✓, ρ), the selected ε
+    (its figure cited only when drawn)."""
+    fig = f"Fig. {s['figure']}" if str(s["figure"]) in figures else "— (not drawn)"
     if "failed" in s:
-        return [f"Fig. {s['figure']}", s["source"], s["family"], "failed: " + s["failed"],
+        return [fig, s["source"], s["family"], "failed: " + s["failed"],
                 "—", "—", "—", "—", "—"]
     eps = s["epsilon"]
     roots = "; ".join(
         f"{_g(x, 5)}{' ✓' if ok else ''} (ρ {_g(rho, 4)})"
         for x, ok, rho in zip(eps["roots"], eps["admissible"], eps["spectral_radius"]))
-    return [f"Fig. {s['figure']}", s["source"], s["label"], s["mean"], s["variance"],
+    return [fig, s["source"], s["label"], s["mean"], s["variance"],
             s["k2"], roots, _g(eps["selected"], 6), f"`{s['model_file']}`"]
 
 
 def _superpositions_section(r: Mapping) -> list[str]:
     """Section 4: the six superpositions and the roots of the ε equation (epsilonequation)."""
     return [
-        "## 4. The six superpositions and ε (epsilonequation)", "",
+        "## 4. The six superpositions and ε (the ε equation)", "",
         "v̄ and σ_η² are the superposition's mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² with "
         "the fit's c and d (docs/paper.md §3); every root of the ε equation is listed with its "
         "admissibility (ε > 0, 0 < ω² + ελ < 2) and the spectral radius ρ of the AR(2) "
         "recursion; the admissible root with the smallest ρ is selected. The model files (with "
         f"their exported C in `c/`) are in `{r['models_dir']}/`.", "",
+        *_supports_text(r), "",
         _table(["figure", "source", "superposition", "v̄", "σ_η²", "k²", "ε roots (✓ admissible)",
-                "selected ε", "model file"], [_superposition_row(s) for s in r["superpositions"]]),
-        "",
+                "selected ε", "model file"],
+               [_superposition_row(s, r["figures"]) for s in r["superpositions"]]),
+        "", *_fallback_text(r),
     ]
+
+
+def _supports_text(r: Mapping) -> list[str]:
+    """Where the rule of thumb's supports came from (the paper's, the data's, or given)."""
+    rot = r.get("rule_of_thumb") or {}
+    if not rot.get("supports"):
+        return []
+    (a1, b1), (a2, b2) = rot["supports"]
+    return [f"Rule-of-thumb supports [{_g(a1)}, {_g(b1)}] and [{_g(a2)}, {_g(b2)}]: "
+            f"{rot['rule']}."]
+
+
+def _fallback_text(r: Mapping) -> list[str]:
+    """Why a superposition failed or was built with a fallback, and what replaced it."""
+    L = [f"- `{name}` was built with a fallback. Why: {note}." for name, note
+         in (r.get("fallbacks") or {}).items()]
+    L += [f"- `{s['name']}` could not be built: {s['failed']}." for s in r["superpositions"]
+          if "failed" in s]
+    long_run = r.get("long_run")
+    if long_run and long_run != "mm-triangular":
+        L.append(f"- Figures 10 and 11 (initial values, long run) simulate `{long_run}` instead "
+                 "of the moment-matched triangular superposition, which could not be built.")
+    return [*L, ""] if L else []
 
 
 def _support(xs) -> str:
@@ -217,7 +282,17 @@ def _support(xs) -> str:
 
 
 def _matching_section(r: Mapping) -> list[str]:
-    """Section 5: moment matching from the paper's moments and from the data, beside Example 2."""
+    """Section 5: moment matching from the paper's moments and from the data, beside Example 2
+    (the paper's columns for the benchmark only)."""
+    if not r["data"]["synthetic"]:
+        rows = [[m["family"], str(m["part"]), _support(m["from_data_parts"])]
+                for m in r["matching"]]
+        return [
+            "## 5. Moment matching to this data's parts", "",
+            "Each part matched by mean and variance (triangular: the midpoints of the parts' "
+            "observed ranges, moved into the feasible band when section 4 says so).", "",
+            _table(["family", "part", "support matched to the data"], rows), "",
+        ]
     rows = [[m["family"], str(m["part"]), _support(m["paper"]), _support(m["from_paper_moments"]),
              _g(m["max_abs_difference"], 2), _support(m["from_data_parts"])]
             for m in r["matching"]]
@@ -257,6 +332,9 @@ def _pattern_rows(pat: Mapping) -> list[list]:
 def _patterns_section(r: Mapping, unit: str) -> list[str]:
     """Section 6: the pattern statistics of the data and of every simulation (Figure 12)."""
     pat = r["patterns"]
+    if not pat["simulations"]:
+        return ["## 6. Pattern statistics", "", "Not computed: they come with Figure 12, which "
+                "this report did not draw (`--figures`).", ""]
     return [
         "## 6. Pattern statistics", "",
         f"Threshold {r['parts']['threshold']:.4g} {unit} (the data's split) for the sudden "
@@ -274,25 +352,82 @@ def _patterns_section(r: Mapping, unit: str) -> list[str]:
 
 def _findings_section(r: Mapping) -> list[str]:
     """Section 7: the statements of :func:`symfall.report.findings.findings`, as a list."""
-    return ["## 7. What the numbers say", "", *(f"- {line}" for line in findings(r)), ""]
+    lines = findings(r) if r["patterns"]["simulations"] else []
+    if not lines:
+        return ["## 7. What the numbers say", "", "Nothing to say without the pattern "
+                "statistics (section 6).", ""]
+    return ["## 7. What the numbers say", "", *(f"- {line}" for line in lines), ""]
 
 
 def _figures_section(r: Mapping) -> list[str]:
-    """Section 8: every figure drawn (title and image) or why it was not drawn."""
-    L = ["## 8. Figures", ""]
-    for key, title in _FIGURE_TITLES.items():
+    """Section 9: every figure drawn (title and image) or why it was not drawn."""
+    L = ["## 9. Figures", ""]
+    for key in _FIGURE_TITLES:
+        title = figure_title(r, key)
         if key in r["figures"]:
             L += [f"**Figure {key}.** {title}", "", f"![Figure {key}]({r['figures'][key]})", ""]
         elif key in r["skipped_figures"]:
-            L += [f"**Figure {key}.** {title}: not drawn ({r['skipped_figures'][key]}).", ""]
+            L += [f"**Figure {key}** ({title}): not drawn ({r['skipped_figures'][key]}).", ""]
     return L
 
 
 def _reproduce_section(r: Mapping) -> list[str]:
     """The command line that makes this report again."""
-    return [
-        "## Reproduce", "", "```sh",
-        "symfall report" + ("" if r["data"]["synthetic"] else f" --data {r['data']['path']}")
-        + f" --seed {r['seed']} -o DIR",
-        "```", "",
-    ]
+    return ["## Reproduce", "", "```sh", "symfall report" + _data_options(r)
+            + f" --seed {r['seed']}" + _run_options(r) + " -o DIR", "```", ""]
+
+
+def _run_options(r: Mapping) -> str:
+    """The counts and the figures of this report, where they are not the defaults."""
+    from .settings import BOOTSTRAP_REPLICATES
+
+    words = []
+    replicates = (r.get("intervals") or {}).get("replicates")
+    if replicates not in (None, BOOTSTRAP_REPLICATES):
+        words += ["--replicates", str(replicates)]
+    pat = r.get("patterns") or {}
+    for option, key, default in (("--stats-steps", "stats_steps", 100_000),
+                                 ("--stats-runs", "stats_runs", 8)):
+        if pat.get(key) not in (None, default):
+            words += [option, str(pat[key])]
+    if any("--figures" in why for why in r["skipped_figures"].values()):
+        asked = [k for k in _FIGURE_TITLES if "--figures" not in r["skipped_figures"].get(k, "")]
+        words += ["--figures", ",".join(asked)]
+    return "".join(f" {w}" for w in words)
+
+
+#: ``symfall report``'s option of each keyword of the series reader (``--data``'s options).
+_READ_OPTIONS = {"time_col": "--time-col", "velocity_col": "--velocity-col",
+                 "position_col": "--position-col", "group_col": "--group", "fps": "--fps",
+                 "scale": "--scale", "trim": "--trim", "delimiter": "--delimiter",
+                 "max_gap": "--max-gap"}
+
+
+def _read_words(options: Mapping) -> list[str]:
+    """The command-line words of the reader's keywords (defaults left out)."""
+    words = []
+    for key, value in options.items():
+        if value is None:
+            continue
+        if key == "drop_nonfinite":
+            words += ["--drop-nonfinite"] if value else []
+        elif key == "resample":
+            words += [] if value else ["--no-resample"]
+        elif key == "sign":
+            words += [] if value == "auto" else ["--sign", str(value)]
+        else:
+            words += [_READ_OPTIONS.get(key, "--" + key.replace("_", "-")), f"{value:g}"
+                      if isinstance(value, float) else str(value)]
+    return words
+
+
+def _data_options(r: Mapping) -> str:
+    """The options that read this report's series again (none for the shipped benchmark)."""
+    d = r["data"]
+    if d["synthetic"]:
+        return ""
+    words = ["--data", str(d["path"]), *_read_words(d.get("read_options") or {})]
+    rot = r.get("rule_of_thumb") or {}
+    if rot.get("source") == "given":
+        words += ["--supports", ",".join(f"{x:g}" for pair in rot["supports"] for x in pair)]
+    return "".join(f" {w}" for w in words)

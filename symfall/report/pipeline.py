@@ -6,13 +6,18 @@ r"""The main job: the whole method on one series, as figures, tables and model f
    fit the paper's four-term ADE (model-equation) by least squares (``--terms paper --alpha 0``,
    β9 = 1), with moving-block bootstrap 95 % intervals of the coefficients and of ω², c, d;
 2. the derived parameters v̄, σ², λ, ω², c, d, k² and the two parts (Otsu's split);
-3. the six superpositions: Example 1 (rule of thumb: supports [1, 4] and [7, 9], triangular modes
-   2.5 and 8) and Example 2 (moment matched to the two parts), each for the Wigner, uniform and
-   triangular families; for each, v̄ and σ_η² from the superposition, k², every root of the ε
+3. the six superpositions: Example 1 (rule of thumb: for the benchmark the paper's supports
+   [1, 4] and [7, 9] with triangular modes 2.5 and 8, for any other series supports read off its
+   two parts or given, :mod:`symfall.report.superpositions`) and Example 2 (moment matched to the
+   two parts, with the named fallback when a triangular match is infeasible), each for the
+   Wigner, uniform and triangular families; for each, v̄ and σ_η² from the superposition, k², every root of the ε
    equation (epsilonequation) and the selected one (:func:`symfall.matching.mixture_for_model`);
-4. the simulations (newmain, generated-C backend) and Figures 1–12 (:mod:`symfall.figures`);
+4. the simulations (newmain, generated-C backend) and Figures 1–13 (:mod:`symfall.figures`);
 5. the pattern statistics (:mod:`symfall.patterns`) of the data and of every simulation, the
-   latter over ``stats_runs`` runs of ``stats_steps`` steps from random initial values;
+   latter over ``stats_runs`` runs of ``stats_steps`` steps from random initial values, and
+   the section "Persistent bursts (beyond the paper)" with Figure 13: the regime-switching
+   model beside the iid one and the data, scored against issue 13's targets
+   (:mod:`symfall.report.bursts`);
 6. ``report.md`` (Markdown tables), ``report.json`` (every number), the figures, and the model
    files (the fit, and one per superposition with its mixture) with their exported C
    (:func:`symfall.codegen.export_c`).
@@ -22,7 +27,8 @@ Everything is written into a staging folder beside the output and moved into pla
 manifest, and a folder holding anything the manifest does not list is refused, never replaced.  Every random thing derives from ``seed``: bootstrap
 resampling uses PCG64(SeedSequence(seed, spawn_key=(0,))), Figure F's runs use
 SeedSequence(seed, spawn_key=(F, j)), the pattern statistics of superposition i use
-SeedSequence(seed, spawn_key=(12, i)).  Units: time in steps (one step = one sample) unless it
+SeedSequence(seed, spawn_key=(12, i)), its regime-switching twin (section "Persistent bursts")
+SeedSequence(seed, spawn_key=(14, i)).  Units: time in steps (one step = one sample) unless it
 says seconds; velocities in the data's unit.
 
 The pieces: the progress lines (:mod:`symfall.report.progress`), the fixed settings
@@ -46,11 +52,10 @@ import numpy as np
 from ..errors import InadmissibleError, SymfallError
 from ..io import OutputFolder
 from ..learning.bootstrap import block_bootstrap, block_length, coefficient_intervals  # noqa: F401
-from ..vocabulary import EXAMPLE1_MODES, EXAMPLE1_SUPPORTS
 from .markdown import report_markdown
 from .progress import Progress
 from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
-from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS
+from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS, series_keywords
 
 __all__ = [
     "DEFAULT_SEED",
@@ -91,57 +96,70 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                stats_runs: int = 8, progress: bool = True, time_col: str | None = None,
                velocity_col: str | None = None, group_col: str | None = None,
                max_gap: float | None = None, constraint: str = "soft-lasso",
-               smooth: str | tuple[int, int] | None = "auto") -> dict:
+               smooth: str | tuple[int, int] | None = "auto", supports=None,
+               read_options: Mapping[str, Any] | None = None,
+               figures: set[int] | None = None) -> dict:
     """Run the whole method on a series and write the report (module docstring).
 
     Parameters
     ----------
     data : path, optional
-        The velocity series (``symfall fit``'s reader); default the shipped benchmark.
+        The series (``symfall fit``'s reader, with ``time_col``, ``velocity_col``,
+        ``group_col``, ``max_gap`` and ``read_options``, its further keywords, as
+        :func:`symfall.report.settings.series_keywords` gathers them); default the benchmark.
     out_dir, models_dir : path
         Report folder (``report.md``, ``report.json``, ``figures/``) and model files with their
         C (default ``out_dir/models``): each new, empty or a previous output unchanged (its
         manifest), else refused.
-    seed, replicates : int
-        The seed every random thing derives from (module docstring); bootstrap replicates.
-    stats_steps, stats_runs : int
-        Steps and runs (random initial values) of each superposition's pattern statistics.
-    progress : bool
-        Print one line per stage on stderr.
-    time_col, velocity_col, group_col, max_gap :
-        As ``symfall fit``'s ``--time-col``, ``--velocity-col``, ``--group``, ``--max-gap``.
-    constraint : {"soft-lasso", "none"}
-        The fit's constraint, by default the soft Lasso's E ζ = 0 (docs/paper.md §2); the
-        unconstrained fit on raw differences is shown beside it.
-    smooth : "auto", None or (window, order)
-        The fit's derivatives; "auto" chooses them from the series' tracking-noise estimate.
+    seed, replicates, stats_steps, stats_runs : int; progress : bool
+        The seed every random thing derives from (module docstring); bootstrap replicates;
+        steps and runs of each superposition's pattern statistics; a line a stage on stderr.
+    constraint : {"soft-lasso", "none"}; smooth : "auto", None or (window, order)
+        The fit's constraint (default the soft Lasso's E ζ = 0, docs/paper.md §2; the
+        unconstrained fit on raw differences is shown beside it) and derivatives ("auto":
+        chosen from the series' tracking-noise estimate).
+    supports : ((a1, b1), (a2, b2)), optional
+        Example 1's supports in the data's velocity unit (``--supports``); default the paper's
+        [1, 4] and [7, 9] for the shipped benchmark, else read off the data's two parts.
+    figures : set of int, optional
+        The figures to draw (default all thirteen; the pattern statistics come with Figure 12,
+        the section "Persistent bursts" with Figure 13).
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
     :class:`InadmissibleError` when the four-term fit is not admissible.
     """
-    _check_counts(seed=seed, replicates=replicates, stats_steps=stats_steps,
-                  stats_runs=stats_runs)
-    out_label = str(out_dir)
+    _check_counts(seed=seed, replicates=replicates, stats_steps=stats_steps, stats_runs=stats_runs)
     out_folder, models_folder = _output_folders(out_dir, models_dir)
-    t_start = time.perf_counter()
-    step = Progress(total=6, enabled=progress)
+    t_start, step = time.perf_counter(), Progress(total=6, enabled=progress)
     run = _read_and_fit(step, data, {"constraint": constraint, "smooth": smooth},
-                        {"time_col": time_col, "velocity_col": velocity_col,
-                                     "group_col": group_col, "max_gap": max_gap})
+                        series_keywords(time_col=time_col, velocity_col=velocity_col,
+                                        group_col=group_col, max_gap=max_gap,
+                                        extra=read_options))
     intervals = _bootstrap_intervals(step, run, seed, replicates)
-    _superpose(step, run)
+    _superpose(step, run, supports)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
         _write_models(step, run, models_staging)
-        drawn = _figures_and_statistics(step, run, figdir, seed, stats_steps, stats_runs)
+        drawn = _figures_and_statistics(step, run, figdir, seed, stats_steps, stats_runs,
+                                        _wanted(figures))
         result = _write_report(step, run, staging, intervals, drawn, t_start, seed=seed,
                                replicates=replicates, stats_steps=stats_steps,
                                stats_runs=stats_runs, out_dir=out_folder.target,
                                models_target=models_dir)
     if progress:
-        print(f"report written to {Path(out_label) / 'report.md'} ({result['seconds']:.1f} s)",
+        print(f"report written to {Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)",
               file=sys.stderr)
     return result
+
+
+def _wanted(figures) -> set[int]:
+    """The figure numbers to draw (all thirteen by default); refused outside 1–13."""
+    if figures is None:
+        return set(range(1, 14))
+    want = {int(k) for k in figures}
+    if not want or not want <= set(range(1, 14)):
+        raise SymfallError(f"figures must be numbers from 1 to 13, got {sorted(figures)}")
+    return want
 
 
 def _check_counts(**counts: Any) -> None:
@@ -181,7 +199,8 @@ def _read_and_fit(step: Progress, data, fit_options: Mapping[str, Any],
         if data is None:
             model = _portable_data_path(model)
     return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label,
-                     fit_result=fitted, comparison=plain.model)
+                     fit_result=fitted, comparison=plain.model,
+                     read_options={k: v for k, v in columns.items() if v is not None})
 
 
 def _bootstrap_intervals(step: Progress, run: ReportRun, seed: int, replicates: int) -> dict:
@@ -194,25 +213,16 @@ def _bootstrap_intervals(step: Progress, run: ReportRun, seed: int, replicates: 
     return intervals
 
 
-def _superpose(step: Progress, run: ReportRun) -> None:
-    """Stage 3: the six superpositions (Examples 1 and 2) with their ε, into ``run.models``."""
-    from ..mixtures.matching import mixture_for_model
+def _superpose(step: Progress, run: ReportRun, supports=None) -> None:
+    """Stage 3: the six superpositions (Examples 1 and 2) with their ε, into ``run.models``;
+    Example 1's supports the paper's for the benchmark, else the data's or ``supports``
+    (:mod:`symfall.report.superpositions`, with its fallbacks)."""
+    from .superpositions import build_superpositions, rule_of_thumb_choice
 
     with step("six superpositions: Example 1 (rule of thumb) and Example 2 (moment matched), ε"):
-        for name, family, source, _fig in SUPERPOSITIONS:
-            try:
-                if source == "rule-of-thumb":
-                    m = mixture_for_model(run.model, family, supports=EXAMPLE1_SUPPORTS,
-                                          modes=EXAMPLE1_MODES if family == "triangular" else None)
-                else:
-                    m = mixture_for_model(run.model, family)
-            except SymfallError as exc:  # InadmissibleError included: recorded, report goes on
-                run.failed[name] = str(exc)
-                continue
-            run.models[name] = m
-    if not run.models:
-        raise InadmissibleError("no superposition has an admissible ε: "
-                                + "; ".join(f"{k}: {v}" for k, v in run.failed.items()))
+        run.rule_of_thumb = rule_of_thumb_choice(run.series, run.model.parts, run.synthetic,
+                                                 supports)
+        run.models, run.failed, run.notes = build_superpositions(run.model, run.rule_of_thumb)
 
 
 def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
@@ -241,26 +251,34 @@ def _write_models(step: Progress, run: ReportRun, models_staging: Path) -> None:
 
 
 def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: int,
-                            stats_steps: int, stats_runs: int) -> tuple:
-    """Stage 5: Figures 1–12 and the pattern statistics, as :func:`draw_figures` returns them
-    (in worker processes, :mod:`symfall.report.rendering`; on a terminal "figure k of n")."""
-    with step("Figures 1–12 and the pattern statistics "
+                            stats_steps: int, stats_runs: int, want: set[int]) -> tuple:
+    """Stage 5: the figures ``want`` and the pattern statistics, as :func:`draw_figures` returns
+    them, the figures not wanted listed as not requested (in worker processes,
+    :mod:`symfall.report.rendering`; on a terminal "figure k of n"), and the section
+    "Persistent bursts"'s numbers (None without Figure 13)."""
+    which = "Figures 1–13" if len(want) == 13 else "Figures " + ", ".join(map(str, sorted(want)))
+    with step(f"{which} and the pattern statistics "
               f"({stats_runs} runs × {stats_steps} steps per superposition)") as stage:
-        return draw_figures(run.series, run.model, run.models, figdir, seed=seed,
-                            stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed,
-                            derivatives=run.fit_result.derivatives,
-                            on_figure=lambda k, n: stage.note(f"figure {k} of {n}"))
+        bursts: dict = {}
+        files, skipped, data_stats, sims = draw_figures(
+            run.series, run.model, run.models, figdir, seed=seed, which=want,
+            stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed,
+            derivatives=run.fit_result.derivatives, bursts=bursts,
+            on_figure=lambda k, n: stage.note(f"figure {k} of {n}"))
+    for k in sorted(set(range(1, 14)) - want):
+        skipped[str(k)] = "not requested with --figures"
+    return files, skipped, data_stats, sims, bursts.get("bursts")
 
 
 def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict, drawn: tuple,
                   t_start: float, **settings: Any) -> dict:
     """Stage 6: ``report.json`` (every number) and ``report.md``; returns the former's content."""
-    figure_files, skipped, data_stats, sims = drawn
+    figure_files, skipped, data_stats, sims, bursts = drawn
     with step("report.md and report.json"):
         matching = matching_rows()
         fill_data_matching(matching, run.models)
         result = report_result(run, intervals, matching, data_stats, sims, figure_files,
-                               skipped, **settings)
+                               skipped, bursts=bursts, **settings)
         result["seconds"] = round(time.perf_counter() - t_start, 2)
         (staging / "report.json").write_text(json.dumps(jsonable(result), indent=2) + "\n")
         (staging / "report.md").write_text(report_markdown(result))
@@ -319,8 +337,8 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  seed: int = DEFAULT_SEED, which: set[int] | None = None,
                  stats_steps: int = 100_000, stats_runs: int = 8,
                  failed: Mapping[str, str] | None = None, derivatives=None,
-                 workers: int | None = None, on_figure=None):
-    """Draw Figures 1–12 (:mod:`symfall.figures`) into ``figdir`` as PNG files.
+                 workers: int | None = None, on_figure=None, bursts: dict | None = None):
+    """Draw Figures 1–13 (:mod:`symfall.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
     names (``rot-wigner`` … ``mm-triangular``) to models with their mixture; ``which`` limits
@@ -328,7 +346,9 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
     :class:`~symfall.learning.estimator.FitResult`), are reused by Figure 2 instead of computed
     again.  The figures and the statistics are jobs run by ``workers`` processes (default
     :func:`symfall.report.rendering.report_workers`; 1: serially here), the same bytes either
-    way; ``on_figure(k, n)`` is called when the k-th of the n figures is saved.
+    way; ``on_figure(k, n)`` is called when the k-th of the n figures is saved; with Figure 13
+    the section "Persistent bursts"'s numbers (:func:`symfall.report.bursts.burst_numbers`)
+    are put into ``bursts`` (a dict) under the key ``"bursts"``.
     Used by ``symfall report`` and by ``reports/make_figures.py``.
     Returns (figure files by number, skipped figures with the reason, data statistics,
     simulation statistics) — the statistics are empty unless Figure 12 is drawn.
@@ -337,12 +357,16 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
 
     jobs: list = []
     skipped: dict[str, str] = {}
-    want = set(range(1, 13)) if which is None else set(which)
+    from .bursts import burst_jobs
+
+    want = set(range(1, 14)) if which is None else set(which)
     figure = _figure_jobs(jobs, Path(figdir))
     stats_keys = []
     if 12 in want:  # the longest jobs first (Figure 12's skip, if any, recorded last)
         stats_keys = _statistics_jobs(jobs, figure, series, fit_model, models, seed,
                                       stats_steps, stats_runs)
+    if 13 in want:
+        burst_jobs(jobs, figure, series, fit_model, models, seed, stats_steps, stats_runs, skipped)
     _data_figures(figure, want, skipped, series, fit_model, models, seed, derivatives)
     _simulation_figures(figure, want, skipped, models, seed, dict(failed or {}))
     if 12 in want and len(stats_keys) < 2:
@@ -357,6 +381,8 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                 on_figure(len(saved), n_figures)
 
     results = run_jobs(jobs, report_workers() if workers is None else workers, done)
+    if bursts is not None and "bursts" in results:
+        bursts["bursts"] = results["bursts"]
     files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
                                                                 if k.isdigit()), key=int)}
     if not stats_keys:
@@ -420,8 +446,11 @@ def _data_figures(figure, want: set[int], skipped: dict, series, fit_model, mode
 
 def _simulation_figures(figure, want: set[int], skipped: dict, models: Mapping, seed: int,
                         failed: Mapping[str, str]) -> None:
-    """Figures 4–11: one simulation per superposition, the initial values and the long run."""
+    """Figures 4–11: one simulation per superposition, the initial values and the long run
+    (of the moment-matched triangular superposition, else the fallback
+    :func:`symfall.report.superpositions.long_run_name` names)."""
     from . import figures as F
+    from .superpositions import long_run_name
 
     for name, family, source, number in SUPERPOSITIONS:
         if number not in want:
@@ -431,15 +460,15 @@ def _simulation_figures(figure, want: set[int], skipped: dict, models: Mapping, 
             continue
         figure(number, f"fig{number:02d}-{source}-{family}.png", F.figure_simulations,
                models[name], number, seed)
-    tri = models.get("mm-triangular")
+    long_run = long_run_name(models)  # mm-triangular, else the first fallback built
     for number, draw, fname in ((10, F.figure_initial_values, "fig10-initial-values.png"),
                                 (11, F.figure_long_time, "fig11-long-time.png")):
         if number not in want:
             continue
-        if tri is None:
-            skipped[str(number)] = failed.get("mm-triangular", "no model mm-triangular")
+        if long_run is None:
+            skipped[str(number)] = failed.get("mm-triangular", "no superposition")
         else:
-            figure(number, fname, draw, tri, seed)
+            figure(number, fname, draw, models[long_run], seed)
 
 
 def _portable_data_path(model):

@@ -22,6 +22,19 @@ The memory numbers (:mod:`symfall.report.memory`, :mod:`symfall.patterns.memory`
   (L … 2L − 1): ``steps``, ``mean_difference``, ``se_difference``, ``z_mean``, ``z_spread``,
   ``z_max``, ``critical_z``, ``depends``, ``exact_shift``, ``expected_z_mean``.
 
+``parts_vs_paper`` (the parts beside the paper's, "within" its tolerance) is there for the shipped
+benchmark only (None for any other series); ``rule_of_thumb`` says where Example 1's supports came
+from (:mod:`symfall.report.superpositions`), ``fallbacks`` which superposition was built with a
+fallback and why, ``long_run`` the superposition of Figures 10 and 11.
+
+``bursts`` holds the section "Persistent bursts (beyond the paper)" (Figure 13; None without
+it): ``superposition``, ``family``, ``chain`` (κ, p, q, its standard error and estimator),
+``epsilon`` (``iid``, ``markov``), ``r``, ``backend``, ``mixture`` (v̄, σ_η²), ``statistics``
+(``data``, ``iid``, ``markov``: mean, variance, acf to lag 50, share above, excursion rate per
+1000 steps and mean duration in steps, W1), ``mc_error`` (batch means: ``batch_steps``,
+``batches``, ``se_mean``, ``se_variance``, ``chain_tau_steps``, ``enough``) and ``targets``
+(issue 13's, :mod:`symfall.report.burst_targets`); :mod:`symfall.report.bursts` says how.
+
 ``findings`` holds the sentences of ``report.md``'s section 7 (:mod:`symfall.report.findings`),
 each computed from these numbers.
 """
@@ -53,6 +66,9 @@ class ReportRun:
     failed: dict = field(default_factory=dict)  # name -> reason
     fit_result: Any = None  # the fit's FitResult (differences, Θ, Gram), passed forward
     comparison: Any = None  # the unconstrained fit on raw differences, shown beside the fit
+    rule_of_thumb: dict = field(default_factory=dict)  # Example 1's supports, their source, rule
+    notes: dict = field(default_factory=dict)  # name -> the fallback it was built with, and why
+    read_options: dict = field(default_factory=dict)  # the keywords the series was read with
 
 
 def part_rows(parts: Mapping) -> list[dict]:
@@ -163,18 +179,24 @@ def fit_summary(model) -> dict:
 
 
 def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_files, skipped,
-                  seed, replicates, stats_steps, stats_runs, out_dir, models_target) -> dict:
-    """The ``report.json`` content (before :func:`jsonable`; ``seconds`` is added after)."""
+                  seed, replicates, stats_steps, stats_runs, out_dir, models_target,
+                  bursts=None) -> dict:
+    """The ``report.json`` content (before :func:`jsonable`; ``seconds`` is added after);
+    ``bursts`` the section "Persistent bursts"'s numbers (None without Figure 13)."""
+    from .bursts import public_numbers
+
     from .. import __version__
     from ..symbolic.expressions import paper_betas
 
     from .findings import findings
+    from .superpositions import long_run_name
 
     model = run.model
     supers = _superposition_entries(run)
     result = {
         "symfall_version": __version__,
-        "data": {"label": run.data_label, "synthetic": run.synthetic, **model.data},
+        "data": {"label": run.data_label, "synthetic": run.synthetic, **model.data,
+                 "read_options": dict(run.read_options)},
         "seed": seed,
         "fit": {"terms": model.fit["terms"], "alpha": model.fit["alpha"],
                 "constraint": model.fit.get("constraint", "none"),
@@ -187,13 +209,19 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
         "intervals": intervals,
         "params": model.params,
         "parts": model.parts,
-        "parts_vs_paper": part_rows(model.parts),
+        # the paper's parts are a yardstick for the shipped benchmark only, never for a user's data
+        "parts_vs_paper": part_rows(model.parts) if run.synthetic else None,
+        "rule_of_thumb": {k: run.rule_of_thumb.get(k) for k in ("source", "supports", "modes",
+                                                                "rule")},
+        "fallbacks": dict(run.notes),
+        "long_run": long_run_name(run.models),
         "stationary": model.diagnostics.get("stationary"),
         "superpositions": supers,
         "matching": matching,
         "patterns": {"data": _compact_stats(data_stats),
                      "simulations": {k: _compact_stats(v) for k, v in sims.items()},
                      "stats_steps": stats_steps, "stats_runs": stats_runs},
+        "bursts": public_numbers(bursts),
         "figures": figure_files,
         "skipped_figures": skipped,
         "models_dir": str(models_target) if models_target is not None else "models",  # as given

@@ -1,6 +1,9 @@
 """Stage 2, the measured series: reading a CSV into a validated :class:`Series`
-(:mod:`~symfall.series.reading`, with :mod:`~symfall.series.columns` for the table's layout and
-units and :mod:`~symfall.series.resampling` for its time grid), its numerical derivatives
+(:mod:`~symfall.series.reading`, with :mod:`~symfall.series.tables`, :mod:`~symfall.series.columns`
+and :mod:`~symfall.series.layout` for the table's layout, :mod:`~symfall.series.units` for frames,
+scales and units, :mod:`~symfall.series.positions` for velocities from positions,
+:mod:`~symfall.series.trimming` for release transients and :mod:`~symfall.series.resampling` for
+its time grid; docs/input-format.md), its numerical derivatives
 (:mod:`~symfall.series.differences`), the two-part split of its velocity
 (:mod:`~symfall.series.parts`) and the shipped synthetic benchmark (:mod:`~symfall.series.synthetic`).
 

@@ -64,6 +64,11 @@ TIME_UNITS: dict[str, tuple[int, int]] = {
     **dict.fromkeys(("h", "hr", "hrs", "hour", "hours"), (3600, 1)),
 }
 
+#: Names taken as the time column before other numeric columns (``time``, ``t (s)``, ``time_ms``).
+_TIME_NAME = re.compile(r"^\s*(t|time)(\s*[\[(].*|_[A-Za-z]+)?\s*$", re.IGNORECASE)
+_VELOCITY_NAME = re.compile(r"^\s*(v|vel|velocity|speed)([^A-Za-z]|$)", re.IGNORECASE)
+_FRAME_NAME = re.compile(r"^\s*frames?(_?(number|no|index))?\s*$", re.IGNORECASE)
+
 _UNITS_COMMENT = re.compile(r"^\s*#+\s*units?\s*:\s*(?P<body>.*?)\s*$", re.IGNORECASE)
 _UNIT_ITEM = re.compile(r"^\s*(?P<col>\S.*?)\s+in\s+(?P<unit>\S.*?)\s*$")
 
@@ -281,7 +286,8 @@ def velocity_unit(name: str, declared: dict[str, str] | None = None) -> str:
     unit = bracket_unit(name)
     if unit is not None:
         return unit
-    m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name)
+    m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name) or re.search(
+        r"_(m|cm|mm|um|px)_(s|ms|min|frame)$", name, re.IGNORECASE)
     if m:
         return f"{m.group(1)}/{m.group(2)}"
     return "unknown"
@@ -377,15 +383,22 @@ def resolve_column(name: str, names: list[str], what: str, path: str) -> int:
 
 def _default_columns(names: list[str], numeric: list[bool], taken: set, t_idx, v_idx,
                      time_given: bool, velocity_given: bool, path: str) -> tuple[int, int]:
-    """(time, velocity) column not given: ``t`` and ``v`` by name, else the first free numeric."""
+    """(time, velocity) column not given: ``t`` and ``v`` by name, else the first free numeric
+    (for the time: a time-like name such as ``time_ms`` or ``t (s)`` first, then a frame column;
+    for the velocity: a velocity-like name such as ``velocity_m_per_s`` or ``v_cm_s`` first)."""
     if not time_given and not velocity_given and "t" in names and "v" in names:
         return names.index("t"), names.index("v")
     candidates = [j for j in range(len(names)) if numeric[j] and j not in taken]
     if not any(numeric):
         raise SymfallError(f"{path}: no numeric columns")
+    timeish = [j for j in candidates if _TIME_NAME.match(names[j])] + [
+        j for j in candidates if _FRAME_NAME.match(names[j])]
     if not time_given and "t" in names and names.index("t") not in taken:
         t_idx = names.index("t")
         taken.add(t_idx)
+        candidates = [j for j in candidates if j != t_idx]
+    elif not time_given and timeish:
+        t_idx = timeish[0]
         candidates = [j for j in candidates if j != t_idx]
     elif not time_given:
         if not candidates:
@@ -395,6 +408,7 @@ def _default_columns(names: list[str], numeric: list[bool], taken: set, t_idx, v
         v_idx = names.index("v")
     elif not velocity_given:
         candidates = [j for j in candidates if j != t_idx]
+        candidates.sort(key=lambda j: not _VELOCITY_NAME.match(names[j]))  # velocity-like first
         if not candidates:
             raise SymfallError(
                 f"{path}: only one numeric column ({names[t_idx]!r}); a time and a "
@@ -406,16 +420,18 @@ def _default_columns(names: list[str], numeric: list[bool], taken: set, t_idx, v
 
 def choose_columns(names: list[str], numeric: list[bool], time_col: str | None,
                    velocity_col: str | None, group_col: str | None,
-                   path: str) -> tuple[int, int, int | None]:
-    """(time, velocity, group or None) column indices: the given ones, else the defaults."""
+                   path: str, avoid=frozenset(), what: str = "velocity") -> tuple[int, int, int | None]:
+    """(time, velocity, group or None) column indices: the given ones, else the defaults (never
+    a column of ``avoid``, such as an unnamed index or a group-like column).  ``what`` names the
+    second column in messages (``"position"`` for ``--position-col``)."""
     g_idx = resolve_column(group_col, names, "group", path) if group_col is not None else None
     t_idx = v_idx = None
     if time_col is not None:
         t_idx = resolve_column(time_col, names, "time", path)
     if velocity_col is not None:
-        v_idx = resolve_column(velocity_col, names, "velocity", path)
+        v_idx = resolve_column(velocity_col, names, what, path)
     if time_col is None or velocity_col is None:
-        taken = {g_idx} | ({t_idx} if time_col is not None else set()) | (
+        taken = {g_idx} | set(avoid) | ({t_idx} if time_col is not None else set()) | (
             {v_idx} if velocity_col is not None else set())
         t_idx, v_idx = _default_columns(names, numeric, taken, t_idx, v_idx,
                                         time_col is not None, velocity_col is not None, path)

@@ -35,6 +35,7 @@ Every problem raises :class:`~symfall.errors.SymfallError` with a one-line messa
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
@@ -46,18 +47,7 @@ import numpy as np
 
 from ..errors import SymfallError
 from ..io import read_input
-from .columns import (
-    DELIMITER_NAMES,
-    check_numeric,
-    choose_columns,
-    declared_units,
-    parse_table,
-    table_delimiter,
-    table_header,
-    table_lines,
-    time_scale,
-    velocity_unit as column_velocity_unit,
-)
+from .tables import table_columns
 from .resampling import (
     JITTER_TOLERANCE,
     MAX_GAP_STEPS,
@@ -141,6 +131,14 @@ class Series:
         Rows dropped because of NaN or infinite values (``drop_nonfinite``).
     delimiter : str
         ``"comma"``, ``"semicolon"``, ``"tab"``, ``"whitespace"`` (``"arrays"`` for arrays).
+    input : dict
+        What :func:`read_series` chose and did (empty for arrays): ``time_column``,
+        ``time_unit`` (as read: ``"s"``, ``"ms"``, ``"frames"``…), ``fps``, ``velocity_column``
+        or ``position_column`` with ``position_unit`` and ``scale`` (``{"value", "unit"}``),
+        ``velocity_unit``, ``group_column``, ``group_default`` (taken because the time goes
+        back), ``metadata_lines`` (skipped), ``index_columns`` (ignored), ``trim`` (per
+        trajectory, :func:`symfall.series.trimming.trim_series`) and ``read_options`` (the
+        keywords of :func:`read_series` that read the file again the same way).
     """
 
     t: np.ndarray
@@ -158,6 +156,7 @@ class Series:
     n_raw: int = 0
     n_dropped: int = 0
     delimiter: str = "arrays"
+    input: dict = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -193,7 +192,15 @@ class Series:
             "delimiter": self.delimiter,
             "n_raw": self.n_raw,
             "n_dropped": self.n_dropped,
+            "input": dict(self.input) or None,
         }
+
+    def describe(self) -> str:
+        """One line: the columns and units read, groups, skipped lines and trim (the commands
+        print it on stderr)."""
+        from .tables import describe_input
+
+        return describe_input(self)
 
 
 
@@ -237,92 +244,105 @@ def _label(x) -> str:
     return str(x)
 
 
-def _table_columns(text: str, spath: str, delimiter: str | None, time_col: str | None,
-                   velocity_col: str | None, group_col: str | None):
-    """(time [s], velocity, the other arguments of :func:`series_from_arrays`) of a table."""
-    lines, content = table_lines(text, spath)
-    delim = table_delimiter(lines, content, delimiter)
-    names, first_data = table_header(lines, content, delim, spath)
-    columns, numeric = parse_table(text, delim, first_data, len(names), spath)
-    t_idx, v_idx, g_idx = choose_columns(names, numeric, time_col, velocity_col, group_col, spath)
-    check_numeric(columns, numeric, names, t_idx, v_idx, spath)
-    declared = declared_units([line for line in lines if line.lstrip().startswith("#")])
-    mul, div = time_scale(names[t_idx], declared, spath)
-    t_col = columns[t_idx]
-    if (mul, div) != (1, 1):
-        t_col = t_col * mul if div == 1 else t_col / div
-    labels = None
-    if g_idx is not None:
-        if g_idx in (t_idx, v_idx):
-            raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or velocity column")
-        labels = columns[g_idx]
-    time_default = time_col is None and "t" not in names
-    return t_col, columns[v_idx], {
-        "group": labels,
-        "columns": {"time": names[t_idx], "velocity": names[v_idx],
-                    "group": names[g_idx] if g_idx is not None else None},
-        "velocity_unit": column_velocity_unit(names[v_idx], declared),
-        "delimiter": DELIMITER_NAMES[delim], "n_raw": int(columns[0].size),
-        "_advice": {"time_default": time_default,
-                    "other_columns": [n for j, n in enumerate(names)
-                                      if j != v_idx and (j != t_idx or time_default)]},
-    }
+def read_series(path: str | os.PathLike, *, time_col: str | None = None,
+                velocity_col: str | None = None, group_col: str | None = None,
+                delimiter: str | None = None, drop_nonfinite: bool = False,
+                resample: bool = True, sign: str = "auto", max_gap: float | None = None,
+                position_col: str | None = None, fps: float | None = None, scale=None,
+                trim=None, group: str | None = None) -> Series:
+    """Read a velocity (or position) series from a text table and validate it.
 
-
-def read_series(
-    path: str | os.PathLike,
-    *,
-    time_col: str | None = None,
-    velocity_col: str | None = None,
-    group_col: str | None = None,
-    delimiter: str | None = None,
-    drop_nonfinite: bool = False,
-    resample: bool = True,
-    sign: str = "auto",
-    max_gap: float | None = None,
-) -> Series:
-    """Read a velocity series from a text table and validate it.
+    The rules (columns, units, groups, frames, positions, metadata lines, gaps, trimming) are in
+    docs/input-format.md; every keyword is the command-line option of that name.
 
     Parameters
     ----------
     path : str or path-like
-        The table: CSV, semicolon- or tab-separated, or whitespace-separated; ``#`` lines are
-        comments; an optional header line names the columns.
-    time_col, velocity_col : str, optional
-        Column names (or 1-based positions).  Default: the columns named ``t`` and ``v``, else the
-        first two numeric columns (not counting the group column).  Time is in seconds.
-    group_col : str, optional
-        Column that labels the trajectory of each row (for example one per drop).  Derivatives
-        are later taken within a trajectory, never across two.
+        The table (comma, semicolon, tab or whitespace; ``#`` comments; optional header).
+    time_col, velocity_col, position_col : str, optional
+        Column names or 1-based positions.  Time in seconds or the unit its name or a
+        ``# units:`` line states.  ``position_col`` reads positions instead of a velocity: the
+        velocity is their central difference per trajectory (:mod:`symfall.series.positions`).
+    group_col, group : str, optional
+        Column labelling each row's trajectory (synonyms); default a ``particle``/``drop``-like
+        column when the time goes back (warned).  Derivatives never cross two trajectories.
     delimiter : str, optional
-        Force ``","``, ``";"``, ``"\\t"`` or ``"whitespace"`` instead of detecting it.
-    drop_nonfinite : bool
-        Drop rows whose time or velocity is NaN or infinite instead of refusing the file.
-    resample : bool
-        Resample a jittered series (> 1 % step deviation) linearly onto the median step (with a
-        warning); False refuses such a series.
+        Force ``","``, ``";"``, ``"\\t"`` or ``"whitespace"``.
+    drop_nonfinite, resample, max_gap
+        Drop NaN/inf rows instead of refusing; resample jitter or missing frames (> 1 %) onto
+        the median step (False: refuse); longest gap filled, in median steps (default
+        :data:`MAX_GAP_STEPS`).
     sign : {"auto", "keep", "flip"}
-        ``auto`` fits the speed −v of a mostly negative series (a fall recorded up-positive).
-    max_gap : float, optional
-        Longest gap between two samples, in median time steps, that the resampler fills
-        (default :data:`MAX_GAP_STEPS`; ``--max-gap STEPS``).  A longer gap is refused.
+        ``auto`` fits the speed −v of a mostly negative series (image y pointing up).
+    fps : float, optional
+        Frames per second [1/s]: the time column counts frames (t = frame / fps).
+    scale : str or (float, str), optional
+        Length of one position unit (``"0.0125cm"``, ``"1mm"``, ``(2.5e-4, "m")``); the velocity
+        is then in that unit per second (:mod:`symfall.series.units`).
+    trim : ``"auto"`` or float, optional
+        Drop the start of each trajectory: that many seconds, or the release transient
+        (:mod:`symfall.series.trimming`).
 
     Returns
     -------
     Series
-
-    Raises
-    ------
-    SymfallError
-        For every problem with the file or its content (one-line message).
+        With :attr:`Series.input` recording the columns, units and trim chosen.  Every problem
+        with the file, its content or an option raises :class:`SymfallError` (one line).
     """
-    spath = str(path)
-    raw = _file_bytes(Path(path), spath)
-    t, v, table = _table_columns(_decoded_text(raw, spath), spath, delimiter,
-                                 time_col, velocity_col, group_col)
-    return series_from_arrays(
-        t, v, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign, path=spath,
-        sha256=hashlib.sha256(raw).hexdigest(), max_gap=max_gap, **table)
+    from .units import parse_fps, parse_scale
+
+    if group is not None and group_col is not None and group != group_col:
+        raise SymfallError(f"group={group!r} and group_col={group_col!r} disagree; give one")
+    if position_col is not None and velocity_col is not None:
+        raise SymfallError("give a velocity column (--velocity-col) or a position column "
+                           "(--position-col), not both")
+    options = {"delimiter": delimiter, "time_col": time_col, "velocity_col": velocity_col,
+               "position_col": position_col, "group_col": group_col or group,
+               "fps": parse_fps(fps), "scale": parse_scale(scale),
+               "drop_nonfinite": drop_nonfinite, "resample": resample, "max_gap": max_gap}
+    return _read_file(str(path), Path(path), options, sign, trim)
+
+
+def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:
+    """:func:`read_series` once its options are checked."""
+    from .positions import series_from_positions, warn_if_position_like
+    from .trimming import parse_trim, trim_series
+
+    parse_trim(trim)  # (refused before the file is read)
+    raw = _file_bytes(p, spath)
+    t, values, table, record = table_columns(_decoded_text(raw, spath), spath, options)
+    common = dict(drop_nonfinite=options["drop_nonfinite"], resample=options["resample"],
+                  sign=sign, path=spath, max_gap=options["max_gap"])
+    table["sha256"] = hashlib.sha256(raw).hexdigest()
+    if options["position_col"] is not None:
+        labels = table.pop("group")
+        series = series_from_positions(t, values, group=labels, _table={
+            **table, "_factor": record.pop("position_factor")}, **common)
+    else:
+        series = series_from_arrays(t, values, **common, **table)
+        warn_if_position_like(series, record["velocity_column"], options["velocity_col"] is None)
+    record["read_options"] = _read_options(series, record, options, trim)
+    series = dataclasses.replace(series, input=record)
+    return trim_series(series, trim)
+
+
+def _read_options(series: Series, record: dict, options: dict, trim) -> dict:
+    """The keywords of :func:`read_series` that read the file again as it was read."""
+    from .trimming import parse_trim
+
+    scale = options["scale"]
+    return {"time_col": record["time_column"], "velocity_col": record["velocity_column"],
+            "position_col": record["position_column"], "group_col": record["group_column"],
+            "delimiter": options["delimiter"], "fps": options["fps"],
+            "scale": None if scale is None else f"{scale[0]!r}{scale[1]}",
+            "sign": "flip" if series.sign == "flipped" else "keep", "trim": parse_trim(trim),
+            "drop_nonfinite": options["drop_nonfinite"], "resample": options["resample"],
+            "max_gap": _json_gap(options["max_gap"])}
+
+
+def _json_gap(max_gap):
+    """``max_gap`` as the model file can hold it (``"inf"`` for an infinite one)."""
+    return "inf" if max_gap is not None and float(max_gap) == math.inf else max_gap
 
 
 # --------------------------------------------------------------------------------------------
@@ -429,7 +449,6 @@ def series_from_arrays(
     ``_advice`` (from :func:`read_series`, messages only): ``time_default`` (the time column was
     chosen by default) and ``other_columns`` (the file's other column names).
     """
-    where = path or "series"
     where = path or "series"
     if sign not in SIGN_MODES:
         raise SymfallError(f"unknown sign mode {sign!r}; choose one of {', '.join(SIGN_MODES)}")

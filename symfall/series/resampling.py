@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import SymfallError
 from ..io import check_memory
+from ..vocabulary import MAX_GAP_STEPS
 from .columns import group_advice
 
 __all__ = [
@@ -33,9 +34,6 @@ __all__ = [
 #: Largest relative deviation of a time step from the median step still taken as uniform (1 %).
 JITTER_TOLERANCE: float = 0.01
 
-#: Longest gap between two samples (in median time steps) the resampler fills by default; a
-#: longer one is refused (``max_gap`` / ``--max-gap STEPS`` allows it).
-MAX_GAP_STEPS: float = 100
 
 #: Bytes the resampler holds per resampled sample (t, v, group index; the parts and the whole).
 _RESAMPLE_BYTES_PER_SAMPLE = 48

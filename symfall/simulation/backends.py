@@ -47,10 +47,10 @@ def _initial(sample, rng, random_init: bool, v0: float, v1: float) -> tuple[floa
 
 def _run_python(setup, gens, steps, burn_in, random_init, v0, v1) -> np.ndarray:
     """The reference backend: the step of (newmain) in a plain Python loop, (M, N) velocities."""
-    sample = sampler(setup)
     phi1, phi2, psi, mu = setup.coefficients
     out = np.empty((len(gens), steps))
     for j, rng in enumerate(gens):
+        sample = sampler(setup)  # one per trajectory (the chain's noise carries its part)
         vp, vn = _initial(sample, rng, random_init, v0, v1)
         values = []
         for eta in noise_chunks(sample, setup, rng, burn_in + steps):
@@ -81,7 +81,6 @@ def _run_casadi(setup, gens, steps, burn_in, random_init, v0, v1) -> np.ndarray:
     """The CasADi backend: the step of (newmain) by CasADi's virtual machine, (M, N)."""
     import casadi as ca
 
-    sample = sampler(setup)
     # the coefficients by CasADi's virtual machine, once
     coef = np.array([float(c) for c in
                      sym.ar2_coefficients_function(setup.discretisation)(*setup.params)])
@@ -90,6 +89,7 @@ def _run_casadi(setup, gens, steps, burn_in, random_init, v0, v1) -> np.ndarray:
     out = np.empty((len(gens), steps))
     total = burn_in + steps
     for j, rng in enumerate(gens):
+        sample = sampler(setup)  # one per trajectory (the chain's noise carries its part)
         vp, vn = _initial(sample, rng, random_init, v0, v1)
         x = ca.DM([vp, vn])
         values = np.empty(total)

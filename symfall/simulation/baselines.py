@@ -344,16 +344,16 @@ def simulate_baseline(name: str, model: Any, steps: int, seed: Any = None,
     a = None if v0 is None else initial_value(v0, 0.0, "v0")
     b = None if v1 is None else initial_value(v1, 0.0, "v1")
     gens = trajectory_generators(seed, m)
-    sample = None
+    setup = None
     if random_init:
         from .setup import setup_from_model
         from .streams import sampler
 
-        sample = sampler(setup_from_model(model))
+        setup = setup_from_model(model)
     out = np.empty((m, steps))
     for j, rng in enumerate(gens):
-        if sample is not None:
-            init = sample(2, rng)
+        if setup is not None:
+            init = sampler(setup)(2, rng)  # one sampler per trajectory (the chain's noise)
             start = (float(init[0]), float(init[1]))
         else:
             start = _default_initial(key, prm, model_vbar, a, b)

@@ -19,11 +19,14 @@ Each benchmark is a function ``(options) -> BenchResult`` registered in :data:`B
   check of the cache entry, SHA-256 of the library against its record; the interpreter's start and
   imports are not counted);
 * the wall time of M = 2 trajectories against M = 1 (the C loop runs trajectories in threads;
-  on two free cores the ratio is about 1).
+  on two free cores the ratio is about 1);
+* M = 4 trajectories on one thread in one call (the C loop interleaves 4 independent
+  recursions in one loop body, each with its own stream) against four calls of one.
 
 Every timing is the best of ``repeat`` runs (wall clock, ``time.perf_counter``); the numbers of
 the backends are checked against each other before they are reported.  Targets:
-c ≤ 1.3 × plain C, ≥ 8 × faster than numpy + lfilter, first compile < 1 s, cached load < 50 ms.
+c ≤ 1.3 × plain C, ≥ 8 × faster than numpy + lfilter and than the fastest numpy pipeline timed,
+first compile < 1 s, cached load < 50 ms, M = 4 on one thread ≤ 0.6 × four single runs.
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ import numpy as np
 
 from ..io import make_temp_dir, remove_temp_dir
 
-__all__ = ["BenchResult", "BENCHMARKS", "bench_simulate", "demo_model", "run_benchmarks"]
+__all__ = ["BenchResult", "BENCHMARKS", "bench_simulate", "demo_model", "load_note",
+           "run_benchmarks"]
 
 
 @dataclass(frozen=True)
@@ -276,6 +280,22 @@ def _plain_run(setup, steps: int, seed: int) -> Callable[[], np.ndarray]:
     return plain
 
 
+def _one_thread(setup, steps: int, seed: int, m: int, together: bool):
+    """M trajectories on one thread: in one call (interleaved, ``SYMFALL_LANES`` at a time), or
+    one call per trajectory (a list of M arrays: no copy into one array is timed)."""
+    from .kernel import load_kernel, states_of
+    from .streams import trajectory_generators
+
+    kernel = load_kernel()
+    st = states_of(trajectory_generators(seed, m))
+    args = (setup.discretisation, setup.params, setup.family, setup.mixture_vector)
+    kw = dict(random_init=False, v0=setup.vbar, v1=setup.vbar, burn_in=0, steps=steps,
+              nthreads=1)
+    if together:
+        return kernel.run(*args, states=st, trajectories=m, **kw)
+    return [kernel.run(*args, states=st[j:j + 1], trajectories=1, **kw)[0] for j in range(m)]
+
+
 def _timed_runs(model, setup, steps: int, small: int, repeat: int, seed: int):
     """Best wall times (s) and outputs of every pipeline: python and casadi on ``small`` steps,
     then interleaved rounds of the fast ones on ``steps``."""
@@ -294,6 +314,8 @@ def _timed_runs(model, setup, steps: int, small: int, repeat: int, seed: int):
         "plain": plain,
         "m1": lambda: simulate(model, steps=steps, seed=seed, trajectories=1),
         "m2": lambda: simulate(model, steps=steps, seed=seed, trajectories=2),
+        "lanes4": lambda: _one_thread(setup, steps, seed, 4, together=True),
+        "single4": lambda: _one_thread(setup, steps, seed, 4, together=False),
     }, repeat)
     best.update(python=t_py, casadi=t_ca)
     outs.update(python=v_py, casadi=v_ca)
@@ -308,6 +330,8 @@ def _check_agreement(outs: dict, small: int) -> None:
     np.testing.assert_allclose(outs["plain"], v_c, rtol=0, atol=1e-9)
     np.testing.assert_allclose(outs["numpy"], v_c, rtol=0, atol=1e-6)
     np.testing.assert_allclose(outs["numpy_where"], v_c, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(outs["lanes4"], np.vstack(outs["single4"]))
+    np.testing.assert_array_equal(outs["lanes4"][0], v_c)
 
 
 def _step_figures(best: dict, steps: int, small: int, fig: dict, units: dict) -> None:
@@ -324,10 +348,28 @@ def _step_figures(best: dict, steps: int, small: int, fig: dict, units: dict) ->
     fig["wall M=2 / wall M=1"] = t2 / t1
     fig["throughput speedup M=2"] = 2 * t1 / t2
     units["wall M=2 / wall M=1"] = units["throughput speedup M=2"] = "x"
+    fig["M=4 one thread, one call / four calls"] = best["lanes4"] / best["single4"]
+    units["M=4 one thread, one call / four calls"] = "x"
     fig["c / plain C"] = t_c / t_plain
     fig["numpy+lfilter / c"] = t_np / t_c
     fig["numpy(where)+lfilter / c"] = best["numpy_where"] / t_c
+    fig["fastest numpy pipeline / c"] = min(t_np, best["numpy_where"]) / t_c
     units["c / plain C"] = units["numpy+lfilter / c"] = units["numpy(where)+lfilter / c"] = "x"
+    units["fastest numpy pipeline / c"] = "x"
+
+
+def load_note() -> str:
+    """The machine's cores and load average (os.getloadavg), one line for a benchmark's notes."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    try:
+        load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except (AttributeError, OSError):
+        load = "unknown"
+    return (f"{cores} cores, load average {load} (1, 5, 15 min; timings are wall clock: a "
+            f"shared machine slows them; rerun for stable figures)")
 
 
 def _machine_notes(setup, steps: int, small: int, repeat: int) -> list[str]:
@@ -352,6 +394,9 @@ def _targets(fig: dict) -> dict[str, tuple[str, bool]]:
     return {
         "c vs plain C": ("<= 1.3x", fig["c / plain C"] <= 1.3),
         "c vs numpy+lfilter": (">= 8x faster", fig["numpy+lfilter / c"] >= 8),
+        "c vs the fastest numpy pipeline": (">= 8x faster", fig["fastest numpy pipeline / c"] >= 8),
+        "M=4 interleaved on one thread": ("<= 0.6x four single runs",
+                                          fig["M=4 one thread, one call / four calls"] <= 0.6),
         "first compile": ("< 1000 ms", fig["first compile + load"] < 1000),
         "cached load": ("< 50 ms", fig["cached load"] < 50),
         "M=2 uses both cores": ("speedup >= 1.6", fig["throughput speedup M=2"] >= 1.6),

@@ -63,8 +63,9 @@ static const double params[5] = {{{params}}};
 static const int discretisation = {disc_code};
 /* mixture family: {family} */
 static const int family = {family_code};
-/* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {{{mixture}}};
+/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
+ * regime-switching chain's persistence ({noise} noise; 0 is the paper's iid draw) */
+static const double mixture[9] = {{{mixture}}};
 
 static int parse_count(const char *text, unsigned long long *value)
 {{
@@ -127,7 +128,7 @@ def main_source(setup: SimulationSetup, source: str = "a model", units: str = "v
         params=", ".join(_c_double(x) for x in setup.params),
         disc=setup.discretisation, disc_code=DISCRETISATION_CODES[setup.discretisation],
         family=setup.family, family_code=FAMILY_CODES[setup.family],
-        mixture=", ".join(_c_double(x) for x in setup.mixture_vector),
+        mixture=", ".join(_c_double(x) for x in setup.mixture_vector), noise=setup.noise,
     )
 
 

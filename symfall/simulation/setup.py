@@ -67,6 +67,12 @@ class SimulationSetup:
     components : ((a1, b1, mode1), (a2, b2, mode2)); modes are NaN unless triangular.
     coefficients : (φ1, φ2, ψ, μ) of v_{n+1} = μ + φ1 v_n + φ2 v_{n−1} + ψ η_n.
     spectral_radius : max |z| over the roots of z² − φ1 z − φ2 (< 1: stationary).
+    noise : "iid" (the paper's: each η_n drawn independently) or "markov" (beyond the paper,
+        docs/paper.md §7: the part of each draw follows the two-state chain of
+        :mod:`symfall.mixtures.chain`).
+    kappa : the chain's persistence κ = 1 − p − q (dimensionless; 0 for "iid").
+    r : the persistent share of var η, w(1 − w)(m_high − m_low)²/σ_η² (0 for "iid"), the
+        generalised ε equation's parameter.
     """
 
     discretisation: str
@@ -80,6 +86,9 @@ class SimulationSetup:
     components: tuple[tuple[float, float, float], tuple[float, float, float]]
     coefficients: tuple[float, float, float, float]
     spectral_radius: float
+    noise: str = "iid"
+    kappa: float = 0.0
+    r: float = 0.0
 
     @property
     def params(self) -> tuple[float, float, float, float, float]:
@@ -88,11 +97,19 @@ class SimulationSetup:
 
     @property
     def mixture_vector(self) -> tuple[float, ...]:
-        """(w, a1, b1, mode1, a2, b2, mode2, v̄) for the C kernel (mode 0 unless triangular)."""
+        """(w, a1, b1, mode1, a2, b2, mode2, v̄, κ) for the C kernel (mode 0 unless triangular;
+        κ = 0 for the paper's iid noise)."""
         (a1, b1, c1), (a2, b2, c2) = self.components
         c1 = 0.0 if math.isnan(c1) else c1
         c2 = 0.0 if math.isnan(c2) else c2
-        return (self.weight, a1, b1, c1, a2, b2, c2, self.vbar)
+        return (self.weight, a1, b1, c1, a2, b2, c2, self.vbar, self.kappa)
+
+    @property
+    def chain_thresholds(self) -> tuple[float, float]:
+        """(P(low | previous low), P(low | previous high)) = (w + (1 − w)κ, w − wκ): a draw after
+        a low (high) one is low iff its u0 is below the first (second); both are w at κ = 0."""
+        w, k = self.weight, self.kappa
+        return (w + (1 - w) * k, w - w * k)
 
     def mixture_dict(self) -> dict:
         """The mixture as the model file's ``mixture`` object (family, weight, components)."""
@@ -102,8 +119,14 @@ class SimulationSetup:
             if self.family == "triangular":
                 d["mode"] = c
             comps.append(d)
-        return {"family": self.family, "weight": self.weight, "components": comps,
-                "mean": self.vbar}
+        out = {"family": self.family, "weight": self.weight, "components": comps,
+               "mean": self.vbar}
+        if self.noise != "iid":
+            from ..mixtures.chain import chain_parameters
+
+            out["noise"] = self.noise
+            out["chain"] = chain_parameters(self.weight, self.kappa)
+        return out
 
     def to_dict(self) -> dict:
         """JSON form."""
@@ -111,7 +134,8 @@ class SimulationSetup:
         return {"discretisation": self.discretisation, "eps": self.eps, "omega2": self.omega2,
                 "lam": self.lam, "vbar": self.vbar, "k": self.k, "mixture": self.mixture_dict(),
                 "coefficients": {"phi1": phi1, "phi2": phi2, "psi": psi, "mu": mu},
-                "spectral_radius": self.spectral_radius}
+                "spectral_radius": self.spectral_radius, "noise": self.noise,
+                "kappa": self.kappa, "r": self.r}
 
 
 def _as_dict(model: Any) -> Mapping:
@@ -142,16 +166,18 @@ def _section(m: Mapping, key: str, what: str) -> Mapping:
 
 
 def _solves_epsilon_equation(eps: float, omega2: float, lam: float, k2: float, disc: str,
-                             rel_tol: float = 1e-8) -> bool:
-    """Whether ε is a root of (epsilonequation): |P(ε)| ≤ rel_tol · Σ_i |c_i ε^i|.
+                             rel_tol: float = 1e-8, kappa: float = 0.0, r: float = 0.0) -> bool:
+    """Whether ε is a root of (epsilonequation) (with κ, r ≠ 0: of the generalised ε equation of
+    the chain's noise, docs/paper.md §7): |P(ε)| ≤ rel_tol · Σ_i |c_i ε^i|.
 
     P's coefficients c_i come from the derived polynomial
-    (:func:`symfall.derivations.epsilon_polynomial_function`); a root stored to double
+    (:func:`symfall.symbolic.epsilon.polynomial_coefficients`); a root stored to double
     precision has a relative residual near 1e-16, one rounded to a few digits fails.
     """
-    from ..symbolic.derivations import epsilon_polynomial_function
+    from ..symbolic.epsilon import polynomial_coefficients
 
-    c = np.asarray(epsilon_polynomial_function(disc)(omega2, lam, k2), dtype=float).ravel()
+    c = np.asarray(polynomial_coefficients(omega2, lam, k2, disc, kappa=kappa, r=r),
+                   dtype=float).ravel()
     terms = c * eps ** np.arange(c.size)
     scale = float(np.sum(np.abs(terms)))
     return bool(scale > 0 and abs(float(np.sum(terms))) <= rel_tol * scale)
@@ -232,8 +258,27 @@ def _k2(mixture: Mapping) -> float:
     return k2
 
 
+def _noise(mixture: Mapping, weight: float) -> tuple[str, float, float]:
+    """(noise, κ, r): ("iid", 0, 0), or the chain's κ and the generalised ε equation's r."""
+    noise = mixture.get("noise", "iid")
+    if noise == "iid":
+        return "iid", 0.0, 0.0
+    if noise != "markov":
+        raise SymfallError(f"model: unknown mixture.noise {noise!r}; choose iid or markov")
+    from ..mixtures.chain import chain_parameters, persistent_share
+    from ..mixtures.distributions import superposition_from_dict
+
+    chain = mixture.get("chain")
+    if not isinstance(chain, Mapping):
+        raise SymfallError("model: mixture.noise is 'markov' but mixture.chain is missing")
+    kappa = chain_parameters(weight, _number(chain.get("kappa"), "mixture.chain.kappa (κ)"))["kappa"]
+    # r from the mixture itself (not the file's record), so that ε is checked against the
+    # equation of the noise that is simulated
+    return "markov", kappa, persistent_share(superposition_from_dict(mixture))
+
+
 def _epsilon(eps_info: Mapping, omega2: float, lam: float, k2: float, disc: str,
-             solved_disc: str) -> float:
+             solved_disc: str, kappa: float = 0.0, r: float = 0.0) -> float:
     """ε: the mixture's selected root, or (another discretisation) solved again for ``disc``."""
     if disc == solved_disc:
         eps_raw = eps_info.get("selected")
@@ -243,7 +288,7 @@ def _epsilon(eps_info: Mapping, omega2: float, lam: float, k2: float, disc: str,
         return _number(eps_raw, "mixture.epsilon.selected (ε)")
     from ..symbolic.epsilon import solve_epsilon
 
-    sol = solve_epsilon(omega2, lam, k2, disc)
+    sol = solve_epsilon(omega2, lam, k2, disc, kappa=kappa, r=r)
     if sol.selected is None:
         raise InadmissibleError(f"no admissible ε for the {disc} discretisation: "
                                 f"{sol.failure_reason()}")
@@ -293,14 +338,16 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     family, weight, parts = _mixture_parts(mixture)
     vbar = _number(mixture.get("mean"), "mixture.mean (v̄)")
     k2 = _k2(mixture)
-    eps = _epsilon(eps_info, omega2, lam, k2, disc, solved_disc)
+    noise, kappa, r = _noise(mixture, weight)
+    eps = _epsilon(eps_info, omega2, lam, k2, disc, solved_disc, kappa, r)
     coef, rho = _stationary_recursion(eps, omega2, lam, vbar, k2, disc)
-    if disc == solved_disc and not _solves_epsilon_equation(eps, omega2, lam, k2, disc):
+    if disc == solved_disc and not _solves_epsilon_equation(eps, omega2, lam, k2, disc,
+                                                            kappa=kappa, r=r):
         raise SymfallError(f"inconsistent model: ε = {eps:g} does not solve the ε equation "
                            f"(epsilonequation) for this model's ω², λ and k² (re-run "
                            f"`symfall match`)")
     return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family, weight,
-                           parts, coef, rho)
+                           parts, coef, rho, noise, kappa, r)
 
 
 def initial_value(value: Any, default: float, what: str) -> float:

@@ -11,6 +11,13 @@ The stream contract.  Within a stream: with ``random_init`` first the two initia
 order, burn-in steps included.  Each draw V uses three doubles of the stream (the contract of
 :meth:`symfall.distributions.Superposition.sample`).  The C backend reproduces the stream bit
 for bit (``symfall/simulation/csrc/symfall_pcg64.h``).
+
+The chain's noise (``noise = "markov"``, beyond the paper, docs/paper.md §7) reads the same stream,
+three doubles per draw and no more: the part of each draw is chosen by its first double u0 against
+the chain's thresholds given the previous draw's part (:mod:`symfall.mixtures.chain`), the first
+draw of a trajectory (an initial value with ``random_init``, else the first noise) from the
+stationary law.  So a sampler of the chain carries that part from one call to the next, and a
+backend takes a fresh :func:`sampler` for each trajectory.
 """
 
 from __future__ import annotations
@@ -95,12 +102,41 @@ def _superposition(key: tuple):
     return superposition_from_dict(d)
 
 
+class _ChainSampler:
+    """n, rng → the next n draws V of one trajectory of the chain's noise (velocity units),
+    carrying the part of the last draw from call to call (:mod:`symfall.mixtures.chain`)."""
+
+    def __init__(self, setup: SimulationSetup):
+        (a1, b1, c1), (a2, b2, c2) = setup.components
+        params = ((a1, c1, b1), (a2, c2, b2)) if setup.family == "triangular" else \
+            ((a1, b1), (a2, b2))
+        self._args = (setup.weight, setup.kappa, setup.family, params)
+        self._previous: bool | None = None  # the part of the last draw (True: low); None: start
+
+    def __call__(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        from ..mixtures.chain import chain_states
+        from ..mixtures.sampling import part_transform
+
+        u = rng.random((n, 3))
+        weight, kappa, family, params = self._args
+        low = chain_states(u[:, 0], weight, kappa, self._previous)
+        out = np.empty(n)
+        out[low] = part_transform(family, params[0], u[low, 1], u[low, 2])
+        out[~low] = part_transform(family, params[1], u[~low, 1], u[~low, 2])
+        if n:
+            self._previous = bool(low[-1])
+        return out
+
+
 def sampler(setup: SimulationSetup) -> Callable[[int, np.random.Generator], np.ndarray]:
     """n, rng → n draws V of the setup's mixture (velocity units), by the stream contract.
 
     :meth:`symfall.mixtures.distributions.Superposition.sample` when that module imports, else
-    the same transforms written here.
+    the same transforms written here.  For the chain's noise (``setup.noise == "markov"``) a
+    sampler of ONE trajectory, which remembers the part of its last draw: take one per trajectory.
     """
+    if setup.noise == "markov":
+        return _ChainSampler(setup)
     try:
         import symfall.mixtures.distributions  # noqa: F401
     except ImportError:

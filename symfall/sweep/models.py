@@ -3,7 +3,8 @@ r"""The model files and mixtures of a sweep, loaded and built once on the client
 :func:`load_model_info` reads a model file (its ω², λ, c, d, ``parts`` and ``mixture``, and
 the SHA-256 of its bytes, which enters the task keys instead of its path);
 :func:`build_mixture` builds the two-part superposition a task draws its noise from
-(Section 3 of the paper, Examples 1 and 2).
+(Section 3 of the paper, Examples 1 and 2), and :func:`markov_mixture` its regime-switching
+form (beyond the paper, docs/paper.md §7: the part of each draw follows a two-state chain).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Any, Mapping
 from ..checks import is_finite_number
 from ..errors import InadmissibleError, SymfallError
 
-__all__ = ["ModelInfo", "load_model_info", "build_mixture"]
+__all__ = ["ModelInfo", "load_model_info", "build_mixture", "markov_mixture"]
 
 
 @dataclass(frozen=True)
@@ -108,3 +109,22 @@ def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | No
             raise SymfallError(f"the model's mixture is {sp.family}, not {family}")
         return sp
     return build_superposition(family, superposition, parts, supports, modes, midpoints, weight)
+
+
+def markov_mixture(sp, kappa: float) -> dict:
+    """The mixture object of the regime-switching noise on the superposition ``sp``.
+
+    :meth:`~symfall.mixtures.distributions.Superposition.to_dict` with ``noise = "markov"`` and
+    ``chain`` = {κ, p = (1 − w)(1 − κ), q = w(1 − κ)} (per step;
+    :func:`symfall.mixtures.chain.chain_parameters`, which refuses a κ outside
+    [max(−w/(1−w), −(1−w)/w), 1) for the superposition's w) and r, the persistent share of
+    σ_η² (:func:`symfall.mixtures.chain.persistent_share`, the generalised ε equation's), as
+    ``symfall match --noise markov`` writes it into a model file (docs/model-file.md); the
+    simulator reads noise, weight and chain.kappa.
+    """
+    from ..mixtures.chain import chain_parameters, persistent_share
+
+    out = sp.to_dict()
+    out.update(noise="markov", chain={**chain_parameters(out["weight"], kappa),
+                                      "r": persistent_share(sp)})
+    return out

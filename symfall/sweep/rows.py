@@ -30,6 +30,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("omega2", "float"), ("lam", "float"), ("c", "float"), ("d", "float"),
     ("v0", "float"), ("v1", "float"), ("random_init", "bool"), ("seed", "int"),
     ("steps", "int"), ("burn_in", "int"), ("threshold_rule", "str"), ("windows", "int"),
+    ("noise", "str"), ("kappa", "float"),
     # derived parameters
     ("vbar", "float"), ("sigma2", "float"), ("k2", "float"), ("epsilon", "float"),
     ("epsilon_source", "str"), ("spectral_radius", "float"),

@@ -8,7 +8,14 @@ is one :class:`~symfall.errors.SymfallError` and nothing is run or written.  Eac
 file's SHA-256, not its path, and every input with its default resolved), so equivalent
 spellings share a key and duplicates are merged.
 
-Units: ω² per step², λ per step; ε, c, d dimensionless; velocities (v_0, v_1, thresholds,
+The ``noise`` key (beyond the paper, docs/paper.md §7): ``"iid"``, the paper's noise, or
+``"markov"``, the regime-switching noise whose part follows a two-state chain of persistence κ
+(``kappa``; default the model mixture's chain for superposition "model", else the fit's
+``parts.chain.kappa``); the task's mixture then carries ``noise`` and ``chain`` as a model
+file's does (docs/model-file.md), and its key ``noise`` and ``kappa`` (an iid task's key is
+what it was before the key existed).
+
+Units: ω² per step², λ per step; ε, c, d, κ dimensionless; velocities (v_0, v_1, thresholds,
 supports, modes, midpoints) in the model's velocity unit; steps and burn-in in steps.
 """
 
@@ -68,6 +75,8 @@ class Task:
     discretisation : "paper" or "consistent" (resolved from the model's when not given).
     threshold : "model" (``parts.threshold``), "otsu", or a velocity.
     windows : windows of the long-time spread.
+    noise : "iid" (the paper's) or "markov" (the regime-switching noise, beyond the paper).
+    kappa : the chain's persistence κ for "markov" (dimensionless), None for "iid".
     """
 
     key: str
@@ -91,13 +100,16 @@ class Task:
     windows: int
     mixture: dict = field(repr=False)
     model_params: dict = field(repr=False)
+    noise: str = "iid"
+    kappa: float | None = None
 
     def inputs(self) -> dict:
         """The canonical inputs that define the key (defaults resolved; JSON-ready)."""
         return task_inputs(self.model_sha256, self.family, self.superposition, self.supports,
                            self.modes, self.midpoints, self.weight, dict(self.overrides),
                            self.v0, self.v1, self.random_init, self.seed, self.steps,
-                           self.burn_in, self.discretisation, self.threshold, self.windows)
+                           self.burn_in, self.discretisation, self.threshold, self.windows,
+                           self.noise, self.kappa)
 
     def input_row(self) -> dict:
         """The row's input columns, as far as the client knows them (before the task runs)."""
@@ -115,14 +127,18 @@ class Task:
             "v0": self.v0, "v1": self.v1, "random_init": self.random_init, "seed": self.seed,
             "steps": self.steps, "burn_in": self.burn_in,
             "threshold_rule": (self.threshold if isinstance(self.threshold, str) else "given"),
-            "windows": self.windows,
+            "windows": self.windows, "noise": self.noise, "kappa": self.kappa,
         }
 
 
 def task_inputs(model_sha256, family, superposition, supports, modes, midpoints, weight,
                 overrides: Mapping[str, float], v0, v1, random_init, seed, steps, burn_in,
-                discretisation, threshold, windows) -> dict:
-    """The canonical input dict of a task (see :class:`Task`); its JSON's SHA-256 is the key."""
+                discretisation, threshold, windows, noise: str = "iid",
+                kappa: float | None = None) -> dict:
+    """The canonical input dict of a task (see :class:`Task`); its JSON's SHA-256 is the key.
+
+    ``noise`` and ``kappa`` enter it for the regime-switching noise only, so an iid task keeps
+    the key it had before the ``noise`` key existed."""
     def fl(x):
         return None if x is None else float(x)
 
@@ -144,6 +160,7 @@ def task_inputs(model_sha256, family, superposition, supports, modes, midpoints,
         "discretisation": discretisation,
         "threshold": threshold if isinstance(threshold, str) else float(threshold),
         "windows": int(windows),
+        **({"noise": noise, "kappa": float(kappa)} if noise != "iid" else {}),
     }
 
 
@@ -228,17 +245,41 @@ def _check_run(p: Mapping[str, Any], info: ModelInfo, where: str) -> None:
                            f"({p['steps']})")
 
 
+def _noise(p: Mapping[str, Any], kind: str, info: ModelInfo, where: str) -> tuple:
+    """(noise, κ) of a task: ``noise`` given, else the model mixture's (superposition "model"),
+    else "iid"; κ for "markov" only (left out of an iid task, like ``supports`` elsewhere):
+    ``kappa`` given, else the model mixture's ``chain.kappa`` (superposition "model"), else the
+    fit's ``parts.chain.kappa``."""
+    own = (info.mixture or {}) if kind == "model" else {}
+    noise = p.get("noise") or own.get("noise", "iid")
+    if noise == "iid":
+        return "iid", None
+    kappa = p.get("kappa")
+    if kappa is None and own.get("noise") == "markov":
+        kappa = (own.get("chain") or {}).get("kappa")
+    if kappa is None:
+        kappa = (info.parts.get("chain") or {}).get("kappa")
+    if kappa is None:
+        raise SymfallError(f"{where}: noise \"markov\" needs kappa: model {info.path} has no "
+                           "parts.chain (fit it again with `symfall fit`, or set kappa)")
+    return "markov", float(kappa)
+
+
 def _mixture(info: ModelInfo, family: str, kind: str, shape: tuple, where: str,
-             mixtures: dict) -> dict:
-    """The task's mixture (:meth:`Superposition.to_dict`), built once per distinct input."""
-    mkey = (info.sha256, family, kind, *shape)
+             mixtures: dict, noise: str = "iid", kappa: float | None = None) -> dict:
+    """The task's mixture (:meth:`Superposition.to_dict`, with ``noise`` and ``chain`` for the
+    regime-switching noise), built once per distinct input; κ checked against its w."""
+    from .models import markov_mixture
+
+    mkey = (info.sha256, family, kind, *shape, noise, kappa)
     if mkey not in mixtures:
         try:
             sp = build_mixture(family, kind, info.parts, *shape, info.mixture)
+            mixture = sp.to_dict() if noise == "iid" else markov_mixture(sp, kappa)
         except SymfallError as exc:
             raise SymfallError(f"{where}: {family} {kind} mixture of {info.path}: {exc}") \
                 from None
-        mixtures[mkey] = sp.to_dict()
+        mixtures[mkey] = mixture
     return mixtures[mkey]
 
 
@@ -255,11 +296,12 @@ def _resolve(point: Mapping[str, Any], where: str, base: Path,
     disc = info.discretisation if p["discretisation"] == "model" else p["discretisation"]
     _check_run(p, info, where)
     overrides = tuple(sorted((n, p[n]) for n in OVERRIDES if n in p))
-    mixture = _mixture(info, family, kind, shape, where, mixtures)
+    noise, kappa = _noise(p, kind, info, where)
+    mixture = _mixture(info, family, kind, shape, where, mixtures, noise, kappa)
     v0, v1 = p.get("v0"), p.get("v1")
     inputs = task_inputs(info.sha256, family, kind, *shape, dict(overrides), v0, v1,
                          p["random_init"], p["seed"], p["steps"], p["burn_in"], disc,
-                         p["threshold"], p["windows"])
+                         p["threshold"], p["windows"], noise, kappa)
     supports, modes, midpoints, weight = shape
     return Task(
         key=task_key(inputs), model=path, model_sha256=info.sha256, family=family,
@@ -269,6 +311,7 @@ def _resolve(point: Mapping[str, Any], where: str, base: Path,
         windows=p["windows"], mixture=mixture,
         model_params={"omega2": info.omega2, "lam": info.lam, "c": info.c, "d": info.d,
                       "threshold": info.threshold},
+        noise=noise, kappa=kappa,
     )
 
 

@@ -82,7 +82,7 @@ def _duration(seconds: float) -> str:
 _CONFIG_COLUMNS = ("model", "family", "superposition", "supports", "modes", "midpoints",
                    "weight", "discretisation", "omega2", "lam", "c", "d",
                    "epsilon_override", "v0", "v1", "random_init", "steps", "burn_in",
-                   "threshold_rule", "windows")
+                   "threshold_rule", "windows", "noise", "kappa")
 
 _HEADER = ("configuration", "tasks", "ok", "failed", "share above", "exc/1000 steps", "W1",
            "wall/task")

@@ -1,8 +1,8 @@
 r"""Running one task of a sweep (on a Dask worker, or in-process): simulate, summarise, a row.
 
-A task simulates the recursion (newmain) with the C kernel, in chunks (:func:`simulate_chunks`:
-bit for bit :func:`symfall.simulation.setup.simulate`), and summarises the trajectory with
-:func:`symfall.patterns.statistics.pattern_statistics` into one flat row
+A task simulates the recursion (newmain) with the C kernel and summarises the trajectory with
+the C pattern statistics fused into the simulation (:mod:`symfall.patterns.fused`: the numbers
+of :func:`symfall.patterns.statistics.pattern_statistics`, no trajectory written) into one flat row
 (:data:`symfall.sweep.rows.COLUMNS`).  :func:`run_task` never raises: a task that fails is a
 row with ``status = "failed"`` and its ``error``.  :func:`run_tasks` runs a bundle of tasks
 (one Dask task, :func:`bundle_size`).
@@ -35,8 +35,8 @@ __all__ = ["DEFAULT_CHUNK", "STATS_CHUNK", "BUNDLE_STEPS", "warm_kernel", "kerne
 
 #: Steps simulated at a time (bounds the memory of a task).
 DEFAULT_CHUNK = 1 << 20
-#: Samples the statistics read at a time, at most (a cache-sized block: the statistics make
-#: about thirty passes over each block, 20 % faster than with 2²⁰ samples).
+#: Samples at a time for statistics read from a file (kept for callers of the chunked reader;
+#: a task's statistics are fused into its simulation and read cache-sized blocks in C).
 STATS_CHUNK = 1 << 16
 
 #: Steps of work a Dask task (a bundle of sweep tasks) aims at (:func:`bundle_size`).
@@ -117,6 +117,9 @@ def simulate_chunks(setup, steps: int, seed: int, v0: float, v1: float, burn_in:
 
     steps = integer(steps, "steps", 1)
     chunk = integer(chunk, "chunk", 1)
+    if setup.noise != "iid":  # the chain's part would restart at each chunk's first draw
+        raise SymfallError(f"simulate_chunks draws the paper's iid noise only, not the "
+                           f"{setup.noise!r} noise: use symfall.simulate (or stats=True)")
     kernel = kernel if kernel is not None else _kernel()
     gen = trajectory_generators(seed, 1)[0]
     prev, last = float(v0), float(v1)
@@ -152,17 +155,31 @@ def _solved_setup(disc: str, mixture: dict, omega2: float, lam: float, vbar: flo
 
     The mixture object is written as ``symfall match`` writes it into a model file and read
     back by :func:`symfall.simulation.setup.setup_from_model`, which checks it (ε solves the
-    equation, the recursion is stationary) as it checks a model file's.
+    equation, the recursion is stationary) as it checks a model file's.  For the
+    regime-switching noise (``mixture["noise"] == "markov"``) ε solves the generalised equation
+    of its κ and r (docs/paper.md §7).
     """
     from ..simulation.setup import setup_from_model
     from ..symbolic.epsilon import solve_epsilon
 
-    sol = solve_epsilon(omega2, lam, k2, disc)
+    kappa, r = _chain_kappa_r(mixture)
+    sol = solve_epsilon(omega2, lam, k2, disc, kappa=kappa, r=r)
     sol.require_admissible()
     model = {"params": {"omega2": omega2, "lam": lam}, "discretisation": disc,
              "mixture": {**mixture, "mean": vbar, "variance": sigma2, "k2": k2,
                          "epsilon": sol.to_dict()}}
     return setup_from_model(model)
+
+
+def _chain_kappa_r(mixture: dict) -> tuple[float, float]:
+    """(κ, r) of the task's noise: (0, 0) for the paper's iid draw, else the chain's κ and the
+    persistent share r of var η computed from the mixture."""
+    if mixture.get("noise", "iid") == "iid":
+        return 0.0, 0.0
+    from ..mixtures.chain import persistent_share
+    from ..mixtures.distributions import superposition_from_dict
+
+    return float(mixture["chain"]["kappa"]), persistent_share(superposition_from_dict(mixture))
 
 
 def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: float,
@@ -186,8 +203,10 @@ def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: f
     comps = []
     for comp in mixture["components"]:
         comps.append((float(comp["a"]), float(comp["b"]), float(comp.get("mode", math.nan))))
+    kappa, r = _chain_kappa_r(mixture)
     return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family,
-                           float(mixture["weight"]), (comps[0], comps[1]), coef, rho)
+                           float(mixture["weight"]), (comps[0], comps[1]), coef, rho,
+                           mixture.get("noise", "iid"), kappa, r)
 
 
 @functools.lru_cache(maxsize=256)
@@ -241,70 +260,48 @@ def _initial_values(task: Task, setup) -> tuple[float, float]:
     return v0, v1
 
 
-def _spill(blocks: Iterator[np.ndarray], steps: int, tmpdir: str) -> np.ndarray:
-    """The trajectory written chunk by chunk to ``tmpdir``/trajectory.npy, read memory-mapped."""
-    path = os.path.join(tmpdir, "trajectory.npy")
-    mm = np.lib.format.open_memmap(path, mode="w+", dtype=np.float64, shape=(steps,))
-    pos = 0
-    for block in blocks:
-        mm[pos:pos + block.size] = block
-        pos += block.size
-    mm.flush()
-    del mm
-    return np.load(path, mmap_mode="r")
-
-
-def _statistics(task: Task, traj: np.ndarray, sp, chunk: int):
-    """The pattern statistics of a trajectory, with the task's threshold and W1 target ``sp``."""
-    from ..patterns.statistics import pattern_statistics
+def _statistics(task: Task, setup, v0: float, v1: float, sp, chunk: int):
+    """The pattern statistics of the task's trajectory (threshold per the task, W1 target
+    ``sp``), fused into its simulation (:func:`symfall.patterns.fused.simulate_statistics`):
+    kept in memory only when the statistics need its range and it has at most ``chunk``
+    steps, else simulated again for each pass; no trajectory is written anywhere."""
+    from ..patterns.fused import simulate_statistics
+    from ..simulation.kernel import states_of
+    from ..simulation.setup import trajectory_generators
 
     if isinstance(task.threshold, str):
         thr = task.model_params["threshold"] if task.threshold == "model" else None
     else:
         thr = task.threshold
-    return pattern_statistics(traj, threshold=thr, target=sp, windows=task.windows,
-                              chunk=min(chunk, STATS_CHUNK), max_lag=MAX_LAG,
-                              threshold_rule=task.threshold if isinstance(task.threshold, str)
-                              else "given")
+    _kernel()  # one error line when this worker has no compiler
+    return simulate_statistics(setup, task.steps, states_of(trajectory_generators(task.seed, 1)),
+                               v0, v1, task.burn_in, task.random_init, threshold=thr, target=sp,
+                               windows=task.windows, max_lag=MAX_LAG,
+                               threshold_rule=task.threshold if isinstance(task.threshold, str)
+                               else "given", keep=chunk)
 
 
 def run_task(task: Task, chunk: int = DEFAULT_CHUNK) -> dict:
     """Run one task; returns its row (:data:`COLUMNS`).  Never raises for the task's own errors.
 
-    Simulates the recursion (newmain) with the C kernel in chunks of ``chunk`` steps
-    (:func:`simulate_chunks`) and summarises it with
-    :func:`symfall.patterns.statistics.pattern_statistics` (threshold per the task; W1 target
-    the task's mixture; read min(chunk, :data:`STATS_CHUNK`) samples at a time).  Memory is
-    bounded: with N ≤ chunk the trajectory is kept in memory (8N bytes); a longer one is written
-    chunk by chunk to a temporary ``.npy`` file (8N bytes of local disk, deleted after) that the
-    statistics read memory-mapped, ``chunk`` samples at a time.  A failure of any stage gives a
-    row with ``status = "failed"`` and ``error`` its one-line message.
+    Simulates the recursion (newmain) with the C kernel and summarises it with the C pattern
+    statistics fused into the simulation (:func:`symfall.patterns.fused.simulate_statistics`;
+    threshold per the task; W1 target the task's mixture): the same numbers as
+    :func:`symfall.patterns.statistics.pattern_statistics` of ``symfall.simulate``'s
+    trajectory.  Memory is bounded: the W1 grid needs the trajectory's range first, so with
+    N ≤ chunk the trajectory is kept in memory (8N bytes) for a second pass; a longer one is
+    simulated again (same seed, same numbers) instead of being written to disk.  A failure of
+    any stage gives a row with ``status = "failed"`` and ``error`` its one-line message.
     """
     t0 = time.perf_counter()
     worker = worker_name()
-    tmpdir = None
     try:
         setup, info, sp = _setup(task)
         v0, v1 = _initial_values(task, setup)
-        blocks = simulate_chunks(setup, task.steps, task.seed, v0, v1, task.burn_in,
-                                 task.random_init, chunk)
-        if task.steps <= chunk:
-            traj = next(blocks)
-        else:
-            from ..io import make_temp_dir
-
-            tmpdir = str(make_temp_dir("sweep"))
-            traj = _spill(blocks, task.steps, tmpdir)
-        stats = _statistics(task, traj, sp, chunk)
-        del traj
+        stats = _statistics(task, setup, v0, v1, sp, chunk)
         return ok_row(task, info, v0, v1, stats.to_dict(), t0, worker)
     except Exception as exc:  # noqa: BLE001 - a task's failure is its row, the sweep goes on
         return failed_row(task, one_line(exc), time.perf_counter() - t0, worker)
-    finally:
-        if tmpdir is not None:
-            from ..io import remove_temp_dir
-
-            remove_temp_dir(tmpdir)
 
 
 def run_tasks(tasks: Sequence[Task], chunk: int = DEFAULT_CHUNK) -> list[dict]:

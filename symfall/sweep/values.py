@@ -21,8 +21,8 @@ from ..errors import SymfallError
 from ..vocabulary import DISCRETISATIONS, FAMILIES
 
 __all__ = ["MAX_TASKS", "MAX_STEPS", "MAX_LAG", "SUPERPOSITIONS", "SWEEP_DISCRETISATIONS",
-           "OVERRIDES", "TASK_KEYS", "DEFAULTS", "FLOAT_RULES", "finite_float", "parse_value",
-           "axis_values", "single_value"]
+           "NOISES", "OVERRIDES", "TASK_KEYS", "DEFAULTS", "FLOAT_RULES", "finite_float",
+           "parse_value", "axis_values", "single_value"]
 
 #: The most tasks one sweep may hold (its spec is expanded and checked in memory first).
 MAX_TASKS: int = 1_000_000
@@ -37,6 +37,8 @@ MAX_LAG = 10
 SUPERPOSITIONS = ("moment-matched", "rule-of-thumb", "model")
 #: A task's discretisation: one of the two, or the model file's.
 SWEEP_DISCRETISATIONS = (*DISCRETISATIONS, "model")
+#: A task's noise: the paper's iid draws, or the regime-switching chain (beyond the paper).
+NOISES = ("iid", "markov")
 #: The model parameters a task may override (ω², λ, c, d, ε).
 OVERRIDES = ("omega2", "lam", "c", "d", "epsilon")
 
@@ -46,6 +48,7 @@ FLOAT_RULES = {
     "omega2": (lambda x: x > 0.0, "> 0 (ω², per step²)"),
     "lam": (lambda x: x >= 0.0, ">= 0 (λ, per step)"),
     "epsilon": (lambda x: x > 0.0, "> 0 (ε)"),
+    "kappa": (lambda x: -1.0 < x < 1.0, "in (-1, 1) (κ; its range also depends on w)"),
     "v0": (lambda x: abs(x) <= 1e12, "a velocity of at most 1e12 in size"),
     "v1": (lambda x: abs(x) <= 1e12, "a velocity of at most 1e12 in size"),
 }
@@ -73,6 +76,8 @@ TASK_KEYS: dict[str, str] = {
     "discretisation": "discretisation",
     "threshold": "threshold",
     "windows": "int",
+    "noise": "noise",
+    "kappa": "float",
 }
 
 #: The value of a key a task does not set (and no [defaults] either).
@@ -174,6 +179,7 @@ _PARSERS: dict[str, Callable[[str, Any, str], Any]] = {
     "bool": _bool,
     "int": _int,
     "threshold": _threshold,
+    "noise": _one_of(NOISES),
 }
 
 

@@ -30,7 +30,19 @@ Algorithm
    is still ordered); gaps equal within 8 ulps (relative) are a tie, broken by the smaller ε (the
    weaker Stokes term).
 
-Units: ω² per step², λ per step, ε and k² dimensionless.
+Regime-switching noise (beyond the paper, issue 13).  With the chain's persistence κ and the
+persistent share r of var η (:mod:`symfall.symbolic.regimes`), ``solve_epsilon(…, kappa=κ, r=r)``
+solves the generalised equation γ(0) = σ_η², the quartic
+ε(1 − a²)D − ω⁴k²[D + 2κr(a(1 + ε) − (1 − ε)κ)] = 0 (a = 1 − ω² − ελ, D = (1 + ε) − 2κa + (1 − ε)κ²),
+derived from the recursion, with the same steps 1–5: the same exact signs, brackets, Newton polish,
+the same stationarity conditions (the recursion's AR(2) part does not depend on the drive) and the
+same selection.  Only the spectral gap of step 5 uses 1 − a² = s(2 − s) computed exactly (the iid
+shortcut 1 − a² = ω⁴k²/ε holds only at a root of the paper's cubic).  κ = 0 or r = 0 is the
+paper's white drive: the paper's cubic is solved, so the roots are today's bit for bit (the quartic
+is then (1 + ε) or D times the cubic, whose extra root is never admissible: D = (1 + ε)κ²p(1/κ) ≠ 0
+while the AR(2) roots lie inside the unit circle).
+
+Units: ω² per step², λ per step, ε, k², κ and r dimensionless.
 """
 
 from __future__ import annotations
@@ -47,6 +59,7 @@ from . import expressions as sym
 from . import realroots
 from .algebra import degree_bound, taylor_coefficients
 from .derivations import effective_omega2, epsilon_polynomial_function
+from .regimes import markov_epsilon_monomials
 from ..errors import InadmissibleError, SymfallError
 
 __all__ = ["EpsilonSolution", "solve_epsilon", "spectral_radius", "ar2_spectral_radius",
@@ -72,6 +85,8 @@ class EpsilonSolution:
     selected : the admissible root with the smallest ρ (None when none is admissible).
     selected_index : its index in ``roots`` (None when none is admissible).
     coefficients : P(ε)'s coefficients, ascending powers (the derived polynomial).
+    kappa, r : the regime-switching drive's κ and r the polynomial was built for (0: the paper's
+        white drive); ``to_dict`` holds them only when one is non-zero.
     """
 
     omega2: float
@@ -85,6 +100,8 @@ class EpsilonSolution:
     selected: float | None
     selected_index: int | None
     coefficients: tuple[float, ...] = field(repr=False)
+    kappa: float = 0.0
+    r: float = 0.0
 
     def to_dict(self) -> dict:
         """The JSON form (keys ``roots``, ``admissible``, ``selected``, ``spectral_radius`` …)."""
@@ -100,6 +117,7 @@ class EpsilonSolution:
             "lam": self.lam,
             "k2": self.k2,
             "coefficients": list(self.coefficients),
+            **({"kappa": self.kappa, "r": self.r} if self.kappa or self.r else {}),
         }
 
     def require_admissible(self) -> float:
@@ -159,6 +177,31 @@ def _monomials(discretisation: str) -> tuple[tuple[tuple[int, int, int, int], in
     return tuple(sorted(out))
 
 
+def _validate_chain(kappa: float, r: float) -> tuple[float, float]:
+    """κ in (−1, 1) and r in [0, 1], finite (the chain's own bounds on κ, which need w, are the
+    caller's: :func:`symfall.mixtures.chain.chain_parameters`)."""
+    try:
+        kappa, r = float(kappa), float(r)
+    except (TypeError, ValueError) as exc:
+        raise SymfallError(f"κ and r must be numbers ({exc})") from None
+    if not (math.isfinite(kappa) and -1 < kappa < 1):
+        raise SymfallError(f"the chain's persistence κ must be in (−1, 1), got {kappa:g}")
+    if not (math.isfinite(r) and 0 <= r <= 1):
+        raise SymfallError(f"the persistent share r of var η must be in [0, 1], got {r:g}")
+    return kappa, r
+
+
+def _markov_exact_coefficients(omega2: float, lam: float, k2: float, kappa: float, r: float,
+                               discretisation: str) -> list[Fraction]:
+    """The generalised P's coefficients, ascending powers of ε, exactly at (ω², λ, k², κ, r)."""
+    x = [Fraction(omega2), Fraction(lam), Fraction(k2), Fraction(kappa), Fraction(r)]
+    monomials = markov_epsilon_monomials(discretisation)
+    coeffs = [Fraction(0)] * (max(alpha[0] for alpha, _ in monomials) + 1)
+    for (i, j, l, m, p, q), c in monomials:  # k^m, m even (checked where they are read off)
+        coeffs[i] += c * x[0] ** j * x[1] ** l * x[2] ** (m // 2) * x[3] ** p * x[4] ** q
+    return coeffs
+
+
 def _exact_coefficients(omega2: float, lam: float, k2: float,
                         discretisation: str) -> list[Fraction]:
     """P's coefficients, ascending powers of ε, exactly at the given (binary) ω², λ, k²."""
@@ -170,11 +213,16 @@ def _exact_coefficients(omega2: float, lam: float, k2: float,
     return coeffs
 
 
-def polynomial_coefficients(omega2: float, lam: float, k2: float,
-                            discretisation: str = "paper") -> np.ndarray:
+def polynomial_coefficients(omega2: float, lam: float, k2: float, discretisation: str = "paper",
+                            kappa: float = 0.0, r: float = 0.0) -> np.ndarray:
     """P(ε)'s coefficients, ascending powers of ε, from the derived ε equation (each the exact
-    value rounded once)."""
-    return np.array([float(c) for c in _exact_coefficients(omega2, lam, k2, discretisation)])
+    value rounded once); with κ ≠ 0 and r ≠ 0 the generalised equation's (the polynomial
+    :func:`solve_epsilon` solves for those κ, r)."""
+    if kappa == 0 or r == 0:
+        exact = _exact_coefficients(omega2, lam, k2, discretisation)
+    else:
+        exact = _markov_exact_coefficients(omega2, lam, k2, kappa, r, discretisation)
+    return np.array([float(c) for c in exact])
 
 
 @functools.lru_cache(maxsize=None)
@@ -258,7 +306,8 @@ def ar2_spectral_radius(phi1: float, phi2: float) -> float:
     return float(np.max(np.abs(roots)))
 
 
-def _spectral_gap(eps: float, omega2: float, lam: float, k2: float, discretisation: str) -> float:
+def _spectral_gap(eps: float, omega2: float, lam: float, k2: float, discretisation: str,
+                  white: bool = True) -> float:
     """1 − ρ at an admissible root, without cancellation (ρ ≈ 1 − 1e-12 keeps its digits).
 
     With s = w + ελ (w = ω², or ω²/2 for the consistent discretisation), a = 1 − s,
@@ -269,16 +318,18 @@ def _spectral_gap(eps: float, omega2: float, lam: float, k2: float, discretisati
     m is taken from s where s is away from 0 and 2, else as the small root q/(1 + √(1 − q)) of
     m(2 − m) = q: near a boundary it then inherits ε's relative accuracy, not the rounding of
     ε λ against w or 2 (the root ε ≈ (2 − w)/λ).  Differences are exact (rational arithmetic).
+    ``white=False`` (a root of the generalised equation): q = s(2 − s) and m = min(s, 2 − s),
+    exactly from the rounded root.
     """
     e = Fraction(eps)
     w = effective_omega2(Fraction(omega2), discretisation)
     s = w + e * Fraction(lam)
-    q = w * w * Fraction(k2) / e
+    q = w * w * Fraction(k2) / e if white else s * (2 - s)
     x = e * e - q
     if x < 0:
         rho = math.sqrt(float((1 - e) / (1 + e)))
         return float(2 * e / (1 + e)) / (1 + rho)
-    if Fraction(1, 4) <= s <= Fraction(7, 4):
+    if Fraction(1, 4) <= s <= Fraction(7, 4) or not white:
         m = float(min(s, 2 - s))
     else:
         m = float(q) / (1 + math.sqrt(max(0.0, float(1 - q))))
@@ -321,8 +372,8 @@ def _select(roots: tuple[float, ...], admissible: tuple[bool, ...],
     return min(tied, key=lambda i: roots[i])
 
 
-def solve_epsilon(omega2: float, lam: float, k2: float,
-                  discretisation: str = "paper") -> EpsilonSolution:
+def solve_epsilon(omega2: float, lam: float, k2: float, discretisation: str = "paper",
+                  kappa: float = 0.0, r: float = 0.0) -> EpsilonSolution:
     """Solve (epsilonequation) for ε: every real root, which are admissible, the selected one.
 
     Parameters
@@ -332,31 +383,44 @@ def solve_epsilon(omega2: float, lam: float, k2: float,
         to a linear equation, root ω²k²/(2 − ω²) for the printed discretisation).
     k2 : k² > 0, dimensionless (k² = (σ_η² + 2v̄c(1−d))/σ_η², newmainresult).
     discretisation : "paper" (as printed) or "consistent" (docs/paper.md §3).
+    kappa, r : the regime-switching drive's persistence κ in (−1, 1) and persistent share r of
+        var η in [0, 1] (beyond the paper; module docstring).  κ = 0 or r = 0 (default): the
+        paper's (epsilonequation) exactly.
 
     Every real root is found to a relative 2.3e-13 (see the module's algorithm); roots beyond the
     double range (|ε| > 1.8e308, only for λ below ~1e-308) are dropped.
 
     Raises
     ------
-    SymfallError : invalid input (non-finite, ω² <= 0, λ < 0, k² <= 0, unknown discretisation).
+    SymfallError : invalid input (non-finite, ω² <= 0, λ < 0, k² <= 0, unknown discretisation,
+        κ outside (−1, 1), r outside [0, 1]).
     The result may hold no admissible root; :meth:`EpsilonSolution.require_admissible` raises
     :class:`InadmissibleError` then.
     """
     omega2, lam, k2 = _validate(omega2, lam, k2, discretisation)
-    coeffs = _exact_coefficients(omega2, lam, k2, discretisation)
+    kappa, r = _validate_chain(kappa, r)
+    white = kappa == 0 or r == 0
+    coeffs = (_exact_coefficients(omega2, lam, k2, discretisation) if white else
+              _markov_exact_coefficients(omega2, lam, k2, kappa, r, discretisation))
     found = _roots(coeffs)
     roots = tuple(r for r, _ in found)
     conditions = tuple(_condition(coeffs, r, b, omega2, lam, discretisation) for r, b in found)
     admissible = tuple(c == "" for c in conditions)
-    gaps = [_spectral_gap(r, omega2, lam, k2, discretisation) if ok else 0.0
-            for r, ok in zip(roots, admissible)]
-    rhos = tuple(1.0 - g if ok else spectral_radius(r, omega2, lam, discretisation)
-                 for r, g, ok in zip(roots, gaps, admissible))
+    gaps = [_spectral_gap(x, omega2, lam, k2, discretisation, white) if ok else 0.0
+            for x, ok in zip(roots, admissible)]
+    rhos = tuple(1.0 - g if ok else _radius(x, omega2, lam, discretisation)
+                 for x, g, ok in zip(roots, gaps, admissible))
     index = _select(roots, admissible, gaps)
     return EpsilonSolution(
         omega2, lam, k2, discretisation, roots, admissible, rhos, conditions,
         roots[index] if index is not None else None, index, tuple(_as_float(c) for c in coeffs),
+        kappa, r,
     )
+
+
+def _radius(eps: float, omega2: float, lam: float, discretisation: str) -> float:
+    """ρ of an inadmissible root; inf at ε = −1 exactly (L1 = 1 + ε = 0: no recursion)."""
+    return math.inf if eps == -1 else spectral_radius(eps, omega2, lam, discretisation)
 
 
 def _as_float(c) -> float:

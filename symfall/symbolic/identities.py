@@ -314,10 +314,15 @@ def _recursion_identities(discretisation: str) -> list[Identity]:
 @functools.lru_cache(maxsize=None)
 def identities(discretisations: Sequence[str] = sym.DISCRETISATIONS) -> tuple[Identity, ...]:
     """The catalogue: reformulation and soft-Lasso identities, then the recursion's per
-    discretisation."""
+    discretisation, then the regime-switching model's (:mod:`symfall.symbolic.regime_identities`,
+    beyond the paper)."""
+    from .regime_identities import markov_identities  # it builds on this module's Identity
+
     out = _reformulation_identities() + _soft_lasso_identities()
     for disc in discretisations:
         out += _recursion_identities(disc)
+    for disc in discretisations:  # the regime-switching model (beyond the paper, issue 13)
+        out += markov_identities(disc)
     return tuple(out)
 
 
@@ -399,8 +404,19 @@ def check(identity: Identity, seed: int = 0) -> CheckResult:
 
 def check_identities(discretisations: Sequence[str] = sym.DISCRETISATIONS,
                      negative: bool = False) -> list[CheckResult]:
-    """Check the whole catalogue (``negative=True``: the negative controls instead)."""
+    """Check the whole catalogue (``negative=True``: the negative controls instead).
+
+    Every check is deterministic (exact coefficients, witnesses at a fixed seed) and a row is
+    the same object in every catalogue that holds it, so each row's result is computed once per
+    process (keyed by name, discretisation and ``negative``) and reused.
+    """
     out = []
     for identity in identities(tuple(discretisations)):
-        out.append(check(identity.negative() if negative else identity))
+        key = (identity.name, identity.discretisation, bool(negative))
+        if key not in _RESULTS:
+            _RESULTS[key] = check(identity.negative() if negative else identity)
+        out.append(_RESULTS[key])
     return out
+
+
+_RESULTS: dict[tuple, CheckResult] = {}

@@ -28,7 +28,24 @@ def test_lazy_names_resolve_and_are_listed():
 
     for name in symfall.__all__:
         assert getattr(symfall, name) is not None
-    assert {"fit", "simulate", "read_series", "Model"} <= set(dir(symfall))
+    assert {"fit", "simulate", "read_series", "Model", "SoftLasso", "load_model",
+            "save_model"} <= set(dir(symfall))
+
+
+def test_fit_takes_arrays_and_a_path_alike():
+    """symfall.fit(t, v) and symfall.fit(v, dt=…) fit what the file of the same numbers gives."""
+    import numpy as np
+
+    import symfall
+    from symfall.series.synthetic import benchmark_path, load_benchmark
+
+    t, v = load_benchmark()
+    t, v = t[:3000], v[:3000]
+    a = symfall.fit(t, v, alpha=0.0, terms="paper")
+    b = symfall.fit(v, dt=float(np.median(np.diff(t))), alpha=0.0, terms="paper")
+    assert a.fit["coefficients"] == b.fit["coefficients"]
+    assert a.data["path"] is None and symfall.fit(benchmark_path(), alpha=0.0,
+                                                  terms="paper").data["path"]
 
 
 def test_old_module_names_are_the_new_modules():

@@ -116,3 +116,28 @@ def test_sweep_refuses_impossible_values_with_the_spec(tmp_path, capsys, line, w
                     f'family = "uniform"\n{line}\n')
     assert main(["sweep", str(spec), "-o", str(tmp_path / "r.csv"), "--dry-run"]) == 2
     _one_error_line(capsys, words)
+
+
+TRACKER = ROOT / "tests" / "series" / "data" / "tracker-frame-y.csv"
+DROPS_MS = ROOT / "tests" / "series" / "data" / "drops-ms.csv"
+
+
+@pytest.mark.parametrize("data, extra, words", [
+    (TRACKER, ["--position-col", "y", "--fps", "50", "--scale", "0.0125furlong"], "unknown length unit"),
+    (TRACKER, ["--position-col", "y", "--fps", "50", "--scale", "0.0125"], "give the unit"),
+    (TRACKER, ["--position-col", "y", "--fps", "0", "--scale", "1mm"], "--fps"),
+    (TRACKER, ["--position-col", "y", "--fps", "-50", "--scale", "1mm"], "--fps"),
+    (TRACKER, ["--position-col", "z", "--fps", "50", "--scale", "1mm"], "no position column 'z'"),
+    (TRACKER, ["--position-col", "y", "--scale", "1mm"], "counts frames"),
+    (TRACKER, ["--position-col", "y", "--fps", "50"], "no length unit is stated"),
+    (TRACKER, ["--position-col", "y", "--velocity-col", "y", "--fps", "50"], "not both"),
+    (DROPS_MS, ["--trim", "20"], "not shorter than group '1'"),
+    (DROPS_MS, ["--trim", "soon"], "--trim takes auto or a number"),
+    (DROPS_MS, ["--fps", "50"], "--fps says it counts frames"),
+    (TRACKER.with_name("trackpy.csv"), ["--fps", "50"], "as a position does"),
+])
+def test_bad_input_options_are_one_error_line(tmp_path, capsys, data, extra, words):
+    out = tmp_path / "m.json"
+    assert main(["fit", str(data), "-o", str(out), *extra]) == 2
+    _one_error_line(capsys, words)
+    assert not out.exists()

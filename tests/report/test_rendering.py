@@ -102,7 +102,7 @@ def test_parallel_report_is_byte_identical_to_the_serial_one(tmp_path, monkeypat
         run_report(out_dir=outs[workers], replicates=99, stats_steps=3000, stats_runs=2,
                    progress=False, seed=5)
     figs = sorted(p.name for p in (outs["1"] / "figures").iterdir())
-    assert len(figs) == 12
+    assert len(figs) == 13
     assert figs == sorted(p.name for p in (outs["2"] / "figures").iterdir())
     for name in figs:
         assert ((outs["1"] / "figures" / name).read_bytes()

@@ -32,7 +32,7 @@ def small_report(tmp_path_factory):
 def test_report_has_every_figure_and_says_the_data_is_synthetic(small_report):
     out, result = small_report
     figs = sorted(p.name for p in (out / "figures").iterdir())
-    assert len(figs) == 12 and set(result["figures"]) == {str(i) for i in range(1, 13)}
+    assert len(figs) == 13 and set(result["figures"]) == {str(i) for i in range(1, 14)}
     assert not result["skipped_figures"]
     md = (out / "report.md").read_text()
     assert "synthetic" in md.lower()

@@ -1,0 +1,225 @@
+r"""The report's section "Persistent bursts (beyond the paper)" (issue 13): its numbers and jobs.
+
+The paper's noise η_n is independent from step to step (docs/paper.md §3), so its bursts are
+short and frequent; the regime-switching noise (docs/paper.md §7, :mod:`symfall.mixtures.chain`)
+draws the part of η_n from a two-state Markov chain of persistence κ = 1 − p − q, estimated
+from the data (the fit's ``parts.chain``, :func:`symfall.series.regimes.estimate_chain`).  This
+module sets the two models side by side on the same superposition and scores the chain's one
+against the data.
+
+The superposition: the moment-matched uniform one (Example 2, ``mm-uniform``), the report's
+simplest, whose parts have the data's part moments exactly; the moment-matched triangular, then
+Wigner one when it could not be built (:data:`BURST_FAMILIES`).  The iid model is that
+superposition as section 6 simulates it; the regime-switching model is the same superposition
+with ``noise = "markov"`` and the fit's κ̂ (:func:`symfall.mixtures.matching.mixture_for_model`),
+its ε solved from the generalised ε equation.
+
+Simulations (newmain, ``stats_runs`` runs of ``stats_steps`` steps from random initial values,
+1000 burn-in steps dropped, as section 6): the iid model with SeedSequence(seed,
+spawn_key=(12, i)) — the very runs of section 6's row of superposition i — and the
+regime-switching one with SeedSequence(seed, spawn_key=(14, i)).  The statistics are
+:func:`symfall.patterns.statistics.pattern_statistics` with ``max_lag`` = :data:`BURST_LAG`
+(its acf: γ(k)/γ(0), γ(k) the mean of the lag-k products of deviations from the pooled mean
+within each trajectory), threshold the data's split, W1 target the data's sample.
+
+Monte Carlo error of the regime-switching simulation's mean and variance (batch means): each run
+is cut into :data:`BATCHES_PER_RUN` consecutive batches of L = ⌊N/10⌋ steps; with m̂ the pooled
+mean, the batch means b_j of v and c_j of (v − m̂)² give SE(m̂) = sd(b)/√B and SE(γ̂(0)) =
+sd(c)/√B over the B batches (sd with ddof 1).  They are honest when L is many correlation
+times; the section records L beside the chain's τ = (1 + κ)/(1 − κ) (steps) and says when
+L < 20 τ.  Targets (issue 13): :mod:`symfall.report.burst_targets`.
+
+Units: time in steps, except Figure 13's axis in seconds (step × dt); velocities in the data's
+unit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..errors import SymfallError
+
+__all__ = ["BURST_FAMILIES", "BURST_LAG", "BATCHES_PER_RUN", "STRETCH_STEPS", "BURST_STREAM",
+           "burst_models", "burst_backend", "batch_errors", "burst_numbers", "burst_jobs",
+           "public_numbers"]
+
+#: The families whose moment-matched superposition the section uses, the first built.
+BURST_FAMILIES: tuple[str, ...] = ("uniform", "triangular", "wigner")
+#: The autocorrelation's largest lag in the section (steps).
+BURST_LAG = 50
+#: Batches per run of the batch-means Monte Carlo error.
+BATCHES_PER_RUN = 10
+#: Steps of Figure 13's stretches (at most; fewer when the data or the runs are shorter).
+STRETCH_STEPS = 4000
+#: The first spawn key of the regime-switching simulation's streams, (14, i).
+BURST_STREAM = 14
+#: The statistics kept in report.json (steps, velocity units).
+_KEEP = ("runs", "steps", "mean", "variance", "acf", "share_above",
+         "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions", "w1")
+_BURN_IN = 1000
+
+
+def burst_models(fit_model, models: Mapping) -> tuple[str, Any, Any]:
+    """(name, iid model, regime-switching model) of the section's superposition.
+
+    The first of :data:`BURST_FAMILIES` whose moment-matched superposition (``mm-FAMILY``) is
+    among the report's ``models``; its regime-switching twin has the same mixture with
+    ``noise = "markov"`` and the fit's κ̂ (``parts.chain.kappa``).  Raises
+    :class:`SymfallError` (the section's reason for not being there) when none is built, the fit
+    has no chain or the chain's ε equation has no admissible root.
+    """
+    from ..mixtures.matching import mixture_for_model
+
+    name = next((f"mm-{f}" for f in BURST_FAMILIES if f"mm-{f}" in models), None)
+    if name is None:
+        raise SymfallError("no moment-matched superposition was built")
+    chain = (fit_model.parts or {}).get("chain")
+    if not isinstance(chain, Mapping) or chain.get("kappa") is None:
+        why = chain.get("error") if isinstance(chain, Mapping) else None
+        raise SymfallError("the fit has no regime chain (parts.chain)"
+                           + (f": {why}" if why else ""))
+    iid = models[name]
+    kwargs = {"midpoints": _midpoints(iid)} if iid.mixture["family"] == "triangular" else {}
+    markov = mixture_for_model(fit_model, iid.mixture["family"], noise="markov",
+                               where="the fit", **kwargs)
+    return name, iid, markov
+
+
+def _midpoints(model) -> tuple[float, float]:
+    """The supports' midpoints (a + b)/2 of a triangular mixture (as the report matched it)."""
+    return tuple((c["a"] + c["b"]) / 2 for c in model.mixture["components"])
+
+
+def burst_backend(model, backend: str = "c") -> str:
+    """The backend the section simulates ``model`` with: ``backend`` (the report's generated C)
+    when it draws this model's noise as the reference backend does (one 256-step trajectory,
+    seed 0, against ``backend="python"``, to 1e-9 relative), else ``"python"``.
+
+    All backends draw the chain identically per seed (docs/paper.md §7); this check keeps the
+    section right on a build whose C kernel does not draw the chain yet, at a cost of
+    milliseconds.
+    """
+    from ..simulation.setup import simulate
+
+    if backend == "python":
+        return backend
+    ref = simulate(model, 256, seed=0, backend="python")
+    try:
+        got = simulate(model, 256, seed=0, backend=backend)
+    except SymfallError:
+        return "python"
+    return backend if np.allclose(got, ref, rtol=1e-9, atol=0.0) else "python"
+
+
+def batch_errors(traj: np.ndarray, batches_per_run: int = BATCHES_PER_RUN) -> dict:
+    """Batch-means standard errors of the pooled mean and (ddof 0) variance of ``traj`` (M, N).
+
+    Each run is cut into ``batches_per_run`` batches of L = ⌊N/batches_per_run⌋ steps (the last
+    N mod batches_per_run steps of a run left out); returns {"batch_steps": L, "batches": B,
+    "se_mean", "se_variance"} (velocity units, squared for the variance).
+    """
+    traj = np.atleast_2d(np.asarray(traj, dtype=float))
+    m, n = traj.shape
+    length = n // batches_per_run
+    if length < 1:
+        raise SymfallError(f"a run of {n} steps is too short for {batches_per_run} batches")
+    cut = traj[:, :length * batches_per_run].reshape(m * batches_per_run, length)
+    mean = float(traj.mean())
+    b = cut.mean(axis=1)
+    c = ((cut - mean) ** 2).mean(axis=1)
+    k = b.size
+    return {"batch_steps": int(length), "batches": int(k),
+            "se_mean": float(b.std(ddof=1) / math.sqrt(k)),
+            "se_variance": float(c.std(ddof=1) / math.sqrt(k))}
+
+
+def _statistics(traj, threshold: float, target) -> dict:
+    """The pattern statistics to lag :data:`BURST_LAG` (the kept keys), as plain numbers."""
+    from ..patterns.statistics import pattern_statistics
+
+    d = pattern_statistics(traj, threshold=threshold, target=target, max_lag=BURST_LAG,
+                           threshold_rule="model").to_dict()
+    return {k: d.get(k) for k in _KEEP}
+
+
+def _simulate(model, key: tuple, seed: int, steps: int, runs: int, backend: str) -> np.ndarray:
+    """``runs`` runs of ``steps`` steps from random initial values (1000 burn-in steps dropped)."""
+    from ..simulation.setup import simulate
+
+    return simulate(model, steps=steps, trajectories=runs, backend=backend,
+                    seed=np.random.SeedSequence(seed, spawn_key=key), random_init=True,
+                    burn_in=_BURN_IN)
+
+
+def _stretch_length(series, steps: int) -> int:
+    """Figure 13's stretch: :data:`STRETCH_STEPS`, or fewer for a shorter run or first group."""
+    first = next(iter(series.segments()), slice(0, series.n))
+    return int(min(STRETCH_STEPS, steps, len(range(*first.indices(series.n)))))
+
+
+def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, seed: int,
+                  stats_steps: int, stats_runs: int, backend: str = "c") -> dict:
+    """The section's numbers (one job of the report): the data's, the iid and the
+    regime-switching simulations' statistics, the Monte Carlo errors, the targets, and the
+    stretches of Figure 13 (module docstring for the streams and the estimators)."""
+    from .burst_targets import burst_targets
+
+    v = np.asarray(series.v, dtype=float)
+    used = burst_backend(markov, backend)
+    runs = {"iid": _simulate(iid, (12, index), seed, stats_steps, stats_runs, backend),
+            "markov": _simulate(markov, (BURST_STREAM, index), seed, stats_steps, stats_runs,
+                                used)}
+    stats = {"data": _statistics(v, threshold, None),
+             **{k: _statistics(t, threshold, v) for k, t in runs.items()}}
+    mc = batch_errors(runs["markov"])
+    chain = dict(markov.mixture["chain"])
+    tau = (1 + chain["kappa"]) / (1 - chain["kappa"])
+    mc.update(chain_tau_steps=tau, enough=bool(mc["batch_steps"] >= 20 * tau))
+    n = _stretch_length(series, stats_steps)
+    first = next(iter(series.segments()), slice(0, series.n))
+    return {
+        "superposition": name, "family": iid.mixture["family"], "source": "moment-matched",
+        "chain": chain, "weight": markov.mixture["weight"],
+        "epsilon": {"iid": iid.mixture["epsilon"]["selected"],
+                    "markov": markov.mixture["epsilon"]["selected"]},
+        "r": markov.mixture["epsilon"].get("r"), "backend": {"iid": backend, "markov": used},
+        "mixture": {"mean": markov.mixture["mean"], "variance": markov.mixture["variance"]},
+        "threshold": threshold, "stats_steps": stats_steps, "stats_runs": stats_runs,
+        "max_lag": BURST_LAG, "statistics": stats, "mc_error": mc,
+        "targets": burst_targets(stats, markov.mixture, mc),
+        "stretch": {"dt": float(series.dt), "steps": n, "data": v[first][:n].copy(),
+                    "iid": runs["iid"][0, :n].copy(), "markov": runs["markov"][0, :n].copy()},
+    }
+
+
+def public_numbers(bursts: Mapping | None) -> dict | None:
+    """The section's numbers for report.json (Figure 13's stretches left out)."""
+    if bursts is None:
+        return None
+    return {k: v for k, v in bursts.items() if k != "stretch"}
+
+
+def burst_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int,
+               stats_steps: int, stats_runs: int, skipped: dict) -> str | None:
+    """Add the section's job (key ``"bursts"``) and Figure 13's, which waits for it; returns the
+    job's key, or None with ``skipped["13"]`` the reason when the section cannot be made."""
+    from .burst_figure import figure_bursts
+    from .figures import velocity_unit
+    from .rendering import Job
+    from .settings import SUPERPOSITIONS
+
+    try:
+        name, iid, markov = burst_models(fit_model, models)
+    except SymfallError as exc:
+        skipped["13"] = f"no regime-switching model: {exc}"
+        return None
+    index = [s[0] for s in SUPERPOSITIONS].index(name)
+    thr = float(fit_model.parts["threshold"])
+    jobs.append(Job("bursts", burst_numbers, (name, index, iid, markov, series, thr, seed,
+                                              stats_steps, stats_runs)))
+    figure(13, "fig13-bursts.png", figure_bursts,
+           lambda r: (r["bursts"], velocity_unit(fit_model)), needs=("bursts",))
+    return "bursts"

@@ -1,0 +1,324 @@
+r"""A series from data in memory: numpy arrays, pandas Series, a DataFrame (or a mapping of
+columns), or a file path: the one door of :func:`symfall.fit` and :class:`symfall.SoftLasso`.
+
+:func:`series_from_data` turns what a notebook holds into a validated
+:class:`~symfall.series.Series` by the rules of a file (:func:`~symfall.series.read_series`,
+docs/input-format.md), with the same one-line :class:`~symfall.errors.SymfallError`\ s:
+
+* a path: :func:`~symfall.series.read_series`; ``t``, ``v`` and ``groups`` name its columns;
+* a DataFrame (anything with ``.columns``; pandas is never imported) or a mapping of columns:
+  ``t``, ``v`` and ``groups`` are column names, chosen by default as a file's are (``t`` and
+  ``v``, else a time-like name such as ``time_ms`` or ``frame``, else the first numeric columns;
+  never an unnamed index (a named one, as ``df.set_index("t")`` makes, counts as a column),
+  never a group-like column such as ``particle`` or ``drop``, which is taken as the group when
+  the time goes back); units follow the names (``time_ms``, ``t (s)``,
+  ``v_cm_s``, ``y_px``) as in a file (:mod:`symfall.series.units`);
+* arrays: ``(v, t=t)`` or ``(v, dt=…)``, time in seconds; ``groups`` one label per sample; a
+  pandas Series' ``name`` states its unit as a column name would.
+
+``fps``: the time counts frames (t = frame / fps), or without a time dt = 1/fps.  Positions
+(``position=True``): the velocity is their central difference per trajectory
+(:func:`symfall.series.positions.series_from_positions`), in the unit of ``scale``
+(``"0.0125cm"``: one pixel is 0.0125 cm) per second, or of the length the name or ``unit``
+states; positions of no stated unit are refused, so pixels per frame are never fitted as cm/s.
+``trim``: ``"auto"`` or seconds dropped at the start of each trajectory
+(:func:`symfall.series.trimming.trim_series`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..checks import is_finite_number
+from ..errors import SymfallError
+from .columns import choose_columns, resolve_column, time_scale
+from .columns import velocity_unit as column_velocity_unit
+from .layout import group_like, restart_group
+from .positions import series_from_positions
+from .reading import Series, read_series, series_from_arrays
+from .trimming import trim_series
+from .units import convert_velocity, parse_fps, parse_scale, position_unit, time_conversion
+
+__all__ = ["series_from_data", "series_for_fit", "describe_data"]
+
+
+def describe_data(data: Any) -> str:
+    """What ``data`` is, in a word or two, for messages."""
+    if isinstance(data, (str, os.PathLike)):
+        return f"file {os.fspath(data)}"
+    return "DataFrame" if hasattr(data, "columns") else type(data).__name__
+
+
+def _flat(values, what: str) -> np.ndarray:
+    """One-dimensional float samples (a pandas Series' values), refused otherwise."""
+    if hasattr(values, "to_numpy"):
+        values = values.to_numpy()
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise SymfallError(f"the {what} must be numbers (an array or a pandas Series), got "
+                           f"{type(values).__name__}") from None
+    if arr.ndim != 1:
+        raise SymfallError(f"the {what} must be one-dimensional, got shape {arr.shape}")
+    return arr
+
+
+def _labels(groups, n: int):
+    """Group labels (one per sample) from an array or a pandas Series, or None."""
+    if groups is None:
+        return None
+    if hasattr(groups, "to_numpy"):
+        groups = groups.to_numpy()
+    labels = np.asarray(groups, dtype=object).ravel()
+    if labels.size != n:
+        raise SymfallError(f"groups has {labels.size} labels, expected one per sample ({n})")
+    return labels
+
+
+def _is_numeric(column) -> bool:
+    kind = getattr(getattr(column, "dtype", None), "kind", None)
+    if kind is not None:
+        return kind in "biuf"
+    try:
+        np.asarray(column, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _step_axis(n: int, dt, fps) -> np.ndarray:
+    """n · dt [s] (dt = 1/fps without dt)."""
+    if dt is not None and fps is not None:
+        raise SymfallError("give dt or fps, not both")
+    step = 1.0 / fps if dt is None else dt
+    if isinstance(step, bool) or not (is_finite_number(step) and step > 0):
+        raise SymfallError(f"dt must be a positive number of seconds, got {dt!r}")
+    return np.arange(n, dtype=float) * float(step)
+
+
+def _seconds(times: np.ndarray, name: str | None, fps, where: str) -> tuple[np.ndarray, str]:
+    """(time [s], unit as read) of a named (or unnamed) time: frames / fps, or its unit."""
+    if name is None:
+        return (times / fps, "frames") if fps is not None else (times, "s")
+    unit, fps_used = time_conversion(name, {}, fps, where)
+    if fps_used is not None:
+        return times / fps_used, unit
+    mul, div = time_scale(name, {}, where)
+    if (mul, div) != (1, 1):
+        times = times * mul if div == 1 else times / div
+    return times, unit
+
+
+def _velocity_only(names, numeric, v, groups, where) -> tuple[int, int | None]:
+    """(velocity, group) column of a table without a time column (the time is n · dt)."""
+    g_idx = None if groups is None else resolve_column(groups, names, "group", where)
+    if v is not None:
+        return resolve_column(v, names, "velocity", where), g_idx
+    if "v" in names:
+        return names.index("v"), g_idx
+    avoid = set(group_like(names)) | {g_idx}
+    free = [j for j, ok in enumerate(numeric) if ok and j not in avoid]
+    if not free:
+        raise SymfallError(f"{where}: no numeric column for the velocity (v=…)")
+    return free[0], g_idx
+
+
+def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
+    """Time [s], values, labels and names of a DataFrame (duck-typed) or mapping of columns."""
+    keys = list(frame.columns) if hasattr(frame, "columns") else list(frame)
+    names = [str(k) for k in keys]
+    given = None
+    if groups is not None and not isinstance(groups, str):  # labels, not a column's name
+        given, groups = groups, None
+    for what, name in (("t", t), ("v", v), ("groups", groups)):
+        if name is not None and not isinstance(name, str):
+            raise SymfallError(f"with a DataFrame, {what} names a column (a string), got "
+                               f"{type(name).__name__}")
+    cols = [frame[k] for k in keys]
+    index = getattr(frame, "index", None)
+    if getattr(index, "name", None) is not None and str(index.name) not in names:
+        names.insert(0, str(index.name))  # a named index (df.set_index("t")) is a column too
+        cols.insert(0, index)
+    numeric = [_is_numeric(c) for c in cols]
+    where, groupish = describe_data(frame), group_like(names)
+    if t is None and (dt is not None or (fps is not None and "t" not in names)):
+        (v_idx, g_idx), t_idx = _velocity_only(names, numeric, v, groups, where), None
+    else:
+        try:
+            t_idx, v_idx, g_idx = choose_columns(names, numeric, t, v, groups, where,
+                                                 avoid=set(groupish),
+                                                 what="position" if position else "velocity")
+        except SymfallError as exc:  # in the words of fit(): t=, v=, and dt= for no time
+            text = str(exc).replace("--time-col", "t=…").replace("--velocity-col", "v=…")
+            raise SymfallError(text + ("; without a time column give dt=… (seconds)"
+                                       if "time" in text and t is None else "")) from None
+    for idx, what in ((t_idx, "time"), (v_idx, "position" if position else "velocity")):
+        if idx is not None and not numeric[idx]:
+            raise SymfallError(f"{where}: {what} column {names[idx]!r} is not numeric")
+    values = _flat(cols[v_idx], "positions" if position else "velocity")
+    if t_idx is None:
+        times, tunit = _step_axis(values.size, dt, fps), "s"
+    else:
+        times, tunit = _seconds(_flat(cols[t_idx], "time"), names[t_idx], fps, where)
+    default_group = False
+    if given is not None:
+        labels = _labels(given, values.size)
+        return {"t": times, "values": values, "time_unit": tunit, "where": where,
+                "labels": labels, "group_default": False,
+                "names": {"time": None if t_idx is None else names[t_idx],
+                          "value": names[v_idx], "group": getattr(given, "name", None)}}
+    if g_idx is None and t_idx is not None:
+        g_idx = restart_group(names, times, [j for j in groupish if j not in (t_idx, v_idx)],
+                              where, names[t_idx])
+        default_group = g_idx is not None
+    return {"t": times, "values": values, "time_unit": tunit, "where": where,
+            "labels": None if g_idx is None else _labels(cols[g_idx], values.size),
+            "names": {"time": None if t_idx is None else names[t_idx], "value": names[v_idx],
+                      "group": None if g_idx is None else names[g_idx]},
+            "group_default": default_group}
+
+
+def _arrays(data, t, v, dt, groups, fps, position: bool) -> dict:
+    """Time [s], values, labels and names of arrays (pandas Series' names state units)."""
+    if isinstance(t, str) or v is not None:
+        raise SymfallError("with arrays pass the values first and the time as t=… (the column "
+                           "names t=, v= apply to a DataFrame or a file)")
+    values = _flat(data, "positions" if position else "velocity")
+    tname, vname = getattr(t, "name", None), getattr(data, "name", None)
+    if t is None:
+        if dt is None and fps is None:
+            raise SymfallError("give the time (t=…) or the time step (dt=… seconds, or fps=…)")
+        times, tunit = _step_axis(values.size, dt, fps), "s"
+    else:
+        if dt is not None:
+            raise SymfallError("give the time t or the time step dt, not both")
+        times, tunit = _seconds(_flat(t, "time"), None if tname is None else str(tname), fps,
+                                "arrays")
+    if times.size != values.size:
+        raise SymfallError(f"time and values have different lengths ({times.size}, "
+                           f"{values.size})")
+    return {"t": times, "values": values, "time_unit": tunit, "where": "arrays",
+            "labels": _labels(groups, values.size),
+            "names": {"time": None if tname is None else str(tname),
+                      "value": None if vname is None else str(vname),
+                      "group": getattr(groups, "name", None)},
+            "group_default": False}
+
+
+def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Series:
+    """The validated Series of a table's or arrays' columns (positions differentiated)."""
+    where, names = tab["where"], tab["names"]
+    vname = names["value"] or ("y" if position else "v")
+    columns = {"time": names["time"] or "t", "group": names["group"],
+               "velocity": f"d({vname})/dt" if position else vname}
+    if position:
+        punit = unit if unit is not None else position_unit(vname, {})
+        series = series_from_positions(tab["t"], tab["values"], group=tab["labels"],
+                                       scale=scale, unit=punit, **reading)
+        vunit = series.velocity_unit
+        series = dataclasses.replace(series, columns=columns)
+        record = {"velocity_column": None, "position_column": vname, "position_unit": punit}
+    else:
+        stated = unit if unit is not None else column_velocity_unit(vname)
+        factor, vunit = convert_velocity(stated, scale, fps, where)
+        series = series_from_arrays(tab["t"], tab["values"] * factor, group=tab["labels"],
+                                    columns=columns, velocity_unit=vunit, delimiter="arrays",
+                                    **reading)
+        record = {"velocity_column": vname, "position_column": None, "position_unit": None}
+    record.update(time_column=columns["time"], time_unit=tab["time_unit"], fps=fps,
+                  scale=None if scale is None else {"value": scale[0], "unit": scale[1]},
+                  velocity_unit=vunit, group_column=names["group"],
+                  group_default=tab["group_default"], metadata_lines=0, index_columns=[],
+                  source=where)
+    return dataclasses.replace(series, input=record)
+
+
+def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bool = False,
+                     scale=None, fps=None, unit: str | None = None, trim=None,
+                     **reading) -> Series:
+    """A validated :class:`~symfall.series.Series` from arrays, a DataFrame or a path.
+
+    Parameters
+    ----------
+    data : array-like, pandas Series, DataFrame, mapping of columns, str or path-like
+        The velocities [velocity unit] (positions with ``position=True``); a table; a file.
+    t : array-like or str, optional
+        Sample times [s] (arrays), or the time column's name (a table, a file).
+    v : str, optional
+        The velocity (or position) column's name (a table, a file).
+    dt : float, optional
+        Time step [s per sample] when there is no time (arrays, or a table without ``t``).
+    groups : array-like or str, optional
+        A trajectory label per sample (arrays), or the group column's name.
+    position : bool
+        The values are positions; the velocity is their central difference (module docstring).
+    scale : str or (float, str), optional
+        Length of one position unit with its unit (``"0.0125cm"``, ``"1mm"``).
+    fps : float, optional
+        Frames per second: the time counts frames (without a time, dt = 1/fps).
+    unit : str, optional
+        The velocity unit (``"cm/s"``), or for positions the length unit (``"px"``, ``"mm"``),
+        where the names do not state it (arrays, tables).
+    trim : "auto" or float, optional
+        The start of every trajectory dropped: the release transient, or that many seconds.
+    **reading
+        ``drop_nonfinite``, ``resample``, ``sign``, ``max_gap`` (and for a file ``delimiter``)
+        as for :func:`~symfall.series.read_series`.
+    """
+    if data is None or isinstance(data, (bool, int, float, complex, bytes)):
+        raise SymfallError(f"fit takes a file path, arrays ((t, v) or v with dt=…) or a "
+                           f"DataFrame, got {type(data).__name__}")
+    if isinstance(data, (str, os.PathLike)):
+        return _read_path(data, t, v, dt, groups, position, scale, fps, unit, trim, reading)
+    scale, fps = parse_scale(scale), parse_fps(fps)
+    if hasattr(data, "columns") or isinstance(data, Mapping):
+        tab = _table(data, t, v, groups, dt, fps, position)
+    else:
+        tab = _arrays(data, t, v, dt, groups, fps, position)
+    return trim_series(_to_series(tab, position, scale, fps, unit, reading), trim)
+
+
+def series_for_fit(data, v=None, *, dt=None, groups=None, time_col=None, velocity_col=None,
+                   group_col=None, position_col=None, delimiter=None, **options) -> Series:
+    """The series of :func:`symfall.fit`: ``(path)``, ``(df)`` with column names
+    (``time_col``, ``velocity_col`` or ``position_col``, ``group_col``), ``(t, v)`` or
+    ``(v, dt=…)`` arrays; ``options`` (``fps``, ``scale``, ``trim``, ``drop_nonfinite``,
+    ``resample``, ``sign``, ``max_gap``) as for :func:`series_from_data`."""
+    if isinstance(data, (str, os.PathLike, Mapping)) or hasattr(data, "columns"):
+        if v is not None or dt is not None or groups is not None:
+            raise SymfallError("with a file or a DataFrame, name the columns (time_col=, "
+                               "velocity_col=, group_col=); v, dt and groups are for arrays")
+        if position_col is not None and velocity_col is not None:
+            raise SymfallError("give velocity_col or position_col, not both")
+        if isinstance(data, (str, os.PathLike)):
+            options["delimiter"] = delimiter
+        elif delimiter is not None:
+            raise SymfallError("delimiter applies to a file")
+        return series_from_data(data, time_col, v=position_col or velocity_col,
+                                groups=group_col, position=position_col is not None, **options)
+    if time_col or velocity_col or group_col or position_col or delimiter:
+        raise SymfallError("time_col, velocity_col, position_col, group_col and delimiter name "
+                           "a file's or a DataFrame's columns; with arrays call fit(t, v) or "
+                           "fit(v, dt=…)")
+    t, values = (None, data) if v is None else (data, v)
+    return series_from_data(values, t, dt=dt, groups=groups, **options)
+
+
+def _read_path(path, t, v, dt, groups, position, scale, fps, unit, trim, reading) -> Series:
+    """:func:`read_series` of a file; ``t``, ``v`` and ``groups`` name its columns."""
+    for what, name in (("t", t), ("v", v), ("groups", groups)):
+        if name is not None and not isinstance(name, str):
+            raise SymfallError(f"with a file, {what} names a column (a string), got "
+                               f"{type(name).__name__}")
+    if position and v is None:
+        raise SymfallError("with position=True name the position column (v=…)")
+    if dt is not None or unit is not None:
+        raise SymfallError("dt and unit apply to arrays and DataFrames; a file's time column "
+                           "gives the step, its names or a '# units:' line the units")
+    return read_series(path, time_col=t, velocity_col=None if position else v,
+                       position_col=v if position else None, group_col=groups, fps=fps,
+                       scale=scale, trim=trim, **reading)

@@ -1,0 +1,103 @@
+r"""What tracking software puts around the table: metadata lines, index columns, group columns.
+
+* Leading metadata.  Tracker (Open Source Physics) writes a line such as ``mass A`` before the
+  header; other tools write a title or a date.  Content lines (not blank, not ``#``) before the
+  first data line that are not the header are skipped, with one warning saying how many.  A data
+  line is one whose fields, split at a comma, semicolon, tab or whitespace, are at least two and
+  all numbers (or empty); the header is the line just before it when it has as many fields.
+* Index columns.  ``DataFrame.to_csv`` writes the row index as a first column with an empty name
+  (``Unnamed: 0`` once read back by pandas and written again); such a column is never taken as a
+  default column (time, velocity).
+* Groups.  Columns named like trajectory labels (:data:`GROUP_NAMES`: ``particle``, ``drop``,
+  ``track``, …) are never default time or velocity columns; when no group is given and the time
+  column goes back (one drop after another, or trackpy's interleaved particles), the first such
+  column is taken as the group, with a warning naming it.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from typing import Sequence
+
+import numpy as np
+
+from .columns import detect_delimiter, parses_as_number, split_fields
+
+__all__ = ["GROUP_NAMES", "leading_metadata", "content_after", "index_columns", "group_like",
+           "restart_group"]
+
+#: Column names that label trajectories (suggested, and used when the time goes back).
+GROUP_NAMES: tuple[str, ...] = ("drop", "drops", "particle", "particles", "group", "trajectory",
+                                "traj", "track", "track_id", "run", "trial", "id")
+_INDEX_NAME = re.compile(r"^(unnamed: ?\d+|index)?$", re.IGNORECASE)
+_PROBE_LINES = 50
+
+
+def _content(lines: Sequence[str]) -> list[int]:
+    return [i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+
+
+def _numeric_row(line: str) -> bool:
+    for d in (",", ";", "\t", None):
+        fields = split_fields(line, d)
+        if (len(fields) >= 2 and any(f != "" for f in fields)
+                and all(f == "" or parses_as_number(f) for f in fields)):
+            return True
+    return False
+
+
+def leading_metadata(lines: Sequence[str], delimiter: str | None = None,
+                     forced: bool = False) -> int:
+    """How many content lines before the header (or the first data line) are metadata.
+
+    ``delimiter`` with ``forced`` is the ``--delimiter`` given; else it is detected on the
+    data lines.  0 when no data line is found among the first lines (the caller's messages).
+    """
+    content = _content(lines)[:_PROBE_LINES]
+    first = next((k for k, i in enumerate(content) if _numeric_row(lines[i])), None)
+    if not first:
+        return 0
+    d = delimiter if forced else detect_delimiter([lines[i] for i in content[first:first + 6]])
+    ncols = len(split_fields(lines[content[first]], d))
+    header = len(split_fields(lines[content[first - 1]], d)) == ncols
+    return first - 1 if header else first
+
+
+def content_after(lines: Sequence[str], skip: int, path: str) -> list[int]:
+    """The first six content lines after ``skip`` metadata lines (warned once when > 0)."""
+    content = _content(lines)
+    if skip:
+        shown = lines[content[0]].strip()
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        warnings.warn(f"{path}: skipped {skip} leading line(s) that are neither a header nor data "
+                      f"(metadata such as {shown!r})", stacklevel=4)
+    return content[skip:skip + 6]
+
+
+def index_columns(header_line: str | None, delim: str | None) -> set[int]:
+    """Indices of the header's unnamed (or ``Unnamed: 0``/``index``) columns: a saved row index."""
+    if header_line is None:
+        return set()
+    fields = [f.strip().strip('"').strip("'") for f in split_fields(header_line, delim)]
+    return {j for j, f in enumerate(fields) if _INDEX_NAME.match(f)}
+
+
+def group_like(names: Sequence[str]) -> list[int]:
+    """Indices of the columns whose name labels trajectories (:data:`GROUP_NAMES`)."""
+    return [j for j, n in enumerate(names) if n.strip().lower() in GROUP_NAMES]
+
+
+def restart_group(names: Sequence[str], t: np.ndarray, candidates: Sequence[int], path: str,
+                  tname: str) -> int | None:
+    """The group column to use when the time goes back and none was given (warned), or None."""
+    if not candidates or t.size < 2:
+        return None
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if not back.size:
+        return None
+    name = names[candidates[0]]
+    warnings.warn(f"{path}: time column {tname!r} does not increase at data row {int(back[0]) + 2}: taking "
+                  f"column {name!r} as the group, one trajectory per value (pass --group {name} "
+                  "to say so)", stacklevel=4)
+    return candidates[0]

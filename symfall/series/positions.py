@@ -1,0 +1,125 @@
+r"""The velocity of a tracked position: the central difference, trajectory by trajectory.
+
+A position series y(t) (``--position-col``, or :func:`series_from_positions` on arrays) is first
+validated and put on a uniform time grid like a velocity series (finite values, increasing time
+within each trajectory, missing frames and jitter resampled linearly onto the median step dt),
+then differentiated with the scheme the fit uses for v' (:mod:`symfall.series.differences`):
+
+    v_n = (y_{n+1} − y_{n−1}) / (2 dt) · scale        [length unit / s]
+
+at the interior samples of each trajectory (a trajectory of m positions gives m − 2 velocities,
+at the same times t_n; no difference spans two trajectories).  ``scale`` is the length of one
+position unit (``--scale 0.0125cm``: a pixel is 0.0125 cm).  Smoothing (``--smooth``) is applied
+once, by the fit, to this velocity: the Savitzky–Golay filter is linear and shift-invariant, so
+in the interior smoothing the positions before the difference gives the same velocities.  The
+sign rule then applies as for a velocity column: image y pointing up makes a falling ball's
+velocity negative, and the speed −v is fitted, with the usual warning.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import warnings
+
+import numpy as np
+
+from ..errors import SymfallError
+from .units import parse_scale, position_velocity_unit
+
+__all__ = ["POSITION_LIKE_SAMPLES", "position_velocity", "series_from_positions",
+           "warn_if_position_like"]
+
+
+def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: bool = False,
+                      resample: bool = True, max_gap: float | None = None,
+                      where: str = "series", tname: str = "t"):
+    """(t [s], v [length unit/s], group labels or None, the uniform position series).
+
+    ``factor`` multiplies the positions' differences (the scale, length per position unit).
+    """
+    from .reading import series_from_arrays
+
+    y = np.asarray(y, dtype=float)
+    finite = y[np.isfinite(y)]
+    if finite.size and np.ptp(finite) == 0:
+        raise SymfallError(f"{where}: the positions are constant (y = {finite[0]:g}); the ball "
+                           "does not move")
+    pos = series_from_arrays(t, y, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
+                             sign="keep", path=where, max_gap=max_gap,
+                             columns={"time": tname, "velocity": "position", "group": None})
+    ts, vs, labels = [], [], []
+    for k, s in enumerate(pos.segments()):
+        yk = np.asarray(pos.v[s])
+        if yk.size < 3:
+            continue
+        ts.append(pos.t[s][1:-1])
+        vs.append((yk[2:] - yk[:-2]) * (factor / (2.0 * pos.dt)))
+        if pos.groups:
+            labels.extend([pos.groups[k]] * (yk.size - 2))
+    if not vs:
+        raise SymfallError(f"{where}: no trajectory has the 3 positions a central difference "
+                           "needs")
+    return (np.concatenate(ts), np.concatenate(vs),
+            np.array(labels, dtype=object) if pos.groups else None, pos)
+
+
+def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = None,
+                          sign: str = "auto", drop_nonfinite: bool = False, resample: bool = True,
+                          max_gap: float | None = None, path: str | None = None,
+                          _table: dict | None = None):
+    """A :class:`~symfall.series.Series` of the velocity of positions ``y`` at times ``t`` [s].
+
+    ``scale``: the length of one position unit (``"0.0125cm"`` or ``(0.0125, "cm")``); else
+    ``unit`` (``"cm"``, ``"mm"``, ``"m"``, ``"px"``) says the positions' unit.  Without either
+    the positions are refused (a velocity in pixels per frame is never taken for cm/s).  The
+    velocity is in ``scale``'s unit per second (px/s, with a warning, for unscaled pixels).
+    ``_table`` (from :func:`symfall.series.read_series`): the file's other arguments of
+    :func:`symfall.series.series_from_arrays` and the position factor.
+    """
+    from .reading import series_from_arrays
+
+    where = path or "series"
+    table = dict(_table or {})
+    factor = table.pop("_factor", None)
+    if factor is None:
+        factor, vunit = position_velocity_unit("y", unit, parse_scale(scale), where)
+        table.setdefault("velocity_unit", vunit)
+    cols = table.get("columns") or {"time": "t", "velocity": "d(y)/dt", "group": None}
+    tm, v, labels, pos = position_velocity(
+        t, y, factor=factor, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
+        max_gap=max_gap, where=where, tname=cols.get("time") or "t")
+    table.setdefault("n_raw", pos.n_raw)
+    table.pop("_advice", None)
+    series = series_from_arrays(tm, v, group=labels, sign=sign, path=path, max_gap=max_gap,
+                                **{"columns": cols, **table})
+    return dataclasses.replace(series, resampled=pos.resampled, jitter=pos.jitter,
+                               n_dropped=pos.n_dropped)
+
+
+#: Fewest samples of a trajectory whose monotone "velocity" is taken to look like a position.
+POSITION_LIKE_SAMPLES = 20
+_VELOCITY_NAME = re.compile(r"^\s*(v|u|vel|velocity|speed)([^A-Za-z]|$)", re.IGNORECASE)
+
+
+def warn_if_position_like(series, column: str, chosen_by_default: bool) -> bool:
+    """When the velocity of every trajectory (of at least :data:`POSITION_LIKE_SAMPLES`
+    samples) only rises or only falls, as positions of a falling ball do, and neither the
+    column's name (``v``, ``vel…``, ``speed…``) nor a unit says it is a velocity: refuse it if
+    it was chosen by default, else warn (True)."""
+    if _VELOCITY_NAME.match(column) or series.velocity_unit != "unknown":
+        return False
+    segs = [s for s in series.segments() if s.stop - s.start >= POSITION_LIKE_SAMPLES]
+    if not segs:
+        return False
+    for s in segs:
+        d = np.diff(series.v[s])
+        if not (np.all(d > 0) or np.all(d < 0)):
+            return False
+    where = series.path or "series"
+    text = (f"the velocity column {column!r} only rises or only falls in every trajectory, as a "
+            f"position does; if it holds positions, pass --position-col {column} (with --scale)")
+    if chosen_by_default:
+        raise SymfallError(f"{where}: {text}; if it is a velocity, pass --velocity-col {column}")
+    warnings.warn(f"{where}: {text}", stacklevel=4)
+    return True

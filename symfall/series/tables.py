@@ -1,0 +1,171 @@
+r"""From a table's text to the arrays of :func:`symfall.series.series_from_arrays`.
+
+The steps (each in its module): metadata lines skipped (:mod:`~symfall.series.layout`), the
+delimiter, header and columns read (:mod:`~symfall.series.columns`), the time, velocity or
+position and group columns chosen (an unnamed index column or a group-like column is never a
+default), the time converted to seconds (frames with ``fps``, :mod:`~symfall.series.units`), the
+velocity converted by ``scale`` / ``fps``, and the group taken from a group-like column when the
+time goes back.  :func:`table_columns` also returns the record of what it chose (the ``input``
+object of :class:`~symfall.series.Series`).
+"""
+
+from __future__ import annotations
+
+from ..errors import SymfallError
+from .columns import (
+    DELIMITER_NAMES,
+    check_numeric,
+    choose_columns,
+    declared_units,
+    parse_table,
+    table_delimiter,
+    table_header,
+    table_lines,
+    time_scale,
+    velocity_unit as column_velocity_unit,
+)
+from .layout import content_after, group_like, index_columns, leading_metadata, restart_group
+from .units import convert_velocity, position_unit, position_velocity_unit, time_conversion
+
+__all__ = ["table_columns", "describe_input", "read_options_of"]
+
+
+def _layout(text: str, spath: str, delimiter: str | None):
+    """(lines, names, first data line, delimiter, skipped metadata lines, index columns)."""
+    lines, content = table_lines(text, spath)
+    forced = table_delimiter(lines, content, delimiter) if delimiter is not None else None
+    skip = leading_metadata(lines, forced, delimiter is not None)
+    if skip:
+        content = content_after(lines, skip, spath)
+    delim = table_delimiter(lines, content, delimiter)
+    names, first_data = table_header(lines, content, delim, spath)
+    has_header = first_data == content[0] + 1
+    index = index_columns(lines[content[0]] if has_header else None, delim)
+    return lines, names, first_data, delim, skip, index
+
+
+def _time_seconds(column, name: str, declared: dict, fps, spath: str):
+    """(time [s], unit as read) of the time column: frames / fps, or the stated unit."""
+    unit, fps_used = time_conversion(name, declared, fps, spath)
+    if fps_used is not None:
+        return column / fps_used, unit
+    mul, div = time_scale(name, declared, spath)
+    if (mul, div) != (1, 1):
+        column = column * mul if div == 1 else column / div
+    return column, unit
+
+
+def table_columns(text: str, spath: str, options: dict):
+    """(time [s], velocity or positions, keyword arguments of ``series_from_arrays``, record).
+
+    ``options``: ``delimiter``, ``time_col``, ``velocity_col``, ``position_col``, ``group_col``,
+    ``fps`` (float or None), ``scale`` ((value, unit) or None).  The velocity is returned
+    converted (``scale``, ``fps``); positions are returned as read, with their unit in the record.
+    """
+    lines, names, first_data, delim, skip, index = _layout(text, spath, options.get("delimiter"))
+    columns, numeric = parse_table(text, delim, first_data, len(names), spath)
+    groupish = group_like(names)
+    position = options.get("position_col")
+    second = position if position is not None else options.get("velocity_col")
+    t_idx, v_idx, g_idx = choose_columns(
+        names, numeric, options.get("time_col"), second, options.get("group_col"), spath,
+        avoid=index | set(groupish), what="position" if position is not None else "velocity")
+    check_numeric(columns, numeric, names, t_idx, v_idx, spath)
+    declared = declared_units([line for line in lines if line.lstrip().startswith("#")])
+    t_col, time_unit = _time_seconds(columns[t_idx], names[t_idx], declared, options.get("fps"),
+                                     spath)
+    default_group = False
+    if g_idx is None:
+        g_idx = restart_group(names, t_col, [j for j in groupish if j not in (t_idx, v_idx)],
+                              spath, names[t_idx])
+        default_group = g_idx is not None
+    if g_idx is not None and g_idx in (t_idx, v_idx):
+        raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or "
+                           f"{'position' if position is not None else 'velocity'} column")
+    values, record = _second_column(columns[v_idx], names[v_idx], position is not None, declared,
+                                    options, spath)
+    record.update(time_column=names[t_idx], time_unit=time_unit, fps=options.get("fps"),
+                  group_column=names[g_idx] if g_idx is not None else None,
+                  group_default=default_group, metadata_lines=skip,
+                  index_columns=[j + 1 for j in sorted(index)])
+    time_default = options.get("time_col") is None and "t" not in names
+    vname = names[v_idx] if position is None else f"d({names[v_idx]})/dt"
+    return t_col, values, {
+        "group": columns[g_idx] if g_idx is not None else None,
+        "columns": {"time": names[t_idx], "velocity": vname,
+                    "group": names[g_idx] if g_idx is not None else None},
+        "velocity_unit": record["velocity_unit"],
+        "delimiter": DELIMITER_NAMES[delim], "n_raw": int(columns[0].size),
+        "_advice": {"time_default": time_default,
+                    "other_columns": [n for j, n in enumerate(names)
+                                      if j != v_idx and (j != t_idx or time_default)]},
+    }, record
+
+
+def _second_column(column, name: str, is_position: bool, declared: dict, options: dict,
+                   spath: str):
+    """(values, record) of the velocity column (converted) or the position column (as read)."""
+    if is_position:
+        unit = position_unit(name, declared)
+        factor, vunit = position_velocity_unit(name, unit, options.get("scale"), spath)
+        return column, {"velocity_column": None, "position_column": name,
+                        "position_unit": unit, "scale": _scale_record(options),
+                        "position_factor": factor, "velocity_unit": vunit}
+    factor, vunit = convert_velocity(column_velocity_unit(name, declared), options.get("scale"),
+                                     options.get("fps"), spath)
+    return (column * factor if factor != 1 else column), {
+        "velocity_column": name, "position_column": None, "position_unit": None,
+        "scale": _scale_record(options), "velocity_unit": vunit}
+
+
+def _scale_record(options: dict):
+    scale = options.get("scale")
+    return None if scale is None else {"value": scale[0], "unit": scale[1]}
+
+
+def describe_input(series) -> str:
+    """One line saying what was read: columns, units, groups, skipped lines, trim."""
+    rec = series.input or {}
+    if not rec:
+        return f"{series.path or 'series'}: {series.n} samples in {series.velocity_unit}"
+    tu = rec["time_unit"]
+    time = (f"time {rec['time_column']!r} (frames at {rec['fps']:g} fps)" if tu == "frames"
+            else f"time {rec['time_column']!r} ({tu})")
+    if rec["position_column"] is not None:
+        sc = rec["scale"]
+        pu = rec["position_unit"] or "no unit"
+        scale = f", scale {sc['value']:g} {sc['unit']} per unit" if sc else ""
+        second = (f"position {rec['position_column']!r} ({pu}{scale}), velocity its central "
+                  f"difference in {rec['velocity_unit']}")
+    else:
+        second = f"velocity {rec['velocity_column']!r} ({rec['velocity_unit']})"
+    parts = [time, second]
+    if rec["group_column"] is not None:
+        how = ", taken because the time goes back" if rec["group_default"] else ""
+        parts.append(f"group {rec['group_column']!r} ({series.n_groups} trajectories{how})")
+    if rec["metadata_lines"]:
+        parts.append(f"{rec['metadata_lines']} metadata line(s) skipped")
+    if rec["index_columns"]:
+        cols = ", ".join(str(j) for j in rec["index_columns"])
+        parts.append(f"unnamed index column {cols} ignored")
+    if series.sign == "flipped":
+        parts.append("sign flipped")
+    line = f"{series.path}: " + "; ".join(parts) + f"; {series.n} samples, dt {series.dt:g} s"
+    if rec.get("trim"):
+        from .trimming import trim_line
+
+        line += "; " + trim_line(rec["trim"])
+    return line
+
+
+def read_options_of(data: dict) -> dict:
+    """The keywords of :func:`symfall.series.read_series` that read a model's data again as the
+    fit read it: its ``data.input.read_options`` (positions, frames, scale, trim), else (a model
+    file written before them) its columns and sign."""
+    options = (data.get("input") or {}).get("read_options")
+    if options:
+        return dict(options)
+    cols = data.get("columns") or {}
+    return {"time_col": cols.get("time"), "velocity_col": cols.get("velocity"),
+            "group_col": cols.get("group"),
+            "sign": "flip" if data.get("sign") == "flipped" else "keep"}

@@ -1,0 +1,188 @@
+r"""Units of a tracked series: frames and ``--fps``, positions and ``--scale``, velocity units.
+
+* Time.  A time column that counts frames (named ``frame``/``frames``/``frame_number``, or stated
+  in frames by ``# units: t in frames`` or ``t [frames]``) needs ``fps`` (``--fps F``, frames per
+  second): t [s] = frame / F.  With ``fps`` any time column is taken to count frames, unless its
+  name or a comment states a time unit (``time_ms``, ``t (s)``), which is refused as a
+  contradiction.  Without ``fps`` a frame column is refused (never read as seconds).
+* Positions.  ``--scale VALUE UNIT`` (``0.0125cm``, ``1mm``, ``2.5e-4m``, ``12.5um``; a ``/px``
+  suffix is allowed) is the length of one position unit.  A bare number is refused: the unit
+  must be written.  The velocity computed from positions is then in UNIT/s (cm/s, mm/s, m/s,
+  um/s).  Without ``--scale`` a position column whose name or comment states a length (``y_mm``,
+  ``y [cm]``, ``# units: y in m``) gives mm/s, cm/s, m/s; one stated in pixels (``y_px``,
+  ``y [px]``) gives px/s with a warning; one with no stated unit is refused.
+* Velocity columns.  The unit comes from ``# units:`` or the name (``v [mm/s]``,
+  ``velocity_m_per_s``, ``v_cm_s``); ``--scale`` multiplies a velocity stated in px per time (or of
+  unknown unit, taken as position units per second) into UNIT/s, ``--fps`` multiplies a
+  velocity stated per frame into per second.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+
+from ..errors import SymfallError
+from .columns import TIME_UNITS, bracket_unit, lookup_unit
+
+__all__ = [
+    "LENGTH_UNITS",
+    "PIXEL_UNITS",
+    "FRAME_UNITS",
+    "parse_scale",
+    "parse_fps",
+    "frame_like",
+    "time_conversion",
+    "position_unit",
+    "position_velocity_unit",
+    "convert_velocity",
+]
+
+#: Length units of ``--scale`` and of position columns, their spellings → the canonical name.
+LENGTH_UNITS: dict[str, str] = {
+    "m": "m", "cm": "cm", "mm": "mm", "um": "um", "\u00b5m": "um", "\u03bcm": "um",
+    "micron": "um", "microns": "um",
+}
+#: Spellings of a pixel.
+PIXEL_UNITS: tuple[str, ...] = ("px", "pix", "pixel", "pixels")
+#: Spellings of a frame (a time column that counts frames).
+FRAME_UNITS: tuple[str, ...] = ("frame", "frames", "fr")
+_FRAME_NAMES = ("frame", "frames", "frame_number", "frame_no", "frameno", "frame_index", "frame #")
+
+_SCALE = re.compile(r"^\s*(?P<value>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*"
+                    r"(?P<unit>[A-Za-z\u00b5\u03bc]+)?\s*(/\s*(px|pix|pixel))?\s*$")
+
+
+def parse_scale(scale) -> tuple[float, str] | None:
+    """``--scale`` (``"0.0125cm"``, ``"1 mm"``, ``"2.5e-4m/px"``, or a ``(value, unit)`` pair) as
+    (value > 0, canonical length unit); None for None.  A number without a unit is refused."""
+    if scale is None:
+        return None
+    if isinstance(scale, (tuple, list)) and len(scale) == 2:
+        text = f"{scale[0]}{scale[1]}"
+    elif isinstance(scale, str):
+        text = scale
+    else:
+        text = str(scale)
+    m = _SCALE.match(text)
+    value = float(m.group("value")) if m else math.nan
+    if m is None or not (math.isfinite(value) and value > 0):
+        raise SymfallError(f"--scale takes a length > 0 with its unit, such as 0.0125cm (one "
+                           f"position unit, e.g. one pixel, is 0.0125 cm), got {text!r}")
+    unit = m.group("unit")
+    if unit is None:
+        raise SymfallError(f"--scale {text}: give the unit of the length, such as {text}cm or "
+                           f"{text}mm (a bare number is not taken as centimetres)")
+    key = unit if unit in LENGTH_UNITS else unit.lower()
+    if key not in LENGTH_UNITS:
+        raise SymfallError(f"--scale {text}: unknown length unit {unit!r}; use m, cm, mm or um")
+    return value, LENGTH_UNITS[key]
+
+
+def parse_fps(fps) -> float | None:
+    """``--fps`` as a float > 0 (finite); None for None."""
+    if fps is None:
+        return None
+    try:
+        value = float(fps)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(fps, bool) or not (math.isfinite(value) and value > 0):
+        raise SymfallError(f"--fps must be a number of frames per second > 0, got {fps!r}")
+    return value
+
+
+def frame_like(name: str) -> bool:
+    """True for a column name that says it counts frames (``frame``, ``frame_number``, …)."""
+    low = name.strip().lower()
+    unit = bracket_unit(name)
+    return low in _FRAME_NAMES or (unit is not None and unit.strip().lower() in FRAME_UNITS)
+
+
+def _stated_time_unit(name: str, declared: dict) -> str | None:
+    """The unit the comment, brackets or a suffix (``time_ms``) state for the time column."""
+    for unit in (lookup_unit(declared, name), bracket_unit(name)):
+        if unit is not None:
+            return unit.strip()
+    m = re.search(r"_([A-Za-z]+)$", name)
+    if m and m.group(1).lower() in TIME_UNITS:
+        return m.group(1)
+    return None
+
+
+def time_conversion(name: str, declared: dict, fps: float | None, path: str) -> tuple[str, float | None]:
+    """(time unit as read: ``"frames"`` or the stated unit, the fps to divide by or None).
+
+    Refuses frames without ``fps`` and a time unit together with ``fps`` (module docstring);
+    seconds-like units are converted by :func:`symfall.series.columns.time_scale`.
+    """
+    stated = _stated_time_unit(name, declared)
+    frames = frame_like(name) or (stated is not None and stated.lower() in FRAME_UNITS)
+    if fps is None:
+        if frames:
+            raise SymfallError(f"{path}: time column {name!r} counts frames, not a time unit: "
+                               "pass --fps F (frames per second), e.g. --fps 50")
+        return (stated or "s"), None
+    if stated is not None and not frames:
+        raise SymfallError(f"{path}: time column {name!r} is in {stated!r}, but --fps says it "
+                           "counts frames; drop --fps or pick the frame column with --time-col")
+    return "frames", fps
+
+
+def position_unit(name: str, declared: dict) -> str | None:
+    """Unit of a position column: ``"px"``, a length unit (m, cm, mm, um) or None (not stated)."""
+    for unit in (lookup_unit(declared, name), bracket_unit(name)):
+        if unit is not None:
+            return _length_or_pixel(unit) or unit.strip()
+    m = re.search(r"_([A-Za-z\u00b5\u03bc]+)$", name)
+    return _length_or_pixel(m.group(1)) if m else None
+
+
+def _length_or_pixel(unit: str) -> str | None:
+    key = unit.strip()
+    key = key if key in LENGTH_UNITS else key.lower()
+    if key in LENGTH_UNITS:
+        return LENGTH_UNITS[key]
+    return "px" if key in PIXEL_UNITS else None
+
+
+def position_velocity_unit(column: str, unit: str | None, scale: tuple[float, str] | None,
+                           path: str) -> tuple[float, str]:
+    """(factor to multiply the positions by, velocity unit) of a velocity from positions.
+
+    ``--scale`` gives both; else a stated length unit gives ``UNIT/s``; pixels give ``px/s`` with
+    a warning; a column with no stated unit, or one that is not a length, is refused.
+    """
+    if scale is not None:
+        return scale[0], f"{scale[1]}/s"
+    if unit in LENGTH_UNITS.values():
+        return 1.0, f"{unit}/s"
+    if unit == "px":
+        warnings.warn(f"{path}: positions {column!r} are in pixels and no --scale is given: the "
+                      "velocity is in px/s (pass --scale, e.g. 0.0125cm, for cm/s)", stacklevel=4)
+        return 1.0, "px/s"
+    said = f"its unit {unit!r} is not a length" if unit else "no length unit is stated"
+    raise SymfallError(f"{path}: position column {column!r}: {said}; pass --scale (the length "
+                       f"of one position unit, e.g. --scale 0.0125cm), or name the column "
+                       f"{column}_px, {column}_mm, or add a '# units: {column} in px' line")
+
+
+def convert_velocity(unit: str, scale: tuple[float, str] | None, fps: float | None,
+                     path: str) -> tuple[float, str]:
+    """(factor, unit) of a velocity column under ``--scale`` and ``--fps`` (module docstring)."""
+    num, _, den = unit.partition("/") if unit != "unknown" else ("", "", "")
+    factor = 1.0
+    if fps is not None and den.strip().lower() in FRAME_UNITS:
+        factor, den = fps, "s"
+    if scale is not None:
+        if num and _length_or_pixel(num) != "px":
+            raise SymfallError(f"{path}: the velocity is in {unit!r} already; --scale converts "
+                               "pixels (drop --scale)")
+        factor, num, den = factor * scale[0], scale[1], den or "s"
+    if not num:
+        return factor, "unknown"
+    if _length_or_pixel(num) == "px" and scale is None:
+        warnings.warn(f"{path}: the velocity is in {num}/{den} and no --scale is given (pass "
+                      "--scale, e.g. 0.0125cm, for cm/s)", stacklevel=4)
+    return factor, f"{num}/{den}"

@@ -1,0 +1,87 @@
+"""The documentation inside the repository: the API reference is the docstrings' (never stale),
+the tutorial runs, the interpretation guide and the citation are there and cite nothing outside
+the repository."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+DOCS = ROOT / "docs"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(f"_docs_{name}", DOCS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_api_reference_is_what_the_script_writes():
+    """docs/api.md is generated from the docstrings: regenerate with python docs/build_api.py."""
+    build = _load("build_api")
+    assert (DOCS / "api.md").read_text(encoding="utf-8") == build.render(), (
+        "docs/api.md is out of date: run python docs/build_api.py")
+
+
+def test_api_reference_covers_the_public_api():
+    import symfall
+
+    text = (DOCS / "api.md").read_text(encoding="utf-8")
+    names = [n for n in symfall.__all__ if not n.startswith("_")]
+    assert "SoftLasso" in names
+    for name in names:
+        assert f"## `symfall.{name}" in text, name
+    assert " at 0x" not in text  # no memory addresses: the same text on every machine
+
+
+def test_api_check_mode_reports_a_stale_file(tmp_path, monkeypatch):
+    build = _load("build_api")
+    stale = tmp_path / "api.md"
+    stale.write_text("# old\n")
+    monkeypatch.setattr(build, "API_PATH", stale)
+    assert build.main(["--check"]) == 1
+    assert build.main([]) == 0 and build.main(["--check"]) == 0
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_tutorial_runs_from_the_tracker_file_to_a_report(tmp_path, capsys):
+    tutorial = _load("tutorial")
+    assert tutorial.TRACKER_FILE.is_file()
+    assert tutorial.main(["--quick", "--workdir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "SoftLasso" in out and "simulated: mean" in out
+    result = json.loads((tmp_path / "report" / "report.json").read_text())
+    assert result["data"]["units"]["velocity"] == "cm/s"  # pixels scaled, never "unknown"
+    assert result["rule_of_thumb"]["source"] == "data" and result["parts_vs_paper"] is None
+    assert (tmp_path / "model.json").is_file() and (tmp_path / "report" / "report.md").is_file()
+
+
+def test_interpretation_guide_explains_every_parameter_and_check():
+    text = (DOCS / "interpretation.md").read_text(encoding="utf-8")
+    for symbol in ("ω²", "| c |", "| d |", "k²", "ε", "λ", "v̄"):
+        assert symbol in text, symbol
+    for topic in ("NOT stationary", "not admissible", "--trim", "(cm/s)²", "Figure 10"):
+        assert topic in text, topic
+
+
+def test_citation_names_the_paper():
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    ref = cff["preferred-citation"]
+    assert ref["title"] == ("A soft Lasso model for the motion of a ball falling in the "
+                            "non-Newtonian fluid")
+    assert [a["family-names"] for a in ref["authors"]] == ["Wu", "Yang"]
+    assert ref["journal"] == "Communications in Nonlinear Science and Numerical Simulation"
+    assert cff["cff-version"] == "1.2.0" and cff["license"] == "MIT"
+
+
+def test_docs_cite_nothing_outside_the_repository():
+    for path in [*DOCS.rglob("*.md"), *DOCS.rglob("*.py"), ROOT / "CITATION.cff"]:
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"NOTES\.md|\.\./shared|/work/shared", text), path
