@@ -17,8 +17,9 @@ static const double params[5] = {0.03368980844983771, 0.03838727657551147, 0.104
 static const int discretisation = 0;
 /* mixture family: triangular */
 static const int family = 1;
-/* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662733136656833, 0.16228779553231742, 4.260487412809092, 1.6672500495910767, 4.434512859472149, 8.732477020375615, 7.739500942567108, 2.196578514869663};
+/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
+ * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
+static const double mixture[9] = {0.9662733136656833, 0.16228779553231742, 4.260487412809092, 1.6672500495910767, 4.434512859472149, 8.732477020375615, 7.739500942567108, 2.196578514869663, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

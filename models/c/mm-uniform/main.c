@@ -17,8 +17,9 @@ static const double params[5] = {0.0336898084498377, 0.03838727657551147, 0.1045
 static const int discretisation = 0;
 /* mixture family: uniform */
 static const int family = 0;
-/* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662733136656833, 0.5641460021885438, 3.495870836433114, 0.0, 5.377671271793609, 8.559989276482973, 0.0, 2.196578514869663};
+/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
+ * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
+static const double mixture[9] = {0.9662733136656833, 0.5641460021885438, 3.495870836433114, 0.0, 5.377671271793609, 8.559989276482973, 0.0, 2.196578514869663, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -17,8 +17,9 @@ static const double params[5] = {0.03368980844983771, 0.03838727657551147, 0.104
 static const int discretisation = 0;
 /* mixture family: wigner */
 static const int family = 2;
-/* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662733136656833, 0.3373762970698153, 3.722640541551842, 0.0, 5.131518117483894, 8.806142430792688, 0.0, 2.196578514869663};
+/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
+ * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
+static const double mixture[9] = {0.9662733136656833, 0.3373762970698153, 3.722640541551842, 0.0, 5.131518117483894, 8.806142430792688, 0.0, 2.196578514869663, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -7,6 +7,10 @@
  *   triangular  a + sqrt(u1 * (b - a) * (mode - a))        if u1 < (mode - a) / (b - a)
  *               b - sqrt((1 - u1) * (b - a) * (b - mode))  otherwise
  *   wigner      0.5 * (a + b) + 0.5 * (b - a) * sqrt(u1) * cos(2 * pi * u2)
+ * The regime-switching noise (beyond the paper: symfall.mixtures.chain) uses the same three doubles
+ * and no more: the part of a draw is the first iff u0 < thr, where thr is w for the first draw of a
+ * trajectory and, for every later draw, next_threshold[part of the previous draw] =
+ * (w + (1 - w) * kappa, w - w * kappa); with kappa = 0 (the paper's iid noise) thr is always w.
  * The operations are written in the same order as numpy evaluates them (left to right), so the
  * values agree to the last bit except where libm's cos and numpy's differ (at most an ulp).
  * Hand-written, C99.
@@ -34,6 +38,9 @@ typedef struct {
     int family;      /* SYMFALL_UNIFORM, SYMFALL_TRIANGULAR or SYMFALL_WIGNER */
     double weight;   /* w: probability of the first (low-velocity) part */
     double mean;     /* E V: the noise is eta = V - mean */
+    /* the next draw's threshold on u0 after a draw from part [0] / [1]:
+     * (w + (1 - w) * kappa, w - w * kappa), both w for kappa = 0 */
+    double next_threshold[2];
     symfall_part part[2];
 } symfall_mixture;
 
@@ -50,7 +57,9 @@ static inline void symfall_part_init(symfall_part *p, double a, double b, double
     p->half = 0.5 * (b - a);
 }
 
-/* params: weight, a1, b1, mode1, a2, b2, mode2, mean (mode ignored unless triangular).
+/* params: weight, a1, b1, mode1, a2, b2, mode2, mean, kappa (mode ignored unless triangular;
+ * kappa the chain's persistence, 0 for the paper's iid noise; -1 unless both thresholds are in
+ * [0, 1] and kappa < 1).
  * Returns 0, or -1 for an unknown family. */
 static inline int symfall_mixture_init(symfall_mixture *m, int family, const double *params)
 {
@@ -62,16 +71,26 @@ static inline int symfall_mixture_init(symfall_mixture *m, int family, const dou
     symfall_part_init(&m->part[0], params[1], params[2], params[3]);
     symfall_part_init(&m->part[1], params[4], params[5], params[6]);
     m->mean = params[7];
+    m->next_threshold[0] = m->weight + (1.0 - m->weight) * params[8];
+    m->next_threshold[1] = m->weight - m->weight * params[8];
+    if (!(params[8] < 1.0) || !(m->next_threshold[0] >= 0.0 && m->next_threshold[0] <= 1.0)
+        || !(m->next_threshold[1] >= 0.0 && m->next_threshold[1] <= 1.0)) {
+        return -1;
+    }
     return 0;
 }
 
-/* One draw V of the mixture (three doubles of the stream). */
-static inline double symfall_mixture_sample(const symfall_mixture *m, symfall_pcg64 *rng)
+/* One draw V of the mixture (three doubles of the stream); *thr is the threshold of this draw's
+ * u0 (m->weight for a trajectory's first draw) and becomes the next draw's. */
+static inline double symfall_mixture_sample(const symfall_mixture *m, symfall_pcg64 *rng,
+                                            double *thr)
 {
     const double u0 = symfall_pcg64_double(rng);
     const double u1 = symfall_pcg64_double(rng);
     const double u2 = symfall_pcg64_double(rng);
-    const symfall_part *p = &m->part[u0 < m->weight ? 0 : 1];
+    const int high = !(u0 < *thr);
+    const symfall_part *p = &m->part[high];
+    *thr = m->next_threshold[high];
     switch (m->family) {
     case SYMFALL_TRIANGULAR:
         if (u1 < p->split) {
@@ -90,13 +109,16 @@ static inline double symfall_mixture_sample(const symfall_mixture *m, symfall_pc
  * second and third draws' states are M t + inc and M^2 t + c2, symfall_pcg64_ahead), the family
  * given as an argument: called with a constant family, the compiler specialises the loop around
  * it, and the third double, which only the Wigner transform uses, is not formed for the others.
- * The caller advances t by three draws (t <- M^3 t + c3). */
+ * The caller advances t by three draws (t <- M^3 t + c3).  *thr as for symfall_mixture_sample. */
 SYMFALL_INLINE double symfall_mixture_sample_at(const symfall_mixture *m, int family,
-                                                symfall_w128 t, const symfall_pcg64_ahead *ahead)
+                                                symfall_w128 t, const symfall_pcg64_ahead *ahead,
+                                                double *thr)
 {
     const double u0 = symfall_pcg64_output_double(t);
     const double u1 = symfall_pcg64_output_double(symfall_w128_muladd(t, ahead->m1, ahead->c1));
-    const symfall_part *p = &m->part[u0 < m->weight ? 0 : 1];
+    const int high = !(u0 < *thr);
+    const symfall_part *p = &m->part[high];
+    *thr = m->next_threshold[high];
     switch (family) {
     case SYMFALL_TRIANGULAR:
         if (u1 < p->split) {

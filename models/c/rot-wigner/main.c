@@ -17,8 +17,9 @@ static const double params[5] = {0.03664798637610755, 0.03838727657551147, 0.104
 static const int discretisation = 0;
 /* mixture family: wigner */
 static const int family = 2;
-/* (weight, a1, b1, mode1, a2, b2, mode2, mean) of the two-part mixture of V */
-static const double mixture[8] = {0.9662733136656833, 1.0, 4.0, 0.0, 7.0, 9.0, 0.0, 2.685496774838742};
+/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
+ * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
+static const double mixture[9] = {0.9662733136656833, 1.0, 4.0, 0.0, 7.0, 9.0, 0.0, 2.685496774838742, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

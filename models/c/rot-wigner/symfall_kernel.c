@@ -420,11 +420,19 @@ CASADI_SYMBOL_EXPORT int symfall_step_work_bytes(casadi_int *sz_arg, casadi_int*
  *
  * Per trajectory: the initial values v_0, v_1 (given, or with random_init two draws V of the
  * mixture, before any noise), then for each step the noise eta_n = V_n - E V (one draw of the
- * mixture, in step order) and v_{n+1} = step(v_{n-1}, v_n, eta_n).  The first burn_in values
+ * mixture, in step order) and v_{n+1} = step(v_{n-1}, v_n, eta_n).  Every loop carries thr, the
+ * threshold of the next draw's part choice (symfall_mixture.h: w at a trajectory's start, then
+ * the regime-switching chain's; always w for the paper's iid noise).  The first burn_in values
  * after v_1 are dropped, the next n are written.  Trajectory j reads only its own stream, so the
  * result does not depend on how trajectories are shared among threads.
  *
- * Threads (pthreads) only when compiled with -DSYMFALL_THREADS -pthread.
+ * Threads (pthreads) only when compiled with -DSYMFALL_THREADS -pthread.  On each thread the
+ * trajectories run SYMFALL_LANES (4) at a time, interleaved in one loop body
+ * (symfall_steps_lanes), the rest one by one; either way each is the single-trajectory loop's,
+ * bit for bit.  The noise of every loop is drawn at one site, symfall_noise_at.
+ *
+ * symfall_run_stats simulates one trajectory in cache-sized blocks and feeds each block to the
+ * pattern statistics of symfall_stats.h (symfall/patterns/cstats.py, fused.py), keeping none.
  *
  * Interruption: every thread reads the stop flag (symfall_interrupt) before each chunk of
  * SYMFALL_POLL_STEPS steps, burn-in included, and before each trajectory; when it is set the
@@ -435,6 +443,562 @@ CASADI_SYMBOL_EXPORT int symfall_step_work_bytes(casadi_int *sz_arg, casadi_int*
 #include <stddef.h>
 #include <stdint.h>
 #include "symfall_mixture.h"
+#define SYMFALL_STATS_DEFINE
+/* ---- symfall/simulation/csrc/symfall_stats.h ---- */
+/* symfall_stats.h -- the pattern statistics of a velocity trajectory in one streaming C pass.
+ *
+ * The same numbers as symfall.patterns.accumulators.RunAccumulator (the Python reference), fed
+ * with the trajectory in blocks of at most SYMFALL_STATS_BLOCK samples (cache-sized), with the
+ * state carried across blocks and calls, so that a trajectory can be fed in chunks as it is
+ * simulated and never kept.  Memory O(max_lag + bins + windows) plus one block of scratch.
+ *
+ * Per trajectory (one symfall_stats, reset by the caller between trajectories):
+ *   moments      (count, mean, M2) of the trajectory and of each window: per block two-pass
+ *                (mean, then the sum of squared deviations), merged by Chan's formulas;
+ *   lags         for k = 0 .. max_lag: sum y_n y_{n+k}, sum y_n, sum y_{n+k} and the number of
+ *                pairs, y = v - ref, over the pairs whose later element is in the block (the
+ *                last max_lag values of y carried to the next block);
+ *   threshold    samples above it (v > threshold), and excursions (maximal runs above it; the
+ *                "above" state of the previous sample carried), per trajectory and per window;
+ *   histogram    counts[j] = #{edges[j] <= v < edges[j+1]} (the last bin closed), values outside
+ *                ignored: numpy.histogram(v, bins=edges) exactly;
+ *   range        the smallest and largest value.
+ * Sums inside a block use four independent partial sums; the block's sums are added to the
+ * totals with Neumaier's compensation, so the result does not depend on how the trajectory was
+ * cut into calls beyond a few ulps.  Velocities in the trajectory's unit, time in steps.
+ * Hand-written, C99.
+ */
+#ifndef SYMFALL_STATS_H
+#define SYMFALL_STATS_H
+
+#include <math.h>
+#include <stdint.h>
+
+/* Two doubles per operation (SSE2, NEON) where the compiler has vector extensions (GCC, clang);
+ * plain C otherwise.  Either way each partial sum is a fixed set of the block's samples, so the
+ * results do not depend on the compiler. */
+#if defined(__GNUC__) || defined(__clang__)
+#define SYMFALL_STATS_VEC 1
+typedef double symfall_v2d __attribute__((vector_size(16), aligned(8)));
+typedef int64_t symfall_v2i __attribute__((vector_size(16), aligned(8)));
+#endif
+
+/* Samples per inner block (32 KiB of doubles: the block and its shifted copy stay in L1/L2). */
+#define SYMFALL_STATS_BLOCK 4096
+
+/* What a feed computes (flags). */
+#define SYMFALL_STATS_MOMENTS 1 /* moments, lags and the window moments */
+#define SYMFALL_STATS_ABOVE 2   /* samples above the threshold and excursions, per window too */
+#define SYMFALL_STATS_HIST 4    /* the histogram on the given edges */
+#define SYMFALL_STATS_REF_FIRST 8 /* ref := the first sample fed (then the flag is cleared) */
+
+/* The state of one trajectory's accumulator; the arrays belong to the caller.  Field order and
+ * types are mirrored by symfall/patterns/cstats.py (ctypes): every field is 8 bytes. */
+typedef struct {
+    int64_t flags, max_lag, windows, bins;
+    double threshold, ref;
+    int64_t n;                /* samples fed so far (the position in the trajectory) */
+    double mean, m2;          /* moments of the trajectory */
+    double lo, hi;            /* its range */
+    int64_t above, excursions, prev_above;
+    int64_t carry_n;          /* values of y carried (<= max_lag) */
+    double *lag;              /* 2 (max_lag + 1): sum and compensation, per lag */
+    double *head;             /* 2 (max_lag + 1) */
+    double *tail;             /* 2 (max_lag + 1) */
+    int64_t *pairs;           /* max_lag + 1 */
+    double *ext;              /* scratch: max_lag + SYMFALL_STATS_BLOCK (carry, then the block) */
+    const int64_t *win_edges; /* windows + 1: window j holds samples [edges[j], edges[j+1]) */
+    int64_t *win_n;           /* windows */
+    double *win_mean, *win_m2;
+    int64_t *win_above;
+    const double *hist_edges; /* bins + 1, increasing */
+    int64_t *hist_counts;     /* SYMFALL_STATS_HIST_COPIES bins (symfall_stats_hist) */
+    double hist_inv_width;    /* bins / (edges[bins] - edges[0]), for the first guess of a bin */
+    int64_t bad;              /* position of the first non-finite sample fed, or -1 */
+} symfall_stats;
+
+/* total += x with Neumaier's compensation (sum in t[0], compensation in t[1]). */
+static inline void symfall_stats_add(double *t, double x)
+{
+    const double s = t[0] + x;
+    if (fabs(t[0]) >= fabs(x)) {
+        t[1] += (t[0] - s) + x;
+    } else {
+        t[1] += (x - s) + t[0];
+    }
+    t[0] = s;
+}
+
+/* Chan's merge of (nb, mb, m2b) into (n, mean, m2), as symfall.patterns.accumulators.Moments. */
+static inline void symfall_stats_merge(int64_t *n, double *mean, double *m2, int64_t nb,
+                                       double mb, double m2b)
+{
+    int64_t t;
+    double delta;
+    if (nb == 0) {
+        return;
+    }
+    if (*n == 0) {
+        *n = nb;
+        *mean = mb;
+        *m2 = m2b;
+        return;
+    }
+    t = *n + nb;
+    delta = mb - *mean;
+    *mean += delta * (double)nb / (double)t;
+    *m2 += m2b + delta * delta * (double)(*n) * (double)nb / (double)t;
+    *n = t;
+}
+
+/* sum of x[0..n) with four partial sums. */
+static inline double symfall_stats_sum(const double *x, int64_t n)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int64_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        s0 += x[i];
+        s1 += x[i + 1];
+        s2 += x[i + 2];
+        s3 += x[i + 3];
+    }
+    for (; i < n; ++i) {
+        s0 += x[i];
+    }
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* sum of (x - m)^2 over x[0..n), four partial sums. */
+static inline double symfall_stats_ss(const double *x, int64_t n, double m)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, d0, d1, d2, d3;
+    int64_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        d0 = x[i] - m;
+        d1 = x[i + 1] - m;
+        d2 = x[i + 2] - m;
+        d3 = x[i + 3] - m;
+        s0 += d0 * d0;
+        s1 += d1 * d1;
+        s2 += d2 * d2;
+        s3 += d3 * d3;
+    }
+    for (; i < n; ++i) {
+        d0 = x[i] - m;
+        s0 += d0 * d0;
+    }
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* sum of a[i] * b[i] over [0, n), eight partial sums. */
+static inline double symfall_stats_dot(const double *a, const double *b, int64_t n)
+{
+    int64_t i = 0;
+#ifdef SYMFALL_STATS_VEC
+    symfall_v2d s0 = {0.0, 0.0}, s1 = s0, s2 = s0, s3 = s0;
+    for (; i + 8 <= n; i += 8) {
+        s0 += *(const symfall_v2d *)(a + i) * *(const symfall_v2d *)(b + i);
+        s1 += *(const symfall_v2d *)(a + i + 2) * *(const symfall_v2d *)(b + i + 2);
+        s2 += *(const symfall_v2d *)(a + i + 4) * *(const symfall_v2d *)(b + i + 4);
+        s3 += *(const symfall_v2d *)(a + i + 6) * *(const symfall_v2d *)(b + i + 6);
+    }
+    s0 = (s0 + s1) + (s2 + s3);
+    {
+        double t = s0[0] + s0[1];
+        for (; i < n; ++i) {
+            t += a[i] * b[i];
+        }
+        return t;
+    }
+#else
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    for (; i + 4 <= n; i += 4) {
+        s0 += a[i] * b[i];
+        s1 += a[i + 1] * b[i + 1];
+        s2 += a[i + 2] * b[i + 2];
+        s3 += a[i + 3] * b[i + 3];
+    }
+    for (; i < n; ++i) {
+        s0 += a[i] * b[i];
+    }
+    return (s0 + s1) + (s2 + s3);
+#endif
+}
+
+/* One sweep over a block: y = x - ref into y, the range merged into (lo, hi), and the sums of x
+ * and y; returns 0, or 1 when a value is not finite. */
+static inline int symfall_stats_first(const double *x, int64_t n, double ref, double *y,
+                                      double *lo, double *hi, double *sx, double *sy)
+{
+    int64_t i = 0;
+    double a = *lo, b = *hi, tx, ty, z;
+#ifdef SYMFALL_STATS_VEC
+    symfall_v2d va = {a, a}, vb = {b, b}, x0 = {0.0, 0.0}, x1 = x0, y0 = x0, y1 = x0, z0 = x0;
+    const symfall_v2d r = {ref, ref}, zero = {0.0, 0.0};
+    for (; i + 4 <= n; i += 4) {
+        const symfall_v2d u = *(const symfall_v2d *)(x + i), v = *(const symfall_v2d *)(x + i + 2);
+        const symfall_v2d yu = u - r, yv = v - r;
+        symfall_v2i m;
+        *(symfall_v2d *)(y + i) = yu;
+        *(symfall_v2d *)(y + i + 2) = yv;
+        x0 += u;
+        x1 += v;
+        y0 += yu;
+        y1 += yv;
+        z0 += u * zero + v * zero; /* NaN once a value is NaN or infinite */
+        m = u < va;
+        va = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)va & ~m));
+        m = v < va;
+        va = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)va & ~m));
+        m = u > vb;
+        vb = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)vb & ~m));
+        m = v > vb;
+        vb = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)vb & ~m));
+    }
+    x0 += x1;
+    y0 += y1;
+    tx = x0[0] + x0[1];
+    ty = y0[0] + y0[1];
+    z = z0[0] + z0[1];
+    a = va[0] < va[1] ? va[0] : va[1];
+    a = a < *lo ? a : *lo;
+    b = vb[0] > vb[1] ? vb[0] : vb[1];
+    b = b > *hi ? b : *hi;
+#else
+    tx = ty = z = 0.0;
+#endif
+    for (; i < n; ++i) {
+        const double v = x[i];
+        y[i] = v - ref;
+        tx += v;
+        ty += y[i];
+        z += v * 0.0;
+        a = v < a ? v : a;
+        b = v > b ? v : b;
+    }
+    *lo = a;
+    *hi = b;
+    *sx = tx;
+    *sy = ty;
+    return z != 0.0 || z != z;
+}
+
+/* The bin of v in [e0, eb] on edges[0..bins] (numpy.histogram's: edges[j] <= v < edges[j+1], the
+ * last bin closed): the guess from the bin width is within a bin of the truth, the edges decide
+ * (bins >= 1). */
+static inline int64_t symfall_stats_bin(double v, const double *edges, int64_t bins,
+                                        double e0, double inv_width)
+{
+    const double g = (v - e0) * inv_width;
+    int64_t j = g < (double)(bins - 1) ? (int64_t)g : bins - 1;
+    j -= v < edges[j];          /* v >= edges[0]: j stays >= 0 */
+    j += v >= edges[j + 1];     /* j + 1 <= bins */
+    j = j < bins - 1 ? j : bins - 1;
+    if (v < edges[j] || (j < bins - 1 && v >= edges[j + 1])) { /* a guess off by more */
+        while (j > 0 && v < edges[j]) {
+            --j;
+        }
+        while (j < bins - 1 && v >= edges[j + 1]) {
+            ++j;
+        }
+    }
+    return j;
+}
+
+/* The histogram of x[0..n) on edges[0..bins] added to counts (SYMFALL_STATS_HIST_COPIES bins:
+ * sample i counts in copy i % 4, four independent chains of increments; the caller adds the
+ * copies).  Values outside [edges[0], edges[bins]] are not counted.  When the bins are wide
+ * against the values' ulp (every grid but a degenerate one), the guess from the bin width is
+ * within one bin of the truth and two comparisons with the edges settle it, without branches;
+ * otherwise symfall_stats_bin searches. */
+#define SYMFALL_STATS_HIST_COPIES 4
+static inline void symfall_stats_hist(const double *x, int64_t n, const double *edges,
+                                      int64_t bins, double inv_width, int64_t *counts)
+{
+    const double e0 = edges[0], eb = edges[bins], top = (double)(bins - 1);
+    const int wide = (eb - e0) / (double)bins > (fabs(e0) + fabs(eb)) * 0x1.0p-30;
+    int64_t i = 0, c;
+    if (wide) {
+        for (; i + 4 <= n; i += 4) {
+            for (c = 0; c < 4; ++c) {
+                const double v = x[i + c];
+                double g = (v - e0) * inv_width;
+                int64_t j;
+                g = g >= 0.0 ? g : 0.0; /* also NaN */
+                g = g < top ? g : top;
+                j = (int64_t)g;
+                j -= v < edges[j];
+                j += v >= edges[j + 1];
+                j = j < bins - 1 ? j : bins - 1;
+                j = j > 0 ? j : 0;
+                counts[c * bins + j] += (v >= e0) & (v <= eb);
+            }
+        }
+    }
+    for (; i < n; ++i) {
+        if (x[i] >= e0 && x[i] <= eb) {
+            counts[symfall_stats_bin(x[i], edges, bins, e0, inv_width)] += 1;
+        }
+    }
+}
+
+/* The entry points (defined once, in symfall_kernel.c, which defines SYMFALL_STATS_DEFINE). */
+int symfall_stats_feed(symfall_stats *s, const double *x, int64_t n);
+int64_t symfall_stats_range(const double *x, int64_t n, double *lo, double *hi);
+void symfall_stats_histogram(const double *x, int64_t n, const double *edges, int64_t bins,
+                             int64_t *counts);
+
+#ifdef SYMFALL_STATS_DEFINE
+/* The threshold part of one block inside one window: samples above, excursion starts (a start
+ * is a sample above whose predecessor is not; written without a loop-carried state so that the
+ * compiler vectorises it). */
+static inline void symfall_stats_above(symfall_stats *s, const double *x, int64_t n, int64_t w)
+{
+    const double thr = s->threshold;
+    int64_t i, up, starts, flips;
+    double fu = 0.0, ff = 0.0; /* exact: at most SYMFALL_STATS_BLOCK */
+    i = 1;
+#ifdef SYMFALL_STATS_VEC
+    {
+        /* counts of "above" and of changes of state (x[i] above != x[i-1] above), two lanes */
+        const symfall_v2d t = {thr, thr}, one = {1.0, 1.0};
+        symfall_v2d cu = {0.0, 0.0}, cf = cu;
+        for (; i + 2 <= n; i += 2) {
+            const symfall_v2i now = *(const symfall_v2d *)(x + i) > t;
+            const symfall_v2i before = *(const symfall_v2d *)(x + i - 1) > t;
+            cu += (symfall_v2d)((symfall_v2i)one & now);
+            cf += (symfall_v2d)((symfall_v2i)one & (now ^ before));
+        }
+        fu = cu[0] + cu[1];
+        ff = cf[0] + cf[1];
+    }
+#endif
+    for (; i < n; ++i) {
+        fu += x[i] > thr ? 1.0 : 0.0;
+        ff += (x[i] > thr) != (x[i - 1] > thr) ? 1.0 : 0.0;
+    }
+    fu += x[0] > thr ? 1.0 : 0.0;
+    up = (int64_t)fu;
+    flips = (int64_t)ff + ((x[0] > thr) != (s->prev_above != 0));
+    starts = (flips + (int64_t)(x[n - 1] > thr) - s->prev_above) / 2;
+    s->above += up;
+    s->excursions += starts;
+    s->prev_above = x[n - 1] > thr;
+    s->win_above[w] += up;
+}
+
+#ifdef SYMFALL_STATS_VEC
+/* The lag products sum_i ext[i - k] ext[i], k = 0 .. 10, over i in [c, total) (c >= 10): one
+ * sweep with eleven accumulators of two lanes (i even / odd from c), so each y_i is loaded once
+ * for all lags. */
+static void symfall_stats_lags11(const double *ext, int64_t c, int64_t total, double *out)
+{
+    symfall_v2d a0 = {0.0, 0.0}, a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0,
+                a8 = a0, a9 = a0, a10 = a0;
+    int64_t i = c;
+    for (; i + 2 <= total; i += 2) {
+        const symfall_v2d y = *(const symfall_v2d *)(ext + i);
+        a0 += *(const symfall_v2d *)(ext + i) * y;
+        a1 += *(const symfall_v2d *)(ext + i - 1) * y;
+        a2 += *(const symfall_v2d *)(ext + i - 2) * y;
+        a3 += *(const symfall_v2d *)(ext + i - 3) * y;
+        a4 += *(const symfall_v2d *)(ext + i - 4) * y;
+        a5 += *(const symfall_v2d *)(ext + i - 5) * y;
+        a6 += *(const symfall_v2d *)(ext + i - 6) * y;
+        a7 += *(const symfall_v2d *)(ext + i - 7) * y;
+        a8 += *(const symfall_v2d *)(ext + i - 8) * y;
+        a9 += *(const symfall_v2d *)(ext + i - 9) * y;
+        a10 += *(const symfall_v2d *)(ext + i - 10) * y;
+    }
+    out[0] = a0[0] + a0[1];
+    out[1] = a1[0] + a1[1];
+    out[2] = a2[0] + a2[1];
+    out[3] = a3[0] + a3[1];
+    out[4] = a4[0] + a4[1];
+    out[5] = a5[0] + a5[1];
+    out[6] = a6[0] + a6[1];
+    out[7] = a7[0] + a7[1];
+    out[8] = a8[0] + a8[1];
+    out[9] = a9[0] + a9[1];
+    out[10] = a10[0] + a10[1];
+    if (i < total) {
+        int k;
+        for (k = 0; k <= 10; ++k) {
+            out[k] += ext[i - k] * ext[i];
+        }
+    }
+}
+#endif
+
+/* The lag products of the block y (already in ext after the carry), then the new carry. */
+static void symfall_stats_lags(symfall_stats *s, int64_t n, double block_sum)
+{
+    double *ext = s->ext;
+    const int64_t c = s->carry_n, total = c + n, L = s->max_lag + 1;
+    int64_t k, i, keep;
+    double dots[11];
+    const int fused = L == 11 && c == 10;
+#ifdef SYMFALL_STATS_VEC
+    if (fused) {
+        symfall_stats_lags11(ext, c, total, dots);
+    }
+#endif
+    for (k = 0; k < L; ++k) {
+        const int64_t lo = c > k ? c : k; /* index in ext of the first later element */
+        double head, tail;
+        if (lo >= total) {
+            continue;
+        }
+#ifdef SYMFALL_STATS_VEC
+        symfall_stats_add(s->lag + 2 * k, fused ? dots[k]
+                          : symfall_stats_dot(ext + lo - k, ext + lo, total - lo));
+#else
+        symfall_stats_add(s->lag + 2 * k, symfall_stats_dot(ext + lo - k, ext + lo, total - lo));
+        (void)fused;
+        (void)dots;
+#endif
+        if (lo == c) {
+            /* later: the whole block; earlier: the last k of the carry, the block less its
+             * last k values */
+            tail = block_sum;
+            head = block_sum;
+            for (i = 0; i < k; ++i) {
+                head += ext[c - k + i] - ext[total - k + i];
+            }
+        } else {
+            tail = symfall_stats_sum(ext + lo, total - lo);
+            head = symfall_stats_sum(ext + lo - k, total - lo);
+        }
+        symfall_stats_add(s->head + 2 * k, head);
+        symfall_stats_add(s->tail + 2 * k, tail);
+        s->pairs[k] += total - lo;
+    }
+    keep = total < s->max_lag ? total : s->max_lag;
+    for (i = 0; i < keep; ++i) {
+        ext[i] = ext[total - keep + i];
+    }
+    s->carry_n = keep;
+}
+
+/* One block of at most SYMFALL_STATS_BLOCK samples, all in window w. */
+static void symfall_stats_block(symfall_stats *s, const double *x, int64_t n, int64_t w)
+{
+    if (s->flags & SYMFALL_STATS_MOMENTS) {
+        double *y = s->ext + s->carry_n;
+        double mb, m2b, sx, sy;
+        if (symfall_stats_first(x, n, s->ref, y, &s->lo, &s->hi, &sx, &sy) && s->bad < 0) {
+            int64_t i;
+            for (i = 0; i < n && isfinite(x[i]); ++i) {
+            }
+            s->bad = s->n + i;
+        }
+        mb = sx / (double)n;
+        m2b = symfall_stats_ss(x, n, mb);
+        symfall_stats_merge(&s->n, &s->mean, &s->m2, n, mb, m2b);
+        symfall_stats_merge(&s->win_n[w], &s->win_mean[w], &s->win_m2[w], n, mb, m2b);
+        symfall_stats_lags(s, n, sy);
+    } else {
+        s->n += n;
+    }
+    if (s->flags & SYMFALL_STATS_ABOVE) {
+        symfall_stats_above(s, x, n, w);
+    }
+    if (s->flags & SYMFALL_STATS_HIST) {
+        symfall_stats_hist(x, n, s->hist_edges, s->bins, s->hist_inv_width, s->hist_counts);
+    }
+}
+
+/* Feed the next n samples of the trajectory; they are cut at the window edges and into blocks.
+ * Returns 0, or -1 when the samples run past the last window edge. */
+int symfall_stats_feed(symfall_stats *s, const double *x, int64_t n)
+{
+    int64_t w = 0;
+    if (n > 0 && (s->flags & SYMFALL_STATS_REF_FIRST)) {
+        s->ref = x[0];
+        s->flags &= ~(int64_t)SYMFALL_STATS_REF_FIRST;
+    }
+    while (n > 0) {
+        int64_t take, end;
+        while (w < s->windows && s->win_edges[w + 1] <= s->n) {
+            ++w;
+        }
+        if (w >= s->windows) {
+            return -1;
+        }
+        end = s->win_edges[w + 1] - s->n; /* samples left in this window */
+        take = n < end ? n : end;
+        /* blocks end at multiples of SYMFALL_STATS_BLOCK of the trajectory (and at the window
+         * edges), however the calls cut it */
+        end = SYMFALL_STATS_BLOCK - s->n % SYMFALL_STATS_BLOCK;
+        take = take < end ? take : end;
+        symfall_stats_block(s, x, take, w);
+        x += take;
+        n -= take;
+    }
+    return 0;
+}
+
+/* The range of x[0..n) merged into (*lo, *hi); returns the index of the first non-finite value,
+ * or -1 when all are finite. */
+int64_t symfall_stats_range(const double *x, int64_t n, double *lo, double *hi)
+{
+    double a = *lo, b = *hi, z = 0.0;
+    int64_t i = 0;
+#ifdef SYMFALL_STATS_VEC
+    symfall_v2d va = {a, a}, vb = {b, b}, z0 = {0.0, 0.0}, z1 = z0;
+    const symfall_v2d zero = {0.0, 0.0};
+    for (; i + 4 <= n; i += 4) {
+        const symfall_v2d u = *(const symfall_v2d *)(x + i), v = *(const symfall_v2d *)(x + i + 2);
+        symfall_v2i m;
+        z0 += u * zero; /* NaN once a value is NaN or infinite */
+        z1 += v * zero;
+        m = u < va;
+        va = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)va & ~m));
+        m = v < va;
+        va = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)va & ~m));
+        m = u > vb;
+        vb = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)vb & ~m));
+        m = v > vb;
+        vb = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)vb & ~m));
+    }
+    z0 += z1;
+    z = z0[0] + z0[1];
+    a = va[0] < va[1] ? va[0] : va[1];
+    a = a < *lo ? a : *lo;
+    b = vb[0] > vb[1] ? vb[0] : vb[1];
+    b = b > *hi ? b : *hi;
+#endif
+    for (; i < n; ++i) {
+        a = x[i] < a ? x[i] : a;
+        b = x[i] > b ? x[i] : b;
+        z += x[i] * 0.0;
+    }
+    *lo = a;
+    *hi = b;
+    if (z == 0.0) {
+        return -1;
+    }
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+/* numpy.histogram(x, bins=edges)[0] of x[0..n) added to counts (SYMFALL_STATS_HIST_COPIES bins:
+ * add the copies). */
+void symfall_stats_histogram(const double *x, int64_t n, const double *edges, int64_t bins,
+                             int64_t *counts)
+{
+    const double span = edges[bins] - edges[0];
+    symfall_stats_hist(x, n, edges, bins, span > 0 ? (double)bins / span : 0.0, counts);
+}
+
+#endif /* SYMFALL_STATS_DEFINE */
+
+#endif /* SYMFALL_STATS_H */
+/* ---- symfall/simulation/csrc/symfall_driver.c, continued ---- */
 #include "symfall.h"
 
 #ifdef SYMFALL_THREADS
@@ -477,15 +1041,25 @@ int symfall_coefficients(int discretisation, const double params[5], double coef
     return -1;
 }
 
+/* The noise of one step, eta_n = V_n - E V, from t, the state of the draw's first double (the
+ * draw site of every loop below: the single-trajectory loop and the interleaved one). */
+SYMFALL_INLINE double symfall_noise_at(const symfall_mixture *mix, int family, symfall_w128 t,
+                                       const symfall_pcg64_ahead *ahead, double *thr)
+{
+    return symfall_mixture_sample_at(mix, family, t, ahead, thr) - mix->mean;
+}
+
 /* burn_in + n steps of the generated step from (v_prev, v_n), noise drawn in step order; the
  * family is a constant at each call site below, so each family gets its own loop.  The generator
  * is carried as t, the state of the next sample's first draw (symfall_mixture_sample_at).  The
  * steps run in chunks of SYMFALL_POLL_STEPS with a read of the stop flag before each; returns 0,
- * or SYMFALL_INTERRUPTED when the flag was set (out and rng are then incomplete). */
+ * or SYMFALL_INTERRUPTED when the flag was set (out and rng are then incomplete).  *thr_io: the
+ * next draw's threshold, in and out. */
 SYMFALL_INLINE int symfall_steps(const double coef[4], const symfall_mixture *mixture,
                                  int family, symfall_pcg64 *rng, double v_prev, double v_n,
-                                 int64_t burn_in, int64_t n, double *out)
+                                 int64_t burn_in, int64_t n, double *out, double *thr_io)
 {
+    double thr = *thr_io;
     double eta, v_next;
     double phi1 = coef[0], phi2 = coef[1], psi = coef[2], mu = coef[3];
     const double *arg[7];
@@ -517,7 +1091,7 @@ SYMFALL_INLINE int symfall_steps(const double coef[4], const symfall_mixture *mi
         }
         end = burn_in - i > SYMFALL_POLL_STEPS ? i + SYMFALL_POLL_STEPS : burn_in;
         for (; i < end; ++i) {
-            eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
+            eta = symfall_noise_at(mix, family, t, &ahead, &thr);
             last = t;
             t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
             symfall_step(arg, res, 0, 0, 0);
@@ -531,7 +1105,7 @@ SYMFALL_INLINE int symfall_steps(const double coef[4], const symfall_mixture *mi
         }
         end = n - i > SYMFALL_POLL_STEPS ? i + SYMFALL_POLL_STEPS : n;
         for (; i < end; ++i) {
-            eta = symfall_mixture_sample_at(mix, family, t, &ahead) - mix->mean;
+            eta = symfall_noise_at(mix, family, t, &ahead, &thr);
             last = t;
             t = symfall_w128_muladd(t, ahead.m3, ahead.c3);
             symfall_step(arg, res, 0, 0, 0);
@@ -544,7 +1118,152 @@ SYMFALL_INLINE int symfall_steps(const double coef[4], const symfall_mixture *mi
     last = symfall_w128_muladd(last, ahead.m2, ahead.c2);
     rng->state_hi = last.hi;
     rng->state_lo = last.lo;
+    *thr_io = thr;
     return 0;
+}
+
+/* One step of one lane: the noise from the lane's generator state t (advanced by three draws,
+ * last kept), then the generated step of (newmain) on scalars that live in registers; returns
+ * v_{n+1}. */
+SYMFALL_INLINE double symfall_lane_step(const symfall_mixture *mix, int family, symfall_w128 *t,
+                                        symfall_w128 *last, const symfall_pcg64_ahead *ahead,
+                                        double *thr, double v_prev, double v_n, double phi1,
+                                        double phi2, double psi, double mu)
+{
+    double eta = symfall_noise_at(mix, family, *t, ahead, thr), v_next;
+    const double *arg[7];
+    double *res[1];
+    arg[0] = &v_prev;
+    arg[1] = &v_n;
+    arg[2] = &eta;
+    arg[3] = &phi1;
+    arg[4] = &phi2;
+    arg[5] = &psi;
+    arg[6] = &mu;
+    res[0] = &v_next;
+    *last = *t;
+    *t = symfall_w128_muladd(*t, ahead->m3, ahead->c3);
+    symfall_step(arg, res, 0, 0, 0);
+    return v_next;
+}
+
+/* (a, b) <- (b, a) */
+SYMFALL_INLINE void symfall_swap(double *a, double *b)
+{
+    const double x = *a;
+    *a = *b;
+    *b = x;
+}
+
+/* SYMFALL_LANES trajectories interleaved on one core: the loop body advances each of them by
+ * one step, so the independent dependency chains (the recursion's, the generators') overlap in
+ * the pipeline.  Lane l is exactly symfall_steps for its own generator rng[l] and initial
+ * values, bit for bit (the same draws, the same generated step, in the same order per lane). */
+#define SYMFALL_LANES 4 /* the loop body below is written out for 4 */
+SYMFALL_INLINE int symfall_steps_lanes(const double coef[4], const symfall_mixture *mixture,
+                                       int family, symfall_pcg64 *rng, double *v_prev,
+                                       double *v_n, int64_t burn_in, int64_t n, double **out,
+                                       double *thr_io)
+{
+    double vp[SYMFALL_LANES], vn[SYMFALL_LANES], thr[SYMFALL_LANES];
+    const double phi1 = coef[0], phi2 = coef[1], psi = coef[2], mu = coef[3];
+    const symfall_mixture mix_copy = *mixture;
+    const symfall_mixture *mix = &mix_copy;
+    symfall_pcg64_ahead ahead[SYMFALL_LANES];
+    symfall_w128 t[SYMFALL_LANES], last[SYMFALL_LANES];
+    int64_t i, end, total = burn_in + n;
+    int l;
+
+    if (total < 1) {
+        return 0;
+    }
+    for (l = 0; l < SYMFALL_LANES; ++l) {
+        symfall_pcg64_ahead_init(&rng[l], &ahead[l]);
+        t[l] = symfall_pcg64_peek(&rng[l], &ahead[l], 1);
+        last[l] = t[l];
+        vp[l] = v_prev[l];
+        vn[l] = v_n[l];
+        thr[l] = thr_io[l];
+    }
+    for (i = 0; i < total;) {
+        if (symfall_stop_flag) {
+            return SYMFALL_INTERRUPTED;
+        }
+        end = total - i > SYMFALL_POLL_STEPS ? i + SYMFALL_POLL_STEPS : total;
+/* lane l's step, written out per lane so that its state stays in registers */
+#define SYMFALL_LANE(l)                                                                       \
+    do {                                                                                      \
+        vp[l] = symfall_lane_step(mix, family, &t[l], &last[l], &ahead[l], &thr[l], vp[l], vn[l], \
+                                  phi1, phi2, psi, mu);                                       \
+        symfall_swap(&vp[l], &vn[l]);                                                         \
+    } while (0)
+        for (; i < end; ++i) {
+            SYMFALL_LANE(0);
+            SYMFALL_LANE(1);
+            SYMFALL_LANE(2);
+            SYMFALL_LANE(3);
+            if (i >= burn_in) {
+                out[0][i - burn_in] = vn[0];
+                out[1][i - burn_in] = vn[1];
+                out[2][i - burn_in] = vn[2];
+                out[3][i - burn_in] = vn[3];
+            }
+        }
+#undef SYMFALL_LANE
+    }
+    for (l = 0; l < SYMFALL_LANES; ++l) {
+        last[l] = symfall_w128_muladd(last[l], ahead[l].m2, ahead[l].c2);
+        rng[l].state_hi = last[l].hi;
+        rng[l].state_lo = last[l].lo;
+        thr_io[l] = thr[l];
+    }
+    return 0;
+}
+
+/* SYMFALL_LANES trajectories at once (symfall_steps_lanes), each from its initial values. */
+static int symfall_trajectories_lanes(const double coef[4], const symfall_mixture *mix,
+                                      int random_init, double v0, double v1, int64_t burn_in,
+                                      int64_t n, symfall_pcg64 *rng, double **out)
+{
+    double v_prev[SYMFALL_LANES], v_n[SYMFALL_LANES], thr[SYMFALL_LANES];
+    int l;
+    for (l = 0; l < SYMFALL_LANES; ++l) {
+        thr[l] = mix->weight; /* the chain's stationary start */
+        if (random_init) {
+            v_prev[l] = symfall_mixture_sample(mix, &rng[l], &thr[l]);
+            v_n[l] = symfall_mixture_sample(mix, &rng[l], &thr[l]);
+        } else {
+            v_prev[l] = v0;
+            v_n[l] = v1;
+        }
+    }
+    switch (mix->family) {
+    case SYMFALL_TRIANGULAR:
+        return symfall_steps_lanes(coef, mix, SYMFALL_TRIANGULAR, rng, v_prev, v_n, burn_in, n,
+                                   out, thr);
+    case SYMFALL_WIGNER:
+        return symfall_steps_lanes(coef, mix, SYMFALL_WIGNER, rng, v_prev, v_n, burn_in, n, out,
+                                   thr);
+    default:
+        return symfall_steps_lanes(coef, mix, SYMFALL_UNIFORM, rng, v_prev, v_n, burn_in, n, out,
+                                   thr);
+    }
+}
+
+/* symfall_steps for the mixture's family (each family its own specialised loop). */
+static int symfall_steps_of(const double coef[4], const symfall_mixture *mix, symfall_pcg64 *rng,
+                            double v_prev, double v_n, int64_t burn_in, int64_t n, double *out,
+                            double *thr)
+{
+    switch (mix->family) {
+    case SYMFALL_TRIANGULAR:
+        return symfall_steps(coef, mix, SYMFALL_TRIANGULAR, rng, v_prev, v_n, burn_in, n, out,
+                             thr);
+    case SYMFALL_WIGNER:
+        return symfall_steps(coef, mix, SYMFALL_WIGNER, rng, v_prev, v_n, burn_in, n, out, thr);
+    default:
+        return symfall_steps(coef, mix, SYMFALL_UNIFORM, rng, v_prev, v_n, burn_in, n, out, thr);
+    }
 }
 
 /* One trajectory: the initial values, then burn_in + n steps; 0 or SYMFALL_INTERRUPTED. */
@@ -552,22 +1271,15 @@ static int symfall_trajectory(const double coef[4], const symfall_mixture *mix, 
                                double v0, double v1, int64_t burn_in, int64_t n,
                                symfall_pcg64 *rng, double *out)
 {
-    double v_prev, v_n;
+    double v_prev, v_n, thr = mix->weight; /* the chain's stationary start */
     if (random_init) {
-        v_prev = symfall_mixture_sample(mix, rng);
-        v_n = symfall_mixture_sample(mix, rng);
+        v_prev = symfall_mixture_sample(mix, rng, &thr);
+        v_n = symfall_mixture_sample(mix, rng, &thr);
     } else {
         v_prev = v0;
         v_n = v1;
     }
-    switch (mix->family) {
-    case SYMFALL_TRIANGULAR:
-        return symfall_steps(coef, mix, SYMFALL_TRIANGULAR, rng, v_prev, v_n, burn_in, n, out);
-    case SYMFALL_WIGNER:
-        return symfall_steps(coef, mix, SYMFALL_WIGNER, rng, v_prev, v_n, burn_in, n, out);
-    default:
-        return symfall_steps(coef, mix, SYMFALL_UNIFORM, rng, v_prev, v_n, burn_in, n, out);
-    }
+    return symfall_steps_of(coef, mix, rng, v_prev, v_n, burn_in, n, out, &thr);
 }
 
 typedef struct {
@@ -582,24 +1294,49 @@ typedef struct {
     int status; /* 0, or SYMFALL_INTERRUPTED */
 } symfall_job;
 
+/* Trajectory j's generator: its given state, or seeded from (seed, j). */
+static void symfall_job_rng(const symfall_job *job, int64_t j, symfall_pcg64 *rng)
+{
+    if (job->states != NULL) {
+        rng->state_hi = job->states[4 * j];
+        rng->state_lo = job->states[4 * j + 1];
+        rng->inc_hi = job->states[4 * j + 2];
+        rng->inc_lo = job->states[4 * j + 3];
+    } else {
+        symfall_pcg64_seed(job->seed, (uint64_t)j, rng);
+    }
+}
+
+/* The job's trajectories: SYMFALL_LANES at a time interleaved, the rest one by one. */
 static void symfall_do_job(symfall_job *job)
 {
-    int64_t j;
+    int64_t j = job->j0;
     job->status = 0;
-    for (j = job->j0; j < job->j1; ++j) {
+    for (; j + SYMFALL_LANES <= job->j1; j += SYMFALL_LANES) {
+        symfall_pcg64 rng[SYMFALL_LANES];
+        double *out[SYMFALL_LANES];
+        int l;
+        if (symfall_stop_flag) {
+            job->status = SYMFALL_INTERRUPTED;
+            return;
+        }
+        for (l = 0; l < SYMFALL_LANES; ++l) {
+            symfall_job_rng(job, j + l, &rng[l]);
+            out[l] = job->out + (j + l) * job->n;
+        }
+        if (symfall_trajectories_lanes(job->coef, job->mix, job->random_init, job->v0, job->v1,
+                                       job->burn_in, job->n, rng, out) != 0) {
+            job->status = SYMFALL_INTERRUPTED;
+            return;
+        }
+    }
+    for (; j < job->j1; ++j) {
         symfall_pcg64 rng;
         if (symfall_stop_flag) {
             job->status = SYMFALL_INTERRUPTED;
             return;
         }
-        if (job->states != NULL) {
-            rng.state_hi = job->states[4 * j];
-            rng.state_lo = job->states[4 * j + 1];
-            rng.inc_hi = job->states[4 * j + 2];
-            rng.inc_lo = job->states[4 * j + 3];
-        } else {
-            symfall_pcg64_seed(job->seed, (uint64_t)j, &rng);
-        }
+        symfall_job_rng(job, j, &rng);
         if (symfall_trajectory(job->coef, job->mix, job->random_init, job->v0, job->v1,
                                job->burn_in, job->n, &rng, job->out + j * job->n) != 0) {
             job->status = SYMFALL_INTERRUPTED;
@@ -616,7 +1353,7 @@ static void *symfall_thread(void *job)
 }
 #endif
 
-static int symfall_run_jobs(const double coef[4], int family, const double mixture[8],
+static int symfall_run_jobs(const double coef[4], int family, const double mixture[9],
                             int random_init, double v0, double v1, int64_t burn_in, int64_t n,
                             int64_t m, const uint64_t *states, uint64_t seed, double *out,
                             int nthreads)
@@ -688,7 +1425,7 @@ static int symfall_run_jobs(const double coef[4], int family, const double mixtu
     return 0;
 }
 
-int symfall_run(int discretisation, const double params[5], int family, const double mixture[8],
+int symfall_run(int discretisation, const double params[5], int family, const double mixture[9],
                 int random_init, double v0, double v1, int64_t burn_in, int64_t n, int64_t m,
                 const uint64_t *states, double *out, int nthreads)
 {
@@ -701,7 +1438,7 @@ int symfall_run(int discretisation, const double params[5], int family, const do
 }
 
 int symfall_simulate(int discretisation, const double params[5], int family,
-                     const double mixture[8], int random_init, double v0, double v1,
+                     const double mixture[9], int random_init, double v0, double v1,
                      int64_t burn_in, int64_t n, int64_t m, uint64_t seed, double *out,
                      int nthreads)
 {
@@ -711,4 +1448,70 @@ int symfall_simulate(int discretisation, const double params[5], int family,
     }
     return symfall_run_jobs(coef, family, mixture, random_init, v0, v1, burn_in, n, m, NULL, seed,
                             out, nthreads);
+}
+
+/* One trajectory's burn_in + n steps from the PCG64 state (state_hi, state_lo, inc_hi, inc_lo),
+ * simulated in blocks of SYMFALL_STATS_BLOCK steps into scratch (SYMFALL_STATS_BLOCK doubles) and
+ * fed to the pattern statistics s (symfall_stats.h) as they come: the trajectory is never kept.
+ * The velocities are those of symfall_run, bit for bit: the same draws in the same order, the
+ * same step.  v_state = (v_prev, v_n, thr): (v_prev, v_n) start as (v0, v1), or two draws of the
+ * mixture with random_init, and end as the last two velocities; thr is the next draw's part
+ * threshold (symfall_mixture.h), any value outside [0, 1] (e.g. -1) at a trajectory's start, and
+ * ends as the next one's; state ends as the generator after the last draw, so a later
+ * call continues the trajectory (random_init = 0, burn_in = 0).  keep: NULL, or n doubles that
+ * receive the kept velocities (then the blocks are simulated there instead of in scratch), for a
+ * later pass over them.  Returns 0, -1 for bad arguments, SYMFALL_INTERRUPTED (the stop flag is
+ * read before each block). */
+int symfall_run_stats(int discretisation, const double params[5], int family,
+                      const double mixture[9], int random_init, double v_state[3], int64_t burn_in,
+                      int64_t n, uint64_t state[4], double *scratch, double *keep,
+                      symfall_stats *s)
+{
+    double coef[4];
+    symfall_mixture mix;
+    symfall_pcg64 rng;
+    double v_prev = v_state[0], v_n = v_state[1], thr = v_state[2];
+    int64_t done = 0, total = burn_in + n;
+    int status = 0;
+
+    if (n < 0 || burn_in < 0 || scratch == NULL || s == NULL
+        || symfall_coefficients(discretisation, params, coef) != 0
+        || symfall_mixture_init(&mix, family, mixture) != 0) {
+        return -1;
+    }
+    rng.state_hi = state[0];
+    rng.state_lo = state[1];
+    rng.inc_hi = state[2];
+    rng.inc_lo = state[3];
+    if (!(thr >= 0.0 && thr <= 1.0)) {
+        thr = mix.weight; /* the chain's stationary start */
+    }
+    if (random_init) {
+        v_prev = symfall_mixture_sample(&mix, &rng, &thr);
+        v_n = symfall_mixture_sample(&mix, &rng, &thr);
+    }
+    /* the burn-in, then the kept steps, each in blocks from its start: the kept blocks begin at
+     * multiples of SYMFALL_STATS_BLOCK of the trajectory, as symfall_stats_feed cuts an array */
+    while (done < total) {
+        const int64_t left = done < burn_in ? burn_in - done : total - done;
+        const int64_t b = left < SYMFALL_STATS_BLOCK ? left : SYMFALL_STATS_BLOCK;
+        double *out = keep != NULL && done >= burn_in ? keep + (done - burn_in) : scratch;
+        if (symfall_stop_flag) {
+            status = SYMFALL_INTERRUPTED;
+            break;
+        }
+        symfall_steps_of(coef, &mix, &rng, v_prev, v_n, 0, b, out, &thr);
+        v_prev = b >= 2 ? out[b - 2] : v_n;
+        v_n = out[b - 1];
+        if (done >= burn_in && symfall_stats_feed(s, out, b) != 0) {
+            return -1;
+        }
+        done += b;
+    }
+    state[0] = rng.state_hi;
+    state[1] = rng.state_lo;
+    v_state[0] = v_prev;
+    v_state[1] = v_n;
+    v_state[2] = thr;
+    return status;
 }
