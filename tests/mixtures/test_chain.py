@@ -115,12 +115,13 @@ def test_derived_variance_and_autocovariances_match_a_long_simulation(disc, kapp
 def _model(tmp_path, chain=True):
     path = tmp_path / "m.json"
     shutil.copy(ROOT / "models" / "fit.json", path)
+    obj = json.loads(path.read_text())
+    obj["parts"].pop("chain", None)  # a model fitted before the chain's estimator existed
     if chain:
-        obj = json.loads(path.read_text())
         w = obj["parts"]["weight"]
         obj["parts"]["chain"] = {"kappa": 0.95, "p": (1 - w) * 0.05, "q": w * 0.05,
                                  "estimator": "test", "se": 0.01}
-        path.write_text(json.dumps(obj))
+    path.write_text(json.dumps(obj))
     return path
 
 
