@@ -119,6 +119,22 @@ def _summary_equation(coefs: Mapping) -> list[str]:
 def _summary_params(params: Mapping, parts: Mapping, vunit: str) -> list[str]:
     """The ``params`` and ``parts`` lines: v̄, σ², λ [1/step], ω² [1/step²], c, d, k², the split."""
     lam, om = params.get("lam"), params.get("omega2")
+    return [*_lines_params(params, parts, vunit, lam, om), *_chain_line(parts.get("chain"), "")]
+
+
+def _chain_line(chain, label: str) -> list[str]:
+    """The regime chain's line (beyond the paper): κ (± its standard error), p, q per step."""
+    if not isinstance(chain, Mapping):
+        return []
+    se = chain.get("se")
+    pm = f" ± {_num(se, 2)}" if isinstance(se, (int, float)) else ""
+    return [f"{label:<11}regime chain (beyond the paper): κ = {_num(chain.get('kappa'), 6)}{pm}, "
+            f"p = {_num(chain.get('p'), 4)}, q = {_num(chain.get('q'), 4)} per step "
+            f"({chain.get('estimator')})"]
+
+
+def _lines_params(params: Mapping, parts: Mapping, vunit: str, lam, om) -> list[str]:
+    """The ``params`` and ``parts`` lines proper (see :func:`_summary_params`)."""
     return [
         f"params     vbar = {_num(params.get('vbar'))} {vunit}, sigma2 = {_num(params.get('sigma2'))} ({vunit})², "
         f"lam = {_num(lam)} /step ({_num(params.get('lam_per_s'))} /s)",
@@ -209,6 +225,7 @@ def _summary_mixture(d: Mapping) -> list[str]:
         f"components {' '.join(desc)}",
         f"           mean = {_num(mix.get('mean'))}, variance = {_num(mix.get('variance'))}, "
         f"k2 = {_num(mix.get('k2'))}",
+        *(_chain_line(mix.get("chain"), "noise") if mix.get("noise") == "markov" else []),
         *_summary_epsilon(mix.get("epsilon"), d.get("discretisation"))]
 
 
