@@ -17,9 +17,13 @@ algorithm from the stationary start, maximised over κ alone (1-D, w fixed):
 * The HMM uses every sample, not only the crossings of the split: a short dip across the threshold
   inside a long regime is weighed by its likelihood under both parts instead of being counted as
   two regime changes, which is what makes raw dwell times at the split too short.
-* One parameter, w fixed: a 1-D maximisation on a grid in log(1 − κ) (κ near 1 is where the data
-  is) refined twice, vectorised over the grid — cheap (a few passes over the series) and robust
-  (no local optimiser, no starting value).
+* One parameter, w fixed: a 1-D maximisation in t = log(1 − κ) (κ near 1 is where the data is):
+  a coarse grid over the whole admissible range (no starting value), then a bounded Brent search
+  (``scipy.optimize.minimize_scalar``) between the best grid point's neighbours.
+* The likelihood of one κ is a product of 2 × 2 matrices (the forward algorithm written as
+  α_{n+1} = Pᵀ diag(a0_n, a1_n) α_n), which numpy multiplies pairwise in a tree, rescaling each
+  product by its largest entry (all entries are ≥ 0, so nothing cancels and ℓ is exact to a few
+  ulps): no Python loop over the samples, about 40 ms per κ for 10⁶ samples on a 2-core machine.
 * Gaussian emissions have full support (no sample has zero likelihood under both parts, which
   the families' bounded supports could give) and only use the two moments every family of
   :mod:`symfall.mixtures` matches.
@@ -53,8 +57,9 @@ __all__ = ["ESTIMATOR", "ChainEstimate", "kappa_lower_bound", "hmm_log_likelihoo
 #: The estimator's name, recorded as ``chain.estimator`` / ``parts.chain.estimator``.
 ESTIMATOR = "hmm-gaussian-parts"
 
-_GRID = 64           # points per grid pass
+_GRID = 8            # points of the coarse grid in log(1 − κ)
 _KAPPA_MAX = 1 - 1e-9  # the largest κ searched (dwell times up to 1e9 steps)
+_BLOCK = 1 << 15     # samples per block of the matrix products (memory: 32 · K · _BLOCK bytes)
 
 
 def kappa_lower_bound(weight: float) -> float:
@@ -108,29 +113,66 @@ def _emissions(v: np.ndarray, parts: Mapping) -> tuple[np.ndarray, np.ndarray, n
         vi = max(vi, floor)
         logs.append(-0.5 * (v - mi) ** 2 / vi - 0.5 * math.log(2 * math.pi * vi))
     top = np.maximum(logs[0], logs[1])
-    return np.exp(logs[0] - top), np.exp(logs[1] - top), top
+    e = np.exp(-np.abs(logs[1] - logs[0]))  # the smaller likelihood over the larger: one exp
+    low = logs[0] >= logs[1]
+    return np.where(low, 1.0, e), np.where(low, e, 1.0), top
 
 
 def hmm_log_likelihood(v, parts: Mapping, kappas) -> np.ndarray:
-    """ℓ(κ) of the series under the two-state HMM, for each κ in ``kappas`` (one pass).
+    """ℓ(κ) of the series under the two-state HMM, for each κ in ``kappas``.
 
-    Scaled forward algorithm: π_n = P(s_n = low | v_{<n}), π_0 = w;
-    c_n = π_n a0_n + (1 − π_n) a1_n, f_n = π_n a0_n / c_n, π_{n+1} = w(1 − κ) + κ f_n;
-    ℓ = Σ log c_n + log-scales.
+    The forward algorithm from the stationary start α_0 = (w, 1 − w): L = 1ᵀ D_{N−1} M_{N−2} ⋯ M_0
+    α_0 with D_n = diag(a0_n, a1_n) the (scaled) emission likelihoods and M_n = Pᵀ D_n, Pᵀ =
+    [[1 − p, q], [p, 1 − q]]; equal to the scaled recursion c_n = π_n a0_n + (1 − π_n) a1_n,
+    π_{n+1} = w(1 − κ) + κ π_n a0_n / c_n, ℓ = Σ log c_n (+ the emissions' log scales).  The
+    product is taken pairwise (:func:`_tree_product`), block by block.
     """
     v = np.asarray(v, dtype=float).ravel()
-    w = float(parts["weight"])
+    return _log_likelihood(_emissions(v, parts), float(parts["weight"]), kappas)
+
+
+def _log_likelihood(emissions, w: float, kappas) -> np.ndarray:
+    """:func:`hmm_log_likelihood` from the emissions (a0, a1, log scales) of the series."""
+    a0, a1, top = emissions
     kap = np.asarray(kappas, dtype=float).ravel()
-    a0, a1, top = _emissions(v, parts)
-    base = w * (1 - kap)
-    pi = np.full(kap.shape, w)
-    scales = np.empty((v.size, kap.size))
-    for n in range(v.size):
-        low = pi * a0[n]
-        c = low + (1 - pi) * a1[n]
-        scales[n] = c
-        pi = base + kap * (low / c)
-    return np.log(scales).sum(axis=0) + float(top.sum())
+    trans = (w + (1 - w) * kap, w * (1 - kap), (1 - w) * (1 - kap), 1 - w * (1 - kap))
+    logs = np.zeros(kap.size)
+    total = None
+    for start in range(0, a0.size - 1, _BLOCK):
+        end = min(start + _BLOCK, a0.size - 1)
+        m = np.empty((4, kap.size, end - start))
+        for i, (t, a) in enumerate(zip(trans, (a0, a1, a0, a1))):
+            np.multiply.outer(t, a[start:end], out=m[i])
+        block = _tree_product(m, logs)
+        total = block if total is None else _rescaled(_product(block, total), logs)
+    x = (np.full(kap.size, w), np.full(kap.size, 1 - w)) if total is None else \
+        (total[0] * w + total[1] * (1 - w), total[2] * w + total[3] * (1 - w))
+    return np.log(a0[-1] * x[0] + a1[-1] * x[1]) + logs + float(top.sum())
+
+
+def _product(b: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """b @ a for stacks of 2 × 2 matrices stored as their entries (m00, m01, m10, m11)."""
+    return np.stack([b[0] * a[0] + b[1] * a[2], b[0] * a[1] + b[1] * a[3],
+                     b[2] * a[0] + b[3] * a[2], b[2] * a[1] + b[3] * a[3]])
+
+
+def _rescaled(c: np.ndarray, logs: np.ndarray) -> np.ndarray:
+    """c divided by its largest entry per matrix; the logs of those scales summed into logs."""
+    scale = c.max(axis=0)
+    c /= scale
+    logs += np.log(scale).reshape(logs.size, -1).sum(axis=1)
+    return c
+
+
+def _tree_product(m: np.ndarray, logs: np.ndarray) -> np.ndarray:
+    """M_{L−1} ⋯ M_0 for the (4, K, L) entries ``m`` of L matrices per κ (later on the left),
+    multiplied pairwise level by level, each product rescaled (:func:`_rescaled`)."""
+    while m.shape[2] > 1:
+        odd = m[:, :, -1:] if m.shape[2] % 2 else None
+        pairs = m[:, :, :m.shape[2] - (odd is not None)]
+        c = _rescaled(_product(pairs[:, :, 1::2], pairs[:, :, 0::2]), logs)
+        m = c if odd is None else np.concatenate([c, odd], axis=2)
+    return m[:, :, 0]
 
 
 def _grid(lo: float, hi: float) -> np.ndarray:
@@ -142,37 +184,34 @@ def _grid(lo: float, hi: float) -> np.ndarray:
 def estimate_chain(v, parts: Mapping) -> ChainEstimate:
     """κ̂ maximising the HMM likelihood (module docstring), w = ``parts["weight"]`` fixed.
 
-    Two grid passes in log(1 − κ) (the second between the first's neighbours of its best point),
-    a parabola through the best three points, and the standard error from the second difference
-    of ℓ at κ̂.  Raises :class:`SymfallError` for fewer than 2 samples or bad parts.
+    A coarse grid in log(1 − κ), Brent's bounded search between the best grid point's neighbours,
+    and the standard error from the second difference of ℓ at κ̂.  Raises :class:`SymfallError`
+    for fewer than 2 samples or bad parts.
     """
     v = np.asarray(v, dtype=float).ravel()
     if v.size < 2 or not np.all(np.isfinite(v)):
         raise SymfallError("the chain estimate needs at least 2 finite velocities")
     w = float(parts.get("weight", float("nan")))
     lo = kappa_lower_bound(w)
+    em = _emissions(v, parts)
     grid = _grid(lo + 1e-9 * (1 - lo), _KAPPA_MAX)
-    for _ in range(2):
-        ll = hmm_log_likelihood(v, parts, grid)
-        i = int(np.argmax(ll))
-        grid = _grid(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)])
-    ll = hmm_log_likelihood(v, parts, grid)
-    i = int(np.clip(np.argmax(ll), 1, grid.size - 2))
-    kappa = _parabola_peak(grid[i - 1:i + 2], ll[i - 1:i + 2])
+    ll = _log_likelihood(em, w, grid)
+    i = int(np.argmax(ll))
+    kappa = _brent(em, w, grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)])
     h = 0.02 * min(1 - kappa, kappa - lo)  # ℓ varies on the scale of the distance to a bound
-    l3 = hmm_log_likelihood(v, parts, [kappa - h, kappa, kappa + h])
+    l3 = _log_likelihood(em, w, [kappa - h, kappa, kappa + h])
     second = l3[0] - 2 * l3[1] + l3[2]
     resolved = h > 0 and second < -1e-10 * (abs(l3[1]) + 1)  # above ℓ's rounding
     se = 1 / math.sqrt(-second / h**2) if resolved else math.inf
     return ChainEstimate(float(kappa), float(se), w, float(l3[1]), int(v.size))
 
 
-def _parabola_peak(x: np.ndarray, y: np.ndarray) -> float:
-    """The vertex of the parabola through three points, kept inside [x0, x2] (else the best x)."""
-    d1, d2 = (y[1] - y[0]) / (x[1] - x[0]), (y[2] - y[1]) / (x[2] - x[1])
-    a = (d2 - d1) / (x[2] - x[0])
-    if a < 0:
-        peak = 0.5 * (x[0] + x[1]) - d1 / (2 * a)
-        if min(x[0], x[2]) <= peak <= max(x[0], x[2]):
-            return float(peak)
-    return float(x[int(np.argmax(y))])
+def _brent(em, w: float, k_lo: float, k_hi: float) -> float:
+    """The κ in [k_lo, k_hi] maximising ℓ, by Brent's bounded search in t = log(1 − κ)."""
+    from scipy.optimize import minimize_scalar
+
+    t_lo, t_hi = sorted((math.log1p(-k_lo), math.log1p(-k_hi)))
+    res = minimize_scalar(lambda t: -float(_log_likelihood(em, w, [-math.expm1(t)])[0]),
+                          bounds=(t_lo, t_hi), method="bounded",
+                          options={"xatol": 1e-7})  # κ to 1e-7 (1 − κ): far below its error
+    return float(-math.expm1(res.x))
