@@ -7,7 +7,7 @@ class, also its public methods and properties.  Run it after changing a docstrin
     python docs/build_api.py            # writes docs/api.md
     python docs/build_api.py --check    # exit status 1 when docs/api.md is not up to date
 
-The tests (tests/docs/test_api_reference.py) check that docs/api.md is what this script writes.
+The tests (tests/docs/test_docs.py) check that docs/api.md is what this script writes.
 """
 
 from __future__ import annotations

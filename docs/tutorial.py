@@ -6,7 +6,7 @@ seconds and the sphere's height y in pixels, image y pointing up.  This script g
 file to a model file, a report and a fit in Python, with no hand preprocessing.  Run it from the
 repository:
 
-    python docs/tutorial.py                  # the full report (about a minute on 2 cores)
+    python docs/tutorial.py                  # the full report (12 s measured on 2 cores)
     python docs/tutorial.py --quick          # small settings (a few seconds), as the tests do
     python docs/tutorial.py --data MY.csv --scale 0.01cm
 
@@ -77,7 +77,10 @@ def main(argv=None) -> int:
     # ---------------------------------------------------------------------------------------
     # 4. The report: the whole method on this series.  The rule-of-thumb supports are read off
     #    the data's two parts (give your own with --supports A,B,C,D, in cm/s); the data is not
-    #    compared with the paper's numbers (only the shipped benchmark is).
+    #    compared with the paper's numbers (only the shipped benchmark is).  The report fits
+    #    with α = 0 under the soft-Lasso constraint E ζ = 0 and derivatives chosen by
+    #    --smooth auto, so its ω², c, d, k² differ from step 2's plain fit; step 2 with
+    #    "--alpha 0 --constraint soft-lasso --smooth auto" gives the report's numbers.
     # ---------------------------------------------------------------------------------------
     small = (["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2",
               "--figures", "1,12"] if args.quick else [])

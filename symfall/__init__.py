@@ -112,4 +112,6 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(__all__))
+    """The public API and the subpackages (not this module's own imports)."""
+    own = {"annotations", "importlib", "sys"}
+    return sorted((set(globals()) - own) | set(__all__))

@@ -8,7 +8,7 @@ cached load of the C kernel; two trajectories against one; four on one thread in
 against four calls (see ``symfall.bench``).  ``statistics``: a sweep task's statistics fused
 into the simulation against the bare simulation, and ``pattern_statistics`` of an array in C
 against the Python reference (``symfall.patterns.bench``; ``--steps`` / 2, at least 10⁵).
-The fit and report figures of issue 14 are measured by ``benchmarks/bench_fit.py`` (it needs
+The fit and report timings are measured by ``benchmarks/bench_fit.py`` (it needs
 scikit-learn) and ``benchmarks/bench_report.py`` in the repository.
 """
 

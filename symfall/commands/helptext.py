@@ -19,13 +19,16 @@ __all__ = ["EXAMPLES", "plain", "drop_synopsis", "polish_parser"]
 #: shown under "Example:" at the end of its ``--help``.
 EXAMPLES: dict[str, tuple[str, ...]] = {
     "symfall": ("symfall report -o my-report      # the whole method on the shipped benchmark",),
-    "report": ("symfall report --data drops.csv --group drop --supports 5,35,50,85 -o my-report",),
+    "report": ("symfall report --data drops.csv --group drop --supports 5,35,50,85 -o my-report",
+               "symfall report --data tracker.csv --position-col y --scale 0.0125cm --trim auto"
+               " -o my-report"),
     "check": ("symfall check",),
     "epsilon": ("symfall epsilon --omega2 0.0384 --lam 0.1045 --k2 1.876",),
     "fit": ("symfall fit drops.csv --group drop -o model.json",),
     "show": ("symfall show model.json",),
     "match": ("symfall match triangular --mean 2.0431 --var 0.7461 --midpoint 2.577",
-              "symfall match --model model.json --family uniform"),
+              "symfall match --model model.json --family uniform",
+              "symfall match --model model.json --family uniform --noise markov"),
     "simulate": ("symfall simulate model.json --steps 2000 --seed 1 -o run.npy",),
     "codegen": ("symfall codegen model.json -o c-model && make -C c-model",),
     "patterns": ("symfall patterns run.npy --model model.json",),

@@ -13,7 +13,7 @@ Two forms:
   writes the ``mixture`` object (docs/model-file.md) into the model file, atomically.  No
   admissible ε: exit status 3 and the model file is left unchanged.
 
-  ``--noise markov`` (beyond the paper, issue 13): the noise's part follows a two-state Markov
+  ``--noise markov`` (beyond the paper, docs/paper.md §7): the noise's part follows a two-state Markov
   chain with the fit's persistence κ (``parts.chain.kappa``, or ``--kappa K``); the mixture gains
   ``noise`` and ``chain`` and ε solves the generalised ε equation γ(0) = σ_η² for κ and the
   persistent share r of σ_η².  ``--noise iid`` (default) is the paper's model.

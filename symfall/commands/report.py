@@ -31,7 +31,7 @@ def register(subparsers) -> None:
     from .arguments import add_input_arguments
 
     p = subparsers.add_parser(
-        "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-12",
+        "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-13",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--data", metavar="CSV",

@@ -114,8 +114,11 @@ def _notes(model: Model, intervals: Mapping | None) -> list[str]:
     if trim:
         notes.append(trim_line(trim) + ".")
     if not model.stationary:
+        advice = ("the trim did not make it so: look at diagnostics_ for the group and test that "
+                  "fail (slow drift or long bursts), or fit a longer stretch" if trim else
+                  "try trim= to drop a release transient")
         notes.append("The series does not look stationary (see diagnostics_): the model "
-                     "assumes a stationary regime; try trim= to drop a release transient.")
+                     f"assumes a stationary regime; {advice}.")
     if not model.admissible:
         notes.append(f"Not admissible: {model.reason}.")
     return [textwrap.fill(f"[{i}] {text}", WIDTH, subsequent_indent="    ")

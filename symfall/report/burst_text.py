@@ -133,7 +133,8 @@ def bursts_section(r: Mapping, number: int, unit: str, squared: str) -> list[str
         f"{backend}). Threshold {_g(b['threshold'])} {unit}; acf to lag {b['max_lag']} "
         "(γ(k)/γ(0), pairs within a run); Figure 13 shows a stretch of each.", "",
         *_statistics_table(b, unit, squared), "",
-        "Targets (issue 13), computed on this run:", "",
+        "Targets for the regime-switching model (set before it was built), computed on this "
+        "run:", "",
         *_table(["target", "required", "value", "met?"], _target_rows(b, units)), "",
         *_closing(b, units),
     ]

@@ -203,8 +203,10 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     if several:
         top.set_xlabel("t [s], the groups one after another", fontsize=8)
     bottom.set_xlabel("t since the start of each group [s]" if several else "t [s]")
-    bottom.set_title(f"first {zoom_s:g} s" + (" of each group" if several else ""), fontsize=9,
-                     loc="right")
+    longest = max((float(t[-1]) for t, _ in segments if len(t)), default=0.0)
+    shown = (f"first {zoom_s:g} s" if longest > zoom_s else "whole") + \
+        (" of each group" if several else "")
+    bottom.set_title(shown, fontsize=9, loc="right")
     return fig
 
 

@@ -109,8 +109,11 @@ def _title(r: Mapping, unit: str) -> list[str]:
         groups = r["data"].get("groups") or []
         column = (r["data"].get("columns") or {}).get("group")
         L.append(f"Data: `{r['data']['path']}` (sha256 `{r['data']['sha256'][:16]}…`)"
-                 + (f", {len(groups)} groups (column `{column}`), each fitted and drawn on its "
-                    "own, never joined to the next" if len(groups) > 1 else "") + ".")
+                 + (f", {len(groups)} groups (column `{column}`): one fit over all of them (each "
+                    "group's derivatives and lags taken within it), each group drawn on its own, "
+                    "never joined to the next" if len(groups) > 1 else "") + ".")
+        if r["data"].get("read"):
+            L += ["", f"Read: {r['data']['read']}."]
     L.append("")
     L.append(f"symfall {r['symfall_version']}, seed {r['seed']}, {r['data']['n']} samples at "
              f"dt = {r['data']['dt']:.4g} s; velocities in {unit}, time in steps (one step = one "

@@ -196,7 +196,7 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
     result = {
         "symfall_version": __version__,
         "data": {"label": run.data_label, "synthetic": run.synthetic, **model.data,
-                 "read_options": dict(run.read_options)},
+                 "read_options": dict(run.read_options), "read": run.series.describe()},
         "seed": seed,
         "fit": {"terms": model.fit["terms"], "alpha": model.fit["alpha"],
                 "constraint": model.fit.get("constraint", "none"),
