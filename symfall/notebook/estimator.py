@@ -315,16 +315,20 @@ class SoftLasso:
                           why)
 
     def save(self, path: str | os.PathLike, *, family: str | None = None,
-             superposition: str = "moment-matched", overwrite: bool = False) -> Path:
+             superposition: str = "moment-matched", overwrite: bool = False,
+             noise: str = "iid", kappa: float | None = None) -> Path:
         """Write the model file (symfall.model/1) through :func:`symfall.model.save_model`.
 
-        With ``family`` the model is saved with its mixture (:meth:`matched`), ready for
-        ``symfall simulate``.  As the command line does, the fitted data file is never
+        With ``family`` the model is saved with its mixture (:meth:`matched`, with ``noise`` and
+        ``kappa`` as there), ready for ``symfall simulate``.  As the command line does, the fitted data file is never
         replaced, nor a directory or special file; and an existing file that is not a symfall
         model file is refused unless ``overwrite=True``.  Returns the path written.
         """
         self._check_fitted("save()")
-        model = self.model_ if family is None else self.matched(family, superposition)
+        if family is None and (noise != "iid" or kappa is not None):
+            raise SymfallError("noise and kappa choose the mixture's noise: give family= too")
+        model = self.model_ if family is None else self.matched(family, superposition,
+                                                                noise=noise, kappa=kappa)
         _check_replaceable(Path(path), overwrite)
         with command_inputs():
             if self.series_.path:

@@ -54,3 +54,14 @@ def test_a_given_kappa_replaces_the_fits(fitted):
 def test_bad_noise_is_one_error(fitted, kwargs, words):
     with pytest.raises(SymfallError, match=words):
         fitted.simulate(10, seed=1, backend="python", **kwargs)
+
+
+def test_save_writes_the_regime_switching_mixture(fitted, tmp_path):
+    path = fitted.save(tmp_path / "m.json", family="uniform", noise="markov")
+    model = symfall.load_model(path)
+    assert model.mixture["noise"] == "markov"
+    assert model.mixture["chain"]["kappa"] == fitted.parts_["chain"]["kappa"]
+    np.testing.assert_array_equal(symfall.simulate(model, 300, seed=1),
+                                  fitted.simulate(300, seed=1, noise="markov"))
+    with pytest.raises(SymfallError, match="give family="):
+        fitted.save(tmp_path / "n.json", noise="markov")
