@@ -387,8 +387,10 @@ def check(identity: Identity, seed: int = 0) -> CheckResult:
     agree, nonzero_den = _witness(identity, dens, values, variables, seed)
     exact = exact and nonzero_den
     witness = agree
-    method = (f"cleared denominators; all Taylor coefficients to degree {degree} in "
-              f"{len(variables)} variables agree at the origin; {_N_WITNESS} random points agree")
+    method = (f"cleared denominators; Taylor coefficients to degree {degree} in "
+              f"{len(variables)} variables at the origin "
+              f"{'all agree' if exact else 'differ'}; {_N_WITNESS} random points "
+              f"{'agree' if agree else 'disagree'}")
     if identity.region is not None:
         region_ok, region_msg = identity.region.holds(seed)
         witness = witness and region_ok
