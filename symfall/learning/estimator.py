@@ -332,6 +332,14 @@ def estimate(
         "constraint": constraint})
 
 
+def _require_series(series) -> None:
+    """Refuse a DataFrame, arrays or a path given to :func:`fit_series` (:func:`fit` takes them)."""
+    if not isinstance(series, Series):
+        raise SymfallError(f"fit_series takes a symfall Series (from symfall.read_series), got "
+                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
+                           "symfall.fit (or symfall.SoftLasso().fit)")
+
+
 def fit_series(
     series: Series,
     *,
@@ -385,8 +393,9 @@ def fit_series(
     Raises
     ------
     SymfallError
-        Bad arguments (an unknown term set, discretisation or constraint) or too few samples.
+        Bad arguments (unknown terms, discretisation, constraint; not a Series), few samples.
     """
+    _require_series(series)
     return _estimate(series, {
         "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
         "smooth": smooth, "split": split, "discretisation": discretisation,

@@ -147,9 +147,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                                stats_runs=stats_runs, out_dir=out_folder.target,
                                models_target=models_dir)
     if progress:
-        print(f"symfall: read {run.series.describe()}", file=sys.stderr)  # columns, units, trim
-        print(f"report written to {Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)",
-              file=sys.stderr)
+        print(f"symfall: read {run.series.describe()}\nreport written to "  # columns, units, trim
+              f"{Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
     return result
 
 

@@ -13,8 +13,11 @@ docs/input-format.md), with the same one-line :class:`~symfall.errors.SymfallErr
   never a group-like column such as ``particle`` or ``drop``, which is taken as the group when
   the time goes back); units follow the names (``time_ms``, ``t (s)``,
   ``v_cm_s``, ``y_px``) as in a file (:mod:`symfall.series.units`);
-* arrays: ``(v, t=t)`` or ``(v, dt=…)``, time in seconds; ``groups`` one label per sample; a
-  pandas Series' ``name`` states its unit as a column name would.
+* arrays: ``(v, t=t)`` or ``(v, dt=…)``, time in seconds; ``groups`` one label per sample.
+  Loose arrays and pandas Series (not columns of a table) state no unit: a Series' ``name`` is
+  only a label (``df.time_ms / 1000`` keeps the name ``time_ms`` but is in seconds), so the time
+  is in seconds (frames with ``fps``) and the velocity unit is ``"unknown"`` unless ``unit=``
+  states it (``unit="cm/s"``; for positions the length, ``unit="px"``).
 
 ``fps``: the time counts frames (t = frame / fps), or without a time dt = 1/fps.  Positions
 (``position=True``): the velocity is their central difference per trajectory
@@ -37,11 +40,19 @@ from ..checks import is_finite_number
 from ..errors import SymfallError
 from .columns import choose_columns, resolve_column, time_scale
 from .columns import velocity_unit as column_velocity_unit
-from .layout import group_like, restart_group
-from .positions import series_from_positions
+from .layout import group_like, likely_group, restart_group
+from .positions import series_from_positions, warn_if_position_like
 from .reading import Series, read_series, series_from_arrays
 from .trimming import trim_series
-from .units import convert_velocity, parse_fps, parse_scale, position_unit, time_conversion
+from .units import (
+    check_frame_counts,
+    convert_velocity,
+    parse_fps,
+    parse_scale,
+    position_unit,
+    stated_velocity_unit,
+    time_conversion,
+)
 
 __all__ = ["series_from_data", "series_for_fit", "describe_data"]
 
@@ -102,6 +113,8 @@ def _step_axis(n: int, dt, fps) -> np.ndarray:
 
 def _seconds(times: np.ndarray, name: str | None, fps, where: str) -> tuple[np.ndarray, str]:
     """(time [s], unit as read) of a named (or unnamed) time: frames / fps, or its unit."""
+    if fps is not None:
+        check_frame_counts(times, name or "t", where)
     if name is None:
         return (times / fps, "frames") if fps is not None else (times, "s")
     unit, fps_used = time_conversion(name, {}, fps, where)
@@ -168,14 +181,17 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
     if given is not None:
         labels = _labels(given, values.size)
         return {"t": times, "values": values, "time_unit": tunit, "where": where,
-                "labels": labels, "group_default": False,
+                "labels": labels, "group_default": False, "named": True, "v_default": v is None,
                 "names": {"time": None if t_idx is None else names[t_idx],
                           "value": names[v_idx], "group": getattr(given, "name", None)}}
     if g_idx is None and t_idx is not None:
         g_idx = restart_group(names, times, [j for j in groupish if j not in (t_idx, v_idx)],
                               where, names[t_idx])
         default_group = g_idx is not None
+    likely = None if g_idx is not None or t_idx is None else likely_group(
+        names, cols, times, [j for j in range(len(names)) if j not in (t_idx, v_idx)])
     return {"t": times, "values": values, "time_unit": tunit, "where": where,
+            "named": True, "v_default": v is None, "likely_group": likely,
             "labels": None if g_idx is None else _labels(cols[g_idx], values.size),
             "names": {"time": None if t_idx is None else names[t_idx], "value": names[v_idx],
                       "group": None if g_idx is None else names[g_idx]},
@@ -183,7 +199,8 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
 
 
 def _arrays(data, t, v, dt, groups, fps, position: bool) -> dict:
-    """Time [s], values, labels and names of arrays (pandas Series' names state units)."""
+    """Time [s], values, labels and names of arrays (a pandas Series' name is a label only,
+    never a unit: module docstring)."""
     if isinstance(t, str) or v is not None:
         raise SymfallError("with arrays pass the values first and the time as t=… (the column "
                            "names t=, v= apply to a DataFrame or a file)")
@@ -196,17 +213,23 @@ def _arrays(data, t, v, dt, groups, fps, position: bool) -> dict:
     else:
         if dt is not None:
             raise SymfallError("give the time t or the time step dt, not both")
-        times, tunit = _seconds(_flat(t, "time"), None if tname is None else str(tname), fps,
-                                "arrays")
+        times, tunit = _seconds(_flat(t, "time"), None, fps, "arrays")
     if times.size != values.size:
         raise SymfallError(f"time and values have different lengths ({times.size}, "
                            f"{values.size})")
     return {"t": times, "values": values, "time_unit": tunit, "where": "arrays",
-            "labels": _labels(groups, values.size),
+            "named": False, "v_default": False, "labels": _labels(groups, values.size),
             "names": {"time": None if tname is None else str(tname),
                       "value": None if vname is None else str(vname),
                       "group": getattr(groups, "name", None)},
             "group_default": False}
+
+
+#: How the messages of :func:`~symfall.series.positions.warn_if_position_like` name the options.
+_PYTHON_OPTIONS = {"position": "position=True with scale=... (SoftLasso.fit; position_col= in "
+                               "symfall.fit)",
+                   "velocity": "v=... (SoftLasso.fit; velocity_col= in symfall.fit)",
+                   "scale": "scale=", "state": "unit='px/s'"}
 
 
 def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Series:
@@ -215,19 +238,27 @@ def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Se
     vname = names["value"] or ("y" if position else "v")
     columns = {"time": names["time"] or "t", "group": names["group"],
                "velocity": f"d({vname})/dt" if position else vname}
+    advice = {"likely_group": tab.get("likely_group"), "group_option": "groups="}
     if position:
-        punit = unit if unit is not None else position_unit(vname, {})
+        punit = unit if unit is not None or not tab["named"] else position_unit(vname, {})
         series = series_from_positions(tab["t"], tab["values"], group=tab["labels"],
-                                       scale=scale, unit=punit, **reading)
+                                       scale=scale, unit=punit, _table={"_advice": advice},
+                                       **reading)
         vunit = series.velocity_unit
         series = dataclasses.replace(series, columns=columns)
         record = {"velocity_column": None, "position_column": vname, "position_unit": punit}
     else:
-        stated = unit if unit is not None else column_velocity_unit(vname)
+        stated = unit if unit is not None else (
+            stated_velocity_unit(vname, column_velocity_unit(vname), where) if tab["named"]
+            else "unknown")
         factor, vunit = convert_velocity(stated, scale, fps, where)
         series = series_from_arrays(tab["t"], tab["values"] * factor, group=tab["labels"],
                                     columns=columns, velocity_unit=vunit, delimiter="arrays",
-                                    **reading)
+                                    _advice=advice, **reading)
+        if tab["named"] or scale is not None:
+            warn_if_position_like(series, vname if tab["named"] else "values", tab["v_default"],
+                                  stated_unit=stated, scaled=scale is not None,
+                                  options=_PYTHON_OPTIONS)
         record = {"velocity_column": vname, "position_column": None, "position_unit": None}
     record.update(time_column=columns["time"], time_unit=tab["time_unit"], fps=fps,
                   scale=None if scale is None else {"value": scale[0], "unit": scale[1]},
@@ -261,8 +292,9 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
     fps : float, optional
         Frames per second: the time counts frames (without a time, dt = 1/fps).
     unit : str, optional
-        The velocity unit (``"cm/s"``), or for positions the length unit (``"px"``, ``"mm"``),
-        where the names do not state it (arrays, tables).
+        The velocity unit (``"cm/s"``), or for positions the length unit (``"px"``, ``"mm"``):
+        where a table's names do not state it, and always for arrays and pandas Series, whose
+        names never state a unit (the time of arrays is in seconds, or frames with ``fps``).
     trim : "auto" or float, optional
         The start of every trajectory dropped: the release transient, or that many seconds.
     **reading

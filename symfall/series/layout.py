@@ -25,7 +25,7 @@ import numpy as np
 from .columns import detect_delimiter, parses_as_number, split_fields
 
 __all__ = ["GROUP_NAMES", "leading_metadata", "content_after", "index_columns", "group_like",
-           "restart_group"]
+           "restart_group", "likely_group", "group_hint"]
 
 #: Column names that label trajectories (suggested, and used when the time goes back).
 GROUP_NAMES: tuple[str, ...] = ("drop", "drops", "particle", "particles", "group", "trajectory",
@@ -101,3 +101,36 @@ def restart_group(names: Sequence[str], t: np.ndarray, candidates: Sequence[int]
                   f"column {name!r} as the group, one trajectory per value (pass --group {name} "
                   "to say so)", stacklevel=4)
     return candidates[0]
+
+
+def likely_group(names: Sequence[str], columns: Sequence, t: np.ndarray,
+                 candidates: Sequence[int]) -> str | None:
+    """The name of the first column of ``candidates`` that looks like a group although its name
+    is not group-like: when the time goes back, one that is constant on each run of increasing
+    time and changes exactly where the time restarts; else None.  Never used silently: only
+    named in the error (:func:`group_hint`)."""
+    t = np.asarray(t, dtype=float)
+    if t.size < 3:
+        return None
+    back = np.diff(t) <= 0
+    if not back.any():
+        return None
+    for j in candidates:
+        col = np.asarray(columns[j], dtype=object)
+        if col.size != t.size:
+            continue
+        labels = np.array([str(x) for x in col], dtype=object)
+        changes = labels[1:] != labels[:-1]
+        if np.array_equal(changes, back):
+            return str(names[j])
+    return None
+
+
+def group_hint(name: str | None, option: str | None = None) -> str:
+    """``; column NAME … pass --group NAME`` for :func:`likely_group`'s column ('' for None);
+    ``option`` (``"groups="``) names the option as Python does."""
+    if name is None:
+        return ""
+    how = f"--group {name}" if option is None else f"{option}{name!r}"
+    return (f"; column {name!r} is constant on each run of increasing time and changes where "
+            f"the time restarts: if it labels the trajectories (drops, runs), pass {how}")

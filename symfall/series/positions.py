@@ -33,10 +33,11 @@ __all__ = ["POSITION_LIKE_SAMPLES", "position_velocity", "series_from_positions"
 
 def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: bool = False,
                       resample: bool = True, max_gap: float | None = None,
-                      where: str = "series", tname: str = "t"):
+                      where: str = "series", tname: str = "t", advice: dict | None = None):
     """(t [s], v [length unit/s], group labels or None, the uniform position series).
 
-    ``factor`` multiplies the positions' differences (the scale, length per position unit).
+    ``factor`` multiplies the positions' differences (the scale, length per position unit);
+    ``advice``: the ``_advice`` of :func:`symfall.series.series_from_arrays` (messages only).
     """
     from .reading import series_from_arrays
 
@@ -47,7 +48,8 @@ def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: 
                            "does not move")
     pos = series_from_arrays(t, y, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
                              sign="keep", path=where, max_gap=max_gap,
-                             columns={"time": tname, "velocity": "position", "group": None})
+                             columns={"time": tname, "velocity": "position", "group": None},
+                             _advice=advice)
     ts, vs, labels = [], [], []
     for k, s in enumerate(pos.segments()):
         yk = np.asarray(pos.v[s])
@@ -88,9 +90,9 @@ def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = No
     cols = table.get("columns") or {"time": "t", "velocity": "d(y)/dt", "group": None}
     tm, v, labels, pos = position_velocity(
         t, y, factor=factor, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
-        max_gap=max_gap, where=where, tname=cols.get("time") or "t")
+        max_gap=max_gap, where=where, tname=cols.get("time") or "t",
+        advice=table.pop("_advice", None))
     table.setdefault("n_raw", pos.n_raw)
-    table.pop("_advice", None)
     series = series_from_arrays(tm, v, group=labels, sign=sign, path=path, max_gap=max_gap,
                                 **{"columns": cols, **table})
     return dataclasses.replace(series, resampled=pos.resampled, jitter=pos.jitter,
@@ -102,12 +104,18 @@ POSITION_LIKE_SAMPLES = 20
 _VELOCITY_NAME = re.compile(r"^\s*(v|u|vel|velocity|speed)([^A-Za-z]|$)", re.IGNORECASE)
 
 
-def warn_if_position_like(series, column: str, chosen_by_default: bool) -> bool:
+def warn_if_position_like(series, column: str, chosen_by_default: bool, *,
+                          stated_unit: str | None = None, scaled: bool = False,
+                          options: dict | None = None) -> bool:
     """When the velocity of every trajectory (of at least :data:`POSITION_LIKE_SAMPLES`
     samples) only rises or only falls, as positions of a falling ball do, and neither the
-    column's name (``v``, ``vel…``, ``speed…``) nor a unit says it is a velocity: refuse it if
-    it was chosen by default, else warn (True)."""
-    if _VELOCITY_NAME.match(column) or series.velocity_unit != "unknown":
+    column's name (``v``, ``vel…``, ``speed…``) nor its unit as read (``stated_unit``, before
+    ``--scale`` or ``--fps``; default the series' unit) says it is a velocity: refuse it if it
+    was chosen by default or ``scaled`` (``--scale`` given: pixels per second are taken for
+    cm/s), else warn (True).  ``options``: how the message names the ``position``, ``velocity``
+    and ``scale`` options and how to ``state`` a unit (default the command line's words)."""
+    unit = series.velocity_unit if stated_unit is None else stated_unit
+    if _VELOCITY_NAME.match(column) or unit != "unknown":
         return False
     segs = [s for s in series.segments() if s.stop - s.start >= POSITION_LIKE_SAMPLES]
     if not segs:
@@ -117,9 +125,17 @@ def warn_if_position_like(series, column: str, chosen_by_default: bool) -> bool:
         if not (np.all(d > 0) or np.all(d < 0)):
             return False
     where = series.path or "series"
+    say = {"position": f"--position-col {column} (with --scale)",
+           "velocity": f"--velocity-col {column}", "scale": "--scale",
+           "state": f"a '# units: {column} in px/s' line or the name {column}_px_s",
+           **(options or {})}
     text = (f"the velocity column {column!r} only rises or only falls in every trajectory, as a "
-            f"position does; if it holds positions, pass --position-col {column} (with --scale)")
+            f"position does; if it holds positions, pass {say['position']}")
+    if scaled:
+        raise SymfallError(f"{where}: {text}; {say['scale']} without a position column converts "
+                           f"a velocity stated in px/s (say so: {say['state']}), never "
+                           "positions")
     if chosen_by_default:
-        raise SymfallError(f"{where}: {text}; if it is a velocity, pass --velocity-col {column}")
+        raise SymfallError(f"{where}: {text}; if it is a velocity, pass {say['velocity']}")
     warnings.warn(f"{where}: {text}", stacklevel=4)
     return True

@@ -47,6 +47,7 @@ import numpy as np
 
 from ..errors import SymfallError
 from ..io import read_input
+from .layout import group_hint
 from .tables import table_columns
 from .resampling import (
     JITTER_TOLERANCE,
@@ -319,8 +320,10 @@ def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:
         series = series_from_positions(t, values, group=labels, _table={
             **table, "_factor": record.pop("position_factor")}, **common)
     else:
+        stated = record.pop("_stated_unit")
         series = series_from_arrays(t, values, **common, **table)
-        warn_if_position_like(series, record["velocity_column"], options["velocity_col"] is None)
+        warn_if_position_like(series, record["velocity_column"], options["velocity_col"] is None,
+                              stated_unit=stated, scaled=options["scale"] is not None)
     record["read_options"] = _read_options(series, record, options, trim)
     series = dataclasses.replace(series, input=record)
     return trim_series(series, trim)
@@ -423,6 +426,18 @@ def _signed(v: np.ndarray, sign: str, where: str) -> tuple[np.ndarray, bool]:
     return (-v if flipped else v), flipped
 
 
+def _time_steps(t, rows, segs, groups, where: str, tname: str, advice: dict):
+    """:func:`~symfall.series.resampling.time_steps`; when the time goes back, the error names
+    the column that looks like the group (``advice["likely_group"]``), if any."""
+    try:
+        return time_steps(t, rows, segs, groups, where, tname, advice)
+    except SymfallError as exc:
+        if advice.get("likely_group") is None:
+            raise
+        raise SymfallError(str(exc) + group_hint(advice["likely_group"],
+                                                 advice.get("group_option"))) from None
+
+
 def series_from_arrays(
     t,
     v,
@@ -447,7 +462,8 @@ def series_from_arrays(
     sign handling.  ``where`` in messages is ``path`` (or ``"series"``).  ``max_gap`` is the
     longest gap (in median time steps) the resampler fills (default :data:`MAX_GAP_STEPS`).
     ``_advice`` (from :func:`read_series`, messages only): ``time_default`` (the time column was
-    chosen by default) and ``other_columns`` (the file's other column names).
+    chosen by default), ``other_columns`` (the file's other column names) and ``likely_group``
+    (a column that looks like the group, :func:`symfall.series.layout.likely_group`).
     """
     where = path or "series"
     if sign not in SIGN_MODES:
@@ -462,7 +478,7 @@ def series_from_arrays(
     t, v, rows, group, n_dropped = _finite_rows(t, v, rows, group, drop_nonfinite, where)
     t, v, gidx, rows, groups = _trajectories(t, v, rows, group)
     segs = trajectory_slices(gidx)
-    steps = time_steps(t, rows, segs, groups, where, tname, advice)
+    steps = _time_steps(t, rows, segs, groups, where, tname, advice)
     dt, jitter = median_step(steps, v, where)
     t, v, gidx, resampled = resample_jittered(
         t, v, gidx, steps=steps, rows=rows, segs=segs, groups=groups, dt=dt, jitter=jitter,

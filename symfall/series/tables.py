@@ -24,8 +24,22 @@ from .columns import (
     time_scale,
     velocity_unit as column_velocity_unit,
 )
-from .layout import content_after, group_like, index_columns, leading_metadata, restart_group
-from .units import convert_velocity, position_unit, position_velocity_unit, time_conversion
+from .layout import (
+    content_after,
+    group_like,
+    index_columns,
+    leading_metadata,
+    likely_group,
+    restart_group,
+)
+from .units import (
+    check_frame_counts,
+    convert_velocity,
+    position_unit,
+    position_velocity_unit,
+    stated_velocity_unit,
+    time_conversion,
+)
 
 __all__ = ["table_columns", "describe_input", "read_options_of"]
 
@@ -48,6 +62,7 @@ def _time_seconds(column, name: str, declared: dict, fps, spath: str):
     """(time [s], unit as read) of the time column: frames / fps, or the stated unit."""
     unit, fps_used = time_conversion(name, declared, fps, spath)
     if fps_used is not None:
+        check_frame_counts(column, name, spath)
         return column / fps_used, unit
     mul, div = time_scale(name, declared, spath)
     if (mul, div) != (1, 1):
@@ -79,6 +94,9 @@ def table_columns(text: str, spath: str, options: dict):
         g_idx = restart_group(names, t_col, [j for j in groupish if j not in (t_idx, v_idx)],
                               spath, names[t_idx])
         default_group = g_idx is not None
+    likely = None if g_idx is not None else likely_group(
+        names, columns, t_col, [j for j in range(len(names)) if j not in (t_idx, v_idx)
+                                and j not in index])
     if g_idx is not None and g_idx in (t_idx, v_idx):
         raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or "
                            f"{'position' if position is not None else 'velocity'} column")
@@ -96,7 +114,7 @@ def table_columns(text: str, spath: str, options: dict):
                     "group": names[g_idx] if g_idx is not None else None},
         "velocity_unit": record["velocity_unit"],
         "delimiter": DELIMITER_NAMES[delim], "n_raw": int(columns[0].size),
-        "_advice": {"time_default": time_default,
+        "_advice": {"time_default": time_default, "likely_group": likely,
                     "other_columns": [n for j, n in enumerate(names)
                                       if j != v_idx and (j != t_idx or time_default)]},
     }, record
@@ -111,11 +129,11 @@ def _second_column(column, name: str, is_position: bool, declared: dict, options
         return column, {"velocity_column": None, "position_column": name,
                         "position_unit": unit, "scale": _scale_record(options),
                         "position_factor": factor, "velocity_unit": vunit}
-    factor, vunit = convert_velocity(column_velocity_unit(name, declared), options.get("scale"),
-                                     options.get("fps"), spath)
+    stated = stated_velocity_unit(name, column_velocity_unit(name, declared), spath)
+    factor, vunit = convert_velocity(stated, options.get("scale"), options.get("fps"), spath)
     return (column * factor if factor != 1 else column), {
         "velocity_column": name, "position_column": None, "position_unit": None,
-        "scale": _scale_record(options), "velocity_unit": vunit}
+        "scale": _scale_record(options), "velocity_unit": vunit, "_stated_unit": stated}
 
 
 def _scale_record(options: dict):

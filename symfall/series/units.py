@@ -4,17 +4,20 @@ r"""Units of a tracked series: frames and ``--fps``, positions and ``--scale``, 
   in frames by ``# units: t in frames`` or ``t [frames]``) needs ``fps`` (``--fps F``, frames per
   second): t [s] = frame / F.  With ``fps`` any time column is taken to count frames, unless its
   name or a comment states a time unit (``time_ms``, ``t (s)``), which is refused as a
-  contradiction.  Without ``fps`` a frame column is refused (never read as seconds).
+  contradiction, and so is one holding a value that is not a whole number (a time, not a frame
+  count).  Without ``fps`` a frame column is refused (never read as seconds).
 * Positions.  ``--scale VALUE UNIT`` (``0.0125cm``, ``1mm``, ``2.5e-4m``, ``12.5um``; a ``/px``
   suffix is allowed) is the length of one position unit.  A bare number is refused: the unit
   must be written.  The velocity computed from positions is then in UNIT/s (cm/s, mm/s, m/s,
   um/s).  Without ``--scale`` a position column whose name or comment states a length (``y_mm``,
   ``y [cm]``, ``# units: y in m``) gives mm/s, cm/s, m/s; one stated in pixels (``y_px``,
-  ``y [px]``) gives px/s with a warning; one with no stated unit is refused.
+  ``y [px]``) gives px/s with a warning; one with no stated unit is refused.  ``--scale`` with a
+  position stated in a length (``y_mm``) is refused: it is in that length already.
 * Velocity columns.  The unit comes from ``# units:`` or the name (``v [mm/s]``,
   ``velocity_m_per_s``, ``v_cm_s``); ``--scale`` multiplies a velocity stated in px per time (or of
   unknown unit, taken as position units per second) into UNIT/s, ``--fps`` multiplies a
-  velocity stated per frame into per second.
+  velocity stated per frame into per second.  A velocity stated in a length only (``v_px``,
+  ``v [mm]``) is refused: per frame or per second is not said.
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ __all__ = [
     "position_unit",
     "position_velocity_unit",
     "convert_velocity",
+    "check_frame_counts",
+    "stated_velocity_unit",
 ]
 
 #: Length units of ``--scale`` and of position columns, their spellings → the canonical name.
@@ -155,6 +160,10 @@ def position_velocity_unit(column: str, unit: str | None, scale: tuple[float, st
     a warning; a column with no stated unit, or one that is not a length, is refused.
     """
     if scale is not None:
+        if unit in LENGTH_UNITS.values():
+            raise SymfallError(f"{path}: the position {column!r} is in {unit!r} already; --scale "
+                               "gives the length of one pixel (drop --scale, or rename the "
+                               "column if it is in pixels)")
         return scale[0], f"{scale[1]}/s"
     if unit in LENGTH_UNITS.values():
         return 1.0, f"{unit}/s"
@@ -166,6 +175,42 @@ def position_velocity_unit(column: str, unit: str | None, scale: tuple[float, st
     raise SymfallError(f"{path}: position column {column!r}: {said}; pass --scale (the length "
                        f"of one position unit, e.g. --scale 0.0125cm), or name the column "
                        f"{column}_px, {column}_mm, or add a '# units: {column} in px' line")
+
+
+def check_frame_counts(column, name: str, path: str) -> None:
+    """Refuse a time column read as frames (``--fps``) that holds a value that is not a whole
+    number: it is a time (seconds, say), not a frame count."""
+    import numpy as np
+
+    values = np.asarray(column, dtype=float)
+    bad = np.flatnonzero(np.isfinite(values) & (values != np.round(values)))
+    if bad.size:
+        raise SymfallError(f"{path}: time column {name!r} holds {values[bad[0]]:g} (data row "
+                           f"{int(bad[0]) + 1}), not a whole number of frames: it is not a frame "
+                           "count; drop --fps (the time is then in seconds, or in the unit its "
+                           "name states)")
+
+
+_LENGTH_SUFFIX = re.compile(r"_([A-Za-z\u00b5\u03bc]+)$")
+
+
+def stated_velocity_unit(name: str, unit: str, path: str) -> str:
+    """``unit`` (the velocity column's, as :func:`symfall.series.columns.velocity_unit` reads
+    it), refusing one that gives a length only (``v_px``, ``v [mm]``, ``# units: v in px``):
+    per frame or per second is not said (docs/input-format.md)."""
+    length = None
+    if unit != "unknown" and "/" not in unit:
+        length = _length_or_pixel(unit)
+    elif unit == "unknown":
+        m = _LENGTH_SUFFIX.search(name)
+        length = _length_or_pixel(m.group(1)) if m else None
+    if length is None:
+        return unit
+    raise SymfallError(f"{path}: velocity column {name!r} states a length only ({length!r}): "
+                       f"per second or per frame is not said; state it, e.g. a '# units: "
+                       f"{name} in {length}/s' line (or {length}/frame with --fps), or name the "
+                       f"column like v_{length}_s; if it holds positions, pass --position-col "
+                       f"{name}")
 
 
 def convert_velocity(unit: str, scale: tuple[float, str] | None, fps: float | None,

@@ -135,9 +135,28 @@ DROPS_MS = ROOT / "tests" / "series" / "data" / "drops-ms.csv"
     (DROPS_MS, ["--trim", "soon"], "--trim takes auto or a number"),
     (DROPS_MS, ["--fps", "50"], "--fps says it counts frames"),
     (TRACKER.with_name("trackpy.csv"), ["--fps", "50"], "as a position does"),
+    (TRACKER.with_name("trackpy.csv"), ["--fps", "50", "--scale", "0.0125cm"], "never positions"),
+    (TRACKER.with_name("tracker-t-y.csv"), ["--scale", "0.0125cm"], "never positions"),
+    (TRACKER.with_name("tracker-t-y.csv"), ["--position-col", "y", "--scale", "0.0125cm",
+                                            "--fps", "50"], "not a whole number of frames"),
 ])
 def test_bad_input_options_are_one_error_line(tmp_path, capsys, data, extra, words):
     out = tmp_path / "m.json"
     assert main(["fit", str(data), "-o", str(out), *extra]) == 2
     _one_error_line(capsys, words)
     assert not out.exists()
+
+
+def test_report_refuses_positions_taken_for_a_velocity_under_scale(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["report", "--data", str(TRACKER.with_name("tracker-t-y.csv")), "--scale",
+                 "0.0125cm", "-o", str(out)]) == 2
+    _one_error_line(capsys, "never positions")
+    assert not (out / "report.md").exists()
+
+
+def test_a_group_column_of_another_name_is_suggested(tmp_path, capsys):
+    p = tmp_path / "sphere.csv"
+    p.write_text(DROPS_MS.read_text().replace("time_ms,v_cm_s,drop", "time_ms,v_cm_s,sphere"))
+    assert main(["fit", str(p), "-o", str(tmp_path / "m.json")]) == 2
+    _one_error_line(capsys, "pass --group sphere")

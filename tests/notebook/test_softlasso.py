@@ -78,8 +78,8 @@ def test_arrays_dt_pandas_and_a_dataframe_give_the_same_fit(bench, fitted):
     dt = float(np.median(np.diff(t)))
     want = fitted.coef_
     by_dt = _quiet(symfall.SoftLasso(alpha=0.0).fit, v, dt=dt)
-    series = _quiet(symfall.SoftLasso(alpha=0.0).fit, pd.Series(v, name="v_cm_s"),
-                    pd.Series(t * 1000, name="time_ms"))
+    series = _quiet(symfall.SoftLasso(alpha=0.0).fit, pd.Series(v, name="v_cm_s"),  # names:
+                    pd.Series(t, name="time_ms"), unit="cm/s")  # labels, never units
     frame = pd.DataFrame({"drop": 1, "t": t, "v [cm/s]": v})
     by_frame = _quiet(symfall.SoftLasso(alpha=0.0).fit, frame, t="t", v="v [cm/s]",
                       groups="drop")
