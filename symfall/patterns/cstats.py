@@ -51,7 +51,7 @@ class StatsState(ctypes.Structure):
                 ("tail", _dp), ("pairs", _ip), ("ext", _dp), ("win_edges", _ip),
                 ("win_n", _ip), ("win_mean", _dp), ("win_m2", _dp), ("win_above", _ip),
                 ("hist_edges", _dp), ("hist_counts", _ip), ("hist_inv_width", _f64),
-                ("bad", _i64)]
+                ("bad", _i64), ("hist_uniform", _i64)]
 
 
 @functools.lru_cache(maxsize=None)
@@ -104,7 +104,7 @@ class CRunAccumulator:
             np.inf, -np.inf, 0, 0, 0, 0, _ptr(self._lag, _dp), _ptr(self._head, _dp),
             _ptr(self._tail, _dp), _ptr(self.pairs, _ip), _ptr(self._ext, _dp),
             _ptr(self.edges, _ip), _ptr(self._win_n, _ip), _ptr(self._win_mean, _dp),
-            _ptr(self._win_m2, _dp), _ptr(self.win_above, _ip), None, None, 0.0, -1)
+            _ptr(self._win_m2, _dp), _ptr(self.win_above, _ip), None, None, 0.0, -1, -1)
         self._set_histogram(hist_edges)
         self._lib = stats_library()
 
@@ -121,6 +121,7 @@ class CRunAccumulator:
         self.state.hist_edges = _ptr(self.hist_edges, _dp)
         self.state.hist_counts = _ptr(self._hist, _ip)
         self.state.hist_inv_width = bins / span if span > 0 else 0.0
+        self.state.hist_uniform = -1  # symfall_stats_uniform, at the first block
 
     def another_pass(self, flags: int, threshold: float | None = None,
                      hist_edges: np.ndarray | None = None) -> None:

@@ -9,9 +9,10 @@ and the stability of all this over long times (spread across windows) and over i
 
 Two engines compute the same numbers (to 1e-12 relative; tests): the C pass of
 :mod:`symfall.patterns.cstats` (``symfall_stats.h``, the default when a compiler works: the
-moments, lags, excursions, windows and the W1 histogram in one pass over cache-sized blocks, after
-a pass for the range when the threshold or the W1 grid needs it), and the Python reference
-accumulators of :mod:`symfall.patterns.accumulators` (``engine="python"``), described here.
+moments, lags, excursions, windows and the range in one pass over cache-sized blocks, then the
+W1 histogram on the grid that the range gives; Otsu's threshold takes a pass for the range and one
+for its histogram first), and the Python reference accumulators of
+:mod:`symfall.patterns.accumulators` (``engine="python"``), described here.
 :mod:`symfall.patterns.fused` feeds the C pass as it simulates (``symfall.simulate(...,
 stats=True)``, the sweep), keeping no trajectory.
 
@@ -376,32 +377,46 @@ def _engine(engine: str | None) -> str:
     return "c"
 
 
-def _one_c_pass(arr, chunk: int, threshold, threshold_rule, ref: float, windows: int,
-                max_lag: int):
-    """A given threshold and no W1: one C pass, the range (checked after) taken in it."""
+def _one_c_pass(arr, chunk: int, bins: int, threshold, threshold_rule, target, ref: float,
+                windows: int, max_lag: int):
+    """A given threshold: one C pass (the range taken in it), and with a W1 target one for its
+    histogram on the range's grid (with a target, the data's errors before the threshold's)."""
     from . import cstats
 
-    threshold = check_threshold(threshold)
-    pooled, accs, _ = cstats.c_accumulate(arr, chunk, threshold, ref, windows, max_lag)
+    try:
+        checked, problem = check_threshold(threshold), None
+    except SymfallError as exc:
+        if target is None:
+            raise
+        checked, problem = math.nan, exc
+    pooled, accs, _ = cstats.c_accumulate(arr, chunk, checked, ref, windows, max_lag)
     for acc in accs:
         if acc.state.bad >= 0:
             raise SymfallError(f"the trajectory has a non-finite value at step {acc.state.bad}")
-    lo = min(a.value_range[0] for a in accs)
-    hi = max(a.value_range[1] for a in accs)
+    lo, hi = min(a.value_range[0] for a in accs), max(a.value_range[1] for a in accs)
     check_span(lo, hi, arr.shape[0] * arr.shape[1])
-    return threshold, threshold_rule or "given", pooled, accs, None, None
+    if problem is not None:
+        raise problem
+    w1 = width = None
+    if target is not None:
+        edges, sample = w1_edges(target, bins, lo, hi)
+        counts = cstats.c_histogram_all(arr, chunk, edges)
+        w1, width = w1_from_counts(counts, edges, target, sample, arr.shape[0] * arr.shape[1])
+    return checked, threshold_rule or "given", pooled, accs, w1, width
 
 
 def _passes(arr, engine: str, chunk: int, bins: int, threshold, threshold_rule, target,
             windows: int, max_lag: int):
-    """The passes over the data: the range, the threshold, the accumulators (and in C the W1
-    histogram in the same pass).  Returns (threshold, rule, pooled, accs, w1, width)."""
+    """The passes over the data: the range, the threshold, the accumulators (in C with the W1
+    histogram; a given threshold: :func:`_one_c_pass`).  (threshold, rule, pooled, accs, w1,
+    width)."""
     from . import cstats
 
     M, N = arr.shape
     ref = float(arr[0, 0])
-    if engine == "c" and threshold is not None and target is None:
-        return _one_c_pass(arr, chunk, threshold, threshold_rule, ref, windows, max_lag)
+    if engine == "c" and threshold is not None:
+        return _one_c_pass(arr, chunk, bins, threshold, threshold_rule, target, ref, windows,
+                           max_lag)
     value_range = cstats.c_value_range if engine == "c" else _value_range
     histogram = cstats.c_histogram_all if engine == "c" else _histogram
     lo, hi = value_range(arr, chunk)
