@@ -461,8 +461,11 @@ CASADI_SYMBOL_EXPORT int symfall_step_work_bytes(casadi_int *sz_arg, casadi_int*
  *   threshold    samples above it (v > threshold), and excursions (maximal runs above it; the
  *                "above" state of the previous sample carried), per trajectory and per window;
  *   histogram    counts[j] = #{edges[j] <= v < edges[j+1]} (the last bin closed), values outside
- *                ignored: numpy.histogram(v, bins=edges) exactly;
+ *                ignored: numpy.histogram(v, bins=edges) exactly (on a uniform grid most bins
+ *                come from the bin width alone: symfall_stats_hist);
  *   range        the smallest and largest value.
+ * Each part is its own tight loop over the block (vectorised where the compiler has vector
+ * extensions; the lag products four-lane with AVX2 where the processor has it, the same sums).
  * Sums inside a block use four independent partial sums; the block's sums are added to the
  * totals with Neumaier's compensation, so the result does not depend on how the trajectory was
  * cut into calls beyond a few ulps.  Velocities in the trajectory's unit, time in steps.
@@ -475,12 +478,30 @@ CASADI_SYMBOL_EXPORT int symfall_step_work_bytes(casadi_int *sz_arg, casadi_int*
 #include <stdint.h>
 
 /* Two doubles per operation (SSE2, NEON) where the compiler has vector extensions (GCC, clang);
- * plain C otherwise.  Either way each partial sum is a fixed set of the block's samples, so the
- * results do not depend on the compiler. */
+ * plain C otherwise.  Each partial sum is a fixed set of the block's samples, so with vector
+ * extensions the results do not depend on the compiler or the processor. */
 #if defined(__GNUC__) || defined(__clang__)
 #define SYMFALL_STATS_VEC 1
 typedef double symfall_v2d __attribute__((vector_size(16), aligned(8)));
 typedef int64_t symfall_v2i __attribute__((vector_size(16), aligned(8)));
+/* Lane-wise a < b ? a : b and a > b ? a : b (b where a is NaN): one instruction each on
+ * x86-64 (MINPD and MAXPD have exactly these semantics), a mask and a blend elsewhere. */
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define symfall_vmin(a, b) ((symfall_v2d)_mm_min_pd((__m128d)(a), (__m128d)(b)))
+#define symfall_vmax(a, b) ((symfall_v2d)_mm_max_pd((__m128d)(a), (__m128d)(b)))
+#else
+static inline symfall_v2d symfall_vmin(symfall_v2d a, symfall_v2d b)
+{
+    const symfall_v2i m = a < b;
+    return (symfall_v2d)(((symfall_v2i)a & m) | ((symfall_v2i)b & ~m));
+}
+static inline symfall_v2d symfall_vmax(symfall_v2d a, symfall_v2d b)
+{
+    const symfall_v2i m = a > b;
+    return (symfall_v2d)(((symfall_v2i)a & m) | ((symfall_v2i)b & ~m));
+}
+#endif
 #endif
 
 /* Samples per inner block (32 KiB of doubles: the block and its shifted copy stay in L1/L2). */
@@ -515,6 +536,7 @@ typedef struct {
     int64_t *hist_counts;     /* SYMFALL_STATS_HIST_COPIES bins (symfall_stats_hist) */
     double hist_inv_width;    /* bins / (edges[bins] - edges[0]), for the first guess of a bin */
     int64_t bad;              /* position of the first non-finite sample fed, or -1 */
+    int64_t hist_uniform;     /* symfall_stats_uniform of the edges; -1: not yet known */
 } symfall_stats;
 
 /* total += x with Neumaier's compensation (sum in t[0], compensation in t[1]). */
@@ -556,6 +578,20 @@ static inline double symfall_stats_sum(const double *x, int64_t n)
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     int64_t i = 0;
+#ifdef SYMFALL_STATS_VEC
+    {
+        /* the same four partial sums, as the lanes of two vectors */
+        symfall_v2d a = {0.0, 0.0}, b = a;
+        for (; i + 4 <= n; i += 4) {
+            a += *(const symfall_v2d *)(x + i);
+            b += *(const symfall_v2d *)(x + i + 2);
+        }
+        s0 = a[0];
+        s1 = a[1];
+        s2 = b[0];
+        s3 = b[1];
+    }
+#endif
     for (; i + 4 <= n; i += 4) {
         s0 += x[i];
         s1 += x[i + 1];
@@ -573,6 +609,23 @@ static inline double symfall_stats_ss(const double *x, int64_t n, double m)
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, d0, d1, d2, d3;
     int64_t i = 0;
+#ifdef SYMFALL_STATS_VEC
+    {
+        /* the same four partial sums, as the lanes of two vectors */
+        const symfall_v2d mm = {m, m};
+        symfall_v2d a = {0.0, 0.0}, b = a;
+        for (; i + 4 <= n; i += 4) {
+            const symfall_v2d u = *(const symfall_v2d *)(x + i) - mm;
+            const symfall_v2d v = *(const symfall_v2d *)(x + i + 2) - mm;
+            a += u * u;
+            b += v * v;
+        }
+        s0 = a[0];
+        s1 = a[1];
+        s2 = b[0];
+        s3 = b[1];
+    }
+#endif
     for (; i + 4 <= n; i += 4) {
         d0 = x[i] - m;
         d1 = x[i + 1] - m;
@@ -626,53 +679,50 @@ static inline double symfall_stats_dot(const double *a, const double *b, int64_t
 }
 
 /* One sweep over a block: y = x - ref into y, the range merged into (lo, hi), and the sums of x
- * and y; returns 0, or 1 when a value is not finite. */
+ * and y; returns 0, or 1 when the sum of x is not finite (a value is not finite, or the sum
+ * overflowed: the caller looks). */
 static inline int symfall_stats_first(const double *x, int64_t n, double ref, double *y,
                                       double *lo, double *hi, double *sx, double *sy)
 {
     int64_t i = 0;
-    double a = *lo, b = *hi, tx, ty, z;
+    double a = *lo, b = *hi, tx, ty;
 #ifdef SYMFALL_STATS_VEC
-    symfall_v2d va = {a, a}, vb = {b, b}, x0 = {0.0, 0.0}, x1 = x0, y0 = x0, y1 = x0, z0 = x0;
-    const symfall_v2d r = {ref, ref}, zero = {0.0, 0.0};
+    /* independent chains: two lanes each of the sums, the smallest and the largest */
+    symfall_v2d va0 = {a, a}, vb0 = {b, b}, va1 = va0, vb1 = vb0, x0 = {0.0, 0.0}, x1 = x0,
+                y0 = x0, y1 = x0;
+    const symfall_v2d r = {ref, ref};
     for (; i + 4 <= n; i += 4) {
         const symfall_v2d u = *(const symfall_v2d *)(x + i), v = *(const symfall_v2d *)(x + i + 2);
         const symfall_v2d yu = u - r, yv = v - r;
-        symfall_v2i m;
         *(symfall_v2d *)(y + i) = yu;
         *(symfall_v2d *)(y + i + 2) = yv;
         x0 += u;
         x1 += v;
         y0 += yu;
         y1 += yv;
-        z0 += u * zero + v * zero; /* NaN once a value is NaN or infinite */
-        m = u < va;
-        va = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)va & ~m));
-        m = v < va;
-        va = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)va & ~m));
-        m = u > vb;
-        vb = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)vb & ~m));
-        m = v > vb;
-        vb = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)vb & ~m));
+        va0 = symfall_vmin(u, va0);
+        va1 = symfall_vmin(v, va1);
+        vb0 = symfall_vmax(u, vb0);
+        vb1 = symfall_vmax(v, vb1);
     }
     x0 += x1;
     y0 += y1;
+    va0 = symfall_vmin(va1, va0);
+    vb0 = symfall_vmax(vb1, vb0);
     tx = x0[0] + x0[1];
     ty = y0[0] + y0[1];
-    z = z0[0] + z0[1];
-    a = va[0] < va[1] ? va[0] : va[1];
+    a = va0[0] < va0[1] ? va0[0] : va0[1];
     a = a < *lo ? a : *lo;
-    b = vb[0] > vb[1] ? vb[0] : vb[1];
+    b = vb0[0] > vb0[1] ? vb0[0] : vb0[1];
     b = b > *hi ? b : *hi;
 #else
-    tx = ty = z = 0.0;
+    tx = ty = 0.0;
 #endif
     for (; i < n; ++i) {
         const double v = x[i];
         y[i] = v - ref;
         tx += v;
         ty += y[i];
-        z += v * 0.0;
         a = v < a ? v : a;
         b = v > b ? v : b;
     }
@@ -680,7 +730,7 @@ static inline int symfall_stats_first(const double *x, int64_t n, double ref, do
     *hi = b;
     *sx = tx;
     *sy = ty;
-    return z != 0.0 || z != z;
+    return !isfinite(tx); /* a NaN or an infinity among x makes the sum NaN or infinite */
 }
 
 /* The bin of v in [e0, eb] on edges[0..bins] (numpy.histogram's: edges[j] <= v < edges[j+1], the
@@ -707,18 +757,99 @@ static inline int64_t symfall_stats_bin(double v, const double *edges, int64_t b
 
 /* The histogram of x[0..n) on edges[0..bins] added to counts (SYMFALL_STATS_HIST_COPIES bins:
  * sample i counts in copy i % 4, four independent chains of increments; the caller adds the
- * copies).  Values outside [edges[0], edges[bins]] are not counted.  When the bins are wide
- * against the values' ulp (every grid but a degenerate one), the guess from the bin width is
- * within one bin of the truth and two comparisons with the edges settle it, without branches;
- * otherwise symfall_stats_bin searches. */
+ * copies).  Values outside [edges[0], edges[bins]] are not counted.
+ *
+ * On a uniform grid (symfall_stats_uniform: every edge within 2^-20 of a bin of
+ * e0 + j (eb - e0) / bins, and the bins wide against the values' ulp, so that the guess
+ * g = (v - e0) / width is within 2^-21 of a bin of the exact position) a guess whose fraction
+ * is more than SYMFALL_STATS_HIST_MARGIN = 2^-16 from an integer is the bin itself: those
+ * samples (all but about 2^-15 of them) need no comparison with the edges
+ * (symfall_stats_hist_uniform, in vectors); the others are placed by the edges
+ * (symfall_stats_bin), as is every sample of a grid that is not uniform. */
 #define SYMFALL_STATS_HIST_COPIES 4
-static inline void symfall_stats_hist(const double *x, int64_t n, const double *edges,
-                                      int64_t bins, double inv_width, int64_t *counts)
+#define SYMFALL_STATS_HIST_MARGIN 0x1.0p-16
+
+/* 1 when edges[0..bins] is a uniform grid in the sense above (and bins < 2^30), else 0. */
+static inline int symfall_stats_uniform(const double *edges, int64_t bins)
 {
-    const double e0 = edges[0], eb = edges[bins], top = (double)(bins - 1);
-    const int wide = (eb - e0) / (double)bins > (fabs(e0) + fabs(eb)) * 0x1.0p-30;
+    const double e0 = edges[0], eb = edges[bins], w = (eb - e0) / (double)bins;
+    int64_t j;
+    if (!(w > (fabs(e0) + fabs(eb)) * 0x1.0p-30) || bins >= ((int64_t)1 << 30)) {
+        return 0;
+    }
+    for (j = 1; j < bins; ++j) {
+        if (!(fabs(edges[j] - (e0 + (double)j * w)) <= w * 0x1.0p-20)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+#if defined(SYMFALL_STATS_VEC) && defined(__SSE2__)
+/* The histogram on a uniform grid (bins < 2^30), four samples at a time: the guesses from the
+ * bin width, and where all four fractions are more than the margin from an integer the
+ * guesses are the bins, counted in copies 0 .. 3; else (rare: a sample near an edge, or outside
+ * [e0, eb], or NaN) the four are placed by symfall_stats_bin.  A guess below 0 has a fraction
+ * <= 0, one of bins or more an integer part >= bins, one past the int32 range the integer
+ * part -2^31 (CVTTPD2DQ) and a fraction >= 1, a NaN no fraction: all take the slow way. */
+static inline void symfall_stats_hist_uniform(const double *x, int64_t n, const double *edges,
+                                              int64_t bins, double inv_width, int64_t *counts)
+{
+    const double e0 = edges[0], eb = edges[bins];
+    const __m128d E0 = _mm_set1_pd(e0), INV = _mm_set1_pd(inv_width),
+                  LOW = _mm_set1_pd(SYMFALL_STATS_HIST_MARGIN),
+                  HIGH = _mm_set1_pd(1.0 - SYMFALL_STATS_HIST_MARGIN);
+    const __m128i LAST = _mm_set1_epi32((int32_t)(bins - 1));
+    int64_t *c0 = counts, *c1 = counts + bins, *c2 = counts + 2 * bins, *c3 = counts + 3 * bins;
     int64_t i = 0, c;
-    if (wide) {
+    for (; i + 4 <= n; i += 4) {
+        const __m128d g = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(x + i), E0), INV);
+        const __m128d h = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(x + i + 2), E0), INV);
+        const __m128i k = _mm_cvttpd_epi32(g), l = _mm_cvttpd_epi32(h); /* int32, low half */
+        const __m128d f = _mm_sub_pd(g, _mm_cvtepi32_pd(k)), q = _mm_sub_pd(h, _mm_cvtepi32_pd(l));
+        /* not (LOW < fraction < HIGH), NaN included, as four int32 lanes */
+        const __m128d off = _mm_or_pd(_mm_cmpngt_pd(f, LOW), _mm_cmpnlt_pd(f, HIGH));
+        const __m128d offq = _mm_or_pd(_mm_cmpngt_pd(q, LOW), _mm_cmpnlt_pd(q, HIGH));
+        const __m128i j = _mm_unpacklo_epi64(k, l);
+        const __m128i bad = _mm_or_si128(
+            _mm_castps_si128(_mm_shuffle_ps(_mm_castpd_ps(off), _mm_castpd_ps(offq), 0x88)),
+            _mm_cmpgt_epi32(j, LAST));
+        if (_mm_movemask_epi8(bad) == 0) {
+            c0[_mm_cvtsi128_si32(j)] += 1;
+            c1[_mm_cvtsi128_si32(_mm_shuffle_epi32(j, 1))] += 1;
+            c2[_mm_cvtsi128_si32(_mm_shuffle_epi32(j, 2))] += 1;
+            c3[_mm_cvtsi128_si32(_mm_shuffle_epi32(j, 3))] += 1;
+            continue;
+        }
+        for (c = 0; c < 4; ++c) {
+            if (x[i + c] >= e0 && x[i + c] <= eb) {
+                counts[c * bins + symfall_stats_bin(x[i + c], edges, bins, e0, inv_width)] += 1;
+            }
+        }
+    }
+    for (; i < n; ++i) {
+        if (x[i] >= e0 && x[i] <= eb) {
+            counts[symfall_stats_bin(x[i], edges, bins, e0, inv_width)] += 1;
+        }
+    }
+}
+#endif
+
+static inline void symfall_stats_hist(const double *x, int64_t n, const double *edges,
+                                      int64_t bins, double inv_width, int uniform,
+                                      int64_t *counts)
+{
+    const double e0 = edges[0], eb = edges[bins];
+    int64_t i = 0;
+#if defined(SYMFALL_STATS_VEC) && defined(__SSE2__)
+    if (uniform) {
+        symfall_stats_hist_uniform(x, n, edges, bins, inv_width, counts);
+        return;
+    }
+#else
+    if (uniform) { /* the guess is within one bin: two comparisons settle it, no branches */
+        const double top = (double)(bins - 1);
+        int64_t c;
         for (; i + 4 <= n; i += 4) {
             for (c = 0; c < 4; ++c) {
                 const double v = x[i + c];
@@ -735,6 +866,7 @@ static inline void symfall_stats_hist(const double *x, int64_t n, const double *
             }
         }
     }
+#endif
     for (; i < n; ++i) {
         if (x[i] >= e0 && x[i] <= eb) {
             counts[symfall_stats_bin(x[i], edges, bins, e0, inv_width)] += 1;
@@ -788,41 +920,124 @@ static inline void symfall_stats_above(symfall_stats *s, const double *x, int64_
 }
 
 #ifdef SYMFALL_STATS_VEC
-/* The lag products sum_i ext[i - k] ext[i], k = 0 .. 10, over i in [c, total) (c >= 10): one
- * sweep with eleven accumulators of two lanes (i even / odd from c), so each y_i is loaded once
- * for all lags. */
+/* The lag products sum_i ext[i - k] ext[i], k = 0 .. 10, over i in [c, total) (c >= 10), each
+ * as four partial sums (i - c = 0, 1, 2, 3 mod 4, each in the order of i) added as
+ * (p0 + p1) + (p2 + p3), then the last (total - c) mod 4 products in order: the same numbers
+ * from the two-lane code (SSE2, NEON) and the four-lane one (AVX2, where the processor has it),
+ * so the results do not depend on the machine.  Each y_i is loaded once for several lags. */
+#define SYMFALL_STATS_LAG4(k) \
+    a##k += *(const symfall_v2d *)(ext + i - (k)) * y0; \
+    b##k += *(const symfall_v2d *)(ext + i + 2 - (k)) * y1
+#define SYMFALL_STATS_LAG4_OUT(k) out[k] = (a##k[0] + a##k[1]) + (b##k[0] + b##k[1])
+#if defined(__GNUC__) && !defined(__clang__)
+/* GCC's predictive commoning (-O3) would carry the loads of one iteration into the next, run
+ * out of registers and spill the accumulators: each y_i is loaded again instead (from L1). */
+#define SYMFALL_STATS_NO_COMMONING __attribute__((optimize("no-predictive-commoning")))
+#else
+#define SYMFALL_STATS_NO_COMMONING
+#endif
+
+/* Two sweeps (lags 0-5, then 6-10) of two-lane vectors: a_k holds p0 and p1, b_k p2 and p3. */
+SYMFALL_STATS_NO_COMMONING
+static void symfall_stats_lags11_v2(const double *ext, int64_t c, int64_t total, double *out)
+{
+    const symfall_v2d zero = {0.0, 0.0};
+    int64_t i;
+    {
+        symfall_v2d a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero;
+        symfall_v2d b0 = zero, b1 = zero, b2 = zero, b3 = zero, b4 = zero, b5 = zero;
+        for (i = c; i + 4 <= total; i += 4) {
+            const symfall_v2d y0 = *(const symfall_v2d *)(ext + i);
+            const symfall_v2d y1 = *(const symfall_v2d *)(ext + i + 2);
+            SYMFALL_STATS_LAG4(0);
+            SYMFALL_STATS_LAG4(1);
+            SYMFALL_STATS_LAG4(2);
+            SYMFALL_STATS_LAG4(3);
+            SYMFALL_STATS_LAG4(4);
+            SYMFALL_STATS_LAG4(5);
+        }
+        SYMFALL_STATS_LAG4_OUT(0);
+        SYMFALL_STATS_LAG4_OUT(1);
+        SYMFALL_STATS_LAG4_OUT(2);
+        SYMFALL_STATS_LAG4_OUT(3);
+        SYMFALL_STATS_LAG4_OUT(4);
+        SYMFALL_STATS_LAG4_OUT(5);
+    }
+    {
+        symfall_v2d a6 = zero, a7 = zero, a8 = zero, a9 = zero, a10 = zero;
+        symfall_v2d b6 = zero, b7 = zero, b8 = zero, b9 = zero, b10 = zero;
+        for (i = c; i + 4 <= total; i += 4) {
+            const symfall_v2d y0 = *(const symfall_v2d *)(ext + i);
+            const symfall_v2d y1 = *(const symfall_v2d *)(ext + i + 2);
+            SYMFALL_STATS_LAG4(6);
+            SYMFALL_STATS_LAG4(7);
+            SYMFALL_STATS_LAG4(8);
+            SYMFALL_STATS_LAG4(9);
+            SYMFALL_STATS_LAG4(10);
+        }
+        SYMFALL_STATS_LAG4_OUT(6);
+        SYMFALL_STATS_LAG4_OUT(7);
+        SYMFALL_STATS_LAG4_OUT(8);
+        SYMFALL_STATS_LAG4_OUT(9);
+        SYMFALL_STATS_LAG4_OUT(10);
+    }
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define SYMFALL_STATS_AVX2 1
+typedef double symfall_v4d __attribute__((vector_size(32), aligned(8)));
+#define SYMFALL_STATS_LAG4W(k) a##k += *(const symfall_v4d *)(ext + i - (k)) * y
+#define SYMFALL_STATS_LAG4W_OUT(k) out[k] = (a##k[0] + a##k[1]) + (a##k[2] + a##k[3])
+/* One sweep of four-lane vectors: a_k holds p0 .. p3 (the same sums as the two-lane code). */
+SYMFALL_STATS_NO_COMMONING __attribute__((target("avx2")))
+static void symfall_stats_lags11_v4(const double *ext, int64_t c, int64_t total, double *out)
+{
+    const symfall_v4d zero = {0.0, 0.0, 0.0, 0.0};
+    symfall_v4d a0 = zero, a1 = zero, a2 = zero, a3 = zero, a4 = zero, a5 = zero, a6 = zero,
+                a7 = zero, a8 = zero, a9 = zero, a10 = zero;
+    int64_t i;
+    for (i = c; i + 4 <= total; i += 4) {
+        const symfall_v4d y = *(const symfall_v4d *)(ext + i);
+        SYMFALL_STATS_LAG4W(0);
+        SYMFALL_STATS_LAG4W(1);
+        SYMFALL_STATS_LAG4W(2);
+        SYMFALL_STATS_LAG4W(3);
+        SYMFALL_STATS_LAG4W(4);
+        SYMFALL_STATS_LAG4W(5);
+        SYMFALL_STATS_LAG4W(6);
+        SYMFALL_STATS_LAG4W(7);
+        SYMFALL_STATS_LAG4W(8);
+        SYMFALL_STATS_LAG4W(9);
+        SYMFALL_STATS_LAG4W(10);
+    }
+    SYMFALL_STATS_LAG4W_OUT(0);
+    SYMFALL_STATS_LAG4W_OUT(1);
+    SYMFALL_STATS_LAG4W_OUT(2);
+    SYMFALL_STATS_LAG4W_OUT(3);
+    SYMFALL_STATS_LAG4W_OUT(4);
+    SYMFALL_STATS_LAG4W_OUT(5);
+    SYMFALL_STATS_LAG4W_OUT(6);
+    SYMFALL_STATS_LAG4W_OUT(7);
+    SYMFALL_STATS_LAG4W_OUT(8);
+    SYMFALL_STATS_LAG4W_OUT(9);
+    SYMFALL_STATS_LAG4W_OUT(10);
+}
+#endif
+
 static void symfall_stats_lags11(const double *ext, int64_t c, int64_t total, double *out)
 {
-    symfall_v2d a0 = {0.0, 0.0}, a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0,
-                a8 = a0, a9 = a0, a10 = a0;
-    int64_t i = c;
-    for (; i + 2 <= total; i += 2) {
-        const symfall_v2d y = *(const symfall_v2d *)(ext + i);
-        a0 += *(const symfall_v2d *)(ext + i) * y;
-        a1 += *(const symfall_v2d *)(ext + i - 1) * y;
-        a2 += *(const symfall_v2d *)(ext + i - 2) * y;
-        a3 += *(const symfall_v2d *)(ext + i - 3) * y;
-        a4 += *(const symfall_v2d *)(ext + i - 4) * y;
-        a5 += *(const symfall_v2d *)(ext + i - 5) * y;
-        a6 += *(const symfall_v2d *)(ext + i - 6) * y;
-        a7 += *(const symfall_v2d *)(ext + i - 7) * y;
-        a8 += *(const symfall_v2d *)(ext + i - 8) * y;
-        a9 += *(const symfall_v2d *)(ext + i - 9) * y;
-        a10 += *(const symfall_v2d *)(ext + i - 10) * y;
+    int64_t i;
+    int k;
+#ifdef SYMFALL_STATS_AVX2
+    if (__builtin_cpu_supports("avx2")) { /* a read of the flags the loader filled in */
+        symfall_stats_lags11_v4(ext, c, total, out);
+    } else {
+        symfall_stats_lags11_v2(ext, c, total, out);
     }
-    out[0] = a0[0] + a0[1];
-    out[1] = a1[0] + a1[1];
-    out[2] = a2[0] + a2[1];
-    out[3] = a3[0] + a3[1];
-    out[4] = a4[0] + a4[1];
-    out[5] = a5[0] + a5[1];
-    out[6] = a6[0] + a6[1];
-    out[7] = a7[0] + a7[1];
-    out[8] = a8[0] + a8[1];
-    out[9] = a9[0] + a9[1];
-    out[10] = a10[0] + a10[1];
-    if (i < total) {
-        int k;
+#else
+    symfall_stats_lags11_v2(ext, c, total, out);
+#endif
+    for (i = c + (total - c) / 4 * 4; i < total; ++i) {
         for (k = 0; k <= 10; ++k) {
             out[k] += ext[i - k] * ext[i];
         }
@@ -890,7 +1105,7 @@ static void symfall_stats_block(symfall_stats *s, const double *x, int64_t n, in
             int64_t i;
             for (i = 0; i < n && isfinite(x[i]); ++i) {
             }
-            s->bad = s->n + i;
+            s->bad = i < n ? s->n + i : -1; /* none: the sum overflowed */
         }
         mb = sx / (double)n;
         m2b = symfall_stats_ss(x, n, mb);
@@ -904,7 +1119,11 @@ static void symfall_stats_block(symfall_stats *s, const double *x, int64_t n, in
         symfall_stats_above(s, x, n, w);
     }
     if (s->flags & SYMFALL_STATS_HIST) {
-        symfall_stats_hist(x, n, s->hist_edges, s->bins, s->hist_inv_width, s->hist_counts);
+        if (s->hist_uniform < 0) {
+            s->hist_uniform = symfall_stats_uniform(s->hist_edges, s->bins);
+        }
+        symfall_stats_hist(x, n, s->hist_edges, s->bins, s->hist_inv_width,
+                           (int)s->hist_uniform, s->hist_counts);
     }
 }
 
@@ -945,27 +1164,24 @@ int64_t symfall_stats_range(const double *x, int64_t n, double *lo, double *hi)
     double a = *lo, b = *hi, z = 0.0;
     int64_t i = 0;
 #ifdef SYMFALL_STATS_VEC
-    symfall_v2d va = {a, a}, vb = {b, b}, z0 = {0.0, 0.0}, z1 = z0;
+    symfall_v2d va0 = {a, a}, vb0 = {b, b}, va1 = va0, vb1 = vb0, z0 = {0.0, 0.0}, z1 = z0;
     const symfall_v2d zero = {0.0, 0.0};
     for (; i + 4 <= n; i += 4) {
         const symfall_v2d u = *(const symfall_v2d *)(x + i), v = *(const symfall_v2d *)(x + i + 2);
-        symfall_v2i m;
         z0 += u * zero; /* NaN once a value is NaN or infinite */
         z1 += v * zero;
-        m = u < va;
-        va = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)va & ~m));
-        m = v < va;
-        va = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)va & ~m));
-        m = u > vb;
-        vb = (symfall_v2d)(((symfall_v2i)u & m) | ((symfall_v2i)vb & ~m));
-        m = v > vb;
-        vb = (symfall_v2d)(((symfall_v2i)v & m) | ((symfall_v2i)vb & ~m));
+        va0 = symfall_vmin(u, va0);
+        va1 = symfall_vmin(v, va1);
+        vb0 = symfall_vmax(u, vb0);
+        vb1 = symfall_vmax(v, vb1);
     }
     z0 += z1;
     z = z0[0] + z0[1];
-    a = va[0] < va[1] ? va[0] : va[1];
+    va0 = symfall_vmin(va1, va0);
+    vb0 = symfall_vmax(vb1, vb0);
+    a = va0[0] < va0[1] ? va0[0] : va0[1];
     a = a < *lo ? a : *lo;
-    b = vb[0] > vb[1] ? vb[0] : vb[1];
+    b = vb0[0] > vb0[1] ? vb0[0] : vb0[1];
     b = b > *hi ? b : *hi;
 #endif
     for (; i < n; ++i) {
@@ -992,7 +1208,8 @@ void symfall_stats_histogram(const double *x, int64_t n, const double *edges, in
                              int64_t *counts)
 {
     const double span = edges[bins] - edges[0];
-    symfall_stats_hist(x, n, edges, bins, span > 0 ? (double)bins / span : 0.0, counts);
+    symfall_stats_hist(x, n, edges, bins, span > 0 ? (double)bins / span : 0.0,
+                       symfall_stats_uniform(edges, bins), counts);
 }
 
 #endif /* SYMFALL_STATS_DEFINE */
