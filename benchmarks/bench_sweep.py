@@ -9,7 +9,7 @@ The runs of the same tasks:
 
 * plain: one process, a Python loop ``simulate(model, steps, seed)`` +
   ``symfall.patterns.pattern_statistics`` (the model's mixture written by ``symfall match``;
-  the statistics read ``symfall.sweep.STATS_CHUNK`` samples at a time, as in the sweep);
+  the statistics read ``symfall.sweep.task.STATS_CHUNK`` samples at a time, as in the sweep);
 * raw processes, N = 2: the plain loop split over N processes of a process pool started (and
   warmed) before the clock starts: the speed-up this machine gives to N independent processes,
   the ceiling of the sweep's;
@@ -65,12 +65,11 @@ def make_model(directory: Path) -> tuple[Path, Path]:
 
 def _loop(matched: str, seeds, steps: int) -> dict:
     """seed → statistics of the plain loop over ``seeds``."""
-    from symfall.distributions import superposition_from_dict
+    from symfall.mixtures.distributions import superposition_from_dict
     from symfall.model import load_model
     from symfall.patterns import pattern_statistics
-    # the function (the attribute symfall.simulate is shadowed by the submodule once imported)
-    from symfall.simulate import simulate
-    from symfall.sweep import STATS_CHUNK
+    from symfall.simulation.backends import simulate
+    from symfall.sweep.task import STATS_CHUNK
 
     model = load_model(matched)
     target = superposition_from_dict(model.mixture)
