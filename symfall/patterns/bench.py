@@ -19,23 +19,13 @@ figure is reported.  Units: ns per step (sample), ratios ×.
 
 from __future__ import annotations
 
-import time
 from typing import Any, Callable
 
 import numpy as np
 
+from ..simulation.bench import interleaved_best
+
 __all__ = ["bench_statistics"]
-
-
-def _interleaved(fns: dict[str, Callable[[], Any]], repeat: int):
-    best = {k: float("inf") for k in fns}
-    outs: dict[str, Any] = {}
-    for _ in range(repeat):
-        for k, fn in fns.items():
-            t0 = time.perf_counter()
-            outs[k] = fn()
-            best[k] = min(best[k], time.perf_counter() - t0)
-    return best, outs
 
 
 def _check(a, b) -> None:
@@ -98,7 +88,7 @@ def bench_statistics(steps: int = 1_000_000, repeat: int = 5, model: Any = None,
 
     model = demo_model() if model is None else (model.to_dict() if hasattr(model, "to_dict")
                                                 else model)
-    best, outs = _interleaved(_functions(model, steps, seed), repeat)
+    best, outs = interleaved_best(_functions(model, steps, seed), repeat)
     _check(outs["array_c"], outs["array_py"])
     _check(outs["task"], outs["array_py"])
     _check(outs["task"], outs["task_before"])

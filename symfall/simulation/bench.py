@@ -44,8 +44,8 @@ import numpy as np
 
 from ..io import make_temp_dir, remove_temp_dir
 
-__all__ = ["BenchResult", "BENCHMARKS", "bench_simulate", "demo_model", "load_note",
-           "run_benchmarks"]
+__all__ = ["BenchResult", "BENCHMARKS", "bench_simulate", "demo_model", "interleaved_best",
+           "load_note", "run_benchmarks"]
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,9 @@ def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
     return best, out
 
 
-def _interleaved(fns: dict[str, Callable[[], Any]], repeat: int):
+def interleaved_best(fns: dict[str, Callable[[], Any]], repeat: int):
+    """({name: best wall time [s]}, {name: last output}) of ``repeat`` rounds, each running
+    every function once in turn (so that a slow spell of a shared machine hits them all)."""
     best = {k: float("inf") for k in fns}
     outs: dict[str, Any] = {}
     for _ in range(repeat):
@@ -307,7 +309,7 @@ def _timed_runs(model, setup, steps: int, small: int, repeat: int, seed: int):
                        max(1, repeat // 2))
     plain = _plain_run(setup, steps, seed)
     # interleaved rounds, best of each: a load that comes and goes hits all pipelines alike
-    best, outs = _interleaved({
+    best, outs = interleaved_best({
         "c": lambda: simulate(model, steps=steps, seed=seed, backend="c"),
         "numpy": lambda: _numpy_lfilter(model, setup, steps, seed),
         "numpy_where": lambda: _numpy_where_lfilter(model, setup, steps, seed),
