@@ -33,7 +33,6 @@ the reason.
 from __future__ import annotations
 
 import math
-import os
 import warnings
 from dataclasses import dataclass
 from typing import Sequence
@@ -44,7 +43,7 @@ from ..errors import SymfallError
 from ..model import Model, paper_refit_line
 from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.parts import otsu_threshold, two_parts
-from ..series.reading import Series, read_series
+from ..series.reading import Series
 from ..series.regimes import estimate_chain
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
 from ..vocabulary import DISCRETISATIONS

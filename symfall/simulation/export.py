@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 from .kernel import DISCRETISATION_CODES, FAMILY_CODES, kernel_sources
-from ..errors import SymfallError
 from ..io import OutputFolder
 from .setup import SimulationSetup, setup_from_model
 

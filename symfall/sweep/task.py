@@ -58,8 +58,8 @@ def warm_kernel():
     not raised, so that the worker starts and its tasks fail with the reason.
     """
     if _KERNEL["kernel"] is None and _KERNEL["error"] is None:
-        from ..symbolic import epsilon
-        from ..patterns import statistics as patterns
+        from ..symbolic import epsilon  # noqa: F401 - warmed before the first task
+        from ..patterns import statistics as patterns  # noqa: F401 - likewise
         from .. import simulate  # noqa: F401 - the modules every task uses
         from ..simulation.kernel import CompilerUnavailable, load_kernel
 

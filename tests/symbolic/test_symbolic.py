@@ -1,6 +1,5 @@
 """The ADE library and the reformulation as CasADi expressions (issue 2, items 3-4)."""
 
-import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
