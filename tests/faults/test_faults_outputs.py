@@ -170,6 +170,22 @@ def test_patterns_refuses_to_overwrite_its_trajectory(tmp_path, capsys, model_fi
     assert _snapshot(tmp_path) == before
 
 
+def test_simulate_stats_only_refuses_to_overwrite_its_model(tmp_path, capsys, model_file):
+    """``simulate --stats-only -o`` (new with the fused statistics): its model file, directly or
+    through a symlink, and a folder are refused; nothing changes."""
+    link = tmp_path / "link.json"
+    link.symlink_to(model_file)
+    (tmp_path / "folder.json").mkdir()
+    before = _snapshot(tmp_path)
+    for out, words in ((model_file, "this command's input"), (link, "this command's input"),
+                       (tmp_path / "folder.json", "")):
+        capsys.readouterr()
+        assert main(["simulate", str(model_file), "--steps", "200", "--stats-only",
+                     "-o", str(out)]) == 2
+        _one_error(capsys.readouterr().err, words)
+        assert _snapshot(tmp_path) == before
+
+
 def test_a_symlinked_output_replaces_its_target_and_stays_a_link(tmp_path, model_file):
     target = tmp_path / "real.npy"
     target.write_bytes(b"old")
