@@ -150,10 +150,17 @@ def _log_likelihood(emissions, w: float, kappas) -> np.ndarray:
     return np.log(a0[-1] * x[0] + a1[-1] * x[1]) + logs + float(top.sum())
 
 
-def _product(b: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """b @ a for stacks of 2 × 2 matrices stored as their entries (m00, m01, m10, m11)."""
-    return np.stack([b[0] * a[0] + b[1] * a[2], b[0] * a[1] + b[1] * a[3],
-                     b[2] * a[0] + b[3] * a[2], b[2] * a[1] + b[3] * a[3]])
+def _product(b: np.ndarray, a: np.ndarray, out: np.ndarray | None = None,
+             tmp: np.ndarray | None = None) -> np.ndarray:
+    """b @ a for stacks of 2 × 2 matrices stored as their entries (m00, m01, m10, m11), into
+    ``out`` (shape (4, …)) with ``tmp`` (shape …) as scratch when given."""
+    out = np.empty((4, *a.shape[1:])) if out is None else out
+    tmp = np.empty(a.shape[1:]) if tmp is None else tmp
+    for k, (i, j) in enumerate(((0, 0), (0, 1), (2, 0), (2, 1))):  # row of b, column of a
+        np.multiply(b[i], a[j], out=out[k])
+        np.multiply(b[i + 1], a[j + 2], out=tmp)
+        out[k] += tmp
+    return out
 
 
 def _rescaled(c: np.ndarray, logs: np.ndarray) -> np.ndarray:
@@ -164,15 +171,26 @@ def _rescaled(c: np.ndarray, logs: np.ndarray) -> np.ndarray:
     return c
 
 
+#: Tree levels between two rescalings: a product of two rescaled matrices has a largest entry of
+#: at least the smallest transition probability (≥ 1e-10 for κ ≤ 1 − 1e-9 and w in (1e-3, 1))
+#: times an emission's, so four levels stay far above the smallest double.
+_RESCALE_EVERY = 4
+
+
 def _tree_product(m: np.ndarray, logs: np.ndarray) -> np.ndarray:
     """M_{L−1} ⋯ M_0 for the (4, K, L) entries ``m`` of L matrices per κ (later on the left),
-    multiplied pairwise level by level, each product rescaled (:func:`_rescaled`)."""
+    multiplied pairwise level by level, rescaled (:func:`_rescaled`) every few levels and at
+    the end."""
+    level = 0
     while m.shape[2] > 1:
+        half = m.shape[2] // 2
         odd = m[:, :, -1:] if m.shape[2] % 2 else None
-        pairs = m[:, :, :m.shape[2] - (odd is not None)]
-        c = _rescaled(_product(pairs[:, :, 1::2], pairs[:, :, 0::2]), logs)
+        c = _product(m[:, :, 1:2 * half:2], m[:, :, 0:2 * half:2])
+        level += 1
+        if level % _RESCALE_EVERY == 0:
+            _rescaled(c, logs)
         m = c if odd is None else np.concatenate([c, odd], axis=2)
-    return m[:, :, 0]
+    return _rescaled(m, logs)[:, :, 0]
 
 
 def _grid(lo: float, hi: float) -> np.ndarray:
