@@ -325,16 +325,18 @@ def estimate(
 ) -> FitResult:
     """:func:`fit_series`, returning the model with its derivatives, Θᵀ, G and the column means
     of Θ (:class:`FitResult`)."""
+    _require_series(series, "estimate")
     return _estimate(series, {
         "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
         "smooth": smooth, "split": split, "discretisation": discretisation, "solver": solver,
         "constraint": constraint})
 
 
-def _require_series(series) -> None:
-    """Refuse a DataFrame, arrays or a path given to :func:`fit_series` (:func:`fit` takes them)."""
+def _require_series(series, caller: str) -> None:
+    """Refuse a DataFrame, arrays or a path given to :func:`fit_series` or :func:`estimate`
+    (:func:`fit` takes them)."""
     if not isinstance(series, Series):
-        raise SymfallError(f"fit_series takes a symfall Series (from symfall.read_series), got "
+        raise SymfallError(f"{caller} takes a symfall Series (from symfall.read_series), got "
                            f"{type(series).__name__}; for a DataFrame, arrays or a path use "
                            "symfall.fit (or symfall.SoftLasso().fit)")
 
@@ -394,7 +396,7 @@ def fit_series(
     SymfallError
         Bad arguments (unknown terms, discretisation, constraint; not a Series), few samples.
     """
-    _require_series(series)
+    _require_series(series, "fit_series")
     return _estimate(series, {
         "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
         "smooth": smooth, "split": split, "discretisation": discretisation,

@@ -136,6 +136,8 @@ def test_fit_series_given_a_table_points_to_fit():
         symfall.fit_series({"t": np.arange(5.0), "v": np.arange(5.0)})
     with pytest.raises(SymfallError, match="got ndarray"):
         symfall.fit_series(np.arange(5.0))
+    with pytest.raises(SymfallError, match="estimate takes a symfall Series.*got dict"):
+        symfall.estimate({"t": np.arange(5.0), "v": np.arange(5.0)})
 
 
 # -- 7. the likely group column named ---------------------------------------------------------
