@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import finite_number
 from ..errors import SymfallError
 from .accumulators import Moments, RunAccumulator
 from .trajectories import load_trajectory
@@ -299,13 +300,7 @@ def _split_threshold(arr, chunk: int, bins: int, lo: float, hi: float, threshold
 
 def check_threshold(threshold) -> float:
     """A given split threshold as a finite float (velocity units), else SymfallError."""
-    try:
-        threshold = float(threshold)
-    except (TypeError, ValueError):
-        raise SymfallError(f"threshold must be a number, got {threshold!r}") from None
-    if not math.isfinite(threshold):
-        raise SymfallError(f"threshold must be finite, got {threshold}")
-    return threshold
+    return finite_number(threshold, "threshold")
 
 
 def _accumulate(arr, chunk: int, threshold: float, ref: float, windows: int,
