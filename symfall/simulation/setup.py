@@ -44,7 +44,7 @@ from ..vocabulary import DISCRETISATIONS, FAMILIES
 from .streams import trajectory_generators
 
 __all__ = ["simulate", "SimulationSetup", "setup_from_model", "trajectory_generators",
-           "BACKENDS", "FAMILIES", "initial_value"]
+           "BACKENDS", "FAMILIES", "initial_value", "mixture_noise"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -258,8 +258,10 @@ def _k2(mixture: Mapping) -> float:
     return k2
 
 
-def _noise(mixture: Mapping, weight: float) -> tuple[str, float, float]:
-    """(noise, κ, r): ("iid", 0, 0), or the chain's κ and the generalised ε equation's r."""
+def mixture_noise(mixture: Mapping, weight: float) -> tuple[str, float, float]:
+    """(noise, κ, r) of a ``mixture`` object of stationary share ``weight``: ("iid", 0, 0), or
+    ("markov", the chain's κ, r = the persistent share of var η, the generalised ε equation's
+    parameter); SymfallError for an unknown noise, a missing chain or an inadmissible κ."""
     noise = mixture.get("noise", "iid")
     if noise == "iid":
         return "iid", 0.0, 0.0
@@ -338,7 +340,7 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     family, weight, parts = _mixture_parts(mixture)
     vbar = _number(mixture.get("mean"), "mixture.mean (v̄)")
     k2 = _k2(mixture)
-    noise, kappa, r = _noise(mixture, weight)
+    noise, kappa, r = mixture_noise(mixture, weight)
     eps = _epsilon(eps_info, omega2, lam, k2, disc, solved_disc, kappa, r)
     coef, rho = _stationary_recursion(eps, omega2, lam, vbar, k2, disc)
     if disc == solved_disc and not _solves_epsilon_equation(eps, omega2, lam, k2, disc,

@@ -172,14 +172,11 @@ def _solved_setup(disc: str, mixture: dict, omega2: float, lam: float, vbar: flo
 
 
 def _chain_kappa_r(mixture: dict) -> tuple[float, float]:
-    """(κ, r) of the task's noise: (0, 0) for the paper's iid draw, else the chain's κ and the
-    persistent share r of var η computed from the mixture."""
-    if mixture.get("noise", "iid") == "iid":
-        return 0.0, 0.0
-    from ..mixtures.chain import persistent_share
-    from ..mixtures.distributions import superposition_from_dict
+    """(κ, r) of the task's noise (:func:`symfall.simulation.setup.mixture_noise`): (0, 0) for
+    the paper's iid draw."""
+    from ..simulation.setup import mixture_noise
 
-    return float(mixture["chain"]["kappa"]), persistent_share(superposition_from_dict(mixture))
+    return mixture_noise(mixture, float(mixture["weight"]))[1:]
 
 
 def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: float,
@@ -189,7 +186,7 @@ def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: f
     Its variance then need not be σ² (docs/paper.md §3); ε ≤ 0 or ρ ≥ 1 is inadmissible.
     """
     from .. import symbolic as sym
-    from ..simulation.setup import SimulationSetup
+    from ..simulation.setup import SimulationSetup, mixture_noise
     from ..symbolic.epsilon import spectral_radius
 
     if not eps > 0:
@@ -203,10 +200,9 @@ def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: f
     comps = []
     for comp in mixture["components"]:
         comps.append((float(comp["a"]), float(comp["b"]), float(comp.get("mode", math.nan))))
-    kappa, r = _chain_kappa_r(mixture)
-    return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family,
-                           float(mixture["weight"]), (comps[0], comps[1]), coef, rho,
-                           mixture.get("noise", "iid"), kappa, r)
+    weight = float(mixture["weight"])
+    return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family, weight,
+                           (comps[0], comps[1]), coef, rho, *mixture_noise(mixture, weight))
 
 
 @functools.lru_cache(maxsize=256)
