@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from .sampling import part_transform, sample_count
+from .sampling import parts_transform, sample_count
 from ..checks import generator
 from ..errors import SymfallError
 
@@ -93,11 +93,7 @@ def chain_transform(u, weight: float, kappa: float, family: str, params,
     u = np.asarray(u, dtype=float)
     if u.ndim != 2 or u.shape[1] != 3:
         raise SymfallError(f"chain_transform needs u of shape (n, 3), got {u.shape}")
-    low = chain_states(u[:, 0], weight, kappa, previous)
-    out = np.empty(u.shape[0])
-    out[low] = part_transform(family, params[0], u[low, 1], u[low, 2])
-    out[~low] = part_transform(family, params[1], u[~low, 1], u[~low, 2])
-    return out
+    return parts_transform(u, chain_states(u[:, 0], weight, kappa, previous), family, params)
 
 
 def sample_chain(mix, kappa: float, n, rng=None) -> np.ndarray:

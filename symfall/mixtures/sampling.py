@@ -35,7 +35,7 @@ import numpy as np
 from .expressions import PARAM_NAMES, check_family
 from ..errors import SymfallError
 
-__all__ = ["part_transform", "transform_uniforms", "sample_count"]
+__all__ = ["part_transform", "parts_transform", "transform_uniforms", "sample_count"]
 
 
 def part_transform(family: str, params: Sequence[float], u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
@@ -92,11 +92,16 @@ def transform_uniforms(u, weight: float, family: str, components: Sequence[Any])
         raise SymfallError(f"transform_uniforms needs u of shape (n, 3), got {u.shape}")
     if len(components) != 2:
         raise SymfallError(f"a superposition has two components, got {len(components)}")
-    p1, p2 = (_params_of(c, family) for c in components)
-    first = u[:, 0] < weight
+    params = tuple(_params_of(c, family) for c in components)
+    return parts_transform(u, u[:, 0] < weight, family, params)
+
+
+def parts_transform(u: np.ndarray, first: np.ndarray, family: str, params) -> np.ndarray:
+    """V_i from the part ``first[i]`` chooses (True: the first part, parameters ``params[0]``)
+    with (u1, u2) = (u[i, 1], u[i, 2]) (``u`` n × 3; rule 3 of the module docstring)."""
     out = np.empty(u.shape[0])
-    out[first] = part_transform(family, p1, u[first, 1], u[first, 2])
-    out[~first] = part_transform(family, p2, u[~first, 1], u[~first, 2])
+    out[first] = part_transform(family, params[0], u[first, 1], u[first, 2])
+    out[~first] = part_transform(family, params[1], u[~first, 1], u[~first, 2])
     return out
 
 

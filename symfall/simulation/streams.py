@@ -115,17 +115,14 @@ class _ChainSampler:
 
     def __call__(self, n: int, rng: np.random.Generator) -> np.ndarray:
         from ..mixtures.chain import chain_states
-        from ..mixtures.sampling import part_transform
+        from ..mixtures.sampling import parts_transform
 
         u = rng.random((n, 3))
         weight, kappa, family, params = self._args
         low = chain_states(u[:, 0], weight, kappa, self._previous)
-        out = np.empty(n)
-        out[low] = part_transform(family, params[0], u[low, 1], u[low, 2])
-        out[~low] = part_transform(family, params[1], u[~low, 1], u[~low, 2])
         if n:
             self._previous = bool(low[-1])
-        return out
+        return parts_transform(u, low, family, params)
 
 
 def sampler(setup: SimulationSetup) -> Callable[[int, np.random.Generator], np.ndarray]:
