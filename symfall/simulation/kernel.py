@@ -241,7 +241,8 @@ class Kernel:
         trajectory's PCG64 state; without it, ``seed`` seeds trajectory j as
         ``PCG64(SeedSequence(seed, spawn_key=(j,)))`` in C.  ``mixture`` = (w, a1, b1, mode1,
         a2, b2, mode2, E V, κ), κ the regime-switching chain's persistence (0: the paper's iid
-        noise; an 8-number mixture is the iid one).  The GIL is released during the call.
+        noise; :attr:`symfall.simulation.setup.SimulationSetup.mixture_vector`).  The GIL is
+        released during the call.
 
         A call of more than :data:`THREADED_STEPS` steps in all runs in a worker thread while
         this thread waits in 50 ms slices: a :class:`KeyboardInterrupt` (Ctrl-C) then stops the
@@ -249,7 +250,7 @@ class Kernel:
         is re-raised.  A call stopped by another thread's interrupt raises :class:`RuntimeError`.
         """
         p = self._doubles(params, 5)
-        mix = self._doubles(mixture if len(mixture) != 8 else (*mixture, 0.0), 9)
+        mix = self._doubles(mixture, 9)
         out = np.empty((trajectories, steps), dtype=np.float64)
         common = (DISCRETISATION_CODES[discretisation], p.ctypes.data_as(_c_double_p),
                   FAMILY_CODES[family], mix.ctypes.data_as(_c_double_p), int(bool(random_init)),
