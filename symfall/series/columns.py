@@ -102,10 +102,15 @@ def detect_delimiter(sample: Sequence[str]) -> str | None:
     return present[0] if present else None
 
 
+def content_lines(lines: Sequence[str]) -> list[int]:
+    """Indices of the lines that are neither blank nor ``#`` comments."""
+    return [i for i, line in enumerate(lines)
+            if line.strip() and not line.lstrip().startswith("#")]
+
+
 def _content_lines(lines: Sequence[str]) -> list[int]:
     """Indices of the first six lines that are neither blank nor ``#`` comments."""
-    return [i for i, line in enumerate(lines)
-            if line.strip() and not line.lstrip().startswith("#")][:6]
+    return content_lines(lines)[:6]
 
 
 def table_lines(text: str, path: str) -> tuple[list[str], list[int]]:

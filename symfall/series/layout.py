@@ -22,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .columns import detect_delimiter, parses_as_number, split_fields
+from .columns import content_lines, detect_delimiter, parses_as_number, split_fields
 
 __all__ = ["GROUP_NAMES", "leading_metadata", "content_after", "index_columns", "group_like",
            "restart_group", "likely_group", "group_hint"]
@@ -32,10 +32,6 @@ GROUP_NAMES: tuple[str, ...] = ("drop", "drops", "particle", "particles", "group
                                 "traj", "track", "track_id", "run", "trial", "id")
 _INDEX_NAME = re.compile(r"^(unnamed: ?\d+|index)?$", re.IGNORECASE)
 _PROBE_LINES = 50
-
-
-def _content(lines: Sequence[str]) -> list[int]:
-    return [i for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
 
 
 def _numeric_row(line: str) -> bool:
@@ -54,7 +50,7 @@ def leading_metadata(lines: Sequence[str], delimiter: str | None = None,
     ``delimiter`` with ``forced`` is the ``--delimiter`` given; else it is detected on the
     data lines.  0 when no data line is found among the first lines (the caller's messages).
     """
-    content = _content(lines)[:_PROBE_LINES]
+    content = content_lines(lines)[:_PROBE_LINES]
     first = next((k for k, i in enumerate(content) if _numeric_row(lines[i])), None)
     if not first:
         return 0
@@ -66,7 +62,7 @@ def leading_metadata(lines: Sequence[str], delimiter: str | None = None,
 
 def content_after(lines: Sequence[str], skip: int, path: str) -> list[int]:
     """The first six content lines after ``skip`` metadata lines (warned once when > 0)."""
-    content = _content(lines)
+    content = content_lines(lines)
     if skip:
         shown = lines[content[0]].strip()
         shown = shown if len(shown) <= 40 else shown[:37] + "..."
