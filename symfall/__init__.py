@@ -13,8 +13,8 @@ The package is laid out by the method's stages, each importing only from those b
 In a notebook::
 
     import symfall
-    est = symfall.SoftLasso(terms="paper", alpha=0).fit(df, t="t", v="v", groups="drop")
-    print(est.summary(ci=True))
+    est = symfall.SoftLasso().fit(df, time_col="t", velocity_col="v", group_col="drop")
+    print(est.summary())
     v = est.simulate(2000, seed=1)
 
 The public API (``dir(symfall)``) is imported lazily, so that ``symfall --help`` stays fast.
@@ -44,13 +44,12 @@ _LAZY = {
     "load_model": "symfall.model",
     "save_model": "symfall.model",
     "Model": "symfall.model",
-    "fit": "symfall.learning.estimator",
-    "fit_series": "symfall.learning.estimator",
+    "fit": "symfall.notebook.estimator",
     "estimate": "symfall.learning.estimator",
+    "FitOptions": "symfall.learning.options",
     "series_from_arrays": "symfall.series.reading",
     "series_from_data": "symfall.series.frames",
     "benchmark_path": "symfall.series.synthetic",
-    "coefficient_intervals": "symfall.learning.bootstrap",
     "match_moments": "symfall.mixtures.matching",
     "mixture_for_model": "symfall.mixtures.matching",
     "simulate": "symfall.patterns.fused",

@@ -6,13 +6,17 @@ The numbers are the paper's as printed; velocities are in the paper's unit (cm/s
 
 from __future__ import annotations
 
-__all__ = ["MAX_GAP_STEPS", "FAMILIES", "DISCRETISATIONS", "PAPER_WEIGHT", "EXAMPLE1_SUPPORTS", "EXAMPLE1_MODES",
+__all__ = ["MAX_GAP_STEPS", "DEFAULT_SEED", "DEFAULT_REPLICATES", "FAMILIES", "DISCRETISATIONS", "PAPER_WEIGHT", "EXAMPLE1_SUPPORTS", "EXAMPLE1_MODES",
            "EXAMPLE2_PARTS", "EXAMPLE2_TABLE", "EXAMPLE2_MIDPOINTS"]
 
 #: Longest gap between two samples (in median time steps) that the series reader's resampler fills
 #: by default; a longer one is refused (``max_gap`` / ``--max-gap STEPS`` allows it).  Here, not in
 #: :mod:`symfall.series.resampling`, so that the command line's help needs no numpy.
 MAX_GAP_STEPS: float = 100
+#: The default seed of every random thing (the fit's intervals, the report's simulations).
+DEFAULT_SEED: int = 2026
+#: The default bootstrap replicates of the fit's 95 % intervals.
+DEFAULT_REPLICATES: int = 200
 
 #: The distribution families of a part of the velocity (Section 3.1 of the paper).
 FAMILIES: tuple[str, ...] = ("uniform", "wigner", "triangular")

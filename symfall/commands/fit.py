@@ -12,20 +12,25 @@ import argparse
 from .arguments import add_input_arguments, print_input_line, read_options
 
 DESCRIPTION = """\
-Learn the quadric ADE  b1 v + b2 v' + ... + b9 v''^2 = 0  (b9 = 1) from a velocity series with
-an L1 fit (cvxpy), reformulate it as the paper's soft-Lasso model (omega^2, c, d, k^2), split the
-velocity distribution in two parts, test stationarity, and write the model file
-(schema symfall.model/1, see docs/model-file.md).  Derivatives are in step units
-(v'_n = (v_{n+1}-v_{n-1})/2, v''_n = v_{n+1}-2v_n+v_{n-1}), within each trajectory.
+Learn the quadric ADE (model-equation) from a velocity or position series, reformulate it as the
+paper's soft-Lasso model (omega^2, c, d, k^2, epsilon) with 95% intervals, split the velocity
+distribution in two parts, test stationarity, and write the model file (schema symfall.model/1,
+see docs/model-file.md).  By default: the paper's four terms v, v'', v v'', v''^2 by least squares
+with beta9 = 1 and E zeta = 0, on plain differences in step units (v'_n = (v_{n+1}-v_{n-1})/2,
+v''_n = v_{n+1}-2v_n+v_{n-1}), with the moments corrected for white tracking noise whose level is
+estimated from the series (--tracking-noise auto).
 """
 
 EPILOG = """\
-alpha: a number >= 0 (absolute L1 weight), 'path' (31 log-spaced values from alpha_max down to
-1e-6 alpha_max, minimum BIC on the least-squares refit of each support), or the default
-1e-3 alpha_max, where alpha_max = max_j |G_j9| is the smallest alpha that zeroes every free term.
-constraint: soft-lasso adds m.b = 0 (m the column means of the library), i.e. E zeta = 0; a
-nine-term fit that keeps terms outside v, ddv, v*ddv, ddv^2 takes omega^2, c, d, k^2 from the
-least-squares refit on those four (with a warning; the coefficients stay the nine-term fit's).
+tracking noise: auto (estimated from the high-frequency spectrum of the positions, or of the
+velocities, with its standard error carried into every interval), none (the plain estimator),
+or a level measured on a recording of a still ball with its unit: 0.3px or 0.004cm for
+positions (--position-col), 0.08cm/s for velocities.  Parameters the data do not determine
+(the tracking noise swamps v'') are named in the output.
+terms all: the nine-term L1 fit (cvxpy) with the adaptive penalty alpha sum |b_j|/|b_j(LS)|
+(units-free); alpha: a number >= 0, 'path' (31 values from alpha_max down to 1e-6 alpha_max,
+minimum BIC), or the default 1e-3 alpha_max.  A nine-term fit that keeps terms outside the four
+takes omega^2, c, d, k^2 from the least-squares refit on those four (with a warning).
 Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
 Reading: the columns, units, groups, frames, positions and trimming are in docs/input-format.md;
 what was read is printed on stderr ('symfall: read ...') and recorded in the model's data.input.
@@ -35,7 +40,52 @@ Examples:
   symfall fit drops.csv --trim auto -o model.json           (drop each group's release transient)
   symfall fit tracker.csv --position-col y --fps 50 --scale 0.0125cm -o model.json
                                                             (Tracker frame,y in pixels of 0.0125 cm)
+  symfall fit tracker.csv --position-col y --fps 50 --scale 0.0125cm --tracking-noise 0.3px -o m.json
+                                                            (static error measured on a still ball)
 """
+
+
+def add_fit_arguments(p) -> None:
+    """The fit's options (``fit`` and ``report``), defaults from FitOptions (written once)."""
+    from ..learning.options import FitOptions
+
+    d = FitOptions()
+    have = {o for a in p._actions for o in a.option_strings}
+    f = p.add_argument_group("fit")
+    add = (lambda option, **kw: None if option in have else f.add_argument(option, **kw))
+    add("--tracking-noise", metavar="auto|none|LEVEL", default=d.tracking_noise,
+                   help="white tracking noise removed from the moments: auto (default, "
+                        "estimated), none, or a measured level such as 0.3px, 0.004cm, 0.08cm/s")
+    add("--terms", choices=("paper", "all"), default=d.terms,
+                   help="the paper's four terms (default) or all nine library terms")
+    add("--alpha", metavar="A|path", default=d.alpha,
+                   help="L1 weight of the nine-term fit (see below; the four terms: 0)")
+    add("--constraint", choices=("soft-lasso", "none"), default=d.constraint,
+                   help="soft-lasso (default): E zeta = 0, the soft Lasso's premise "
+                        "(docs/paper.md section 2); none: the plain least squares")
+    add("--smooth", metavar="WINDOW,ORDER", default=None,
+                   help="Savitzky-Golay smoothing before differencing (with --tracking-noise none)")
+    add("--standardize", action="store_true",
+                   help="penalize coefficients of unit-RMS columns (instead of the adaptive weights)")
+    add("--debias", action="store_true", help="refit least squares on the selected support")
+    add("--split", metavar="V", type=float, help="two-part split threshold (default: Otsu)")
+    add("--discretisation", choices=("paper", "consistent"), default=d.discretisation,
+                   help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
+    add("--replicates", metavar="B", type=int, default=d.replicates,
+                   help=f"bootstrap replicates of the 95%% intervals (default {d.replicates}; 0: none)")
+    add("--seed", metavar="S", type=int, default=d.seed,
+                   help=f"seed of the intervals' bootstrap (default {d.seed})")
+
+
+def fit_options(args):
+    """The :class:`~symfall.learning.options.FitOptions` of the parsed arguments (checked)."""
+    from ..learning.options import FitOptions
+
+    return FitOptions(terms=args.terms, alpha=args.alpha, constraint=args.constraint,
+                      tracking_noise=args.tracking_noise, smooth=args.smooth,
+                      standardize=args.standardize, debias=args.debias, split=args.split,
+                      discretisation=args.discretisation, replicates=args.replicates,
+                      seed=args.seed).checked()
 
 
 def register(subparsers) -> None:
@@ -48,43 +98,22 @@ def register(subparsers) -> None:
     p.add_argument("data", metavar="DATA", help="velocity or position series (CSV, ;, tab or whitespace; # comments)")
     p.add_argument("-o", "--output", metavar="MODEL.json", required=True, help="model file to write")
     add_input_arguments(p)
-    g = p.add_argument_group("derivatives")
-    g.add_argument("--smooth", metavar="auto|WINDOW,ORDER",
-                   help="Savitzky-Golay smoothing of the velocity before differencing: a "
-                        "window,order, or auto (chosen from the series' own white tracking-noise "
-                        "estimate); with --position-col it smooths the velocity of the positions")
-    f = p.add_argument_group("fit")
-    f.add_argument("--alpha", metavar="A|path", default=None, help="L1 weight (see below)")
-    f.add_argument("--terms", choices=("all", "paper"), default="all",
-                   help="all nine library terms (default) or the paper's four (v, ddv, v*ddv, ddv^2)")
-    f.add_argument("--standardize", action="store_true", help="penalize coefficients of unit-RMS columns")
-    f.add_argument("--debias", action="store_true", help="refit least squares on the selected support")
-    f.add_argument("--split", metavar="V", type=float, help="two-part split threshold (default: Otsu)")
-    f.add_argument("--constraint", choices=("none", "soft-lasso"), default="none",
-                   help="soft-lasso: also require the sample mean of Theta b to be zero, the soft "
-                        "Lasso's E zeta = 0 (docs/paper.md §2); none (default): the plain fit")
-    f.add_argument("--discretisation", choices=("paper", "consistent"), default="paper",
-                   help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
+    add_fit_arguments(p)
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     """Fit, write the model atomically, print the summary; exit 3 if inadmissible."""
-    from ..series.differences import parse_smooth
     from ..errors import InadmissibleError
-    from ..learning.estimator import fit_series
+    from ..learning.estimator import estimate
     from ..model import save_model
     from ..series.reading import read_series
     from .show import format_model
 
-    smooth = parse_smooth(args.smooth)
+    options = fit_options(args)
     series = read_series(args.data, **read_options(args))
-    model = fit_series(
-        series, smooth=smooth, alpha=args.alpha, terms=args.terms, standardize=args.standardize,
-        debias=args.debias, split=args.split, discretisation=args.discretisation,
-        constraint=args.constraint,
-    )
+    model = estimate(series, options).model
     save_model(model, args.output)
     print_input_line(series, args.quiet or getattr(args, "global_quiet", False))
     if not args.quiet:

@@ -2,8 +2,10 @@
 
 ``symfall report [--data CSV [--time-col T] [--velocity-col V|--position-col Y] [--group G]
 [--fps F] [--scale LENGTH] [--trim auto|SECONDS] …] [-o DIR] [--models DIR] [--seed S] [--replicates B]
-[--stats-steps N] [--stats-runs M] [--supports A,B,C,D] [--figures LIST] [--quiet]`` fits the paper's four-term
-ADE, derives the parameters, builds the six superpositions of Examples 1 and 2 with their ε,
+[--tracking-noise auto|none|LEVEL] [fit options] [--stats-steps N] [--stats-runs M]
+[--supports A,B,C,D] [--figures LIST] [--quiet]`` fits the series as ``symfall fit`` does (the
+same options and defaults: the paper's four terms, E ζ = 0, the tracking noise estimated),
+derives the parameters, builds the six superpositions of Examples 1 and 2 with their ε,
 simulates them with the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``,
 Figures 1–13 in ``DIR/figures/`` and the model files with their exported C in ``--models``
 (default ``DIR/models``).  Default data: the shipped synthetic benchmark series, whose parts are
@@ -29,6 +31,7 @@ def register(subparsers) -> None:
     """Add the ``report`` sub-command."""
     from ..report.settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED
     from .arguments import add_input_arguments
+    from .fit import add_fit_arguments
 
     p = subparsers.add_parser(
         "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-13",
@@ -39,12 +42,6 @@ def register(subparsers) -> None:
                         "several groups (the options under 'reading the data', as symfall fit); "
                         "default the shipped benchmark")
     add_input_arguments(p, title="reading the data (with --data, as symfall fit)")
-    p.add_argument("--constraint", choices=("soft-lasso", "none"), default="soft-lasso",
-                   help="the fit's constraint: soft-lasso (default; E zeta = 0) or none")
-    p.add_argument("--smooth", metavar="auto|none|WINDOW,ORDER", default="auto",
-                   help="derivatives of the fit: auto (default; Savitzky-Golay chosen from the "
-                        "series' own tracking-noise estimate), none (central differences) or a "
-                        "window,order")
     p.add_argument("--supports", metavar="A,B,C,D", default=None,
                    help="the rule of thumb's supports [A, B] and [C, D] in the data's velocity "
                         "unit (default: the paper's [1, 4] and [7, 9] for the shipped benchmark, "
@@ -61,9 +58,12 @@ def register(subparsers) -> None:
                    help="folder for the model files and their C (default DIR/models); the same "
                         "rule as -o")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
-                   help=f"seed of every random thing (default {DEFAULT_SEED})")
+                   help=f"seed of every random thing, the fit's intervals included (default "
+                        f"{DEFAULT_SEED}, as symfall fit)")
     p.add_argument("--replicates", type=int, default=BOOTSTRAP_REPLICATES,
-                   help=f"bootstrap replicates (default {BOOTSTRAP_REPLICATES})")
+                   help=f"bootstrap replicates of the fit's intervals (default "
+                        f"{BOOTSTRAP_REPLICATES}, as symfall fit)")
+    add_fit_arguments(p)
     p.add_argument("--stats-steps", type=int, default=100_000,
                    help="steps per run of each superposition's pattern statistics (default 100000)")
     p.add_argument("--stats-runs", type=int, default=8,
@@ -84,24 +84,18 @@ def _figure_list(text: str) -> set[int]:
     return want
 
 
-def _smooth(text: str):
-    """``--smooth``: "auto", "none" (plain differences) or "WINDOW,ORDER"."""
-    from ..series.differences import parse_smooth
-
-    return None if text.strip().lower() == "none" else parse_smooth(text)
-
-
 def run(args) -> int:
     """Run ``symfall report``; returns the exit status."""
     from ..report.pipeline import run_report
     from ..report.superpositions import parse_supports
 
     from .arguments import read_options
+    from .fit import fit_options
 
     supports = parse_supports(args.supports) if args.supports is not None else None
     run_report(data=args.data, out_dir=args.output, models_dir=args.models, seed=args.seed,
                replicates=args.replicates, stats_steps=args.stats_steps,
                stats_runs=args.stats_runs, progress=not args.quiet,
-               constraint=args.constraint, smooth=_smooth(args.smooth), supports=supports,
+               fit_options=fit_options(args), supports=supports,
                read_options=read_options(args), figures=args.figures)
     return 0

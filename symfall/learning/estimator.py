@@ -1,33 +1,17 @@
-r"""Learning the ADE from a velocity series: the L1 fit, the derived parameters, the model.
+r"""Learning the ADE from a velocity series: :func:`estimate`, the one core every way in uses.
 
-Pipeline: :class:`~symfall.series.Series` → :class:`~symfall.series.differences.Derivatives`
-→ library matrix Θ (the nine quadric terms of (model-equation), :mod:`symfall.learning.library`)
-→ L1 fit (:mod:`symfall.learning.lasso`) → reformulation (ω², c, d) of (new-model1) →
-parameters (v̄, σ², λ, k²) of (newmainresult) → two-part split (:mod:`symfall.series.parts`) →
-stationarity diagnostic (:mod:`symfall.learning.stationarity`) → :class:`~symfall.model.Model`,
-the object the model file stores.  :func:`estimate` returns the model together with the values
-it was computed from (:class:`FitResult`), so later steps need not recompute them.
+Series → tracking-noise model (:mod:`symfall.series.noise`) → derivatives → library Θ →
+moments corrected for the noise (:mod:`symfall.learning.moments`) → L1 fit (β9 = 1,
+:mod:`symfall.learning.lasso`; least squares on the paper's four terms by default) →
+reformulation (ω², c, d) of (new-model1) → parameters (v̄, σ², λ, k²) of (newmainresult) →
+95 % intervals carrying the noise's uncertainty (:mod:`symfall.learning.intervals`) → two parts →
+stationarity → :class:`~symfall.model.Model`.  The options and their defaults are
+:class:`~symfall.learning.options.FitOptions`.
 
-* ``terms="paper"`` keeps only the four terms of the compressed model ``v``, ``ddv``, ``v*ddv``,
-  ``ddv^2``; with α = 0 it is plain least squares (α, ``standardize`` and ``debias``:
-  :mod:`symfall.learning.lasso`).
-* ``constraint="soft-lasso"`` adds the soft Lasso's E ζ = 0 as m·b = 0, m the column means of Θ
-  (docs/paper.md §2, :mod:`symfall.learning.lasso`); ``"none"`` (default) is the plain fit.
-* When the nine-term fit keeps a term outside the paper's four, the derived parameters and the
-  admissibility are those of the least-squares refit on the four (same constraint), recorded in
-  ``diagnostics.paper_refit`` with a warning (:mod:`symfall.learning.soft_lasso`); the ``fit``
-  section stays the nine-term fit's.  ``diagnostics.soft_lasso`` holds E ζ/sd ζ, the k² of the
-  formula and the measured E ξ²/E η².
-
-Derived parameters
-------------------
-From the data (the library rows, so the same samples the fit sees): v̄ = E v, σ² = var v,
-λ = sqrt(E(v')² / E(v − v̄)²) [per step].  From the coefficients, through
-:func:`symfall.symbolic.paper_betas` and :func:`symfall.symbolic.reformulation_function`
-(docs/paper.md §1): ω² = β6/(2β9) [per step²], c = β3/β6 [velocity], 1 − d = 2β1β9/(β3β6); and
-k² = (σ² + 2v̄c(1−d))/σ² (:func:`symfall.symbolic.k2_expression`).  A fit with β9 = 0, β3 or β6
-zero, ω² ≤ 0 or k² ≤ 0 is *inadmissible*: the model is still built, with ``admissible=False`` and
-the reason.
+Derived parameters: v̄ = E v; σ² = var s (the signal's: var v less the noise's σ² S_vv);
+λ = sqrt(E s'²/σ²) [per step]; ω² = β6/(2β9) [per step²], c = β3/β6 [velocity],
+1 − d = 2β1β9/(β3β6); k² = (σ² + 2v̄c(1−d))/σ².  A fit with β9 = 0, β3 or β6 zero, ω² ≤ 0 or
+k² ≤ 0 is *inadmissible*: the model is still built, with ``admissible=False`` and the reason.
 """
 
 from __future__ import annotations
@@ -42,44 +26,20 @@ import numpy as np
 from ..errors import SymfallError
 from ..model import Model, paper_refit_line
 from ..series.differences import Derivatives, derivatives as _derivatives
-from ..series.parts import otsu_threshold, two_parts
+from ..series.noise import NoiseModel, noise_model
+from ..series.parts import two_parts
 from ..series.reading import Series
 from ..series.regimes import estimate_chain
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
-from ..vocabulary import DISCRETISATIONS
-from .lasso import (
-    DEFAULT_ALPHA_RATIO,
-    PATH_POINTS,
-    PATH_RATIO,
-    LassoFit,
-    alpha_mode,
-    constraint_mode,
-    lasso_gram,
-    penalized_fit,
-)
-from .library import FIXED_TERM, TERM_SETS, gram_matrix, library_gram, library_matrix, minimum_samples
+from .intervals import interval_record
+from .lasso import LassoFit, penalized_fit
+from .library import FIXED_TERM, TERM_SETS, library_matrix, minimum_samples
+from .moments import Corrected, LibraryMoments, library_moments
+from .options import FitOptions
 from .soft_lasso import paper_refit, soft_lasso_diagnostics
-from .stationarity import MIN_TRAJECTORY, adf_test, drift_test, stationarity
+from .stationarity import MIN_TRAJECTORY, stationarity
 
-__all__ = [
-    "DEFAULT_ALPHA_RATIO",
-    "PATH_POINTS",
-    "PATH_RATIO",
-    "TERM_SETS",
-    "library_matrix",
-    "gram_matrix",
-    "lasso_gram",
-    "minimum_samples",
-    "otsu_threshold",
-    "two_parts",
-    "stationarity",
-    "adf_test",
-    "drift_test",
-    "fit_series",
-    "fit",
-    "FitResult",
-    "estimate",
-]
+__all__ = ["FitResult", "estimate"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,36 +49,42 @@ class FitResult:
     Attributes
     ----------
     model : Model
-        What :func:`fit_series` returns (the model file's content).
+        The model file's content.
     derivatives : Derivatives
-        v, v', v'' at the library rows (smoothed when the fit was).
+        v, v', v'' at the library rows (as observed, noise included).
     theta : numpy.ndarray
         Θᵀ over the fitted terms (``model.fit["terms"]``), shape (terms, rows).
-    gram : numpy.ndarray
-        G = ΘᵀΘ/n on the raw scale (symmetrized), terms × terms.
-    means : numpy.ndarray
-        m_j = E θ_j, the column means of Θ over the fitted terms (the soft-Lasso constraint m·b = 0).
+    gram, means : numpy.ndarray
+        The corrected G(σ̂²) and m(σ̂²) the fit solved with (terms × terms, terms).
+    moments : LibraryMoments
+        The data's sums, to correct at any other noise level (:meth:`at`).
+    noise : NoiseModel
+        The tracking-noise model.
+    options : FitOptions
+        The options, checked.
+    samples : dict or None
+        The bootstrap replicates' values of each parameter (admissible ones), or None.
     """
 
     model: Model
     derivatives: Derivatives
     theta: np.ndarray
     gram: np.ndarray
-    means: np.ndarray | None = None
+    means: np.ndarray
+    moments: LibraryMoments
+    noise: NoiseModel
+    options: FitOptions
+    samples: dict | None = None
+
+    def at(self, sigma2: float) -> dict:
+        """The parameters (ω², c, d, k², λ, ε) refitted with the noise variance ``sigma2``
+        [observation unit²] in place of the estimate (the same data, options and terms)."""
+        return parameters_at(self.moments, sigma2, self.options)
 
 
 # --------------------------------------------------------------------------------------------
 # The steps of the fit
 # --------------------------------------------------------------------------------------------
-def _check_choices(terms: str, discretisation: str) -> None:
-    """Refuse an unknown term set or discretisation."""
-    if terms not in TERM_SETS:
-        raise SymfallError(f"unknown term set {terms!r}; choose one of {', '.join(TERM_SETS)}")
-    if discretisation not in DISCRETISATIONS:
-        raise SymfallError(
-            f"unknown discretisation {discretisation!r}; choose one of {', '.join(DISCRETISATIONS)}")
-
-
 def _check_samples(series: Series, names: Sequence[str]) -> None:
     """Refuse a series with too few library rows (m − 2 per trajectory of m samples)."""
     need = minimum_samples(names, series.n_groups)
@@ -137,8 +103,7 @@ def _check_samples(series: Series, names: Sequence[str]) -> None:
             f"too few samples for the fit{where}: {series.n} samples give {rows} library rows; "
             f"the {len(names) - 1} free coefficients need at least {len(names)} rows, i.e. at "
             f"least {need} samples in {series.n_groups} trajector{'y' if series.n_groups == 1 else 'ies'} "
-            f"(each loses 2 to the central differences){detail}"
-        )
+            f"(each loses 2 to the central differences){detail}")
 
 
 def _derived(betas: dict, vbar: float, sigma2: float):
@@ -148,13 +113,12 @@ def _derived(betas: dict, vbar: float, sigma2: float):
         return (None,) * 4, "beta9 = 0: the reformulation divides by beta9"
     if b6 == 0:
         return (None,) * 4, ("beta6 (the v*ddv coefficient) is zero: omega2 = beta6/(2 beta9) = 0 "
-                            "and c = beta3/beta6 is undefined")
+                             "and c = beta3/beta6 is undefined")
     if b3 == 0:
         return (None,) * 4, "beta3 (minus the ddv coefficient) is zero: 1-d = 2 beta1 beta9/(beta3 beta6) is undefined"
     omega2, c, d = (float(x) for x in reformulation_function()(b9, b6, b3, b1))
     k2 = float(k2_expression(sigma2, vbar, c, d))
-    vals = [omega2, c, d, k2]
-    vals = [x if math.isfinite(x) else None for x in vals]
+    vals = [x if math.isfinite(x) else None for x in (omega2, c, d, k2)]
     if any(x is None for x in vals):
         return tuple(vals), "omega2, c, d or k2 is not finite"
     if omega2 <= 0:
@@ -172,59 +136,64 @@ def _coefficients(names: Sequence[str], b: np.ndarray) -> dict[str, float]:
     return coefficients
 
 
-def _parameters(d: Derivatives, coefficients: dict, dt: float) -> tuple[dict, str | None]:
-    """(v̄, σ², λ [per step]) from the rows, (ω² [per step²], c, d, k²) from the coefficients
-    (newmainresult), and the reason when inadmissible."""
-    v = d.v
-    vbar = float(v.mean())
-    sigma2 = float(v.var())
-    lam = math.sqrt(float(np.mean(d.dv**2)) / sigma2) if sigma2 > 0 else None
+def _per_second(x: float | None, dt: float, power: int, name: str) -> float | None:
+    """x per step^power → per second^power; refuses a result that is not finite."""
+    if x is None:
+        return None
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        y = float(np.float64(x) / np.float64(dt) ** power)
+    if not math.isfinite(y):
+        raise SymfallError(f"{name} = {x:g} per step cannot be written per second with a time "
+                           f"step of {dt:g} s (the result is not a finite number)")
+    return y
+
+
+def _parameters(d: Derivatives, corr: Corrected, coefficients: dict, dt: float):
+    """(v̄, σ² [velocity²], λ [per step]) from the corrected moments, (ω² [per step²], c, d, k²)
+    from the coefficients (newmainresult), and the reason when inadmissible."""
+    vbar, sigma2 = float(corr.vbar), float(corr.var)
+    lam = math.sqrt(float(corr.dv2) / sigma2) if sigma2 > 0 and corr.dv2 >= 0 else None
     betas = paper_betas(coefficients)
     if not np.any(d.ddv):
         (omega2, c, dd, k2), reason = (None,) * 4, (
             "v'' is identically zero (the data have no curvature): the ddv^2 term vanishes")
     elif sigma2 <= 0:
-        (omega2, c, dd, k2), reason = (None,) * 4, "the velocity has no variance on the library rows"
+        (omega2, c, dd, k2), reason = (None,) * 4, (
+            "the velocity has no variance left once the tracking noise's is removed"
+            if corr.var is not None else "the velocity has no variance on the library rows")
     else:
         (omega2, c, dd, k2), reason = _derived(betas, vbar, sigma2)
     params = {
         "vbar": vbar, "sigma2": sigma2, "lam": lam, "omega2": omega2, "c": c, "d": dd, "k2": k2,
-        "lam_per_s": lam / dt if lam is not None else None,
-        "omega2_per_s2": omega2 / dt**2 if omega2 is not None else None,
+        "lam_per_s": _per_second(lam, dt, 1, "lambda"),
+        "omega2_per_s2": _per_second(omega2, dt, 2, "omega2"),
         "betas": betas,
     }
     return params, reason
 
 
-def _diagnostics(series: Series, d: Derivatives, g_raw: np.ndarray, fixed: int,
+def _diagnostics(series: Series, d: Derivatives, gram: np.ndarray, fixed: int,
                  polished: bool) -> dict:
     """Stationarity tests, mean v'' [per step², per s²], RMS v', cond(G_ff), the KKT polish."""
     diag = stationarity(series)
-    free = [j for j in range(g_raw.shape[0]) if j != fixed]
-    w, _ = np.linalg.eigh(g_raw[np.ix_(free, free)])
+    free = [j for j in range(gram.shape[0]) if j != fixed]
+    w, _ = np.linalg.eigh(gram[np.ix_(free, free)])
+    sd = float(d.ddv.std())
     diag.update({
         "mean_ddv": float(d.ddv.mean()),
-        "mean_ddv_per_s2": float(d.ddv.mean()) / series.dt**2,
-        "mean_ddv_over_sd": float(d.ddv.mean() / d.ddv.std()) if d.ddv.std() > 0 else None,
+        "mean_ddv_per_s2": _per_second(float(d.ddv.mean()), series.dt, 2, "mean v''"),
+        "mean_ddv_over_sd": float(d.ddv.mean()) / sd if sd > 0 else None,
         "rms_dv": float(np.sqrt(np.mean(d.dv**2))),
-        "rms_dv_per_s": float(np.sqrt(np.mean(d.dv**2))) / series.dt,
+        "rms_dv_per_s": _per_second(float(np.sqrt(np.mean(d.dv**2))), series.dt, 1, "rms v'"),
         "gram_condition": float(w[-1] / w[0]) if w[0] > 0 else None,
+        "gram_positive": bool(w[0] > 0),
         "polished": bool(polished),
     })
-    if d.noise is not None:  # smooth="auto": the noise estimate behind the chosen smoothing
-        diag["measurement_noise"] = {k: _json_number(x) for k, x in d.noise.items()}
     return diag
 
 
-def _json_number(x):
-    """A number as the model file stores it: a float, or null when not finite (JSON has no NaN)."""
-    if isinstance(x, bool) or not isinstance(x, (int, float, np.floating)):
-        return x
-    return float(x) if np.isfinite(x) else None
-
-
 def _warn_if_not_stationary(series: Series, diag: dict) -> None:
-    """Warn (at the caller of :func:`fit_series` / :func:`estimate`) of a non-stationary series."""
+    """Warn (at the caller of :func:`estimate`) of a non-stationary series."""
     if not diag["stationary"]:
         where = series.path or "the series"
         warnings.warn(
@@ -233,35 +202,42 @@ def _warn_if_not_stationary(series: Series, diag: dict) -> None:
 
 
 def _fit_section(lasso: LassoFit, names: Sequence[str], coefficients: dict, residual: float,
-                 options: dict, rows: int) -> dict:
+                 options: FitOptions, rows: int) -> dict:
     """The model file's ``fit`` object."""
     return {
-        "alpha": float(lasso.alpha),
-        "alpha_rule": lasso.alpha_rule,
-        "alpha_max": lasso.alpha_max,
-        "normalization": "beta9=1",
-        "terms": list(names),
+        "alpha": float(lasso.alpha), "alpha_rule": lasso.alpha_rule, "alpha_max": lasso.alpha_max,
+        "normalization": "beta9=1", "terms": list(names),
         "support": [name for name in names if coefficients[name] != 0.0],
-        "coefficients": coefficients,
-        "residual": residual,
-        "standardize": bool(options["standardize"]),
-        "debias": bool(options["debias"]),
-        "path": lasso.path,
-        "rows": rows,
-        "solver": options["solver"],
-        "constraint": lasso.constraint,
+        "coefficients": coefficients, "residual": residual,
+        "standardize": bool(options.standardize), "debias": bool(options.debias),
+        "path": lasso.path, "rows": rows, "solver": options.solver,
+        "constraint": lasso.constraint, "options": options.to_dict(),
     }
 
 
-def _derive(series: Series, d: Derivatives, theta: np.ndarray, g_raw: np.ndarray,
-            means: np.ndarray, names: Sequence[str], lasso: LassoFit):
+def _psd(g: np.ndarray) -> np.ndarray:
+    """G's nearest positive semi-definite matrix (eigenvalues clipped at 0): the convex surrogate
+    an L1 fit needs when the noise correction leaves G indefinite."""
+    w, u = np.linalg.eigh(g)
+    return (u * np.clip(w, 0.0, None)) @ u.T
+
+
+def _lasso(corr: Corrected, names, options: FitOptions, rows: int) -> LassoFit:
+    gram = corr.gram if options.alpha == 0 else _psd(corr.gram)
+    return penalized_fit(gram, names, options.alpha, standardize=options.standardize,
+                         debias=options.debias, solver=options.solver, rows=rows,
+                         means=corr.means, constraint=options.constraint)
+
+
+def _derive(series: Series, d: Derivatives, corr: Corrected, names: Sequence[str],
+            lasso: LassoFit):
     """(params, reason, the ``soft_lasso`` and ``paper_refit`` diagnostics): from the fit's
     coefficients, or from the four-term refit's when the fit keeps other terms (warned)."""
     coefficients = _coefficients(names, lasso.b)
-    refit = paper_refit(g_raw, names, lasso.b, means, lasso.constraint)
+    refit = paper_refit(corr.gram, names, lasso.b, corr.means, lasso.constraint)
     source = coefficients if refit is None else refit[0]
-    params, reason = _parameters(d, source, series.dt)
-    soft = soft_lasso_diagnostics(theta, names, source, d, params)
+    params, reason = _parameters(d, corr, source, series.dt)
+    soft = soft_lasso_diagnostics(corr, names, source, params)
     if soft is not None:
         soft.update(coefficients_from="fit" if refit is None else "paper_refit",
                     constraint=lasso.constraint)
@@ -270,28 +246,131 @@ def _derive(series: Series, d: Derivatives, theta: np.ndarray, g_raw: np.ndarray
     return params, reason, soft, None if refit is None else refit[1]
 
 
-def _estimate(series: Series, options: dict) -> FitResult:
-    """The fit, step by step (the options of :func:`fit_series`)."""
-    terms, discretisation = options["terms"], options["discretisation"]
-    _check_choices(terms, discretisation)
-    mode = alpha_mode(options["alpha"])
-    constraint = constraint_mode(options["constraint"])
-    names = TERM_SETS[terms]
+def _epsilon(params: dict, discretisation: str) -> float | None:
+    """The selected root of the paper's ε equation (epsilonequation), or None."""
+    from ..symbolic.epsilon import solve_epsilon
+
+    if params.get("omega2") is None or params.get("k2") is None or params.get("lam") is None:
+        return None
+    try:
+        return solve_epsilon(params["omega2"], params["lam"], params["k2"], discretisation).selected
+    except SymfallError:
+        return None
+
+
+def parameters_at(moments: LibraryMoments, sigma2: float, options: FitOptions) -> dict:
+    """ω², c, d, k², λ, ε of the four-term least squares (β9 = 1, the options' constraint) on
+    the moments corrected at ``sigma2`` (None for what is undefined or inadmissible)."""
+    from .intervals import constrained_fit, paper_parameters
+
+    corr = moments.at(sigma2)
+    idx = [moments.names.index(t) for t in TERM_SETS["paper"]] \
+        if all(t in moments.names for t in TERM_SETS["paper"]) else None
+    if idx is None:
+        return {}
+    gram, means = corr.gram[np.ix_(idx, idx)], corr.means[idx]
+    b = constrained_fit(gram, means if options.constraint == "soft-lasso" else None,
+                        TERM_SETS["paper"].index(FIXED_TERM))
+    p = {k: float(v) for k, v in paper_parameters(b, corr, TERM_SETS["paper"]).items()}
+    p = {k: (v if math.isfinite(v) else None) for k, v in p.items()}
+    ok = p["omega2"] is not None and p["omega2"] > 0 and p["k2"] is not None and p["k2"] > 0
+    p["epsilon"] = _epsilon(p, options.discretisation) if ok else None
+    return p
+
+
+def _sensitivity(moments: LibraryMoments, noise: NoiseModel, options: FitOptions) -> dict:
+    """ω², c, d, k², λ, ε at the noise level σ̂² − se, σ̂², σ̂² + se and with no correction."""
+    levels = {"uncorrected": 0.0, "estimate": noise.variance}
+    if noise.method == "estimated" and noise.variance_se > 0:
+        raw = float(noise.details.get("variance_raw", noise.variance))
+        levels["minus_se"] = max(raw - noise.variance_se, 0.0)
+        levels["plus_se"] = max(raw + noise.variance_se, 0.0)
+    return {name: {"variance": s2, **parameters_at(moments, s2, options)}
+            for name, s2 in levels.items()}
+
+
+def _noise_record(noise: NoiseModel, d: Derivatives) -> dict:
+    """The model file's ``tracking_noise``: the model, the level, the noise's share of E v''²."""
+    rec = noise.to_dict()
+    raw = float(np.mean(d.ddv**2)) if d.n else 0.0
+    rec["share_ddv2"] = float(noise.variance * noise.shape[2, 2] / raw) if raw > 0 else None
+    return rec
+
+
+def _parts(d: Derivatives, options: FitOptions, noise: NoiseModel) -> dict:
+    """The two parts of the velocity (Otsu's split) with the regime chain's κ; each part's
+    variance less the tracking noise's σ² S_vv (the raw ones kept as ``var1_raw``, ``var2_raw``)."""
+    parts = two_parts(d.v, options.split)
+    parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes, on the data
+    nv = noise.variance * float(noise.shape[0, 0])
+    if nv > 0:
+        for key in ("var1", "var2"):
+            parts[f"{key}_raw"] = parts[key]
+            if parts[key] - nv > 0:
+                parts[key] = parts[key] - nv
+        parts["noise_variance"] = nv
+    return parts
+
+
+def _check_options(options: FitOptions | None, keywords: dict) -> FitOptions:
+    if options is not None and keywords:
+        raise SymfallError("give the fit's options either as FitOptions or as keywords, not both")
+    if options is None:
+        unknown = sorted(set(keywords) - set(FitOptions.names()))
+        if unknown:
+            raise SymfallError(f"estimate: unknown option {unknown[0]!r}; the options are "
+                               f"{', '.join(FitOptions.names())}")
+        options = FitOptions(**keywords)
+    if not isinstance(options, FitOptions):
+        raise SymfallError(f"options must be a FitOptions, got {type(options).__name__}")
+    return options.checked()
+
+
+def estimate(series: Series, options: FitOptions | None = None, **keywords) -> FitResult:
+    """Fit the ADE to a validated series (module docstring); the one core of every fit.
+
+    Parameters
+    ----------
+    series : Series
+        From :func:`symfall.read_series`, :func:`symfall.series_from_data` or arrays.
+    options : FitOptions, optional
+        The options (:class:`~symfall.learning.options.FitOptions`); or give them as keywords.
+
+    Returns
+    -------
+    FitResult
+        Its ``model`` is what the model file stores: ``admissible`` False (with ``reason``)
+        when the fit cannot drive the recursion (the CLI writes it and exits with status 3);
+        ``tracking_noise`` and ``intervals`` among its top-level keys.
+
+    Warns
+    -----
+    UserWarning
+        A non-stationary series; a nine-term fit that keeps terms outside the paper's four.
+
+    Raises
+    ------
+    SymfallError
+        Bad options, not a Series, too few samples, a noise level that cannot be used.
+    """
+    if not isinstance(series, Series):
+        raise SymfallError(f"estimate takes a symfall Series (from symfall.read_series), got "
+                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
+                           "symfall.fit (or symfall.SoftLasso().fit)")
+    options = _check_options(options, keywords)
+    names = TERM_SETS[options.terms]
     _check_samples(series, names)
-    d = _derivatives(series, options["smooth"])
-    theta = library_matrix(d, names)
-    g_raw = library_gram(theta, d)
-    means = theta.mean(axis=1)
-    lasso = penalized_fit(g_raw, names, mode, standardize=options["standardize"],
-                          debias=options["debias"], solver=options["solver"], rows=d.n,
-                          means=means, constraint=constraint)
-    b = lasso.b
-    coefficients = _coefficients(names, b)
-    residual = 0.5 * float(b @ g_raw @ b)
-    params, reason, soft, refit = _derive(series, d, theta, g_raw, means, names, lasso)
-    parts = two_parts(d.v, options["split"])
-    parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes (issue 13)
-    diag = _diagnostics(series, d, g_raw, names.index(FIXED_TERM), lasso.polished)
+    noise = noise_model(series, options.tracking_noise)
+    d = _derivatives(series, options.smooth)
+    theta9 = library_matrix(d, TERM_NAMES)
+    moments = library_moments(d, names, noise.shape, theta9)
+    corr = moments.at(noise.variance)
+    lasso = _lasso(corr, names, options, d.n)
+    coefficients = _coefficients(names, lasso.b)
+    residual = 0.5 * float(lasso.b @ corr.gram @ lasso.b)
+    params, reason, soft, refit = _derive(series, d, corr, names, lasso)
+    params["epsilon"] = _epsilon(params, options.discretisation) if reason is None else None
+    diag = _diagnostics(series, d, corr.gram, names.index(FIXED_TERM), lasso.polished)
     if soft is not None:
         diag["soft_lasso"] = soft
     if refit is not None:
@@ -299,148 +378,33 @@ def _estimate(series: Series, options: dict) -> FitResult:
     _warn_if_not_stationary(series, diag)
     data = series.to_dict()
     data["smooth"] = list(d.smooth) if d.smooth is not None else None
-    model = Model(
-        data=data, fit=_fit_section(lasso, names, coefficients, residual, options, d.n),
-        params=params, parts=parts, diagnostics=diag,
-        admissible=reason is None, reason=reason, discretisation=discretisation,
-    )
-    return FitResult(model=model, derivatives=d, theta=theta, gram=g_raw, means=means)
+    extra, samples = {"tracking_noise": _noise_record(noise, d)}, None
+    if reason is None and options.replicates:
+        extra["intervals"], samples = _intervals(moments, theta9, series, params, noise, options)
+    extra["tracking_noise"]["sensitivity"] = _sensitivity(moments, noise, options)
+    model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options, d.n),
+                  params=params, parts=_parts(d, options, noise), diagnostics=diag,
+                  admissible=reason is None, reason=reason,
+                  discretisation=options.discretisation, extra=extra)
+    return FitResult(model=model, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]],
+                     gram=corr.gram, means=corr.means, moments=moments, noise=noise,
+                     options=options, samples=samples)
 
 
-# --------------------------------------------------------------------------------------------
-# The fit
-# --------------------------------------------------------------------------------------------
-def estimate(
-    series: Series,
-    *,
-    alpha: float | str | None = None,
-    terms: str = "all",
-    standardize: bool = False,
-    debias: bool = False,
-    smooth: tuple[int, int] | None = None,
-    split: float | None = None,
-    discretisation: str = "paper",
-    solver: str = "CLARABEL",
-    constraint: str = "none",
-) -> FitResult:
-    """:func:`fit_series`, returning the model with its derivatives, Θᵀ, G and the column means
-    of Θ (:class:`FitResult`)."""
-    _require_series(series, "estimate")
-    return _estimate(series, {
-        "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
-        "smooth": smooth, "split": split, "discretisation": discretisation, "solver": solver,
-        "constraint": constraint})
+def _intervals(moments, theta9, series, params, noise, options) -> tuple[dict, dict]:
+    """The intervals of the four-term fit (the parameters' source), on those four terms."""
+    paper = TERM_SETS["paper"]
+    m4 = moments if moments.names == paper else library_moments_for(moments, theta9, paper)
+    return interval_record(m4, theta9, series.v, params, noise, replicates=options.replicates,
+                           seed=options.seed, constrained=options.constraint == "soft-lasso",
+                           discretisation=options.discretisation)
 
 
-def _require_series(series, caller: str) -> None:
-    """Refuse a DataFrame, arrays or a path given to :func:`fit_series` or :func:`estimate`
-    (:func:`fit` takes them)."""
-    if not isinstance(series, Series):
-        raise SymfallError(f"{caller} takes a symfall Series (from symfall.read_series), got "
-                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
-                           "symfall.fit (or symfall.SoftLasso().fit)")
-
-
-def fit_series(
-    series: Series,
-    *,
-    alpha: float | str | None = None,
-    terms: str = "all",
-    standardize: bool = False,
-    debias: bool = False,
-    smooth: tuple[int, int] | None = None,
-    split: float | None = None,
-    discretisation: str = "paper",
-    solver: str = "CLARABEL",
-    constraint: str = "none",
-) -> Model:
-    """Fit the ADE to a validated series and return the model (what the model file stores).
-
-    Parameters
-    ----------
-    series : Series
-        From :func:`symfall.series.read_series` or :func:`symfall.series.series_from_arrays`.
-    alpha : float, ``"path"`` or None
-        The L1 weight α (≥ 0); None: ``DEFAULT_ALPHA_RATIO`` × α_max; ``"path"``: selected by BIC
-        along a log-spaced path (:mod:`symfall.learning.lasso`).
-    terms : {"all", "paper"}
-        The nine-term library or the paper's four terms (``v``, ``ddv``, ``v*ddv``, ``ddv^2``).
-    standardize : bool
-        Penalize coefficients of unit-RMS columns.
-    debias : bool
-        Refit least squares on the selected support.
-    smooth : (window, order), optional
-        Savitzky–Golay smoothing before differencing (:func:`symfall.series.differences.derivatives`).
-    split : float, optional
-        Threshold of the two-part split (velocity units); default Otsu's.
-    discretisation : {"paper", "consistent"}
-        Recorded for the later ε solve (docs/paper.md §3).
-    constraint : {"none", "soft-lasso"}
-        ``"soft-lasso"``: also require the sample mean of Θb to vanish (m·b = 0, m the column
-        means of Θ), the soft Lasso's E ζ = 0 (docs/paper.md §2); recorded as ``fit.constraint``.
-
-    Returns
-    -------
-    Model
-        ``admissible`` False (with ``reason``) when the fit cannot drive the recursion; it is not
-        an exception here: the CLI writes the model and then exits with status 3.
-
-    Warns
-    -----
-    UserWarning
-        A non-stationary series; a nine-term fit that keeps terms outside the paper's four (the
-        parameters are then the four-term refit's, ``diagnostics.paper_refit``).
-
-    Raises
-    ------
-    SymfallError
-        Bad arguments (unknown terms, discretisation, constraint; not a Series), few samples.
-    """
-    _require_series(series, "fit_series")
-    return _estimate(series, {
-        "alpha": alpha, "terms": terms, "standardize": standardize, "debias": debias,
-        "smooth": smooth, "split": split, "discretisation": discretisation,
-        "solver": solver, "constraint": constraint}).model
-
-
-def fit(
-    data,
-    v=None,
-    *,
-    dt: float | None = None,
-    groups=None,
-    time_col: str | None = None,
-    velocity_col: str | None = None,
-    group_col: str | None = None,
-    position_col: str | None = None,
-    delimiter: str | None = None,
-    drop_nonfinite: bool = False,
-    resample: bool = True,
-    sign: str = "auto",
-    max_gap: float | None = None,
-    fps: float | None = None,
-    scale=None,
-    trim=None,
-    constraint: str = "none",
-    **fit_options,
-) -> Model:
-    """Fit a series file, arrays or a DataFrame (:func:`symfall.series.frames.series_for_fit`,
-    then :func:`fit_series`).
-
-    ``fit(path)`` reads a file (:func:`symfall.series.read_series`; ``time_col``,
-    ``velocity_col`` or ``position_col``, ``group_col``, ``delimiter``, ``fps``, ``scale``,
-    ``trim`` as there); ``fit(t, v)`` takes the sample times [s] and the velocities;
-    ``fit(v, dt=…)`` the velocities and the time step [s]; ``groups`` is one trajectory label
-    per sample; ``fit(df, time_col=…, velocity_col=…, group_col=…)`` a DataFrame (or a mapping
-    of columns), by default its columns ``t`` and ``v``, else as a file's.  ``constraint``
-    (``"none"`` or ``"soft-lasso"``) and the keyword arguments after the reading ones go to
-    :func:`fit_series`.  Anything else is refused with a :class:`~symfall.errors.SymfallError`.
-    """
-    from ..series.frames import series_for_fit
-
-    series = series_for_fit(
-        data, v, dt=dt, groups=groups, time_col=time_col, velocity_col=velocity_col,
-        group_col=group_col, position_col=position_col, delimiter=delimiter, fps=fps,
-        scale=scale, trim=trim, drop_nonfinite=drop_nonfinite, resample=resample, sign=sign,
-        max_gap=max_gap)
-    return fit_series(series, constraint=constraint, **fit_options)
+def library_moments_for(moments: LibraryMoments, theta9: np.ndarray,
+                        names: Sequence[str]) -> LibraryMoments:
+    """The same rows' sums over other terms (the paper's four of a nine-term fit)."""
+    idx = [TERM_NAMES.index(t) for t in names]
+    th = theta9[idx]
+    gg = th @ th.T
+    return LibraryMoments(names=tuple(names), n=moments.n, gg=0.5 * (gg + gg.T), t9=moments.t9,
+                          shape=moments.shape)

@@ -13,8 +13,12 @@ support S with signs s, the exact minimiser solves G_SS b_S = −(G_S9 + α s); 
 interior-point solution when it satisfies the optimality (KKT) conditions, which makes α = 0 an
 exact least-squares solve.
 
-* ``standardize=True`` penalizes the coefficients of the columns scaled to unit root mean square
-  (γ_j = b_j ·rms(θ_j)); the normalization stays b9 = 1 on the raw scale.
+* The penalty is the adaptive Lasso's (Zou 2006): α Σ_{j≠9} |b_j|/|b̂_j| with b̂ the
+  least-squares fit on the same terms (and constraint).  Each |b_j|/|b̂_j| is a pure number, so
+  the penalty does not depend on the velocity's unit nor on the time step (a term's coefficient
+  in step units carries dt to some power), and a term the data do not need is the first to go.
+  ``standardize=True`` instead penalizes the coefficients of the columns scaled to unit root
+  mean square (γ_j = b_j ·rms(θ_j)); the normalization stays b9 = 1 on the raw scale.
 * α: a number (absolute, in the units of (1/n)‖Θb‖², on the working scale); the default is
   :data:`DEFAULT_ALPHA_RATIO` × α_max, where α_max = max_{j≠9} |G_j9| is the smallest α for which
   every free coefficient is zero; ``"path"`` fits :data:`PATH_POINTS` log-spaced values from
@@ -368,16 +372,28 @@ class LassoFit:
     constraint: str = "none"
 
 
-def working_scale(g_raw: np.ndarray, fixed: int, standardize: bool) -> WorkingScale:
-    """G on the working scale: unit-RMS columns when ``standardize`` (γ_j = b_j rms(θ_j))."""
+def working_scale(g_raw: np.ndarray, fixed: int, standardize: bool,
+                  means: np.ndarray | None = None) -> WorkingScale:
+    """G on the working scale, γ_j = b_j s_j: the adaptive weights s_j = 1/|b̂_j| of the
+    least-squares fit b̂ (under mᵀb = 0 when ``means`` is given) by default, unit-RMS columns
+    s_j = rms(θ_j) when ``standardize``."""
     k = g_raw.shape[0]
     if standardize:
         scale = np.sqrt(np.diag(g_raw))
         scale = np.where(scale > 0, scale, 1.0)
     else:
-        scale = np.ones(k)
+        rms = np.sqrt(np.clip(np.diag(g_raw), 1e-300, None))  # equilibrated: the columns of
+        ls = _least_squares(g_raw / np.outer(rms, rms), fixed, float(rms[fixed]),  # the library
+                            None if means is None else means / rms)  # span many decades
+        ls = None if ls is None else ls / rms
+        if ls is None:
+            raise SymfallError("the least-squares fit that sets the adaptive penalty's weights "
+                               "is singular (a library column is a combination of others); "
+                               "pass --standardize or --alpha 0")
+        scale = 1.0 / np.maximum(np.abs(ls), 1e-300)
+        scale[fixed] = 1.0
     g = g_raw / np.outer(scale, scale)
-    fixed_value = float(scale[fixed])  # γ9 = b9 · rms(θ9) with b9 = 1
+    fixed_value = float(scale[fixed])  # γ9 = b9 · s9 with b9 = 1
     free = [j for j in range(k) if j != fixed]
     alpha_max = float(np.max(np.abs(g[free, fixed] * fixed_value)))
     return WorkingScale(g=g, scale=scale, fixed_value=fixed_value, alpha_max=alpha_max)
@@ -447,7 +463,7 @@ def penalized_fit(g_raw: np.ndarray, names: Sequence[str], mode: str | float, *,
         raise SymfallError("the soft-Lasso constraint needs the column means of the library")
     m = np.asarray(means, dtype=float) if constraint == "soft-lasso" else None
     fixed = names.index(FIXED_TERM)
-    w = working_scale(g_raw, fixed, standardize)
+    w = working_scale(g_raw, fixed, standardize, m)
     path = None
     if mode == "path":
         alpha, gamma, polished, path, rule = alpha_path(w, g_raw, fixed, names, rows, solver, m)

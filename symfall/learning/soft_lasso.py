@@ -22,11 +22,11 @@ has the larger residual).
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
 
-from ..series.differences import Derivatives
 from ..symbolic.expressions import TERM_NAMES
 from .lasso import least_squares_on_support
 from .library import FIXED_TERM, TERM_SETS
@@ -76,14 +76,15 @@ def paper_refit(g_raw: np.ndarray, names: Sequence[str], b: np.ndarray, means: n
     return coefficients, record
 
 
-def soft_lasso_diagnostics(theta: np.ndarray, names: Sequence[str], coefficients: dict,
-                           d: Derivatives, params: dict) -> dict | None:
-    """E ζ/sd ζ, the k² of the formula and the measured E ξ²/E η² (module docstring), or None
-    when β9, β6 or β3 is zero, a paper term is missing from ``names`` or ω², k² are undefined.
+def soft_lasso_diagnostics(corr, names: Sequence[str], coefficients: dict,
+                           params: dict) -> dict | None:
+    """E ζ/sd ζ, the k² of the formula and the measured E ξ²/E η² (module docstring), from the
+    moments the fit solved with (``corr``, :class:`~symfall.learning.moments.Corrected` over
+    ``names``: corrected for the tracking noise), or None when β9, β6 or β3 is zero, a paper
+    term is missing from ``names`` or ω², k² are undefined.  ``coefficients`` are those
+    ``params`` were derived from (the four-term refit's when there is one)."""
+    from ..symbolic.expressions import TERM_NAMES
 
-    ``theta`` is Θᵀ over ``names`` (the fit's rows); ``coefficients`` those ``params`` were
-    derived from (the four-term refit's when there is one).
-    """
     betas = params.get("betas") or {}
     omega2, k2 = params.get("omega2"), params.get("k2")
     if (not all(t in names for t in PAPER_TERMS_ORDER) or omega2 is None or k2 is None
@@ -91,13 +92,15 @@ def soft_lasso_diagnostics(theta: np.ndarray, names: Sequence[str], coefficients
         return None
     rows = [list(names).index(t) for t in PAPER_TERMS_ORDER]
     b_p = np.array([coefficients[t] for t in PAPER_TERMS_ORDER])
-    zeta = (b_p @ theta[rows]) / (betas["beta9"] * omega2**2)
-    eta = d.v - float(d.v.mean())
-    xi = d.ddv / omega2 + eta
-    sd = float(zeta.std())
-    eta2 = float(np.mean(eta**2))
+    scale = betas["beta9"] * omega2**2
+    mean = float(corr.means[rows] @ b_p) / scale
+    second = float(b_p @ corr.gram[np.ix_(rows, rows)] @ b_p) / scale**2
+    sd = math.sqrt(second - mean**2) if second > mean**2 else 0.0
+    mu = dict(zip(TERM_NAMES, np.asarray(corr.means9, dtype=float)))
+    vbar, var = float(corr.vbar), float(corr.var)
+    xi2 = (mu["ddv^2"] / omega2**2 + 2.0 * (mu["v*ddv"] - vbar * mu["ddv"]) / omega2 + var)
     return {
-        "E_zeta_over_sd_zeta": float(zeta.mean()) / sd if sd > 0 else None,
+        "E_zeta_over_sd_zeta": mean / sd if sd > 0 else None,
         "k2_formula": float(k2),
-        "xi2_over_eta2_measured": float(np.mean(xi**2)) / eta2 if eta2 > 0 else None,
+        "xi2_over_eta2_measured": xi2 / var if var > 0 else None,
     }

@@ -1,49 +1,49 @@
-r"""``SoftLasso``: the soft-Lasso fit as an estimator in the manner of scikit-learn.
+r"""``SoftLasso``: the soft-Lasso fit as an estimator in the manner of scikit-learn, and
+:func:`fit`, the same fit as one call.
 
-The constructor stores its parameters and does nothing else (:meth:`SoftLasso.get_params`,
-:meth:`SoftLasso.set_params`); :meth:`SoftLasso.fit` reads the data
-(:func:`symfall.series.frames.series_from_data`), fits the ADE (model-equation) by
+The constructor stores the fit's options (:class:`~symfall.learning.options.FitOptions`: its
+signature is read from theirs, so every default is written once) and does nothing else;
+:meth:`SoftLasso.fit` reads the data (:func:`symfall.series.frames.series_for_fit`, the reading
+options of ``symfall fit`` by the same names), fits the ADE (model-equation) by
 :func:`symfall.learning.estimator.estimate` and returns the estimator itself; what the fit
 learnt is in attributes whose names end in ``_``.  Before the fit they raise
 :class:`NotFittedError` (a :class:`~symfall.errors.SymfallError` and an ``AttributeError``, so
 ``hasattr(est, "coef_")`` is False).
 
 >>> import symfall                                                      # doctest: +SKIP
->>> est = symfall.SoftLasso(terms="paper", alpha=0).fit(df, t="t", v="v", groups="drop")
->>> print(est.summary(ci=True))                                         # doctest: +SKIP
+>>> est = symfall.SoftLasso().fit(df, time_col="t", velocity_col="v", group_col="drop")
+>>> print(est.summary())                                                # doctest: +SKIP
 >>> v = est.simulate(2000, seed=1)                                      # doctest: +SKIP
 """
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import json
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from ..errors import SymfallError
 from ..io import command_inputs, note_input
+from ..learning.options import FitOptions, READING_OPTIONS, split_options
 from ..model import SCHEMA, Model, save_model
-from ..series.differences import parse_smooth
-from ..series.frames import series_from_data
+from ..series.frames import series_for_fit
 
-__all__ = ["SoftLasso", "NotFittedError", "FITTED_ATTRIBUTES", "SUPERPOSITIONS"]
+__all__ = ["SoftLasso", "NotFittedError", "FITTED_ATTRIBUTES", "SUPERPOSITIONS", "fit"]
 
 #: The attributes :meth:`SoftLasso.fit` sets.
 FITTED_ATTRIBUTES: tuple[str, ...] = (
     "coef_", "params_", "parts_", "diagnostics_", "model_", "series_", "admissible_",
-    "n_samples_", "velocity_unit_")
+    "n_samples_", "velocity_unit_", "tracking_noise_", "intervals_")
 #: How the mixture of :meth:`SoftLasso.simulate` is built (Example 2, Example 1).
 SUPERPOSITIONS: tuple[str, ...] = ("moment-matched", "rule-of-thumb")
 
-_PARAMS: dict[str, Any] = {
-    "terms": "paper", "alpha": None, "smooth": None, "trim": None, "constraint": "none",
-    "standardize": False, "debias": False, "split": None, "discretisation": "paper",
-    "sign": "auto", "resample": True, "drop_nonfinite": False, "max_gap": None,
-    "solver": "CLARABEL",
-}
+#: The constructor's parameters and defaults: the fit's options (written once, in FitOptions).
+_PARAMS: dict = {f.name: f.default for f in dataclasses.fields(FitOptions)
+                 if not f.name.startswith("_")}
 
 
 class NotFittedError(SymfallError, AttributeError):
@@ -55,34 +55,25 @@ class SoftLasso:
 
     Parameters
     ----------
-    terms : {"paper", "all"}
-        The paper's four terms ``v``, ``ddv``, ``v*ddv``, ``ddv^2`` of the compressed model, or
-        the nine-term quadric library (model-equation).
-    alpha : float, "path" or None
-        The L1 weight α ≥ 0 (0: least squares); None: a fixed fraction of α_max; ``"path"``: by
-        BIC along a path (:mod:`symfall.learning.lasso`).
-    smooth : None, "auto", "W,O" or (window, order)
-        Savitzky–Golay smoothing of v before differencing (:mod:`symfall.series.differences`).
-    trim : None, "auto" or float
-        The start of each trajectory dropped: the release transient found from the data
-        (``"auto"``, :mod:`symfall.series.trimming`) or that many seconds.
-    constraint : {"none", "soft-lasso"}
-        ``"soft-lasso"`` also requires E ζ = 0 (m·b = 0; docs/paper.md §2).
-    standardize, debias, split, discretisation, solver
-        As for :func:`symfall.learning.estimator.fit_series`.
-    sign, resample, drop_nonfinite, max_gap
-        As for :func:`symfall.series.read_series`.
+    terms, alpha, constraint, tracking_noise, smooth, standardize, debias, split,
+    discretisation, solver, replicates, seed
+        The fit's options, with the defaults of :class:`~symfall.learning.options.FitOptions`
+        (the paper's four terms by least squares with E ζ = 0, the tracking noise estimated
+        from the series, 200 bootstrap replicates of the intervals, seed 0).
 
     Attributes (after :meth:`fit`)
     ------------------------------
     coef_ : dict
         Coefficient b_j of each fitted term in Σ b_j θ_j = 0 (β9 = b(``ddv^2``) = 1).
-    params_ : dict
-        v̄ [velocity], σ² [velocity²], λ [1/step], ω² [1/step²], c [velocity], d [1], k² [1]
-        (keys ``vbar``, ``sigma2``, ``lam``, ``omega2``, ``c``, ``d``, ``k2``; None when the fit
-        is not admissible).
+    params_ : pandas.Series
+        v̄ [velocity], σ² [velocity²], λ [1/step], ω² [1/step²], c [velocity], d [1], k² [1],
+        ε [1] (None when the fit is not admissible); a dict without pandas.
+    intervals_ : dict or None
+        The model file's ``intervals`` (95 %, carrying the noise level's uncertainty).
+    tracking_noise_ : dict
+        The tracking-noise model (observed where, the level σ and its s.e., its share of E v''²).
     parts_ : dict
-        The two-part split (threshold, weight w, m1, var1, m2, var2, range1, range2).
+        The two-part split (threshold, weight w, m1, var1, m2, var2, range1, range2, chain).
     diagnostics_ : dict
         Stationarity tests and the fit's diagnostics (docs/model-file.md).
     model_ : symfall.Model
@@ -97,25 +88,18 @@ class SoftLasso:
         Unit of v (``"unknown"`` unless the names, ``unit`` or ``scale`` say).
     """
 
-    def __init__(self, terms: str = "paper", alpha=None, smooth=None, trim=None,
-                 constraint: str = "none", standardize: bool = False, debias: bool = False,
-                 split: float | None = None, discretisation: str = "paper", sign: str = "auto",
-                 resample: bool = True, drop_nonfinite: bool = False, max_gap=None,
-                 solver: str = "CLARABEL"):
-        self.terms = terms
-        self.alpha = alpha
-        self.smooth = smooth
-        self.trim = trim
-        self.constraint = constraint
-        self.standardize = standardize
-        self.debias = debias
-        self.split = split
-        self.discretisation = discretisation
-        self.sign = sign
-        self.resample = resample
-        self.drop_nonfinite = drop_nonfinite
-        self.max_gap = max_gap
-        self.solver = solver
+    def __init__(self, **params):
+        unknown = sorted(set(params) - set(_PARAMS))
+        if unknown:
+            raise TypeError(f"SoftLasso() got an unexpected keyword argument {unknown[0]!r}; "
+                            f"its parameters are {', '.join(_PARAMS)}")
+        for name, default in _PARAMS.items():
+            setattr(self, name, params.get(name, default))
+
+    __init__.__signature__ = inspect.Signature(  # scikit-learn reads the parameters from here
+        [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+        + [inspect.Parameter(k, inspect.Parameter.KEYWORD_ONLY, default=v)
+           for k, v in _PARAMS.items()])
 
     # ---- scikit-learn's parameter protocol ----------------------------------------------
     def get_params(self, deep: bool = True) -> dict:
@@ -133,12 +117,24 @@ class SoftLasso:
             setattr(self, name, value)
         return self
 
+    def options(self) -> FitOptions:
+        """The parameters as the fit's checked :class:`~symfall.learning.options.FitOptions`."""
+        return FitOptions(**self.get_params()).checked()
+
     def __repr__(self) -> str:
         changed = [f"{k}={v!r}" for k, v in self.get_params().items() if v != _PARAMS[k]
                    or type(v) is not type(_PARAMS[k])]
         return f"SoftLasso({', '.join(changed)})"
 
+    def _repr_html_(self) -> str:
+        """The estimator in a notebook: its parameters, and the fit's summary once fitted."""
+        from .tables import estimator_html
+
+        return estimator_html(self)
+
     def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
         if name in FITTED_ATTRIBUTES:
             raise NotFittedError(f"this SoftLasso is not fitted yet: call fit(...) before using "
                                  f"{name}")
@@ -149,32 +145,29 @@ class SoftLasso:
             raise NotFittedError(f"this SoftLasso is not fitted yet: call fit(...) before {what}")
 
     # ---- the fit --------------------------------------------------------------------------
-    def fit(self, data, t=None, *, v=None, dt=None, groups=None, position: bool = False,
-            scale=None, fps=None, unit: str | None = None) -> "SoftLasso":
+    def fit(self, data, v=None, *, dt=None, groups=None, position: bool = False,
+            **reading) -> "SoftLasso":
         """Fit the model to a series; returns ``self``.
 
         Parameters
         ----------
         data : array-like, pandas Series, DataFrame, mapping of columns, str or path-like
             The velocities (positions with ``position=True``), a table, or a file.
-        t : array-like or str, optional
-            Sample times [s] for arrays; the time column's name for a table or a file.
-        v : str, optional
-            The velocity (or position) column of a table or a file.
+        v : array-like, optional
+            Arrays: ``fit(t, v)`` with ``data`` the sample times [s], or ``fit(v, dt=…)``.
         dt : float, optional
-            The time step [s] when there is no time.
-        groups : array-like or str, optional
-            One trajectory (drop) label per sample, or the group column's name.
+            The time step [s] of arrays without times.
+        groups : array-like, optional
+            One trajectory (drop) label per sample of arrays.
         position : bool
-            The values are positions: the velocity is their central difference per trajectory.
-        scale : str or (float, str), optional
-            Length of one position unit with its unit (``"0.0125cm"``: one pixel is
-            0.0125 cm; the velocity is then in cm/s).
-        fps : float, optional
-            Frames per second: the time counts frames (without a time, dt = 1/fps).
-        unit : str, optional
-            The velocity unit (``"cm/s"``; for positions the length unit, ``"px"``, ``"mm"``)
-            of arrays or a DataFrame whose names do not say it.
+            Arrays of positions: the velocity is their central difference per trajectory.
+        **reading
+            The reading options of ``symfall fit`` by the same names: ``time_col``,
+            ``velocity_col`` or ``position_col``, ``group_col``, ``fps`` (frames per second:
+            the time counts frames), ``scale`` (``"0.0125cm"``: one pixel is 0.0125 cm),
+            ``mpp`` (trackpy's microns per pixel: ``scale`` in µm; with neither column named,
+            the positions are the column ``y``), ``unit``, ``trim``, ``sign``, ``resample``,
+            ``drop_nonfinite``, ``max_gap``, ``delimiter``.
 
         Warns
         -----
@@ -183,61 +176,76 @@ class SoftLasso:
         """
         from ..learning.estimator import estimate
 
-        series = series_from_data(
-            data, t, v=v, dt=dt, groups=groups, position=position, scale=scale, fps=fps,
-            unit=unit, trim=self.trim, drop_nonfinite=self.drop_nonfinite,
-            resample=self.resample, sign=self.sign, max_gap=self.max_gap)
-        smooth = parse_smooth(self.smooth) if isinstance(self.smooth, str) else self.smooth
-        result = estimate(series, alpha=self.alpha, terms=self.terms,
-                          standardize=self.standardize, debias=self.debias, smooth=smooth,
-                          split=self.split, discretisation=self.discretisation,
-                          solver=self.solver, constraint=self.constraint)
+        options = self.options()
+        series = series_for_fit(data, v, dt=dt, groups=groups, position=position,
+                                **_reading(reading))
+        result = estimate(series, options)
+        self._set_fitted(series, result)
+        return self
+
+    def _set_fitted(self, series, result) -> None:
         model = result.model
         for name in FITTED_ATTRIBUTES:
             self.__dict__.pop(name, None)
         self._fit_result, self._mixtures = result, {}
         self.series_, self.model_ = series, model
         self.coef_ = {term: float(model.fit["coefficients"][term]) for term in model.fit["terms"]}
-        self.params_ = {k: model.params.get(k) for k in ("vbar", "sigma2", "lam", "omega2", "c",
-                                                         "d", "k2")}
         self.parts_ = dict(model.parts)
         self.diagnostics_ = dict(model.diagnostics)
         self.admissible_ = bool(model.admissible)
         self.n_samples_ = series.n
         self.velocity_unit_ = series.velocity_unit
-        return self
+        self.tracking_noise_ = dict(model.extra.get("tracking_noise") or {})
+        self.intervals_ = model.extra.get("intervals")
+
+    @property
+    def params_(self):
+        """The parameters as a pandas Series (a dict when pandas is not installed)."""
+        self._check_fitted("params_")
+        from .tables import PARAMETER_NAMES, as_series
+
+        return as_series({k: self.model_.params.get(k) for k in PARAMETER_NAMES}, "params")
 
     # ---- results --------------------------------------------------------------------------
-    def summary(self, ci: bool = False, *, replicates: int = 200, seed: int = 0) -> str:
-        """A text table of the fit in the manner of statsmodels: the data, the coefficients
-        (and the paper's β), the parameters with their units, the diagnostics.
-
-        ``ci=True`` adds 95 % moving-block bootstrap intervals of β and of ω², c, d
-        (:func:`symfall.learning.bootstrap.coefficient_intervals`; ``replicates`` resamples drawn
-        from PCG64(``seed``), so the same seed gives the same intervals).
-        """
-        from .tables import summary_table
+    def summary(self):
+        """The fit in the manner of statsmodels (a :class:`~symfall.notebook.tables.Summary`:
+        ``print`` it, or ``as_text()``, ``as_html()``; a notebook shows its HTML): the data and
+        the fit, the tracking-noise model, the coefficients and the paper's β, the parameters
+        with their units and 95 % intervals (which carry the noise level's uncertainty), what
+        the data do not determine, the diagnostics."""
+        from .tables import Summary
 
         self._check_fitted("summary()")
-        intervals = None
-        if ci:
-            intervals = self.intervals(replicates=replicates, seed=seed)
-        return summary_table(self.model_, self.series_, intervals)
+        return Summary(self.model_, self.series_)
 
-    def intervals(self, *, replicates: int = 200, seed: int = 0) -> dict:
-        """The bootstrap intervals of :meth:`summary` (``rows``: β and ω², c, d with
-        ``estimate``, ``lo``, ``hi``, ``se``; ``block_length`` in samples; ``method``)."""
-        from ..learning.bootstrap import coefficient_intervals
+    def conf_int(self, alpha: float = 0.05):
+        """The (1 − ``alpha``) intervals of ω², c, d, k², λ, ε as a pandas DataFrame (columns
+        ``lower``, ``upper``; a dict without pandas), from the fit's bootstrap replicates."""
+        from .tables import PARAMETER_NAMES, as_frame
 
-        self._check_fitted("intervals()")
-        if not (isinstance(replicates, (int, np.integer)) and replicates >= 10):
-            raise SymfallError(f"replicates must be an integer >= 10, got {replicates!r}")
-        if not self.admissible_:
-            raise SymfallError(f"the fit is not admissible ({self.model_.reason}): no intervals "
-                               "of omega2, c, d")
-        rng = np.random.Generator(np.random.PCG64(int(seed)))
-        return coefficient_intervals(self.series_, self.model_, int(replicates), rng,
-                                     self._fit_result)
+        self._check_fitted("conf_int()")
+        if not (isinstance(alpha, float) and 0.0 < alpha < 1.0):
+            raise SymfallError(f"alpha must be a number in (0, 1), got {alpha!r}")
+        samples = self._fit_result.samples
+        if not samples:
+            raise SymfallError("no intervals: the fit is not admissible or was made with "
+                               "replicates=0")
+        out = {}
+        for name in PARAMETER_NAMES:
+            x = samples.get(name)
+            if x is None or x.size < 10:
+                continue
+            lo, hi = np.quantile(x, [alpha / 2, 1 - alpha / 2])
+            out[name] = (float(lo), float(hi))
+        return as_frame(out)
+
+    def velocity_frame(self):
+        """The velocity read (pandas DataFrame indexed by group and time [s]; columns ``v``
+        [velocity unit] and, for positions, ``position``)."""
+        from .tables import velocity_frame
+
+        self._check_fitted("velocity_frame()")
+        return velocity_frame(self.series_)
 
     def matched(self, family: str = "uniform", superposition: str = "moment-matched",
                 supports=None, noise: str = "iid", kappa: float | None = None) -> Model:
@@ -294,10 +302,11 @@ class SoftLasso:
         return np.asarray(out)
 
     def plot(self, *, steps: int | None = None, seed: int = 0, family: str = "uniform",
-             superposition: str = "moment-matched"):
-        """A matplotlib Figure: the data beside a simulation of the same length (and their
-        histograms) when the fit is simulable, else the data and the fitted (v, v'') curve.
-        Nothing touches pyplot's state (safe under Agg, no ``plt.show``)."""
+             superposition: str = "moment-matched", noise: str = "iid"):
+        """A matplotlib Figure: the data (one colour per drop, with a legend) above a simulation
+        on the same time axis [s] (``noise``: ``"iid"``, the paper's, or ``"markov"``, the
+        regime-switching drive) and both histograms, when the fit is simulable; else the data
+        and the fitted (v, v'') curve.  Nothing touches pyplot's state (safe under Agg)."""
         from .plots import fit_figure
 
         self._check_fitted("plot()")
@@ -306,13 +315,13 @@ class SoftLasso:
             try:
                 n = int(steps) if steps is not None else min(self.n_samples_, 20000)
                 simulation = self.simulate(n, seed=seed, family=family,
-                                           superposition=superposition)
+                                           superposition=superposition, noise=noise)
             except SymfallError as exc:
                 why = str(exc)
         else:
             why = self.model_.reason
         return fit_figure(self.series_, self.model_, self._fit_result.derivatives, simulation,
-                          why)
+                          why, noise)
 
     def save(self, path: str | os.PathLike, *, family: str | None = None,
              superposition: str = "moment-matched", overwrite: bool = False,
@@ -349,3 +358,40 @@ def _check_replaceable(path: Path, overwrite: bool) -> None:
     if not ok:
         raise SymfallError(f"cannot write {path}: it exists and is not a symfall model file; "
                            "name a new file or pass overwrite=True")
+
+
+def _reading(reading: dict) -> dict:
+    """The reading options (:data:`~symfall.learning.options.READING_OPTIONS`), trackpy's
+    ``mpp`` (microns per pixel) as ``scale`` in µm; an unknown name is refused."""
+    reading = dict(reading)
+    mpp = reading.pop("mpp", None)
+    unknown = sorted(set(reading) - set(READING_OPTIONS))
+    if unknown:
+        raise SymfallError(f"fit: unknown reading option {unknown[0]!r}; the reading options are "
+                           f"{', '.join(READING_OPTIONS + ('mpp',))}")
+    if mpp is not None:
+        if reading.get("scale") is not None:
+            raise SymfallError("give mpp (microns per pixel) or scale, not both")
+        if isinstance(mpp, bool) or not isinstance(mpp, (int, float)) or not mpp > 0:
+            raise SymfallError(f"mpp must be a number of microns per pixel > 0, got {mpp!r}")
+        reading["scale"] = f"{float(mpp)!r}um"
+        if reading.get("velocity_col") is None and reading.get("position_col") is None:
+            reading["position_col"] = "y"
+    return reading
+
+
+def fit(data, v=None, **options) -> Model:
+    """Fit a series file, arrays or a DataFrame and return the :class:`~symfall.model.Model`:
+    ``SoftLasso(**fit options).fit(data, v, **reading options).model_`` (the options by the
+    names of :class:`SoftLasso` and :meth:`SoftLasso.fit`, which are ``symfall fit``'s).
+
+    ``fit(path)`` reads a file; ``fit(t, v)`` takes sample times [s] and velocities;
+    ``fit(v, dt=…)`` the velocities and the time step [s]; ``fit(df, time_col=…,
+    velocity_col=…, group_col=…)`` a DataFrame.  Anything else is refused with a
+    :class:`~symfall.errors.SymfallError`.
+    """
+    array_keys = {k: options.pop(k) for k in ("dt", "groups", "position") if k in options}
+    reading, fitting = split_options({k: x for k, x in options.items() if k != "mpp"})
+    if "mpp" in options:
+        reading["mpp"] = options["mpp"]
+    return SoftLasso(**fitting).fit(data, v, **array_keys, **reading).model_

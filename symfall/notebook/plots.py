@@ -2,8 +2,9 @@ r"""``SoftLasso.plot()``: the data beside a simulation, or beside the fitted cur
 
 A :class:`matplotlib.figure.Figure` built without pyplot (safe under the Agg backend, in threads
 and in scripts; a notebook shows the returned figure).  Each trajectory of the data is drawn on
-its own (no line joins two drops).  Data time in seconds, simulation time in steps (one step =
-one sample, dt seconds), velocities in the data's unit.
+its own (no line joins two drops), each in its own colour with a legend; the simulation is drawn
+on the same time axis in seconds (one step = one sample, dt seconds); velocities in the data's
+unit.
 """
 
 from __future__ import annotations
@@ -26,14 +27,27 @@ def _unit(model) -> str:
     return unit if unit and unit != "unknown" else "velocity units"
 
 
+def _colours(count: int) -> list:
+    """One distinct colour per trajectory (tab10, then tab20 and a continuous map beyond)."""
+    from matplotlib import colormaps
+
+    if count <= 10:
+        return [colormaps["tab10"](i) for i in range(count)]
+    if count <= 20:
+        return [colormaps["tab20"](i) for i in range(count)]
+    return [colormaps["viridis"](i / max(count - 1, 1)) for i in range(count)]
+
+
 def _draw_series(ax, series, unit: str) -> None:
-    """v(t) of every trajectory, each its own line."""
-    for k, seg in enumerate(series.segments()):
-        label = f"trajectory {series.groups[k]}" if series.groups and k < 6 else None
-        ax.plot(series.t[seg], series.v[seg], lw=0.5, color=_BLUE if k == 0 else None,
-                label=label)
-    if series.groups and len(series.groups) <= 6:
-        ax.legend(fontsize=7, loc="upper right")
+    """v(t) of every trajectory, each its own line and colour (a legend up to 12 drops)."""
+    segments = series.segments()
+    colours = _colours(len(segments))
+    for k, seg in enumerate(segments):
+        label = f"drop {series.groups[k]}" if series.groups else "data"
+        ax.plot(series.t[seg], series.v[seg], lw=0.5, color=colours[k],
+                label=label if len(segments) <= 12 else None)
+    if len(segments) <= 12:
+        ax.legend(fontsize=7, loc="upper right", ncols=min(len(segments), 4))
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"v [{unit}]")
     ax.set_title(f"data ({series.n} samples, {series.n_groups} trajector"
@@ -61,11 +75,14 @@ def _draw_curve(ax, model, derivatives, unit: str) -> None:
     ax.set_title("the fit", fontsize=9, loc="left")
 
 
-def _draw_simulation(ax, simulation: np.ndarray, unit: str) -> None:
-    ax.plot(np.arange(simulation.size), simulation, lw=0.5, color=_RED)
-    ax.set_xlabel("step n")
+def _draw_simulation(ax, simulation: np.ndarray, unit: str, dt: float, noise: str) -> None:
+    ax.plot(np.arange(simulation.size) * dt, simulation, lw=0.5, color=_RED,
+            label=f"simulation ({noise} noise)")
+    ax.set_xlabel("t [s]")
     ax.set_ylabel(f"v [{unit}]")
-    ax.set_title(f"simulation ({simulation.size} steps)", fontsize=9, loc="left")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(f"simulation ({simulation.size} steps of {dt:g} s, {noise} noise)", fontsize=9,
+                 loc="left")
 
 
 def _draw_histograms(ax, data: np.ndarray, simulation: np.ndarray, unit: str) -> None:
@@ -81,7 +98,7 @@ def _draw_histograms(ax, data: np.ndarray, simulation: np.ndarray, unit: str) ->
 
 
 def fit_figure(series, model, derivatives, simulation: np.ndarray | None = None,
-               why: str | None = None) -> Figure:
+               why: str | None = None, noise: str = "iid") -> Figure:
     """The figure of :meth:`symfall.SoftLasso.plot`.
 
     With ``simulation`` (a 1-D simulated velocity): the data, the simulation and both
@@ -92,8 +109,10 @@ def fit_figure(series, model, derivatives, simulation: np.ndarray | None = None,
     fig = Figure(figsize=(9.0, 5.0), dpi=100, layout="constrained")
     if simulation is not None:
         grid = fig.add_gridspec(2, 2, width_ratios=(2, 1))
-        _draw_series(fig.add_subplot(grid[0, 0]), series, unit)
-        _draw_simulation(fig.add_subplot(grid[1, 0]), np.ravel(simulation), unit)
+        top = fig.add_subplot(grid[0, 0])
+        _draw_series(top, series, unit)
+        _draw_simulation(fig.add_subplot(grid[1, 0], sharex=top, sharey=top),
+                         np.ravel(simulation), unit, series.dt, noise)
         _draw_histograms(fig.add_subplot(grid[:, 1]), np.asarray(series.v), np.ravel(simulation),
                          unit)
         fig.suptitle("Soft-Lasso fit: the data and a simulation of the fitted model", fontsize=10)

@@ -1,9 +1,13 @@
-r"""``SoftLasso.summary()``: the fit as a text table in the manner of statsmodels.
+r"""``SoftLasso.summary()``: the fit as a table in the manner of statsmodels, and the pandas views.
 
-Three blocks between rules of ``=``: the data and the fit (two columns of ``label: value``), the
-coefficients b_j of the fitted terms with the paper's β (β9 v''² + β6 v''v − β3 v'' − β1 v = 0,
-model-equation, normalised β9 = 1) and, when asked, their 95 % bootstrap intervals, then the
-derived parameters v̄, σ², λ, ω², c, d, k² of (newmainresult) with their units; notes last.
+Blocks between rules of ``=``: the data and the fit (two columns of ``label: value``), the
+tracking-noise model, the coefficients b_j of the fitted terms with the paper's β
+(β9 v''² + β6 v''v − β3 v'' − β1 v = 0, model-equation, normalised β9 = 1) and their 95 %
+intervals, then the derived parameters v̄, σ², λ, ω², c, d, k², ε of (newmainresult) with their
+units and intervals; notes last (what the data do not determine among them).  :class:`Summary`
+holds it, with ``as_text()``, ``as_html()`` and a notebook display; pandas is imported only by
+the views that return pandas objects (:func:`as_series`, :func:`as_frame`,
+:func:`velocity_frame`).
 """
 
 from __future__ import annotations
@@ -16,7 +20,8 @@ from ..model.summary import number_text
 from ..series.trimming import trim_line
 from ..symbolic.expressions import PAPER_TERMS, PAPER_TERM_SIGNS
 
-__all__ = ["WIDTH", "summary_table"]
+__all__ = ["WIDTH", "PARAMETER_NAMES", "Summary", "summary_table", "as_series", "as_frame",
+           "velocity_frame", "estimator_html"]
 
 #: Width of the table in characters.
 WIDTH = 78
@@ -24,7 +29,9 @@ WIDTH = 78
 _BETA_OF_TERM = {term: beta for beta, term in PAPER_TERMS.items()}
 _PARAMETERS = (("vbar", "v̄", "{v}"), ("sigma2", "σ²", "({v})²"), ("lam", "λ", "1/step"),
                ("omega2", "ω²", "1/step²"), ("c", "c", "{v}"), ("d", "d", "1"),
-               ("k2", "k²", "1"))
+               ("k2", "k²", "1"), ("epsilon", "ε", "1"))
+#: The parameters of ``params_`` (model file ``params``), in order.
+PARAMETER_NAMES: tuple[str, ...] = tuple(p[0] for p in _PARAMETERS)
 
 
 def _pairs(left: list[tuple[str, str]], right: list[tuple[str, str]]) -> list[str]:
@@ -104,12 +111,36 @@ def _parameters(model: Model, rows: Mapping | None) -> list[str]:
     return out
 
 
-def _notes(model: Model, intervals: Mapping | None) -> list[str]:
-    """Numbered notes: normalisation, intervals' method, non-stationarity, inadmissibility."""
+def _noise(model: Model) -> list[str]:
+    """The tracking-noise block: where the noise enters, its level and s.e., its share of E v''²."""
+    tn = model.extra.get("tracking_noise") or {}
+    if not tn:
+        return []
+    level = f"{number_text(tn.get('sigma'), 4)} {tn.get('unit', '')}".strip()
+    if tn.get("method") == "estimated":
+        level += f" ± {number_text(tn.get('sigma_se'), 3)}"
+    share = tn.get("share_ddv2")
+    where = "positions" if tn.get("observed") == "position" else "velocities"
+    left = [("Tracking noise", f"{tn.get('method')}, {where}"),
+            ("Noise level σ", level)]
+    right = [("Share of E v''²", "-" if share is None else f"{100 * share:.0f} %"),
+             ("Model", "white, Gaussian")]
+    return _pairs(left, right)
+
+
+def _notes(model: Model) -> list[str]:
+    """Numbered notes: normalisation, intervals' method, what is undetermined, non-stationarity,
+    inadmissibility."""
     notes = ["The equation is normalised by β9 = 1 (the ddv^2 coefficient)."]
-    if intervals:
-        notes.append(f"Intervals: {intervals['method']}; {intervals['replicates']} replicates, "
-                     f"blocks of {intervals['block_length']} samples.")
+    iv = model.extra.get("intervals")
+    if iv:
+        notes.append(f"Intervals: {iv['method']}; {iv['replicates']} replicates, blocks of "
+                     f"{iv['block_length']} samples, seed {iv.get('seed', 0)}.")
+        if iv.get("undetermined"):
+            notes.append("NOT DETERMINED by these data: " + ", ".join(iv["undetermined"])
+                         + " (each interval is wider than the value; the tracking noise is "
+                           "too large a part of v'' to tell: give its level from a recording of "
+                           "a still ball, --tracking-noise, or take the intervals as the answer).")
     trim = (model.data.get("input") or {}).get("trim")
     if trim:
         notes.append(trim_line(trim) + ".")
@@ -125,11 +156,87 @@ def _notes(model: Model, intervals: Mapping | None) -> list[str]:
             for i, text in enumerate(notes, 1)]
 
 
-def summary_table(model: Model, series, intervals: Mapping | None = None) -> str:
-    """The table of :meth:`symfall.SoftLasso.summary` (``intervals``: the bootstrap's result)."""
-    rows = intervals.get("rows") if intervals else None
+def summary_table(model: Model, series) -> str:
+    """The text of :meth:`symfall.SoftLasso.summary` (the intervals are the model's own)."""
+    from ..learning.intervals import rows as interval_rows
+
+    rows = interval_rows(model.extra.get("intervals"), model.params)
     rule = "=" * WIDTH
+    noise = _noise(model)
     lines = ["SoftLasso results".center(WIDTH).rstrip(), rule, *_header(model, series), rule,
-             *_coefficients(model, rows), rule, *_parameters(model, rows), rule,
-             *_notes(model, intervals)]
+             *([*noise, rule] if noise else []), *_coefficients(model, rows), rule,
+             *_parameters(model, rows), rule, *_notes(model)]
     return "\n".join(line.rstrip() for block in lines for line in block.splitlines())
+
+
+class Summary:
+    """A fit's summary: ``str()``/``as_text()`` the table, ``as_html()`` (and a notebook's
+    display) the same table as HTML, every text escaped."""
+
+    def __init__(self, model: Model, series):
+        self.model, self.series = model, series
+
+    def as_text(self) -> str:
+        return summary_table(self.model, self.series)
+
+    def __str__(self) -> str:
+        return self.as_text()
+
+    def __repr__(self) -> str:
+        return self.as_text()
+
+    def as_html(self) -> str:
+        import html
+
+        return ('<pre class="symfall-summary" style="font-family: monospace">'
+                + html.escape(self.as_text()) + "</pre>")
+
+    def _repr_html_(self) -> str:
+        return self.as_html()
+
+
+def _pandas(what: str):
+    try:
+        import pandas
+    except ImportError:
+        return None
+    return pandas
+
+
+def as_series(values: Mapping, name: str):
+    """A pandas Series of ``values`` (a dict when pandas is not installed)."""
+    pd = _pandas(name)
+    return dict(values) if pd is None else pd.Series(dict(values), name=name, dtype=object)
+
+
+def as_frame(intervals: Mapping):
+    """{name: (lower, upper)} as a DataFrame with columns ``lower``, ``upper`` (a dict without
+    pandas)."""
+    pd = _pandas("conf_int")
+    if pd is None:
+        return dict(intervals)
+    return pd.DataFrame.from_dict(dict(intervals), orient="index", columns=["lower", "upper"])
+
+
+def velocity_frame(series):
+    """The velocity read, as a DataFrame indexed by (group, t [s]); needs pandas."""
+    pd = _pandas("velocity_frame")
+    if pd is None:
+        from ..errors import SymfallError
+        raise SymfallError("velocity_frame() returns a pandas DataFrame: install pandas")
+    labels = [series.groups[k] if series.groups else "0" for k in series.group_index]
+    cols = {"v": series.v}
+    if getattr(series, "position", None) is not None:
+        cols["position"] = series.position
+    index = pd.MultiIndex.from_arrays([labels, series.t], names=["group", "t"])
+    return pd.DataFrame(cols, index=index)
+
+
+def estimator_html(est) -> str:
+    """A SoftLasso in a notebook: its repr, and its summary once fitted."""
+    import html
+
+    head = f"<p><code>{html.escape(repr(est))}</code></p>"
+    if "model_" not in est.__dict__:
+        return head + "<p>not fitted</p>"
+    return head + Summary(est.model_, est.series_).as_html()

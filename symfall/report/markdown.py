@@ -17,6 +17,7 @@ import numpy as np
 
 from .burst_text import bursts_section
 from .figures import squared_unit
+from .noise_text import noise_description, noise_section
 from .findings import findings
 
 __all__ = ["report_markdown", "figure_title", "cited_figures"]
@@ -129,7 +130,8 @@ def _fit_section(r: Mapping, unit: str) -> list[str]:
     iv = r["intervals"]
     names = {"beta9": "β9 (v''²)", "beta6": "β6 (v v'')", "beta3": "β3 (v'')", "beta1": "β1 (v)",
              "omega2": "ω² = β6/(2β9) [1/step²]", "c": f"c = β3/β6 [{unit}]",
-             "d": "d, 1 − d = 2β1β9/(β3β6)"}
+             "d": "d, 1 − d = 2β1β9/(β3β6)", "k2": "k² = (σ² + 2v̄c(1−d))/σ²",
+             "lam": "λ [1/step]", "epsilon": "ε (epsilonequation)"}
     return [
         "## 1. The fitted ADE (the paper's model equation)", "",
         f"{_fit_description(r['fit'], unit)}: β9 v''² + β6 v''v − β3 v'' − β1 v = 0 with "
@@ -141,25 +143,24 @@ def _fit_section(r: Mapping, unit: str) -> list[str]:
         _table(["quantity", "estimate", "95 % interval", "bootstrap s.e."],
                [[names[k], v["estimate"], f"[{_g(v['lo'])}, {_g(v['hi'])}]", v["se"]]
                 for k, v in iv["rows"].items()]), "",
+        *noise_section(r, unit, _table),
         *_fits_compared(r.get("fits_compared") or [], unit),
     ]
 
 
 def _fit_description(fit: Mapping, unit: str) -> str:
-    """How the report's fit was made: least squares, its constraint and its derivatives."""
-    how = "Four-term least squares (α = 0, β9 = 1"
+    """How the report's fit was made: its terms, constraint, derivatives and noise correction."""
+    four = len(fit.get("terms") or []) == 4
+    how = ("Four-term least squares (α = 0, β9 = 1" if four and not fit.get("alpha") else
+           f"The {len(fit.get('terms') or [])}-term L1 fit (α = {_g(fit.get('alpha'))}, β9 = 1")
     how += ", constrained to E ζ = 0: the soft Lasso's premise, docs/paper.md §2)" \
         if fit.get("constraint") == "soft-lasso" else ", no constraint)"
-    smooth, noise = fit.get("smooth"), fit.get("measurement_noise")
+    smooth = fit.get("smooth")
     if smooth:
         how += f" on Savitzky–Golay derivatives (window {smooth[0]}, order {smooth[1]})"
     else:
         how += " on plain central differences"
-    if isinstance(noise, Mapping):
-        how += (f", chosen from the series' own white tracking-noise estimate σ_m = "
-                f"{_g(noise.get('sigma_m'))} {unit}, which explains {_g(100 * noise['share_ddv2'], 3)} % "
-                f"of the raw E v''²")
-    return how
+    return how + noise_description(fit.get("tracking_noise"), unit)
 
 
 def _fits_compared(fits: list, unit: str) -> list[str]:
@@ -168,12 +169,16 @@ def _fits_compared(fits: list, unit: str) -> list[str]:
         return []
     def label(f):
         return (("soft Lasso (E ζ = 0)" if f["constraint"] == "soft-lasso" else "unconstrained")
-                + (f", SG {f['smooth'][0]},{f['smooth'][1]}" if f["smooth"] else ", raw"))
+                + (f", SG {f['smooth'][0]},{f['smooth'][1]}" if f["smooth"] else "")
+                + (", noise-corrected" if f.get("tracking_noise") not in (None, "none")
+                   else ", uncorrected"))
     rows = [["ω² [1/step²]", "omega2"], [f"c [{unit}]", "c"], ["d", "d"], ["λ [1/step]", "lam"],
-            ["k² (formula)", "k2"], ["E ξ²/E η² (measured)", "xi2_over_eta2_measured"],
+            ["k² (formula)", "k2"], ["ε", "epsilon"],
+            ["E ξ²/E η² (measured)", "xi2_over_eta2_measured"],
             ["E ζ / sd ζ", "E_zeta_over_sd_zeta"], ["residual (1/2n)‖Θβ‖²", "residual"]]
-    return ["The two fits side by side (the first is the report's; the soft Lasso needs the "
-            "formula k² to equal the measured E ξ²/E η², which E ζ = 0 makes so):", "",
+    return ["The report's fit beside the same fit with no tracking-noise correction (the soft "
+            "Lasso needs the formula k² to equal the measured E ξ²/E η², which E ζ = 0 makes "
+            "so):", "",
             _table(["quantity", *(label(f) for f in fits)],
                    [[name, *(f.get(key) for f in fits)] for name, key in rows]), ""]
 

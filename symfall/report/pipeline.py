@@ -2,9 +2,11 @@ r"""The main job: the whole method on one series, as figures, tables and model f
 
 :func:`run_report` (``symfall report``) does, in order:
 
-1. read the series (default: the shipped synthetic benchmark, :mod:`symfall.benchmark_data`) and
-   fit the paper's four-term ADE (model-equation) by least squares (``--terms paper --alpha 0``,
-   β9 = 1), with moving-block bootstrap 95 % intervals of the coefficients and of ω², c, d;
+1. read the series (default: the shipped synthetic benchmark, :mod:`symfall.series.synthetic`)
+   and fit it as ``symfall fit`` does with the same options (default: the paper's four terms by
+   least squares, β9 = 1, E ζ = 0, the moments corrected for the estimated tracking noise), with
+   the fit's 95 % intervals (which carry the noise level's uncertainty); the same fit without
+   the noise correction beside it;
 2. the derived parameters v̄, σ², λ, ω², c, d, k² and the two parts (Otsu's split);
 3. the six superpositions: Example 1 (rule of thumb: for the benchmark the paper's supports
    [1, 4] and [7, 9] with triangular modes 2.5 and 8, for any other series supports read off its
@@ -51,7 +53,6 @@ import numpy as np
 
 from ..errors import InadmissibleError, SymfallError
 from ..io import OutputFolder
-from ..learning.bootstrap import block_bootstrap, block_length, coefficient_intervals  # noqa: F401
 from .markdown import report_markdown
 from .progress import Progress
 from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
@@ -95,8 +96,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                replicates: int = BOOTSTRAP_REPLICATES, stats_steps: int = 100_000,
                stats_runs: int = 8, progress: bool = True, time_col: str | None = None,
                velocity_col: str | None = None, group_col: str | None = None,
-               max_gap: float | None = None, constraint: str = "soft-lasso",
-               smooth: str | tuple[int, int] | None = "auto", supports=None,
+               max_gap: float | None = None, fit_options=None, supports=None,
                read_options: Mapping[str, Any] | None = None,
                figures: set[int] | None = None) -> dict:
     """Run the whole method on a series and write the report (module docstring).
@@ -114,10 +114,10 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     seed, replicates, stats_steps, stats_runs : int; progress : bool
         The seed every random thing derives from (module docstring); bootstrap replicates;
         steps and runs of each superposition's pattern statistics; a line a stage on stderr.
-    constraint : {"soft-lasso", "none"}; smooth : "auto", None or (window, order)
-        The fit's constraint (default the soft Lasso's E ζ = 0, docs/paper.md §2; the
-        unconstrained fit on raw differences is shown beside it) and derivatives ("auto":
-        chosen from the series' tracking-noise estimate).
+    fit_options : FitOptions or mapping, optional
+        The fit's options (:class:`~symfall.learning.options.FitOptions`; default the paper's
+        method, as ``symfall fit``); its ``seed`` and ``replicates`` are ``seed`` and
+        ``replicates`` here.
     supports : ((a1, b1), (a2, b2)), optional
         Example 1's supports in the data's velocity unit (``--supports``); default the paper's
         [1, 4] and [7, 9] for the shipped benchmark, else read off the data's two parts.
@@ -130,12 +130,12 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     """
     _check_counts(seed=seed, replicates=replicates, stats_steps=stats_steps, stats_runs=stats_runs)
     out_folder, models_folder = _output_folders(out_dir, models_dir)
-    t_start, step = time.perf_counter(), Progress(total=6, enabled=progress)
-    run = _read_and_fit(step, data, {"constraint": constraint, "smooth": smooth},
+    t_start, step = time.perf_counter(), Progress(total=5, enabled=progress)
+    run = _read_and_fit(step, data, _fit_options(fit_options, seed, replicates),
                         series_keywords(time_col=time_col, velocity_col=velocity_col,
                                         group_col=group_col, max_gap=max_gap,
                                         extra=read_options))
-    intervals = _bootstrap_intervals(step, run, seed, replicates)
+    intervals = _interval_rows(run.model)
     _superpose(step, run, supports)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
@@ -183,19 +183,36 @@ def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | N
     return out_folder, models_folder
 
 
-def _read_and_fit(step: Progress, data, fit_options: Mapping[str, Any],
-                  columns: Mapping[str, Any]) -> ReportRun:
-    """Stage 1: read the series and fit the four-term ADE (model-equation), β9 = 1, α = 0, with
-    the report's constraint and smoothing; the unconstrained fit on raw differences beside it."""
-    from ..learning.estimator import estimate
+def _fit_options(options, seed: int, replicates: int):
+    """The report's fit options: ``options`` (FitOptions or a mapping) with its seed and
+    replicates."""
+    import dataclasses
 
-    with step("reading the series and fitting the four-term ADE (least squares, β9 = 1)"):
+    from ..learning.options import FitOptions
+
+    if options is None:
+        options = FitOptions()
+    elif isinstance(options, Mapping):
+        options = FitOptions(**options)
+    return dataclasses.replace(options, seed=seed, replicates=replicates).checked()
+
+
+def _read_and_fit(step: Progress, data, options, columns: Mapping[str, Any]) -> ReportRun:
+    """Stage 1: read the series and fit it (the options of ``symfall fit``, the default the
+    paper's method); the same fit without the tracking-noise correction beside it."""
+    import dataclasses
+
+    from ..learning.estimator import estimate
+    from ..series.noise import NoiseSpec
+
+    with step("reading the series and fitting the ADE, with its 95 % intervals"):
         series, synthetic, label = _read(data, columns)
-        fitted = estimate(series, alpha=0.0, terms="paper", **fit_options)
-        plain = estimate(series, alpha=0.0, terms="paper")  # shown beside it
+        fitted = estimate(series, options)
+        plain = estimate(series, dataclasses.replace(options, tracking_noise=NoiseSpec("none"),
+                                                     replicates=0))  # shown beside it
         model = fitted.model
         if not model.admissible:
-            raise InadmissibleError(f"the four-term fit is not admissible: {model.reason}")
+            raise InadmissibleError(f"the fit is not admissible: {model.reason}")
         if data is None:
             model = _portable_data_path(model)
     return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label,
@@ -203,14 +220,15 @@ def _read_and_fit(step: Progress, data, fit_options: Mapping[str, Any],
                      read_options={k: v for k, v in columns.items() if v is not None})
 
 
-def _bootstrap_intervals(step: Progress, run: ReportRun, seed: int, replicates: int) -> dict:
-    """Stage 2: moving-block bootstrap 95 % intervals of the β's and of ω², c, d (stream (0,)),
-    on the fit's own library matrix."""
-    with step(f"block-bootstrap 95 % intervals ({replicates} replicates)"):
-        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(0,))))
-        intervals = coefficient_intervals(run.series, run.model, replicates, rng,
-                                          fit_result=run.fit_result)
-    return intervals
+def _interval_rows(model) -> dict:
+    """The fit's intervals as the report's tables read them (``rows`` of β and parameters)."""
+    from ..learning.intervals import rows
+
+    iv = model.extra.get("intervals") or {}
+    return {"method": iv.get("method"), "replicates": iv.get("replicates"),
+            "block_length": iv.get("block_length"), "seed": iv.get("seed"),
+            "failed_share": iv.get("failed_share"), "undetermined": iv.get("undetermined", []),
+            "rows": rows(iv, model.params)}
 
 
 def _superpose(step: Progress, run: ReportRun, supports=None) -> None:

@@ -169,7 +169,10 @@ def fit_summary(model) -> dict:
     from ..symbolic.expressions import paper_betas
 
     soft = model.diagnostics.get("soft_lasso") or {}
+    tn = model.extra.get("tracking_noise") or {}
     return {"constraint": model.fit.get("constraint", "none"), "smooth": model.data.get("smooth"),
+            "tracking_noise": tn.get("method", "none"), "noise_sigma": tn.get("sigma"),
+            "epsilon": model.params.get("epsilon"),
             "paper_betas": paper_betas(model.fit["coefficients"]),
             **{k: model.params.get(k) for k in ("omega2", "c", "d", "lam", "k2")},
             "E_zeta_over_sd_zeta": soft.get("E_zeta_over_sd_zeta"),
@@ -201,7 +204,7 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
         "fit": {"terms": model.fit["terms"], "alpha": model.fit["alpha"],
                 "constraint": model.fit.get("constraint", "none"),
                 "smooth": model.data.get("smooth"),
-                "measurement_noise": model.diagnostics.get("measurement_noise"),
+                "tracking_noise": model.extra.get("tracking_noise"),
                 "coefficients": model.fit["coefficients"],
                 "paper_betas": paper_betas(model.fit["coefficients"]),
                 "residual": model.fit["residual"]},

@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+from .. import vocabulary
 from ..errors import SymfallError
 
 __all__ = ["DEFAULT_SEED", "BOOTSTRAP_REPLICATES", "SUPERPOSITIONS", "series_keywords"]
 
-#: Default seed of the report (every random thing derives from it).
-DEFAULT_SEED: int = 2026
-
-#: Bootstrap replicates of the coefficient intervals.
-BOOTSTRAP_REPLICATES: int = 999
+#: Default seed of the report (every random thing derives from it) and bootstrap replicates of
+#: the fit's intervals: the fit's own defaults (symfall.vocabulary), so that the report's fit is
+#: ``symfall fit``'s.
+DEFAULT_SEED: int = vocabulary.DEFAULT_SEED
+BOOTSTRAP_REPLICATES: int = vocabulary.DEFAULT_REPLICATES
 
 #: The six superpositions: (name, family, source, figure number).
 SUPERPOSITIONS: tuple[tuple[str, str, str, int], ...] = tuple(

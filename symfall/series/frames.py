@@ -314,16 +314,20 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
     return trim_series(_to_series(tab, position, scale, fps, unit, reading), trim)
 
 
-def series_for_fit(data, v=None, *, dt=None, groups=None, time_col=None, velocity_col=None,
-                   group_col=None, position_col=None, delimiter=None, **options) -> Series:
-    """The series of :func:`symfall.fit`: ``(path)``, ``(df)`` with column names
-    (``time_col``, ``velocity_col`` or ``position_col``, ``group_col``), ``(t, v)`` or
-    ``(v, dt=…)`` arrays; ``options`` (``fps``, ``scale``, ``trim``, ``drop_nonfinite``,
-    ``resample``, ``sign``, ``max_gap``) as for :func:`series_from_data`."""
+def series_for_fit(data, v=None, *, dt=None, groups=None, position: bool = False, time_col=None,
+                   velocity_col=None, group_col=None, position_col=None, delimiter=None,
+                   **options) -> Series:
+    """The one reading door of :func:`symfall.fit` and :meth:`symfall.SoftLasso.fit`: ``(path)``
+    or ``(df)`` with the command line's column options (``time_col``, ``velocity_col`` or
+    ``position_col``, ``group_col``; ``delimiter`` for a file), ``(t, v)`` or ``(v, dt=…)``
+    arrays (``groups`` a label per sample, ``position=True`` for arrays of positions);
+    ``options`` (``fps``, ``scale``, ``unit``, ``trim``, ``drop_nonfinite``, ``resample``,
+    ``sign``, ``max_gap``) as for :func:`series_from_data`."""
     if isinstance(data, (str, os.PathLike, Mapping)) or hasattr(data, "columns"):
-        if v is not None or dt is not None or groups is not None:
+        if v is not None or dt is not None or groups is not None or position:
             raise SymfallError("with a file or a DataFrame, name the columns (time_col=, "
-                               "velocity_col=, group_col=); v, dt and groups are for arrays")
+                               "velocity_col= or position_col=, group_col=); v, dt, groups and "
+                               "position are for arrays")
         if position_col is not None and velocity_col is not None:
             raise SymfallError("give velocity_col or position_col, not both")
         if isinstance(data, (str, os.PathLike)):
@@ -337,7 +341,7 @@ def series_for_fit(data, v=None, *, dt=None, groups=None, time_col=None, velocit
                            "a file's or a DataFrame's columns; with arrays call fit(t, v) or "
                            "fit(v, dt=…)")
     t, values = (None, data) if v is None else (data, v)
-    return series_from_data(values, t, dt=dt, groups=groups, **options)
+    return series_from_data(values, t, dt=dt, groups=groups, position=position, **options)
 
 
 def _read_path(path, t, v, dt, groups, position, scale, fps, unit, trim, reading) -> Series:

@@ -1,251 +1,317 @@
-r"""White measurement (tracking) noise in a velocity series: its level σ_m, and the smoothing that
-minimises the estimated error of the derivatives v', v'' (docs/paper.md §1, §3: v' and v'' are the
-central differences of the recursion (newmain), in step units).
+r"""The tracking-noise model: white noise where the tracker's readings enter, its level, its shape.
 
-The measured velocity is read as x_n = s_n + e_n: a signal s (the ball's velocity) plus white
-noise e of variance σ_m², independent of s.
+A tracker reads a position (or a velocity) at every frame with a small random error, its
+localisation or *static* error.  symfall's measurement model (docs/paper.md §8):
 
-σ_m: the spectrum of the second differences
---------------------------------------------
-The second difference d_n = x_{n+1} − 2x_n + x_{n−1} of white noise has the spectrum
-σ_m² (2 − 2cos ω)², which rises by a factor 16 from ω = π/2 to the Nyquist frequency ω = π.  The
-upper half band ω ∈ [π/2, π] of the averaged periodogram of d (Hann-tapered, non-overlapping
-segments of 64 samples within each trajectory, shorter for short trajectories: :data:`SEGMENTS`)
-is fitted, by weighted least squares (weights 1/fit², the periodogram's variance), with
+* **position input** (``--position-col``): y_n = p_n + m_n, m white with variance σ² [length²],
+  the velocity the central difference v_n = (y_{n+1} − y_{n−1})/(2 dt);
+* **velocity input**: v_n = s_n + n_n, n white with variance σ² [velocity²].
 
-    E P(ω) = a + σ_m² (2 − 2cos ω)²_H,
+The noise reaches the library's base quantities u = (v, v', v'') of a row (step units,
+:mod:`symfall.series.differences`) as a Gaussian vector of covariance σ² S; S is computed here by
+pushing unit impulses through the code's own maps (:func:`noise_shape`): for velocities
+S = [[1, 0, −2], [0, ½, 0], [−2, 0, 6]], for positions S = [[2, 0, −4], [0, 3/2, 0], [−4, 0, 10]]/(2dt)².
 
-where a is flat, the white part of the signal's second difference, and (2 − 2cos ω)²_H is the
-noise's shape as the Hann taper sees it (6 − 8ρ₁cos ω + 2ρ₂cos 2ω, ρ_j the taper's lag-j
-autocorrelation: exact, not approximate).  Why the spectrum and not the variogram
-γ(k) = ½E(x_{n+k} − x_n)² ≈ σ_m² + c k²: a randomly forced velocity (a damped oscillator driven by
-white forcing, like the continual oscillation of the shipped benchmark, symfall/series/synthetic.py)
-has a second difference that is white at the scale of one step, and so have sudden changes (the
-benchmark's breaks, relaxing within two frames); the variogram, which assumes a signal smooth at
-that scale, reads them as noise (+15 % in σ_m on the benchmark with k = 1, 2, worse with more
-lags, against +5 % here), while the flat term a takes up the white part: only white measurement
-noise has the (2 − 2cos ω)² shape.  The estimator is linear in the averaged periodogram once the
-weights are fixed, σ̂_m² = mean over segments of z_s = Σ_ω h_ω P_s(ω); its standard error is
-std(z_s)/√M over the M segments (independent but for the one sample they share at a boundary).
+The level σ is given (``--tracking-noise 0.3px``, a calibration recording of a still ball),
+estimated (``auto``), or zero (``none``).  The estimate (:func:`estimate_level`) reads the
+spectrum of the observations' second differences d_n = y_{n+1} − 2y_n + y_{n−1}, where white
+noise has the exact shape σ² (2 − 2cos ω)² (Hann-tapered: 6 − 8ρ₁cos ω + 2ρ₂cos 2ω, ρ_j the taper's
+lag-j autocorrelation).  Over the band ω ∈ [0.2π, π] the signal's part is modelled as
+c₋₁/u + c₀ + c₁u in the velocity's terms (u = 2 − 2cos ω): a velocity at most as rough as a random
+walk at the frame scale, with any smooth part; for positions, whose velocity is a difference of
+them, that is c₋₂/u² + c₋₁/u + c₀.  Averaged Hann periodograms of segments of 64 samples within
+each trajectory are fitted by weighted least squares (weights 1/fit², the periodogram's
+variance); σ̂² is then linear in each segment's periodogram, σ̂² = mean over segments of z_s, and
+its standard error is std(z_s)/√M over the M segments.
 
-Smoothing: the estimated mean-squared error
--------------------------------------------
-A candidate is a Savitzky–Golay filter (W, O) applied to x within each trajectory, followed by the
-central differences (:func:`symfall.series.differences.derivatives`), or none.  The whole chain
-is linear, y = H x, and its target is the same difference D applied to the noise-free signal, D s
-(so that no smoothing is the unbiased reference).  With x = s + e,
-
-    E (Hx − Ds)² = E ((H − D)x)² − σ_m² ‖h − δ‖² + σ_m² ‖h‖²      (per row; h, δ its rows of H, D),
-
-exact for any signal: the first term, the mean square of the candidate's departure from the raw
-differences, is measured on the series itself (the bias², from the series' own high-frequency
-content, plus the noise it carries, which the second term removes); the third is the noise the
-filter lets through.  ‖h‖² and ‖h − δ‖² are computed from the filter's matrix, edge rows
-(``mode="interp"``) included.  The candidate kept minimises the sum of the relative errors
-MSE(v')/E s'² + MSE(v'')/E s''² (E s'² = E v'² − σ_m²/2, E s''² = E v''² − 6σ_m², raw differences),
-ties going to the earlier candidate (none first, then smaller windows and lower orders).
-Even orders only: the centred Savitzky–Golay smoother of order 2j+1 equals that of order 2j.
+What the data cannot tell: a part of the ball's own velocity that is white at the frame rate is
+indistinguishable from white velocity noise.  On positions the noise rises two powers of u faster
+than the modelled signal and is well separated; on velocities only one power, so σ̂ is less
+precise there (its standard error says by how much).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-from dataclasses import dataclass
+import math
+import re
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import SymfallError
-from .differences import Derivatives, derivatives
 
 __all__ = [
-    "SEGMENTS", "WINDOWS", "ORDERS", "METHOD", "NoiseLevel", "noise_level", "candidates",
-    "smoothing_errors", "choose_smoothing", "noise_report", "auto_derivatives",
+    "MODES", "BAND", "SEGMENTS", "SIGNAL_POWERS", "METHOD", "NoiseSpec", "NoiseModel",
+    "parse_tracking_noise", "noise_shape", "observations", "estimate_level", "noise_model",
 ]
 
-#: Segment lengths [samples] of the periodogram of the second differences, longest first: the
-#: first whose segments cover :data:`MIN_COVER` of the differences, at least :data:`MIN_SEGMENTS`
-#: of them, is used; otherwise the one that covers the most.
-SEGMENTS = (64, 32, 16)
-MIN_COVER = 0.75
-MIN_SEGMENTS = 8
+#: The ``--tracking-noise`` words besides a level with its unit.
+MODES: tuple[str, ...] = ("auto", "none")
+#: The band of the spectral estimate, in units of π (ω from 0.2π to the Nyquist frequency π).
+BAND: tuple[float, float] = (0.2, 1.0)
+#: Segment lengths [samples] tried, longest first: the first whose segments cover 75 % of the
+#: second differences with at least 8 segments, else the one covering the most.
+SEGMENTS: tuple[int, ...] = (64, 32)
+MIN_COVER, MIN_SEGMENTS = 0.75, 8
+#: Powers of u = 2 − 2cos ω of the signal's part of the second differences' spectrum.
+SIGNAL_POWERS: dict[str, tuple[int, ...]] = {"velocity": (-1, 0, 1), "position": (-2, -1, 0)}
+#: The estimator's name, as the model file records it.
+METHOD = ("second-difference spectrum on w in [0.2 pi, pi]: signal c_-1/u + c_0 + c_1 u in the "
+          "velocity's terms, white noise sigma^2 u^2 (u = 2 - 2 cos w), Hann segments of 64")
 
-#: Savitzky–Golay windows and orders tried by ``derivatives(series, "auto")``.
-WINDOWS = (5, 7, 9, 11, 13, 15, 17, 21, 25, 31, 41, 51)
-ORDERS = (2, 4, 6)
-#: Name of the σ_m estimator, as written into ``Derivatives.noise["method"]``.
-METHOD = "second-difference spectrum, a + sigma_m^2 (2 - 2cos w)^2 on w in [pi/2, pi]"
+_LENGTH_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+_LEVEL = re.compile(r"^\s*(?P<value>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>\S+)?\s*$")
 
 
 @dataclass(frozen=True)
-class NoiseLevel:
-    """σ_m [velocity unit] of the white measurement noise, its standard error, how it was found."""
+class NoiseSpec:
+    """The ``--tracking-noise`` option: ``mode`` ``"auto"``, ``"none"`` or ``"given"``; a given
+    level ``value`` in ``unit`` (a length or ``px`` for positions, a velocity for velocities;
+    ``None`` for a bare number in the API: the observations' own unit)."""
 
-    sigma_m: float
-    variance: float
-    variance_se: float
-    segments: int
-    segment: int
+    mode: str
+    value: float | None = None
+    unit: str | None = None
+
+    def text(self) -> str:
+        if self.mode != "given":
+            return self.mode
+        return f"{self.value:g}{self.unit or ''}"
+
+
+def parse_tracking_noise(spec) -> NoiseSpec:
+    """``--tracking-noise``: ``auto`` (also None), ``none``, a level with its unit (``0.3px``,
+    ``0.004cm``, ``0.08cm/s``, ``(0.3, "px")``) or, in the API, a bare number ≥ 0 in the
+    observations' unit.  A level of 0 is ``none``."""
+    if spec is None or isinstance(spec, NoiseSpec):
+        return spec or NoiseSpec("auto")
+    if isinstance(spec, str) and spec.strip().lower() in MODES:
+        return NoiseSpec(spec.strip().lower())
+    if isinstance(spec, (tuple, list)) and len(spec) == 2:
+        text = f"{spec[0]}{spec[1]}"
+    elif isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return _given(float(spec), None, repr(spec))
+    elif isinstance(spec, str):
+        text = spec
+    else:
+        raise SymfallError(f"--tracking-noise takes auto, none or a level with its unit (0.3px, "
+                           f"0.004cm, 0.08cm/s), got {spec!r}")
+    m = _LEVEL.match(text)
+    if m is None or m.group("unit") is None:
+        raise SymfallError(f"--tracking-noise takes auto, none or a level with its unit, such as "
+                           f"0.3px, 0.004cm or 0.08cm/s, got {text!r}")
+    return _given(float(m.group("value")), _unit(m.group("unit"), text), text)
+
+
+def _given(value: float, unit: str | None, text: str) -> NoiseSpec:
+    if not (math.isfinite(value) and value >= 0):
+        raise SymfallError(f"--tracking-noise: the level must be a finite number >= 0, got {text}")
+    return NoiseSpec("none") if value == 0 else NoiseSpec("given", value, unit)
+
+
+def _unit(unit: str, text: str) -> str:
+    """A length (``m``, ``cm``, ``mm``, ``um``), ``px``, or a velocity ``L/s`` of those."""
+    from .units import LENGTH_UNITS, PIXEL_UNITS
+
+    num, slash, den = unit.partition("/")
+    key = num if num in LENGTH_UNITS else num.lower()
+    base = LENGTH_UNITS.get(key) or ("px" if key in PIXEL_UNITS else None)
+    if base is None or (slash and den.strip().lower() not in ("s", "sec")):
+        raise SymfallError(f"--tracking-noise {text}: unknown unit {unit!r}; use a length (px, "
+                           "um, mm, cm, m) for positions or a velocity (px/s, mm/s, cm/s, m/s)")
+    return f"{base}/s" if slash else base
+
+
+def noise_shape(observed: str, dt: float) -> np.ndarray:
+    """S, the covariance of the noise of (v, v', v'') of one interior row per unit variance of
+    the observations' white noise: the code's own difference maps applied to unit impulses."""
+    from .differences import central_differences
+
+    width = 7
+    rows = []
+    for j in range(width):
+        y = np.zeros(width)
+        y[j] = 1.0
+        v = y if observed == "velocity" else (y[2:] - y[:-2]) / (2.0 * dt)
+        c = v.size // 2
+        dv, ddv = central_differences(v[c - 1:c + 2])
+        rows.append([v[c], dv[0], ddv[0]])
+    r = np.array(rows)
+    return r.T @ r
+
+
+@dataclass(frozen=True, eq=False)
+class NoiseModel:
+    """The tracking-noise model of a fit.
+
+    Attributes
+    ----------
+    observed : {"velocity", "position"}
+        Where the white noise enters.
+    method : {"estimated", "given", "none"}
+    sigma, sigma_se : float
+        σ, the noise's standard deviation [``unit``], and its standard error (0 unless estimated).
+    unit : str
+        The observations' unit: the velocity unit, or the positions' length unit.
+    shape : numpy.ndarray
+        S (:func:`noise_shape`): the noise of (v, v', v'') has covariance σ² S (step units).
+    details : dict
+        The estimate's segments, band and signal model, the share of the raw E v''² that is noise.
+    """
+
+    observed: str
+    method: str
+    sigma: float
+    sigma_se: float
+    unit: str
+    shape: np.ndarray
+    details: dict = field(default_factory=dict)
 
     @property
-    def sigma_m_se(self) -> float:
-        """Standard error of σ̂_m (delta method, ½ se(σ̂²)/σ̂)."""
-        return 0.5 * self.variance_se / self.sigma_m if self.sigma_m > 0 else float("nan")
+    def variance(self) -> float:
+        """σ² [unit²]."""
+        return self.sigma**2
+
+    @property
+    def variance_se(self) -> float:
+        """Standard error of σ̂² (2σ se(σ), the delta method inverted; 0 unless estimated)."""
+        return float(self.details.get("variance_se", 2.0 * self.sigma * self.sigma_se))
+
+    def to_dict(self) -> dict:
+        """The model file's ``tracking_noise`` object."""
+        s = self.shape
+        return {"observed": self.observed, "method": self.method, "sigma": self.sigma,
+                "sigma_se": self.sigma_se, "unit": self.unit,
+                "variance": self.variance, "variance_se": self.variance_se,
+                "shape": {"v_v": s[0, 0], "dv_dv": s[1, 1], "ddv_ddv": s[2, 2], "v_ddv": s[0, 2]},
+                **self.details}
 
 
-def _pieces(series) -> list[np.ndarray]:
-    return [np.asarray(series.v[s], dtype=float) for s in series.segments()]
+def observations(series) -> tuple[str, list[np.ndarray]]:
+    """(``"position"`` or ``"velocity"``, the observations of each trajectory): the positions
+    [length unit] where the velocity was differentiated from them, else the velocities."""
+    pos = getattr(series, "position", None)
+    values = series.v if pos is None else pos
+    return ("velocity" if pos is None else "position",
+            [np.asarray(values[s], dtype=float) for s in series.segments()])
 
 
 def _segments(pieces, length: int) -> np.ndarray:
     """Non-overlapping segments of the second differences, centred in each trajectory."""
     rows = []
-    for v in pieces:
-        d = v[2:] - 2.0 * v[1:-1] + v[:-2] if v.size >= 3 else np.zeros(0)
+    for y in pieces:
+        d = y[2:] - 2.0 * y[1:-1] + y[:-2] if y.size >= 3 else np.zeros(0)
         m = d.size // length
         start = (d.size - m * length) // 2
         rows.extend(d[start + i * length: start + (i + 1) * length] for i in range(m))
     return np.array(rows).reshape(-1, length)
 
 
-def _band_design(length: int) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies ω ∈ [π/2, π] of the rfft of ``length`` and the design [1, (2−2cos ω)²_H]."""
+def _design(length: int, observed: str) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (rfft bins) of the band and the design [signal powers of u…, noise shape]."""
     taper = np.hanning(length + 2)[1:-1]
     rho = [float(np.dot(taper[j:], taper[:length - j]) / np.dot(taper, taper)) for j in (1, 2)]
-    k = np.arange(length // 4, length // 2 + 1)
+    k = np.arange(int(math.ceil(BAND[0] * length / 2)), length // 2 + 1)
     w = 2.0 * np.pi * k / length
-    shape = 6.0 - 8.0 * rho[0] * np.cos(w) + 2.0 * rho[1] * np.cos(2.0 * w)
-    return k, np.column_stack([np.ones_like(w), shape])
+    u = 2.0 - 2.0 * np.cos(w)
+    cols = [u**p for p in SIGNAL_POWERS[observed]]
+    cols.append(6.0 - 8.0 * rho[0] * np.cos(w) + 2.0 * rho[1] * np.cos(2.0 * w))
+    return k, np.column_stack(cols)
 
 
-def noise_level(series) -> NoiseLevel:
-    """σ_m of the white measurement noise from the spectrum of the second differences (module
-    docstring), trajectory by trajectory (no difference spans two trajectories)."""
-    pieces = _pieces(series)
-    total = sum(max(v.size - 2, 0) for v in pieces)
+def _choose_segments(pieces) -> tuple[np.ndarray, int]:
+    total = sum(max(y.size - 2, 0) for y in pieces)
     options = [(_segments(pieces, length), length) for length in SEGMENTS]
     good = [o for o in options if o[0].size >= MIN_COVER * total and len(o[0]) >= MIN_SEGMENTS]
     seg, length = good[0] if good else max(options, key=lambda o: o[0].size)
-    if seg.shape[0] == 0:
-        longest = max((v.size for v in pieces), default=0)
-        raise SymfallError(f"the noise level needs a trajectory of at least {SEGMENTS[-1] + 2} "
-                           f"samples, the longest has {longest}")
+    if seg.shape[0] < 2:
+        longest = max((y.size for y in pieces), default=0)
+        raise SymfallError(
+            f"the tracking noise cannot be estimated: it needs trajectories of at least "
+            f"{2 * SEGMENTS[-1] + 2} samples, the longest has {longest}; give its level "
+            "(--tracking-noise 0.3px, from a recording of a still ball) or none")
+    return seg, length
+
+
+def estimate_level(series) -> dict:
+    """σ̂² of the white noise on the observations and its standard error (module docstring):
+    ``{"variance", "variance_se", "segments", "segment", "observed"}`` (variance in the
+    observations' unit²; it may come out below 0, which :func:`noise_model` reads as 0)."""
+    observed, pieces = observations(series)
+    seg, length = _choose_segments(pieces)
     taper = np.hanning(length + 2)[1:-1]
-    k, design = _band_design(length)
+    k, design = _design(length, observed)
     spec = np.abs(np.fft.rfft(seg * taper, axis=1)[:, k]) ** 2 / np.dot(taper, taper)
     mean = spec.mean(axis=0)
     coef = np.linalg.lstsq(design, mean, rcond=None)[0]
-    for _ in range(4):  # weights 1/fit² (the periodogram's variance is its mean squared)
-        fit = np.maximum(design @ coef, 1e-12 * max(float(mean.max()), 1e-300))
+    floor = 1e-6 * max(float(mean.max()), 1e-300)
+    for _ in range(6):  # weights 1/fit² (the periodogram's variance is its mean squared)
+        fit = np.maximum(design @ coef, floor)
         weighted = design / fit[:, None]
         coef = np.linalg.lstsq(weighted, mean / fit, rcond=None)[0]
-    h = np.linalg.pinv(weighted)[1] / fit  # σ̂² = h · mean periodogram
+    h = np.linalg.pinv(weighted)[-1] / fit  # σ̂² = h · (mean periodogram)
     z = spec @ h
-    var = float(z.mean())
-    se = float(z.std(ddof=1) / np.sqrt(z.size)) if z.size > 1 else float("inf")
-    return NoiseLevel(sigma_m=float(np.sqrt(max(var, 0.0))), variance=var, variance_se=se,
-                      segments=int(z.size), segment=length)
+    return {"observed": observed, "variance": float(z.mean()),
+            "variance_se": float(z.std(ddof=1) / math.sqrt(z.size)),
+            "segments": int(z.size), "segment": int(length)}
 
 
-def candidates(shortest: int) -> list[tuple[int, int] | None]:
-    """None, then every (W, O) of :data:`WINDOWS` × :data:`ORDERS` with O < W − 1 (O = W − 1 is
-    the identity) and W ≤ ``shortest`` (the shortest trajectory's samples)."""
-    out: list[tuple[int, int] | None] = [None]
-    out += [(w, o) for w in WINDOWS for o in ORDERS if o < w - 1 and w <= shortest]
-    return out
+def _length_factor(unit: str, target: str, series, text: str) -> float:
+    """How many ``target`` length units one ``unit`` is (``px`` through the series' scale)."""
+    if unit == target:
+        return 1.0
+    if unit == "px":
+        scale = (series.input or {}).get("scale")
+        if not scale or (series.input or {}).get("position_unit") not in (None, "px"):
+            raise SymfallError(f"--tracking-noise {text}: a level in pixels needs the pixel's "
+                               "length (--scale), or give it in the positions' unit "
+                               f"({target})")
+        return float(scale["value"]) * _length_factor(scale["unit"], target, series, text)
+    if unit in _LENGTH_M and target in _LENGTH_M:
+        return _LENGTH_M[unit] / _LENGTH_M[target]
+    raise SymfallError(f"--tracking-noise {text}: cannot convert {unit} to the data's unit "
+                       f"{target}")
 
 
-def _differences(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Central first and second differences along axis 0 (rows 1 … m−2)."""
-    return 0.5 * (a[2:] - a[:-2]), a[2:] - 2.0 * a[1:-1] + a[:-2]
+def given_sigma(spec: NoiseSpec, series, observed: str) -> tuple[float, str]:
+    """(σ in the observations' unit, that unit) of a given level."""
+    vunit = series.velocity_unit
+    unit = vunit.split("/")[0] if observed == "position" and "/" in vunit else vunit
+    if spec.unit is None:
+        return spec.value, unit
+    text = spec.text()
+    if observed == "position":
+        if "/" in spec.unit:
+            raise SymfallError(f"--tracking-noise {text}: the data are positions, so the noise "
+                               "is a length (such as 0.3px or 0.004cm), not a velocity")
+        return spec.value * _length_factor(spec.unit, unit, series, text), unit
+    if "/" not in spec.unit:
+        raise SymfallError(f"--tracking-noise {text}: the data are velocities, so the noise is a "
+                           "velocity (such as 0.08cm/s); a length applies to --position-col input")
+    if vunit == "unknown":
+        raise SymfallError(f"--tracking-noise {text}: the velocity's unit is not stated; state it "
+                           "(a name such as v_cm_s, or a '# units:' line) or give a bare level")
+    num = spec.unit.split("/")[0]
+    return spec.value * _length_factor(num, vunit.split("/")[0], series, text), vunit
 
 
-@functools.lru_cache(maxsize=4096)
-def _gains(m: int, smooth: tuple[int, int] | None) -> tuple[float, float, float, float]:
-    """Σ over a trajectory's m − 2 rows of ‖h'‖², ‖h' − δ'‖², ‖h''‖², ‖h'' − δ''‖² (module
-    docstring), from the chain's matrix on min(m, 4W + 8) samples; the rows a longer trajectory
-    adds are interior rows, all alike."""
-    if smooth is None:
-        return (0.5 * (m - 2), 0.0, 6.0 * (m - 2), 0.0)
-    from scipy.signal import savgol_filter
-
-    window, order = smooth
-    cap = min(m, 4 * window + 8)
-    eye = np.eye(cap)
-    h1, h2 = _differences(savgol_filter(eye, window, order, axis=0, mode="interp"))
-    d1, d2 = _differences(eye)
-    rows = np.column_stack([(h1**2).sum(1), ((h1 - d1) ** 2).sum(1),
-                            (h2**2).sum(1), ((h2 - d2) ** 2).sum(1)])
-    return tuple(float(g) for g in rows.sum(0) + (m - cap) * rows[rows.shape[0] // 2])
-
-
-def smoothing_errors(series, sigma2: float, smooth, raw) -> tuple[float, float, np.ndarray]:
-    """Estimated mean-squared errors MSE(v'), MSE(v'') per row of one candidate [velocity² per
-    step², per step⁴] (module docstring), and the summed gains ‖h'‖², ‖h' − δ'‖², ‖h''‖²,
-    ‖h'' − δ''‖² of its rows; ``raw`` are the unsmoothed derivatives."""
-    d = raw if smooth is None else derivatives(series, smooth)
-    gains = sum((np.array(_gains(s.stop - s.start, smooth)) for s in series.segments()
-                 if s.stop - s.start >= 3), np.zeros(4))
-    n = max(raw.n, 1)
-    mse1 = float(np.mean((d.dv - raw.dv) ** 2)) + sigma2 * (gains[0] - gains[1]) / n
-    mse2 = float(np.mean((d.ddv - raw.ddv) ** 2)) + sigma2 * (gains[2] - gains[3]) / n
-    return mse1, mse2, gains
-
-
-def _signal_power(raw, sigma2: float) -> tuple[float, float]:
-    """E s'², E s''² estimated as the raw mean squares less the noise's σ_m²/2 and 6σ_m² (floored
-    at 1 % of the raw mean squares, when the noise explains nearly all of them)."""
-    p1, p2 = float(np.mean(raw.dv**2)), float(np.mean(raw.ddv**2))
-    return max(p1 - 0.5 * sigma2, 0.01 * p1, 1e-300), max(p2 - 6.0 * sigma2, 0.01 * p2, 1e-300)
-
-
-def choose_smoothing(series, level: NoiseLevel, raw) -> tuple[tuple[int, int] | None, list]:
-    """The candidate with the least MSE(v')/E s'² + MSE(v'')/E s''², and the table of every
-    candidate: ``[(smooth, mse1, mse2, objective, gains), …]`` (:func:`smoothing_errors`)."""
-    sigma2 = max(level.variance, 0.0)
-    shortest = min(s.stop - s.start for s in series.segments())
-    p1, p2 = _signal_power(raw, sigma2)
-    table = []
-    for smooth in candidates(shortest):
-        mse1, mse2, gains = smoothing_errors(series, sigma2, smooth, raw)
-        table.append((smooth, mse1, mse2, mse1 / p1 + mse2 / p2, gains))
-    best = min(range(len(table)), key=lambda i: (table[i][3], i))
-    return table[best][0], table
-
-
-def noise_report(level: NoiseLevel, raw: Derivatives, chosen: Derivatives, table) -> dict:
-    """``Derivatives.noise``: σ_m [velocity unit] and its standard error, the method, the shares
-    of the raw E v''², E v'² the white noise explains (σ_m²·6, σ_m²/2 over the raw mean squares)
-    and of the chosen derivatives' (the noise through the filter over their mean squares), the
-    chosen smoothing ``"W,O"`` or ``"none"``, and the estimated relative errors
-    MSE/E s'², MSE/E s''² of the chosen and of the raw differences."""
-    sigma2 = max(level.variance, 0.0)
-    p1, p2 = _signal_power(raw, sigma2)
-    row = next(r for r in table if r[0] == chosen.smooth)
-    gains = row[4]
-    n = max(chosen.n, 1)
-    share = (lambda noise, d: float(noise / max(float(np.mean(d**2)), 1e-300)))
-    return {
-        "sigma_m": level.sigma_m,
-        "sigma_m_se": level.sigma_m_se,
-        "method": METHOD,
-        "share_ddv2": share(6.0 * sigma2, raw.ddv),
-        "share_dv2": share(0.5 * sigma2, raw.dv),
-        "share_ddv2_after": share(sigma2 * gains[2] / n, chosen.ddv),
-        "share_dv2_after": share(sigma2 * gains[0] / n, chosen.dv),
-        "chosen": "none" if chosen.smooth is None else f"{chosen.smooth[0]},{chosen.smooth[1]}",
-        "rel_mse_dv": row[1] / p1,
-        "rel_mse_ddv": row[2] / p2,
-        "rel_mse_dv_raw": 0.5 * sigma2 / p1,
-        "rel_mse_ddv_raw": 6.0 * sigma2 / p2,
-    }
-
-
-def auto_derivatives(series) -> Derivatives:
-    """``derivatives(series, "auto")``: σ_m from the series, the smoothing of least estimated error
-    among :func:`candidates`, and the derivatives it gives, with :attr:`Derivatives.noise` set."""
-    raw = derivatives(series, None)
-    level = noise_level(series)
-    smooth, table = choose_smoothing(series, level, raw)
-    chosen = raw if smooth is None else derivatives(series, smooth)
-    return dataclasses.replace(chosen, noise=noise_report(level, raw, chosen, table))
+def noise_model(series, spec) -> NoiseModel:
+    """The :class:`NoiseModel` of ``series`` under ``spec`` (:func:`parse_tracking_noise`)."""
+    spec = parse_tracking_noise(spec)
+    observed, _ = observations(series)
+    shape = noise_shape(observed, series.dt)
+    vunit = series.velocity_unit
+    unit = vunit.split("/")[0] if observed == "position" and "/" in vunit else vunit
+    if spec.mode == "none":
+        return NoiseModel(observed, "none", 0.0, 0.0, unit, shape, {"spec": "none"})
+    if spec.mode == "given":
+        sigma, unit = given_sigma(spec, series, observed)
+        return NoiseModel(observed, "given", sigma, 0.0, unit, shape,
+                          {"spec": spec.text(), "variance_se": 0.0})
+    est = estimate_level(series)
+    var, se = est["variance"], est["variance_se"]
+    sigma = math.sqrt(max(var, 0.0))
+    sigma_se = 0.5 * se / sigma if sigma > 0 else math.sqrt(max(se, 0.0))
+    details = {"spec": "auto", "estimator": METHOD, "variance_raw": var, "variance_se": se,
+               "segments": est["segments"], "segment": est["segment"]}
+    return NoiseModel(observed, "estimated", sigma, sigma_se, unit, shape, details)

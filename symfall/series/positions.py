@@ -34,7 +34,8 @@ __all__ = ["POSITION_LIKE_SAMPLES", "position_velocity", "series_from_positions"
 def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: bool = False,
                       resample: bool = True, max_gap: float | None = None,
                       where: str = "series", tname: str = "t", advice: dict | None = None):
-    """(t [s], v [length unit/s], group labels or None, the uniform position series).
+    """(t [s], v [length unit/s], group labels or None, the uniform position series, the
+    positions at the velocity's samples [length unit]).
 
     ``factor`` multiplies the positions' differences (the scale, length per position unit);
     ``advice``: the ``_advice`` of :func:`symfall.series.series_from_arrays` (messages only).
@@ -50,20 +51,21 @@ def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: 
                              sign="keep", path=where, max_gap=max_gap,
                              columns={"time": tname, "velocity": "position", "group": None},
                              _advice=advice)
-    ts, vs, labels = [], [], []
+    ts, vs, ys, labels = [], [], [], []
     for k, s in enumerate(pos.segments()):
         yk = np.asarray(pos.v[s])
         if yk.size < 3:
             continue
         ts.append(pos.t[s][1:-1])
         vs.append((yk[2:] - yk[:-2]) * (factor / (2.0 * pos.dt)))
+        ys.append(yk[1:-1] * factor)
         if pos.groups:
             labels.extend([pos.groups[k]] * (yk.size - 2))
     if not vs:
         raise SymfallError(f"{where}: no trajectory has the 3 positions a central difference "
                            "needs")
     return (np.concatenate(ts), np.concatenate(vs),
-            np.array(labels, dtype=object) if pos.groups else None, pos)
+            np.array(labels, dtype=object) if pos.groups else None, pos, np.concatenate(ys))
 
 
 def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = None,
@@ -88,15 +90,17 @@ def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = No
         factor, vunit = position_velocity_unit("y", unit, parse_scale(scale), where)
         table.setdefault("velocity_unit", vunit)
     cols = table.get("columns") or {"time": "t", "velocity": "d(y)/dt", "group": None}
-    tm, v, labels, pos = position_velocity(
+    tm, v, labels, pos, y = position_velocity(
         t, y, factor=factor, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
         max_gap=max_gap, where=where, tname=cols.get("time") or "t",
         advice=table.pop("_advice", None))
     table.setdefault("n_raw", pos.n_raw)
     series = series_from_arrays(tm, v, group=labels, sign=sign, path=path, max_gap=max_gap,
                                 **{"columns": cols, **table})
+    y = -y if series.sign == "flipped" else y
+    y.setflags(write=False)
     return dataclasses.replace(series, resampled=pos.resampled, jitter=pos.jitter,
-                               n_dropped=pos.n_dropped)
+                               n_dropped=pos.n_dropped, position=y)
 
 
 #: Fewest samples of a trajectory whose monotone "velocity" is taken to look like a position.

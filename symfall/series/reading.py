@@ -140,6 +140,11 @@ class Series:
         back), ``metadata_lines`` (skipped), ``index_columns`` (ignored), ``trim`` (per
         trajectory, :func:`symfall.series.trimming.trim_series`) and ``read_options`` (the
         keywords of :func:`read_series` that read the file again the same way).
+    position : numpy.ndarray or None
+        When the velocity is the central difference of tracked positions: the position at each
+        sample [the velocity's length unit, after ``--scale`` and the sign rule], so that
+        v_n = (position_{n+1} − position_{n−1}) / (2 dt) inside a trajectory; the tracking-noise
+        model reads the noise where it enters (:mod:`symfall.series.noise`).  None otherwise.
     """
 
     t: np.ndarray
@@ -158,6 +163,7 @@ class Series:
     n_dropped: int = 0
     delimiter: str = "arrays"
     input: dict = field(default_factory=dict)
+    position: np.ndarray | None = None
 
     @property
     def n(self) -> int:

@@ -128,13 +128,16 @@ def trim_series(series, trim):
     keep = np.ones(series.n, dtype=bool)
     for seg, g in zip(series.segments(), groups):
         keep[seg.start:seg.start + g["dropped_samples"]] = False
-    arrays = [np.array(a[keep]) for a in (series.t, series.v, series.group_index)]
+    position = getattr(series, "position", None)
+    arrays = [np.array(a[keep]) for a in (series.t, series.v, series.group_index)
+              + (() if position is None else (position,))]
     for a in arrays:
         a.setflags(write=False)
     record = {"rule": "auto" if trim == "auto" else "seconds",
               "seconds": None if trim == "auto" else trim,
               "band": TRIM_BAND if trim == "auto" else None, "groups": groups}
     return dataclasses.replace(series, t=arrays[0], v=arrays[1], group_index=arrays[2],
+                               position=arrays[3] if position is not None else None,
                                input={**series.input, "trim": record})
 
 

@@ -1,0 +1,201 @@
+r"""95 % intervals of ω², c, d, k², λ and ε that carry the tracking noise's uncertainty.
+
+Each replicate of a block bootstrap (:func:`interval_record`) resamples blocks of consecutive
+library rows (block length :func:`block_length`, the series' memory) and, when the noise level is
+estimated, draws the level σ²* ~ N(σ̂², se²) (clipped at 0) independently: the moments of the
+replicate are corrected at σ²* (:mod:`symfall.learning.moments`), the four-term least squares
+with β9 = 1 (and E ζ = 0 when the fit has it) is solved, and the parameters follow as for the
+point estimate (:func:`paper_parameters`).  The intervals are the replicates' 2.5 % and 97.5 %
+quantiles.  Treating σ̂² and the moments as independent ignores their (positive) correlation
+through the noise; it widens the intervals, never narrows them.
+
+What the data do not determine (:func:`undetermined`): a parameter whose interval is wider than
+its own value (relative width (hi − lo)/|estimate| > 1; for d, which is O(1) and may cross 0,
+hi − lo > 1), or every parameter when more than 5 % of the replicates have no admissible model
+(the noise may explain all of E v''²).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..symbolic.expressions import k2_expression, reformulation
+from .moments import Corrected, LibraryMoments, block_sums
+
+__all__ = ["PARAMETERS", "FAILED_SHARE", "block_length", "paper_parameters", "constrained_fit",
+           "interval_record", "rows", "undetermined"]
+
+#: The parameters with intervals (model file ``intervals``), in order.
+PARAMETERS: tuple[str, ...] = ("omega2", "c", "d", "k2", "lam", "epsilon")
+#: Above this share of replicates without an admissible model nothing is determined.
+FAILED_SHARE = 0.05
+_PAPER = ("v", "ddv", "v*ddv", "ddv^2")
+
+
+def block_length(v: np.ndarray, n_rows: int, cutoff: float = 0.05) -> int:
+    """Block length [rows]: the larger of n^(1/3) and twice the first lag at which the velocity's
+    autocorrelation falls below ``cutoff`` (a block spans the memory), at most n/10."""
+    x = np.asarray(v, dtype=float) - np.mean(v)
+    n = x.size
+    nfft = 1 << int(math.ceil(math.log2(max(2 * n, 2))))
+    f = np.fft.rfft(x, nfft)
+    acf = np.fft.irfft(f * np.conj(f), nfft)[: min(n, 5000)]
+    acf = acf / acf[0] if acf[0] > 0 else acf
+    below = np.nonzero(np.abs(acf) < cutoff)[0]
+    memory = int(below[0]) if below.size else acf.size
+    return int(max(math.ceil(n_rows ** (1 / 3)), min(2 * memory, n_rows // 10), 2))
+
+
+def constrained_fit(gram: np.ndarray, means: np.ndarray | None, fixed: int) -> np.ndarray:
+    """b with b_fixed = 1 minimising bᵀGb (under m·b = 0 when ``means`` is given), for a stack
+    of replicates (B×k×k); a singular replicate gives NaN."""
+    gram = np.asarray(gram, dtype=float)
+    k = gram.shape[-1]
+    free = [i for i in range(k) if i != fixed]
+    p = len(free)
+    size = p + (means is not None)
+    kkt = np.zeros(gram.shape[:-2] + (size, size))
+    kkt[..., :p, :p] = gram[..., free, :][..., :, free]
+    rhs = -gram[..., free, fixed]
+    if means is not None:
+        mf = means[..., free]
+        kkt[..., :p, p] = mf
+        kkt[..., p, :p] = mf
+        rhs = np.concatenate([rhs, -means[..., [fixed]]], axis=-1)
+    out = np.ones(gram.shape[:-1])
+    sol = np.full(rhs.shape, np.nan)
+    for i in np.ndindex(kkt.shape[:-2]):
+        try:
+            sol[i] = np.linalg.solve(kkt[i], rhs[i])
+        except np.linalg.LinAlgError:
+            pass
+    out[..., free] = sol[..., :p]
+    return out
+
+
+def paper_parameters(b: np.ndarray, corr: Corrected, names=_PAPER) -> dict:
+    """ω² [1/step²], c, d, k², λ [1/step] from the coefficients ``b`` over ``names`` (keyed as the
+    library) and the corrected moments, elementwise over replicates (NaN where undefined)."""
+    idx = {t: i for i, t in enumerate(names)}
+    b9, b6 = b[..., idx["ddv^2"]], b[..., idx["v*ddv"]]
+    b3, b1 = -b[..., idx["ddv"]], -b[..., idx["v"]]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        omega2, c, d = (np.asarray(x, dtype=float) for x in reformulation(b9, b6, b3, b1))
+        var = np.asarray(corr.var, dtype=float)
+        k2 = np.asarray(k2_expression(var, corr.vbar, c, d), dtype=float)
+        lam = np.sqrt(np.where((var > 0) & (corr.dv2 >= 0), corr.dv2 / var, np.nan))
+    return {"omega2": omega2, "c": c, "d": d, "k2": k2, "lam": lam}
+
+
+def _epsilons(p: dict, discretisation: str) -> np.ndarray:
+    """The selected ε of each replicate (NaN where none is admissible or the inputs are not)."""
+    from ..errors import SymfallError
+    from ..symbolic.epsilon import solve_epsilon
+
+    out = np.full(p["omega2"].shape, np.nan)
+    for i in np.ndindex(out.shape):
+        w, lam, k2 = p["omega2"][i], p["lam"][i], p["k2"][i]
+        if not (np.isfinite(w) and np.isfinite(lam) and np.isfinite(k2) and w > 0 and k2 > 0):
+            continue
+        try:
+            sel = solve_epsilon(float(w), float(lam), float(k2), discretisation).selected
+        except SymfallError:
+            sel = None
+        out[i] = np.nan if sel is None else sel
+    return out
+
+
+def _replicates(moments: LibraryMoments, theta9, sigma2: float, sigma2_se: float,
+                block: int, replicates: int, rng, constrained: bool):
+    gg, t9, rows = block_sums(theta9, moments.names, block)
+    nb = gg.shape[0]
+    pick = rng.integers(0, nb, size=(replicates, nb))
+    s2 = np.full(replicates, sigma2)
+    if sigma2_se > 0:
+        s2 = np.clip(sigma2 + sigma2_se * rng.standard_normal(replicates), 0.0, None)
+    corr = moments.at(s2, gg=gg[pick].sum(axis=1), t9=t9[pick].sum(axis=1),
+                      n=rows[pick].sum(axis=1))
+    b = constrained_fit(corr.gram, corr.means if constrained else None,
+                        list(moments.names).index("ddv^2"))
+    return b, corr
+
+
+def interval_record(moments: LibraryMoments, theta9, series_v, point: dict, noise, *,
+                    replicates: int, seed: int, constrained: bool, discretisation: str
+                    ) -> tuple[dict, dict]:
+    """(the model file's ``intervals``: ``[lo, hi]`` of each of :data:`PARAMETERS`, their
+    bootstrap ``se``, ``failed_share``, ``undetermined`` (names) and how they were made; the
+    admissible replicates' values of each parameter, for intervals at other levels)."""
+    rng = np.random.Generator(np.random.PCG64(int(seed)))
+    block = block_length(series_v, moments.n)
+    sigma2, se = noise.variance, noise.variance_se if noise.method == "estimated" else 0.0
+    if noise.method == "estimated":
+        sigma2 = float(noise.details.get("variance_raw", sigma2))
+    b, corr = _replicates(moments, theta9, sigma2, se, block, replicates, rng, constrained)
+    p = paper_parameters(b, corr, moments.names)
+    p["epsilon"] = _epsilons(p, discretisation)
+    ok = (p["omega2"] > 0) & (p["k2"] > 0) & np.isfinite(p["epsilon"])
+    rec = {"level": 0.95, "replicates": int(replicates), "block_length": int(block),
+           "seed": int(seed), "failed_share": float(1.0 - ok.mean()), "se": {}}
+    for name in PARAMETERS:
+        x = p[name][ok]
+        if x.size >= 10:
+            lo, hi = np.quantile(x, [0.025, 0.975])
+            rec[name] = [float(lo), float(hi)]
+            rec["se"][name] = float(np.std(x, ddof=1))
+        else:
+            rec[name], rec["se"][name] = None, None
+    rec["betas"] = _beta_intervals(b[ok], moments.names)
+    rec["undetermined"] = undetermined(rec, point)
+    rec["method"] = ("block bootstrap of the library rows (blocks of the series' memory), the "
+                     "noise level redrawn from its estimate's sampling law in each replicate; "
+                     "percentile 95 % intervals; four-term least squares with beta9 = 1"
+                     + (" and E zeta = 0" if constrained else ""))
+    return rec, {name: p[name][ok] for name in PARAMETERS}
+
+
+def _beta_intervals(b: np.ndarray, names) -> dict:
+    """[lo, hi] and s.e. of the paper's β6, β3, β1 (β9 = 1 fixed) over the admissible replicates."""
+    from ..symbolic.expressions import PAPER_TERM_SIGNS, PAPER_TERMS
+
+    out = {}
+    for beta in ("beta6", "beta3", "beta1"):
+        x = PAPER_TERM_SIGNS[beta] * b[:, list(names).index(PAPER_TERMS[beta])]
+        if x.size >= 10:
+            lo, hi = np.quantile(x, [0.025, 0.975])
+            out[beta] = {"interval": [float(lo), float(hi)], "se": float(np.std(x, ddof=1))}
+    return out
+
+
+def rows(record: dict | None, params: dict) -> dict:
+    """``{name: {"estimate", "lo", "hi", "se"}}`` of the parameters and the β's of an
+    ``intervals`` record (the tables' view; empty without a record)."""
+    if not record:
+        return {}
+    out = {}
+    for name in PARAMETERS:
+        if record.get(name) is not None:
+            out[name] = {"estimate": params.get(name), "lo": record[name][0],
+                         "hi": record[name][1], "se": record["se"].get(name)}
+    for beta, r in (record.get("betas") or {}).items():
+        out[beta] = {"estimate": (params.get("betas") or {}).get(beta), "lo": r["interval"][0],
+                     "hi": r["interval"][1], "se": r["se"]}
+    return out
+
+
+def undetermined(rec: dict, point: dict) -> list[str]:
+    """The parameters the data do not determine (module docstring)."""
+    if rec["failed_share"] > FAILED_SHARE:
+        return list(PARAMETERS)
+    out = []
+    for name in PARAMETERS:
+        iv, est = rec.get(name), point.get(name)
+        if iv is None or est is None:
+            out.append(name)
+            continue
+        width = iv[1] - iv[0]
+        if (width > 1.0) if name == "d" else (width > abs(est)):
+            out.append(name)
+    return out

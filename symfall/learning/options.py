@@ -1,0 +1,147 @@
+r"""The fit's options, written once: :class:`FitOptions` and the reading options' names.
+
+Every way in (``symfall fit``, ``symfall report``, :func:`symfall.fit`, :class:`symfall.SoftLasso`)
+takes these names with these defaults; the defaults are the paper's method (docs/paper.md §2):
+the four terms v, v'', v v'', v''² by least squares (α = 0) with β9 = 1 and the soft Lasso's
+E ζ = 0, on plain differences, with the moments corrected for white tracking noise whose level
+is estimated from the series (``tracking_noise="auto"``, :mod:`symfall.series.noise`).  The
+nine-term Lasso is ``terms="all"`` (with its default penalty, or ``alpha=`` a number or
+``"path"``); ``tracking_noise="none"``, ``constraint="none"`` is the plain estimator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from ..errors import SymfallError
+from ..vocabulary import DEFAULT_REPLICATES, DEFAULT_SEED, DISCRETISATIONS
+
+__all__ = ["FitOptions", "READING_OPTIONS", "TERM_SET_NAMES", "split_options"]
+
+#: The term sets (:data:`symfall.learning.library.TERM_SETS`).
+TERM_SET_NAMES: tuple[str, ...] = ("paper", "all")
+
+#: The series reader's options (:func:`symfall.series.read_series`, the command line's input
+#: options): one vocabulary for files, DataFrames and arrays.
+READING_OPTIONS: tuple[str, ...] = (
+    "time_col", "velocity_col", "position_col", "group_col", "fps", "scale", "trim",
+    "delimiter", "drop_nonfinite", "resample", "sign", "max_gap", "unit")
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How the ADE is fitted (the defaults are the paper's method).
+
+    Attributes
+    ----------
+    terms : {"paper", "all"}
+        The paper's four terms, or the nine-term quadric library (model-equation).
+    alpha : float, "path" or None
+        The L1 weight α ≥ 0; None: 0 (least squares) for the four terms, the default penalty
+        for the nine (:mod:`symfall.learning.lasso`); ``"path"``: selected by BIC.
+    constraint : {"soft-lasso", "none"}
+        ``"soft-lasso"``: E ζ = 0 as m·b = 0 (docs/paper.md §2).
+    tracking_noise : "auto", "none" or a level with its unit
+        The white tracking noise whose effect on the moments is removed: estimated from the
+        series (``"auto"``), given (``"0.3px"``, ``"0.004cm"``; ``"0.08cm/s"`` for velocities),
+        or none (:mod:`symfall.series.noise`).
+    smooth : (window, order) or None
+        Savitzky–Golay smoothing before differencing (with ``tracking_noise="none"`` only).
+    standardize, debias : bool
+        Penalize unit-RMS columns; refit least squares on the support.
+    split : float or None
+        The two-part split threshold [velocity] (default: Otsu's).
+    discretisation : {"paper", "consistent"}
+        The soft-Lasso discretisation (docs/paper.md §3), recorded for ε.
+    solver : str
+        cvxpy's solver of the L1 fit.
+    replicates : int
+        Bootstrap replicates of the 95 % intervals (0: none).
+    seed : int
+        Seed of the intervals' bootstrap (PCG64): the same seed, the same intervals.
+    """
+
+    terms: str = "paper"
+    alpha: float | str | None = None
+    constraint: str = "soft-lasso"
+    tracking_noise: object = "auto"
+    smooth: tuple | None = None
+    standardize: bool = False
+    debias: bool = False
+    split: float | None = None
+    discretisation: str = "paper"
+    solver: str = "CLARABEL"
+    replicates: int = DEFAULT_REPLICATES
+    seed: int = DEFAULT_SEED
+    _checked: bool = field(default=False, repr=False, compare=False)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The options' names, in order (the public fields)."""
+        return tuple(f.name for f in dataclasses.fields(cls) if not f.name.startswith("_"))
+
+    def checked(self) -> "FitOptions":
+        """The options validated and normalised (one ``SymfallError`` line for a bad one)."""
+        if self._checked:
+            return self
+        from ..series.differences import parse_smooth
+        from ..series.noise import parse_tracking_noise
+        from .lasso import alpha_mode, constraint_mode
+
+        if self.terms not in TERM_SET_NAMES:
+            raise SymfallError(f"unknown term set {self.terms!r}; choose one of "
+                               f"{', '.join(TERM_SET_NAMES)}")
+        if self.discretisation not in DISCRETISATIONS:
+            raise SymfallError(f"unknown discretisation {self.discretisation!r}; choose one of "
+                               f"{', '.join(DISCRETISATIONS)}")
+        alpha = alpha_mode(self.alpha)
+        if alpha == "default" and self.terms == "paper":
+            alpha = 0.0
+        smooth = self.smooth
+        if isinstance(smooth, (tuple, list)) and len(smooth) == 2:
+            smooth = f"{smooth[0]},{smooth[1]}"
+        smooth = parse_smooth(smooth)
+        if smooth == "auto":
+            raise SymfallError("smooth auto is gone: the tracking-noise model replaces it "
+                               "(tracking noise auto, the default); give WINDOW,ORDER or none")
+        noise = parse_tracking_noise(self.tracking_noise)
+        if smooth is not None and noise.mode != "none":
+            raise SymfallError("smoothing and the tracking-noise correction do not combine (the "
+                               "correction is for plain differences): give tracking_noise='none' "
+                               "with smooth, or no smooth")
+        _check_int(self.replicates, "replicates", 0, allowed=lambda r: r == 0 or r >= 20)
+        _check_int(self.seed, "seed", 0)
+        if self.split is not None and not (isinstance(self.split, (int, float))
+                                           and math.isfinite(self.split)):
+            raise SymfallError(f"split must be a finite velocity, got {self.split!r}")
+        return dataclasses.replace(self, alpha=alpha, constraint=constraint_mode(self.constraint),
+                                   tracking_noise=noise, smooth=smooth, _checked=True)
+
+    def to_dict(self) -> dict:
+        """The options as the model file records them (``fit.options``)."""
+        o = self.checked()
+        return {"terms": o.terms, "alpha": o.alpha, "constraint": o.constraint,
+                "tracking_noise": o.tracking_noise.text(),
+                "smooth": list(o.smooth) if o.smooth else None, "standardize": o.standardize,
+                "debias": o.debias, "split": o.split, "discretisation": o.discretisation,
+                "replicates": o.replicates, "seed": o.seed}
+
+
+def _check_int(value, name: str, low: int, allowed=None) -> None:
+    ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
+    if not ok or (allowed is not None and not allowed(value)):
+        extra = " (0, or at least 20)" if name == "replicates" else ""
+        raise SymfallError(f"{name} must be an integer >= {low}{extra}, got {value!r}")
+
+
+def split_options(options: dict, where: str = "fit") -> tuple[dict, dict]:
+    """(reading options, fit options) of one keyword dictionary; an unknown name is refused."""
+    fit_names = set(FitOptions.names())
+    unknown = sorted(set(options) - fit_names - set(READING_OPTIONS))
+    if unknown:
+        raise SymfallError(f"{where}: unknown option {unknown[0]!r}; the options are "
+                           f"{', '.join(FitOptions.names() + READING_OPTIONS)}")
+    return ({k: v for k, v in options.items() if k in READING_OPTIONS},
+            {k: v for k, v in options.items() if k in fit_names})
