@@ -64,13 +64,17 @@ def main(argv=None) -> int:
     #    gives one pixel's length, so the velocity is in cm/s.  y points up, so the velocities
     #    of a fall are negative: symfall fits the speed -v and warns.  --trim auto drops the
     #    release transient at the start of each drop (where the sphere still accelerates).
-    #    The chosen columns and units are printed.
+    #    The chosen columns and units are printed.  The fit is the paper's (four terms, least
+    #    squares, E ζ = 0) with the moments corrected for the tracker's white noise, whose
+    #    level is estimated from the positions (give it, measured on a still ball, with
+    #    --tracking-noise 0.3px); every parameter comes with its 95 % interval.
     # ---------------------------------------------------------------------------------------
     reading = ["--position-col", "y", "--scale", args.scale, "--trim", "auto"]
     model_file = work / "model.json"
-    symfall("fit", args.data, *reading, "--terms", "paper", "-o", str(model_file))
+    symfall("fit", args.data, *reading, "-o", str(model_file))
 
-    # 3. Read the model: the fitted equation, ω², c, d, k², λ, v̄, the two parts, the
+    # 3. Read the model: the fitted equation, the tracking noise, ω², c, d, k², λ, ε, v̄ with
+    #    their intervals (and what the data do not determine), the two parts, the
     #    stationarity diagnostic (docs/interpretation.md says what each means).
     symfall("show", str(model_file))
 
@@ -78,11 +82,9 @@ def main(argv=None) -> int:
     # 4. The report: the whole method on this series.  The rule-of-thumb supports are read off
     #    the data's two parts (give your own with --supports A,B,C,D, in cm/s); the data is not
     #    compared with the paper's numbers (only the shipped benchmark is).  The report fits
-    #    with α = 0 under the soft-Lasso constraint E ζ = 0 and derivatives chosen by
-    #    --smooth auto, so its ω², c, d, k² differ from step 2's plain fit; step 2 with
-    #    "--alpha 0 --constraint soft-lasso --smooth auto" gives the report's numbers.
+    #    exactly as step 2 does (the same options and defaults), so its numbers are step 2's.
     # ---------------------------------------------------------------------------------------
-    small = (["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2",
+    small = (["--replicates", "50", "--stats-steps", "1000", "--stats-runs", "2",
               "--figures", "1,12"] if args.quick else [])
     report_dir = work / "report"
     symfall("report", "--data", args.data, *reading, *small, "-o", str(report_dir), "--quiet")
@@ -98,16 +100,16 @@ def main(argv=None) -> int:
     # ---------------------------------------------------------------------------------------
     # 5. The same fit in Python (a notebook): a pandas DataFrame, SoftLasso in the manner of
     #    scikit-learn.  pandas reads the file (skipping Tracker's metadata line); the columns
-    #    are named in fit().
+    #    are named in fit() with the command line's words.
     # ---------------------------------------------------------------------------------------
     import pandas as pd
 
     import symfall as sf
 
     df = pd.read_csv(args.data, skiprows=1)
-    est = sf.SoftLasso(terms="paper", trim="auto").fit(df, t="t", v="y", position=True,
-                                                      scale=args.scale)
+    est = sf.SoftLasso().fit(df, time_col="t", position_col="y", scale=args.scale, trim="auto")
     print(est.summary())
+    print(est.conf_int())  # the 95 % intervals as a DataFrame
     v = est.simulate(2000, seed=1)  # 2000 steps of the recursion, moment-matched uniform
     print(f"simulated: mean {v.mean():.4g} {est.velocity_unit_}, the data's "
           f"{est.params_['vbar']:.4g}")

@@ -21,12 +21,37 @@ def register(subparsers) -> None:
                    "(default: both)")
     p.add_argument("--negative", action="store_true", help="check the negative controls instead "
                    "(deliberately wrong variants; each must be reported as not holding)")
+    p.add_argument("--refit", metavar="MODEL", default=None,
+                   help="instead: simulate the model, refit the simulation with the default "
+                        "estimator and with the recursion's likelihood, and say which parameters "
+                        "come back (exit 0 iff the default estimator recovers them all)")
+    p.add_argument("--noise", choices=("iid", "markov"), default="iid",
+                   help="with --refit: the drive of the simulation (default iid)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="with --refit: simulated steps (default the model's data length)")
+    p.add_argument("--seed", type=int, default=0, help="with --refit: the simulation's seed")
     p.set_defaults(func=run)
+
+
+def _refit(args) -> int:
+    from ..model import load_model
+    from ..report.refit import refit_check, refit_lines
+
+    result = refit_check(load_model(args.refit), steps=args.steps, seed=args.seed,
+                         noise=args.noise)
+    if args.json:
+        from ..report.results import jsonable
+        print(json.dumps(jsonable(result), indent=2))
+    else:
+        print("\n".join(refit_lines(result)))
+    return 0 if all(x for x in result["recovered"]["paper"].values()) else 1
 
 
 def run(args) -> int:
     from ..symbolic.identities import check_identities
 
+    if args.refit is not None:
+        return _refit(args)
     discs = ("paper", "consistent") if args.discretisation == "both" else (args.discretisation,)
     results = check_identities(discs, negative=args.negative)
     if args.json:

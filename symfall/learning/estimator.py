@@ -371,16 +371,14 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
     params, reason, soft, refit = _derive(series, d, corr, names, lasso)
     params["epsilon"] = _epsilon(params, options.discretisation) if reason is None else None
     diag = _diagnostics(series, d, corr.gram, names.index(FIXED_TERM), lasso.polished)
-    if soft is not None:
-        diag["soft_lasso"] = soft
-    if refit is not None:
-        diag["paper_refit"] = refit
+    diag.update({k: v for k, v in (("soft_lasso", soft), ("paper_refit", refit)) if v is not None})
     _warn_if_not_stationary(series, diag)
     data = series.to_dict()
     data["smooth"] = list(d.smooth) if d.smooth is not None else None
     extra, samples = {"tracking_noise": _noise_record(noise, d)}, None
-    if reason is None and options.replicates:
-        extra["intervals"], samples = _intervals(moments, theta9, series, params, noise, options)
+    if options.replicates and np.any(d.ddv) and params["sigma2"] > 0:  # inadmissible too:
+        extra["intervals"], samples = _intervals(  # the intervals say what the data allow
+            moments, theta9, series, params, noise, options)
     extra["tracking_noise"]["sensitivity"] = _sensitivity(moments, noise, options)
     model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options, d.n),
                   params=params, parts=_parts(d, options, noise), diagnostics=diag,

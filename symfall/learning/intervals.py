@@ -11,8 +11,9 @@ through the noise; it widens the intervals, never narrows them.
 
 What the data do not determine (:func:`undetermined`): a parameter whose interval is wider than
 its own value (relative width (hi − lo)/|estimate| > 1; for d, which is O(1) and may cross 0,
-hi − lo > 1), or every parameter when more than 5 % of the replicates have no admissible model
-(the noise may explain all of E v''²).
+hi − lo > 1), or that more than 5 % of the replicates cannot give (ω², k² and ε need an
+admissible model: the noise may explain all of E v''²).  The intervals are taken over the
+replicates that give the parameter.
 """
 
 from __future__ import annotations
@@ -138,22 +139,33 @@ def interval_record(moments: LibraryMoments, theta9, series_v, point: dict, nois
     p["epsilon"] = _epsilons(p, discretisation)
     ok = (p["omega2"] > 0) & (p["k2"] > 0) & np.isfinite(p["epsilon"])
     rec = {"level": 0.95, "replicates": int(replicates), "block_length": int(block),
-           "seed": int(seed), "failed_share": float(1.0 - ok.mean()), "se": {}}
+           "seed": int(seed), "failed_share": float(1.0 - ok.mean()), "failed": {}, "se": {}}
+    kept = {}
     for name in PARAMETERS:
-        x = p[name][ok]
+        valid = _valid(name, p[name], ok)
+        x = kept[name] = p[name][valid]
+        rec["failed"][name] = float(1.0 - valid.mean())
         if x.size >= 10:
             lo, hi = np.quantile(x, [0.025, 0.975])
             rec[name] = [float(lo), float(hi)]
             rec["se"][name] = float(np.std(x, ddof=1))
         else:
             rec[name], rec["se"][name] = None, None
-    rec["betas"] = _beta_intervals(b[ok], moments.names)
+    rec["betas"] = _beta_intervals(b[np.all(np.isfinite(b), axis=1)], moments.names)
     rec["undetermined"] = undetermined(rec, point)
     rec["method"] = ("block bootstrap of the library rows (blocks of the series' memory), the "
                      "noise level redrawn from its estimate's sampling law in each replicate; "
                      "percentile 95 % intervals; four-term least squares with beta9 = 1"
                      + (" and E zeta = 0" if constrained else ""))
-    return rec, {name: p[name][ok] for name in PARAMETERS}
+    return rec, kept
+
+
+def _valid(name: str, x: np.ndarray, admissible: np.ndarray) -> np.ndarray:
+    """The replicates in which parameter ``name`` exists: ω², k² and ε those with an admissible
+    model (ε needs ω² > 0 and k² > 0), λ, c and d wherever they are finite."""
+    if name in ("omega2", "k2", "epsilon"):
+        return admissible & np.isfinite(x)
+    return np.isfinite(x)
 
 
 def _beta_intervals(b: np.ndarray, names) -> dict:
@@ -187,12 +199,10 @@ def rows(record: dict | None, params: dict) -> dict:
 
 def undetermined(rec: dict, point: dict) -> list[str]:
     """The parameters the data do not determine (module docstring)."""
-    if rec["failed_share"] > FAILED_SHARE:
-        return list(PARAMETERS)
     out = []
     for name in PARAMETERS:
         iv, est = rec.get(name), point.get(name)
-        if iv is None or est is None:
+        if iv is None or est is None or rec["failed"].get(name, 0.0) > FAILED_SHARE:
             out.append(name)
             continue
         width = iv[1] - iv[0]

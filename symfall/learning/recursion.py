@@ -12,8 +12,9 @@ with N = 1 for noise on velocities and sin²ω/dt² for noise on positions, and 
 shape (1 for the paper's iid η; (1 − r) + r(1 − κ²)/|1 − κe^{−iω}|² for the regime-switching
 drive), is maximised over the stationary (φ1, φ2) (partial autocorrelations through tanh),
 log σ_u² and, when the noise level is estimated, log σ².  Whittle's estimator is consistent and
-asymptotically normal for linear processes; its standard errors come from the observed
-information (the Hessian of ℓ).
+asymptotically normal for linear processes; its standard errors are the larger of the observed
+information's (the Hessian of ℓ) and the spread of the fit over 8 contiguous stretches (a
+regime-switching drive is not a linear process, and its fourth-order cumulants add variance).
 
 What the recursion identifies (docs/paper.md §8): the AR(2) part fixes ε (from φ2) and
 ω² + ελ (from φ1), the drive's scale fixes ω²k·σ_η.  λ is not the recursion's own: the paper
@@ -180,7 +181,8 @@ def _rho2(phi1: float, phi2: float) -> float:
 
 
 def fit_recursion(series, noise, *, lam: float | None = None, drive: str = "iid",
-                  kappa: float = 0.0, r: float = 0.0, discretisation: str = "paper") -> RecursionFit:
+                  kappa: float = 0.0, r: float = 0.0, discretisation: str = "paper",
+                  _batches: bool = True) -> RecursionFit:
     """The recursion's Whittle fit to ``series`` with the tracking-noise model ``noise``
     (:class:`~symfall.series.noise.NoiseModel`: its level is fitted jointly when it was
     estimated, held when given or none), ``lam`` [per step] the λ of a = 1 − ω² − ελ (None: the
@@ -205,14 +207,46 @@ def fit_recursion(series, noise, *, lam: float | None = None, drive: str = "iid"
         if best is None or res.fun < best.fun:
             best = res
     theta = best.x if joint else np.r_[best.x, -np.inf]
-    return _result(theta, best, data, fixed, joint, lam, discretisation, kr, drive)
+    result = _result(theta, best, data, fixed, joint, lam, discretisation, kr, drive)
+    if not _batches:
+        return result
+    return _with_batch_errors(result, series, noise, lam, drive, kr, discretisation)
+
+
+def _with_batch_errors(result: RecursionFit, series, noise, lam, drive, kr, discretisation,
+                       batches: int = 8) -> RecursionFit:
+    """The standard errors made robust: the larger of the observed information's and the spread
+    of the same fit on ``batches`` contiguous stretches (batch means, /√B).  The information's
+    errors hold for a linear process; a regime-switching drive is not one (its fourth-order
+    cumulants add to the variance), and the batches see that."""
+    from dataclasses import replace
+
+    from ..series.reading import series_from_arrays
+
+    n = series.n
+    if n < batches * 2000 or series.n_groups > 1:
+        return result
+    edges = np.linspace(0, n, batches + 1).astype(int)
+    est = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        part = series_from_arrays(series.t[a:b], series.v[a:b], sign="keep")
+        fit = fit_recursion(part, noise, lam=lam, drive=drive, kappa=kr[0], r=kr[1],
+                            discretisation=discretisation, _batches=False)
+        est.append(fit.params)
+    se, intervals = dict(result.se), dict(result.intervals)
+    for key, point in result.params.items():
+        spread = float(np.std([e[key] for e in est], ddof=1)) / math.sqrt(batches)
+        if not math.isnan(spread) and (math.isnan(se.get(key, math.nan)) or spread > se[key]):
+            se[key] = spread
+            intervals[key] = (point - 1.96 * spread, point + 1.96 * spread)
+    return replace(result, se=se, intervals=intervals)
 
 
 def _result(theta, best, data, fixed, joint, lam, discretisation, kr, drive) -> RecursionFit:
     n = theta.size if joint else 3
     fun = (lambda th: _negloglik(th if joint else np.r_[th, 0.0], data, fixed))
-    try:
-        cov = np.linalg.inv(_hessian(fun, theta[:n]))
+    try:  # a flat direction (the noise level at its boundary σ² → 0) carries no information:
+        cov = np.linalg.pinv(_hessian(fun, theta[:n]), rcond=1e-9, hermitian=True)  # held fixed
     except np.linalg.LinAlgError:
         cov = np.full((n, n), np.nan)
     point = _derived(theta, lam, discretisation, kr)

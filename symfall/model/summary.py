@@ -24,7 +24,9 @@ def summary_text(d: Mapping, path: str | None = None, unsimulable: str | None = 
     vunit = (d["data"].get("units") or {}).get("velocity", "?")
     lines = [*_summary_source(d, path), *_summary_fit(d["fit"]),
              *_summary_equation(d["fit"]["coefficients"]),
+             *_summary_noise(d.get("tracking_noise")),
              *_summary_params(d["params"], d["parts"], vunit),
+             *_summary_intervals(d.get("intervals"), d["params"]),
              *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
              *_summary_mixture(d)]
     if unsimulable is not None and d["admissible"]:
@@ -166,14 +168,46 @@ def _summary_diagnostics(diag: Mapping) -> list[str]:
         lines.append(f"           soft Lasso E ζ/sd ζ = {_num(sl.get('E_zeta_over_sd_zeta'), 3)}, "
                      f"k² formula {_num(sl.get('k2_formula'), 5)} vs measured E ξ²/E η² "
                      f"{_num(sl.get('xi2_over_eta2_measured'), 5)}")
-    noise = diag.get("measurement_noise")
-    if isinstance(noise, Mapping):
-        lines.append(f"           smoothing {noise.get('chosen')} (auto): white tracking noise "
-                     f"σ_m ≈ {_num(noise.get('sigma_m'), 3)} ({noise.get('method')}) explains "
-                     f"{_num(100 * noise.get('share_ddv2', float('nan')), 3)} % of the raw E v''², "
-                     f"{_num(100 * noise.get('share_dv2', float('nan')), 3)} % of E v'²")
     if isinstance(diag.get("paper_refit"), Mapping):
         lines.append("warning    " + paper_refit_line(diag["paper_refit"]))
+    return lines
+
+
+def _summary_noise(tn) -> list[str]:
+    """The ``noise`` line: the tracking-noise model, its level ± s.e., its share of E v''²."""
+    if not isinstance(tn, Mapping):
+        return []
+    if tn.get("method") == "none":
+        return ["noise      none: the moments are taken as measured (--tracking-noise none)"]
+    where = "positions" if tn.get("observed") == "position" else "velocities"
+    pm = f" ± {_num(tn.get('sigma_se'), 2)}" if tn.get("method") == "estimated" else ""
+    share = tn.get("share_ddv2")
+    share = f"; {_num(100 * share, 3)} % of the raw E v''²" if isinstance(share, float) else ""
+    return [f"noise      white tracking noise on the {where}, {tn.get('method')}: "
+            f"sigma = {_num(tn.get('sigma'), 4)}{pm} {tn.get('unit', '')}{share}; the moments are "
+            "corrected for it"]
+
+
+_INTERVAL_KEYS = (("omega2", "omega2"), ("c", "c"), ("d", "d"), ("k2", "k2"), ("lam", "lam"),
+                  ("epsilon", "eps"))
+
+
+def _summary_intervals(iv, params: Mapping) -> list[str]:
+    """The ``95%`` lines: each parameter's interval, and what the data do not determine."""
+    if not isinstance(iv, Mapping):
+        return []
+    cells = []
+    for key, label in _INTERVAL_KEYS:
+        r = iv.get(key)
+        if isinstance(r, (list, tuple)) and len(r) == 2:
+            cells.append(f"{label} [{_num(r[0], 4)}, {_num(r[1], 4)}]")
+    lines = [f"95%        {', '.join(cells[:3])}", f"           {', '.join(cells[3:])}"
+             f"  ({iv.get('replicates')} bootstrap replicates, the noise level's error included)"]
+    und = iv.get("undetermined") or []
+    if und:
+        lines.append(f"NOT DETERMINED by these data: {', '.join(und)} (each 95% interval is wider "
+                     "than its value: give the tracking noise measured on a still ball, "
+                     "--tracking-noise LEVEL)")
     return lines
 
 

@@ -87,7 +87,7 @@ def otsu_threshold(v, bins: int | None = None) -> float:
     if x.size < 2 or not np.all(np.isfinite(x)) or x.min() == x.max():
         raise SymfallError("Otsu's threshold needs at least two distinct finite velocities")
     if bins is None:
-        from ..learning.estimator import otsu_threshold as exact_otsu
+        from ..series.parts import otsu_threshold as exact_otsu
 
         return exact_otsu(x)
     counts, edges = np.histogram(x, bins=int(bins))

@@ -17,7 +17,7 @@ import numpy as np
 
 from .burst_text import bursts_section
 from .figures import squared_unit
-from .noise_text import noise_description, noise_section
+from .noise_text import noise_description, noise_section, refit_section
 from .findings import findings
 
 __all__ = ["report_markdown", "figure_title", "cited_figures"]
@@ -131,7 +131,7 @@ def _fit_section(r: Mapping, unit: str) -> list[str]:
     names = {"beta9": "β9 (v''²)", "beta6": "β6 (v v'')", "beta3": "β3 (v'')", "beta1": "β1 (v)",
              "omega2": "ω² = β6/(2β9) [1/step²]", "c": f"c = β3/β6 [{unit}]",
              "d": "d, 1 − d = 2β1β9/(β3β6)", "k2": "k² = (σ² + 2v̄c(1−d))/σ²",
-             "lam": "λ [1/step]", "epsilon": "ε (epsilonequation)"}
+             "lam": "λ [1/step]", "epsilon": "ε (the ε equation)"}
     return [
         "## 1. The fitted ADE (the paper's model equation)", "",
         f"{_fit_description(r['fit'], unit)}: β9 v''² + β6 v''v − β3 v'' − β1 v = 0 with "
@@ -145,6 +145,7 @@ def _fit_section(r: Mapping, unit: str) -> list[str]:
                 for k, v in iv["rows"].items()]), "",
         *noise_section(r, unit, _table),
         *_fits_compared(r.get("fits_compared") or [], unit),
+        *refit_section(r),
     ]
 
 

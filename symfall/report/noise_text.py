@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-__all__ = ["noise_description", "noise_section"]
+__all__ = ["noise_description", "noise_section", "refit_section"]
 
 
 def _g(x: Any, digits: int = 4) -> str:
@@ -69,8 +69,29 @@ def noise_section(r: Mapping, unit: str, table) -> list[str]:
     und = (r.get("intervals") or {}).get("undetermined") or []
     if und:
         lines += [f"**Not determined by these data: {', '.join(und)}.** Their 95 % intervals are "
-                  "wider than their values: the tracking noise is too large a part of v'' for its "
+                  "wider than their values, or more than 5 % of the bootstrap replicates give no "
+                  "admissible model: the tracking noise is too large a part of v'' for its "
                   "level to be told from the ball's own roughness at the frame rate. Measure the "
                   "tracker's static error on a still ball and give it (`--tracking-noise 0.3px`), "
                   "or read the intervals, not the point values.", ""]
     return lines
+
+
+def refit_section(r: Mapping) -> list[str]:
+    """The self-consistency line of §1: the model simulated and refitted both ways."""
+    ref = r.get("refit")
+    if not ref:
+        return []
+    paper, rec = ref["recovered"]["paper"], ref["recovered"]["recursion"]
+    t, e = ref["truth"], ref["recursion"]["estimate"]
+    return ["### Does the estimator recover its own model?", "",
+            f"The model `{ref['model']}` simulated for {ref['steps']} steps and refitted "
+            f"(`symfall check --refit`): the paper's estimator, the one this report uses, "
+            f"recovers {sum(bool(x) for x in paper.values())} of {len(paper)} parameters "
+            "within their 95 % intervals (its own recursion's λ is not the data's, and c, d enter "
+            "the recursion only through k²: docs/paper.md §8); the recursion's likelihood, with "
+            f"λ held, recovers {sum(bool(x) for x in rec.values())} of {len(rec)} "
+            f"(ω² {_g(e.get('omega2'))} for {_g(t['omega2'])}, ε {_g(e.get('epsilon'))} for "
+            f"{_g(t['epsilon'])}, k² {_g(e.get('k2'))} for {_g(t['k2'])}). Read the report's "
+            "ω², c, d and ε as the paper's estimator's, not as parameters a refit would return.",
+            ""]

@@ -70,7 +70,7 @@ __all__ = [
 ]
 
 #: The least count of each of run_report's counts (an integer at least this).
-_LEAST = {"seed": 0, "replicates": 99, "stats_steps": 1000, "stats_runs": 2}
+_LEAST = {"seed": 0, "replicates": 20, "stats_steps": 1000, "stats_runs": 2}
 
 
 # --------------------------------------------------------------------------------------------
@@ -241,6 +241,21 @@ def _superpose(step: Progress, run: ReportRun, supports=None) -> None:
         run.rule_of_thumb = rule_of_thumb_choice(run.series, run.model.parts, run.synthetic,
                                                  supports)
         run.models, run.failed, run.notes = build_superpositions(run.model, run.rule_of_thumb)
+        run.refit = _refit(run)
+
+
+def _refit(run: ReportRun) -> dict | None:
+    """The self-consistency check (:mod:`symfall.report.refit`) on the first moment-matched
+    model: up to 20 000 simulated steps refitted by the paper's estimator and by the
+    recursion's likelihood (its own stream: seed 0 of the check, as ``symfall check --refit``)."""
+    from .refit import refit_check
+
+    name = next((n for n in ("mm-uniform", "mm-wigner", "mm-triangular") if n in run.models),
+                None)
+    if name is None:
+        return None
+    result = refit_check(run.models[name], steps=min(run.series.n, 20_000), seed=0)
+    return {"model": name, **result}
 
 
 def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,

@@ -69,6 +69,7 @@ class ReportRun:
     rule_of_thumb: dict = field(default_factory=dict)  # Example 1's supports, their source, rule
     notes: dict = field(default_factory=dict)  # name -> the fallback it was built with, and why
     read_options: dict = field(default_factory=dict)  # the keywords the series was read with
+    refit: Any = None  # the self-consistency check on the first moment-matched model
 
 
 def part_rows(parts: Mapping) -> list[dict]:
@@ -225,6 +226,7 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
                      "simulations": {k: _compact_stats(v) for k, v in sims.items()},
                      "stats_steps": stats_steps, "stats_runs": stats_runs},
         "bursts": public_numbers(bursts),
+        "refit": run.refit,
         "figures": figure_files,
         "skipped_figures": skipped,
         "models_dir": str(models_target) if models_target is not None else "models",  # as given

@@ -226,10 +226,8 @@ def _arrays(data, t, v, dt, groups, fps, position: bool) -> dict:
 
 
 #: How the messages of :func:`~symfall.series.positions.warn_if_position_like` name the options.
-_PYTHON_OPTIONS = {"position": "position=True with scale=... (SoftLasso.fit; position_col= in "
-                               "symfall.fit)",
-                   "velocity": "v=... (SoftLasso.fit; velocity_col= in symfall.fit)",
-                   "scale": "scale=", "state": "unit='px/s'"}
+_PYTHON_OPTIONS = {"position": "position_col=... with scale=... (position=True for arrays)",
+                   "velocity": "velocity_col=...", "scale": "scale=", "state": "unit='px/s'"}
 
 
 def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Series:

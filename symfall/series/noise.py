@@ -16,7 +16,7 @@ The level σ is given (``--tracking-noise 0.3px``, a calibration recording of a 
 estimated (``auto``), or zero (``none``).  The estimate (:func:`estimate_level`) reads the
 spectrum of the observations' second differences d_n = y_{n+1} − 2y_n + y_{n−1}, where white
 noise has the exact shape σ² (2 − 2cos ω)² (Hann-tapered: 6 − 8ρ₁cos ω + 2ρ₂cos 2ω, ρ_j the taper's
-lag-j autocorrelation).  Over the band ω ∈ [0.2π, π] the signal's part is modelled as
+lag-j autocorrelation).  Over the band ω ∈ [0.3π, π] the signal's part is modelled as
 c₋₁/u + c₀ + c₁u in the velocity's terms (u = 2 − 2cos ω): a velocity at most as rough as a random
 walk at the frame scale, with any smooth part; for positions, whose velocity is a difference of
 them, that is c₋₂/u² + c₋₁/u + c₀.  Averaged Hann periodograms of segments of 64 samples within
@@ -47,8 +47,9 @@ __all__ = [
 
 #: The ``--tracking-noise`` words besides a level with its unit.
 MODES: tuple[str, ...] = ("auto", "none")
-#: The band of the spectral estimate, in units of π (ω from 0.2π to the Nyquist frequency π).
-BAND: tuple[float, float] = (0.2, 1.0)
+#: The band of the spectral estimate, in units of π (ω from 0.3π to the Nyquist frequency π; the
+#: band was chosen so that the standard error is calibrated on four kinds of signal, tests/series).
+BAND: tuple[float, float] = (0.3, 1.0)
 #: Segment lengths [samples] tried, longest first: the first whose segments cover 75 % of the
 #: second differences with at least 8 segments, else the one covering the most.
 SEGMENTS: tuple[int, ...] = (64, 32)
@@ -56,7 +57,7 @@ MIN_COVER, MIN_SEGMENTS = 0.75, 8
 #: Powers of u = 2 − 2cos ω of the signal's part of the second differences' spectrum.
 SIGNAL_POWERS: dict[str, tuple[int, ...]] = {"velocity": (-1, 0, 1), "position": (-2, -1, 0)}
 #: The estimator's name, as the model file records it.
-METHOD = ("second-difference spectrum on w in [0.2 pi, pi]: signal c_-1/u + c_0 + c_1 u in the "
+METHOD = ("second-difference spectrum on w in [0.3 pi, pi]: signal c_-1/u + c_0 + c_1 u in the "
           "velocity's terms, white noise sigma^2 u^2 (u = 2 - 2 cos w), Hann segments of 64")
 
 _LENGTH_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
@@ -241,8 +242,13 @@ def estimate_level(series) -> dict:
     seg, length = _choose_segments(pieces)
     taper = np.hanning(length + 2)[1:-1]
     k, design = _design(length, observed)
-    spec = np.abs(np.fft.rfft(seg * taper, axis=1)[:, k]) ** 2 / np.dot(taper, taper)
-    mean = spec.mean(axis=0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        spec = np.abs(np.fft.rfft(seg * taper, axis=1)[:, k]) ** 2 / np.dot(taper, taper)
+        mean = spec.mean(axis=0)
+    if not (np.all(np.isfinite(mean)) and float(mean.max()) > 0):
+        raise SymfallError("the tracking-noise estimate overflows (the second differences' "
+                           "spectrum is not finite: velocities too large for double precision, "
+                           "or none vary): rescale the series (another unit)")
     coef = np.linalg.lstsq(design, mean, rcond=None)[0]
     floor = 1e-6 * max(float(mean.max()), 1e-300)
     for _ in range(6):  # weights 1/fit² (the periodogram's variance is its mean squared)

@@ -93,7 +93,6 @@ def wide_text_encoding(raw: bytes) -> str | None:
     return None
 
 
-
 @dataclass(frozen=True, eq=False)
 class Series:
     """A validated, uniformly sampled velocity series, possibly of several trajectories.
@@ -141,10 +140,8 @@ class Series:
         trajectory, :func:`symfall.series.trimming.trim_series`) and ``read_options`` (the
         keywords of :func:`read_series` that read the file again the same way).
     position : numpy.ndarray or None
-        When the velocity is the central difference of tracked positions: the position at each
-        sample [the velocity's length unit, after ``--scale`` and the sign rule], so that
-        v_n = (position_{n+1} − position_{n−1}) / (2 dt) inside a trajectory; the tracking-noise
-        model reads the noise where it enters (:mod:`symfall.series.noise`).  None otherwise.
+        Positions the velocity is the central difference of [its length unit, signed as v]
+        (the tracking noise is read where it enters, :mod:`symfall.series.noise`), or None.
     """
 
     t: np.ndarray

@@ -15,16 +15,10 @@ from scipy.signal import lfilter
 from symfall.cli import main
 from symfall.series.differences import derivatives
 from symfall.errors import SymfallError
-from symfall.learning.estimator import (
-    TERM_SETS,
-    adf_test,
-    drift_test,
-    fit_series,
-    library_matrix,
-    minimum_samples,
-    otsu_threshold,
-    two_parts,
-)
+from symfall.learning.library import TERM_SETS, library_matrix, minimum_samples
+from symfall.learning.stationarity import adf_test, drift_test
+from symfall.series.parts import otsu_threshold, two_parts
+from _fits import fit_series
 from symfall.series.reading import series_from_arrays
 from symfall.symbolic.expressions import TERM_NAMES, evaluate_library
 
@@ -90,7 +84,13 @@ def test_l1_solution_satisfies_the_lasso_optimality_conditions(standardize, rati
     s = ar2_series(3000, seed=3)
     names = TERM_NAMES
     theta = raw_columns(s, names)
-    scale = np.sqrt(np.mean(theta**2, axis=0)) if standardize else np.ones(9)
+    if standardize:
+        scale = np.sqrt(np.mean(theta**2, axis=0))
+    else:  # the adaptive weights 1/|b̂_j|, b̂ the least-squares fit with b9 = 1
+        g = theta.T @ theta
+        b_ls = np.r_[-np.linalg.solve(g[:8, :8], g[:8, 8]), 1.0]
+        scale = 1.0 / np.abs(b_ls)
+        scale[8] = 1.0
     free = np.arange(8)
     g9 = theta.T @ theta[:, 8] / len(theta) / scale / scale[8] * scale[8]
     alpha_max = float(np.max(np.abs(g9[free])))
@@ -259,7 +259,8 @@ def test_cli_fit_writes_the_model_and_show_prints_the_paper_form(tmp_path, capsy
 def test_cli_inadmissible_fit_writes_the_model_and_exits_3(tmp_path, capsys):
     data = _csv(tmp_path, ar2_series(500))
     out = tmp_path / "m.json"
-    rc = main(["fit", str(data), "-o", str(out), "--terms", "paper", "--alpha", "1e12", "-q"])
+    rc = main(["fit", str(data), "-o", str(out), "--terms", "paper", "--alpha", "1e12", "-q",
+               "--constraint", "none", "--tracking-noise", "none"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 3
     assert err[-1].startswith("symfall: error: the fit is not admissible: beta6")

@@ -11,8 +11,8 @@ from scipy.signal import lfilter
 
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.learning.bootstrap import block_bootstrap, coefficient_intervals
-from symfall.learning.estimator import TERM_SETS, estimate, fit_series
+from symfall.learning.estimator import TERM_SETS, estimate
+from _fits import fit_series
 from symfall.model import Model
 from symfall.series.differences import derivatives
 from symfall.series.reading import read_series, series_from_arrays
@@ -95,9 +95,14 @@ def test_at_alpha_zero_the_constrained_fit_is_the_equality_constrained_least_squ
 def test_the_benchmark_constrained_fit_at_default_alpha_keeps_e_theta_b_zero(benchmark):
     from symfall import fit
 
-    m = fit(benchmark_path(), terms="paper", constraint="soft-lasso")
-    assert m.to_dict() == fit_series(benchmark, terms="paper", constraint="soft-lasso").to_dict()
+    with pytest.warns(UserWarning, match="outside the paper's four terms"):
+        m = fit(benchmark_path(), terms="all", tracking_noise="none", replicates=0)
+    with pytest.warns(UserWarning, match="outside the paper's four terms"):
+        assert m.to_dict() == fit_series(benchmark, constraint="soft-lasso").to_dict()
     assert m.fit["alpha"] > 0 and m.diagnostics["polished"] is True
+    ratio = fit_series(benchmark, terms="paper", alpha=0, constraint="soft-lasso").fit["alpha_max"]
+    m = fit_series(benchmark, terms="paper", alpha=1e-3 * ratio, constraint="soft-lasso")
+    assert m.fit["alpha"] > 0 and m.admissible
     theta = columns(benchmark, PAPER)
     b = coef(m, PAPER)
     assert abs((theta @ b).mean()) <= 1e-10 * float(np.mean(np.abs(theta) @ np.abs(b)))
@@ -152,28 +157,18 @@ def test_the_nine_term_fit_that_keeps_v2_derives_the_paper_refit_parameters(benc
     assert "warning    the nine-term fit keeps" in text and "soft Lasso E ζ/sd ζ" in text
 
 
-def test_the_refit_uses_the_constraint_and_the_bootstrap_follows_it(benchmark):
+def test_the_refit_uses_the_constraint_and_the_intervals_follow_it(benchmark):
+    from symfall.learning.estimator import estimate as core
+
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
-        r = estimate(benchmark, constraint="soft-lasso")
+        r = core(benchmark, terms="all", alpha=None, tracking_noise="none", replicates=50)
     four = fit_series(benchmark, alpha=0, terms="paper", constraint="soft-lasso")
     assert r.model.params["k2"] == pytest.approx(four.params["k2"], rel=1e-9)
-    iv = coefficient_intervals(benchmark, r.model, 49, np.random.default_rng(1), fit_result=r)
-    assert "E Theta b = 0" in iv["method"] and "four terms" in iv["method"]
-    assert iv["rows"]["omega2"]["estimate"] == r.model.params["omega2"]
-    assert iv["rows"]["beta6"]["estimate"] == pytest.approx(four.params["betas"]["beta6"], rel=1e-9)
+    iv = r.model.extra["intervals"]
+    assert "E zeta = 0" in iv["method"] and "four-term" in iv["method"]
+    assert iv["omega2"][0] < r.model.params["omega2"] < iv["omega2"][1]
     np.testing.assert_allclose(r.means, columns(benchmark, TERM_SETS["all"]).mean(axis=0),
                                rtol=1e-12)
-
-
-def test_constrained_bootstrap_replicates_solve_their_own_kkt_system():
-    s = ar2_series(2000, seed=6)
-    theta = columns(s, PAPER)
-    n, block, reps = theta.shape[0], 50, 5
-    got = block_bootstrap(theta.T.copy(), 3, reps, block, np.random.default_rng(8), constrained=True)
-    starts = np.random.default_rng(8).integers(0, n - block + 1, size=(reps, -(-n // block)))
-    for i in range(reps):
-        rows = np.concatenate([np.arange(a, a + block) for a in starts[i]])
-        np.testing.assert_allclose(got[i], kkt_solve(theta[rows], 3), rtol=1e-8)
 
 
 def test_model_files_without_a_constraint_read_and_a_bad_one_is_refused(tmp_path, capsys):

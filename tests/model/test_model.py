@@ -11,7 +11,7 @@ from scipy.signal import lfilter
 from symfall import load_model
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.learning.estimator import fit_series
+from _fits import fit_series
 from symfall.model import SCHEMA, Model, save_model
 from symfall.series.reading import series_from_arrays
 

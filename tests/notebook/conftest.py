@@ -22,13 +22,13 @@ def bench():
 
 @pytest.fixture(scope="session")
 def fitted(bench):
-    """SoftLasso(terms="paper", alpha=0) fitted to the benchmark arrays."""
+    """SoftLasso() (the default method) fitted to the benchmark arrays."""
     import symfall
 
     t, v = bench
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return symfall.SoftLasso(terms="paper", alpha=0.0).fit(v, t, unit="cm/s")
+        return symfall.SoftLasso().fit(t, v, unit="cm/s")
 
 
 @pytest.fixture

@@ -1,6 +1,7 @@
-"""symfall.SoftLasso: scikit-learn's conventions (parameters, fit returns self, fitted attributes,
-not fitted before fit), the inputs (arrays, pandas, a path, positions, trim), the statsmodels-style
-summary with bootstrap intervals, seeded simulation, the figure and save()."""
+"""symfall.SoftLasso: scikit-learn's conventions (parameters read from FitOptions, fit returns
+self, fitted attributes, not fitted before fit), the inputs in the command line's vocabulary
+(arrays, pandas, a path, positions, trim, trackpy's mpp), the statsmodels-style results
+(params_, conf_int(), summary() with intervals), seeded simulation, the figure and save()."""
 
 from __future__ import annotations
 
@@ -25,12 +26,15 @@ def _quiet(fn, *args, **kwargs):
 # ---- scikit-learn's conventions ---------------------------------------------------------------
 def test_fit_returns_self_and_sets_the_fitted_attributes(bench):
     t, v = bench
-    est = symfall.SoftLasso(terms="paper", alpha=0.0)
-    assert _quiet(est.fit, v, t) is est
+    est = symfall.SoftLasso()
+    assert _quiet(est.fit, t, v) is est
     assert list(est.coef_) == PAPER_TERMS and est.coef_["ddv^2"] == 1.0
-    assert set(est.params_) == {"vbar", "sigma2", "lam", "omega2", "c", "d", "k2"}
+    params = est.params_
+    keys = set(params.index) if hasattr(params, "index") else set(params)
+    assert keys == {"vbar", "sigma2", "lam", "omega2", "c", "d", "k2", "epsilon"}
     assert isinstance(est.model_, symfall.Model)
-    assert est.params_ == {k: est.model_.params[k] for k in est.params_}
+    assert all(params[k] == est.model_.params[k] for k in keys)
+    assert est.tracking_noise_["method"] == "estimated" and est.intervals_["omega2"]
     assert est.parts_ == est.model_.parts and est.diagnostics_ == est.model_.diagnostics
     assert est.admissible_ is est.model_.admissible is True
     assert est.n_samples_ == v.size and est.series_.n == v.size
@@ -51,9 +55,15 @@ def test_before_fit_every_result_is_a_not_fitted_error():
 
 
 def test_get_params_and_set_params_round_trip():
-    est = symfall.SoftLasso(alpha=0.25, smooth="auto", trim="auto", constraint="soft-lasso")
+    est = symfall.SoftLasso(alpha=0.25, tracking_noise="0.3px", constraint="none")
     params = est.get_params()
-    assert params["alpha"] == 0.25 and params["trim"] == "auto" and params["terms"] == "paper"
+    assert params["alpha"] == 0.25 and params["tracking_noise"] == "0.3px"
+    assert params["terms"] == "paper"
+    import inspect
+    from symfall.learning.options import FitOptions
+    sig = inspect.signature(symfall.SoftLasso)
+    assert list(sig.parameters) == list(FitOptions.names())  # the defaults are written once
+    assert all(sig.parameters[k].default == getattr(FitOptions(), k) for k in sig.parameters)
     assert symfall.SoftLasso(**params).get_params() == params
     other = symfall.SoftLasso()
     assert other.set_params(**params) is other and other.get_params() == params
@@ -68,7 +78,7 @@ def test_constructor_validates_nothing_and_fit_refuses_bad_parameters(bench):
     est = symfall.SoftLasso(terms="some")  # stored as given, as scikit-learn requires
     assert est.terms == "some"
     with pytest.raises(SymfallError, match="unknown term set"):
-        est.fit(v, t)
+        est.fit(t, v)
 
 
 # ---- inputs -------------------------------------------------------------------------------------
@@ -77,13 +87,13 @@ def test_arrays_dt_pandas_and_a_dataframe_give_the_same_fit(bench, fitted):
     t, v = bench
     dt = float(np.median(np.diff(t)))
     want = fitted.coef_
-    by_dt = _quiet(symfall.SoftLasso(alpha=0.0).fit, v, dt=dt)
-    series = _quiet(symfall.SoftLasso(alpha=0.0).fit, pd.Series(v, name="v_cm_s"),  # names:
-                    pd.Series(t, name="time_ms"), unit="cm/s")  # labels, never units
+    by_dt = _quiet(symfall.SoftLasso().fit, v, dt=dt, unit="cm/s")
+    series = _quiet(symfall.SoftLasso().fit, pd.Series(t, name="time_ms"),  # names: labels,
+                    pd.Series(v, name="v_cm_s"), unit="cm/s")  # never units
     frame = pd.DataFrame({"drop": 1, "t": t, "v [cm/s]": v})
-    by_frame = _quiet(symfall.SoftLasso(alpha=0.0).fit, frame, t="t", v="v [cm/s]",
-                      groups="drop")
-    default_frame = _quiet(symfall.SoftLasso(alpha=0.0).fit, frame)  # t and v chosen by default
+    by_frame = _quiet(symfall.SoftLasso().fit, frame, time_col="t", velocity_col="v [cm/s]",
+                      group_col="drop")
+    default_frame = _quiet(symfall.SoftLasso().fit, frame)  # t and v chosen by default
     for est in (by_dt, series, by_frame, default_frame):
         np.testing.assert_allclose(list(est.coef_.values()), list(want.values()), rtol=1e-6)
     assert series.velocity_unit_ == by_frame.velocity_unit_ == "cm/s"
@@ -97,11 +107,12 @@ def test_a_dataframe_of_drops_fits_each_drop_as_its_own_trajectory(bench):
     t, v = bench
     half = v.size // 2
     frame = pd.DataFrame({"t": np.r_[t[:half], t[:half]], "v": v, "drop": np.repeat([7, 8], half)})
-    est = _quiet(symfall.SoftLasso(alpha=0.0).fit, frame, t="t", v="v", groups="drop")
+    est = _quiet(symfall.SoftLasso().fit, frame, time_col="t", velocity_col="v",
+                 group_col="drop")
     assert est.series_.groups == ("7", "8")
     assert est.model_.fit["rows"] == v.size - 4  # two trajectories, two rows lost in each
     with pytest.warns(UserWarning, match="taking column 'drop' as the group"):
-        restarted = symfall.SoftLasso(alpha=0.0).fit(frame)
+        restarted = symfall.SoftLasso().fit(frame)
     assert restarted.coef_ == est.coef_
 
 
@@ -111,13 +122,13 @@ def test_positions_in_pixels_against_frames_give_the_velocity_in_cm_per_s(bench)
     dt = float(np.median(np.diff(t)))
     y_px = -np.cumsum(v) * dt / 0.0125  # image y pointing up, one pixel 0.0125 cm
     frame = pd.DataFrame({"frame": np.arange(v.size), "y_px": y_px})
-    est = _quiet(symfall.SoftLasso(alpha=0.0).fit, frame, t="frame", v="y_px", position=True,
+    est = _quiet(symfall.SoftLasso().fit, frame, time_col="frame", position_col="y_px",
                  scale="0.0125cm", fps=1 / dt)
     assert est.velocity_unit_ == "cm/s" and est.series_.sign == "flipped"
     # the central difference of the cumulated sum is the mean of two neighbouring velocities
     np.testing.assert_allclose(est.series_.v, 0.5 * (v[1:-1] + v[2:]), rtol=1e-9, atol=1e-9)
     with pytest.raises(SymfallError, match="no length unit"):
-        symfall.SoftLasso().fit(y_px, t, position=True)
+        symfall.SoftLasso().fit(t, y_px, position=True)
 
 
 def test_a_tracker_file_of_positions_reads_as_the_same_dataframe(bench, tmp_path):
@@ -128,10 +139,10 @@ def test_a_tracker_file_of_positions_reads_as_the_same_dataframe(bench, tmp_path
     path = tmp_path / "tracker.csv"
     rows = [f"{k},{float(a)!r}" for k, a in enumerate(y)]
     path.write_text("\n".join(["mass A", "frame,y", *rows]) + "\n")
-    opts = dict(v="y", position=True, scale="0.0125cm", fps=1 / dt)
-    from_file = _quiet(symfall.SoftLasso(alpha=0.0).fit, path, t="frame", **opts)
+    opts = dict(position_col="y", scale="0.0125cm", fps=1 / dt)
+    from_file = _quiet(symfall.SoftLasso().fit, path, time_col="frame", **opts)
     frame = pd.DataFrame({"frame": np.arange(y.size), "y": y}).set_index("frame")
-    from_frame = _quiet(symfall.SoftLasso(alpha=0.0).fit, frame, **opts)  # a named index is a column
+    from_frame = _quiet(symfall.SoftLasso().fit, frame, **opts)  # a named index is a column
     assert from_file.velocity_unit_ == from_frame.velocity_unit_ == "cm/s"
     np.testing.assert_allclose(from_file.series_.v, from_frame.series_.v, rtol=1e-12)
     assert from_file.coef_ == pytest.approx(from_frame.coef_, rel=1e-9)
@@ -141,7 +152,7 @@ def test_trim_drops_the_start_of_each_trajectory(bench):
     t, v = bench
     labels = np.repeat(["a", "b"], v.size // 2)
     tt = np.r_[t[: v.size // 2], t[: v.size // 2]]
-    est = _quiet(symfall.SoftLasso(alpha=0.0, trim=1.0).fit, v, tt, groups=labels)
+    est = _quiet(symfall.SoftLasso().fit, tt, v, groups=labels, trim=1.0)
     dt = float(np.median(np.diff(t)))
     per_group = int(round(1.0 / dt))
     assert est.n_samples_ == v.size - 2 * per_group
@@ -151,17 +162,16 @@ def test_trim_drops_the_start_of_each_trajectory(bench):
 def test_symfall_fit_takes_a_path_arrays_or_a_dataframe(bench, fitted, csv_file):
     t, v = bench
     dt = float(np.median(np.diff(t)))
-    models = [_quiet(symfall.fit, t, v, terms="paper", alpha=0.0),
-              _quiet(symfall.fit, v, dt=dt, terms="paper", alpha=0.0),
-              _quiet(symfall.fit, csv_file, terms="paper", alpha=0.0),
-              _quiet(symfall.fit, {"t": t, "v": v}, terms="paper", alpha=0.0)]
+    models = [_quiet(symfall.fit, t, v),
+              _quiet(symfall.fit, v, dt=dt),
+              _quiet(symfall.fit, csv_file),
+              _quiet(symfall.fit, {"t": t, "v": v})]
     try:
         import pandas as pd
     except ImportError:  # the arrays, file and mapping cases still run
         pd = None
     if pd is not None:
-        models.append(_quiet(symfall.fit, pd.DataFrame({"time": t, "velocity": v}),
-                             terms="paper", alpha=0.0))
+        models.append(_quiet(symfall.fit, pd.DataFrame({"time": t, "velocity": v})))
     for m in models:
         got = [m.fit["coefficients"][k] for k in PAPER_TERMS]
         np.testing.assert_allclose(got, list(fitted.coef_.values()), rtol=1e-6)
@@ -177,7 +187,10 @@ def test_symfall_fit_takes_a_path_arrays_or_a_dataframe(bench, fitted, csv_file)
 
 # ---- results ------------------------------------------------------------------------------------
 def test_summary_is_a_table_of_the_terms_and_parameters(fitted):
-    text = fitted.summary()
+    summary = fitted.summary()
+    text = summary.as_text()
+    assert str(summary) == text and "<pre" in summary._repr_html_()
+    assert "&lt;" not in text and summary.as_html().count("<pre") == 1
     assert text.splitlines()[0].strip() == "SoftLasso results"
     for term in fitted.coef_:
         assert any(line.split()[:1] == [term] for line in text.splitlines()), term
@@ -187,21 +200,25 @@ def test_summary_is_a_table_of_the_terms_and_parameters(fitted):
     assert max(len(line) for line in text.splitlines()) <= 80
 
 
-def test_bootstrap_intervals_contain_the_estimates_and_are_seeded(fitted):
-    a = fitted.intervals(replicates=60, seed=3)
-    assert a == fitted.intervals(replicates=60, seed=3)
-    assert a != fitted.intervals(replicates=60, seed=4)
-    for name in ("beta6", "beta3", "beta1", "omega2", "c", "d"):
-        row = a["rows"][name]
-        assert row["lo"] <= row["estimate"] <= row["hi"], (name, row)
-    assert a["rows"]["omega2"]["estimate"] == fitted.params_["omega2"]
-    text = fitted.summary(ci=True, replicates=60, seed=3)
-    rows = {line.split()[0]: line.split() for line in text.splitlines() if line.strip()}
-    assert rows["omega2"][4:6] == [f"{a['rows']['omega2'][k]:.5g}" for k in ("lo", "hi")]
-    for term in ("v", "ddv", "v*ddv"):  # term, coef, β label, β, β's interval, s.e.
-        beta, lo, hi = (float(x) for x in rows[term][3:6])
-        assert lo <= beta <= hi, rows[term]
-    assert "moving-block bootstrap" in text
+def test_intervals_contain_the_estimates_are_seeded_and_read_as_statsmodels_does(bench):
+    t, v = bench
+    a = _quiet(symfall.SoftLasso(seed=3, replicates=60).fit, t, v, unit="cm/s")
+    b = _quiet(symfall.SoftLasso(seed=3, replicates=60).fit, t, v, unit="cm/s")
+    c = _quiet(symfall.SoftLasso(seed=4, replicates=60).fit, t, v, unit="cm/s")
+    assert a.intervals_ == b.intervals_ and a.intervals_["omega2"] != c.intervals_["omega2"]
+    for name in ("omega2", "c", "d", "k2", "lam", "epsilon"):
+        lo, hi = a.intervals_[name]
+        assert lo <= a.model_.params[name] <= hi, name
+    ci = a.conf_int()
+    if hasattr(ci, "loc"):
+        assert list(ci.columns) == ["lower", "upper"]
+        assert ci.loc["omega2", "lower"] == pytest.approx(a.intervals_["omega2"][0], rel=1e-12)
+        wide = a.conf_int(alpha=0.01)
+        assert wide.loc["omega2", "lower"] <= ci.loc["omega2", "lower"]
+    rows = {line.split()[0]: line.split() for line in str(a.summary()).splitlines() if line.strip()}
+    assert rows["omega2"][4:6] == [f"{x:.5g}" for x in a.intervals_["omega2"]]
+    with pytest.raises(SymfallError, match="alpha"):
+        a.conf_int(alpha=2.0)
 
 
 def test_simulate_is_reproducible_with_the_seed(fitted):
@@ -249,7 +266,7 @@ def test_save_writes_a_model_file_and_never_destroys_a_users_file(fitted, tmp_pa
     assert notes.read_text() == "my notes\n"
     fitted.save(notes, overwrite=True)
     assert json.loads(notes.read_text())["schema"] == "symfall.model/1"
-    from_file = _quiet(symfall.SoftLasso(alpha=0.0).fit, csv_file)
+    from_file = _quiet(symfall.SoftLasso().fit, csv_file)
     before = csv_file.read_bytes()
     with pytest.raises(SymfallError, match="input"):
         from_file.save(csv_file, overwrite=True)  # the data it was fitted to: as the CLI refuses

@@ -16,12 +16,12 @@ from symfall.report.pipeline import run_report
 
 @pytest.fixture(scope="module")
 def short_report(tmp_path_factory):
-    """``symfall report --replicates 99 --stats-steps 2000 --stats-runs 2 --constraint none
-    --smooth none`` (a few seconds): the unconstrained fit on raw differences, whose recursion
-    has the exact correlation time 5.90 that the issue quotes."""
+    """``symfall report --replicates 50 --stats-steps 2000 --stats-runs 2 --constraint none
+    --tracking-noise none`` (a few seconds): the unconstrained, uncorrected fit on raw
+    differences, a recursion of short memory beside the data's long one."""
     out = tmp_path_factory.mktemp("memory") / "rep"
-    run_report(out_dir=out, replicates=99, stats_steps=2000, stats_runs=2, progress=False,
-               constraint="none", smooth=None)
+    run_report(out_dir=out, replicates=50, stats_steps=2000, stats_runs=2, progress=False,
+               fit_options={"constraint": "none", "tracking_noise": "none"})
     return out, json.loads((out / "report.json").read_text())
 
 

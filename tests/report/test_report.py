@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from symfall.cli import main
 from symfall.model import load_model
-from symfall.report.pipeline import SUPERPOSITIONS, block_bootstrap, pattern_comparison, run_report
+from symfall.report.pipeline import SUPERPOSITIONS, pattern_comparison, run_report
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -79,7 +79,7 @@ def test_report_intervals_cover_the_estimates(small_report):
     for name in ("beta6", "beta3", "beta1", "omega2", "c"):
         assert rows[name]["lo"] <= rows[name]["estimate"] <= rows[name]["hi"]
         assert rows[name]["se"] > 0
-    assert rows["beta9"]["lo"] == rows["beta9"]["hi"] == 1.0
+    assert "beta9" not in rows  # β9 = 1 is the normalisation, not estimated
 
 
 def test_moment_matched_simulations_have_the_mixture_moments(small_report):
@@ -148,55 +148,6 @@ def test_failed_report_leaves_an_existing_folder_as_it_was(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["binary.csv", "rep"]
 
 
-# --------------------------------------------------------------------------------------------
-# The moving-block bootstrap
-# --------------------------------------------------------------------------------------------
-class _Tiling:
-    """A stand-in generator whose 'random' starts tile the rows: 0, L, 2L, …"""
-
-    def __init__(self, n, block):
-        self.n, self.block = n, block
-
-    def integers(self, low, high, size):
-        reps, blocks = size
-        return np.tile(np.arange(blocks) * self.block, (reps, 1))
-
-
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), k=st.integers(2, 5), blocks=st.integers(2, 8),
-       block=st.integers(3, 20))
-def test_bootstrap_of_the_tiling_resample_is_the_least_squares_fit(seed, k, blocks, block):
-    """Law: the resample made of the disjoint blocks that tile the series is the series itself,
-    so its coefficients are the least-squares fit with the fixed coefficient = 1."""
-    rng = np.random.default_rng(seed)
-    n = blocks * block
-    theta = rng.normal(size=(k, n))
-    fixed = k - 1
-    reps = block_bootstrap(theta, fixed, 2, block, _Tiling(n, block))
-    free = list(range(k - 1))
-    g = theta @ theta.T
-    want = -np.linalg.solve(g[np.ix_(free, free)], g[free, fixed])
-    np.testing.assert_allclose(reps[0, free], want, rtol=1e-8, atol=1e-10)
-    assert reps[0, fixed] == 1.0
-
-
-def test_bootstrap_standard_error_matches_least_squares_theory():
-    """i.i.d. rows, blocks of one: the bootstrap s.e. of b_x in θ9 = −(2x + e) is the OLS s.e.
-    σ_e/sqrt(Σx²).  The bootstrap estimate of a s.e. from B replicates has relative sd about
-    1/sqrt(2(B − 1)); with B = 2000 that is 0.016, and 5 of those bound the tolerance (the
-    pairs-bootstrap vs homoskedastic difference is O(n^-1/2) smaller still for normal data)."""
-    rng = np.random.default_rng(11)
-    n, sigma = 4000, 0.5
-    x = rng.normal(size=n)
-    e = sigma * rng.normal(size=n)
-    theta = np.vstack([x, -(2 * x + e)])
-    B = 2000
-    reps = block_bootstrap(theta, 1, B, 1, np.random.default_rng(12))
-    se_boot = reps[:, 0].std(ddof=1)
-    se_ols = sigma / math.sqrt(np.sum(x * x))
-    assert abs(se_boot / se_ols - 1) < 5 / math.sqrt(2 * (B - 1)) + 1 / math.sqrt(n)
-
-
 DROPS = ROOT.parent / "shared" / "data" / "ball-drops-air"
 
 
@@ -244,19 +195,25 @@ def test_progress_lines_on_a_pipe_and_a_failure_leaves_only_the_error(tmp_path, 
     assert err == [f"symfall: error: {bad} is not a text table (binary data)"]
 
 
-def test_the_reports_fit_keeps_the_soft_lasso_premise_and_shows_both_fits(tmp_path):
-    """The default report fits with E ζ = 0 (docs/paper.md §2) on auto-smoothed derivatives and
-    shows the unconstrained raw fit beside it, with the formula and the measured k²."""
+def test_the_reports_fit_is_the_default_fit_and_shows_the_uncorrected_one(tmp_path):
+    """The default report fits as ``symfall fit`` does (E ζ = 0, the tracking noise estimated and
+    removed from the moments) and shows the same fit without the correction beside it."""
+    from symfall.learning.estimator import estimate
+    from symfall.series.reading import read_series
+    from symfall.series.synthetic import benchmark_path
+
     out = tmp_path / "rep"
-    r = run_report(out_dir=out, replicates=99, stats_steps=1000, stats_runs=2, progress=False)
+    r = run_report(out_dir=out, replicates=50, stats_steps=1000, stats_runs=2, progress=False)
     ours, plain = r["fits_compared"]
-    assert r["fit"]["constraint"] == ours["constraint"] == "soft-lasso"
-    assert plain["constraint"] == "none" and plain["smooth"] is None
-    assert ours["smooth"] is not None and r["fit"]["measurement_noise"]["sigma_m"] > 0
-    assert abs(ours["E_zeta_over_sd_zeta"]) < 1e-9 < abs(plain["E_zeta_over_sd_zeta"])
-    # with E ζ = 0 the formula k² and the measured E ξ²/E η² differ only by the E v'' term
+    assert r["fit"]["constraint"] == ours["constraint"] == plain["constraint"] == "soft-lasso"
+    assert ours["tracking_noise"] == "estimated" and plain["tracking_noise"] == "none"
+    assert r["fit"]["tracking_noise"]["sigma"] > 0
+    assert abs(ours["E_zeta_over_sd_zeta"]) < 1e-9 and abs(plain["E_zeta_over_sd_zeta"]) < 1e-9
     assert ours["k2_formula"] == pytest.approx(ours["xi2_over_eta2_measured"], rel=1e-2)
-    assert abs(plain["k2_formula"] / plain["xi2_over_eta2_measured"] - 1) > 0.05
-    assert r["params"]["k2"] == ours["k2"]
+    fit = estimate(read_series(benchmark_path()), replicates=50, seed=r["seed"]).model
+    for key in ("omega2", "c", "d", "k2", "lam", "epsilon"):
+        assert r["params"][key] == fit.params[key], key
+    assert r["intervals"]["rows"]["omega2"]["lo"] == fit.extra["intervals"]["omega2"][0]
     md = (out / "report.md").read_text()
-    assert "The two fits side by side" in md and "constrained to E ζ = 0" in md
+    assert "### The tracking noise" in md and "constrained to E ζ = 0" in md
+    assert "no tracking-noise correction" in md and "σ̂² + 1 s.e." in md

@@ -55,10 +55,10 @@ def test_scale_still_converts_a_velocity_in_pixels_per_second(tmp_path):
 
 def test_a_dataframe_of_positions_is_refused_as_a_velocity():
     frame = _columns(FIX["tracker-t-y.csv"][0], skip=1)
-    with pytest.raises(SymfallError, match="as a position does.*position=True"):
+    with pytest.raises(SymfallError, match="as a position does.*position_col="):
         _quiet(symfall.fit, frame)
     with pytest.raises(SymfallError, match="never positions"):
-        _quiet(symfall.SoftLasso().fit, frame, t="t", v="y", scale="0.0125cm")
+        _quiet(symfall.SoftLasso().fit, frame, time_col="t", velocity_col="y", scale="0.0125cm")
     with pytest.warns(UserWarning, match="as a position does"):  # named, no scale: a warning
         series_from_data(frame, t="t", v="y", sign="keep")
     s = _quiet(series_from_data, frame, t="t", v="y", position=True, scale="0.0125cm")
@@ -129,14 +129,12 @@ def test_a_pandas_series_name_never_sets_a_unit():
         series_from_data(y, pd.Series(t, name="t"), position=True)
 
 
-# -- 6. fit_series given a DataFrame ---------------------------------------------------------
-def test_fit_series_given_a_table_points_to_fit():
-    with pytest.raises(SymfallError, match="fit_series takes a symfall Series.*got dict.*"
-                                           "symfall.fit"):
-        symfall.fit_series({"t": np.arange(5.0), "v": np.arange(5.0)})
+# -- 6. estimate given a DataFrame ------------------------------------------------------------
+def test_estimate_given_a_table_points_to_fit():
+    assert not hasattr(symfall, "fit_series")  # one core, one front door
     with pytest.raises(SymfallError, match="got ndarray"):
-        symfall.fit_series(np.arange(5.0))
-    with pytest.raises(SymfallError, match="estimate takes a symfall Series.*got dict"):
+        symfall.estimate(np.arange(5.0))
+    with pytest.raises(SymfallError, match="estimate takes a symfall Series.*got dict.*symfall.fit"):
         symfall.estimate({"t": np.arange(5.0), "v": np.arange(5.0)})
 
 

@@ -1,0 +1,23 @@
+"""The plain estimators the lower-level tests fit with (test helper, not a test module).
+
+``fit_series`` is the nine-term L1 fit with no constraint and no tracking-noise correction (the
+fit those tests check: the Lasso, the refit, the diagnostics), written with today's one core
+:func:`symfall.learning.estimator.estimate`; ``plain`` its FitResult.  The default method (the
+paper's four terms, E ζ = 0, the noise estimated) is tested through ``estimate`` itself.
+"""
+
+from __future__ import annotations
+
+from symfall.learning.estimator import estimate
+
+PLAIN = {"terms": "all", "constraint": "none", "tracking_noise": "none", "replicates": 0}
+
+
+def plain(series, **options):
+    """The FitResult of the plain fit (``options`` override :data:`PLAIN`)."""
+    return estimate(series, **{**PLAIN, **options})
+
+
+def fit_series(series, **options):
+    """The Model of the plain fit (``options`` override :data:`PLAIN`)."""
+    return plain(series, **options).model
