@@ -38,7 +38,8 @@ def add_max_gap_argument(group) -> None:
 
     group.add_argument("--max-gap", metavar="STEPS", type=max_gap_type, default=None,
                        help="longest gap between two samples, in median time steps, that "
-                            f"resampling fills (default {MAX_GAP_STEPS:g}); a longer one is refused")
+                            f"resampling fills (default {MAX_GAP_STEPS:g}); a longer one is refused, "
+                            "or with --split-gaps cuts its trajectory in two")
 
 
 def _fps_type(text: str) -> float:
@@ -56,7 +57,8 @@ def _fps_type(text: str) -> float:
 _KEYWORDS = {"time_col": "time_col", "velocity_col": "velocity_col",
              "position_col": "position_col", "group": "group_col", "fps": "fps", "scale": "scale",
              "trim": "trim", "delimiter": "delimiter", "drop_nonfinite": "drop_nonfinite",
-             "no_resample": "resample", "max_gap": "max_gap", "sign": "sign"}
+             "no_resample": "resample", "max_gap": "max_gap", "split_gaps": "split_gaps",
+             "sign": "sign"}
 #: The options every data-reading command had before positions and frames (``report`` passes
 #: them to its pipeline by name); :func:`input_keywords` leaves them out.
 BASE_OPTIONS = ("time_col", "velocity_col", "group_col", "max_gap")
@@ -75,8 +77,8 @@ def _input_options() -> list[tuple[str, dict]]:
             "read positions from this column instead; the velocity is their central "
             "difference, per group (needs a length: --scale, or a name such as y_mm or y_px)"))),
         ("--group", dict(metavar="NAME", help=(
-            "column labelling trajectories (default: a 'particle'/'drop'-like column when the "
-            "time goes back)"))),
+            "column labelling trajectories (default: a 'particle'/'drop'/'track'-like column "
+            "with more than one value)"))),
         ("--fps", dict(metavar="F", type=_fps_type, default=None, help=(
             "frames per second: the time column counts frames (such as 'frame')"))),
         ("--scale", dict(metavar="LENGTH", help=(
@@ -110,6 +112,10 @@ def add_input_arguments(parser, *, title: str = "reading the data") -> None:
             g.add_argument(option, **keywords)
     if "--max-gap" not in have:
         add_max_gap_argument(g)
+    if "--split-gaps" not in have:
+        g.add_argument("--split-gaps", action="store_true", help=(
+            "cut a trajectory in two at a gap longer than --max-gap (the pieces of group L are "
+            "L#1, L#2, ...) instead of refusing it"))
 
 
 def read_options(args) -> dict:

@@ -416,6 +416,8 @@ def _read_words(options: Mapping) -> list[str]:
             words += ["--drop-nonfinite"] if value else []
         elif key == "resample":
             words += [] if value else ["--no-resample"]
+        elif key == "split_gaps":
+            words += ["--split-gaps"] if value else []
         elif key == "sign":
             words += [] if value == "auto" else ["--sign", str(value)]
         else:

@@ -11,7 +11,7 @@ docs/input-format.md), with the same one-line :class:`~symfall.errors.SymfallErr
   ``v``, else a time-like name such as ``time_ms`` or ``frame``, else the first numeric columns;
   never an unnamed index (a named one, as ``df.set_index("t")`` makes, counts as a column),
   never a group-like column such as ``particle`` or ``drop``, which is taken as the group when
-  the time goes back); units follow the names (``time_ms``, ``t (s)``,
+  it holds more than one value); units follow the names (``time_ms``, ``t (s)``,
   ``v_cm_s``, ``y_px``) as in a file (:mod:`symfall.series.units`);
 * arrays: ``(v, t=t)`` or ``(v, dt=…)``, time in seconds; ``groups`` one label per sample.
   Loose arrays and pandas Series (not columns of a table) state no unit: a Series' ``name`` is
@@ -40,7 +40,7 @@ from ..checks import is_finite_number
 from ..errors import SymfallError
 from .columns import choose_columns, resolve_column, time_scale
 from .columns import velocity_unit as column_velocity_unit
-from .layout import group_like, likely_group, restart_group
+from .layout import default_group, group_like, likely_group
 from .positions import series_from_positions, warn_if_position_like
 from .reading import Series, read_series, series_from_arrays
 from .trimming import trim_series
@@ -177,7 +177,7 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
         times, tunit = _step_axis(values.size, dt, fps), "s"
     else:
         times, tunit = _seconds(_flat(cols[t_idx], "time"), names[t_idx], fps, where)
-    default_group = False
+    by_default = False
     if given is not None:
         labels = _labels(given, values.size)
         return {"t": times, "values": values, "time_unit": tunit, "where": where,
@@ -185,9 +185,9 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
                 "names": {"time": None if t_idx is None else names[t_idx],
                           "value": names[v_idx], "group": getattr(given, "name", None)}}
     if g_idx is None and t_idx is not None:
-        g_idx = restart_group(names, times, [j for j in groupish if j not in (t_idx, v_idx)],
-                              where, names[t_idx])
-        default_group = g_idx is not None
+        g_idx = default_group(names, cols, [j for j in groupish if j not in (t_idx, v_idx)],
+                              where, option="groups=")
+        by_default = g_idx is not None
     likely = None if g_idx is not None or t_idx is None else likely_group(
         names, cols, times, [j for j in range(len(names)) if j not in (t_idx, v_idx)])
     return {"t": times, "values": values, "time_unit": tunit, "where": where,
@@ -195,7 +195,7 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
             "labels": None if g_idx is None else _labels(cols[g_idx], values.size),
             "names": {"time": None if t_idx is None else names[t_idx], "value": names[v_idx],
                       "group": None if g_idx is None else names[g_idx]},
-            "group_default": default_group}
+            "group_default": by_default}
 
 
 def _arrays(data, t, v, dt, groups, fps, position: bool) -> dict:
@@ -227,7 +227,7 @@ def _arrays(data, t, v, dt, groups, fps, position: bool) -> dict:
 
 #: How the messages of :func:`~symfall.series.positions.warn_if_position_like` name the options.
 _PYTHON_OPTIONS = {"position": "position=True with scale=... (SoftLasso.fit; position_col= in "
-                               "symfall.fit)",
+                               "symfall.fit; --position-col on the command line)",
                    "velocity": "v=... (SoftLasso.fit; velocity_col= in symfall.fit)",
                    "scale": "scale=", "state": "unit='px/s'"}
 
@@ -265,7 +265,7 @@ def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Se
                   velocity_unit=vunit, group_column=names["group"],
                   group_default=tab["group_default"], metadata_lines=0, index_columns=[],
                   source=where)
-    return dataclasses.replace(series, input=record)
+    return dataclasses.replace(series, input={**series.input, **record})
 
 
 def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bool = False,

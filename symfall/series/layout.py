@@ -9,13 +9,15 @@ r"""What tracking software puts around the table: metadata lines, index columns,
   (``Unnamed: 0`` once read back by pandas and written again); such a column is never taken as a
   default column (time, velocity).
 * Groups.  Columns named like trajectory labels (:data:`GROUP_NAMES`: ``particle``, ``drop``,
-  ``track``, …) are never default time or velocity columns; when no group is given and the time
-  column goes back (one drop after another, or trackpy's interleaved particles), the first such
-  column is taken as the group, with a warning naming it.
+  ``track``, …) are never default time or velocity columns; when no group is given, the first
+  such column with more than one value is taken as the group, with a warning naming it, whether
+  or not the time goes back (one drop after another restarting the time, trackpy's interleaved
+  particles, or trackpy's drops one after another in one video, the frames counting on).
 """
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from typing import Sequence
@@ -25,9 +27,10 @@ import numpy as np
 from .columns import content_lines, detect_delimiter, parses_as_number, split_fields
 
 __all__ = ["GROUP_NAMES", "leading_metadata", "content_after", "index_columns", "group_like",
-           "restart_group", "likely_group", "group_hint"]
+           "default_group", "label_text", "likely_group", "group_hint"]
 
-#: Column names that label trajectories (suggested, and used when the time goes back).
+#: Column names that label trajectories (suggested, and used as the group when they hold more
+#: than one value).
 GROUP_NAMES: tuple[str, ...] = ("drop", "drops", "particle", "particles", "group", "trajectory",
                                 "traj", "track", "track_id", "run", "trial", "id")
 _INDEX_NAME = re.compile(r"^(unnamed: ?\d+|index)?$", re.IGNORECASE)
@@ -84,19 +87,43 @@ def group_like(names: Sequence[str]) -> list[int]:
     return [j for j, n in enumerate(names) if n.strip().lower() in GROUP_NAMES]
 
 
-def restart_group(names: Sequence[str], t: np.ndarray, candidates: Sequence[int], path: str,
-                  tname: str) -> int | None:
-    """The group column to use when the time goes back and none was given (warned), or None."""
-    if not candidates or t.size < 2:
-        return None
-    back = np.flatnonzero(np.diff(t) <= 0)
-    if not back.size:
-        return None
-    name = names[candidates[0]]
-    warnings.warn(f"{path}: time column {tname!r} does not increase at data row {int(back[0]) + 2}: taking "
-                  f"column {name!r} as the group, one trajectory per value (pass --group {name} "
-                  "to say so)", stacklevel=4)
-    return candidates[0]
+def label_text(x) -> str:
+    """A group label as text (a float that is an integer without its ``.0``)."""
+    if isinstance(x, (float, np.floating)) and math.isfinite(x) and float(x).is_integer():
+        return str(int(x))
+    return str(x)
+
+
+def _labels_in_order(col: np.ndarray) -> list[str]:
+    """The distinct labels of a column, as text, in order of first appearance."""
+    try:
+        values, first = np.unique(col, return_index=True)
+    except TypeError:  # mixed objects that do not sort
+        return list(dict.fromkeys(label_text(x) for x in col))
+    return list(dict.fromkeys(label_text(values[k]) for k in np.argsort(first, kind="stable")))
+
+
+def default_group(names: Sequence[str], columns: Sequence, candidates: Sequence[int], path: str,
+                  values: int = 6, option: str | None = None) -> int | None:
+    """The group column to use when none was given (warned), or None: the first group-like
+    column of ``candidates`` (:func:`group_like`) with more than one value, whether or not the
+    time goes back (trackpy counts frames on across a video: drops one after another never
+    restart the time).  A column with a distinct value on every row numbers the rows, it does
+    not label trajectories, and is passed over.  The warning names up to ``values`` labels, and
+    the option as ``option`` spells it (``"groups="``; default ``--group``)."""
+    for j in candidates:
+        col = np.asarray(columns[j]).ravel()
+        seen = _labels_in_order(col)
+        count = len(seen)
+        if count < 2 or count == col.size:
+            continue
+        name = names[j]
+        shown = ", ".join(seen[:values]) + (f", … ({count} in all)" if count > values else "")
+        how = f"--group {name}" if option is None else f"{option}{name!r}"
+        warnings.warn(f"{path}: taking column {name!r} as the group, one trajectory per value "
+                      f"({shown}; pass {how} to say so)", stacklevel=4)
+        return j
+    return None
 
 
 def likely_group(names: Sequence[str], columns: Sequence, t: np.ndarray,

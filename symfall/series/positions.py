@@ -19,6 +19,7 @@ velocity negative, and the speed −v is fitted, with the usual warning.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import warnings
 
@@ -27,13 +28,15 @@ import numpy as np
 from ..errors import SymfallError
 from .units import parse_scale, position_velocity_unit
 
-__all__ = ["POSITION_LIKE_SAMPLES", "position_velocity", "series_from_positions",
+__all__ = ["POSITION_LIKE_SAMPLES", "POSITION_LIKE_SHARE", "POSITION_LIKE_TREND",
+           "moves_like_a_position", "position_velocity", "series_from_positions",
            "warn_if_position_like"]
 
 
 def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: bool = False,
                       resample: bool = True, max_gap: float | None = None,
-                      where: str = "series", tname: str = "t", advice: dict | None = None):
+                      where: str = "series", tname: str = "t", advice: dict | None = None,
+                      split_gaps: bool = False):
     """(t [s], v [length unit/s], group labels or None, the uniform position series).
 
     ``factor`` multiplies the positions' differences (the scale, length per position unit);
@@ -47,7 +50,7 @@ def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: 
         raise SymfallError(f"{where}: the positions are constant (y = {finite[0]:g}); the ball "
                            "does not move")
     pos = series_from_arrays(t, y, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
-                             sign="keep", path=where, max_gap=max_gap,
+                             sign="keep", path=where, max_gap=max_gap, split_gaps=split_gaps,
                              columns={"time": tname, "velocity": "position", "group": None},
                              _advice=advice)
     ts, vs, labels = [], [], []
@@ -69,13 +72,15 @@ def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: 
 def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = None,
                           sign: str = "auto", drop_nonfinite: bool = False, resample: bool = True,
                           max_gap: float | None = None, path: str | None = None,
-                          _table: dict | None = None):
+                          split_gaps: bool = False, _table: dict | None = None):
     """A :class:`~symfall.series.Series` of the velocity of positions ``y`` at times ``t`` [s].
 
     ``scale``: the length of one position unit (``"0.0125cm"`` or ``(0.0125, "cm")``); else
     ``unit`` (``"cm"``, ``"mm"``, ``"m"``, ``"px"``) says the positions' unit.  Without either
     the positions are refused (a velocity in pixels per frame is never taken for cm/s).  The
     velocity is in ``scale``'s unit per second (px/s, with a warning, for unscaled pixels).
+    ``split_gaps``: a gap longer than ``max_gap`` cuts a trajectory in two (as for a velocity);
+    :attr:`Series.input` describes the positions as read (``trajectories``, ``gap_splits``).
     ``_table`` (from :func:`symfall.series.read_series`): the file's other arguments of
     :func:`symfall.series.series_from_arrays` and the position factor.
     """
@@ -91,26 +96,48 @@ def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = No
     tm, v, labels, pos = position_velocity(
         t, y, factor=factor, group=group, drop_nonfinite=drop_nonfinite, resample=resample,
         max_gap=max_gap, where=where, tname=cols.get("time") or "t",
-        advice=table.pop("_advice", None))
+        advice=table.pop("_advice", None), split_gaps=split_gaps)
     table.setdefault("n_raw", pos.n_raw)
     series = series_from_arrays(tm, v, group=labels, sign=sign, path=path, max_gap=max_gap,
                                 **{"columns": cols, **table})
     return dataclasses.replace(series, resampled=pos.resampled, jitter=pos.jitter,
-                               n_dropped=pos.n_dropped)
+                               n_dropped=pos.n_dropped, input=pos.input)
 
 
-#: Fewest samples of a trajectory whose monotone "velocity" is taken to look like a position.
+#: Fewest samples of a trajectory whose trend is weighed (a shorter one is not judged).
 POSITION_LIKE_SAMPLES = 20
+#: Share of the steps of one sign above which a trajectory moves like a position (95 %).
+POSITION_LIKE_SHARE = 0.95
+#: Trend z = |v_end − v_start| / (sd of the steps · √steps) above which a trajectory moves like
+#: a position: its mean step is this many standard errors from zero.  A stationary velocity
+#: gives z ≲ range / (sd of the steps · √steps), well below it; a random walk |N(0, 1)|.
+POSITION_LIKE_TREND = 8.0
 _VELOCITY_NAME = re.compile(r"^\s*(v|u|vel|velocity|speed)([^A-Za-z]|$)", re.IGNORECASE)
+
+
+def moves_like_a_position(v) -> bool:
+    """Whether a trajectory's values drift the way a falling ball's positions do, trend against
+    noise (not strict monotonicity, which tracking noise breaks at release): at least
+    :data:`POSITION_LIKE_SHARE` of its steps of one sign, or a trend z of at least
+    :data:`POSITION_LIKE_TREND` (the net change over the steps' spread times √steps)."""
+    d = np.diff(np.asarray(v, dtype=float))
+    if d.size < 2:
+        return False
+    share = max(np.mean(d > 0), np.mean(d < 0))
+    if share >= POSITION_LIKE_SHARE:
+        return True
+    spread = float(np.std(d))
+    return spread > 0 and abs(float(np.sum(d))) >= POSITION_LIKE_TREND * spread * math.sqrt(d.size)
 
 
 def warn_if_position_like(series, column: str, chosen_by_default: bool, *,
                           stated_unit: str | None = None, scaled: bool = False,
                           options: dict | None = None) -> bool:
     """When the velocity of every trajectory (of at least :data:`POSITION_LIKE_SAMPLES`
-    samples) only rises or only falls, as positions of a falling ball do, and neither the
-    column's name (``v``, ``vel…``, ``speed…``) nor its unit as read (``stated_unit``, before
-    ``--scale`` or ``--fps``; default the series' unit) says it is a velocity: refuse it if it
+    samples) drifts one way as positions of a falling ball do (:func:`moves_like_a_position`:
+    trend against noise), and neither the column's name (``v``, ``vel…``, ``speed…``) nor its
+    unit as read (``stated_unit``, before ``--scale`` or ``--fps``; default the series' unit)
+    says it is a velocity: refuse it if it
     was chosen by default or ``scaled`` (``--scale`` given: pixels per second are taken for
     cm/s), else warn (True).  ``options``: how the message names the ``position``, ``velocity``
     and ``scale`` options and how to ``state`` a unit (default the command line's words)."""
@@ -120,17 +147,16 @@ def warn_if_position_like(series, column: str, chosen_by_default: bool, *,
     segs = [s for s in series.segments() if s.stop - s.start >= POSITION_LIKE_SAMPLES]
     if not segs:
         return False
-    for s in segs:
-        d = np.diff(series.v[s])
-        if not (np.all(d > 0) or np.all(d < 0)):
-            return False
+    if not all(moves_like_a_position(series.v[s]) for s in segs):
+        return False
     where = series.path or "series"
     say = {"position": f"--position-col {column} (with --scale)",
            "velocity": f"--velocity-col {column}", "scale": "--scale",
            "state": f"a '# units: {column} in px/s' line or the name {column}_px_s",
            **(options or {})}
-    text = (f"the velocity column {column!r} only rises or only falls in every trajectory, as a "
-            f"position does; if it holds positions, pass {say['position']}")
+    text = (f"the velocity column {column!r} drifts one way in every trajectory (its trend is "
+            f"far above its step-to-step noise), as a position does; if it holds positions, pass "
+            f"{say['position']}")
     if scaled:
         raise SymfallError(f"{where}: {text}; {say['scale']} without a position column converts "
                            f"a velocity stated in px/s (say so: {say['state']}), never "

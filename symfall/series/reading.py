@@ -46,8 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SymfallError
-from ..io import read_input
-from .layout import group_hint
+from .layout import group_hint, label_text
+from .text import decoded_text, file_bytes, wide_text_encoding
 from .tables import table_columns
 from .resampling import (
     JITTER_TOLERANCE,
@@ -55,7 +55,9 @@ from .resampling import (
     check_max_gap,
     median_step,
     resample_jittered,
+    split_long_gaps,
     time_steps,
+    trajectory_records,
     trajectory_slices,
 )
 
@@ -71,28 +73,6 @@ __all__ = [
 
 #: Sign handling: ``auto`` flips a mostly negative series, ``keep`` never flips, ``flip`` always.
 SIGN_MODES: tuple[str, ...] = ("auto", "keep", "flip")
-
-_BINARY_PROBE = 8192
-
-
-def wide_text_encoding(raw: bytes) -> str | None:
-    """``"UTF-16"`` or ``"UTF-32"`` when ``raw`` starts like text in one of those encodings: a
-    byte-order mark, or ASCII with a NUL byte after (or before) every character; else None."""
-    if raw[:4] in (b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"):
-        return "UTF-32"
-    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
-        return "UTF-16"
-    probe = raw[:_BINARY_PROBE]
-    probe = probe[: len(probe) - len(probe) % 2]
-    if len(probe) < 8:
-        return None
-    text_bytes = set(range(0x20, 0x7F)) | {0x09, 0x0A, 0x0D}
-    for chars, nuls in ((probe[0::2], probe[1::2]), (probe[1::2], probe[0::2])):
-        if not nuls.strip(b"\x00") and all(b in text_bytes for b in chars):
-            return "UTF-16"
-    return None
-
-
 
 @dataclass(frozen=True, eq=False)
 class Series:
@@ -208,41 +188,9 @@ class Series:
 # --------------------------------------------------------------------------------------------
 # Reading the table
 # --------------------------------------------------------------------------------------------
-def _file_bytes(p: Path, spath: str) -> bytes:
-    """The file's bytes; refuses a missing, unreadable or empty file."""
-    raw = read_input(p, "file", spath)  # (noted: an output may not replace it, symfall.io)
-    if not raw or raw.isspace():  # (no copy of a large file, unlike raw.strip())
-        raise SymfallError(f"{spath} is empty")
-    return raw
-
-
-def _decoded_text(raw: bytes, spath: str) -> str:
-    """The bytes as text (UTF-8, else Latin-1); refuses UTF-16/32 and binary data."""
-    wide = wide_text_encoding(raw)
-    if wide is not None:
-        raise SymfallError(f"{spath} looks like {wide} text; save it as UTF-8 (for example "
-                           "'CSV UTF-8' in a spreadsheet, or iconv -t UTF-8) and read that")
-    if b"\x00" in raw[:_BINARY_PROBE]:
-        raise SymfallError(f"{spath} is not a text table (binary data)")
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        pass
-    try:
-        text = raw.decode("latin-1")
-    except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes every byte
-        raise SymfallError(f"{spath} is not a text table (binary data)") from None
-    printable = sum(ch.isprintable() or ch in "\r\n\t" for ch in text[:_BINARY_PROBE])
-    if printable < 0.95 * min(len(text), _BINARY_PROBE):
-        raise SymfallError(f"{spath} is not a text table (binary data)")
-    return text
-
-
 def _label(x) -> str:
-    """A group label as text (a float that is an integer without its ``.0``)."""
-    if isinstance(x, (float, np.floating)) and math.isfinite(x) and float(x).is_integer():
-        return str(int(x))
-    return str(x)
+    """A group label as text (:func:`symfall.series.layout.label_text`)."""
+    return label_text(x)
 
 
 def read_series(path: str | os.PathLike, *, time_col: str | None = None,
@@ -250,7 +198,7 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
                 delimiter: str | None = None, drop_nonfinite: bool = False,
                 resample: bool = True, sign: str = "auto", max_gap: float | None = None,
                 position_col: str | None = None, fps: float | None = None, scale=None,
-                trim=None, group: str | None = None) -> Series:
+                trim=None, group: str | None = None, split_gaps: bool = False) -> Series:
     """Read a velocity (or position) series from a text table and validate it.
 
     The rules (columns, units, groups, frames, positions, metadata lines, gaps, trimming) are in
@@ -273,6 +221,8 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
         Drop NaN/inf rows instead of refusing; resample jitter or missing frames (> 1 %) onto
         the median step (False: refuse); longest gap filled, in median steps (default
         :data:`MAX_GAP_STEPS`).
+    split_gaps : bool
+        A gap longer than ``max_gap`` cuts its trajectory (``L#1``, ``L#2``), not refused.
     sign : {"auto", "keep", "flip"}
         ``auto`` fits the speed −v of a mostly negative series (image y pointing up).
     fps : float, optional
@@ -300,7 +250,8 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
     options = {"delimiter": delimiter, "time_col": time_col, "velocity_col": velocity_col,
                "position_col": position_col, "group_col": group_col or group,
                "fps": parse_fps(fps), "scale": parse_scale(scale),
-               "drop_nonfinite": drop_nonfinite, "resample": resample, "max_gap": max_gap}
+               "drop_nonfinite": drop_nonfinite, "resample": resample, "max_gap": max_gap,
+               "split_gaps": bool(split_gaps)}
     return _read_file(str(path), Path(path), options, sign, trim)
 
 
@@ -310,10 +261,11 @@ def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:
     from .trimming import parse_trim, trim_series
 
     parse_trim(trim)  # (refused before the file is read)
-    raw = _file_bytes(p, spath)
-    t, values, table, record = table_columns(_decoded_text(raw, spath), spath, options)
+    raw = file_bytes(p, spath)
+    t, values, table, record = table_columns(decoded_text(raw, spath), spath, options)
     common = dict(drop_nonfinite=options["drop_nonfinite"], resample=options["resample"],
-                  sign=sign, path=spath, max_gap=options["max_gap"])
+                  sign=sign, path=spath, max_gap=options["max_gap"],
+                  split_gaps=options["split_gaps"])
     table["sha256"] = hashlib.sha256(raw).hexdigest()
     if options["position_col"] is not None:
         labels = table.pop("group")
@@ -325,7 +277,7 @@ def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:
         warn_if_position_like(series, record["velocity_column"], options["velocity_col"] is None,
                               stated_unit=stated, scaled=options["scale"] is not None)
     record["read_options"] = _read_options(series, record, options, trim)
-    series = dataclasses.replace(series, input=record)
+    series = dataclasses.replace(series, input={**series.input, **record})
     return trim_series(series, trim)
 
 
@@ -340,7 +292,7 @@ def _read_options(series: Series, record: dict, options: dict, trim) -> dict:
             "scale": None if scale is None else f"{scale[0]!r}{scale[1]}",
             "sign": "flip" if series.sign == "flipped" else "keep", "trim": parse_trim(trim),
             "drop_nonfinite": options["drop_nonfinite"], "resample": options["resample"],
-            "max_gap": _json_gap(options["max_gap"])}
+            "max_gap": _json_gap(options["max_gap"]), "split_gaps": options["split_gaps"]}
 
 
 def _json_gap(max_gap):
@@ -438,6 +390,23 @@ def _time_steps(t, rows, segs, groups, where: str, tname: str, advice: dict):
                                                  advice.get("group_option"))) from None
 
 
+def _split_gaps(t, v, gidx, groups, grid, max_gap, where: str):
+    """(gidx, groups, segs, steps, dt, jitter, record): the trajectories cut at the gaps longer
+    than ``max_gap`` steps (none cut for None), the grid ``(segs, steps, dt, jitter)`` of what
+    is left, and the record ``{"trajectories", "gap_splits"}`` of :attr:`Series.input`."""
+    segs, steps, dt, jitter = grid
+    splits = []
+    if max_gap is not None:
+        gidx, groups, splits = split_long_gaps(t, gidx, segs, steps, groups, dt, max_gap)
+        if splits:
+            segs = trajectory_slices(gidx)
+            steps = [np.diff(t[s]) for s in segs]
+            dt, jitter = median_step(steps, v, where)
+    record = {"trajectories": trajectory_records(t, segs, steps, groups, dt),
+              "gap_splits": splits}
+    return gidx, groups, segs, steps, dt, jitter, record
+
+
 def series_from_arrays(
     t,
     v,
@@ -453,6 +422,7 @@ def series_from_arrays(
     delimiter: str = "arrays",
     n_raw: int | None = None,
     max_gap: float | None = None,
+    split_gaps: bool = False,
     _advice: dict | None = None,
 ) -> Series:
     """Validate time [s] and velocity arrays (and optional group labels) into a :class:`Series`.
@@ -460,7 +430,9 @@ def series_from_arrays(
     The same checks as :func:`read_series` (which calls this): finite values, time strictly
     increasing within each trajectory, non-constant velocity, resampling of a jittered series,
     sign handling.  ``where`` in messages is ``path`` (or ``"series"``).  ``max_gap`` is the
-    longest gap (in median time steps) the resampler fills (default :data:`MAX_GAP_STEPS`).
+    longest gap (in median time steps) the resampler fills (default :data:`MAX_GAP_STEPS`);
+    ``split_gaps``: a longer one cuts its trajectory (``L#1``, ``L#2``), :attr:`Series.input`
+    records it (``gap_splits``) and each trajectory as read (``trajectories``).
     ``_advice`` (from :func:`read_series`, messages only): ``time_default`` (the time column was
     chosen by default), ``other_columns`` (the file's other column names) and ``likely_group``
     (a column that looks like the group, :func:`symfall.series.layout.likely_group`).
@@ -480,17 +452,18 @@ def series_from_arrays(
     segs = trajectory_slices(gidx)
     steps = _time_steps(t, rows, segs, groups, where, tname, advice)
     dt, jitter = median_step(steps, v, where)
+    gidx, groups, segs, steps, dt, jitter, raw = _split_gaps(
+        t, v, gidx, groups, (segs, steps, dt, jitter), max_gap if split_gaps else None, where)
     t, v, gidx, resampled = resample_jittered(
         t, v, gidx, steps=steps, rows=rows, segs=segs, groups=groups, dt=dt, jitter=jitter,
         resample=resample, max_gap=max_gap, where=where, tname=tname)
     v, flipped = _signed(v, sign, where)
-    t.setflags(write=False)
-    v.setflags(write=False)
-    gidx.setflags(write=False)
+    for frozen in (t, v, gidx):
+        frozen.setflags(write=False)
     return Series(
         t=t, v=v, group_index=gidx, groups=groups, dt=dt, path=path, sha256=sha256,
         columns=dict(columns or {"time": "t", "velocity": "v", "group": None}),
         velocity_unit=velocity_unit, resampled=resampled, jitter=jitter,
         sign="flipped" if flipped else "keep", n_raw=n_raw, n_dropped=n_dropped,
-        delimiter=delimiter,
+        delimiter=delimiter, input=raw,
     )

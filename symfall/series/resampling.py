@@ -4,7 +4,9 @@ Time is in seconds.  Within each trajectory time must strictly increase; the tim
 the median of the raw steps, and the jitter the largest relative deviation of a step from dt.
 Sampling whose jitter exceeds :data:`JITTER_TOLERANCE` (1 %) is resampled linearly onto the median
 step, unless a gap is longer than ``max_gap`` median steps (default :data:`MAX_GAP_STEPS`) or the
-resampled series would not fit in memory; both are refused before anything is allocated.
+resampled series would not fit in memory; both are refused before anything is allocated.  With
+``split_gaps`` a gap longer than ``max_gap`` steps splits its trajectory in two instead
+(:func:`split_long_gaps`): resampling never fills it, and never bridges two trajectories.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ __all__ = [
     "time_steps",
     "median_step",
     "check_gaps",
+    "split_long_gaps",
+    "trajectory_records",
     "resample_jittered",
 ]
 
@@ -114,10 +118,49 @@ def check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname) -> None:
         raise SymfallError(
             f"{where}: a gap of {gap:g} s ({n_steps:.3g} steps of {dt:g} s) in the time column "
             f"{tname!r}{g} before data row {row}{more}, longer than the {max_gap:g} steps the "
-            f"resampler fills; pass --max-gap STEPS (at least {least}) to resample "
-            "over it with interpolated samples, or split the file into trajectories at the gap "
-            "(a group column, --group NAME)"
+            f"resampler fills; pass --split-gaps to cut the trajectory in two there, or "
+            f"--max-gap STEPS (at least {least}) to resample over it with interpolated samples"
         )
+
+
+def split_long_gaps(t, gidx, segs, steps, groups, dt: float, max_gap: float):
+    """(trajectory index, labels, splits): each trajectory cut at every time step longer than
+    ``max_gap`` median steps ``dt`` [s].  The pieces of trajectory ``L`` are ``L#1``, ``L#2``, …
+    (``#1``, ``#2``, … without a group column); ``splits`` has one entry per trajectory cut:
+    ``{"group", "gaps_s", "gaps_steps", "into"}`` (empty when nothing was cut)."""
+    new_g, labels, splits = [], [], []
+    for k, (s, d) in enumerate(zip(segs, steps)):
+        own = groups[k] if groups else ""
+        long = np.flatnonzero(d > max_gap * dt)
+        if not long.size:
+            new_g.append(np.full(s.stop - s.start, len(labels), dtype=np.int64))
+            labels.append(own)
+            continue
+        bounds = [0, *(long + 1).tolist(), s.stop - s.start]
+        into = [f"{own}#{i + 1}" for i in range(len(bounds) - 1)]
+        for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+            new_g.append(np.full(b - a, len(labels) + i, dtype=np.int64))
+        labels.extend(into)
+        splits.append({"group": own if groups else None, "gaps_s": [float(d[i]) for i in long],
+                       "gaps_steps": [float(d[i] / dt) for i in long], "into": into})
+    if not splits:
+        return gidx, tuple(groups), []
+    return np.concatenate(new_g), tuple(labels), splits
+
+
+def trajectory_records(t, segs, steps, groups, dt: float) -> list[dict]:
+    """Per trajectory, as read (before resampling): ``group``, ``rows``, ``start_s``,
+    ``end_s``, ``gaps`` (steps more than 1 % longer than ``dt``), ``missing`` (the samples a
+    uniform step would have there) and ``longest_gap_steps``."""
+    out = []
+    for k, (s, d) in enumerate(zip(segs, steps)):
+        long = d[d > (1 + JITTER_TOLERANCE) * dt]
+        out.append({"group": groups[k] if groups else None, "rows": int(s.stop - s.start),
+                    "start_s": float(t[s.start]), "end_s": float(t[s.stop - 1]),
+                    "gaps": int(long.size),
+                    "missing": int(np.sum(np.maximum(np.round(long / dt) - 1, 0))),
+                    "longest_gap_steps": float(d.max() / dt) if d.size else 0.0})
+    return out
 
 
 def _jitter_text(where: str, jitter: float, dt: float) -> str:

@@ -4,8 +4,8 @@ The steps (each in its module): metadata lines skipped (:mod:`~symfall.series.la
 delimiter, header and columns read (:mod:`~symfall.series.columns`), the time, velocity or
 position and group columns chosen (an unnamed index column or a group-like column is never a
 default), the time converted to seconds (frames with ``fps``, :mod:`~symfall.series.units`), the
-velocity converted by ``scale`` / ``fps``, and the group taken from a group-like column when the
-time goes back.  :func:`table_columns` also returns the record of what it chose (the ``input``
+velocity converted by ``scale`` / ``fps``, and the group taken from a group-like column with more
+than one value.  :func:`table_columns` also returns the record of what it chose (the ``input``
 object of :class:`~symfall.series.Series`).
 """
 
@@ -26,11 +26,11 @@ from .columns import (
 )
 from .layout import (
     content_after,
+    default_group,
     group_like,
     index_columns,
     leading_metadata,
     likely_group,
-    restart_group,
 )
 from .units import (
     check_frame_counts,
@@ -89,11 +89,11 @@ def table_columns(text: str, spath: str, options: dict):
     declared = declared_units([line for line in lines if line.lstrip().startswith("#")])
     t_col, time_unit = _time_seconds(columns[t_idx], names[t_idx], declared, options.get("fps"),
                                      spath)
-    default_group = False
+    by_default = False
     if g_idx is None:
-        g_idx = restart_group(names, t_col, [j for j in groupish if j not in (t_idx, v_idx)],
-                              spath, names[t_idx])
-        default_group = g_idx is not None
+        g_idx = default_group(names, columns, [j for j in groupish if j not in (t_idx, v_idx)],
+                              spath)
+        by_default = g_idx is not None
     likely = None if g_idx is not None else likely_group(
         names, columns, t_col, [j for j in range(len(names)) if j not in (t_idx, v_idx)
                                 and j not in index])
@@ -104,7 +104,7 @@ def table_columns(text: str, spath: str, options: dict):
                                     options, spath)
     record.update(time_column=names[t_idx], time_unit=time_unit, fps=options.get("fps"),
                   group_column=names[g_idx] if g_idx is not None else None,
-                  group_default=default_group, metadata_lines=skip,
+                  group_default=by_default, metadata_lines=skip,
                   index_columns=[j + 1 for j in sorted(index)])
     time_default = options.get("time_col") is None and "t" not in names
     vname = names[v_idx] if position is None else f"d({names[v_idx]})/dt"
@@ -158,9 +158,8 @@ def describe_input(series) -> str:
     else:
         second = f"velocity {rec['velocity_column']!r} ({rec['velocity_unit']})"
     parts = [time, second]
-    if rec["group_column"] is not None:
-        how = ", taken because the time goes back" if rec["group_default"] else ""
-        parts.append(f"group {rec['group_column']!r} ({series.n_groups} trajectories{how})")
+    if rec["group_column"] is not None or rec.get("gap_splits"):
+        parts.append(_groups_text(series, rec))
     if rec["metadata_lines"]:
         parts.append(f"{rec['metadata_lines']} metadata line(s) skipped")
     if rec["index_columns"]:
@@ -174,6 +173,23 @@ def describe_input(series) -> str:
 
         line += "; " + trim_line(rec["trim"])
     return line
+
+
+def _groups_text(series, rec: dict, shown: int = 8) -> str:
+    """``group 'particle' (3 trajectories: 0, 1, 2, taken by default)`` and the gaps split."""
+    labels = list(series.groups)
+    names = ", ".join(labels[:shown]) + (f", … ({len(labels)} in all)" if len(labels) > shown
+                                        else "")
+    how = "; chosen by default" if rec.get("group_default") else ""
+    column = rec.get("group_column")
+    text = (f"group {column!r} ({series.n_groups} trajectories: {names}{how})" if column
+            else f"{series.n_groups} trajectories ({names})")
+    for cut in rec.get("gap_splits") or []:
+        steps = ", ".join(f"{g:.3g}" for g in cut["gaps_steps"])
+        whose = f"{cut['group']!r}" if cut["group"] is not None else "the series"
+        text += (f"; {whose} split at {len(cut['gaps_steps'])} gap(s) of {steps} steps into "
+                 f"{', '.join(cut['into'])} (--split-gaps)")
+    return text
 
 
 def read_options_of(data: dict) -> dict:

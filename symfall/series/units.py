@@ -172,9 +172,12 @@ def position_velocity_unit(column: str, unit: str | None, scale: tuple[float, st
                       "velocity is in px/s (pass --scale, e.g. 0.0125cm, for cm/s)", stacklevel=4)
         return 1.0, "px/s"
     said = f"its unit {unit!r} is not a length" if unit else "no length unit is stated"
-    raise SymfallError(f"{path}: position column {column!r}: {said}; pass --scale (the length "
-                       f"of one position unit, e.g. --scale 0.0125cm), or name the column "
-                       f"{column}_px, {column}_mm, or add a '# units: {column} in px' line")
+    raise SymfallError(f"{path}: position column {column!r}: {said}; pass --scale, the length "
+                       "of one position unit: --scale 1cm for positions already in cm (a "
+                       "calibrated Tracker export is in the unit it was calibrated in, 1mm or "
+                       "1m likewise, and does not say so), --scale 0.0125cm for pixels of "
+                       f"0.0125 cm; or name the column {column}_cm, {column}_px, or add a "
+                       f"'# units: {column} in cm' line")
 
 
 def check_frame_counts(column, name: str, path: str) -> None:

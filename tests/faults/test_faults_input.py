@@ -86,7 +86,7 @@ def test_fit_refuses_a_long_gap_quickly_with_the_row_and_the_remedy(gap_file, tm
     proc = _symfall("fit", gap_file, "-o", out)
     elapsed = time.perf_counter() - start
     line = _refused(proc, snap, "gap", "1e+06 s", "5e+07 steps", f"data row {GAP_ROW + 1}",
-                    "--max-gap STEPS", "--group")
+                    "--max-gap STEPS", "--split-gaps")
     assert elapsed < 60, elapsed
     assert not out.exists()
     assert "'t'" in line  # the column
@@ -199,9 +199,9 @@ def test_default_columns_on_a_file_with_drops_say_which_column_and_suggest_group
         rows += [f"{i * 0.02:.2f},{2 + np.sin(i):.6f},{drop}" for i in range(50)]
     data = tmp_path / "drops.csv"
     data.write_text("\n".join(rows) + "\n")
-    # issue 11: a 'drop' column is taken as the group when the time goes back, with a warning
-    with pytest.warns(UserWarning, match="'t' does not increase at data row 51: taking column "
-                      "'drop' as the group.*--group drop"):
+    # issues 11, 20: a 'drop' column with several values is taken as the group, with a warning
+    with pytest.warns(UserWarning, match=r"taking column 'drop' as the group, one trajectory per "
+                      r"value \(1, 2; pass --group drop"):
         assert read_series(data).groups == ("1", "2")
     # with --group drop the same file reads
     assert read_series(data, group_col="drop").groups == ("1", "2")

@@ -5,6 +5,8 @@ files on disk are exactly what :func:`fixtures` generates, and use the known vel
 
 * ``tracker-t-y.csv``: Tracker export, a ``mass A`` line, ``t,y`` header, t [s], y [px] up.
 * ``tracker-frame-y.csv``: the same layout with ``frame,y`` (50 frames/s).
+* ``tracker-cm.txt``: Tracker's export once calibrated (a calibration stick in cm): a
+  ``mass A`` line, tab-separated ``t x y``, t [s], x and y in cm with y up, and no unit anywhere.
 * ``trackpy.csv``: ``DataFrame.to_csv`` of trackpy's linked features: unnamed index column,
   ``y,x,mass,size,ecc,signal,raw_mass,ep,frame,particle``, two particles interleaved by frame,
   y [px] pointing down, frames 100 and 101 of particle 0 missing.
@@ -30,6 +32,7 @@ DT = 1.0 / FPS
 SCALE_CM = 0.0125          # one pixel [cm]
 Y_DECIMALS = 4             # positions printed to 1e-4 px
 V_DECIMALS = 5             # velocities printed to 1e-5 cm/s
+CM_DECIMALS = 6            # calibrated positions printed to 1e-6 cm
 TRANSIENT_A = 2.0          # cm/s
 TRANSIENT_TAU = 0.3        # s
 
@@ -53,6 +56,15 @@ def _tracker(samples: int, seed: int, frames: bool) -> tuple[str, dict]:
     rows = [f"{n},{yy:.{Y_DECIMALS}f}" if frames else f"{n * DT:.3f},{yy:.{Y_DECIMALS}f}"
             for n, yy in enumerate(y)]
     return "mass A\n" + head + "\n" + "\n".join(rows) + "\n", {"v": v}
+
+
+def _tracker_cm(samples: int, seed: int) -> tuple[str, dict]:
+    v, x = _fall(samples, seed)
+    rng = np.random.default_rng(seed)
+    y = 30.0 - x  # y up, cm
+    rows = [f"{n * DT:.3f}\t{1.25 + 0.01 * rng.standard_normal():.{CM_DECIMALS}f}"
+            f"\t{yy:.{CM_DECIMALS}f}" for n, yy in enumerate(y)]
+    return "mass A\nt\tx\ty\n" + "\n".join(rows) + "\n", {"v": v}
 
 
 def _trackpy(samples: int, seeds=(3, 4), missing=(100, 101)) -> tuple[str, dict]:
@@ -90,6 +102,7 @@ def fixtures() -> dict[str, tuple[str, dict]]:
     return {
         "tracker-t-y.csv": _tracker(600, 1, frames=False),
         "tracker-frame-y.csv": _tracker(600, 2, frames=True),
+        "tracker-cm.txt": _tracker_cm(600, 8),
         "trackpy.csv": _trackpy(500),
         "drops-ms.csv": _drops_ms(750),
     }
