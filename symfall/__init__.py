@@ -40,6 +40,8 @@ _LAZY = {
     "EpsilonSolution": "symfall.symbolic.epsilon",
     "check_identities": "symfall.symbolic.identities",
     "read_series": "symfall.series.reading",
+    "inspect": "symfall.series.inspection",
+    "Inspection": "symfall.series.inspection",
     "Series": "symfall.series.reading",
     "load_model": "symfall.model",
     "save_model": "symfall.model",

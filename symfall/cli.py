@@ -29,8 +29,8 @@ from .io import command_inputs
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
 COMMANDS: tuple[str, ...] = (
-    "report", "check", "epsilon", "fit", "show", "match", "simulate", "codegen", "patterns",
-    "data", "bench", "sweep",
+    "report", "check", "epsilon", "inspect", "fit", "show", "match", "simulate", "codegen",
+    "patterns", "data", "bench", "sweep",
 )
 
 

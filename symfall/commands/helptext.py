@@ -24,6 +24,8 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
                " -o my-report"),
     "check": ("symfall check",),
     "epsilon": ("symfall epsilon --omega2 0.0384 --lam 0.1045 --k2 1.876",),
+    "inspect": ("symfall inspect tracks.csv --position-col y --fps 50 --scale 0.0125cm"
+                " --plot tracks.png",),
     "fit": ("symfall fit drops.csv --group drop -o model.json",),
     "show": ("symfall show model.json",),
     "match": ("symfall match triangular --mean 2.0431 --var 0.7461 --midpoint 2.577",

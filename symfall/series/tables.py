@@ -105,7 +105,7 @@ def table_columns(text: str, spath: str, options: dict):
     record.update(time_column=names[t_idx], time_unit=time_unit, fps=options.get("fps"),
                   group_column=names[g_idx] if g_idx is not None else None,
                   group_default=by_default, metadata_lines=skip,
-                  index_columns=[j + 1 for j in sorted(index)])
+                  index_columns=[j + 1 for j in sorted(index)], file_columns=list(names))
     time_default = options.get("time_col") is None and "t" not in names
     vname = names[v_idx] if position is None else f"d({names[v_idx]})/dt"
     return t_col, values, {
