@@ -72,6 +72,10 @@ SIMULATION_FIGURES: tuple[tuple[int, str, str], ...] = (
 _DPI = 110
 _BLUE, _RED, _GREY = "#1f5fa8", "#c0392b", "#7f7f7f"
 _FAMILY_COLOURS = {"wigner": "#1f77b4", "uniform": "#2ca02c", "triangular": "#d62728"}
+#: Lines of their own colour (Figure 1's groups, 12's simulations): no red, the data's colour.
+_LINE_COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#17becf", "#bcbd22", "#e377c2",
+                 "#7f7f7f", "#ff7f0e", "#393b79")
+_LEGEND_GROUPS = 10  # Figure 1's lower panel names the first ten groups in its legend
 
 
 # --------------------------------------------------------------------------------------------
@@ -189,9 +193,13 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     if several:
         for t0 in t_all[np.isnan(v_all)]:
             top.axvline(t0, color=_GREY, lw=0.6, ls=":")
+    column = (series.columns or {}).get("group") or "group"  # legend: "drop 1", "particle 0"
+    names = list(series.groups) or [str(k + 1) for k in range(len(segments))]
     for k, (t, v) in enumerate(segments):
         sel = t <= zoom_s
-        bottom.plot(t[sel], v[sel], lw=0.8, color=_BLUE if not several else f"C{k % 10}")
+        bottom.plot(t[sel], v[sel], lw=0.8,
+                    label=f"{column} {names[k]}" if several and k < _LEGEND_GROUPS else None,
+                    color=_BLUE if not several else _LINE_COLOURS[k % len(_LINE_COLOURS)])
     for ax in (top, bottom):
         if thr is not None:
             ax.axhline(thr, color=_RED, lw=0.8, ls="--", label=f"split threshold {thr:.3g} {unit}")
@@ -207,6 +215,11 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     shown = (f"first {zoom_s:g} s" if longest > zoom_s else "whole") + \
         (" of each group" if several else "")
     bottom.set_title(shown, fontsize=9, loc="right")
+    if several:  # one entry per group (drop, particle), and the threshold
+        named = f"first {_LEGEND_GROUPS} of {len(segments)} groups" \
+            if len(segments) > _LEGEND_GROUPS else None
+        bottom.legend(loc="upper right", fontsize=7, ncol=2 if len(segments) > 4 else 1,
+                      title=named, title_fontsize=7)
     return fig
 
 
@@ -456,9 +469,10 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
     axes[0].legend(fontsize=7)
     ax = axes[6]
     lags = np.arange(len(data_stats["acf"]))
-    for n in names:
-        ax.plot(lags, simulations[n]["acf"], lw=0.8, marker=".", ms=3, label=n)
-    ax.plot(lags, data_stats["acf"], color="k", lw=1.6, ls="--", label="data")
+    for k, n in enumerate(names):
+        ax.plot(lags, simulations[n]["acf"], lw=0.8, marker=".", ms=3, label=n,
+                color=_LINE_COLOURS[k % len(_LINE_COLOURS)])
+    ax.plot(lags, data_stats["acf"], color=_RED, lw=1.6, ls="--", label="data")
     ax.set_xlabel("lag [steps]")
     ax.set_title("autocorrelation", fontsize=8)
     ax.tick_params(labelsize=7)
@@ -478,6 +492,6 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
     ax.set_xticks(x, names, rotation=60, fontsize=6.5, ha="right")
     ax.set_title(f"std of the mean over 9 windows [{unit}]", fontsize=8)
     ax.tick_params(axis="y", labelsize=7)
-    fig.suptitle("Figure 12. Pattern statistics of the simulations (blue) beside the data's (red)",
-                 fontsize=10)
+    fig.suptitle("Figure 12. Pattern statistics of the simulations (blue; in the autocorrelation "
+                 "panel one colour each) beside the data's (red, dashed)", fontsize=10)
     return fig

@@ -18,7 +18,8 @@ r"""The main job: the whole method on one series, as figures, tables and model f
    the section "Persistent bursts (beyond the paper)" with Figure 13: the regime-switching
    model beside the iid one and the data, scored against issue 13's targets
    (:mod:`symfall.report.bursts`);
-6. ``report.md`` (Markdown tables), ``report.json`` (every number), the figures, and the model
+6. ``report.md`` (Markdown tables), ``report.html`` (the same as one self-contained page, the
+   figures inlined), ``report.json`` (every number), the figures, and the model
    files (the fit, and one per superposition with its mixture) with their exported C
    (:func:`symfall.codegen.export_c`).
 
@@ -272,16 +273,21 @@ def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: 
 
 def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict, drawn: tuple,
                   t_start: float, **settings: Any) -> dict:
-    """Stage 6: ``report.json`` (every number) and ``report.md``; returns the former's content."""
+    """Stage 6: ``report.json`` (every number), ``report.md`` and ``report.html`` (the same, one
+    self-contained page, :mod:`symfall.report.html`); returns the former's content."""
+    from .html import report_html
+
     figure_files, skipped, data_stats, sims, bursts = drawn
-    with step("report.md and report.json"):
+    with step("report.md, report.html and report.json"):
         matching = matching_rows()
         fill_data_matching(matching, run.models)
         result = report_result(run, intervals, matching, data_stats, sims, figure_files,
                                skipped, bursts=bursts, **settings)
         result["seconds"] = round(time.perf_counter() - t_start, 2)
         (staging / "report.json").write_text(json.dumps(jsonable(result), indent=2) + "\n")
-        (staging / "report.md").write_text(report_markdown(result))
+        markdown = report_markdown(result)
+        (staging / "report.md").write_text(markdown)
+        (staging / "report.html").write_text(report_html(result, markdown, staging))
     return result
 
 
