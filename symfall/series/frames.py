@@ -298,8 +298,8 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
     trim : "auto" or float, optional
         The start of every trajectory dropped: the release transient, or that many seconds.
     **reading
-        ``drop_nonfinite``, ``resample``, ``sign``, ``max_gap`` (and for a file ``delimiter``)
-        as for :func:`~symfall.series.read_series`.
+        ``drop_nonfinite``, ``resample``, ``sign``, ``max_gap``, ``split_gaps`` (and for a file
+        ``delimiter``) as for :func:`~symfall.series.read_series`.
     """
     if data is None or isinstance(data, (bool, int, float, complex, bytes)):
         raise SymfallError(f"fit takes a file path, arrays ((t, v) or v with dt=…) or a "
@@ -319,7 +319,7 @@ def series_for_fit(data, v=None, *, dt=None, groups=None, time_col=None, velocit
     """The series of :func:`symfall.fit`: ``(path)``, ``(df)`` with column names
     (``time_col``, ``velocity_col`` or ``position_col``, ``group_col``), ``(t, v)`` or
     ``(v, dt=…)`` arrays; ``options`` (``fps``, ``scale``, ``trim``, ``drop_nonfinite``,
-    ``resample``, ``sign``, ``max_gap``) as for :func:`series_from_data`."""
+    ``resample``, ``sign``, ``max_gap``, ``split_gaps``) as for :func:`series_from_data`."""
     if isinstance(data, (str, os.PathLike, Mapping)) or hasattr(data, "columns"):
         if v is not None or dt is not None or groups is not None:
             raise SymfallError("with a file or a DataFrame, name the columns (time_col=, "

@@ -214,7 +214,7 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
         velocity is their central difference per trajectory (:mod:`symfall.series.positions`).
     group_col, group : str, optional
         Column labelling each row's trajectory (synonyms); default a ``particle``/``drop``-like
-        column when the time goes back (warned).  Derivatives never cross two trajectories.
+        column with several values (warned).  Derivatives never cross two trajectories.
     delimiter : str, optional
         Force ``","``, ``";"``, ``"\\t"`` or ``"whitespace"``.
     drop_nonfinite, resample, max_gap
