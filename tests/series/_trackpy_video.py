@@ -33,7 +33,7 @@ TAU_S = 0.4                # release transient [s]
 SEEDS = (21, 22, 23)       # one benchmark realisation per drop
 #: The committed video: three drops of 300 frames, 30 empty frames between two.
 DROPS, FRAMES, GAP = 3, 300, 30
-_HEIGHT, _WIDTH, _TOP, _X = None, 40, 12.0, 20.0
+_WIDTH, _TOP, _X = 40, 12.0, 20.0  # image width [px], the ball's start (y, x) [px]
 _SIGMA_PX, _PEAK, _NOISE = 2.0, 120.0, 12.0
 
 
