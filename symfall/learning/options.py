@@ -27,7 +27,7 @@ TERM_SET_NAMES: tuple[str, ...] = ("paper", "all")
 #: options): one vocabulary for files, DataFrames and arrays.
 READING_OPTIONS: tuple[str, ...] = (
     "time_col", "velocity_col", "position_col", "group_col", "fps", "scale", "trim",
-    "delimiter", "drop_nonfinite", "resample", "sign", "max_gap", "unit")
+    "delimiter", "drop_nonfinite", "resample", "sign", "max_gap", "split_gaps", "unit")
 
 
 @dataclass(frozen=True)
