@@ -1,8 +1,11 @@
-"""Stage 4, learning the ADE: the library matrix Θ (:mod:`~symfall.learning.library`), the
-L1-penalised fit with cvxpy (:mod:`~symfall.learning.lasso`), the stationarity diagnostic
-(:mod:`~symfall.learning.stationarity`), the block bootstrap (:mod:`~symfall.learning.bootstrap`)
-and :func:`fit_series`/:func:`estimate`, which turn a :class:`~symfall.series.Series` into a
-:class:`~symfall.model.Model` (:mod:`~symfall.learning.estimator`).
+"""Stage 4, learning the ADE: the options (:mod:`~symfall.learning.options`), the library
+matrix Θ (:mod:`~symfall.learning.library`), its moments corrected for the tracking noise
+(:mod:`~symfall.learning.moments`), the L1-penalised fit with cvxpy
+(:mod:`~symfall.learning.lasso`), the intervals (:mod:`~symfall.learning.intervals`), the
+recursion's likelihood (:mod:`~symfall.learning.recursion`), the stationarity diagnostic
+(:mod:`~symfall.learning.stationarity`) and :func:`estimate`, the one core of every fit, which
+turns a :class:`~symfall.series.Series` into a :class:`~symfall.model.Model`
+(:mod:`~symfall.learning.estimator`).
 
 The estimator's names are re-exported here, imported on first use (PEP 562): the estimator
 loads CasADi and cvxpy, which the command line must not pay for at start-up.

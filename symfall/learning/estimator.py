@@ -312,7 +312,23 @@ def _parts(d: Derivatives, options: FitOptions, noise: NoiseModel) -> dict:
     return parts
 
 
-def _check_options(options: FitOptions | None, keywords: dict) -> FitOptions:
+def _noise_context(reason: str | None, record: dict) -> str | None:
+    """The reason of an inadmissible fit, with the tracking noise's part in it when that is large
+    (more than half of the raw E v''²: then the noise, not the ball, may have decided)."""
+    share = record.get("share_ddv2")
+    if reason is None or record.get("method") == "none" or not share or share <= 0.5:
+        return reason
+    return (f"{reason} (the tracking noise is {100 * share:.0f} % of the raw E v''², so the "
+            "data may not determine it: give the noise level measured on a still ball, "
+            "--tracking-noise LEVEL, or read the intervals)")
+
+
+def _check_options(series, options: FitOptions | None, keywords: dict) -> FitOptions:
+    """The checked options of :func:`estimate` (and its series checked to be one)."""
+    if not isinstance(series, Series):
+        raise SymfallError(f"estimate takes a symfall Series (from symfall.read_series), got "
+                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
+                           "symfall.fit (or symfall.SoftLasso().fit)")
     if options is not None and keywords:
         raise SymfallError("give the fit's options either as FitOptions or as keywords, not both")
     if options is None:
@@ -353,11 +369,7 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
     SymfallError
         Bad options, not a Series, too few samples, a noise level that cannot be used.
     """
-    if not isinstance(series, Series):
-        raise SymfallError(f"estimate takes a symfall Series (from symfall.read_series), got "
-                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
-                           "symfall.fit (or symfall.SoftLasso().fit)")
-    options = _check_options(options, keywords)
+    options = _check_options(series, options, keywords)
     names = TERM_SETS[options.terms]
     _check_samples(series, names)
     noise = noise_model(series, options.tracking_noise)
@@ -376,6 +388,7 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
     data = series.to_dict()
     data["smooth"] = list(d.smooth) if d.smooth is not None else None
     extra, samples = {"tracking_noise": _noise_record(noise, d)}, None
+    reason = _noise_context(reason, extra["tracking_noise"])
     if options.replicates and np.any(d.ddv) and params["sigma2"] > 0:  # inadmissible too:
         extra["intervals"], samples = _intervals(  # the intervals say what the data allow
             moments, theta9, series, params, noise, options)

@@ -463,7 +463,8 @@ def penalized_fit(g_raw: np.ndarray, names: Sequence[str], mode: str | float, *,
         raise SymfallError("the soft-Lasso constraint needs the column means of the library")
     m = np.asarray(means, dtype=float) if constraint == "soft-lasso" else None
     fixed = names.index(FIXED_TERM)
-    w = working_scale(g_raw, fixed, standardize, m)
+    # α = 0 is least squares, whatever the penalty's weights: no weights are computed for it
+    w = working_scale(g_raw, fixed, standardize or mode == 0, m)
     path = None
     if mode == "path":
         alpha, gamma, polished, path, rule = alpha_path(w, g_raw, fixed, names, rows, solver, m)

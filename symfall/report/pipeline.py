@@ -52,8 +52,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import InadmissibleError, SymfallError
+from ..errors import SymfallError
 from ..io import OutputFolder
+from .fitting import fit_options as fit_options_of, interval_rows, read_and_fit, refit_of
 from .markdown import report_markdown
 from .progress import Progress
 from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
@@ -63,8 +64,6 @@ __all__ = [
     "DEFAULT_SEED",
     "BOOTSTRAP_REPLICATES",
     "SUPERPOSITIONS",
-    "block_bootstrap",
-    "block_length",
     "draw_figures",
     "pattern_comparison",
     "run_report",
@@ -77,21 +76,6 @@ _LEAST = {"seed": 0, "replicates": 20, "stats_steps": 1000, "stats_runs": 2}
 # --------------------------------------------------------------------------------------------
 # The report
 # --------------------------------------------------------------------------------------------
-def _read(data, columns: Mapping[str, str | None]) -> tuple[Any, bool, str]:
-    """The series (default the shipped benchmark), whether it is the benchmark, and its label."""
-    from ..series.synthetic import benchmark_path
-    from ..series.reading import read_series
-
-    from ..io import file_sha256
-
-    path = Path(data) if data is not None else benchmark_path()
-    series = read_series(path, **columns)  # its sha256 is the file's, hashed as it was read
-    shipped = benchmark_path()
-    synthetic = shipped.is_file() and series.sha256 == file_sha256(shipped)
-    label = "the shipped synthetic benchmark series" if synthetic else str(path)
-    return series, synthetic, label
-
-
 def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike = "symfall-report",
                models_dir: str | os.PathLike | None = None, seed: int = DEFAULT_SEED,
                replicates: int = BOOTSTRAP_REPLICATES, stats_steps: int = 100_000,
@@ -132,11 +116,11 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     _check_counts(seed=seed, replicates=replicates, stats_steps=stats_steps, stats_runs=stats_runs)
     out_folder, models_folder = _output_folders(out_dir, models_dir)
     t_start, step = time.perf_counter(), Progress(total=5, enabled=progress)
-    run = _read_and_fit(step, data, _fit_options(fit_options, seed, replicates),
+    run = read_and_fit(step, data, fit_options_of(fit_options, seed, replicates),
                         series_keywords(time_col=time_col, velocity_col=velocity_col,
                                         group_col=group_col, max_gap=max_gap,
                                         extra=read_options))
-    intervals = _interval_rows(run.model)
+    intervals = interval_rows(run.model)
     _superpose(step, run, supports)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
@@ -184,54 +168,6 @@ def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | N
     return out_folder, models_folder
 
 
-def _fit_options(options, seed: int, replicates: int):
-    """The report's fit options: ``options`` (FitOptions or a mapping) with its seed and
-    replicates."""
-    import dataclasses
-
-    from ..learning.options import FitOptions
-
-    if options is None:
-        options = FitOptions()
-    elif isinstance(options, Mapping):
-        options = FitOptions(**options)
-    return dataclasses.replace(options, seed=seed, replicates=replicates).checked()
-
-
-def _read_and_fit(step: Progress, data, options, columns: Mapping[str, Any]) -> ReportRun:
-    """Stage 1: read the series and fit it (the options of ``symfall fit``, the default the
-    paper's method); the same fit without the tracking-noise correction beside it."""
-    import dataclasses
-
-    from ..learning.estimator import estimate
-    from ..series.noise import NoiseSpec
-
-    with step("reading the series and fitting the ADE, with its 95 % intervals"):
-        series, synthetic, label = _read(data, columns)
-        fitted = estimate(series, options)
-        plain = estimate(series, dataclasses.replace(options, tracking_noise=NoiseSpec("none"),
-                                                     replicates=0))  # shown beside it
-        model = fitted.model
-        if not model.admissible:
-            raise InadmissibleError(f"the fit is not admissible: {model.reason}")
-        if data is None:
-            model = _portable_data_path(model)
-    return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label,
-                     fit_result=fitted, comparison=plain.model,
-                     read_options={k: v for k, v in columns.items() if v is not None})
-
-
-def _interval_rows(model) -> dict:
-    """The fit's intervals as the report's tables read them (``rows`` of β and parameters)."""
-    from ..learning.intervals import rows
-
-    iv = model.extra.get("intervals") or {}
-    return {"method": iv.get("method"), "replicates": iv.get("replicates"),
-            "block_length": iv.get("block_length"), "seed": iv.get("seed"),
-            "failed_share": iv.get("failed_share"), "undetermined": iv.get("undetermined", []),
-            "rows": rows(iv, model.params)}
-
-
 def _superpose(step: Progress, run: ReportRun, supports=None) -> None:
     """Stage 3: the six superpositions (Examples 1 and 2) with their ε, into ``run.models``;
     Example 1's supports the paper's for the benchmark, else the data's or ``supports``
@@ -242,21 +178,7 @@ def _superpose(step: Progress, run: ReportRun, supports=None) -> None:
         run.rule_of_thumb = rule_of_thumb_choice(run.series, run.model.parts, run.synthetic,
                                                  supports)
         run.models, run.failed, run.notes = build_superpositions(run.model, run.rule_of_thumb)
-        run.refit = _refit(run)
-
-
-def _refit(run: ReportRun) -> dict | None:
-    """The self-consistency check (:mod:`symfall.report.refit`) on the first moment-matched
-    model: up to 20 000 simulated steps refitted by the paper's estimator and by the
-    recursion's likelihood (its own stream: seed 0 of the check, as ``symfall check --refit``)."""
-    from .refit import refit_check
-
-    name = next((n for n in ("mm-uniform", "mm-wigner", "mm-triangular") if n in run.models),
-                None)
-    if name is None:
-        return None
-    result = refit_check(run.models[name], steps=min(run.series.n, 20_000), seed=0)
-    return {"model": name, **result}
+        run.refit = refit_of(run)
 
 
 def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
@@ -508,14 +430,3 @@ def _simulation_figures(figure, want: set[int], skipped: dict, models: Mapping, 
             skipped[str(number)] = failed.get("mm-triangular", "no superposition")
         else:
             figure(number, fname, draw, models[long_run], seed)
-
-
-def _portable_data_path(model):
-    """The shipped benchmark's path recorded relative to the package (model files are moved
-    between machines; :func:`symfall.figures.series_for_model` finds it by its SHA-256)."""
-    from dataclasses import replace
-
-    data = dict(model.data)
-    data["path"] = "symfall/data/benchmark.csv"
-    return replace(model, data=data)
-

@@ -46,6 +46,7 @@ from .reading import Series, read_series, series_from_arrays
 from .trimming import trim_series
 from .units import (
     check_frame_counts,
+    frame_like,
     convert_velocity,
     parse_fps,
     parse_scale,
@@ -158,7 +159,9 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
         cols.insert(0, index)
     numeric = [_is_numeric(c) for c in cols]
     where, groupish = describe_data(frame), group_like(names)
-    if t is None and (dt is not None or (fps is not None and "t" not in names)):
+    frames_named = any(frame_like(n) for n in names)  # trackpy's 'frame': the time, in frames
+    if t is None and (dt is not None or (fps is not None and "t" not in names
+                                         and not frames_named)):
         (v_idx, g_idx), t_idx = _velocity_only(names, numeric, v, groups, where), None
     else:
         try:

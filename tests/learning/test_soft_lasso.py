@@ -11,7 +11,7 @@ from scipy.signal import lfilter
 
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.learning.estimator import TERM_SETS, estimate
+from symfall.learning.estimator import TERM_SETS
 from _fits import fit_series
 from symfall.model import Model
 from symfall.series.differences import derivatives

@@ -16,7 +16,6 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import _generators as G
-from symfall.errors import SymfallError
 from symfall.learning.estimator import estimate
 from symfall.symbolic.expressions import TERM_NAMES, evaluate_library
 from symfall.symbolic.measurement import constant_terms, operator_coefficients

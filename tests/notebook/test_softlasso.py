@@ -278,3 +278,25 @@ def test_save_writes_a_model_file_and_never_destroys_a_users_file(fitted, tmp_pa
     loaded = symfall.load_model(simulable)
     assert loaded.mixture["family"] == "wigner"
     assert symfall.simulate(loaded, steps=5, seed=1, backend="python").shape == (5,)
+
+
+def test_trackpys_own_dataframe_and_names_fit_with_no_hand_editing():
+    """tp.link's output (frame, x, y, particle, …: three drops tracked in one video) with
+    trackpy's ``mpp`` (microns per pixel) and ``fps``: positions, frames and the three drops are
+    found by themselves, the velocity in µm/s is the known one (the mean telescopes, 10 µm/s)."""
+    pd = pytest.importorskip("pandas")
+    import _trackpy_video as tv
+
+    df = pd.read_csv(tv.FILE, index_col=0)
+    est = _quiet(symfall.SoftLasso(replicates=0).fit, df, mpp=tv.SCALE_CM * 1e4, fps=tv.FPS)
+    assert est.series_.groups == ("0", "1", "2") and est.velocity_unit_ == "um/s"
+    assert est.series_.input["position_column"] == "y"
+    for seg, truth in zip(est.series_.segments(), tv.truth()):
+        assert abs(np.mean(est.series_.v[seg]) - 1e4 * truth.mean()) < 10.0
+    frame = est.velocity_frame()
+    if hasattr(frame, "index"):
+        assert list(frame.index.names) == ["group", "t"] and {"v", "position"} <= set(frame)
+    with pytest.raises(SymfallError, match="mpp .* or scale, not both"):
+        symfall.SoftLasso().fit(df, mpp=1.0, scale="1um", fps=tv.FPS)
+    with pytest.raises(SymfallError, match="unknown reading option 'tim_col'"):
+        symfall.SoftLasso().fit(df, tim_col="frame")

@@ -167,14 +167,14 @@ def test_the_browser_checks_catch_a_broken_figure_and_an_external_resource(tmp_p
 # The legends (Figures 1 and 12)
 # ---------------------------------------------------------------------------------------------
 def test_figure_one_names_each_drop_in_its_lower_panel():
-    from symfall.learning.estimator import fit_series
+    from symfall.learning.estimator import estimate
     from symfall.report.figures import figure_series
     from symfall.series.reading import read_series
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         series = read_series(DATA / "drops-ms.csv")
-        model = fit_series(series, terms="paper", alpha=0)
+        model = estimate(series, replicates=0).model
     bottom = figure_series(series, model).axes[1]
     texts = [t.get_text() for t in bottom.get_legend().get_texts()]
     assert texts[:3] == ["drop 1", "drop 2", "drop 3"] and texts[3].startswith("split threshold")

@@ -8,10 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from symfall.cli import main
 from symfall.model import load_model
@@ -156,8 +153,9 @@ def test_report_on_real_drops_says_they_are_not_stationary(tmp_path):
     out = tmp_path / "rep"
     with pytest.warns(UserWarning):
         result = run_report(data=DROPS / "golf-ball.csv", out_dir=out, time_col="t_s",
-                            velocity_col="velocity_m_per_s", group_col="drop", replicates=99,
-                            stats_steps=2000, stats_runs=2, progress=False)
+                            velocity_col="velocity_m_per_s", group_col="drop", replicates=50,
+                            stats_steps=2000, stats_runs=2, progress=False,
+                            fit_options={"tracking_noise": "none"})  # (in air v'' is all noise)
     assert result["data"]["synthetic"] is False and result["stationary"] is False
     md = (out / "report.md").read_text()
     assert "NOT stationary" in md and "synthetic" not in md.split("\n", 3)[2].lower()

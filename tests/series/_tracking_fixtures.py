@@ -24,7 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from symfall.series.synthetic import generate_benchmark
+from symfall.series.synthetic import BenchmarkParameters, generate_benchmark
+
+#: The benchmark's motion without its generator's white noise: a tracker's files carry their
+#: own noise (here only the printed digits'), never a velocity that is white at the frame rate.
+MOTION = BenchmarkParameters(sigma_m=0.0)
 
 DATA = Path(__file__).resolve().parent / "data"
 FPS = 50
@@ -39,7 +43,7 @@ TRANSIENT_TAU = 0.3        # s
 
 def _fall(samples: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """(v [cm/s], fallen distance x [cm], trapezoidal) of a benchmark realisation."""
-    v = generate_benchmark(samples=samples, seed=seed).v
+    v = generate_benchmark(samples=samples, seed=seed, params=MOTION).v
     x = np.concatenate([[0.0], np.cumsum(0.5 * DT * (v[1:] + v[:-1]))])
     return v, x
 
@@ -89,7 +93,7 @@ def _drops_ms(samples: int, seeds=(5, 6, 7)) -> tuple[str, dict]:
     lines = ["time_ms,v_cm_s,drop"]
     truth = []
     for k, seed in enumerate(seeds):
-        v = generate_benchmark(samples=samples, seed=seed).v
+        v = generate_benchmark(samples=samples, seed=seed, params=MOTION).v
         t = np.arange(samples) * DT
         vt = v - TRANSIENT_A * np.exp(-t / TRANSIENT_TAU)
         lines += [f"{20 * n},{vv:.{V_DECIMALS}f},{k + 1}" for n, vv in enumerate(vt)]

@@ -6,7 +6,7 @@ The video: ``drops`` balls released one after another down the same tube, each v
 across the video (trackpy's way), so the time never goes back and only the ``particle`` column
 tells the drops apart.  Each ball is a Gaussian spot (σ = 2 px) on a noisy background; its
 fall is the trapezoidal integral of a known velocity: the synthetic benchmark's bursty
-velocity times :data:`SPEED` (mean about 0.43 cm/s, the trial's), started from rest with the
+velocity (its generator's own white noise off: the only noise is the tracking's) times :data:`SPEED` (mean about 0.43 cm/s, the trial's), started from rest with the
 release transient 1 − exp(−t/τ), in pixels of :data:`SCALE_CM` cm (y down, as trackpy's
 images).  At release the ball hardly moves, so tracking noise makes its first steps go back
 and forth.
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symfall.series.synthetic import generate_benchmark
+from symfall.series.synthetic import BenchmarkParameters, generate_benchmark
 
 DATA = Path(__file__).resolve().parent / "data"
 FILE = DATA / "trackpy-video.csv"
@@ -39,7 +39,8 @@ _SIGMA_PX, _PEAK, _NOISE = 2.0, 120.0, 12.0
 
 def velocity(seed: int, frames: int) -> np.ndarray:
     """The known velocity [cm/s] of one drop at its ``frames`` frames."""
-    v = SPEED * generate_benchmark(samples=max(frames, 100), seed=seed).v[:frames]
+    v = SPEED * generate_benchmark(samples=max(frames, 100), seed=seed,
+                                   params=BenchmarkParameters(sigma_m=0.0)).v[:frames]
     return v * (1.0 - np.exp(-np.arange(frames) * DT / TAU_S))
 
 

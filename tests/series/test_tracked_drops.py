@@ -71,8 +71,9 @@ def test_the_readme_trackpy_example_reads_the_drops_apart(tmp_path, capsys):
     words = line.split()
     shutil.copy(tv.FILE, tmp_path / "tracks.csv")
     words = [str(tmp_path / w) if w in ("tracks.csv", "model.json") else w for w in words[1:]]
-    assert main(words) == 0
-    err = capsys.readouterr().err
+    rc = main(words)  # three drops of 300 frames: the tracking noise is 90 % of E v''², so the
+    err = capsys.readouterr().err  # noise-corrected fit may be inadmissible (exit 3, written)
+    assert rc == 0 or (rc == 3 and "not admissible" in err), err
     read = next(x for x in err.splitlines() if x.startswith("symfall: read"))
     assert "group 'particle' (3 trajectories: 0, 1, 2" in read and "trim auto" in read
     import json
@@ -260,7 +261,31 @@ def test_a_video_tracked_live_by_trackpy_reads_as_its_drops(tmp_path, capsys):
     path.write_text(tv.tracked_csv(drops, frames, gap))
     out = tmp_path / "model.json"
     assert main(["fit", str(path), "--position-col", "y", "--fps", "50", "--scale",
-                 f"{tv.SCALE_CM}cm", "-o", str(out), "-q"]) == 0
+                 f"{tv.SCALE_CM}cm", "--tracking-noise", "none", "-o", str(out), "-q"]) == 0
     s = read_series(path, position_col="y", fps=tv.FPS, scale=f"{tv.SCALE_CM}cm")
     assert s.groups == ("0", "1")
     _check_drops(s, tv.truth(drops, frames), _velocity_bound(path))
+
+
+def test_the_tracking_noise_of_a_real_trackpy_video_is_estimated_on_its_positions():
+    """The committed video's true positions are known: trackpy's actual localisation error has
+    sd 0.080-0.089 px per drop (its own ``ep`` column says 0.056).  The estimate from the
+    tracked positions alone holds the pooled truth within 3 standard errors."""
+    import pandas as pd
+
+    from symfall.series.noise import noise_model
+
+    df = pd.read_csv(tv.FILE, index_col=0)
+    errors = []
+    for k, (_, g) in enumerate(df.groupby("particle")):
+        y = g.sort_values("frame")["y"].to_numpy()
+        true = 12.0 + tv.fall_px(tv.velocity(tv.SEEDS[k], tv.FRAMES))
+        e = y - true[: y.size]
+        errors.append(e - e.mean())
+    sigma_true = float(np.std(np.concatenate(errors)))  # px
+    s = read_series(tv.FILE, position_col="y", fps=tv.FPS, scale=f"{tv.SCALE_CM}cm")
+    m = noise_model(s, "auto")
+    assert m.observed == "position" and m.unit == "cm"
+    sigma_px, se_px = m.sigma / tv.SCALE_CM, m.sigma_se / tv.SCALE_CM
+    assert abs(sigma_px - sigma_true) < 3 * se_px, (sigma_px, se_px, sigma_true)
+

@@ -86,8 +86,9 @@ def test_drops_in_ms_units_from_names_group_by_default_and_trim_auto():
         # the transient left at the cut is within the band of the drop's own fluctuations
         tail = v[v.size // 2:]
         spread = 1.4826 * np.median(np.abs(tail - np.median(tail)))
-        assert 0 < g["dropped_samples"] < v.size // 2
+        assert 0 <= g["dropped_samples"] < v.size // 2  # (a drop may start inside its band)
         assert fx.TRANSIENT_A * math.exp(-g["dropped_s"] / fx.TRANSIENT_TAU) <= 2 * TRIM_BAND * spread
+    assert sum(g["dropped_samples"] > 0 for g in trims) >= 2
     assert s.n == 3 * 750 - sum(g["dropped_samples"] for g in trims)
     named, caught = _read("drops-ms.csv", group="drop", trim="auto")  # group= as --group
     assert not named.input["group_default"] and not any("taking column" in m for m in caught)
