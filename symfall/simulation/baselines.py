@@ -18,7 +18,8 @@ name             iteration
                  v_{n+1} = p_{n+1} + e^{−λ}(v_n − p_n), p_n = v_T(1 + d cos ωn).  Defaults
                  v_T = v̄, ω = sqrt(ω²), d = sqrt(2σ²)/v̄ (the periodic part then has the
                  data's variance σ²).
-``hard-lasso``   the Wu–Zhang time-lagged iteration (hysteresis)
+``hard-lasso``   the Wu–Zhang time-lagged iteration (hysteresis; Z. Wu and R. Zhang, Commun.
+                 Math. Sci. 16(2), 2018, doi:10.4310/cms.2018.v16.n2.a6)
                  v_{n+1} = −(β9 v''_{n−1} − β3)/(β6 v''_{n−1} − β1) v''_{n−1} with
                  v''_{n−1} = v_n − 2v_{n−1} + v_{n−2}; (model-equation1) is solved from
                  :func:`symfall.symbolic.model_equation`.  It needs three past values: v_{−1} = v_0.

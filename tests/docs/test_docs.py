@@ -70,15 +70,26 @@ def test_interpretation_guide_explains_every_parameter_and_check():
         assert topic in text, topic
 
 
-def test_citation_names_the_paper():
-    yaml = pytest.importorskip("yaml")
+def test_citation_names_the_paper_and_the_wu_zhang_baseline():
+    import yaml  # PyYAML, in the test extra
+
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
     ref = cff["preferred-citation"]
     assert ref["title"] == ("A soft Lasso model for the motion of a ball falling in the "
                             "non-Newtonian fluid")
     assert [a["family-names"] for a in ref["authors"]] == ["Wu", "Yang"]
     assert ref["journal"] == "Communications in Nonlinear Science and Numerical Simulation"
+    assert ref["year"] == 2023
+    assert [i["value"] for i in ref["identifiers"]] == ["arXiv:2311.06254"]
+    baseline, = cff["references"]
+    assert [a["family-names"] for a in baseline["authors"]] == ["Wu", "Zhang"]
+    assert (baseline["journal"], baseline["volume"], baseline["issue"], baseline["year"]) == (
+        "Communications in Mathematical Sciences", 16, "2", 2018)
+    assert baseline["doi"] == "10.4310/cms.2018.v16.n2.a6"
     assert cff["cff-version"] == "1.2.0" and cff["license"] == "MIT"
+    for path in (ROOT / "README.md", DOCS / "paper.md"):
+        text = path.read_text(encoding="utf-8")
+        assert "arXiv:2311.06254" in text and "doi:10.4310/cms.2018.v16.n2.a6" in text, path
 
 
 def test_docs_cite_nothing_outside_the_repository():
