@@ -290,7 +290,7 @@ def _estimate(series: Series, options: dict) -> FitResult:
     residual = 0.5 * float(b @ g_raw @ b)
     params, reason, soft, refit = _derive(series, d, theta, g_raw, means, names, lasso)
     parts = two_parts(d.v, options["split"])
-    parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes (issue 13)
+    parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes (docs/paper.md §7)
     diag = _diagnostics(series, d, g_raw, names.index(FIXED_TERM), lasso.polished)
     if soft is not None:
         diag["soft_lasso"] = soft

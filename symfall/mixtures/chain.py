@@ -1,4 +1,4 @@
-r"""The regime-switching noise: a two-state Markov chain over the superposition's parts (issue 13).
+r"""The regime-switching noise: a two-state Markov chain over the superposition's parts (beyond the paper).
 
 Beyond the paper.  The part of draw n is s_n ∈ {low (the first part, index 0), high (index 1)};
 the chain keeps the superposition's weight w as its stationary share of the low part, and its one

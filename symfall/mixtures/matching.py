@@ -403,7 +403,7 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
     k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
     ``discretisation``; the admissible root with the smallest spectral radius is selected.
 
-    ``chain`` (beyond the paper, issue 13): ``{"kappa": κ, "estimator": …, …}`` makes the noise
+    ``chain`` (beyond the paper, docs/paper.md §7): ``{"kappa": κ, "estimator": …, …}`` makes the noise
     the two-state chain over the parts (:mod:`symfall.mixtures.chain`): the object gains
     ``"noise": "markov"`` and ``"chain"`` (κ, p, q for the mixture's weight, r the persistent share
     of σ_η², the other keys given), and ε solves the generalised equation γ(0) = σ_η² for κ and r

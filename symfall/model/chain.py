@@ -1,4 +1,4 @@
-"""Validation of the regime-switching keys of a model file (issue 13; docs/model-file.md).
+"""Validation of the regime-switching keys of a model file (beyond the paper; docs/model-file.md).
 
 ``parts.chain`` (written by ``symfall fit``) and ``mixture.noise`` / ``mixture.chain`` (written by
 ``symfall match --noise markov``): the chain's persistence κ, admissible for the weight w it goes

@@ -163,7 +163,7 @@ class Model:
         _check_params(obj, source)
         if "mixture" in obj and not isinstance(obj["mixture"], Mapping):
             raise SymfallError(f"{source}: 'mixture' is not an object")
-        check_chain_keys(obj, source)  # parts.chain, mixture.noise/chain (issue 13)
+        check_chain_keys(obj, source)  # parts.chain, mixture.noise/chain (the regime chain)
         extra = {k: copy.deepcopy(v) for k, v in obj.items() if k not in _TOP_KEYS}
         return cls(
             data=copy.deepcopy(dict(obj["data"])), fit=copy.deepcopy(dict(obj["fit"])),

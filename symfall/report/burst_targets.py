@@ -1,4 +1,4 @@
-r"""Issue 13's targets for the regime-switching model on a series, computed (never asserted).
+r"""The targets the regime-switching model is scored against on a series, computed (never asserted).
 
 :func:`burst_targets` scores the regime-switching simulation (:mod:`symfall.report.bursts`)
 against the data and the mixture, one row per target:
@@ -82,7 +82,7 @@ def _acf_row(stats: Mapping) -> dict:
 
 
 def burst_targets(stats: Mapping, mixture: Mapping, mc: Mapping) -> list[dict]:
-    """Issue 13's targets (module docstring): ``stats`` holds the ``data``, ``iid`` and
+    """The rows of the targets (module docstring): ``stats`` holds the ``data``, ``iid`` and
     ``markov`` statistics (:func:`symfall.report.bursts.burst_numbers`), ``mixture`` the
     regime-switching model's mixture (v̄ ``mean``, σ_η² ``variance``), ``mc`` the batch-means
     errors of the regime-switching simulation (:func:`symfall.report.bursts.batch_errors`)."""

@@ -1,4 +1,4 @@
-r"""The report's section "Persistent bursts (beyond the paper)" (issue 13): its numbers and jobs.
+r"""The report's section "Persistent bursts (beyond the paper)": its numbers and jobs.
 
 The paper's noise η_n is independent from step to step (docs/paper.md §3), so its bursts are
 short and frequent; the regime-switching noise (docs/paper.md §7, :mod:`symfall.mixtures.chain`)
@@ -27,7 +27,7 @@ is cut into :data:`BATCHES_PER_RUN` consecutive batches of L = ⌊N/10⌋ steps;
 mean, the batch means b_j of v and c_j of (v − m̂)² give SE(m̂) = sd(b)/√B and SE(γ̂(0)) =
 sd(c)/√B over the B batches (sd with ddof 1).  They are honest when L is many correlation
 times; the section records L beside the chain's τ = (1 + κ)/(1 − κ) (steps) and says when
-L < 20 τ.  Targets (issue 13): :mod:`symfall.report.burst_targets`.
+L < 20 τ.  Its targets: :mod:`symfall.report.burst_targets`.
 
 Units: time in steps, except Figure 13's axis in seconds (step × dt); velocities in the data's
 unit.

@@ -16,7 +16,7 @@ r"""The main job: the whole method on one series, as figures, tables and model f
 5. the pattern statistics (:mod:`symfall.patterns`) of the data and of every simulation, the
    latter over ``stats_runs`` runs of ``stats_steps`` steps from random initial values, and
    the section "Persistent bursts (beyond the paper)" with Figure 13: the regime-switching
-   model beside the iid one and the data, scored against issue 13's targets
+   model beside the iid one and the data, scored against its targets
    (:mod:`symfall.report.bursts`);
 6. ``report.md`` (Markdown tables), ``report.json`` (every number), the figures, and the model
    files (the fit, and one per superposition with its mixture) with their exported C

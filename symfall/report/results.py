@@ -33,7 +33,7 @@ it): ``superposition``, ``family``, ``chain`` (κ, p, q, its standard error and 
 (``data``, ``iid``, ``markov``: mean, variance, acf to lag 50, share above, excursion rate per
 1000 steps and mean duration in steps, W1), ``mc_error`` (batch means: ``batch_steps``,
 ``batches``, ``se_mean``, ``se_variance``, ``chain_tau_steps``, ``enough``) and ``targets``
-(issue 13's, :mod:`symfall.report.burst_targets`); :mod:`symfall.report.bursts` says how.
+(the rows of :mod:`symfall.report.burst_targets`); :mod:`symfall.report.bursts` says how.
 
 ``findings`` holds the sentences of ``report.md``'s section 7 (:mod:`symfall.report.findings`),
 each computed from these numbers.

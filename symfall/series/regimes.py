@@ -1,4 +1,4 @@
-r"""The persistence κ of the velocity's regimes: a two-state hidden Markov model (issue 13).
+r"""The persistence κ of the velocity's regimes: a two-state hidden Markov model (beyond the paper).
 
 Beyond the paper.  The regime-switching soft-Lasso model (:mod:`symfall.symbolic.regimes`) draws
 the noise's part (low or high) from a two-state Markov chain with stationary share w of the low

@@ -30,7 +30,7 @@ Algorithm
    is still ordered); gaps equal within 8 ulps (relative) are a tie, broken by the smaller ε (the
    weaker Stokes term).
 
-Regime-switching noise (beyond the paper, issue 13).  With the chain's persistence κ and the
+Regime-switching noise (beyond the paper, docs/paper.md §7).  With the chain's persistence κ and the
 persistent share r of var η (:mod:`symfall.symbolic.regimes`), ``solve_epsilon(…, kappa=κ, r=r)``
 solves the generalised equation γ(0) = σ_η², the quartic
 ε(1 − a²)D − ω⁴k²[D + 2κr(a(1 + ε) − (1 − ε)κ)] = 0 (a = 1 − ω² − ελ, D = (1 + ε) − 2κa + (1 − ε)κ²),

@@ -321,7 +321,7 @@ def identities(discretisations: Sequence[str] = sym.DISCRETISATIONS) -> tuple[Id
     out = _reformulation_identities() + _soft_lasso_identities()
     for disc in discretisations:
         out += _recursion_identities(disc)
-    for disc in discretisations:  # the regime-switching model (beyond the paper, issue 13)
+    for disc in discretisations:  # the regime-switching model (beyond the paper, docs/paper.md §7)
         out += markov_identities(disc)
     return tuple(out)
 

@@ -1,4 +1,4 @@
-r"""The regime-switching model's identities (beyond the paper, issue 13), each with a negative twin.
+r"""The regime-switching model's identities (beyond the paper), each with a negative twin.
 
 Each row compares a form derived from the recursion with the chain's drive
 (:mod:`symfall.symbolic.regimes`) with a closed form typed in here only as the reference it is checked

@@ -1,4 +1,4 @@
-r"""The regime-switching soft-Lasso model, derived from the recursion (beyond the paper, issue 13).
+r"""The regime-switching soft-Lasso model, derived from the recursion (beyond the paper, §7).
 
 The paper draws the noise η_n of (newmain) independently at every step.  Here the part (low or
 high) from which V_n is drawn follows a two-state Markov chain s_n with persistence

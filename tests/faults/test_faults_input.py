@@ -199,7 +199,7 @@ def test_default_columns_on_a_file_with_drops_say_which_column_and_suggest_group
         rows += [f"{i * 0.02:.2f},{2 + np.sin(i):.6f},{drop}" for i in range(50)]
     data = tmp_path / "drops.csv"
     data.write_text("\n".join(rows) + "\n")
-    # issue 11: a 'drop' column is taken as the group when the time goes back, with a warning
+    # tracker files: a 'drop' column is taken as the group when the time goes back, with a warning
     with pytest.warns(UserWarning, match="'t' does not increase at data row 51: taking column "
                       "'drop' as the group.*--group drop"):
         assert read_series(data).groups == ("1", "2")
@@ -213,7 +213,7 @@ def test_a_time_column_chosen_by_default_is_named_with_the_remedy(tmp_path):
     for drop in (1, 2):
         rows += [f"{drop},{i / 15:.6f},{40 - i / 10:.4f},{-i / 3:.4f}" for i in range(30)]
     data.write_text("\n".join(rows) + "\n")
-    # issue 11: never 'drop' as the time; t_s and velocity_m_per_s by name, 'drop' the group
+    # tracker files: never 'drop' as the time; t_s and velocity_m_per_s by name, 'drop' the group
     s = read_series(data)
     assert s.columns == {"time": "t_s", "velocity": "velocity_m_per_s", "group": "drop"}
     assert s.input["group_default"] and s.groups == ("1", "2")

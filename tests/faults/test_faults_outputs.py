@@ -62,7 +62,7 @@ def data_file(tmp_path) -> Path:
 # --------------------------------------------------------------------------------------------
 def test_report_keeps_a_project_folder_that_holds_a_fit_json(tmp_path, monkeypatch, capsys,
                                                              data_file):
-    """The issue's reproduction: proj/ with data, a thesis and fit.json given as --models."""
+    """A user's project folder: proj/ with data, a thesis and fit.json given as --models."""
     monkeypatch.chdir(tmp_path)
     proj = tmp_path / "proj"
     proj.mkdir()

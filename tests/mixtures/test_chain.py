@@ -1,5 +1,5 @@
 """The regime-switching noise: the reference draw, the derived moments against long simulations,
-`symfall match --noise markov` and the model file's chain keys (issue 13, items 2 and 6)."""
+`symfall match --noise markov` and the model file's chain keys."""
 
 import json
 import shutil

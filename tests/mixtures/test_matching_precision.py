@@ -21,7 +21,7 @@ from symfall.mixtures.matching import match_moments
 EPS = np.finfo(float).eps
 
 
-def test_issue_example_now_succeeds_with_a_precision_warning(capsys):
+def test_mean_1e12_var_1e_4_succeeds_with_a_precision_warning(capsys):
     """mean 1e12, var 1e-4: support 284 ulps wide; each ulp moves σ² by 0.7 %, the nearest
     doubles give σ² to 0.16 % and the mean exactly."""
     assert main(["match", "uniform", "--mean", "1e12", "--var", "1e-4"]) == 0

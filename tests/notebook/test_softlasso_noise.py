@@ -1,4 +1,4 @@
-"""SoftLasso.simulate with the regime-switching noise (issue 13): the chain of the fit's
+"""SoftLasso.simulate with the regime-switching noise: the chain of the fit's
 ``parts_["chain"]``, reproducible per seed, different from the paper's iid noise, and κ = 0 the
 iid model bit for bit."""
 

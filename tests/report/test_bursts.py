@@ -1,4 +1,4 @@
-"""The report's section "Persistent bursts (beyond the paper)" (issue 13): its figure, its numbers
+"""The report's section "Persistent bursts (beyond the paper)": its figure, its numbers
 recomputed from the models and streams it documents, its targets from those numbers."""
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from symfall.report.pipeline import run_report
 def short_report(tmp_path_factory):
     """``symfall report --replicates 99 --stats-steps 2000 --stats-runs 2 --constraint none
     --smooth none`` (a few seconds): the unconstrained fit on raw differences, whose recursion
-    has the exact correlation time 5.90 that the issue quotes."""
+    has the exact correlation time 5.90 steps."""
     out = tmp_path_factory.mktemp("memory") / "rep"
     run_report(out_dir=out, replicates=99, stats_steps=2000, stats_runs=2, progress=False,
                constraint="none", smooth=None)

@@ -1,4 +1,4 @@
-"""symfall report on a user's own data: several drops, mm/s, a skewed part (issue 11, item 5).
+"""symfall report on a user's own data: several drops, mm/s, a skewed part.
 
 The file is made like a user's: three drops (the group column ``drop``, each drop's time starting
 again at 0 s), velocities in mm/s, and in the second drop a tracking glitch (the tracker ran off

@@ -1,4 +1,4 @@
-"""Review of the tracked input (issue 11): positions never taken for a velocity under --scale,
+"""Review of the tracked input: positions never taken for a velocity under --scale,
 --fps refused on a time in seconds, units stated twice refused, a pandas Series' name never a
 unit, fit_series given a DataFrame, and the likely group column named in the error."""
 

@@ -91,7 +91,7 @@ def test_omega2_is_recovered_with_auto_and_missed_without():
     √(6N)σ_m², against N A² Ω̃²/2), so the error is checked within 0.05 of the prediction and is
     > 30 %.  Auto: the filter keeps the cosine (the Savitzky–Golay gain at Ω cancels between v and
     v'') and leaves σ_m²‖h''‖² of noise, three orders of magnitude less, so the slope is within
-    5 % (the issue's bound; its bias Ω̃²/Ω² dt² − 1 = −0.13 %)."""
+    5 % (the bound asked of it; its bias Ω̃²/Ω² dt² − 1 = −0.13 %)."""
     tilde = 2 - 2 * math.cos(OMEGA * DT)
     sigma = 0.05
     predicted = (tilde * 0.5 + 2 * sigma**2) / (0.5 + sigma**2) / (OMEGA * DT) ** 2 - 1

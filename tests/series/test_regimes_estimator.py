@@ -1,4 +1,4 @@
-"""The chain's persistence κ from a velocity series: the two-state HMM (issue 13, items 2, 6)."""
+"""The chain's persistence κ from a velocity series: the two-state HMM (beyond the paper)."""
 
 import numpy as np
 import pytest

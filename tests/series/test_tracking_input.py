@@ -1,4 +1,4 @@
-"""Tracked input (issue 11, items 1-3): positions, frames, scale, units from names, Tracker and
+"""Tracked input: positions, frames, scale, units from names, Tracker and
 trackpy files, groups by default, and trimming the release transient."""
 
 from __future__ import annotations
@@ -195,7 +195,7 @@ def test_fit_command_records_the_input_and_prints_it(tmp_path, capsys):
 
 
 def test_positions_read_as_a_velocity_are_caught(tmp_path):
-    """Pixel positions against frames, the header commented out (issue 11): never fitted as a
+    """Pixel positions against frames, the header commented out: never fitted as a
     velocity without a word."""
     text = FIX["tracker-frame-y.csv"][0].replace("frame,y", "#frame,y")
     p = tmp_path / "nohead.csv"

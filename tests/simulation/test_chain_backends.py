@@ -1,4 +1,4 @@
-"""The regime-switching noise (issue 13, beyond the paper) in every backend and the exported C.
+"""The regime-switching noise (beyond the paper) in every backend and the exported C.
 
 The chain's part choice reuses each draw's first double u0 (symfall.mixtures.chain), so the python,
 casadi and c backends, the fused statistics and the standalone export must give the same numbers

@@ -1,4 +1,4 @@
-"""The sweep's ``noise`` key (issue 13): the regime-switching noise in a spec, its key, its
+"""The sweep's ``noise`` key: the regime-switching noise in a spec, its key, its
 mixture and its row; κ = 0 is the iid task's numbers."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The ε solver (issue 2, items 9-10)."""
+"""The ε solver."""
 
 import json
 import math

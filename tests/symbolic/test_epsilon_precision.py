@@ -140,7 +140,7 @@ def test_small_lambda_selects_the_limit_root(lam):
     assert sol.selected == pytest.approx(0.5 * 1.3 / 1.5, rel=1e-12)
 
 
-def test_issue_example_lambda_1e_16_exit_0(capsys):
+def test_lambda_1e_16_exits_0(capsys):
     assert main(["epsilon", "--omega2", "0.5", "--lam", "1e-16", "--k2", "1.3"]) == 0
     out = capsys.readouterr().out
     assert "ε = 0.433333333333   spectral radius 0.628768   selected" in out

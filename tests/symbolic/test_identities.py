@@ -1,4 +1,4 @@
-"""The symbolic derivation engine and `symfall check` (issue 2, items 5-8)."""
+"""The symbolic derivation engine and `symfall check`."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""The regime-switching model's derivation and its ε solver (issue 13, items 1 and 6)."""
+"""The regime-switching model's derivation and its ε solver (beyond the paper)."""
 
 import math
 

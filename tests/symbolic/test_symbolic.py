@@ -1,4 +1,4 @@
-"""The ADE library and the reformulation as CasADi expressions (issue 2, items 3-4)."""
+"""The ADE library and the reformulation as CasADi expressions."""
 
 import numpy as np
 import pytest
