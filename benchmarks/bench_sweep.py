@@ -48,7 +48,7 @@ from pathlib import Path
 
 def make_model(directory: Path) -> tuple[Path, Path]:
     """(model.json fitted from the shipped series, a copy with its uniform mixture matched)."""
-    from symfall.benchmark_data import benchmark_path
+    from symfall.series.synthetic import benchmark_path
     from symfall.cli import main
 
     model = directory / "model.json"
@@ -65,10 +65,10 @@ def make_model(directory: Path) -> tuple[Path, Path]:
 
 def _loop(matched: str, seeds, steps: int) -> dict:
     """seed → statistics of the plain loop over ``seeds``."""
-    from symfall.mixtures.distributions import superposition_from_dict
+    from symfall.mixtures.superposition import superposition_from_dict
     from symfall.model import load_model
     from symfall.patterns import pattern_statistics
-    from symfall.simulation.backends import simulate
+    from symfall import simulate
     from symfall.sweep.task import STATS_CHUNK
 
     model = load_model(matched)

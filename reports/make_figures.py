@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv=None) -> int:
     from symfall.errors import SymfallError
-    from symfall.figures import series_for_model
+    from symfall.report.figures import series_for_model
     from symfall.model import load_model
     from symfall.report import DEFAULT_SEED, SUPERPOSITIONS, draw_figures
 

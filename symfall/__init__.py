@@ -18,16 +18,11 @@ In a notebook::
     v = est.simulate(2000, seed=1)
 
 The public API (``dir(symfall)``) is imported lazily, so that ``symfall --help`` stays fast.
-The modules of the earlier flat layout (``symfall.epsilon``, ``symfall.ckernel``, …) stay
-importable under their old names: each is the same module object as its new home (:data:`MOVED`).
 """
 
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.util
-import sys
 
 __version__ = "0.1.0"
 
@@ -60,58 +55,16 @@ _LAZY = {
     "run_report": "symfall.report.pipeline",
 }
 
-#: Old module name (flat layout) → the module that holds that code now.  ``symfall.fit`` and
-#: ``symfall.simulate`` are not here: they are the functions of the API.
-MOVED = {
-    "symfall.algebra": "symfall.symbolic.algebra",
-    "symfall.derivations": "symfall.symbolic.derivations",
-    "symfall.identities": "symfall.symbolic.identities",
-    "symfall.epsilon": "symfall.symbolic.epsilon",
-    "symfall.derivatives": "symfall.series.differences",
-    "symfall.benchmark_data": "symfall.series.synthetic",
-    "symfall.distributions": "symfall.mixtures.distributions",
-    "symfall.matching": "symfall.mixtures.matching",
-    "symfall.ckernel": "symfall.simulation.kernel",
-    "symfall.codegen": "symfall.simulation.export",
-    "symfall.baselines": "symfall.simulation.baselines",
-    "symfall.bench": "symfall.simulation.bench",
-    "symfall.figures": "symfall.report.figures",
-}
-
 __all__ = ["__version__", *_LAZY]
-
-
-class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Import an old module name as the very module object of its new home."""
-
-    def find_spec(self, fullname, path=None, target=None):
-        if fullname in MOVED:
-            return importlib.util.spec_from_loader(fullname, self)
-        return None
-
-    def create_module(self, spec):
-        module = importlib.import_module(MOVED[spec.name])
-        self._spec = module.__spec__  # the import system overwrites __spec__ with the alias's
-        return module
-
-    def exec_module(self, module):  # executed already, under its new name
-        module.__spec__ = self._spec
-
-
-if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
-    sys.meta_path.append(_MovedModules())
 
 
 def __getattr__(name: str):
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
-    old = f"symfall.{name}"
-    if old in MOVED:
-        return importlib.import_module(old)
     raise AttributeError(f"module 'symfall' has no attribute {name!r}")
 
 
 def __dir__():
     """The public API and the subpackages (not this module's own imports)."""
-    own = {"annotations", "importlib", "sys"}
+    own = {"annotations", "importlib"}
     return sorted((set(globals()) - own) | set(__all__))

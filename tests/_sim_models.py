@@ -3,7 +3,8 @@
 The fit is plausible, not measured: β9 = 1 and ω² = 0.05, c = 1, d = 0.9 give the coefficients
 through the inverse of (new-model1); λ = 0.1.  The mixtures are the paper's Example 2
 moment-matched components with w = 0.9683; their mean and variance come from
-symfall.distributions, k² from symfall.symbolic.k2_expression and ε from symfall.epsilon.
+symfall.mixtures.superposition, k² from symfall.symbolic.k2_expression and ε from
+symfall.symbolic.epsilon.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import copy
 
 from symfall import symbolic as sym
-from symfall.mixtures.distributions import superposition_from_dict
+from symfall.mixtures.superposition import superposition_from_dict
 from symfall.symbolic.epsilon import solve_epsilon
 
 OMEGA2, LAM, C, D = 0.05, 0.1, 1.0, 0.9

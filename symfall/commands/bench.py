@@ -5,7 +5,7 @@ named benchmarks (default: all), each figure beside its baseline in the same run
 machine's load.  ``simulate``: ns per step of the python, casadi and c backends, of numpy +
 scipy.signal.lfilter pipelines and of a plain hand-written C loop; the first compile and a
 cached load of the C kernel; two trajectories against one; four on one thread in one call
-against four calls (see ``symfall.bench``).  ``statistics``: a sweep task's statistics fused
+against four calls (see ``symfall.simulation.bench``).  ``statistics``: a sweep task's statistics fused
 into the simulation against the bare simulation, and ``pattern_statistics`` of an array in C
 against the Python reference (``symfall.patterns.bench``; ``--steps`` / 2, at least 10⁵).
 The fit and report timings are measured by ``benchmarks/bench_fit.py`` (it needs

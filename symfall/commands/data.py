@@ -1,7 +1,7 @@
 """``symfall data``: the data sets symfall ships.
 
 ``symfall data benchmark -o FILE.csv [--seed S] [--samples N]`` writes the synthetic benchmark
-series (a sphere settling in a wormlike micellar fluid; model in :mod:`symfall.benchmark_data`):
+series (a sphere settling in a wormlike micellar fluid; model in :mod:`symfall.series.synthetic`):
 columns ``t`` (s) and ``v`` (cm/s) at 50 frames/s, after ``#`` header lines that say it is
 synthetic, the model, its parameters, the seed and the symfall version.  With the default seed
 and samples it reproduces the series shipped inside the package byte for byte.

@@ -50,7 +50,7 @@ def _model_inputs(path):
     target = None
     mixture = model.mixture
     if mixture is not None:
-        from ..mixtures.distributions import superposition_from_dict
+        from ..mixtures.superposition import superposition_from_dict
 
         target = superposition_from_dict(mixture)
     if thr is None and target is None:

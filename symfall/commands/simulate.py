@@ -9,7 +9,7 @@ of a step comma-separated).  ``-o`` writes ``.npy`` (shape (N,), or (M, N) with 
 or ``.csv`` (a header ``step,v`` or ``step,traj_0,…``, then one row a step, ``%.17g``),
 atomically.  Trajectory j uses the stream PCG64(SeedSequence(S, spawn_key=(j,))); without --seed
 a fresh seed is drawn.  ``--model`` picks a baseline (newton, stokes, lee, hard-lasso, quadric;
-see ``symfall.baselines``) instead of the soft-Lasso recursion (``soft-lasso``, the default).
+see ``symfall.simulation.baselines``) instead of the soft-Lasso recursion (``soft-lasso``, the default).
 
 ``--stats-only`` keeps no trajectory: the C loop feeds the pattern statistics as it simulates
 (``symfall.simulate(..., stats=True)``; threshold the model's ``parts.threshold``, else Otsu's;
@@ -136,7 +136,7 @@ def check_sizes(args) -> None:
     burn-in) must fit in this machine's memory.
     """
     from ..io import check_memory
-    from ..sweep.driver import MAX_STEPS
+    from ..sweep.values import MAX_STEPS
 
     steps, burn_in = args.steps, args.burn_in
     m = 1 if args.trajectories is None else args.trajectories
@@ -201,7 +201,7 @@ def run(args) -> int:
     if args.baseline == "soft-lasso":
         if args.param:
             raise SymfallError("--param is for the baseline models (--model NAME)")
-        from ..simulation.setup import simulate
+        from ..patterns.fused import simulate
 
         values = simulate(model, backend=args.backend or "c",
                           discretisation=args.discretisation, **common)

@@ -1,8 +1,8 @@
-"""Stage 5, the distribution of v: the uniform, Wigner and triangular families and their
-two-part superpositions (:mod:`~symfall.mixtures.distributions`, which gathers
-:mod:`~symfall.mixtures.expressions`, :mod:`~symfall.mixtures.families`,
-:mod:`~symfall.mixtures.superposition` and the sampling stream contract of
-:mod:`~symfall.mixtures.sampling`), moment matching and the model's mixture with its ε
+"""Stage 5, the distribution of v: the uniform, Wigner and triangular families
+(:mod:`~symfall.mixtures.families`, their CasADi expressions :mod:`~symfall.mixtures.expressions`)
+and their two-part superpositions (:mod:`~symfall.mixtures.superposition`), the sampling stream
+contract (:mod:`~symfall.mixtures.sampling`), the regime-switching chain over the parts
+(:mod:`~symfall.mixtures.chain`), moment matching and the model's mixture with its ε
 (:mod:`~symfall.mixtures.matching`).
 """
 

@@ -1,9 +1,22 @@
 r"""The three velocity distributions of Section 3.1: uniform, Wigner semicircle, triangular.
 
-Each is a frozen dataclass of its support (a, b) (and mode) in velocity units; cdf, pdf, mean and
-variance come from the CasADi expressions of :mod:`symfall.mixtures.expressions`, sampling follows
-the stream contract of :mod:`symfall.mixtures.sampling`, and the quantile is a closed form where
-there is one (bisection on the cdf for the Wigner family).
+The paper ("CDFs of the three distributions") puts each on a support (a, b), velocities in the
+data's unit:
+
+* uniform:  F_u(v, (a, b)) = (v − a)/(b − a), mean (a + b)/2, variance (b − a)²/12;
+* Wigner semicircle, with x = (2v − a − b)/(b − a):
+  F_W(v, (a, b)) = 1/2 + arcsin(x)/π + x √(1 − x²)/π, mean (a + b)/2, variance (b − a)²/16;
+* triangular with mode c (a ≤ c ≤ b): F_t = (v − a)²/((b − a)(c − a)) for a < v ≤ c and
+  1 − (b − v)²/((b − a)(b − c)) for c < v ≤ b, mean (a + b + c)/3, variance
+  (a² + b² + c² − ab − ac − bc)/18 (evaluated as the equal ((a − b)² + (a − c)² + (b − c)²)/36,
+  free of cancellation far from the origin).
+
+Each is a frozen dataclass of its support (a, b) (and mode) in velocity units; cdf, pdf (the
+CasADi derivative of the cdf), mean and variance come from the CasADi expressions of
+:mod:`symfall.mixtures.expressions`, sampling follows the stream contract of
+:mod:`symfall.mixtures.sampling`, and the quantile is a closed form where there is one
+(bisection on the cdf for the Wigner family).  Their superpositions:
+:mod:`symfall.mixtures.superposition`.
 """
 
 from __future__ import annotations

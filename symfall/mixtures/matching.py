@@ -37,13 +37,9 @@ from .families import FAMILY_CLASSES, Triangular
 from .superposition import Superposition
 from ..checks import is_finite_number
 from ..errors import InadmissibleError, SymfallError
+from ..vocabulary import EXAMPLE1_SUPPORTS, PAPER_WEIGHT
 
 __all__ = [
-    "EXAMPLE1_SUPPORTS",
-    "EXAMPLE1_MODES",
-    "EXAMPLE2_PARTS",
-    "EXAMPLE2_TABLE",
-    "EXAMPLE2_MIDPOINTS",
     "match_moments",
     "rule_of_thumb",
     "superposition_for_parts",
@@ -52,11 +48,6 @@ __all__ = [
     "mixture_object",
     "mixture_for_model",
 ]
-
-from ..vocabulary import (  # noqa: E402 - the paper's tables, re-exported here
-    EXAMPLE1_MODES, EXAMPLE1_SUPPORTS, EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE,
-    PAPER_WEIGHT,
-)
 
 
 def _finite(name: str, value) -> float:

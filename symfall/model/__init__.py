@@ -1,9 +1,12 @@
 """Stage 3, the model file ``symfall.model/1``: the frozen :class:`Model` with its validation,
-:func:`load_model` and :func:`save_model` (:mod:`~symfall.model.file`), and its readable
-summary (:mod:`~symfall.model.summary`).  Re-exports the old ``symfall.model`` module's names.
+:func:`load_model` and :func:`save_model` (:mod:`~symfall.model.file`), the checks of its
+regime-chain keys (:mod:`~symfall.model.chain`) and its readable summary
+(:mod:`~symfall.model.summary`).
 """
 
 from __future__ import annotations
 
-from .file import *  # noqa: F401,F403
-from .file import __all__  # noqa: F401
+from .file import CONSTRAINTS, SCHEMA, Model, load_model, save_model
+from .summary import paper_refit_line
+
+__all__ = ["SCHEMA", "CONSTRAINTS", "Model", "load_model", "paper_refit_line", "save_model"]

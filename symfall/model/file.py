@@ -26,9 +26,9 @@ from ..io import atomic_write_json, read_input
 from ..symbolic.expressions import TERM_NAMES
 from ..vocabulary import DISCRETISATIONS
 from .chain import check_chain_keys
-from .summary import html_table, paper_refit_line, repr_text, summary_text
+from .summary import html_table, repr_text, summary_text
 
-__all__ = ["SCHEMA", "CONSTRAINTS", "Model", "load_model", "paper_refit_line", "save_model"]
+__all__ = ["SCHEMA", "CONSTRAINTS", "Model", "load_model", "save_model"]
 
 #: The schema tag of every model file.
 SCHEMA = "symfall.model/1"

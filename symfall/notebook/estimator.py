@@ -283,7 +283,7 @@ class SoftLasso:
         data's unit.  Returns shape (``steps``,) for one trajectory,
         (``trajectories``, ``steps``) for several; the same ``seed`` gives the same numbers.
         """
-        from ..simulation.setup import simulate
+        from ..patterns.fused import simulate
 
         self._check_fitted("simulate()")
         if not (isinstance(trajectories, (int, np.integer)) and trajectories >= 1):

@@ -1,9 +1,16 @@
 """Stage 7, pattern statistics of trajectories (mean, variance, autocorrelation, sudden
-accelerations, W1, long-time spread).  Re-exports :mod:`symfall.patterns.statistics` (the old
-``symfall.patterns`` module).
+accelerations, W1, long-time spread): :func:`pattern_statistics` (:mod:`.statistics`, its
+accumulators :mod:`.accumulators`, W1 :mod:`.wasserstein`), the trajectory files
+(:mod:`.trajectories`), the same statistics in C (:mod:`.cstats`) and fused into the simulation
+(:mod:`.fused`, :func:`symfall.simulate`), the correlation time (:mod:`.memory`).
 """
 
 from __future__ import annotations
 
-from .statistics import *  # noqa: F401,F403
-from .statistics import __all__  # noqa: F401
+from .statistics import (MAX_LAG, PatternStatistics, otsu_threshold, pattern_statistics,
+                         statistics_from_accumulators)
+from .trajectories import load_trajectory
+from .wasserstein import wasserstein1_samples
+
+__all__ = ["MAX_LAG", "PatternStatistics", "pattern_statistics", "otsu_threshold",
+           "statistics_from_accumulators", "load_trajectory", "wasserstein1_samples"]

@@ -41,7 +41,7 @@ def _check(a, b) -> None:
 
 
 def _functions(model: dict, steps: int, seed: int) -> dict[str, Callable[[], Any]]:
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
     from ..simulation.kernel import load_kernel, states_of
     from ..simulation.setup import setup_from_model
     from ..simulation.streams import trajectory_generators

@@ -58,7 +58,7 @@ class StatsState(ctypes.Structure):
 def stats_library():
     """The kernel library (compiled and cached on first use) with the statistics' signatures.
 
-    Raises :class:`symfall.simulation.kernel.CompilerUnavailable` without a working compiler.
+    Raises :class:`symfall.simulation.build.CompilerUnavailable` without a working compiler.
     """
     from ..simulation.kernel import load_kernel
 

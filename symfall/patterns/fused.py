@@ -159,7 +159,7 @@ def simulate_statistics(setup, steps: int, states: np.ndarray, v0: float, v1: fl
     :func:`symfall.patterns.statistics.pattern_statistics` (threshold in velocity units,
     default Otsu's; ``target`` the W1 target); ``keep``: samples in all up to which a
     trajectory whose statistics need its range is simulated into memory (module doc).
-    Raises :class:`~symfall.simulation.kernel.CompilerUnavailable` without a compiler.
+    Raises :class:`~symfall.simulation.build.CompilerUnavailable` without a compiler.
     """
     states = np.ascontiguousarray(states, dtype=np.uint64).reshape(-1, 4)
     M = states.shape[0]
@@ -195,9 +195,10 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
     import warnings
 
     from ..checks import integer
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
     from ..simulation import backends
-    from ..simulation.kernel import CompilerUnavailable, states_of
+    from ..simulation.build import CompilerUnavailable
+    from ..simulation.kernel import states_of
     from ..simulation.setup import initial_value, setup_from_model
     from ..simulation.streams import trajectory_generators
 
@@ -223,8 +224,8 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
         except CompilerUnavailable as exc:
             warnings.warn(f"no working C compiler ({exc}); using the casadi backend")
             backend = "casadi"
-    x = backends.simulate(model, steps, seed, backend, v0, v1, burn_in,
-                          trajectories, random_init, discretisation)
+    x = backends.simulate_velocities(model, steps, seed, backend, v0, v1, burn_in,
+                                     trajectories, random_init, discretisation)
     return pattern_statistics(x, threshold=thr, target=target, threshold_rule=rule, **options)
 
 
@@ -233,24 +234,57 @@ def simulate(model, steps: int, seed=None, backend: str = "c", v0: float | None 
              random_init: bool = False, discretisation: str | None = None, stats: bool = False,
              threshold: float | None = None, target="mixture", windows: int = 9,
              bins: int = 4096, max_lag: int = MAX_LAG):
-    r"""Simulate the soft-Lasso recursion (newmain): the velocities, or with ``stats=True`` their
-    :class:`PatternStatistics` without keeping the trajectory.
+    r"""Simulate the soft-Lasso recursion (newmain) of a model with a mixture: the velocities,
+    or with ``stats=True`` their :class:`PatternStatistics` without keeping the trajectory.
 
-    The parameters up to ``discretisation`` are those of
-    :func:`symfall.simulation.backends.simulate` (same seed, same numbers), which returns the
-    velocities (shape (N,), or (M, N) with ``trajectories``) when ``stats`` is False.  With
-    ``stats=True`` the c backend simulates in cache-sized blocks and feeds the C statistics
-    (:func:`simulate_statistics`); the other backends simulate, then summarise.  Options of
-    the statistics (:func:`symfall.patterns.statistics.pattern_statistics`): ``threshold``
-    (velocity units; default the model's ``parts.threshold``, else Otsu's), ``target`` (the W1
-    target; default ``"mixture"``, the model's mixture; None for no W1), ``windows``,
-    ``bins``, ``max_lag`` (steps).
+    Parameters
+    ----------
+    model : symfall.model.Model or dict
+        A model file's content (``docs/model-file.md``) with a ``mixture`` (``symfall match``).
+    steps : int
+        N ≥ 1: number of velocities per trajectory (one per step = one sample).
+    seed : int, numpy.random.SeedSequence, numpy.random.Generator or None
+        The random source; trajectory j uses PCG64(SeedSequence(seed, spawn_key=(j,)))
+        (:mod:`symfall.simulation.streams`).  None: fresh entropy from the OS.
+    backend : {"c", "python", "casadi"}
+        "c" falls back to "casadi" with a warning when no C compiler works; all three give the
+        same numbers for the same seed (to rounding).
+    v0, v1 : float, optional
+        Initial values v_0, v_1 (velocity units); default v̄ each.
+    burn_in : int
+        Steps after v_1 that are simulated and dropped before the N returned ones.
+    trajectories : int, optional
+        M ≥ 1 independent trajectories; the velocities then have shape (M, N).
+    random_init : bool
+        Draw v_0 and v_1 from the mixture (from each trajectory's stream, before the noise).
+    discretisation : {"paper", "consistent"}, optional
+        Overrides the model's; ε is solved again when it differs from the mixture's.
+    stats : bool
+        Return the trajectories' pattern statistics instead: the c backend feeds the C
+        statistics block by block (:func:`simulate_statistics`), the others summarise after.
+    threshold, target, windows, bins, max_lag
+        With ``stats``, the options of :func:`symfall.patterns.statistics.pattern_statistics`:
+        ``threshold`` (velocity units; default the model's ``parts.threshold``, else Otsu's),
+        ``target`` (the W1 target; default ``"mixture"``, the model's mixture; None for no
+        W1), ``windows``, ``bins``, ``max_lag`` (steps).
+
+    Returns
+    -------
+    numpy.ndarray or PatternStatistics
+        The velocities v_2 … (after burn-in), shape (N,), or (M, N) with ``trajectories``; with
+        ``stats``, their statistics.
+
+    Raises
+    ------
+    SymfallError
+        Bad input: no mixture, an inadmissible ε, non-finite parameters, N < 1, an unknown
+        backend, ``random_init`` together with v0/v1, a non-finite trajectory.
     """
     if not stats:
-        from ..simulation import backends
+        from ..simulation.backends import simulate_velocities
 
-        return backends.simulate(model, steps, seed, backend, v0, v1, burn_in, trajectories,
-                                 random_init, discretisation)
+        return simulate_velocities(model, steps, seed, backend, v0, v1, burn_in, trajectories,
+                                   random_init, discretisation)
     options = {"threshold": threshold, "target": target, "windows": windows, "bins": bins,
                "max_lag": max_lag}
     return _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectories,

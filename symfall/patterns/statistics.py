@@ -52,7 +52,7 @@ from ..checks import finite_number
 from ..errors import SymfallError
 from .accumulators import Moments, RunAccumulator
 from .trajectories import load_trajectory
-from .wasserstein import w1_edges, w1_from_counts, wasserstein1_samples
+from .wasserstein import w1_edges, w1_from_counts
 
 __all__ = [
     "MAX_LAG",
@@ -64,8 +64,6 @@ __all__ = [
     "check_span",
     "check_threshold",
     "otsu_from_histogram",
-    "wasserstein1_samples",
-    "load_trajectory",
 ]
 
 #: Largest autocorrelation lag reported (steps).
@@ -360,7 +358,7 @@ def _engine(engine: str | None) -> str:
         raise SymfallError(f"engine must be 'c' or 'python', got {engine!r}")
     if engine == "python":
         return engine
-    from ..simulation.kernel import CompilerUnavailable
+    from ..simulation.build import CompilerUnavailable
     from .cstats import stats_library
 
     try:
@@ -450,7 +448,7 @@ def pattern_statistics(
     trajectories), ``threshold`` (velocity units; default Otsu's of a ``bins``-bin histogram,
     pass a model's ``parts.threshold`` for the data's split), ``target`` (the W1 target: a
     sample, or a distribution with ``.cdf`` such as a
-    :class:`symfall.distributions.Superposition`), ``windows`` (per trajectory, for the
+    :class:`symfall.mixtures.superposition.Superposition`), ``windows`` (per trajectory, for the
     long-time spread; 9 as Figure 11), ``chunk`` (samples read at a time: memory O(chunk +
     bins)), ``bins`` (of the W1 grid and Otsu's histogram), ``max_lag`` (steps),
     ``threshold_rule`` (the label recorded; default ``"given"`` or ``"otsu"``) and ``engine``

@@ -15,9 +15,9 @@ with ``noise = "markov"`` and the fit's κ̂ (:func:`symfall.mixtures.matching.m
 its ε solved from the generalised ε equation.
 
 Simulations (newmain, ``stats_runs`` runs of ``stats_steps`` steps from random initial values,
-1000 burn-in steps dropped, as section 6): the iid model with SeedSequence(seed,
-spawn_key=(12, i)) — the very runs of section 6's row of superposition i — and the
-regime-switching one with SeedSequence(seed, spawn_key=(14, i)).  The statistics are
+1000 burn-in steps dropped, as section 6): the iid model from the report's stream ``patterns``
+(i) — the very runs of section 6's row of superposition i — and the regime-switching one from
+the stream ``bursts`` (i) (:data:`symfall.report.settings.STREAMS`).  The statistics are
 :func:`symfall.patterns.statistics.pattern_statistics` with ``max_lag`` = :data:`BURST_LAG`
 (its acf: γ(k)/γ(0), γ(k) the mean of the lag-k products of deviations from the pooled mean
 within each trajectory), threshold the data's split, W1 target the data's sample.
@@ -41,8 +41,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import SymfallError
+from .settings import stream
 
-__all__ = ["BURST_FAMILIES", "BURST_LAG", "BATCHES_PER_RUN", "STRETCH_STEPS", "BURST_STREAM",
+__all__ = ["BURST_FAMILIES", "BURST_LAG", "BATCHES_PER_RUN", "STRETCH_STEPS",
            "burst_models", "burst_backend", "batch_errors", "burst_numbers", "burst_jobs",
            "public_numbers"]
 
@@ -54,8 +55,6 @@ BURST_LAG = 50
 BATCHES_PER_RUN = 10
 #: Steps of Figure 13's stretches (at most; fewer when the data or the runs are shorter).
 STRETCH_STEPS = 4000
-#: The first spawn key of the regime-switching simulation's streams, (14, i).
-BURST_STREAM = 14
 #: The statistics kept in report.json (steps, velocity units).
 _KEEP = ("runs", "steps", "mean", "variance", "acf", "share_above",
          "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions", "w1")
@@ -102,7 +101,7 @@ def burst_backend(model, backend: str = "c") -> str:
     section right on a build whose C kernel does not draw the chain yet, at a cost of
     milliseconds.
     """
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
 
     if backend == "python":
         return backend
@@ -145,13 +144,12 @@ def _statistics(traj, threshold: float, target) -> dict:
     return {k: d.get(k) for k in _KEEP}
 
 
-def _simulate(model, key: tuple, seed: int, steps: int, runs: int, backend: str) -> np.ndarray:
+def _simulate(model, seeds, steps: int, runs: int, backend: str) -> np.ndarray:
     """``runs`` runs of ``steps`` steps from random initial values (1000 burn-in steps dropped)."""
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
 
-    return simulate(model, steps=steps, trajectories=runs, backend=backend,
-                    seed=np.random.SeedSequence(seed, spawn_key=key), random_init=True,
-                    burn_in=_BURN_IN)
+    return simulate(model, steps=steps, trajectories=runs, backend=backend, seed=seeds,
+                    random_init=True, burn_in=_BURN_IN)
 
 
 def _stretch_length(series, steps: int) -> int:
@@ -169,8 +167,9 @@ def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, 
 
     v = np.asarray(series.v, dtype=float)
     used = burst_backend(markov, backend)
-    runs = {"iid": _simulate(iid, (12, index), seed, stats_steps, stats_runs, backend),
-            "markov": _simulate(markov, (BURST_STREAM, index), seed, stats_steps, stats_runs,
+    runs = {"iid": _simulate(iid, stream(seed, "patterns", index), stats_steps, stats_runs,
+                             backend),
+            "markov": _simulate(markov, stream(seed, "bursts", index), stats_steps, stats_runs,
                                 used)}
     stats = {"data": _statistics(v, threshold, None),
              **{k: _statistics(t, threshold, v) for k, t in runs.items()}}

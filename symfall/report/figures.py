@@ -24,8 +24,8 @@ Figure 12   (not in the paper) the pattern statistics of every simulation beside
 Time axes: the series in seconds, simulations in steps (one step = one sample of the data).
 Velocities in the data's unit (the model file's ``data.units.velocity``).
 
-Every random thing takes a seed: a simulation figure with seed S and figure number F uses the
-streams PCG64(SeedSequence(S, spawn_key=(F, j))) for its runs j (see :func:`symfall.simulate`).
+Every random thing takes a seed S: the figures read the report's streams ``scatter`` and
+``figure`` (:data:`symfall.report.settings.STREAMS`; figure F's run j: spawn key (F, j)).
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import SymfallError
+from .settings import stream
 
 __all__ = [
     "FAMILY_LABELS",
@@ -226,7 +227,7 @@ def figure_scatter(series, model, max_points: int = 20000, seed: int = 0, *,
     d = derivatives if derivatives is not None else _model_derivatives(series, model)
     b = paper_betas(model.fit["coefficients"])
     unit = velocity_unit(model)
-    rng = np.random.default_rng(seed)
+    rng = np.random.Generator(np.random.PCG64(stream(seed, "scatter")))
     idx = np.arange(d.n) if d.n <= max_points else rng.choice(d.n, max_points, replace=False)
     fig = Figure(figsize=(6.4, 4.4), dpi=_DPI, layout="constrained")
     ax = fig.subplots()
@@ -260,7 +261,7 @@ def _model_derivatives(series, model):
 
 def _superposition(mixture: Mapping):
     """The superposition (a distribution with ``pdf``) of a model file's mixture."""
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
 
     return superposition_from_dict(mixture)
 
@@ -299,22 +300,17 @@ def figure_histogram(series, models: Sequence, bins: int = 120) -> Figure:
 # --------------------------------------------------------------------------------------------
 # Figures 4–11: simulations
 # --------------------------------------------------------------------------------------------
-def _seed(seed: int, figure: int) -> np.random.SeedSequence:
-    """SeedSequence(seed, spawn_key=(figure,)): the streams of one figure's runs."""
-    return np.random.SeedSequence(int(seed), spawn_key=(int(figure),))
-
-
 def figure_simulations(model, figure: int, seed: int, steps: int = 2000, runs: int = 4,
                        burn_in: int = 1000) -> Figure:
     """Figures 4–9: ``runs`` independent simulated trajectories (newmain) of ``steps`` steps.
 
-    Run j starts from v0 = v1 = v̄ and uses the stream PCG64(SeedSequence(seed, spawn_key=
-    (figure, j))); the first ``burn_in`` steps are dropped.
+    Run j starts from v0 = v1 = v̄ and reads the report's stream ``figure`` (figure, j); the
+    first ``burn_in`` steps are dropped.
     """
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
 
     mix = _mixture(model)
-    traj = simulate(model, steps=steps, seed=_seed(seed, figure), trajectories=runs,
+    traj = simulate(model, steps=steps, seed=stream(seed, "figure", figure), trajectories=runs,
                     burn_in=burn_in)
     unit = velocity_unit(model)
     thr = model.parts.get("threshold")
@@ -337,23 +333,23 @@ def figure_simulations(model, figure: int, seed: int, steps: int = 2000, runs: i
 
 def initial_values(model, seed: int, count: int = 9) -> np.ndarray:
     """Figure 10's initial values: ``count`` values uniform on the data's observed range
-    (``parts.range1`` low end to ``parts.range2`` high end), from the stream
-    PCG64(SeedSequence(seed, spawn_key=(10,)))."""
+    (``parts.range1`` low end to ``parts.range2`` high end), from the report's stream
+    ``figure`` (10)."""
     p = model.parts
     lo = p.get("range1", [p["m1"] - 3 * math.sqrt(p["var1"])])[0]
     hi = p.get("range2", [None, p["m2"] + 3 * math.sqrt(p["var2"])])[1]
-    rng = np.random.Generator(np.random.PCG64(_seed(seed, 10)))
+    rng = np.random.Generator(np.random.PCG64(stream(seed, "figure", 10)))
     return np.round(rng.uniform(lo, hi, count), 3)
 
 
 def figure_initial_values(model, seed: int, steps: int = 1000, count: int = 9) -> Figure:
     """Figure 10 (initialtwotr2): runs from ``count`` random initial values v0 = v1.
 
-    Run j starts from the j-th value of :func:`initial_values` with the stream
-    PCG64(SeedSequence(seed, spawn_key=(10, j))); nothing is dropped: steps 0 and 1 are v0 and
-    v1 (red dots), then the ``steps`` simulated values.
+    Run j starts from the j-th value of :func:`initial_values` and reads the report's stream
+    ``figure`` (10, j); nothing is dropped: steps 0 and 1 are v0 and v1 (red dots), then the
+    ``steps`` simulated values.
     """
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
 
     mix = _mixture(model)
     starts = initial_values(model, seed, count)
@@ -361,8 +357,8 @@ def figure_initial_values(model, seed: int, steps: int = 1000, count: int = 9) -
     fig = Figure(figsize=(9.0, 6.6), dpi=_DPI, layout="constrained")
     axes = fig.subplots(3, 3, sharex=True, sharey=True).ravel()
     for j, (ax, x0) in enumerate(zip(axes, starts)):
-        row = simulate(model, steps=steps, seed=np.random.SeedSequence(int(seed), spawn_key=(10, j)),
-                       v0=float(x0), v1=float(x0))
+        row = simulate(model, steps=steps, seed=stream(seed, "figure", 10, j), v0=float(x0),
+                       v1=float(x0))
         ax.plot(np.arange(steps + 2), np.concatenate([[x0, x0], row]), lw=0.5, color=_BLUE)
         ax.plot([0, 1], [x0, x0], "o", color=_RED, ms=3)
         ax.text(0.98, 0.95, f"v0 = v1 = {x0:.3g}", transform=ax.transAxes, ha="right",
@@ -379,11 +375,11 @@ def figure_initial_values(model, seed: int, steps: int = 1000, count: int = 9) -
 
 def figure_long_time(model, seed: int, steps: int = 6500, windows: int = 9) -> Figure:
     """Figure 11 (longtimetwotr2): one run of ``steps`` iterations shown in ``windows``
-    consecutive windows (stream PCG64(SeedSequence(seed, spawn_key=(11, 0))))."""
-    from ..simulation.setup import simulate
+    consecutive windows (the report's stream ``figure`` (11), its run 0)."""
+    from ..patterns.fused import simulate
 
     mix = _mixture(model)
-    row = simulate(model, steps=steps, seed=_seed(seed, 11), trajectories=1)
+    row = simulate(model, steps=steps, seed=stream(seed, "figure", 11), trajectories=1)
     row = np.asarray(row).reshape(-1)
     unit = velocity_unit(model)
     edges = np.linspace(0, steps, windows + 1).astype(int)

@@ -11,9 +11,8 @@ quantiles at 0, 1/8, …, 1, the support's ends included), with no burn-in, agai
 from the stationary law (v0, v1 drawn from the mixture, then ceil(20/(1 − ρ)) burn-in steps
 dropped, ρ^burn-in ≤ e⁻²⁰), all 2L steps long with L = ceil(5/(1 − ρ)) the transient (ρ the
 spectral radius).  The windows compared are the first L steps and the next L (after the
-transient); start j of superposition i uses the stream SeedSequence(seed, spawn_key=(13, i, j)),
-the stationary runs SeedSequence(seed, spawn_key=(13, i, 9)).  Time in steps, velocities in
-the data's unit.
+transient); the streams are the report's ``initial_values`` (:data:`symfall.report.settings.STREAMS`).
+Time in steps, velocities in the data's unit.
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .settings import stream
 from ..patterns.memory import (ar2_integrated_time, ar2_start_response, envelope_window,
                                initial_value_test, sokal_integrated_time,
                                transient_length)
@@ -58,15 +58,16 @@ def mixture_starts(model: Any, quantiles: Sequence[float] = START_QUANTILES) -> 
     return [lo if q <= 0 else hi if q >= 1 else float(sp.quantile(q)) for q in quantiles]
 
 
-def initial_value_comparison(model: Any, seed: int, key: tuple[int, ...],
+def initial_value_comparison(model: Any, seed: int, index: tuple[int, ...],
                              starts: Sequence[float] | None = None,
                              runs_per_start: int = RUNS_PER_START,
                              horizon: int | None = None) -> dict:
     """The initial-value test of one model (module docstring).
 
     ``starts`` default :func:`mixture_starts`; ``horizon`` the window length L (default
-    ceil(5/(1 − ρ))).  Streams: start j uses SeedSequence(seed, spawn_key=(*key, j)), the
-    stationary runs (*key, number of starts).  Returns ``{"spectral_radius", "transient_steps"
+    ceil(5/(1 − ρ))).  Streams: the report's ``initial_values`` of ``index`` (superposition
+    i's: ``(i,)``); start j's runs ``(*index, j)``, the stationary runs ``(*index, number of
+    starts)`` (:func:`symfall.report.settings.stream`).  Returns ``{"spectral_radius", "transient_steps"
     (L), "starts", "runs_per_start", "stationary_runs", "stationary_burn_in", "first" (steps
     0 … L−1), "after" (steps L … 2L−1)}``, each window as
     :func:`symfall.patterns.memory.initial_value_test` gives it, with ``exact_shift`` (the
@@ -74,7 +75,8 @@ def initial_value_comparison(model: Any, seed: int, key: tuple[int, ...],
     deterministic response :func:`~symfall.patterns.memory.ar2_start_response`) and
     ``expected_z_mean`` (that shift over ``se_difference``: the z_mean the starts should give).
     """
-    from ..simulation.setup import setup_from_model, simulate
+    from ..patterns.fused import simulate
+    from ..simulation.setup import setup_from_model
 
     setup = setup_from_model(model)
     rho = setup.spectral_radius
@@ -82,12 +84,12 @@ def initial_value_comparison(model: Any, seed: int, key: tuple[int, ...],
     starts = [float(x) for x in (mixture_starts(model) if starts is None else starts)]
     started = np.vstack([
         simulate(model, steps=2 * length, trajectories=runs_per_start, v0=x, v1=x,
-                 seed=np.random.SeedSequence(seed, spawn_key=(*key, j)))
+                 seed=stream(seed, "initial_values", *index, j))
         for j, x in enumerate(starts)])
     burn = transient_length(rho, 20.0)
     stationary = simulate(model, steps=2 * length, trajectories=started.shape[0],
                           random_init=True, burn_in=burn,
-                          seed=np.random.SeedSequence(seed, spawn_key=(*key, len(starts))))
+                          seed=stream(seed, "initial_values", *index, len(starts)))
     first, after = initial_value_test(started, stationary, setup.vbar,
                                       [(0, length), (length, 2 * length)])
     phi1, phi2 = setup.coefficients[:2]

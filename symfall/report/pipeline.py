@@ -1,39 +1,10 @@
-r"""The main job: the whole method on one series, as figures, tables and model files.
+r"""``symfall report``: the whole method on one series, as figures, tables and model files.
 
-:func:`run_report` (``symfall report``) does, in order:
-
-1. read the series (default: the shipped synthetic benchmark, :mod:`symfall.benchmark_data`) and
-   fit the paper's four-term ADE (model-equation) by least squares (``--terms paper --alpha 0``,
-   β9 = 1), with moving-block bootstrap 95 % intervals of the coefficients and of ω², c, d;
-2. the derived parameters v̄, σ², λ, ω², c, d, k² and the two parts (Otsu's split);
-3. the six superpositions: Example 1 (rule of thumb: for the benchmark the paper's supports
-   [1, 4] and [7, 9] with triangular modes 2.5 and 8, for any other series supports read off its
-   two parts or given, :mod:`symfall.report.superpositions`) and Example 2 (moment matched to the
-   two parts, with the named fallback when a triangular match is infeasible), each for the
-   Wigner, uniform and triangular families; for each, v̄ and σ_η² from the superposition, k², every root of the ε
-   equation (epsilonequation) and the selected one (:func:`symfall.matching.mixture_for_model`);
-4. the simulations (newmain, generated-C backend) and Figures 1–13 (:mod:`symfall.figures`);
-5. the pattern statistics (:mod:`symfall.patterns`) of the data and of every simulation, the
-   latter over ``stats_runs`` runs of ``stats_steps`` steps from random initial values, and
-   the section "Persistent bursts (beyond the paper)" with Figure 13: the regime-switching
-   model beside the iid one and the data, scored against its targets
-   (:mod:`symfall.report.bursts`);
-6. ``report.md`` (Markdown tables), ``report.json`` (every number), the figures, and the model
-   files (the fit, and one per superposition with its mixture) with their exported C
-   (:func:`symfall.codegen.export_c`).
-
-Everything is written into a staging folder beside the output and moved into place at the end
-(:class:`symfall.io.OutputFolder`), so an error leaves no half-written report; the folders carry a
-manifest, and a folder holding anything the manifest does not list is refused, never replaced.  Every random thing derives from ``seed``: bootstrap
-resampling uses PCG64(SeedSequence(seed, spawn_key=(0,))), Figure F's runs use
-SeedSequence(seed, spawn_key=(F, j)), the pattern statistics of superposition i use
-SeedSequence(seed, spawn_key=(12, i)), its regime-switching twin (section "Persistent bursts")
-SeedSequence(seed, spawn_key=(14, i)).  Units: time in steps (one step = one sample) unless it
-says seconds; velocities in the data's unit.
-
-The pieces: the progress lines (:mod:`symfall.report.progress`), the fixed settings
-(:mod:`symfall.report.settings`), ``report.json``'s content (:mod:`symfall.report.results`),
-``report.md`` (:mod:`symfall.report.markdown`, its findings :mod:`symfall.report.findings`).
+:func:`run_report` runs six stages (read and fit; bootstrap intervals; the six superpositions
+with their ε; the model files; Figures 1–13 with the pattern statistics; ``report.md`` and
+``report.json``) and writes everything through a staging folder, so an error leaves no
+half-written report.  Every random draw comes from the seed, by the streams of
+:data:`symfall.report.settings.STREAMS`.  What each stage does: docs/internals.md, "The report".
 """
 
 from __future__ import annotations
@@ -51,18 +22,13 @@ import numpy as np
 
 from ..errors import InadmissibleError, SymfallError
 from ..io import OutputFolder
-from ..learning.bootstrap import block_bootstrap, block_length, coefficient_intervals  # noqa: F401
+from ..learning.bootstrap import coefficient_intervals
 from .markdown import report_markdown
 from .progress import Progress
 from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
-from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS, series_keywords
+from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS, series_keywords, stream
 
 __all__ = [
-    "DEFAULT_SEED",
-    "BOOTSTRAP_REPLICATES",
-    "SUPERPOSITIONS",
-    "block_bootstrap",
-    "block_length",
     "draw_figures",
     "pattern_comparison",
     "run_report",
@@ -99,7 +65,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                smooth: str | tuple[int, int] | None = "auto", supports=None,
                read_options: Mapping[str, Any] | None = None,
                figures: set[int] | None = None) -> dict:
-    """Run the whole method on a series and write the report (module docstring).
+    """Run the whole method on a series and write the report (docs/internals.md, "The report").
 
     Parameters
     ----------
@@ -112,7 +78,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         C (default ``out_dir/models``): each new, empty or a previous output unchanged (its
         manifest), else refused.
     seed, replicates, stats_steps, stats_runs : int; progress : bool
-        The seed every random thing derives from (module docstring); bootstrap replicates;
+        The seed every random thing derives from (``settings.STREAMS``); bootstrap replicates;
         steps and runs of each superposition's pattern statistics; a line a stage on stderr.
     constraint : {"soft-lasso", "none"}; smooth : "auto", None or (window, order)
         The fit's constraint (default the soft Lasso's E ζ = 0, docs/paper.md §2; the
@@ -204,10 +170,10 @@ def _read_and_fit(step: Progress, data, fit_options: Mapping[str, Any],
 
 
 def _bootstrap_intervals(step: Progress, run: ReportRun, seed: int, replicates: int) -> dict:
-    """Stage 2: moving-block bootstrap 95 % intervals of the β's and of ω², c, d (stream (0,)),
-    on the fit's own library matrix."""
+    """Stage 2: moving-block bootstrap 95 % intervals of the β's and of ω², c, d (the stream
+    ``bootstrap``), on the fit's own library matrix."""
     with step(f"block-bootstrap 95 % intervals ({replicates} replicates)"):
-        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(0,))))
+        rng = np.random.Generator(np.random.PCG64(stream(seed, "bootstrap")))
         intervals = coefficient_intervals(run.series, run.model, replicates, rng,
                                           fit_result=run.fit_result)
     return intervals
@@ -291,12 +257,12 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
 
     Threshold: the data's split (``parts.threshold``).  Superposition i of
     :data:`SUPERPOSITIONS` is simulated for ``stats_runs`` runs of ``stats_steps`` steps from
-    random initial values (1000 burn-in steps dropped) with SeedSequence(seed, spawn_key=(12, i));
+    random initial values (1000 burn-in steps dropped) from the stream ``patterns`` (i);
     its W1 target is the data's sample.  Returns (data statistics, {name: statistics}) as
     :meth:`symfall.patterns.PatternStatistics.to_dict` dictionaries, with the memory numbers
     added (:mod:`symfall.report.memory`): ``correlation_time`` (the data's: Sokal's estimate of
     τ; a simulation's: the estimate and the exact τ of its recursion) and, for a simulation,
-    ``initial_values`` (the initial-value test, streams SeedSequence(seed, spawn_key=(13, i, j))).
+    ``initial_values`` (the initial-value test, the streams ``initial_values`` (i)).
     """
     thr = float(fit_model.parts["threshold"])
     sims = {name: _superposition_patterns(models[name], i, series.v, thr, seed, stats_steps,
@@ -318,18 +284,19 @@ def _data_patterns(v, threshold: float) -> dict:
 def _superposition_patterns(model, i: int, v, threshold: float, seed: int, stats_steps: int,
                             stats_runs: int) -> dict:
     """Superposition i's pattern statistics (:func:`pattern_comparison`; one job of
-    :func:`draw_figures`): streams SeedSequence(seed, spawn_key=(12, i)) and (13, i, j)."""
+    :func:`draw_figures`): the streams ``patterns`` and ``initial_values`` of i
+    (:data:`symfall.report.settings.STREAMS`)."""
     from ..patterns.statistics import pattern_statistics
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
     from .memory import correlation_time, initial_value_comparison
 
     traj = simulate(model, steps=stats_steps, trajectories=stats_runs,
-                    seed=np.random.SeedSequence(seed, spawn_key=(12, i)),
+                    seed=stream(seed, "patterns", i),
                     random_init=True, burn_in=1000)
     stats = pattern_statistics(traj, threshold=threshold, target=v,
                                threshold_rule="model").to_dict()
     stats["correlation_time"] = correlation_time(traj, model)
-    stats["initial_values"] = initial_value_comparison(model, seed, (13, i))
+    stats["initial_values"] = initial_value_comparison(model, seed, (i,))
     return stats
 
 
@@ -338,7 +305,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  stats_steps: int = 100_000, stats_runs: int = 8,
                  failed: Mapping[str, str] | None = None, derivatives=None,
                  workers: int | None = None, on_figure=None, bursts: dict | None = None):
-    """Draw Figures 1–13 (:mod:`symfall.figures`) into ``figdir`` as PNG files.
+    """Draw Figures 1–13 (:mod:`symfall.report.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
     names (``rot-wigner`` … ``mm-triangular``) to models with their mixture; ``which`` limits
@@ -473,7 +440,7 @@ def _simulation_figures(figure, want: set[int], skipped: dict, models: Mapping, 
 
 def _portable_data_path(model):
     """The shipped benchmark's path recorded relative to the package (model files are moved
-    between machines; :func:`symfall.figures.series_for_model` finds it by its SHA-256)."""
+    between machines; :func:`symfall.report.figures.series_for_model` finds it by its SHA-256)."""
     from dataclasses import replace
 
     data = dict(model.data)

@@ -3,7 +3,7 @@ r"""The report's figures and pattern statistics as jobs, run serially or in work
 Stage 5 of ``symfall report`` (docs/paper.md §3's simulations, Figures 1–12) is a set of
 independent jobs: one per figure (drawn *and* saved by the same process) and one per
 superposition's pattern statistics; Figure 12 waits for the latter.  Every job takes its seed
-explicitly (SeedSequence(seed, spawn_key=…), :mod:`symfall.report.pipeline`), so the order the
+explicitly (:data:`symfall.report.settings.STREAMS`), so the order the
 jobs run in, and the process that runs them, change nothing: the PNG files and the numbers are
 byte for byte those of the serial run.
 

@@ -1,5 +1,5 @@
-"""The report's fixed settings (the default seed, the bootstrap replicates, the six
-superpositions) and the keywords it reads the series with."""
+"""The report's fixed settings (the default seed, the random streams it derives from it, the
+bootstrap replicates, the six superpositions) and the keywords it reads the series with."""
 
 from __future__ import annotations
 
@@ -7,10 +7,41 @@ from typing import Any, Mapping
 
 from ..errors import SymfallError
 
-__all__ = ["DEFAULT_SEED", "BOOTSTRAP_REPLICATES", "SUPERPOSITIONS", "series_keywords"]
+__all__ = ["DEFAULT_SEED", "STREAMS", "stream_key", "stream", "BOOTSTRAP_REPLICATES",
+           "SUPERPOSITIONS", "series_keywords"]
 
 #: Default seed of the report (every random thing derives from it).
 DEFAULT_SEED: int = 2026
+
+#: The report's random streams, the one table of them.  Every random draw of ``symfall report
+#: --seed S`` reads numpy's PCG64(SeedSequence(S, spawn_key=K)); K is the entry's prefix, then
+#: the indices it names (i: the superposition's place in :data:`SUPERPOSITIONS`, j: a run).  A
+#: simulation of M runs from one key K gives run j the key (*K, j) (symfall.simulate's seed rule).
+#: The numbers are fixed: changing one changes the report's numbers.
+STREAMS: dict[str, tuple[tuple[int, ...], str]] = {
+    "scatter": ((), "Figure 2's subsample of the (v, v'') points: K = ()"),
+    "bootstrap": ((0,), "the block bootstrap's resampling: K = (0,)"),
+    "figure": ((), "Figures 4–9, figure F: (F,), run j (F, j); Figure 10's nine starts (10,), "
+                   "start j's run (10, j); Figure 11's run (11, 0)"),
+    "patterns": ((12,), "superposition i's pattern statistics (section 6; section 8's iid runs "
+                        "are these): (12, i), run j (12, i, j)"),
+    "initial_values": ((13,), "superposition i's initial-value test: start j's runs (13, i, j, r), "
+                              "the stationary runs (13, i, 9, r) after the nine starts"),
+    "bursts": ((14,), "superposition i's regime-switching runs (section 8): (14, i), run j "
+                      "(14, i, j)"),
+}
+
+
+def stream_key(name: str, *index: int) -> tuple[int, ...]:
+    """The spawn key of the report's stream ``name`` (:data:`STREAMS`) and its indices."""
+    return (*STREAMS[name][0], *(int(k) for k in index))
+
+
+def stream(seed: int, name: str, *index: int):
+    """numpy's SeedSequence(seed, spawn_key=:func:`stream_key` (name, *index))."""
+    import numpy as np  # here: the command line reads this module's defaults at start-up
+
+    return np.random.SeedSequence(int(seed), spawn_key=stream_key(name, *index))
 
 #: Bootstrap replicates of the coefficient intervals.
 BOOTSTRAP_REPLICATES: int = 999

@@ -1,4 +1,4 @@
-r"""The three backends of the simulator and its entry point :func:`simulate`.
+r"""The three backends of the simulator, run by :func:`symfall.simulate`.
 
 Each backend runs the recursion (newmain) in its affine form
 v_{n+1} = μ + φ1 v_n + φ2 v_{n−1} + ψ η_n (velocity units, one step = one sample) over the
@@ -7,7 +7,7 @@ streams of :mod:`symfall.simulation.streams`, evaluating the step in the same or
 * ``python``: numpy sampling and a plain Python loop (the reference);
 * ``casadi``: the CasADi step in a ``mapaccum`` of :data:`_CASADI_CHUNK` steps, run by CasADi's
   virtual machine;
-* ``c``: the generated C kernel (:mod:`symfall.ckernel`; M ≥ 2 trajectories run on all cores),
+* ``c``: the generated C kernel (:mod:`symfall.simulation.kernel`; M ≥ 2 trajectories run on all cores),
   which falls back to ``casadi`` with a warning when no C compiler works.
 """
 
@@ -26,7 +26,7 @@ from ..errors import SymfallError
 from .setup import SimulationSetup, initial_value, setup_from_model
 from .streams import noise_chunks, sampler, trajectory_generators
 
-__all__ = ["simulate", "BACKENDS"]
+__all__ = ["simulate_velocities", "BACKENDS"]
 
 #: The simulator backends.
 BACKENDS: tuple[str, ...] = ("python", "casadi", "c")
@@ -130,7 +130,7 @@ _RUNNERS = {"python": _run_python, "casadi": _run_casadi, "c": _run_c}
 
 
 # --------------------------------------------------------------------------------------------
-# The public entry point
+# The velocities of symfall.simulate
 # --------------------------------------------------------------------------------------------
 def _run_sizes(backend: str, steps: Any, burn_in: Any, trajectories: Any) -> tuple[int, int, int]:
     """(N steps, burn-in steps, M trajectories), checked, and the result's memory checked."""
@@ -149,7 +149,7 @@ def _run_backend(backend: str, setup: SimulationSetup, gens, steps: int, burn_in
                  random_init: bool, v0: float, v1: float) -> np.ndarray:
     """(M, N) velocities by ``backend``; ``c`` falls back to ``casadi`` without a compiler."""
     if backend == "c":
-        from .kernel import CompilerUnavailable
+        from .build import CompilerUnavailable
 
         try:
             return _run_c(setup, gens, steps, burn_in, random_init, v0, v1)
@@ -166,45 +166,14 @@ def _check_finite(out: np.ndarray) -> None:
         raise SymfallError("the simulated trajectory is not finite")
 
 
-def simulate(model: Any, steps: int, seed: Any = None, backend: str = "c",
-             v0: float | None = None, v1: float | None = None, burn_in: int = 0,
-             trajectories: int | None = None, random_init: bool = False,
-             discretisation: str | None = None) -> np.ndarray:
-    r"""Simulate the soft-Lasso recursion (newmain) of a model with a mixture.
-
-    Parameters
-    ----------
-    model : symfall.model.Model or dict
-        A model file's content (``docs/model-file.md``) with a ``mixture`` (``symfall match``).
-    steps : int
-        N ≥ 1: number of velocities returned (one per step = one sample).
-    seed : int, numpy.random.SeedSequence, numpy.random.Generator or None
-        The random source; trajectory j uses PCG64(SeedSequence(seed, spawn_key=(j,)))
-        (:mod:`symfall.simulation.streams`).  None: fresh entropy from the OS.
-    backend : {"c", "python", "casadi"}
-        "c" falls back to "casadi" with a warning when no C compiler works.
-    v0, v1 : float, optional
-        Initial values v_0, v_1 (velocity units); default v̄ each.
-    burn_in : int
-        Steps after v_1 that are simulated and dropped before the N returned ones.
-    trajectories : int, optional
-        M ≥ 1 independent trajectories; the result then has shape (M, N).
-    random_init : bool
-        Draw v_0 and v_1 from the mixture (from each trajectory's stream, before the noise).
-    discretisation : {"paper", "consistent"}, optional
-        Overrides the model's; ε is solved again when it differs from the mixture's.
-
-    Returns
-    -------
-    numpy.ndarray
-        The velocities v_2 … (after burn-in), shape (N,), or (M, N) with ``trajectories``.
-
-    Raises
-    ------
-    SymfallError
-        Bad input: no mixture, an inadmissible ε, non-finite parameters, N < 1, an unknown
-        backend, ``random_init`` together with v0/v1, a non-finite trajectory.
-    """
+def simulate_velocities(model: Any, steps: int, seed: Any = None, backend: str = "c",
+                        v0: float | None = None, v1: float | None = None, burn_in: int = 0,
+                        trajectories: int | None = None, random_init: bool = False,
+                        discretisation: str | None = None) -> np.ndarray:
+    """The velocities of :func:`symfall.simulate` (its ``stats=False`` case, with its
+    parameters and errors): the model checked, the streams made, the backend run.  Call
+    :func:`symfall.simulate`; this is its step below the pattern statistics, for this stage's
+    own benchmarks."""
     steps, burn_in, m = _run_sizes(backend, steps, burn_in, trajectories)
     if random_init and (v0 is not None or v1 is not None):
         raise SymfallError("give either initial values (v0, v1) or random_init, not both")

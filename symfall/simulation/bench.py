@@ -81,7 +81,7 @@ def demo_model(family: str = "uniform") -> dict:
     """A model dict for benchmarks: ω² = 0.05, λ = 0.1, c = 1, d = 0.9 (a plausible fit, not
     measured), the paper's Example 2 moment-matched components with w = 0.9683, ε solved."""
     from .. import symbolic as sym
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
     from ..symbolic.epsilon import solve_epsilon
 
     comps = {
@@ -128,7 +128,7 @@ def _numpy_lfilter(model: dict, setup, steps: int, seed: int) -> np.ndarray:
     """The pipeline a user would write: vectorised sampling, then scipy.signal.lfilter."""
     from scipy.signal import lfilter, lfiltic
 
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
     from .streams import trajectory_generators
 
     phi1, phi2, psi, mu = setup.coefficients
@@ -150,7 +150,7 @@ print(json.dumps({"ms": (time.perf_counter() - t0) * 1e3, "compiled": kernel.inf
 
 
 def _fresh_load(cache: Path) -> tuple[float, bool]:
-    """(ms, compiled) of :func:`symfall.ckernel.load_kernel` in a new Python process whose cache
+    """(ms, compiled) of :func:`symfall.simulation.kernel.load_kernel` in a new Python process whose cache
     directory is ``cache``: with an empty directory a true cold compile (CasADi code generation,
     the compiler, the atomic move, ``dlopen``); with a filled one a cached load as a new session
     sees it (code generation, hash, ``dlopen`` of a library not yet mapped)."""
@@ -242,7 +242,7 @@ def _require_compiler() -> None:
 def _compile_figures(repeat: int, fig: dict, units: dict, notes: list) -> None:
     """The first compile + load and a cached load of the kernel (ms), each in a fresh
     interpreter with an empty / a filled cache directory."""
-    from . import kernel as ckernel
+    from .build import compiler_command
 
     tmp = make_temp_dir("bench-cache")
     try:
@@ -259,7 +259,7 @@ def _compile_figures(repeat: int, fig: dict, units: dict, notes: list) -> None:
     units["first compile + load"] = units["cached load"] = "ms"
     notes.append(f"compile and cached load: load_kernel() timed inside a fresh interpreter (imports "
                  f"excluded) with an empty / a filled cache directory, best of {len(colds)} / "
-                 f"{len(warms)}; compiler {ckernel.compiler_command()}")
+                 f"{len(warms)}; compiler {compiler_command()}")
 
 
 def _plain_run(setup, steps: int, seed: int) -> Callable[[], np.ndarray]:
@@ -301,21 +301,21 @@ def _one_thread(setup, steps: int, seed: int, m: int, together: bool):
 def _timed_runs(model, setup, steps: int, small: int, repeat: int, seed: int):
     """Best wall times (s) and outputs of every pipeline: python and casadi on ``small`` steps,
     then interleaved rounds of the fast ones on ``steps``."""
-    from .backends import simulate
+    from .backends import simulate_velocities
 
-    t_py, v_py = _best(lambda: simulate(model, steps=small, seed=seed, backend="python"),
+    t_py, v_py = _best(lambda: simulate_velocities(model, steps=small, seed=seed, backend="python"),
                        max(1, repeat // 2))
-    t_ca, v_ca = _best(lambda: simulate(model, steps=small, seed=seed, backend="casadi"),
+    t_ca, v_ca = _best(lambda: simulate_velocities(model, steps=small, seed=seed, backend="casadi"),
                        max(1, repeat // 2))
     plain = _plain_run(setup, steps, seed)
     # interleaved rounds, best of each: a load that comes and goes hits all pipelines alike
     best, outs = interleaved_best({
-        "c": lambda: simulate(model, steps=steps, seed=seed, backend="c"),
+        "c": lambda: simulate_velocities(model, steps=steps, seed=seed, backend="c"),
         "numpy": lambda: _numpy_lfilter(model, setup, steps, seed),
         "numpy_where": lambda: _numpy_where_lfilter(model, setup, steps, seed),
         "plain": plain,
-        "m1": lambda: simulate(model, steps=steps, seed=seed, trajectories=1),
-        "m2": lambda: simulate(model, steps=steps, seed=seed, trajectories=2),
+        "m1": lambda: simulate_velocities(model, steps=steps, seed=seed, trajectories=1),
+        "m2": lambda: simulate_velocities(model, steps=steps, seed=seed, trajectories=2),
         "lanes4": lambda: _one_thread(setup, steps, seed, 4, together=True),
         "single4": lambda: _one_thread(setup, steps, seed, 4, together=False),
     }, repeat)

@@ -1,4 +1,4 @@
-r"""Compile C sources once into a cached shared library (the kernel of :mod:`symfall.ckernel`,
+r"""Compile C sources once into a cached shared library (the kernel of :mod:`symfall.simulation.kernel`,
 the benchmark's plain loop).
 
 Build and cache.  The library is compiled with ``$CC`` (default ``cc``) at ``-O3`` into the user's

@@ -1,6 +1,6 @@
 r"""Standalone C export of a model's soft-Lasso simulator (``symfall codegen``).
 
-The directory gets the very sources the ``c`` backend compiles (:func:`symfall.ckernel.kernel_sources`:
+The directory gets the very sources the ``c`` backend compiles (:func:`symfall.simulation.kernel.kernel_sources`:
 ``symfall_kernel.c`` with the CasADi-generated coefficient function and step and the driver loop,
 and the headers ``symfall.h``, ``symfall_pcg64.h``, ``symfall_mixture.h``), plus ``main.c``
 holding the model's parameters and a ``Makefile``.  It needs neither Python nor CasADi:

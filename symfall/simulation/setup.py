@@ -16,13 +16,8 @@ components; the noise is η_n = V_n − v̄ with V_n drawn from the mixture.
 
 This module checks a model at the door (:func:`setup_from_model`, :class:`SimulationSetup`).
 The random streams (the seed rule and the stream contract) are in
-:mod:`symfall.simulation.streams`; the backends and :func:`simulate` in
-:mod:`symfall.simulation.backends`.  Both are re-exported here.
-
-Backends: ``python`` (numpy sampling, a plain Python loop: the reference), ``casadi`` (the
-CasADi step in a ``mapaccum``, run by CasADi's virtual machine), ``c`` (generated C, see
-:mod:`symfall.ckernel`; M ≥ 2 trajectories run on all cores).  All three give the same numbers
-for the same seed (to rounding: they evaluate the step in the same order).
+:mod:`symfall.simulation.streams`, the three backends in :mod:`symfall.simulation.backends`, the
+entry point is :func:`symfall.simulate`.
 
 >>> import symfall  # doctest: +SKIP
 >>> v = symfall.simulate(symfall.load_model("model.json"), steps=1000, seed=1)  # doctest: +SKIP
@@ -41,10 +36,8 @@ from ..checks import finite_number
 from ..errors import InadmissibleError, SymfallError
 from ..symbolic.epsilon import ar2_spectral_radius
 from ..vocabulary import DISCRETISATIONS, FAMILIES
-from .streams import trajectory_generators
 
-__all__ = ["simulate", "SimulationSetup", "setup_from_model", "trajectory_generators",
-           "BACKENDS", "FAMILIES", "initial_value", "mixture_noise"]
+__all__ = ["SimulationSetup", "setup_from_model", "initial_value", "mixture_noise"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -268,7 +261,7 @@ def mixture_noise(mixture: Mapping, weight: float) -> tuple[str, float, float]:
     if noise != "markov":
         raise SymfallError(f"model: unknown mixture.noise {noise!r}; choose iid or markov")
     from ..mixtures.chain import chain_parameters, persistent_share
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
 
     chain = mixture.get("chain")
     if not isinstance(chain, Mapping):
@@ -318,7 +311,7 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     """Validate a model (``symfall.model.Model`` or its dict) and derive the recursion's setup.
 
     ``discretisation`` overrides the model's; when it differs from the one the mixture's ε was
-    solved for, ε is solved again (:func:`symfall.epsilon.solve_epsilon`) for it.
+    solved for, ε is solved again (:func:`symfall.symbolic.epsilon.solve_epsilon`) for it.
 
     Raises
     ------
@@ -361,6 +354,3 @@ def initial_value(value: Any, default: float, what: str) -> float:
         return float(value)
     return finite_number(value, what)
 
-
-# The backends and the entry point (they import this module's names, so they come last).
-from .backends import BACKENDS, simulate  # noqa: E402

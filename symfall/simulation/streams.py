@@ -9,7 +9,7 @@ a single trajectory is trajectory 0.  So ``simulate(m, seed=s, trajectories=M)[j
 The stream contract.  Within a stream: with ``random_init`` first the two initial values v_0, v_1
 (two draws V of the mixture, in that order), then the noise η_n = V_n − v̄ of each step in step
 order, burn-in steps included.  Each draw V uses three doubles of the stream (the contract of
-:meth:`symfall.distributions.Superposition.sample`).  The C backend reproduces the stream bit
+:meth:`symfall.mixtures.superposition.Superposition.sample`).  The C backend reproduces the stream bit
 for bit (``symfall/simulation/csrc/symfall_pcg64.h``).
 
 The chain's noise (``noise = "markov"``, beyond the paper, docs/paper.md §7) reads the same stream,
@@ -73,28 +73,10 @@ def trajectory_generators(seed: Any, trajectories: int) -> list[np.random.Genera
 # --------------------------------------------------------------------------------------------
 # Sampling V from the mixture (the stream contract)
 # --------------------------------------------------------------------------------------------
-def _contract_sample(setup: SimulationSetup, n: int, rng: np.random.Generator) -> np.ndarray:
-    """n draws V of the mixture (velocity units) by the stream contract (module doc)."""
-    u = rng.random((n, 3))
-    first = u[:, 0] < setup.weight
-    out = np.empty(n)
-    for idx, (a, b, mode) in ((first, setup.components[0]), (~first, setup.components[1])):
-        u1, u2 = u[idx, 1], u[idx, 2]
-        if setup.family == "uniform":
-            out[idx] = a + (b - a) * u1
-        elif setup.family == "triangular":
-            lo = u1 < (mode - a) / (b - a)
-            out[idx] = np.where(lo, a + np.sqrt(u1 * (b - a) * (mode - a)),
-                                b - np.sqrt((1 - u1) * (b - a) * (b - mode)))
-        else:
-            out[idx] = 0.5 * (a + b) + 0.5 * (b - a) * np.sqrt(u1) * np.cos(2 * np.pi * u2)
-    return out
-
-
 @functools.lru_cache(maxsize=64)
 def _superposition(key: tuple):
-    """The :class:`~symfall.mixtures.distributions.Superposition` of a hashable mixture key."""
-    from ..mixtures.distributions import superposition_from_dict  # type: ignore[import-not-found]
+    """The :class:`~symfall.mixtures.superposition.Superposition` of a hashable mixture key."""
+    from ..mixtures.superposition import superposition_from_dict
 
     family, weight, comps = key
     d = {"family": family, "weight": weight,
@@ -128,16 +110,12 @@ class _ChainSampler:
 def sampler(setup: SimulationSetup) -> Callable[[int, np.random.Generator], np.ndarray]:
     """n, rng → n draws V of the setup's mixture (velocity units), by the stream contract.
 
-    :meth:`symfall.mixtures.distributions.Superposition.sample` when that module imports, else
-    the same transforms written here.  For the chain's noise (``setup.noise == "markov"``) a
-    sampler of ONE trajectory, which remembers the part of its last draw: take one per trajectory.
+    :meth:`symfall.mixtures.superposition.Superposition.sample`.  For the chain's noise
+    (``setup.noise == "markov"``) a sampler of ONE trajectory, which remembers the part of its
+    last draw: take one per trajectory.
     """
     if setup.noise == "markov":
         return _ChainSampler(setup)
-    try:
-        import symfall.mixtures.distributions  # noqa: F401
-    except ImportError:
-        return functools.partial(_contract_sample, setup)
     md = setup.mixture_dict()
     key = (md["family"], md["weight"],
            tuple(tuple(sorted(c.items())) for c in md["components"]))

@@ -42,43 +42,13 @@ from typing import Any, Callable, Sequence
 
 from ..checks import integer
 from ..errors import SymfallError
-from .models import ModelInfo, build_mixture, load_model_info  # noqa: F401 - re-exported
-from .rows import COLUMN_NAMES, COLUMNS, dedupe, failed_row, one_line  # noqa: F401
-from .spec import SCHEMA, Sweep, Task, load_spec, parse_spec, task_inputs, task_key  # noqa: F401
-from .store import CsvStore, INSTALL_HINT, ParquetStore, Store, open_store, read_results  # noqa: F401
+from .rows import failed_row, one_line
+from .spec import Sweep, Task, load_spec
+from .store import CsvStore, INSTALL_HINT, Store, open_store
 from .summary import Progress, summary_table
-from .task import (  # noqa: F401 - re-exported (the old module's names)
-    BUNDLE_STEPS, DEFAULT_CHUNK, STATS_CHUNK, bundle_size, kernel_error, kernel_loads, run_task,
-    run_tasks, simulate_chunks, warm_kernel,
-)
-from .values import MAX_LAG, MAX_STEPS, MAX_TASKS, TASK_KEYS  # noqa: F401 - re-exported
+from .task import DEFAULT_CHUNK, bundle_size, kernel_error, run_tasks, warm_kernel
 
-__all__ = [
-    "SCHEMA",
-    "INSTALL_HINT",
-    "COLUMNS",
-    "Task",
-    "Sweep",
-    "SweepResult",
-    "build_mixture",
-    "load_spec",
-    "parse_spec",
-    "simulate_chunks",
-    "run_task",
-    "run_tasks",
-    "bundle_size",
-    "MAX_TASKS",
-    "MAX_STEPS",
-    "open_store",
-    "read_results",
-    "require_dask",
-    "local_cluster",
-    "run_sweep",
-    "summary_table",
-]
-
-#: The column names (the old private name, which the tests read here).
-_COLUMN_NAMES = COLUMN_NAMES
+__all__ = ["SweepResult", "require_dask", "local_cluster", "run_sweep"]
 
 
 def require_dask() -> None:
@@ -102,9 +72,9 @@ def _kernel_plugin():
         name = "symfall-kernel"
 
         def setup(self, worker):  # noqa: D401 - dask API
-            import symfall.sweep.driver
+            from symfall.sweep.task import warm_kernel as load
 
-            symfall.sweep.driver.warm_kernel()
+            load()
 
     return SymfallKernelPlugin()
 

@@ -91,7 +91,7 @@ def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | No
 
     Returns
     -------
-    symfall.mixtures.distributions.Superposition
+    symfall.mixtures.superposition.Superposition
 
     The superposition step of :func:`symfall.mixtures.matching.mixture_for_model`
     (``symfall match``).
@@ -99,7 +99,7 @@ def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | No
     from ..mixtures.matching import build_superposition
 
     if superposition == "model":
-        from ..mixtures.distributions import superposition_from_dict
+        from ..mixtures.superposition import superposition_from_dict
 
         if mixture is None:
             raise SymfallError("superposition \"model\" needs a model file with a mixture "
@@ -114,7 +114,7 @@ def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | No
 def markov_mixture(sp, kappa: float) -> dict:
     """The mixture object of the regime-switching noise on the superposition ``sp``.
 
-    :meth:`~symfall.mixtures.distributions.Superposition.to_dict` with ``noise = "markov"`` and
+    :meth:`~symfall.mixtures.superposition.Superposition.to_dict` with ``noise = "markov"`` and
     ``chain`` = {κ, p = (1 − w)(1 − κ), q = w(1 − κ)} (per step;
     :func:`symfall.mixtures.chain.chain_parameters`, which refuses a κ outside
     [max(−w/(1−w), −(1−w)/w), 1) for the superposition's w) and r, the persistent share of

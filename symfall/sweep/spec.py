@@ -57,7 +57,7 @@ class Task:
     """One task of a sweep: every input, resolved, and the mixture built from them.
 
     The inputs (:meth:`inputs`) define :attr:`key`; ``mixture`` (family, w, the two components:
-    :meth:`symfall.mixtures.distributions.Superposition.to_dict`) and the model's ω², λ, c, d,
+    :meth:`symfall.mixtures.superposition.Superposition.to_dict`) and the model's ω², λ, c, d,
     threshold are derived from them on the client, so a worker needs no model file.
 
     Attributes
@@ -70,7 +70,7 @@ class Task:
     weight : w of the first part, when given (default the model's ``parts.weight``).
     overrides : ((name, value), …) for the given ω², λ, c, d, ε (sorted by name).
     v0, v1 : initial values (velocity), None for v̄; random_init : draw them from the mixture.
-    seed : the seed (trajectory 0 of :func:`symfall.simulation.setup.trajectory_generators`).
+    seed : the seed (trajectory 0 of :func:`symfall.simulation.streams.trajectory_generators`).
     steps : N velocities summarised; burn_in : steps dropped before them.
     discretisation : "paper" or "consistent" (resolved from the model's when not given).
     threshold : "model" (``parts.threshold``), "otsu", or a velocity.

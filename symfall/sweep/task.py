@@ -14,6 +14,7 @@ velocities in the model's velocity unit; ``wall_s`` in seconds.
 from __future__ import annotations
 
 import functools
+import importlib
 import json
 import math
 import os
@@ -47,6 +48,9 @@ BUNDLE_STEPS = 4_000_000
 # The C kernel, once per process
 # --------------------------------------------------------------------------------------------
 _KERNEL: dict[str, Any] = {"kernel": None, "error": None, "loads": 0}
+#: The modules every task uses, imported with the kernel so that a first task does not pay.
+WARMED_MODULES = ("symfall.symbolic.epsilon", "symfall.patterns.statistics",
+                  "symfall.patterns.fused")
 
 
 def warm_kernel():
@@ -58,10 +62,11 @@ def warm_kernel():
     not raised, so that the worker starts and its tasks fail with the reason.
     """
     if _KERNEL["kernel"] is None and _KERNEL["error"] is None:
-        from ..symbolic import epsilon  # noqa: F401 - warmed before the first task
-        from ..patterns import statistics as patterns  # noqa: F401 - likewise
-        from .. import simulate  # noqa: F401 - the modules every task uses
-        from ..simulation.kernel import CompilerUnavailable, load_kernel
+        from ..simulation.build import CompilerUnavailable
+        from ..simulation.kernel import load_kernel
+
+        for module in WARMED_MODULES:  # imported before the first task
+            importlib.import_module(module)
 
         _KERNEL["loads"] += 1
         try:
@@ -103,7 +108,7 @@ def simulate_chunks(setup, steps: int, seed: int, v0: float, v1: float, burn_in:
     same setup and seed, so memory is O(chunk) whatever N.  Between chunks the last two
     velocities (v_{n−1}, v_n) are carried as the next chunk's initial values and the PCG64
     stream is advanced by the doubles the chunk used (three per draw V of the mixture: the
-    stream contract of :meth:`symfall.mixtures.distributions.Superposition.sample`; two extra
+    stream contract of :meth:`symfall.mixtures.superposition.Superposition.sample`; two extra
     draws for ``random_init``).
 
     Parameters
@@ -113,7 +118,7 @@ def simulate_chunks(setup, steps: int, seed: int, v0: float, v1: float, burn_in:
     v0, v1 : initial values (velocity; ignored with ``random_init``); burn_in : dropped steps.
     """
     from ..simulation.kernel import states_of
-    from ..simulation.setup import trajectory_generators
+    from ..simulation.streams import trajectory_generators
 
     steps = integer(steps, "steps", 1)
     chunk = integer(chunk, "chunk", 1)
@@ -212,7 +217,7 @@ def _setup_cached(disc: str, family: str, mixture_json: str, model_params: tuple
 
     ``info`` holds v̄, σ_η², k² (newmainresult), ω², λ, c, d, ε, where ε came from and ρ.
     """
-    from ..mixtures.distributions import superposition_from_dict
+    from ..mixtures.superposition import superposition_from_dict
     from ..mixtures.matching import mixture_k2
 
     mixture = json.loads(mixture_json)
@@ -263,7 +268,7 @@ def _statistics(task: Task, setup, v0: float, v1: float, sp, chunk: int):
     steps, else simulated again for each pass; no trajectory is written anywhere."""
     from ..patterns.fused import simulate_statistics
     from ..simulation.kernel import states_of
-    from ..simulation.setup import trajectory_generators
+    from ..simulation.streams import trajectory_generators
 
     if isinstance(task.threshold, str):
         thr = task.model_params["threshold"] if task.threshold == "model" else None

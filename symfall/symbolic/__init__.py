@@ -1,10 +1,11 @@
-"""Stage 1, the symbolic engine (CasADi): the paper's expressions, the exact algebra that checks
-identities, the derivations from the recursion, the identities themselves and the ε solver;
-beyond the paper, the regime-switching (Markov-chain) drive's derivation (:mod:`.regimes`) and its
-identities (:mod:`.regime_identities`).
+"""Stage 1, the symbolic engine (CasADi): the paper's expressions (:mod:`.expressions`), the exact
+algebra that checks identities (:mod:`.algebra`), the derivations from the recursion
+(:mod:`.derivations`), the identities themselves (:mod:`.identities`) and the ε solver
+(:mod:`.epsilon`); beyond the paper, the regime-switching (Markov-chain) drive's derivation
+(:mod:`.regimes`) and its identities (:mod:`.regime_identities`).
 
-``symfall.symbolic`` re-exports :mod:`symfall.symbolic.expressions` (the old ``symfall.symbolic``
-module), so ``from symfall import symbolic as sym; sym.TERM_NAMES`` keeps working.
+The package's own names are those of :mod:`symfall.symbolic.expressions`
+(``from symfall import symbolic as sym; sym.TERM_NAMES``).
 """
 
 from __future__ import annotations

@@ -61,6 +61,7 @@ from .algebra import degree_bound, taylor_coefficients
 from .derivations import effective_omega2, epsilon_polynomial_function
 from .regimes import markov_epsilon_monomials
 from ..errors import InadmissibleError, SymfallError
+from ..vocabulary import DISCRETISATIONS
 
 __all__ = ["EpsilonSolution", "solve_epsilon", "spectral_radius", "ar2_spectral_radius",
            "polynomial_coefficients"]
@@ -151,9 +152,9 @@ def _validate(omega2: float, lam: float, k2: float, discretisation: str) -> tupl
         raise SymfallError(f"λ (--lam) must be >= 0, got {lam:g}")
     if k2 <= 0:
         raise SymfallError(f"k² (--k2) must be > 0, got {k2:g}")
-    if discretisation not in sym.DISCRETISATIONS:
+    if discretisation not in DISCRETISATIONS:
         raise SymfallError(f"unknown discretisation {discretisation!r}; choose "
-                           f"{' or '.join(sym.DISCRETISATIONS)}")
+                           f"{' or '.join(DISCRETISATIONS)}")
     return omega2, lam, k2
 
 

@@ -45,12 +45,12 @@ import casadi as ca
 import numpy as np
 
 from .algebra import solve_affine
+from ..vocabulary import DISCRETISATIONS
 
 __all__ = [
     "TERM_NAMES",
     "PAPER_TERMS",
     "PAPER_TERM_SIGNS",
-    "DISCRETISATIONS",
     "library_terms",
     "library_function",
     "evaluate_library",
@@ -82,8 +82,6 @@ PAPER_TERMS: dict[str, str] = {"beta9": "ddv^2", "beta6": "v*ddv", "beta3": "ddv
 
 #: Sign with which each paper label enters (model-equation): β9 v''² + β6 v''v − β3 v'' − β1 v.
 PAPER_TERM_SIGNS: dict[str, float] = {"beta9": 1.0, "beta6": 1.0, "beta3": -1.0, "beta1": -1.0}
-
-from ..vocabulary import DISCRETISATIONS  # noqa: E402 - re-exported (docs/paper.md §3)
 
 
 # --------------------------------------------------------------------------------------------

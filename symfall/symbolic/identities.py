@@ -40,6 +40,7 @@ from .algebra import (Frac, degree_bound, expectation, solve_affine, symbols_of,
                       taylor_coefficients)
 from .derivations import RecursionDerivation, derive, effective_omega2
 from .epsilon import spectral_radius
+from ..vocabulary import DISCRETISATIONS
 
 __all__ = ["Identity", "CheckResult", "identities", "check", "check_identities"]
 
@@ -312,7 +313,7 @@ def _recursion_identities(discretisation: str) -> list[Identity]:
 
 
 @functools.lru_cache(maxsize=None)
-def identities(discretisations: Sequence[str] = sym.DISCRETISATIONS) -> tuple[Identity, ...]:
+def identities(discretisations: Sequence[str] = DISCRETISATIONS) -> tuple[Identity, ...]:
     """The catalogue: reformulation and soft-Lasso identities, then the recursion's per
     discretisation, then the regime-switching model's (:mod:`symfall.symbolic.regime_identities`,
     beyond the paper)."""
@@ -404,7 +405,7 @@ def check(identity: Identity, seed: int = 0) -> CheckResult:
                        bool(exact and witness), method, bool(exact), bool(witness), degree, worst)
 
 
-def check_identities(discretisations: Sequence[str] = sym.DISCRETISATIONS,
+def check_identities(discretisations: Sequence[str] = DISCRETISATIONS,
                      negative: bool = False) -> list[CheckResult]:
     """Check the whole catalogue (``negative=True``: the negative controls instead).
 

@@ -5,6 +5,8 @@
    line; the foundation (errors, io, checks, vocabulary) comes before all of them.
 2. No module over 500 lines, no function over 60 lines.
 3. No module imports a ``_private`` name from another module.
+4. No re-exports: a name is imported from the module that defines it (a package's ``__init__``
+   may gather its own modules' names), and no module keeps an import it does not use.
 """
 
 from __future__ import annotations
@@ -116,3 +118,122 @@ def test_no_module_is_named_like_a_function_of_the_api():
                                                          if (p / "__init__.py").is_file()}
     functions = {n for n in symfall.__all__ if callable(getattr(symfall, n))}
     assert not modules & functions, modules & functions
+
+
+# --------------------------------------------------------------------------------------------
+# No re-exports and no imports kept for others (a name is imported from where it is defined)
+# --------------------------------------------------------------------------------------------
+def _module_level(tree: ast.Module):
+    """The statements run at import: the module's, and those inside its top-level if/try."""
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop(0)
+        yield node
+        if isinstance(node, ast.If):
+            todo[:0] = [*node.body, *node.orelse]
+        elif isinstance(node, ast.Try):
+            todo[:0] = [*node.body, *node.orelse, *node.finalbody,
+                        *(s for h in node.handlers for s in h.body)]
+
+
+def _imported(tree: ast.Module) -> dict[str, int]:
+    """Name → line of each name bound by a module-level import (``__future__`` aside)."""
+    names = {}
+    for node in _module_level(tree):
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            names.update({(a.asname or a.name): node.lineno for a in node.names if a.name != "*"})
+        elif isinstance(node, ast.Import):
+            names.update({(a.asname or a.name.split(".")[0]): node.lineno for a in node.names})
+    return names
+
+
+def _defined(tree: ast.Module) -> set[str]:
+    """The names a module defines at module level (functions, classes, assignments)."""
+    names = set()
+    for node in _module_level(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names |= {n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)}
+    return names
+
+
+def _exported(tree: ast.Module) -> set[str]:
+    """The strings of ``__all__`` (``__all__ = [...]`` and ``__all__ += [...]``)."""
+    names = set()
+    for node in _module_level(tree):
+        targets = (node.targets if isinstance(node, ast.Assign) else
+                   [node.target] if isinstance(node, (ast.AugAssign, ast.AnnAssign)) else [])
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            names |= {c.value for c in ast.walk(node.value)
+                      if isinstance(c, ast.Constant) and isinstance(c.value, str)}
+    return names
+
+
+def _used(tree: ast.Module) -> set[str]:
+    """The names a module reads (string annotations included), ``__all__`` aside."""
+    used = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and not isinstance(node.ctx, ast.Store):
+            used.add(node.id)
+        elif isinstance(node, (ast.arg, ast.AnnAssign, ast.FunctionDef, ast.AsyncFunctionDef)):
+            notes = [getattr(node, "annotation", None), getattr(node, "returns", None)]
+            for note in notes:
+                if isinstance(note, ast.Constant) and isinstance(note.value, str):
+                    used |= {n.id for n in ast.walk(ast.parse(note.value, mode="eval"))
+                             if isinstance(n, ast.Name)}
+    return used
+
+
+#: Re-exports left in the two stages whose modules other work is rewriting now (the learning
+#: stage's estimator, the series stage's readers), module → names.  Each must still be one (a
+#: test says so), so the table can only shrink; it goes when that work lands.
+PENDING = {
+    "symfall/learning/estimator.py": {
+        "DEFAULT_ALPHA_RATIO", "PATH_POINTS", "PATH_RATIO", "TERM_SETS", "adf_test", "drift_test",
+        "gram_matrix", "lasso_gram", "library_matrix", "minimum_samples", "otsu_threshold",
+        "stationarity", "two_parts"},
+    "symfall/learning/lasso.py": {"CONSTRAINTS"},
+    "symfall/series/reading.py": {"JITTER_TOLERANCE", "MAX_GAP_STEPS"},
+    "symfall/series/resampling.py": {"MAX_GAP_STEPS"},
+}
+
+
+def _reexports() -> list[tuple[str, str, str]]:
+    """(module path, name, complaint) of every re-export and every unused module-level import."""
+    found = []
+    for path in _modules():
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        where = str(path.relative_to(PACKAGE.parent))
+        imported = _imported(tree)
+        if path.name == "__init__.py":
+            package = _dotted(path)
+            found += [(where, ".".join(target), f"{line} gathers names from {'.'.join(target)}")
+                      for line, target, _ in _imports(path) if target[:len(package)] != package]
+            keep = _used(tree) | _exported(tree) | {"__all__"}
+        else:
+            found += [(where, name, f"{imported[name]} re-exports {name}")
+                      for name in sorted(_exported(tree) & set(imported))]
+            keep = _used(tree)
+        found += [(where, name, f"{line} imports {name}, never using it")
+                  for name, line in sorted(imported.items()) if name not in keep]
+    return found
+
+
+def test_no_module_re_exports_or_imports_what_it_does_not_use():
+    """No re-export-only modules, no imports kept for others.  Outside a package's ``__init__``
+    (the package's front, which gathers names from its own modules only), a module's ``__all__``
+    lists only what it defines, so each name has one home to import it from; and no module keeps
+    a module-level import it never reads (a re-export, or ``subprocess`` kept so that tests can
+    patch it there: tests patch the module that uses the name)."""
+    bad = [f"{where}:{why}" for where, name, why in _reexports()
+           if name not in PENDING.get(where, ())]
+    assert not bad, "\n".join(bad)
+
+
+def test_every_pending_re_export_is_still_one():
+    left = {(where, name) for where, name, _ in _reexports()}
+    stale = [f"{where}: {name}" for where, names in PENDING.items() for name in sorted(names)
+             if (where, name) not in left]
+    assert not stale, "fixed; remove from PENDING:\n" + "\n".join(stale)

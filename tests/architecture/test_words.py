@@ -51,3 +51,54 @@ def test_no_code_or_doc_cites_an_issue_number():
     bad = [f"{path.relative_to(ROOT)}:{n}: {line}" for path, text in _texts()
            for n, line in issue_numbers(text)]
     assert not bad, "\n".join(bad)
+
+
+# --------------------------------------------------------------------------------------------
+# Docstrings and docs name today's modules
+# --------------------------------------------------------------------------------------------
+#: A dotted name: ``symfall.x.y`` (not a schema tag such as symfall.model/1, nor a file such as
+#: symfall.h, nor the placeholder symfall.NAME).
+DOTTED = re.compile(r"(?<![\w./-])symfall(?:\.[a-z_][A-Za-z0-9_]*)+(?![\w/-])")
+NOT_NAMES = {"symfall.h", "symfall.c"}
+#: Names that stay for a reason, name → where and why.
+KEPT = {"symfall.benchmark_data": "symfall/series/synthetic.py writes it into the shipped CSV's "
+                                  "header: changing it changes symfall/data/benchmark.csv"}
+
+
+def _resolves(dotted: str) -> bool:
+    import importlib
+
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for attr in parts[i:]:
+            if not hasattr(obj, attr):
+                return False
+            obj = getattr(obj, attr)
+        return True
+    return False
+
+
+def test_every_symfall_name_in_the_code_and_docs_is_a_module_or_name_of_today():
+    """No docstring, comment or doc names a module of an earlier layout (``symfall.ckernel``):
+    every ``symfall.x.y`` in the package, the docs and the README imports."""
+    paths = [ROOT / "README.md", *(ROOT / "docs").rglob("*.md"), *(ROOT / "symfall").rglob("*.py"),
+             *(ROOT / "symfall").rglob("*.[ch]"), *(ROOT / "benchmarks").rglob("*.py"),
+             *(ROOT / "reports").glob("*.py")]
+    bad = []
+    for path in sorted(paths):
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for name in DOTTED.findall(line):
+                name = name.rstrip(".")
+                if name not in NOT_NAMES and name not in KEPT and not _resolves(name):
+                    bad.append(f"{path.relative_to(ROOT)}:{n}: {name}")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_kept_names_are_still_there():
+    for name, why in KEPT.items():
+        where = ROOT / why.split()[0]
+        assert name in where.read_text(encoding="utf-8"), f"{name} is gone: remove it from KEPT"

@@ -1,13 +1,17 @@
-"""The public API: lazy top-level names, functions that stay functions, old module names."""
+"""The public API: lazy top-level names, functions that stay functions, one simulate, no import
+hook for the names of an earlier layout."""
 
+import importlib
 import subprocess
 import sys
+
+import pytest
 
 
 def test_fit_and_simulate_are_functions_whatever_was_imported_before():
     code = (
         "import symfall, symfall.learning.estimator, symfall.simulation.setup\n"
-        "import symfall.epsilon, symfall.ckernel\n"
+        "import symfall.simulation.backends, symfall.patterns.fused\n"
         "assert callable(symfall.simulate) and callable(symfall.fit)\n"
         "assert type(symfall.fit).__name__ == type(symfall.simulate).__name__ == 'function'\n"
         "import numpy as np\n"
@@ -16,8 +20,9 @@ def test_fit_and_simulate_are_functions_whatever_was_imported_before():
         "assert m.fit['coefficients'] == symfall.learning.estimator.fit(\n"
         "    benchmark_path(), alpha=0.0, terms='paper').fit['coefficients']\n"
         "m = symfall.mixture_for_model(m, 'uniform')\n"
-        "np.testing.assert_array_equal(symfall.simulate(m, steps=5, seed=1),\n"
-        "                              symfall.simulation.setup.simulate(m, steps=5, seed=1))\n"
+        "assert symfall.simulate is symfall.patterns.fused.simulate\n"
+        "np.testing.assert_array_equal(symfall.simulate(m, steps=5, seed=1), symfall.simulation\n"
+        "                              .backends.simulate_velocities(m, steps=5, seed=1))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -48,21 +53,24 @@ def test_fit_takes_arrays_and_a_path_alike():
                                                   terms="paper").data["path"]
 
 
-def test_old_module_names_are_the_new_modules():
-    """Users' `from symfall.epsilon import …` keeps working: the same module object."""
-    import importlib
+def test_one_public_simulate():
+    """symfall.simulate is the one: the simulation stage exports none of its own."""
+    import symfall
+    import symfall.simulation
+    import symfall.simulation.setup
 
+    assert symfall.simulate.__module__ == "symfall.patterns.fused"
+    for module in (symfall.simulation, symfall.simulation.setup):
+        assert not hasattr(module, "simulate"), module.__name__
+
+
+@pytest.mark.parametrize("old", ["symfall.epsilon", "symfall.ckernel", "symfall.matching",
+                                 "symfall.distributions", "symfall.codegen", "symfall.figures",
+                                 "symfall.benchmark_data", "symfall.mixtures.distributions"])
+def test_no_import_hook_serves_an_earlier_layouts_names(old):
     import symfall
 
-    for old, new in symfall.MOVED.items():
-        assert importlib.import_module(old) is importlib.import_module(new), old
-        assert getattr(symfall, old.split(".", 1)[1]) is importlib.import_module(new)
-    from symfall.epsilon import solve_epsilon
-    from symfall.symbolic.epsilon import solve_epsilon as same
-
-    assert solve_epsilon is same
-    from symfall import symbolic as sym
-    from symfall.symbolic import expressions
-
-    assert sym.TERM_NAMES is expressions.TERM_NAMES and sym.recursion_step is \
-        expressions.recursion_step
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(old)
+    assert not hasattr(symfall, "MOVED") and not hasattr(symfall, old.rsplit(".", 1)[1])
+    assert not any(type(f).__module__.startswith("symfall") for f in sys.meta_path)

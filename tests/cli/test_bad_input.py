@@ -93,7 +93,6 @@ def test_show_json_never_prints_nan(tmp_path, capsys):
     ('seed = 1', ["--scheduler", "garbage"], "cannot connect to the scheduler"),
 ])
 def test_sweep_refuses_oversized_specs_and_bad_addresses(tmp_path, capsys, grid, extra, words):
-    pytest.importorskip("distributed")
     spec = tmp_path / "s.toml"
     spec.write_text(f'[defaults]\nmodel = "{MODEL}"\nsteps = 1000\n[[grid]]\n'
                     f'family = "uniform"\n{grid}\n')
@@ -110,7 +109,6 @@ def test_sweep_refuses_oversized_specs_and_bad_addresses(tmp_path, capsys, grid,
     ("weight = 1.5", "weight"),
 ])
 def test_sweep_refuses_impossible_values_with_the_spec(tmp_path, capsys, line, words):
-    pytest.importorskip("distributed")
     spec = tmp_path / "s.toml"
     spec.write_text(f'[defaults]\nmodel = "{MODEL}"\nsteps = 1000\nseed = 1\n[[grid]]\n'
                     f'family = "uniform"\n{line}\n')

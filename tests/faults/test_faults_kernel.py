@@ -26,8 +26,9 @@ import pytest
 
 from _sim_models import make_model  # noqa: E402
 
+from symfall.simulation import build  # noqa: E402
 from symfall.simulation import kernel as ckernel  # noqa: E402
-from symfall.simulation.setup import simulate  # noqa: E402
+from symfall.patterns.fused import simulate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 TAG = "symfall-fault-tiny"
@@ -39,7 +40,7 @@ def _c_available() -> bool:
     try:
         ckernel.load_kernel()
         return True
-    except ckernel.CompilerUnavailable:
+    except build.CompilerUnavailable:
         return False
 
 
@@ -91,7 +92,7 @@ def tiny_cache(tmp_path, monkeypatch) -> Path:
 
 
 def _tiny_build():
-    return ckernel.compile_shared(TINY, "tiny.c", TAG, flags=TINY_FLAGS)
+    return build.compile_shared(TINY, "tiny.c", TAG, flags=TINY_FLAGS)
 
 
 def _no_warnings(fn):
@@ -139,7 +140,7 @@ def test_cache_entry_records_its_hash_compiler_and_flags(tiny_cache):
     digest = hashlib.sha256(lib.read_bytes()).hexdigest()
     assert record["so"] == lib.name and record["sha256"] == digest
     assert digest[:16] in lib.name  # content-addressed: a record never describes another file
-    assert record["cc"] == ckernel.compiler_command() and record["flags"] == list(TINY_FLAGS)
+    assert record["cc"] == build.compiler_command() and record["flags"] == list(TINY_FLAGS)
     assert sorted(os.listdir(tiny_cache)) == sorted([lib.name, sidecar.name])  # no temporaries
     again, compiled = _no_warnings(_tiny_build)
     assert again == lib and not compiled
@@ -272,7 +273,7 @@ def test_build_folder_has_the_prefix_and_sweeps_stale_ones(tiny_cache, tmp_path,
         seen.append((cmd, kwargs.get("cwd"), sorted(os.listdir(tmp))))
         return real_run(cmd, *args, **kwargs)
 
-    monkeypatch.setattr(ckernel.subprocess, "run", spy)
+    monkeypatch.setattr(build.subprocess, "run", spy)
     _tiny_build()
     assert len(seen) == 1
     cmd, cwd, listing = seen[0]
@@ -297,7 +298,7 @@ def test_concurrent_first_runs_compile_once_each_and_agree(tmp_path, model_file)
         np.testing.assert_array_equal(np.load(o), want)
     names = os.listdir(cache / "symfall")
     assert len(names) == 2 and {Path(n).suffix for n in names} == {".so", ".json"}, names
-    check = subprocess.run([sys.executable, "-c", "import symfall.ckernel as ck; "
+    check = subprocess.run([sys.executable, "-c", "import symfall.simulation.kernel as ck; "
                             "print(ck.load_kernel().info.compiled)"], env=_env(cache),
                            capture_output=True, text=True, timeout=300)
     assert check.returncode == 0 and check.stdout.strip() == "False" and check.stderr == ""
@@ -388,11 +389,11 @@ def test_bench_without_a_compiler_is_one_error_line(tmp_path, cc):
 
 def test_unparsable_cc_is_compiler_unavailable(monkeypatch):
     monkeypatch.setenv("CC", '"unterminated')
-    with pytest.raises(ckernel.CompilerUnavailable, match=r"\$CC"):
-        ckernel.compiler_command()
+    with pytest.raises(build.CompilerUnavailable, match=r"\$CC"):
+        build.compiler_command()
     monkeypatch.setenv("CC", '""')  # an empty program name
-    with pytest.raises(ckernel.CompilerUnavailable, match=r"\$CC"):
-        ckernel.compiler_command()
+    with pytest.raises(build.CompilerUnavailable, match=r"\$CC"):
+        build.compiler_command()
 
 
 def test_simulate_with_an_unparsable_cc_falls_back_with_one_warning(tmp_path, model_file):

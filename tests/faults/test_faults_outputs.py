@@ -375,7 +375,6 @@ def test_a_model_marked_not_admissible_is_refused_by_simulate_and_codegen(tmp_pa
 
 
 def test_sweep_refuses_a_parquet_folder_holding_other_files(tmp_path, capsys, model_file):
-    pytest.importorskip("pyarrow")
     spec = tmp_path / "s.toml"
     spec.write_text(f'[defaults]\nmodel = "{model_file.name}"\nsteps = 1000\n'
                     '[[grid]]\nfamily = "uniform"\nseed = 0\n')

@@ -1,4 +1,4 @@
-"""Tests of symfall.distributions: the three families of Section 3.1 and their superpositions."""
+"""Tests of symfall.mixtures (families, superposition, sampling): the three families of Section 3.1 and their superpositions."""
 
 from __future__ import annotations
 
@@ -9,15 +9,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy import integrate, stats
 
-from symfall.mixtures.distributions import (
-    FAMILIES,
-    Superposition,
-    Triangular,
-    Uniform,
-    Wigner,
-    superposition_from_dict,
-    transform_uniforms,
-)
+from symfall.mixtures.families import Triangular, Uniform, Wigner
+from symfall.mixtures.sampling import transform_uniforms
+from symfall.mixtures.superposition import Superposition, superposition_from_dict
+from symfall.vocabulary import FAMILIES
 from symfall.errors import SymfallError
 
 N_MC = 100_000

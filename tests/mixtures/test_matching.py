@@ -1,4 +1,4 @@
-"""Tests of symfall.matching and ``symfall match`` (Examples 1 and 2 of the paper)."""
+"""Tests of symfall.mixtures.matching and ``symfall match`` (Examples 1 and 2 of the paper)."""
 
 from __future__ import annotations
 
@@ -11,15 +11,12 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from symfall.cli import main
-from symfall.mixtures.distributions import Superposition, Triangular, Uniform, Wigner
+from symfall.mixtures.superposition import Superposition
+from symfall.mixtures.families import Triangular, Uniform, Wigner
 from symfall.symbolic.epsilon import solve_epsilon
 from symfall.errors import SymfallError
-from symfall.mixtures.matching import (
-    EXAMPLE2_PARTS,
-    match_moments,
-    rule_of_thumb,
-    superposition_for_parts,
-)
+from symfall.mixtures.matching import match_moments, rule_of_thumb, superposition_for_parts
+from symfall.vocabulary import EXAMPLE2_PARTS
 from symfall.symbolic.expressions import k2_expression
 
 # ------------------------------------------------------------------------------------------
@@ -302,7 +299,7 @@ def test_cli_model_round_trip_writes_mixture_with_epsilon(capsys, model_path, fa
     e, w2, lam = eps["selected"], p["omega2"], p["lam"]
     assert (2 - w2 - e * lam) * (w2 + e * lam) * e == pytest.approx(w2**2 * k2, rel=1e-9)
     # and the written mixture reloads
-    from symfall.mixtures.distributions import superposition_from_dict
+    from symfall.mixtures.superposition import superposition_from_dict
     assert superposition_from_dict(mix) == s
 
 

@@ -73,7 +73,7 @@ def test_constructor_validates_nothing_and_fit_refuses_bad_parameters(bench):
 
 # ---- inputs -------------------------------------------------------------------------------------
 def test_arrays_dt_pandas_and_a_dataframe_give_the_same_fit(bench, fitted):
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     t, v = bench
     dt = float(np.median(np.diff(t)))
     want = fitted.coef_
@@ -93,7 +93,7 @@ def test_arrays_dt_pandas_and_a_dataframe_give_the_same_fit(bench, fitted):
 
 @pytest.mark.filterwarnings("ignore:.*stationary")
 def test_a_dataframe_of_drops_fits_each_drop_as_its_own_trajectory(bench):
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     t, v = bench
     half = v.size // 2
     frame = pd.DataFrame({"t": np.r_[t[:half], t[:half]], "v": v, "drop": np.repeat([7, 8], half)})
@@ -106,7 +106,7 @@ def test_a_dataframe_of_drops_fits_each_drop_as_its_own_trajectory(bench):
 
 
 def test_positions_in_pixels_against_frames_give_the_velocity_in_cm_per_s(bench):
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     t, v = bench
     dt = float(np.median(np.diff(t)))
     y_px = -np.cumsum(v) * dt / 0.0125  # image y pointing up, one pixel 0.0125 cm
@@ -121,7 +121,7 @@ def test_positions_in_pixels_against_frames_give_the_velocity_in_cm_per_s(bench)
 
 
 def test_a_tracker_file_of_positions_reads_as_the_same_dataframe(bench, tmp_path):
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     t, v = bench
     dt = float(np.median(np.diff(t)))
     y = np.cumsum(v) * dt / 0.0125

@@ -17,12 +17,13 @@ from hypothesis import strategies as st
 
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.mixtures.distributions import superposition_from_dict
+from symfall.mixtures.superposition import superposition_from_dict
 from symfall.patterns.cstats import STATS_BLOCK
 from symfall.patterns.fused import simulate_statistics
 from symfall.patterns.statistics import PatternStatistics, pattern_statistics
 from symfall.simulation.kernel import states_of
-from symfall.simulation.setup import setup_from_model, simulate
+from symfall.patterns.fused import simulate
+from symfall.simulation.setup import setup_from_model
 from symfall.simulation.streams import trajectory_generators
 
 import _sim_models

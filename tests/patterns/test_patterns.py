@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import numpy as np
@@ -13,16 +12,9 @@ from scipy.stats import wasserstein_distance
 
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.patterns.statistics import (
-    load_trajectory,
-    otsu_threshold,
-    pattern_statistics,
-    wasserstein1_samples,
-)
-
-
-def _has(module: str) -> bool:
-    return importlib.util.find_spec(module) is not None
+from symfall.patterns.statistics import otsu_threshold, pattern_statistics
+from symfall.patterns.trajectories import load_trajectory
+from symfall.patterns.wasserstein import wasserstein1_samples
 
 
 def _ar1(n, phi=0.8, seed=0, m=None):
@@ -196,9 +188,9 @@ def test_grid_w1_against_a_cdf_target_within_its_stated_error():
     assert abs(s.w1 - _w1_to_uniform_exact(x)) <= 2 * s.w1_bin_width
 
 
-@pytest.mark.skipif(not _has("symfall.distributions"), reason="symfall.distributions not available")
 def test_w1_to_a_superposition_of_its_own_sample_is_small():
-    from symfall.mixtures.distributions import Superposition, Uniform
+    from symfall.mixtures.superposition import Superposition
+    from symfall.mixtures.families import Uniform
 
     mix = Superposition(0.9683, Uniform(0.547, 3.5392), Uniform(5.461, 8.5577))
     x = mix.sample(20000, np.random.default_rng(0))
@@ -281,9 +273,6 @@ def test_cli_missing_file_and_bad_model(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not all(_has(m) for m in ("symfall.fit", "symfall.commands.fit",
-                                              "symfall.commands.match")),
-                    reason="fit or match command not available")
 def test_cli_with_a_model_uses_its_threshold_and_mixture(tmp_path, capsys):
     from symfall.series.synthetic import benchmark_path
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from symfall.report.burst_targets import Z95, burst_targets
-from symfall.report.bursts import (BATCHES_PER_RUN, BURST_LAG, BURST_STREAM, batch_errors,
-                                   burst_models)
+from symfall.report.bursts import BATCHES_PER_RUN, BURST_LAG, batch_errors, burst_models
 from symfall.report.markdown import cited_figures
 from symfall.report.pipeline import run_report
+from symfall.report.settings import stream
 
 SEED, STEPS, RUNS = 11, 3000, 2
 
@@ -64,7 +64,7 @@ def test_the_regime_switching_numbers_are_recomputed_from_the_model(bursts_repor
     assert markov.mixture["chain"]["kappa"] == fit.parts["chain"]["kappa"]
     traj = symfall.simulate(markov, STEPS, trajectories=RUNS, backend="python", random_init=True,
                             burn_in=1000,
-                            seed=np.random.SeedSequence(SEED, spawn_key=(BURST_STREAM, 4)))
+                            seed=stream(SEED, "bursts", 4))
     series = series_for_model(fit)
     got = pattern_statistics(traj, threshold=fit.parts["threshold"], target=series.v,
                              max_lag=BURST_LAG).to_dict()

@@ -15,7 +15,9 @@ from hypothesis import strategies as st
 
 from symfall.cli import main
 from symfall.model import load_model
-from symfall.report.pipeline import SUPERPOSITIONS, block_bootstrap, pattern_comparison, run_report
+from symfall.learning.bootstrap import block_bootstrap
+from symfall.report.pipeline import pattern_comparison, run_report
+from symfall.report.settings import SUPERPOSITIONS
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
@@ -15,10 +14,6 @@ from symfall.errors import SymfallError
 from symfall.patterns.statistics import otsu_threshold
 
 TARGETS = bd.calibration_targets()
-
-
-def _has(module: str) -> bool:
-    return importlib.util.find_spec(module) is not None
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +101,6 @@ def test_shipped_parts_match_the_paper_by_own_otsu(shipped):
     _assert_within_targets(_parts(v, thr))
 
 
-@pytest.mark.skipif(not _has("symfall.fit"), reason="symfall.fit not available")
 def test_shipped_parts_match_the_paper_through_the_fit():
     from symfall.learning.estimator import fit
 
@@ -163,8 +157,6 @@ def test_own_four_term_fit_is_admissible_with_admissible_eps_for_all_six_mixture
         assert _admissible_roots(omega2, lam, k2), (mean, var, k2)
 
 
-@pytest.mark.skipif(not all(_has(m) for m in ("symfall.fit", "symfall.matching", "symfall.epsilon")),
-                    reason="fit, matching or epsilon not available")
 def test_real_fit_has_an_admissible_eps_for_each_family_and_source():
     from symfall.symbolic.epsilon import solve_epsilon
     from symfall.learning.estimator import fit

@@ -115,7 +115,7 @@ def test_a_velocity_stated_in_a_length_only_is_refused(tmp_path, header):
 
 # -- 4. a pandas Series' name is a label, never a unit ---------------------------------------
 def test_a_pandas_series_name_never_sets_a_unit():
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     t = np.arange(200) * 0.02
     v = 1.0 + 0.1 * np.sin(np.arange(200))
     df = pd.DataFrame({"time_ms": t * 1000, "v_cm_s": v})

@@ -11,7 +11,7 @@ import pytest
 from symfall.errors import SymfallError
 from symfall.series.reading import read_series
 
-pytest.importorskip("pyarrow.csv")
+import pyarrow.csv  # noqa: E402,F401 - the large-file reader these tests exercise
 
 N = 60_000  # > 1 MiB of text: large enough for the pyarrow reader
 

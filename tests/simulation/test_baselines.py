@@ -1,4 +1,4 @@
-"""Tests of the paper's baseline models (symfall.baselines, symfall simulate --model)."""
+"""Tests of the paper's baseline models (symfall.simulation.baselines, symfall simulate --model)."""
 
 from __future__ import annotations
 

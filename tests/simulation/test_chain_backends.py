@@ -22,7 +22,7 @@ import symfall
 from symfall.cli import main
 from symfall.errors import SymfallError
 from symfall.mixtures.chain import chain_parameters, persistent_share
-from symfall.mixtures.distributions import superposition_from_dict
+from symfall.mixtures.superposition import superposition_from_dict
 from symfall.patterns.statistics import pattern_statistics
 from symfall.simulation.setup import setup_from_model
 from symfall.symbolic.epsilon import solve_epsilon

@@ -1,4 +1,4 @@
-"""Tests of the standalone C export (symfall.codegen, symfall codegen)."""
+"""Tests of the standalone C export (symfall.simulation.export, symfall codegen)."""
 
 from __future__ import annotations
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from symfall.simulation.kernel import load_kernel, states_of
-from symfall.simulation.setup import setup_from_model, simulate
+from symfall.patterns.fused import simulate
+from symfall.simulation.setup import setup_from_model
 from symfall.simulation.streams import trajectory_generators
 
 import _sim_models

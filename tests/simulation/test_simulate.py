@@ -1,4 +1,4 @@
-"""Tests of the soft-Lasso simulator (symfall.simulate, symfall.ckernel, symfall simulate)."""
+"""Tests of the soft-Lasso simulator (symfall.simulate, symfall.simulation.kernel, symfall simulate)."""
 
 from __future__ import annotations
 
@@ -13,11 +13,14 @@ import pytest
 
 from _sim_models import make_model  # noqa: E402
 
+from symfall.simulation import build  # noqa: E402
 from symfall.simulation import kernel as ckernel  # noqa: E402
 from symfall import symbolic as sym  # noqa: E402
 from symfall.cli import main  # noqa: E402
 from symfall.errors import SymfallError  # noqa: E402
-from symfall.simulation.setup import setup_from_model, simulate, trajectory_generators  # noqa: E402
+from symfall.patterns.fused import simulate  # noqa: E402
+from symfall.simulation.setup import setup_from_model  # noqa: E402
+from symfall.simulation.streams import trajectory_generators  # noqa: E402
 
 FAMILIES = ("uniform", "wigner", "triangular")
 DISCS = ("paper", "consistent")
@@ -32,7 +35,7 @@ def _c_available() -> bool:
     try:
         ckernel.load_kernel()
         return True
-    except ckernel.CompilerUnavailable:
+    except build.CompilerUnavailable:
         return False
 
 
@@ -76,7 +79,7 @@ def _reference_trajectory(model: dict, steps: int, seed: int, j: int = 0) -> np.
 
 @pytest.mark.parametrize("family", FAMILIES)
 def test_distributions_sampler_follows_the_stream_contract(models, family):
-    from symfall.mixtures.distributions import superposition_from_dict
+    from symfall.mixtures.superposition import superposition_from_dict
 
     mix = models[(family, "paper")]["mixture"]
     a = superposition_from_dict(mix).sample(2000, np.random.default_rng(5))

@@ -16,11 +16,15 @@ from hypothesis import given, settings, strategies as st
 
 from _sim_models import make_model  # noqa: E402
 
-from symfall.sweep import driver as sw  # noqa: E402
+import symfall.sweep as sw  # noqa: E402
+from symfall.sweep.driver import _register  # noqa: E402
+from symfall.sweep.rows import COLUMN_NAMES, dedupe  # noqa: E402
+from symfall.sweep.task import STATS_CHUNK, kernel_loads  # noqa: E402
 from symfall.cli import main  # noqa: E402
-from symfall.mixtures.distributions import superposition_from_dict  # noqa: E402
+from symfall.mixtures.superposition import superposition_from_dict  # noqa: E402
 from symfall.patterns.statistics import pattern_statistics  # noqa: E402
-from symfall.simulation.setup import setup_from_model, simulate  # noqa: E402
+from symfall.patterns.fused import simulate  # noqa: E402
+from symfall.simulation.setup import setup_from_model  # noqa: E402
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 #: Columns that say when and where a row was made, not what it is.
@@ -57,7 +61,7 @@ def _keys(doc, base) -> list[str]:
 @pytest.fixture(scope="module")
 def client():
     """A local cluster of two single-threaded worker processes, shared by the tests below."""
-    distributed = pytest.importorskip("distributed")
+    import distributed
     cluster = sw.local_cluster(2)
     c = distributed.Client(cluster)
     yield c
@@ -211,7 +215,7 @@ def test_a_task_row_is_simulate_then_pattern_statistics(models, chunk):
     model = make_model("triangular")
     v = simulate(model, steps=5000, seed=5, burn_in=50)
     stats = pattern_statistics(v, threshold=model["parts"]["threshold"], windows=4,
-                               chunk=min(chunk, sw.STATS_CHUNK),
+                               chunk=min(chunk, STATS_CHUNK),
                                target=superposition_from_dict(model["mixture"])).to_dict()
     for name in ("mean", "variance", "share_above", "excursions", "w1", "threshold",
                  "excursion_rate_per_1000_steps", "excursion_mean_duration_steps"):
@@ -220,7 +224,7 @@ def test_a_task_row_is_simulate_then_pattern_statistics(models, chunk):
     assert row["window_spread_mean"] == stats["window_spread"]["mean"]
     assert row["epsilon"] == model["mixture"]["epsilon"]["selected"]
     assert row["v0"] == row["v1"] == model["mixture"]["mean"]
-    assert set(row) == set(sw._COLUMN_NAMES)
+    assert set(row) == set(COLUMN_NAMES)
 
 
 def test_an_epsilon_override_replaces_the_solved_epsilon(models):
@@ -250,7 +254,7 @@ def test_a_failing_task_is_a_row_with_its_error(models, change, words):
 def _rows(n: int, status: str = "ok") -> list[dict]:
     rows = []
     for i in range(n):
-        r = {name: None for name in sw._COLUMN_NAMES}
+        r = {name: None for name in COLUMN_NAMES}
         r.update(key=f"k{i}", status=status, error=None if status == "ok" else "boom, \"quoted\"",
                  mean=1 / 3 + i, seed=i, random_init=bool(i % 2), model="m.json",
                  finished_at=f"2026-01-01T00:00:{i:02d}")
@@ -288,10 +292,10 @@ def test_a_partial_csv_line_is_ignored_and_cut_before_appending(tmp_path):
 def test_dedupe_keeps_an_ok_row_over_later_failures():
     ok, = _rows(1)
     late = dict(_rows(1, "failed")[0], finished_at="2027-01-01")
-    assert sw.dedupe([ok, late]) == [ok]
-    assert sw.dedupe([late, ok]) == [ok]
+    assert dedupe([ok, late]) == [ok]
+    assert dedupe([late, ok]) == [ok]
     early = dict(late, finished_at="2025-01-01", error="early")
-    assert sw.dedupe([late, early]) == [late]
+    assert dedupe([late, early]) == [late]
 
 
 # ---- the Dask driver ------------------------------------------------------------------------
@@ -342,14 +346,14 @@ def test_failed_tasks_are_recorded_and_run_again(client, models, tmp_path):
 
 
 def test_each_worker_loads_the_kernel_once(client, models, tmp_path):
-    sw._register(client)
-    assert set(client.run(sw.kernel_loads).values()) == {1}  # the plugin, before any task
+    _register(client)
+    assert set(client.run(kernel_loads).values()) == {1}  # the plugin, before any task
     spec = _spec(tmp_path, SMALL.format(model=models / "model.json", count=8))
     res = sw.run_sweep(spec, tmp_path / "r.csv", client=client, progress=False)
     assert res.failed == 0
     workers = {r["worker"] for r in res.rows.values()}
     assert workers <= set(client.run(os.getpid))
-    assert set(client.run(sw.kernel_loads).values()) == {1}  # not once per task
+    assert set(client.run(kernel_loads).values()) == {1}  # not once per task
 
 
 def test_an_ensemble_has_the_mixture_mean_and_the_matched_variance(client, models, tmp_path):
@@ -372,7 +376,7 @@ def test_an_ensemble_has_the_mixture_mean_and_the_matched_variance(client, model
 
 
 def test_a_killed_worker_loses_and_duplicates_nothing(models, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     spec = _spec(tmp_path, SMALL.format(model=models / "model.json", count=14)
                  .replace("steps = 20000", "steps = 2000000"))
     out = tmp_path / "r.parquet"

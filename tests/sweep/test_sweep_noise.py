@@ -11,8 +11,8 @@ from _sim_models import WEIGHT, make_model  # noqa: E402
 
 from symfall.errors import SymfallError
 from symfall.mixtures.chain import chain_parameters
-from symfall.sweep import driver as sw
-from symfall.sweep.rows import clean_row
+import symfall.sweep as sw
+from symfall.sweep.rows import COLUMN_NAMES, clean_row
 
 #: The statistics columns of a row (what a task computed).
 STATS = ("mean", "variance", "share_above", "excursions", "excursion_rate_per_1000_steps",
@@ -69,7 +69,7 @@ def test_a_markov_task_records_its_noise(models):
     (task,) = _tasks(models, noise="markov")
     row = sw.run_task(task)
     assert row["noise"] == "markov" and row["kappa"] == KAPPA and row["key"] == task.key
-    assert set(row) == set(sw.COLUMN_NAMES)
+    assert set(row) == set(COLUMN_NAMES)
     clean = clean_row(row)
     assert clean["noise"] == "markov" and clean["kappa"] == KAPPA
     (iid,) = _tasks(models)

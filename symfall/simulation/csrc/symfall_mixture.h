@@ -1,4 +1,4 @@
-/* symfall_mixture.h -- sampling the two-part velocity mixture, bit for bit as symfall.distributions.
+/* symfall_mixture.h -- sampling the two-part velocity mixture, bit for bit as symfall.mixtures.sampling.
  *
  * The stream contract of Superposition.sample(n, rng): each sample takes three doubles
  * (u0, u1, u2) from the stream, in order; it comes from the first part if u0 < weight, else from
