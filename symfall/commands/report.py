@@ -2,11 +2,12 @@
 
 ``symfall report [--data CSV [--time-col T] [--velocity-col V|--position-col Y] [--group G]
 [--fps F] [--scale LENGTH] [--trim auto|SECONDS] …] [-o DIR] [--models DIR] [--seed S] [--replicates B]
-[--stats-steps N] [--stats-runs M] [--supports A,B,C,D] [--figures LIST] [--quiet]`` fits the paper's four-term
-ADE, derives the parameters, builds the six superpositions of Examples 1 and 2 with their ε,
-simulates them with the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``,
-Figures 1–13 in ``DIR/figures/`` and the model files with their exported C in ``--models``
-(default ``DIR/models``).  Default data: the shipped synthetic benchmark series, whose parts are
+[--stats-steps N] [--stats-runs M] [--supports A,B,C,D] [--figures LIST] [--codegen] [--quiet]``
+fits the paper's four-term ADE, derives the parameters, builds the six superpositions of Examples
+1 and 2 with their ε, simulates them with the generated-C backend, and writes ``DIR/report.md``,
+``DIR/report.json``, Figures 1–13 in ``DIR/figures/`` and the model files in ``--models``
+(default ``DIR/models``; with ``--codegen`` also their simulator as C, one kernel for all, in
+``models/c/``).  Default data: the shipped synthetic benchmark series, whose parts are
 compared with the paper's and whose rule of thumb is the paper's (supports [1, 4] and [7, 9]);
 for any other series the rule-of-thumb supports are read off its own two parts unless
 ``--supports`` gives them.  Progress goes to stderr, one line a stage.  Folders are replaced as a
@@ -58,8 +59,10 @@ def register(subparsers) -> None:
                         "whole only if it is empty or a previous symfall output, unchanged (its "
                         "manifest), else refused")
     p.add_argument("--models", metavar="DIR", default=None,
-                   help="folder for the model files and their C (default DIR/models); the same "
-                        "rule as -o")
+                   help="folder for the model files (default DIR/models); the same rule as -o")
+    p.add_argument("--codegen", action="store_true",
+                   help="also write the superpositions' simulator as standalone C in "
+                        "MODELS/c/ (one shared kernel, a parameters header per model)")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"seed of every random thing (default {DEFAULT_SEED})")
     p.add_argument("--replicates", type=int, default=BOOTSTRAP_REPLICATES,
@@ -103,5 +106,5 @@ def run(args) -> int:
                replicates=args.replicates, stats_steps=args.stats_steps,
                stats_runs=args.stats_runs, progress=not args.quiet,
                constraint=args.constraint, smooth=_smooth(args.smooth), supports=supports,
-               read_options=read_options(args), figures=args.figures)
+               read_options=read_options(args), figures=args.figures, codegen=args.codegen)
     return 0

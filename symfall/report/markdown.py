@@ -246,8 +246,11 @@ def _superpositions_section(r: Mapping) -> list[str]:
         "v̄ and σ_η² are the superposition's mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² with "
         "the fit's c and d (docs/paper.md §3); every root of the ε equation is listed with its "
         "admissibility (ε > 0, 0 < ω² + ελ < 2) and the spectral radius ρ of the AR(2) "
-        "recursion; the admissible root with the smallest ρ is selected. The model files (with "
-        f"their exported C in `c/`) are in `{r['models_dir']}/`.", "",
+        "recursion; the admissible root with the smallest ρ is selected. The model files are "
+        f"in `{r['models_dir']}/`" + (f", their simulator as C in `{r['models_dir']}/c/`."
+                                      if r.get("exported_c") else
+                                      " (the simulator of any one as standalone C: `symfall "
+                                      "codegen MODEL.json -o DIR`)."), "",
         *_supports_text(r), "",
         _table(["figure", "source", "superposition", "v̄", "σ_η²", "k²", "ε roots (✓ admissible)",
                 "selected ε", "model file"],

@@ -64,7 +64,7 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                max_gap: float | None = None, constraint: str = "soft-lasso",
                smooth: str | tuple[int, int] | None = "auto", supports=None,
                read_options: Mapping[str, Any] | None = None,
-               figures: set[int] | None = None) -> dict:
+               figures: set[int] | None = None, codegen: bool = False) -> dict:
     """Run the whole method on a series and write the report (docs/internals.md, "The report").
 
     Parameters
@@ -74,9 +74,9 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         ``group_col``, ``max_gap`` and ``read_options``, its further keywords, as
         :func:`symfall.report.settings.series_keywords` gathers them); default the benchmark.
     out_dir, models_dir : path
-        Report folder (``report.md``, ``report.json``, ``figures/``) and model files with their
-        C (default ``out_dir/models``): each new, empty or a previous output unchanged (its
-        manifest), else refused.
+        Report folder (``report.md``, ``report.json``, ``figures/``) and model files (default
+        ``out_dir/models``): each new, empty or a previous output unchanged (its manifest), else
+        refused.
     seed, replicates, stats_steps, stats_runs : int; progress : bool
         The seed every random thing derives from (``settings.STREAMS``); bootstrap replicates;
         steps and runs of each superposition's pattern statistics; a line a stage on stderr.
@@ -87,9 +87,10 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     supports : ((a1, b1), (a2, b2)), optional
         Example 1's supports in the data's velocity unit (``--supports``); default the paper's
         [1, 4] and [7, 9] for the shipped benchmark, else read off the data's two parts.
-    figures : set of int, optional
+    figures : set of int, optional; codegen : bool
         The figures to draw (default all thirteen; the pattern statistics come with Figure 12,
-        the section "Persistent bursts" with Figure 13).
+        the section "Persistent bursts" with Figure 13); ``codegen``: the superpositions'
+        simulator as C in ``models_dir/c/`` (one kernel, :func:`symfall.simulation.export.export_models`).
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
     :class:`InadmissibleError` when the four-term fit is not admissible.
@@ -105,17 +106,22 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     _superpose(step, run, supports)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
-        _write_models(step, run, models_staging)
+        _write_models(step, run, models_staging, codegen)
         drawn = _figures_and_statistics(step, run, figdir, seed, stats_steps, stats_runs,
                                         _wanted(figures))
         result = _write_report(step, run, staging, intervals, drawn, t_start, seed=seed,
                                replicates=replicates, stats_steps=stats_steps,
                                stats_runs=stats_runs, out_dir=out_folder.target,
-                               models_target=models_dir)
+                               models_target=models_dir, exported_c=codegen)
     if progress:
-        print(f"symfall: read {run.series.describe()}\nreport written to "  # columns, units, trim
-              f"{Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
+        _say_done(run, out_dir, result)
     return result
+
+
+def _say_done(run: ReportRun, out_dir, result: Mapping) -> None:
+    """The last lines on stderr: how the series was read (columns, units, trim) and where."""
+    print(f"symfall: read {run.series.describe()}\nreport written to "
+          f"{Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
 
 
 def _wanted(figures) -> set[int]:
@@ -203,17 +209,18 @@ def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
     return staging, models_staging, figdir
 
 
-def _write_models(step: Progress, run: ReportRun, models_staging: Path) -> None:
-    """Stage 4: the fit's model file, and each superposition's with its exported C."""
+def _write_models(step: Progress, run: ReportRun, models_staging: Path, codegen: bool) -> None:
+    """Stage 4: the fit's model file and each superposition's; with ``codegen`` their simulator
+    as C over one kernel in ``c/`` (:func:`symfall.simulation.export.export_models`)."""
     from ..model import save_model
-    from ..simulation.export import export_c
+    from ..simulation.export import export_models, write_files
 
-    with step("model files and their exported C"):
+    with step("model files" + (" and their C" if codegen else "")):
         save_model(run.model, models_staging / "fit.json")
-        (models_staging / "c").mkdir()
         for name, m in run.models.items():
             save_model(m, models_staging / f"{name}.json")
-            export_c(m, models_staging / "c" / name, source=f"models/{name}.json")
+        if codegen:
+            write_files(models_staging / "c", export_models(run.models, source="models"))
 
 
 def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: int,
@@ -243,8 +250,11 @@ def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict
     with step("report.md and report.json"):
         matching = matching_rows()
         fill_data_matching(matching, run.models)
+        exported_c = settings.pop("exported_c")
         result = report_result(run, intervals, matching, data_stats, sims, figure_files,
                                skipped, bursts=bursts, **settings)
+        if exported_c:  # the key only when there is C (the default report's json is unchanged)
+            result["exported_c"] = "c/"
         result["seconds"] = round(time.perf_counter() - t_start, 2)
         (staging / "report.json").write_text(json.dumps(jsonable(result), indent=2) + "\n")
         (staging / "report.md").write_text(report_markdown(result))

@@ -116,25 +116,29 @@ def _csrc(name: str) -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def kernel_sources() -> dict[str, str]:
+def kernel_sources(with_stats: bool = True) -> dict[str, str]:
     """File name → text of the kernel: ``symfall_kernel.c`` and the headers it includes.
 
-    ``symfall_kernel.c`` = prelude + CasADi-generated code + ``csrc/symfall_driver.c``, with
-    ``csrc/symfall_stats.h`` (the pattern statistics, which only the library's callers use) in
-    place of its ``#include``; the same files are shipped by ``symfall codegen``.
+    ``symfall_kernel.c`` = prelude + CasADi-generated code + ``csrc/symfall_driver.c``, and with
+    ``with_stats`` (the library Python loads) ``csrc/symfall_run_stats.c`` with
+    ``csrc/symfall_stats.h``, the pattern statistics, in place of its ``#include``;
+    ``symfall codegen`` ships these files, the statistics only with ``--with-stats``.
     """
-    driver = _csrc("symfall_driver.c").replace(
-        '#include "symfall_stats.h"\n',
-        "/* ---- symfall/simulation/csrc/symfall_stats.h ---- */\n" + _csrc("symfall_stats.h")
-        + "/* ---- symfall/simulation/csrc/symfall_driver.c, continued ---- */\n", 1)
     kernel = (_PRELUDE.format(version=ca.__version__) + generated_source()
-              + "\n/* ---- symfall/simulation/csrc/symfall_driver.c ---- */\n" + driver)
-    return {
-        "symfall_kernel.c": kernel,
-        "symfall.h": _csrc("symfall.h"),
-        "symfall_pcg64.h": _csrc("symfall_pcg64.h"),
-        "symfall_mixture.h": _csrc("symfall_mixture.h"),
-    }
+              + "\n/* ---- symfall/simulation/csrc/symfall_driver.c ---- */\n"
+              + _csrc("symfall_driver.c"))
+    files = {"symfall_kernel.c": "", "symfall.h": _csrc("symfall.h"),
+             "symfall_pcg64.h": _csrc("symfall_pcg64.h"),
+             "symfall_mixture.h": _csrc("symfall_mixture.h")}
+    if with_stats:
+        stats = _csrc("symfall_run_stats.c").replace(
+            '#include "symfall_stats.h"\n',
+            "/* ---- symfall/simulation/csrc/symfall_stats.h ---- */\n" + _csrc("symfall_stats.h")
+            + "/* ---- symfall/simulation/csrc/symfall_run_stats.c, continued ---- */\n", 1)
+        kernel += "\n/* ---- symfall/simulation/csrc/symfall_run_stats.c ---- */\n" + stats
+        files["symfall_stats.h"] = _csrc("symfall_stats.h")
+    files["symfall_kernel.c"] = kernel
+    return files
 
 
 _c_double_p = ctypes.POINTER(ctypes.c_double)

@@ -101,7 +101,8 @@ def test_report_replaces_its_own_previous_output_but_not_an_edited_one(tmp_path,
     assert main(["report", "-o", "rep", *REPORT_FAST]) == 0
     manifest = json.loads((tmp_path / "rep" / MANIFEST).read_text())
     assert "report.json" in manifest["files"] and "models/fit.json" in manifest["files"]
-    assert "models/c/mm-uniform/main.c" in manifest["files"]
+    assert "models/mm-uniform.json" in manifest["files"]
+    assert not [f for f in manifest["files"] if f.startswith("models/c/")]  # C only on demand
     assert main(["report", "-o", "rep", *REPORT_FAST, "--seed", "7"]) == 0  # its own: replaced
     assert json.loads((tmp_path / "rep" / "report.json").read_text())["seed"] == 7
     (tmp_path / "rep" / "report.md").write_text("my edits\n")

@@ -24,10 +24,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def small_report(tmp_path_factory):
-    """One small default run (few replicates, short statistics runs)."""
+    """One small default run (few replicates, short statistics runs), with its C (--codegen)."""
     out = tmp_path_factory.mktemp("report") / "rep"
     result = run_report(out_dir=out, replicates=99, stats_steps=4000, stats_runs=3,
-                        progress=False, seed=7)
+                        progress=False, seed=7, codegen=True)
     return out, result
 
 
@@ -44,7 +44,7 @@ def test_report_has_every_figure_and_says_the_data_is_synthetic(small_report):
     assert on_disk["seed"] == 7 and on_disk["data"]["synthetic"] is True
 
 
-def test_report_models_carry_their_mixture_and_c(small_report):
+def test_report_models_carry_their_mixture_and_with_codegen_their_c(small_report):
     out, result = small_report
     models = out / "models"
     fit = load_model(models / "fit.json")
@@ -55,8 +55,11 @@ def test_report_models_carry_their_mixture_and_c(small_report):
         assert mix["family"] == family and mix["source"] == source
         eps = mix["epsilon"]
         assert eps["selected"] > 0 and eps["admissible"][eps["selected_index"]]
-        c_files = {p.name for p in (models / "c" / name).iterdir()}
-        assert "Makefile" in c_files and any(f.endswith(".c") for f in c_files)
+        assert [p.name for p in (models / "c" / name).iterdir()] == ["symfall_model.h"]
+    shared = sorted(p.name for p in (models / "c").iterdir() if p.is_file())
+    assert shared == ["Makefile", "main.c", "symfall.h", "symfall_kernel.c", "symfall_mixture.h",
+                      "symfall_pcg64.h"]  # one kernel for the six, without the statistics
+    assert f"`{result['models_dir']}/c/`" in (out / "report.md").read_text()
 
 
 def test_report_tables_match_the_paper(small_report):

@@ -115,7 +115,7 @@ def test_export_reproduces_the_cli_with_the_chain(tmp_path, capsys):
     mf.write_text(json.dumps(markov_model("triangular", kappa=0.97)))
     out = tmp_path / "export"
     assert main(["codegen", str(mf), "-o", str(out)]) == 0
-    assert "0.97" in (out / "main.c").read_text()
+    assert "0.97" in (out / "symfall_model.h").read_text()
     sources = sorted(p.name for p in out.glob("*.c"))
     proc = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", *sources, "-lm",
                            "-o", "example"], cwd=out, capture_output=True, text=True)

@@ -49,9 +49,9 @@ def _cli_output(capsys, model_file: Path, n: int, seed: int) -> str:
                                           ("triangular", "paper")])
 def test_export_builds_warning_free_and_reproduces_the_cli(tmp_path, capsys, family, disc):
     out = _export(tmp_path, make_model(family, disc))
-    assert {p.name for p in out.iterdir()} >= {"symfall_kernel.c", "symfall.h", "main.c",
-                                               "Makefile", "symfall_pcg64.h",
-                                               "symfall_mixture.h"}
+    assert {p.name for p in out.iterdir()} == {"symfall_kernel.c", "symfall.h", "main.c",
+                                               "Makefile", "symfall_pcg64.h", "symfall_model.h",
+                                               "symfall_mixture.h", ".symfall-manifest.json"}
     exe = _build(out)
     for n, seed in [(1, 0), (500, 12345), (64, 2**64 - 1), (300, 2**33 + 5)]:
         proc = subprocess.run([str(exe), str(n), str(seed)], capture_output=True, text=True)
@@ -110,13 +110,86 @@ def test_codegen_into_a_file_is_refused(tmp_path, capsys):
 
 
 def test_exported_constants_round_trip(tmp_path):
-    """main.c holds the model's parameters as literals that read back exactly."""
+    """symfall_model.h holds the model's parameters as literals that read back exactly."""
     from symfall.simulation.export import export_sources
     from symfall.simulation.setup import setup_from_model
 
     m = make_model("triangular")
-    text = export_sources(copy.deepcopy(m))["main.c"]
+    text = export_sources(copy.deepcopy(m))["symfall_model.h"]
     setup = setup_from_model(m)
-    line = next(x for x in text.splitlines() if x.startswith("static const double params"))
-    values = [float(v) for v in line.split("{")[1].split("}")[0].split(",")]
-    assert values == list(setup.params)
+    for name, want in (("params", setup.params), ("mixture", setup.mixture_vector)):
+        line = next(x for x in text.splitlines() if x.startswith(f"static const double {name}"))
+        values = [float(v) for v in line.split("{")[1].split("}")[0].split(",")]
+        assert values == list(want), name
+
+
+def _files(directory: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(directory)): p.read_bytes() for p in sorted(directory.rglob("*"))
+            if p.is_file()}
+
+
+@needs_cc
+def test_two_exports_are_byte_identical_and_build_under_werror(tmp_path):
+    mf = tmp_path / "m.json"
+    mf.write_text(json.dumps(make_model("wigner", "consistent")))
+    first, second = tmp_path / "first", tmp_path / "second"
+    for out in (first, second):
+        assert main(["codegen", str(mf), "-o", str(out)]) == 0
+    assert _files(first) == _files(second)
+    other = _export(tmp_path, make_model("uniform"))
+    assert _files(other)["main.c"] == _files(first)["main.c"]  # the model is in symfall_model.h
+    assert _files(other)["symfall_model.h"] != _files(first)["symfall_model.h"]
+    _build(first)
+
+
+def test_the_export_carries_the_statistics_only_when_asked(tmp_path):
+    from symfall.simulation.export import export_sources
+
+    plain = export_sources(make_model())
+    stats = export_sources(make_model(), with_stats=True)
+    assert "symfall_stats.h" not in plain
+    for word in ("int symfall_run_stats(", "symfall_stats_feed"):
+        assert word not in plain["symfall_kernel.c"], word
+    assert "symfall_stats_feed" in stats["symfall_kernel.c"] and "symfall_stats.h" in stats
+    assert len(plain["symfall_kernel.c"]) < 0.6 * len(stats["symfall_kernel.c"])
+    assert {k: v for k, v in stats.items() if k != "symfall_kernel.c" and k != "symfall_stats.h"
+            and k != "Makefile"} == {k: v for k, v in plain.items()
+                                     if k != "symfall_kernel.c" and k != "Makefile"}
+
+
+@needs_cc
+def test_with_stats_the_statistics_are_callable_from_c(tmp_path):
+    out = tmp_path / "export"
+    mf = tmp_path / "m.json"
+    mf.write_text(json.dumps(make_model()))
+    assert main(["codegen", str(mf), "-o", str(out), "--with-stats"]) == 0
+    (out / "range.c").write_text(
+        '#include <stdio.h>\n#include "symfall_stats.h"\n'
+        "int main(void) { const double x[4] = {3.5, -1.25, 2.0, 8.0}; double lo, hi;\n"
+        '  long long bad = (long long)symfall_stats_range(x, 4, &lo, &hi);\n'
+        '  printf("%lld %g %g\\n", bad, lo, hi); return 0; }\n')
+    proc = subprocess.run([CC, *STRICT, "range.c", "symfall_kernel.c", "-lm", "-o", "range"],
+                          cwd=out, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    run = subprocess.run([str(out / "range")], capture_output=True, text=True)
+    assert run.stdout.split()[1:] == ["-1.25", "8"]
+
+
+@needs_cc
+@pytest.mark.skipif(shutil.which("make") is None, reason="make not installed")
+def test_several_models_share_one_kernel_and_each_reproduces_the_cli(tmp_path, capsys):
+    from symfall.simulation.export import export_models, write_files
+
+    models = {"uni": make_model("uniform"), "tri": make_model("triangular", "consistent")}
+    out = tmp_path / "c"
+    write_files(out, export_models(models, source=str(tmp_path)))
+    assert sorted(p.name for p in out.glob("*.c")) == ["main.c", "symfall_kernel.c"]
+    assert sorted(str(p.relative_to(out)) for p in out.glob("*/*")) == ["tri/symfall_model.h",
+                                                                        "uni/symfall_model.h"]
+    proc = subprocess.run(["make", "-s"], cwd=out, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    for name, model in models.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps(model))
+        run = subprocess.run([str(out / f"example-{name}"), "50", "3"], capture_output=True,
+                             text=True)
+        assert run.stdout == _cli_output(capsys, tmp_path / f"{name}.json", 50, 3), name
