@@ -115,3 +115,6 @@ def test_ci_runs_the_readme_test_block_and_prints_every_skip_reason():
     for argv in runs:
         flags = [a for a in argv if a.startswith("-r")]
         assert any("s" in f[2:] for f in flags), " ".join(argv)
+    options = [argv[argv.index("pytest") + 1:] for argv in runs]  # after `python -m pytest`
+    marks = sorted(o[o.index("-m") + 1] for o in options if "-m" in o)
+    assert marks in ([], ["not slow", "slow"]), marks  # every test runs in one of the steps

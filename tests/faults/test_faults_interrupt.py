@@ -50,7 +50,7 @@ def test_report_interrupted_while_drawing_leaves_nothing(tmp_path):
     """SIGINT a second into the figures stage: the staging folder is gone, no report."""
     status, err, elapsed = _interrupt(
         ["report", "-o", "rep", "--replicates", "99", "--stats-steps", "2000000",
-         "--stats-runs", "8"], tmp_path, 1.0, after_line="model files and their exported C")
+         "--stats-runs", "8"], tmp_path, 1.0, after_line="model files")
     _interrupted(status, err, elapsed)
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 

@@ -111,6 +111,7 @@ def _entry(cache: Path) -> tuple[Path, Path]:
 
 
 # ---- 1. a self-checking cache ----------------------------------------------------------------
+@pytest.mark.slow  # compiles the kernel into fresh caches, in subprocesses
 @needs_cc
 def test_truncated_cached_kernel_is_rebuilt_not_loaded(tmp_path, model_file):
     """The reported failure: a truncated cached .so killed every later run with SIGBUS."""
@@ -282,6 +283,7 @@ def test_build_folder_has_the_prefix_and_sweeps_stale_ones(tiny_cache, tmp_path,
     assert os.listdir(tmp) == []  # the build folder is removed afterwards
 
 
+@pytest.mark.slow  # compiles the kernel into fresh caches, in subprocesses
 @needs_cc
 def test_concurrent_first_runs_compile_once_each_and_agree(tmp_path, model_file):
     cache = tmp_path / "xdg"
@@ -350,6 +352,7 @@ def _long_burn_in(env) -> int:
         else 3_000_000_000
 
 
+@pytest.mark.slow  # compiles the kernel into fresh caches, in subprocesses
 @needs_cc
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_ctrl_c_during_the_c_loop_exits_130_at_once(tmp_path, model_file, warm_cache):

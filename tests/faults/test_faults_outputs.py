@@ -21,7 +21,9 @@ import pytest
 from symfall.cli import main
 from symfall.io import MANIFEST, OutputFolder, remove_stale_temporaries
 
-REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--quiet"]
+#: A report that is quick to make: the folder rules do not need the figures and statistics.
+REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--figures",
+               "1", "--quiet"]
 
 
 def _snapshot(root: Path) -> dict[str, bytes]:
@@ -225,7 +227,7 @@ def test_codegen_replaces_its_own_export_and_refuses_an_edited_one(tmp_path, cap
     assert main(["codegen", str(model_file), "-o", str(out)]) == 0
     listed = json.loads((out / MANIFEST).read_text())["files"]
     assert set(listed) == {"main.c", "Makefile", "symfall_kernel.c", "symfall.h",
-                           "symfall_pcg64.h", "symfall_mixture.h"}
+                           "symfall_pcg64.h", "symfall_mixture.h", "symfall_model.h"}
     assert main(["codegen", str(model_file), "-o", str(out)]) == 0  # its own: replaced
     (out / "main.c").write_text("/* my changes */\n")
     before = _snapshot(tmp_path)

@@ -17,11 +17,12 @@ from symfall.report.pipeline import run_report
 @pytest.fixture(scope="module")
 def short_report(tmp_path_factory):
     """``symfall report --replicates 99 --stats-steps 2000 --stats-runs 2 --constraint none
-    --smooth none`` (a few seconds): the unconstrained fit on raw differences, whose recursion
-    has the exact correlation time 5.90 steps."""
+    --smooth none --figures 12`` (a few seconds; the memory numbers come with Figure 12's
+    statistics): the unconstrained fit on raw differences, whose recursion has the exact
+    correlation time 5.90 steps."""
     out = tmp_path_factory.mktemp("memory") / "rep"
     run_report(out_dir=out, replicates=99, stats_steps=2000, stats_runs=2, progress=False,
-               constraint="none", smooth=None)
+               constraint="none", smooth=None, figures={12})
     return out, json.loads((out / "report.json").read_text())
 
 

@@ -91,16 +91,15 @@ def test_note_shows_on_a_terminal_only():
 
 
 @forking
-def test_parallel_report_is_byte_identical_to_the_serial_one(tmp_path, monkeypatch):
-    """Two workers and one: the same PNG bytes, the same report.json but for its seconds."""
+def test_parallel_report_is_byte_identical_to_the_serial_one(tmp_path, monkeypatch, small_report,
+                                                             small_settings):
+    """Two workers (the shared report) and one: the same PNG bytes, the same report.json but
+    for its seconds."""
     from symfall.report.pipeline import run_report
 
-    outs = {}
-    for workers in ("1", "2"):
-        monkeypatch.setenv(WORKERS_VARIABLE, workers)
-        outs[workers] = tmp_path / f"w{workers}"
-        run_report(out_dir=outs[workers], replicates=99, stats_steps=3000, stats_runs=2,
-                   progress=False, seed=5)
+    monkeypatch.setenv(WORKERS_VARIABLE, "1")
+    outs = {"1": tmp_path / "w1", "2": small_report[0]}
+    run_report(out_dir=outs["1"], progress=False, **small_settings)
     figs = sorted(p.name for p in (outs["1"] / "figures").iterdir())
     assert len(figs) == 13
     assert figs == sorted(p.name for p in (outs["2"] / "figures").iterdir())

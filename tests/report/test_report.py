@@ -22,15 +22,6 @@ from symfall.report.settings import SUPERPOSITIONS
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def small_report(tmp_path_factory):
-    """One small default run (few replicates, short statistics runs), with its C (--codegen)."""
-    out = tmp_path_factory.mktemp("report") / "rep"
-    result = run_report(out_dir=out, replicates=99, stats_steps=4000, stats_runs=3,
-                        progress=False, seed=7, codegen=True)
-    return out, result
-
-
 def test_report_has_every_figure_and_says_the_data_is_synthetic(small_report):
     out, result = small_report
     figs = sorted(p.name for p in (out / "figures").iterdir())
@@ -206,6 +197,7 @@ DROPS = ROOT.parent / "shared" / "data" / "ball-drops-air"
 
 
 @pytest.mark.skipif(not DROPS.is_dir(), reason="../shared/data/ball-drops-air absent")
+@pytest.mark.slow
 def test_report_on_real_drops_says_they_are_not_stationary(tmp_path):
     out = tmp_path / "rep"
     with pytest.warns(UserWarning):
@@ -249,11 +241,10 @@ def test_progress_lines_on_a_pipe_and_a_failure_leaves_only_the_error(tmp_path, 
     assert err == [f"symfall: error: {bad} is not a text table (binary data)"]
 
 
-def test_the_reports_fit_keeps_the_soft_lasso_premise_and_shows_both_fits(tmp_path):
+def test_the_reports_fit_keeps_the_soft_lasso_premise_and_shows_both_fits(small_report):
     """The default report fits with E ζ = 0 (docs/paper.md §2) on auto-smoothed derivatives and
     shows the unconstrained raw fit beside it, with the formula and the measured k²."""
-    out = tmp_path / "rep"
-    r = run_report(out_dir=out, replicates=99, stats_steps=1000, stats_runs=2, progress=False)
+    out, r = small_report
     ours, plain = r["fits_compared"]
     assert r["fit"]["constraint"] == ours["constraint"] == "soft-lasso"
     assert plain["constraint"] == "none" and plain["smooth"] is None
