@@ -7,7 +7,7 @@ its time grid; docs/input-format.md), its numerical derivatives
 (:mod:`~symfall.series.differences`), the two-part split of its velocity
 (:mod:`~symfall.series.parts`) and the shipped synthetic benchmark (:mod:`~symfall.series.synthetic`).
 
-Re-exports :mod:`symfall.series.reading` (the old ``symfall.series`` module) and the two parts
+The package's names are those of :mod:`symfall.series.reading` and the two parts
 (:func:`otsu_threshold`, :func:`two_parts`).
 """
 
