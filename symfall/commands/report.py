@@ -3,12 +3,13 @@
 ``symfall report [--data CSV [--time-col T] [--velocity-col V|--position-col Y] [--group G]
 [--fps F] [--scale LENGTH] [--trim auto|SECONDS] …] [-o DIR] [--models DIR] [--seed S] [--replicates B]
 [--tracking-noise auto|none|LEVEL] [fit options] [--stats-steps N] [--stats-runs M]
-[--supports A,B,C,D] [--figures LIST] [--quiet]`` fits the series as ``symfall fit`` does (the
-same options and defaults: the paper's four terms, E ζ = 0, the tracking noise estimated),
-derives the parameters, builds the six superpositions of Examples 1 and 2 with their ε,
-simulates them with the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.json``,
-Figures 1–13 in ``DIR/figures/`` and the model files with their exported C in ``--models``
-(default ``DIR/models``).  Default data: the shipped synthetic benchmark series, whose parts are
+[--supports A,B,C,D] [--figures LIST] [--codegen] [--quiet]`` fits the series as ``symfall fit``
+does (the same options and defaults: the paper's four terms, E ζ = 0, the tracking noise
+estimated), derives the parameters, builds the six superpositions of Examples 1 and 2 with their
+ε, simulates them with the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.html``,
+``DIR/report.json``, Figures 1–13 in ``DIR/figures/`` and the model files in ``--models``
+(default ``DIR/models``; with ``--codegen`` also their simulator as C, one kernel for all, in
+``models/c/``).  Default data: the shipped synthetic benchmark series, whose parts are
 compared with the paper's and whose rule of thumb is the paper's (supports [1, 4] and [7, 9]);
 for any other series the rule-of-thumb supports are read off its own two parts unless
 ``--supports`` gives them.  Progress goes to stderr, one line a stage.  Folders are replaced as a
@@ -55,8 +56,10 @@ def register(subparsers) -> None:
                         "whole only if it is empty or a previous symfall output, unchanged (its "
                         "manifest), else refused")
     p.add_argument("--models", metavar="DIR", default=None,
-                   help="folder for the model files and their C (default DIR/models); the same "
-                        "rule as -o")
+                   help="folder for the model files (default DIR/models); the same rule as -o")
+    p.add_argument("--codegen", action="store_true",
+                   help="also write the superpositions' simulator as standalone C in "
+                        "MODELS/c/ (one shared kernel, a parameters header per model)")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help=f"seed of every random thing, the fit's intervals included (default "
                         f"{DEFAULT_SEED}, as symfall fit)")
@@ -97,5 +100,5 @@ def run(args) -> int:
                replicates=args.replicates, stats_steps=args.stats_steps,
                stats_runs=args.stats_runs, progress=not args.quiet,
                fit_options=fit_options(args), supports=supports,
-               read_options=read_options(args), figures=args.figures)
+               read_options=read_options(args), figures=args.figures, codegen=args.codegen)
     return 0

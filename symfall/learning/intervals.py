@@ -1,6 +1,7 @@
 r"""95 % intervals of ω², c, d, k², λ and ε that carry the tracking noise's uncertainty.
 
-Each replicate of a block bootstrap (:func:`interval_record`) resamples blocks of consecutive
+Each replicate of a block bootstrap (:func:`interval_record`; PCG64(SeedSequence(seed,
+spawn_key=(0,))), the seed the fit's) resamples blocks of consecutive
 library rows (block length :func:`block_length`, the series' memory) and, when the noise level is
 estimated, draws the level σ²* ~ N(σ̂², se²) (clipped at 0) independently: the moments of the
 replicate are corrected at σ²* (:mod:`symfall.learning.moments`), the four-term least squares
@@ -129,7 +130,7 @@ def interval_record(moments: LibraryMoments, theta9, series_v, point: dict, nois
     """(the model file's ``intervals``: ``[lo, hi]`` of each of :data:`PARAMETERS`, their
     bootstrap ``se``, ``failed_share``, ``undetermined`` (names) and how they were made; the
     admissible replicates' values of each parameter, for intervals at other levels)."""
-    rng = np.random.Generator(np.random.PCG64(int(seed)))
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=(0,))))
     block = block_length(series_v, moments.n)
     sigma2, se = noise.variance, noise.variance_se if noise.method == "estimated" else 0.0
     if noise.method == "estimated":

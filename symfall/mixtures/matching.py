@@ -37,13 +37,9 @@ from .families import FAMILY_CLASSES, Triangular
 from .superposition import Superposition
 from ..checks import is_finite_number
 from ..errors import InadmissibleError, SymfallError
+from ..vocabulary import EXAMPLE1_SUPPORTS, PAPER_WEIGHT
 
 __all__ = [
-    "EXAMPLE1_SUPPORTS",
-    "EXAMPLE1_MODES",
-    "EXAMPLE2_PARTS",
-    "EXAMPLE2_TABLE",
-    "EXAMPLE2_MIDPOINTS",
     "match_moments",
     "rule_of_thumb",
     "superposition_for_parts",
@@ -52,11 +48,6 @@ __all__ = [
     "mixture_object",
     "mixture_for_model",
 ]
-
-from ..vocabulary import (  # noqa: E402 - the paper's tables, re-exported here
-    EXAMPLE1_MODES, EXAMPLE1_SUPPORTS, EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE,
-    PAPER_WEIGHT,
-)
 
 
 def _finite(name: str, value) -> float:
@@ -403,7 +394,7 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
     k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
     ``discretisation``; the admissible root with the smallest spectral radius is selected.
 
-    ``chain`` (beyond the paper, issue 13): ``{"kappa": κ, "estimator": …, …}`` makes the noise
+    ``chain`` (beyond the paper, docs/paper.md §7): ``{"kappa": κ, "estimator": …, …}`` makes the noise
     the two-state chain over the parts (:mod:`symfall.mixtures.chain`): the object gains
     ``"noise": "markov"`` and ``"chain"`` (κ, p, q for the mixture's weight, r the persistent share
     of σ_η², the other keys given), and ε solves the generalised equation γ(0) = σ_η² for κ and r

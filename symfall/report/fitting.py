@@ -10,6 +10,7 @@ from typing import Any, Mapping
 from ..errors import InadmissibleError
 from .progress import Progress
 from .results import ReportRun
+from .settings import stream
 
 __all__ = ["read_and_fit", "interval_rows", "refit_of", "fit_options"]
 
@@ -77,17 +78,18 @@ def interval_rows(model) -> dict:
             "rows": rows(iv, model.params)}
 
 
-def refit_of(run: ReportRun) -> dict | None:
+def refit_of(run: ReportRun, seed: int) -> dict | None:
     """The self-consistency check (:mod:`symfall.report.refit`) on the first moment-matched
     model: the data's length of simulated steps (10 000 to 20 000) refitted by the paper's estimator and by the
-    recursion's likelihood (its own stream: seed 0 of the check, as ``symfall check --refit``)."""
+    recursion's likelihood (the report's stream ``refit``)."""
     from .refit import refit_check
 
     name = next((n for n in ("mm-uniform", "mm-wigner", "mm-triangular") if n in run.models),
                 None)
     if name is None:
         return None
-    result = refit_check(run.models[name], steps=min(max(run.series.n, 10_000), 20_000), seed=0)
+    result = refit_check(run.models[name], steps=min(max(run.series.n, 10_000), 20_000),
+                         seed=stream(seed, "refit"))
     return {"model": name, **result}
 
 

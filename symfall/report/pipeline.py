@@ -1,42 +1,12 @@
-r"""The main job: the whole method on one series, as figures, tables and model files.
+r"""``symfall report``: the whole method on one series, as figures, tables and model files.
 
-:func:`run_report` (``symfall report``) does, in order:
-
-1. read the series (default: the shipped synthetic benchmark, :mod:`symfall.series.synthetic`)
-   and fit it as ``symfall fit`` does with the same options (default: the paper's four terms by
-   least squares, β9 = 1, E ζ = 0, the moments corrected for the estimated tracking noise), with
-   the fit's 95 % intervals (which carry the noise level's uncertainty); the same fit without
-   the noise correction beside it;
-2. the derived parameters v̄, σ², λ, ω², c, d, k² and the two parts (Otsu's split);
-3. the six superpositions: Example 1 (rule of thumb: for the benchmark the paper's supports
-   [1, 4] and [7, 9] with triangular modes 2.5 and 8, for any other series supports read off its
-   two parts or given, :mod:`symfall.report.superpositions`) and Example 2 (moment matched to the
-   two parts, with the named fallback when a triangular match is infeasible), each for the
-   Wigner, uniform and triangular families; for each, v̄ and σ_η² from the superposition, k², every root of the ε
-   equation (epsilonequation) and the selected one (:func:`symfall.matching.mixture_for_model`);
-4. the simulations (newmain, generated-C backend) and Figures 1–13 (:mod:`symfall.figures`);
-5. the pattern statistics (:mod:`symfall.patterns`) of the data and of every simulation, the
-   latter over ``stats_runs`` runs of ``stats_steps`` steps from random initial values, and
-   the section "Persistent bursts (beyond the paper)" with Figure 13: the regime-switching
-   model beside the iid one and the data, scored against issue 13's targets
-   (:mod:`symfall.report.bursts`);
-6. ``report.md`` (Markdown tables), ``report.html`` (the same as one self-contained page, the
-   figures inlined), ``report.json`` (every number), the figures, and the model
-   files (the fit, and one per superposition with its mixture) with their exported C
-   (:func:`symfall.codegen.export_c`).
-
-Everything is written into a staging folder beside the output and moved into place at the end
-(:class:`symfall.io.OutputFolder`), so an error leaves no half-written report; the folders carry a
-manifest, and a folder holding anything the manifest does not list is refused, never replaced.  Every random thing derives from ``seed``: bootstrap
-resampling uses PCG64(SeedSequence(seed, spawn_key=(0,))), Figure F's runs use
-SeedSequence(seed, spawn_key=(F, j)), the pattern statistics of superposition i use
-SeedSequence(seed, spawn_key=(12, i)), its regime-switching twin (section "Persistent bursts")
-SeedSequence(seed, spawn_key=(14, i)).  Units: time in steps (one step = one sample) unless it
-says seconds; velocities in the data's unit.
-
-The pieces: the progress lines (:mod:`symfall.report.progress`), the fixed settings
-(:mod:`symfall.report.settings`), ``report.json``'s content (:mod:`symfall.report.results`),
-``report.md`` (:mod:`symfall.report.markdown`, its findings :mod:`symfall.report.findings`).
+:func:`run_report` runs five stages (read the series and fit it as ``symfall fit`` does, with
+its 95 % intervals, the uncorrected fit beside it: :mod:`symfall.report.fitting`; the six
+superpositions with their ε and the self-consistency refit; the model files; Figures 1–13 with
+the pattern statistics; ``report.md``, ``report.html`` and ``report.json``) and writes everything
+through a staging folder, so an error leaves no half-written report.  Every random draw comes
+from the seed, by the streams of :data:`symfall.report.settings.STREAMS`.  What each stage does:
+docs/internals.md, "The report".
 """
 
 from __future__ import annotations
@@ -50,7 +20,6 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
 
 from ..errors import SymfallError
 from ..io import OutputFolder
@@ -58,12 +27,9 @@ from .fitting import fit_options as fit_options_of, interval_rows, read_and_fit,
 from .markdown import report_markdown
 from .progress import Progress
 from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
-from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS, series_keywords
+from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS, series_keywords, stream
 
 __all__ = [
-    "DEFAULT_SEED",
-    "BOOTSTRAP_REPLICATES",
-    "SUPERPOSITIONS",
     "draw_figures",
     "pattern_comparison",
     "run_report",
@@ -83,8 +49,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                velocity_col: str | None = None, group_col: str | None = None,
                max_gap: float | None = None, fit_options=None, supports=None,
                read_options: Mapping[str, Any] | None = None,
-               figures: set[int] | None = None) -> dict:
-    """Run the whole method on a series and write the report (module docstring).
+               figures: set[int] | None = None, codegen: bool = False) -> dict:
+    """Run the whole method on a series and write the report (docs/internals.md, "The report").
 
     Parameters
     ----------
@@ -93,11 +59,11 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         ``group_col``, ``max_gap`` and ``read_options``, its further keywords, as
         :func:`symfall.report.settings.series_keywords` gathers them); default the benchmark.
     out_dir, models_dir : path
-        Report folder (``report.md``, ``report.json``, ``figures/``) and model files with their
-        C (default ``out_dir/models``): each new, empty or a previous output unchanged (its
-        manifest), else refused.
+        Report folder (``report.md``, ``report.json``, ``figures/``) and model files (default
+        ``out_dir/models``): each new, empty or a previous output unchanged (its manifest), else
+        refused.
     seed, replicates, stats_steps, stats_runs : int; progress : bool
-        The seed every random thing derives from (module docstring); bootstrap replicates;
+        The seed every random thing derives from (``settings.STREAMS``); bootstrap replicates;
         steps and runs of each superposition's pattern statistics; a line a stage on stderr.
     fit_options : FitOptions or mapping, optional
         The fit's options (:class:`~symfall.learning.options.FitOptions`; default the paper's
@@ -106,9 +72,10 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     supports : ((a1, b1), (a2, b2)), optional
         Example 1's supports in the data's velocity unit (``--supports``); default the paper's
         [1, 4] and [7, 9] for the shipped benchmark, else read off the data's two parts.
-    figures : set of int, optional
+    figures : set of int, optional; codegen : bool
         The figures to draw (default all thirteen; the pattern statistics come with Figure 12,
-        the section "Persistent bursts" with Figure 13).
+        the section "Persistent bursts" with Figure 13); ``codegen``: the superpositions'
+        simulator as C in ``models_dir/c/`` (one kernel, :func:`symfall.simulation.export.export_models`).
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
     :class:`InadmissibleError` when the four-term fit is not admissible.
@@ -121,20 +88,25 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
                                         group_col=group_col, max_gap=max_gap,
                                         extra=read_options))
     intervals = interval_rows(run.model)
-    _superpose(step, run, supports)
+    _superpose(step, run, seed, supports)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
-        _write_models(step, run, models_staging)
+        _write_models(step, run, models_staging, codegen)
         drawn = _figures_and_statistics(step, run, figdir, seed, stats_steps, stats_runs,
                                         _wanted(figures))
         result = _write_report(step, run, staging, intervals, drawn, t_start, seed=seed,
                                replicates=replicates, stats_steps=stats_steps,
                                stats_runs=stats_runs, out_dir=out_folder.target,
-                               models_target=models_dir)
+                               models_target=models_dir, exported_c=codegen)
     if progress:
-        print(f"symfall: read {run.series.describe()}\nreport written to "  # columns, units, trim
-              f"{Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
+        _say_done(run, out_dir, result)
     return result
+
+
+def _say_done(run: ReportRun, out_dir, result: Mapping) -> None:
+    """The last lines on stderr: how the series was read (columns, units, trim) and where."""
+    print(f"symfall: read {run.series.describe()}\nreport written to "
+          f"{Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
 
 
 def _wanted(figures) -> set[int]:
@@ -168,7 +140,7 @@ def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | N
     return out_folder, models_folder
 
 
-def _superpose(step: Progress, run: ReportRun, supports=None) -> None:
+def _superpose(step: Progress, run: ReportRun, seed: int, supports=None) -> None:
     """Stage 3: the six superpositions (Examples 1 and 2) with their ε, into ``run.models``;
     Example 1's supports the paper's for the benchmark, else the data's or ``supports``
     (:mod:`symfall.report.superpositions`, with its fallbacks)."""
@@ -178,7 +150,7 @@ def _superpose(step: Progress, run: ReportRun, supports=None) -> None:
         run.rule_of_thumb = rule_of_thumb_choice(run.series, run.model.parts, run.synthetic,
                                                  supports)
         run.models, run.failed, run.notes = build_superpositions(run.model, run.rule_of_thumb)
-        run.refit = refit_of(run)
+        run.refit = refit_of(run, seed)
 
 
 def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
@@ -193,17 +165,18 @@ def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
     return staging, models_staging, figdir
 
 
-def _write_models(step: Progress, run: ReportRun, models_staging: Path) -> None:
-    """Stage 4: the fit's model file, and each superposition's with its exported C."""
+def _write_models(step: Progress, run: ReportRun, models_staging: Path, codegen: bool) -> None:
+    """Stage 4: the fit's model file and each superposition's; with ``codegen`` their simulator
+    as C over one kernel in ``c/`` (:func:`symfall.simulation.export.export_models`)."""
     from ..model import save_model
-    from ..simulation.export import export_c
+    from ..simulation.export import export_models, write_files
 
-    with step("model files and their exported C"):
+    with step("model files" + (" and their C" if codegen else "")):
         save_model(run.model, models_staging / "fit.json")
-        (models_staging / "c").mkdir()
         for name, m in run.models.items():
             save_model(m, models_staging / f"{name}.json")
-            export_c(m, models_staging / "c" / name, source=f"models/{name}.json")
+        if codegen:
+            write_files(models_staging / "c", export_models(run.models, source="models"))
 
 
 def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: int,
@@ -236,8 +209,11 @@ def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict
     with step("report.md, report.html and report.json"):
         matching = matching_rows()
         fill_data_matching(matching, run.models)
+        exported_c = settings.pop("exported_c")
         result = report_result(run, intervals, matching, data_stats, sims, figure_files,
                                skipped, bursts=bursts, **settings)
+        if exported_c:  # the key only when there is C (the default report's json is unchanged)
+            result["exported_c"] = "c/"
         result["seconds"] = round(time.perf_counter() - t_start, 2)
         (staging / "report.json").write_text(json.dumps(jsonable(result), indent=2) + "\n")
         markdown = report_markdown(result)
@@ -252,12 +228,12 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
 
     Threshold: the data's split (``parts.threshold``).  Superposition i of
     :data:`SUPERPOSITIONS` is simulated for ``stats_runs`` runs of ``stats_steps`` steps from
-    random initial values (1000 burn-in steps dropped) with SeedSequence(seed, spawn_key=(12, i));
+    random initial values (1000 burn-in steps dropped) from the stream ``patterns`` (i);
     its W1 target is the data's sample.  Returns (data statistics, {name: statistics}) as
     :meth:`symfall.patterns.PatternStatistics.to_dict` dictionaries, with the memory numbers
     added (:mod:`symfall.report.memory`): ``correlation_time`` (the data's: Sokal's estimate of
     τ; a simulation's: the estimate and the exact τ of its recursion) and, for a simulation,
-    ``initial_values`` (the initial-value test, streams SeedSequence(seed, spawn_key=(13, i, j))).
+    ``initial_values`` (the initial-value test, the streams ``initial_values`` (i)).
     """
     thr = float(fit_model.parts["threshold"])
     sims = {name: _superposition_patterns(models[name], i, series.v, thr, seed, stats_steps,
@@ -279,18 +255,19 @@ def _data_patterns(v, threshold: float) -> dict:
 def _superposition_patterns(model, i: int, v, threshold: float, seed: int, stats_steps: int,
                             stats_runs: int) -> dict:
     """Superposition i's pattern statistics (:func:`pattern_comparison`; one job of
-    :func:`draw_figures`): streams SeedSequence(seed, spawn_key=(12, i)) and (13, i, j)."""
+    :func:`draw_figures`): the streams ``patterns`` and ``initial_values`` of i
+    (:data:`symfall.report.settings.STREAMS`)."""
     from ..patterns.statistics import pattern_statistics
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
     from .memory import correlation_time, initial_value_comparison
 
     traj = simulate(model, steps=stats_steps, trajectories=stats_runs,
-                    seed=np.random.SeedSequence(seed, spawn_key=(12, i)),
+                    seed=stream(seed, "patterns", i),
                     random_init=True, burn_in=1000)
     stats = pattern_statistics(traj, threshold=threshold, target=v,
                                threshold_rule="model").to_dict()
     stats["correlation_time"] = correlation_time(traj, model)
-    stats["initial_values"] = initial_value_comparison(model, seed, (13, i))
+    stats["initial_values"] = initial_value_comparison(model, seed, (i,))
     return stats
 
 
@@ -299,7 +276,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  stats_steps: int = 100_000, stats_runs: int = 8,
                  failed: Mapping[str, str] | None = None, derivatives=None,
                  workers: int | None = None, on_figure=None, bursts: dict | None = None):
-    """Draw Figures 1–13 (:mod:`symfall.figures`) into ``figdir`` as PNG files.
+    """Draw Figures 1–13 (:mod:`symfall.report.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
     names (``rot-wigner`` … ``mm-triangular``) to models with their mixture; ``which`` limits

@@ -102,15 +102,22 @@ def refit_check(model, *, steps: int | None = None, seed: int = 0, noise: str = 
                                                                                   "unknown"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        paper = _paper_row(estimate(series, seed=seed).model)
+        paper = _paper_row(estimate(series, seed=_integer(seed)).model)
     rows = {"paper": paper, "recursion": _recursion_row(series, model, noise)}
     truth = _truth(model)
     recovered = {which: {k: _covers(rows[which]["interval"].get(k), truth[k])
                          for k in REFIT_PARAMETERS if k in rows[which]["estimate"]}
                  for which in rows}
-    return {"truth": truth, **rows, "recovered": recovered, "steps": n, "seed": seed,
+    return {"truth": truth, **rows, "recovered": recovered, "steps": n, "seed": _integer(seed),
             "noise": noise, "family": model.mixture.get("family"),
             "not_identified_by_the_recursion": ["c", "d"]}
+
+
+def _integer(seed) -> int:
+    """The refit's own seed as an integer: itself, or the first draw of a SeedSequence."""
+    if isinstance(seed, np.random.SeedSequence):
+        return int(seed.generate_state(1)[0])
+    return int(seed)
 
 
 def _covers(interval, value) -> bool | None:

@@ -12,9 +12,9 @@ difference ever spans two trajectories.  Per-second values are v'/dt [velocity/s
 
 Noisy tracking data may be smoothed first with a Savitzky–Golay filter
 (:func:`scipy.signal.savgol_filter`, window and polynomial order in samples), applied to v within
-each trajectory; the differences are then taken of the smoothed velocity.  ``smooth="auto"``
-estimates the white measurement noise σ_m from the series and picks the filter (or none) of least
-estimated mean-squared error of v', v'' (:mod:`symfall.series.noise`).
+each trajectory; the differences are then taken of the smoothed velocity.  The fit's default is
+no smoothing: it removes the tracking noise from the moments instead (:mod:`symfall.series.noise`,
+docs/paper.md §8), since the ball's own v'' lives at the one-step scale that a filter removes.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def central_differences(v) -> tuple[np.ndarray, np.ndarray]:
 
 def parse_smooth(text: str | None) -> tuple[int, int] | str | None:
     """Parse ``"WINDOW,ORDER"`` (``--smooth``) into a validated pair, None for None/``"none"``,
-    ``"auto"`` for ``"auto"`` (the smoothing chosen from the series' noise level)."""
+    ``"auto"`` for ``"auto"`` (which the fit's options refuse, naming what replaced it)."""
     if text is None or str(text).strip().lower() in ("", "none", "off"):
         return None
     if str(text).strip().lower() == "auto":
@@ -125,9 +125,7 @@ def derivatives(series: Series, smooth: tuple[int, int] | str | None = None) -> 
     smooth : (window, order), optional
         Savitzky–Golay smoothing of v (window in samples, odd; polynomial order < window) within
         each trajectory before differencing.  Every trajectory must hold at least ``window``
-        samples.  ``"auto"``: σ_m estimated from the series and the filter (or none) of least
-        estimated error chosen (:func:`symfall.series.noise.auto_derivatives`); the result's
-        ``smooth`` is the choice and its ``noise`` the estimate.
+        samples.
 
     Returns
     -------
@@ -135,11 +133,8 @@ def derivatives(series: Series, smooth: tuple[int, int] | str | None = None) -> 
         One row per interior sample (m − 2 rows for a trajectory of m samples).
     """
     if isinstance(smooth, str):
-        if smooth.strip().lower() != "auto":
-            raise SymfallError(f"smooth takes (WINDOW, ORDER), None or 'auto', got {smooth!r}")
-        from .noise import auto_derivatives
-
-        return auto_derivatives(series)
+        raise SymfallError(f"smooth takes (WINDOW, ORDER) or None, got {smooth!r} (the automatic "
+                           "smoothing is gone: the fit removes the tracking noise instead)")
     if smooth is not None:
         smooth = _check_smooth(smooth)
         from scipy.signal import savgol_filter

@@ -30,7 +30,7 @@ Algorithm
    is still ordered); gaps equal within 8 ulps (relative) are a tie, broken by the smaller ε (the
    weaker Stokes term).
 
-Regime-switching noise (beyond the paper, issue 13).  With the chain's persistence κ and the
+Regime-switching noise (beyond the paper, docs/paper.md §7).  With the chain's persistence κ and the
 persistent share r of var η (:mod:`symfall.symbolic.regimes`), ``solve_epsilon(…, kappa=κ, r=r)``
 solves the generalised equation γ(0) = σ_η², the quartic
 ε(1 − a²)D − ω⁴k²[D + 2κr(a(1 + ε) − (1 − ε)κ)] = 0 (a = 1 − ω² − ελ, D = (1 + ε) − 2κa + (1 − ε)κ²),
@@ -61,6 +61,7 @@ from .algebra import degree_bound, taylor_coefficients
 from .derivations import effective_omega2, epsilon_polynomial_function
 from .regimes import markov_epsilon_monomials
 from ..errors import InadmissibleError, SymfallError
+from ..vocabulary import DISCRETISATIONS
 
 __all__ = ["EpsilonSolution", "solve_epsilon", "spectral_radius", "ar2_spectral_radius",
            "polynomial_coefficients"]
@@ -151,9 +152,9 @@ def _validate(omega2: float, lam: float, k2: float, discretisation: str) -> tupl
         raise SymfallError(f"λ (--lam) must be >= 0, got {lam:g}")
     if k2 <= 0:
         raise SymfallError(f"k² (--k2) must be > 0, got {k2:g}")
-    if discretisation not in sym.DISCRETISATIONS:
+    if discretisation not in DISCRETISATIONS:
         raise SymfallError(f"unknown discretisation {discretisation!r}; choose "
-                           f"{' or '.join(sym.DISCRETISATIONS)}")
+                           f"{' or '.join(DISCRETISATIONS)}")
     return omega2, lam, k2
 
 

@@ -21,7 +21,9 @@ import pytest
 from symfall.cli import main
 from symfall.io import MANIFEST, OutputFolder, remove_stale_temporaries
 
-REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--quiet"]
+#: A report that is quick to make: the folder rules do not need the figures and statistics.
+REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--figures",
+               "1", "--quiet"]
 
 
 def _snapshot(root: Path) -> dict[str, bytes]:
@@ -62,7 +64,7 @@ def data_file(tmp_path) -> Path:
 # --------------------------------------------------------------------------------------------
 def test_report_keeps_a_project_folder_that_holds_a_fit_json(tmp_path, monkeypatch, capsys,
                                                              data_file):
-    """The issue's reproduction: proj/ with data, a thesis and fit.json given as --models."""
+    """A user's project folder: proj/ with data, a thesis and fit.json given as --models."""
     monkeypatch.chdir(tmp_path)
     proj = tmp_path / "proj"
     proj.mkdir()
@@ -101,7 +103,8 @@ def test_report_replaces_its_own_previous_output_but_not_an_edited_one(tmp_path,
     assert main(["report", "-o", "rep", *REPORT_FAST]) == 0
     manifest = json.loads((tmp_path / "rep" / MANIFEST).read_text())
     assert "report.json" in manifest["files"] and "models/fit.json" in manifest["files"]
-    assert "models/c/mm-uniform/main.c" in manifest["files"]
+    assert "models/mm-uniform.json" in manifest["files"]
+    assert not [f for f in manifest["files"] if f.startswith("models/c/")]  # C only on demand
     assert main(["report", "-o", "rep", *REPORT_FAST, "--seed", "7"]) == 0  # its own: replaced
     assert json.loads((tmp_path / "rep" / "report.json").read_text())["seed"] == 7
     (tmp_path / "rep" / "report.md").write_text("my edits\n")
@@ -224,7 +227,7 @@ def test_codegen_replaces_its_own_export_and_refuses_an_edited_one(tmp_path, cap
     assert main(["codegen", str(model_file), "-o", str(out)]) == 0
     listed = json.loads((out / MANIFEST).read_text())["files"]
     assert set(listed) == {"main.c", "Makefile", "symfall_kernel.c", "symfall.h",
-                           "symfall_pcg64.h", "symfall_mixture.h"}
+                           "symfall_pcg64.h", "symfall_mixture.h", "symfall_model.h"}
     assert main(["codegen", str(model_file), "-o", str(out)]) == 0  # its own: replaced
     (out / "main.c").write_text("/* my changes */\n")
     before = _snapshot(tmp_path)
@@ -375,7 +378,6 @@ def test_a_model_marked_not_admissible_is_refused_by_simulate_and_codegen(tmp_pa
 
 
 def test_sweep_refuses_a_parquet_folder_holding_other_files(tmp_path, capsys, model_file):
-    pytest.importorskip("pyarrow")
     spec = tmp_path / "s.toml"
     spec.write_text(f'[defaults]\nmodel = "{model_file.name}"\nsteps = 1000\n'
                     '[[grid]]\nfamily = "uniform"\nseed = 0\n')

@@ -12,18 +12,10 @@ import pytest
 
 from symfall.cli import main
 from symfall.model import load_model
-from symfall.report.pipeline import SUPERPOSITIONS, pattern_comparison, run_report
+from symfall.report.pipeline import pattern_comparison, run_report
+from symfall.report.settings import SUPERPOSITIONS
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def small_report(tmp_path_factory):
-    """One small default run (few replicates, short statistics runs)."""
-    out = tmp_path_factory.mktemp("report") / "rep"
-    result = run_report(out_dir=out, replicates=99, stats_steps=4000, stats_runs=3,
-                        progress=False, seed=7)
-    return out, result
 
 
 def test_report_has_every_figure_and_says_the_data_is_synthetic(small_report):
@@ -39,7 +31,7 @@ def test_report_has_every_figure_and_says_the_data_is_synthetic(small_report):
     assert on_disk["seed"] == 7 and on_disk["data"]["synthetic"] is True
 
 
-def test_report_models_carry_their_mixture_and_c(small_report):
+def test_report_models_carry_their_mixture_and_with_codegen_their_c(small_report):
     out, result = small_report
     models = out / "models"
     fit = load_model(models / "fit.json")
@@ -50,8 +42,11 @@ def test_report_models_carry_their_mixture_and_c(small_report):
         assert mix["family"] == family and mix["source"] == source
         eps = mix["epsilon"]
         assert eps["selected"] > 0 and eps["admissible"][eps["selected_index"]]
-        c_files = {p.name for p in (models / "c" / name).iterdir()}
-        assert "Makefile" in c_files and any(f.endswith(".c") for f in c_files)
+        assert [p.name for p in (models / "c" / name).iterdir()] == ["symfall_model.h"]
+    shared = sorted(p.name for p in (models / "c").iterdir() if p.is_file())
+    assert shared == ["Makefile", "main.c", "symfall.h", "symfall_kernel.c", "symfall_mixture.h",
+                      "symfall_pcg64.h"]  # one kernel for the six, without the statistics
+    assert f"`{result['models_dir']}/c/`" in (out / "report.md").read_text()
 
 
 def test_report_tables_match_the_paper(small_report):
@@ -149,6 +144,7 @@ DROPS = ROOT.parent / "shared" / "data" / "ball-drops-air"
 
 
 @pytest.mark.skipif(not DROPS.is_dir(), reason="../shared/data/ball-drops-air absent")
+@pytest.mark.slow
 def test_report_on_real_drops_says_they_are_not_stationary(tmp_path):
     out = tmp_path / "rep"
     with pytest.warns(UserWarning):
@@ -193,22 +189,23 @@ def test_progress_lines_on_a_pipe_and_a_failure_leaves_only_the_error(tmp_path, 
     assert err == [f"symfall: error: {bad} is not a text table (binary data)"]
 
 
-def test_the_reports_fit_is_the_default_fit_and_shows_the_uncorrected_one(tmp_path):
+def test_the_reports_fit_is_the_default_fit_and_shows_the_uncorrected_one(small_report,
+                                                                          small_settings):
     """The default report fits as ``symfall fit`` does (E ζ = 0, the tracking noise estimated and
     removed from the moments) and shows the same fit without the correction beside it."""
     from symfall.learning.estimator import estimate
     from symfall.series.reading import read_series
     from symfall.series.synthetic import benchmark_path
 
-    out = tmp_path / "rep"
-    r = run_report(out_dir=out, replicates=50, stats_steps=1000, stats_runs=2, progress=False)
+    out, r = small_report
     ours, plain = r["fits_compared"]
     assert r["fit"]["constraint"] == ours["constraint"] == plain["constraint"] == "soft-lasso"
     assert ours["tracking_noise"] == "estimated" and plain["tracking_noise"] == "none"
     assert r["fit"]["tracking_noise"]["sigma"] > 0
     assert abs(ours["E_zeta_over_sd_zeta"]) < 1e-9 and abs(plain["E_zeta_over_sd_zeta"]) < 1e-9
     assert ours["k2_formula"] == pytest.approx(ours["xi2_over_eta2_measured"], rel=1e-2)
-    fit = estimate(read_series(benchmark_path()), replicates=50, seed=r["seed"]).model
+    fit = estimate(read_series(benchmark_path()), replicates=small_settings["replicates"],
+                   seed=r["seed"]).model
     for key in ("omega2", "c", "d", "k2", "lam", "epsilon"):
         assert r["params"][key] == fit.params[key], key
     assert r["intervals"]["rows"]["omega2"]["lo"] == fit.extra["intervals"]["omega2"][0]

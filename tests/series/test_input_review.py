@@ -1,4 +1,4 @@
-"""Review of the tracked input (issue 11): positions never taken for a velocity under --scale,
+"""Review of the tracked input: positions never taken for a velocity under --scale,
 --fps refused on a time in seconds, units stated twice refused, a pandas Series' name never a
 unit, fit_series given a DataFrame, and the likely group column named in the error."""
 
@@ -115,7 +115,7 @@ def test_a_velocity_stated_in_a_length_only_is_refused(tmp_path, header):
 
 # -- 4. a pandas Series' name is a label, never a unit ---------------------------------------
 def test_a_pandas_series_name_never_sets_a_unit():
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     t = np.arange(200) * 0.02
     v = 1.0 + 0.1 * np.sin(np.arange(200))
     df = pd.DataFrame({"time_ms": t * 1000, "v_cm_s": v})

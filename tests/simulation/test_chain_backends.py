@@ -1,4 +1,4 @@
-"""The regime-switching noise (issue 13, beyond the paper) in every backend and the exported C.
+"""The regime-switching noise (beyond the paper) in every backend and the exported C.
 
 The chain's part choice reuses each draw's first double u0 (symfall.mixtures.chain), so the python,
 casadi and c backends, the fused statistics and the standalone export must give the same numbers
@@ -22,7 +22,7 @@ import symfall
 from symfall.cli import main
 from symfall.errors import SymfallError
 from symfall.mixtures.chain import chain_parameters, persistent_share
-from symfall.mixtures.distributions import superposition_from_dict
+from symfall.mixtures.superposition import superposition_from_dict
 from symfall.patterns.statistics import pattern_statistics
 from symfall.simulation.setup import setup_from_model
 from symfall.symbolic.epsilon import solve_epsilon
@@ -115,7 +115,7 @@ def test_export_reproduces_the_cli_with_the_chain(tmp_path, capsys):
     mf.write_text(json.dumps(markov_model("triangular", kappa=0.97)))
     out = tmp_path / "export"
     assert main(["codegen", str(mf), "-o", str(out)]) == 0
-    assert "0.97" in (out / "main.c").read_text()
+    assert "0.97" in (out / "symfall_model.h").read_text()
     sources = sorted(p.name for p in out.glob("*.c"))
     proc = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", *sources, "-lm",
                            "-o", "example"], cwd=out, capture_output=True, text=True)
