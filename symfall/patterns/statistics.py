@@ -78,7 +78,7 @@ def otsu_threshold(v, bins: int | None = None) -> float:
     """Otsu's threshold of the sample ``v`` (maximises w₁w₂(m₁ − m₂)²; low part: v ≤ threshold).
 
     Exact on the sorted values (``bins=None``, the midpoint of the best gap between distinct
-    values, as :func:`symfall.learning.estimator.otsu_threshold`), or on a histogram of ``bins`` equal bins
+    values, as :func:`symfall.series.parts.otsu_threshold`), or on a histogram of ``bins`` equal bins
     (the upper edge of the best bin), for samples too large to sort.
     """
     x = np.asarray(v, dtype=float).ravel()

@@ -46,7 +46,7 @@ def _read_npy(p: Path) -> np.ndarray:
     except OSError as exc:
         raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
     if not head.startswith(_NPY_MAGIC):
-        from ..series.reading import wide_text_encoding
+        from ..series.text import wide_text_encoding
 
         if not head:
             raise SymfallError(f"{p} is empty, not a .npy array")
@@ -98,7 +98,7 @@ def _read_csv(p: Path) -> np.ndarray:
         raw = p.read_bytes()
     except OSError as exc:
         raise SymfallError(f"cannot read {p}: {exc.strerror or exc}") from None
-    from ..series.reading import wide_text_encoding
+    from ..series.text import wide_text_encoding
 
     wide = wide_text_encoding(raw)
     if wide is not None:

@@ -95,7 +95,7 @@ def refit_of(run: ReportRun, seed: int) -> dict | None:
 
 def _portable_data_path(model):
     """The shipped benchmark's path recorded relative to the package (model files are moved
-    between machines; :func:`symfall.figures.series_for_model` finds it by its SHA-256)."""
+    between machines; :func:`symfall.report.figures.series_for_model` finds it by its SHA-256)."""
     from dataclasses import replace
 
     data = dict(model.data)

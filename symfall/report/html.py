@@ -9,7 +9,7 @@ The read line (what was read from the data, :meth:`symfall.series.Series.describ
 under the title.
 
 Section 1, the fit, is rendered from ``report.md`` as it is written, whatever it holds: the noise
-model of the fit (its own subsection, issue 20) appears there when the Markdown has it; the
+model of the fit (its own subsection, "The tracking noise") appears there as written; the
 place is marked in the page (``<section id="section-1" class="fit">`` and the comment
 ``symfall: section 1``).
 """
@@ -38,7 +38,7 @@ background:#f3f4f6;padding:0 .2em;border-radius:3px}
 pre{background:#f3f4f6;padding:.7em 1em;overflow-x:auto;border-radius:4px}pre code{padding:0}
 blockquote{margin:1em 0;padding:.5em 1em;border-left:4px solid #d08c2c;background:#fdf7ee}
 figure{margin:1em 0 2em}figure img{max-width:100%;height:auto;border:1px solid #e3e5ea}
-p.read{font-size:.9em;color:#333;background:#f5f7fa;padding:.5em .8em;border-radius:4px}
+p.read{font-size:.9em;color:#3a3a3a;background:#f5f7fa;padding:.5em .8em;border-radius:4px}
 """
 
 

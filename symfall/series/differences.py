@@ -47,14 +47,6 @@ class Derivatives:
         Time step [s per sample].
     smooth : tuple of int or None
         ``(window, order)`` of the Savitzky–Golay filter, or None.
-    noise : dict or None
-        None unless ``derivatives(series, "auto")`` made them; then the white-noise estimate and
-        the choice (:func:`symfall.series.noise.noise_report`): ``sigma_m`` [velocity unit],
-        ``sigma_m_se``, ``method``, ``share_ddv2`` and ``share_dv2`` (the share of the raw
-        E v''², E v'² the estimated noise explains), ``share_ddv2_after`` and
-        ``share_dv2_after`` (the same for the chosen derivatives), ``chosen`` (``"W,O"`` or
-        ``"none"``) and the estimated relative errors ``rel_mse_dv``, ``rel_mse_ddv`` (chosen)
-        and ``rel_mse_dv_raw``, ``rel_mse_ddv_raw`` (none).
     """
 
     v: np.ndarray
@@ -63,7 +55,6 @@ class Derivatives:
     group_index: np.ndarray
     dt: float
     smooth: tuple[int, int] | None = None
-    noise: dict | None = None
 
     @property
     def n(self) -> int:

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import SymfallError
 from .layout import group_hint, label_text
-from .text import decoded_text, file_bytes, wide_text_encoding
+from .text import decoded_text, file_bytes
 from .tables import table_columns
 from .resampling import (
     JITTER_TOLERANCE,
@@ -67,7 +67,6 @@ __all__ = [
     "series_from_arrays",
     "JITTER_TOLERANCE",
     "MAX_GAP_STEPS",
-    "wide_text_encoding",
     "SIGN_MODES",
 ]
 

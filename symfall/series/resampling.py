@@ -126,7 +126,7 @@ def check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname) -> None:
 def split_long_gaps(t, gidx, segs, steps, groups, dt: float, max_gap: float):
     """(trajectory index, labels, splits): each trajectory cut at every time step longer than
     ``max_gap`` median steps ``dt`` [s].  The pieces of trajectory ``L`` are ``L#1``, ``L#2``, …
-    (``#1``, ``#2``, … without a group column); ``splits`` has one entry per trajectory cut:
+    (``1``, ``2``, … without a group column); ``splits`` has one entry per trajectory cut:
     ``{"group", "gaps_s", "gaps_steps", "into"}`` (empty when nothing was cut)."""
     new_g, labels, splits = [], [], []
     for k, (s, d) in enumerate(zip(segs, steps)):
@@ -137,7 +137,7 @@ def split_long_gaps(t, gidx, segs, steps, groups, dt: float, max_gap: float):
             labels.append(own)
             continue
         bounds = [0, *(long + 1).tolist(), s.stop - s.start]
-        into = [f"{own}#{i + 1}" for i in range(len(bounds) - 1)]
+        into = [f"{own}#{i + 1}" if own else str(i + 1) for i in range(len(bounds) - 1)]
         for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
             new_g.append(np.full(b - a, len(labels) + i, dtype=np.int64))
         labels.extend(into)

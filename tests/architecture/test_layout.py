@@ -190,10 +190,6 @@ def _used(tree: ast.Module) -> set[str]:
 #: stage's estimator, the series stage's readers), module → names.  Each must still be one (a
 #: test says so), so the table can only shrink; it goes when that work lands.
 PENDING = {
-    "symfall/learning/estimator.py": {
-        "DEFAULT_ALPHA_RATIO", "PATH_POINTS", "PATH_RATIO", "TERM_SETS", "adf_test", "drift_test",
-        "gram_matrix", "lasso_gram", "library_matrix", "minimum_samples", "otsu_threshold",
-        "stationarity", "two_parts"},
     "symfall/learning/lasso.py": {"CONSTRAINTS"},
     "symfall/series/reading.py": {"JITTER_TOLERANCE", "MAX_GAP_STEPS"},
     "symfall/series/resampling.py": {"MAX_GAP_STEPS"},

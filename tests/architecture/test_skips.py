@@ -19,6 +19,7 @@ EXTERNAL = {
     "a C compiler": re.compile(r"^no (working )?C compiler$"),
     "make": re.compile(r"^make not installed$"),
     "valgrind": re.compile(r"^valgrind not installed$"),
+    "Chromium": re.compile(r"^chromium not installed$"),
     "root": re.compile(r"needs root$"),
     "the fork start method": re.compile(r"^no fork start method$"),
     "POSIX signals": re.compile(r"^POSIX signals$"),

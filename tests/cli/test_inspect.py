@@ -1,5 +1,5 @@
-"""``symfall inspect`` and ``symfall.inspect``: what would be read, without a fit (issue 20,
-item 5), on the trackpy video and the Tracker export of tests/series."""
+"""``symfall inspect`` and ``symfall.inspect``: what would be read, without a fit, on the
+trackpy video and the Tracker export of tests/series."""
 
 from __future__ import annotations
 
@@ -89,7 +89,7 @@ def test_inspect_json_is_the_api_inspection(capsys):
 
 
 def test_inspect_of_a_dataframe_names_the_same_drops():
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     df = pd.read_csv(tv.FILE, index_col=0)
     with pytest.warns(UserWarning, match="groups='particle'"):
         info = symfall.inspect(df, time_col="frame", position_col="y", fps=tv.FPS,

@@ -284,7 +284,7 @@ def test_trackpys_own_dataframe_and_names_fit_with_no_hand_editing():
     """tp.link's output (frame, x, y, particle, …: three drops tracked in one video) with
     trackpy's ``mpp`` (microns per pixel) and ``fps``: positions, frames and the three drops are
     found by themselves, the velocity in µm/s is the known one (the mean telescopes, 10 µm/s)."""
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     import _trackpy_video as tv
 
     df = pd.read_csv(tv.FILE, index_col=0)

@@ -1,5 +1,5 @@
 """``report.html``: one self-contained page beside ``report.md``, rendered in a real headless
-Chromium (issue 20, item 7); and the two figure legends the trial found wrong."""
+Chromium; and the two figure legends a user trial found wrong."""
 
 from __future__ import annotations
 
@@ -19,8 +19,7 @@ from symfall.report.pipeline import run_report
 DATA = Path(__file__).resolve().parents[1] / "series" / "data"
 needs_chromium = pytest.mark.skipif(
     _chromium.chromium() is None,
-    reason="no Chromium binary on this machine (Debian: apt-get install chromium; .ci/run "
-           "installs it)")
+    reason="chromium not installed")
 
 #: What the page is asked once loaded: its images, its text, anything that could load more.
 _PROBE = """JSON.stringify({

@@ -102,9 +102,9 @@ def test_shipped_parts_match_the_paper_by_own_otsu(shipped):
 
 
 def test_shipped_parts_match_the_paper_through_the_fit():
-    from symfall.learning.estimator import fit
+    from symfall import fit
 
-    model = fit(bd.benchmark_path(), terms="paper", alpha=0)
+    model = fit(bd.benchmark_path(), replicates=0)  # the default fit (its parts: the noise out)
     parts = model.parts
     _assert_within_targets({k: parts[k] for k in TARGETS})
 
@@ -159,11 +159,12 @@ def test_own_four_term_fit_is_admissible_with_admissible_eps_for_all_six_mixture
 
 def test_real_fit_has_an_admissible_eps_for_each_family_and_source():
     from symfall.symbolic.epsilon import solve_epsilon
-    from symfall.learning.estimator import fit
+    from symfall import fit
     from symfall.mixtures.matching import rule_of_thumb, superposition_for_parts
     from symfall.symbolic.expressions import k2_expression
 
-    model = fit(bd.benchmark_path(), terms="paper", alpha=0)
+    # the plain four-term least squares, as _own_four_term_fit computes it
+    model = fit(bd.benchmark_path(), constraint="none", tracking_noise="none", replicates=0)
     assert model.admissible, model.reason
     p = model.params
     own = _own_four_term_fit(bd.load_benchmark()[1])

@@ -1,5 +1,5 @@
 """Drops kept apart, positions told from velocities by their trend, a calibrated Tracker export
-(issue 20, items 1-3), on files made the way trackpy and Tracker write them."""
+on files made the way trackpy and Tracker write them."""
 
 from __future__ import annotations
 
@@ -91,7 +91,7 @@ def test_the_readme_trackpy_example_reads_the_drops_apart(tmp_path, capsys):
 
 
 def test_a_dataframe_of_trackpy_drops_is_grouped_by_its_particle_column():
-    pd = pytest.importorskip("pandas")
+    import pandas as pd
     df = pd.read_csv(tv.FILE, index_col=0)
     with pytest.warns(UserWarning, match="taking column 'particle' as the group.*groups='particle'"):
         s = series_from_data(df, "frame", v="y", position=True, fps=tv.FPS,
@@ -179,7 +179,7 @@ def test_split_gaps_splits_a_series_without_groups_and_leaves_short_gaps_resampl
     with pytest.raises(SymfallError, match="--split-gaps"):
         series_from_arrays(t, v)
     s = series_from_arrays(t, v, split_gaps=True)
-    assert s.groups == ("#1", "#2") and s.resampled
+    assert s.groups == ("1", "2") and s.resampled
     assert s.input["gap_splits"][0]["group"] is None
     assert s.n == 200 + 100
 
@@ -255,7 +255,7 @@ def test_a_calibrated_tracker_export_with_scale_1cm_gives_the_known_velocity():
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_a_video_tracked_live_by_trackpy_reads_as_its_drops(tmp_path, capsys):
-    pytest.importorskip("trackpy", reason="trackpy is in the test extra: pip install '.[test]'")
+    import trackpy  # noqa: F401  (in the test extra: tracked_csv runs it)
     drops, frames, gap = 2, 80, 30
     path = tmp_path / "tracks.csv"
     path.write_text(tv.tracked_csv(drops, frames, gap))
