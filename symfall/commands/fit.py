@@ -68,7 +68,9 @@ def add_fit_arguments(p) -> None:
     add("--standardize", action="store_true",
                    help="penalize coefficients of unit-RMS columns (instead of the adaptive weights)")
     add("--debias", action="store_true", help="refit least squares on the selected support")
-    add("--split", metavar="V", type=float, help="two-part split threshold (default: Otsu)")
+    add("--split", metavar="mixture|otsu|V", default=None,
+                   help="the two-part split: a Gaussian mixture started from Otsu's threshold "
+                        "(default), Otsu's threshold alone, or a threshold V (velocity)")
     add("--discretisation", choices=("paper", "consistent"), default=d.discretisation,
                    help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
     add("--replicates", metavar="B", type=int, default=d.replicates,

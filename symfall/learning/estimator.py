@@ -29,7 +29,6 @@ from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.noise import NoiseModel, noise_model
 from ..series.parts import two_parts
 from ..series.reading import Series
-from ..series.regimes import estimate_chain
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
 from .intervals import interval_record
 from .lasso import LassoFit, penalized_fit
@@ -297,11 +296,12 @@ def _noise_record(noise: NoiseModel, d: Derivatives) -> dict:
     return rec
 
 
-def _parts(d: Derivatives, options: FitOptions, noise: NoiseModel) -> dict:
-    """The two parts of the velocity (Otsu's split) with the regime chain's κ; each part's
-    variance less the tracking noise's σ² S_vv (the raw ones kept as ``var1_raw``, ``var2_raw``)."""
-    parts = two_parts(d.v, options.split)
-    parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes, on the data
+def _parts(series: Series, d: Derivatives, options: FitOptions, noise: NoiseModel) -> dict:
+    """The two parts of the velocity (:func:`~symfall.series.parts.two_parts`, by the options'
+    split) with the regimes' chain (:func:`_chain`); each part's variance less the tracking
+    noise's σ² S_vv (the raw ones kept as ``var1_raw``, ``var2_raw``)."""
+    split = options.split
+    parts = two_parts(d.v, *((None, split) if isinstance(split, str) else (split,)))
     nv = noise.variance * float(noise.shape[0, 0])
     if nv > 0:
         for key in ("var1", "var2"):
@@ -309,7 +309,20 @@ def _parts(d: Derivatives, options: FitOptions, noise: NoiseModel) -> dict:
             if parts[key] - nv > 0:
                 parts[key] = parts[key] - nv
         parts["noise_variance"] = nv
+    parts.update(_chain(series, noise, parts["weight"]))
     return parts
+
+
+def _chain(series: Series, noise: NoiseModel, weight: float) -> dict:
+    """``{"chain": …}``: the regimes' chain estimated jointly with the recursion, from what the
+    recursion leaves unexplained (:func:`symfall.learning.regimes.estimate_chain`), its κ for
+    the parts' weight; ``{"chain_error": why}`` when it cannot be estimated."""
+    from .regimes import estimate_chain
+
+    try:
+        return {"chain": estimate_chain(series, noise, weight).to_dict()}
+    except (SymfallError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        return {"chain_error": str(exc)}
 
 
 def _check_options(options: FitOptions | None, keywords: dict) -> FitOptions:
@@ -324,6 +337,13 @@ def _check_options(options: FitOptions | None, keywords: dict) -> FitOptions:
     if not isinstance(options, FitOptions):
         raise SymfallError(f"options must be a FitOptions, got {type(options).__name__}")
     return options.checked()
+
+
+def _check_series(series) -> None:
+    if not isinstance(series, Series):
+        raise SymfallError(f"estimate takes a symfall Series (from symfall.read_series), got "
+                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
+                           "symfall.fit (or symfall.SoftLasso().fit)")
 
 
 def estimate(series: Series, options: FitOptions | None = None, **keywords) -> FitResult:
@@ -353,10 +373,7 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
     SymfallError
         Bad options, not a Series, too few samples, a noise level that cannot be used.
     """
-    if not isinstance(series, Series):
-        raise SymfallError(f"estimate takes a symfall Series (from symfall.read_series), got "
-                           f"{type(series).__name__}; for a DataFrame, arrays or a path use "
-                           "symfall.fit (or symfall.SoftLasso().fit)")
+    _check_series(series)
     options = _check_options(options, keywords)
     names = TERM_SETS[options.terms]
     _check_samples(series, names)
@@ -381,7 +398,7 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
             moments, theta9, series, params, noise, options)
     extra["tracking_noise"]["sensitivity"] = _sensitivity(moments, noise, options)
     model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options, d.n),
-                  params=params, parts=_parts(d, options, noise), diagnostics=diag,
+                  params=params, parts=_parts(series, d, options, noise), diagnostics=diag,
                   admissible=reason is None, reason=reason,
                   discretisation=options.discretisation, extra=extra)
     return FitResult(model=model, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]],

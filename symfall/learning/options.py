@@ -51,8 +51,10 @@ class FitOptions:
         Savitzky–Golay smoothing before differencing (with ``tracking_noise="none"`` only).
     standardize, debias : bool
         Penalize unit-RMS columns; refit least squares on the support.
-    split : float or None
-        The two-part split threshold [velocity] (default: Otsu's).
+    split : float, "mixture", "otsu" or None
+        The two-part split: a threshold [velocity], or how it is found: ``"mixture"`` (None, the
+        default: a two-component Gaussian mixture started from Otsu's threshold) or ``"otsu"``
+        (Otsu's threshold alone; :mod:`symfall.series.parts`).
     discretisation : {"paper", "consistent"}
         The soft-Lasso discretisation (docs/paper.md §3), recorded for ε.
     solver : str
@@ -70,7 +72,7 @@ class FitOptions:
     smooth: tuple | None = None
     standardize: bool = False
     debias: bool = False
-    split: float | None = None
+    split: float | str | None = None
     discretisation: str = "paper"
     solver: str = "CLARABEL"
     replicates: int = DEFAULT_REPLICATES
@@ -113,11 +115,10 @@ class FitOptions:
                                "with smooth, or no smooth")
         _check_int(self.replicates, "replicates", 0, allowed=lambda r: r == 0 or r >= 20)
         _check_int(self.seed, "seed", 0)
-        if self.split is not None and not (isinstance(self.split, (int, float))
-                                           and math.isfinite(self.split)):
-            raise SymfallError(f"split must be a finite velocity, got {self.split!r}")
+        split = _split(self.split)
         return dataclasses.replace(self, alpha=alpha, constraint=constraint_mode(self.constraint),
-                                   tracking_noise=noise, smooth=smooth, _checked=True)
+                                   tracking_noise=noise, smooth=smooth, split=split,
+                                   _checked=True)
 
     def to_dict(self) -> dict:
         """The options as the model file records them (``fit.options``)."""
@@ -127,6 +128,26 @@ class FitOptions:
                 "smooth": list(o.smooth) if o.smooth else None, "standardize": o.standardize,
                 "debias": o.debias, "split": o.split, "discretisation": o.discretisation,
                 "replicates": o.replicates, "seed": o.seed}
+
+
+def _split(value):
+    """The split option: None (the mixture), ``"mixture"``, ``"otsu"`` or a finite velocity."""
+    from ..series.parts import SPLIT_METHODS
+
+    if value is None or value == "mixture":
+        return None
+    if isinstance(value, str):
+        if value in SPLIT_METHODS:
+            return value
+        try:
+            value = float(value)
+        except ValueError:
+            raise SymfallError(f"split must be {', '.join(SPLIT_METHODS)} or a finite velocity, "
+                               f"got {value!r}") from None
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
+        raise SymfallError(f"split must be {', '.join(SPLIT_METHODS)} or a finite velocity, "
+                           f"got {value!r}")
+    return float(value)
 
 
 def _check_int(value, name: str, low: int, allowed=None) -> None:

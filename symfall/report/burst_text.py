@@ -1,18 +1,21 @@
 r"""``report.md``'s section "Persistent bursts (beyond the paper)", from report.json's ``bursts``.
 
 The numbers are :func:`symfall.report.bursts.burst_numbers`'s (streams, estimators and the
-superposition in :mod:`symfall.report.bursts`; the targets in
-:mod:`symfall.report.burst_targets`): the chain, the two models' ε, the pattern statistics of
-the data, the iid and the regime-switching simulations side by side (acf to lag 50), the target
-table (target / value / met or missed by how much) and a closing note that says which targets
-were missed, by how much, and what in the model sets each.  Velocities in the data's unit, time
-in steps.
+superposition in :mod:`symfall.report.bursts`) and, out of sample,
+:func:`symfall.report.validation.validation_numbers`'s: which method split the velocity and how
+separated its parts are, the regimes' chain (estimated jointly with the recursion, and whether
+the data determine it), the two models' ε, the in-sample pattern statistics and dwell-time laws
+of the data, the iid and the regime-switching simulations side by side, the simulation's checks
+against its mixture, and the out-of-sample table (:mod:`symfall.report.validation_text`), whose
+rows are the section's targets.  Velocities in the data's unit, time in steps.
 """
 
 from __future__ import annotations
 
 import math
 from typing import Any, Mapping
+
+from .validation_text import validation_lines
 
 __all__ = ["bursts_section", "BURSTS_TITLE"]
 
@@ -56,53 +59,71 @@ def _statistics_table(b: Mapping, unit: str, squared: str) -> list[str]:
                    f"regime-switching `{b['superposition']}`"], rows)
 
 
-def _verdict(row: Mapping, units: Mapping[str, str]) -> str:
-    """``met``, or ``missed by X`` (in the value's unit; ``units`` names "velocity" and
-    "velocity²" in the data's unit)."""
-    if row["met"]:
-        return "met"
-    if row["missed_by"] is None:
-        return "**missed** (not comparable)"
-    if row["unit"] == "relative":
-        return f"**missed** by {row['missed_by']:.1%} (of the data's value, past the bound)"
-    if row["unit"] == "lags of 10":
-        return (f"**missed** (largest excess of the acf gap over the iid model's: "
-                f"{_g(row['missed_by'], 3)})")
-    return f"**missed** by {_g(row['missed_by'], 3)} {units.get(row['unit'], row['unit'])}"
-
-
-def _target_rows(b: Mapping, units: Mapping[str, str]) -> list[list[str]]:
-    """The target table's rows: target, required, value (its detail), met or missed by."""
-    out = []
-    for row in b["targets"]:
-        value = _g(row["value"]) if row["unit"] != "relative" or row["value"] is None else \
-            f"{row['value']:+.1%}"
-        out.append([row["target"], row["required"], f"{value} ({row['detail']})",
-                    _verdict(row, units)])
-    return out
-
-
-def _closing(b: Mapping, units: Mapping[str, str]) -> list[str]:
-    """The closing note: which targets were missed, by how much, and what sets each."""
-    missed = [row for row in b["targets"] if not row["met"]]
-    chain, mc = b["chain"], b["mc_error"]
-    dwell_high, dwell_low = 1 / chain["q"], 1 / chain["p"]
-    L = [f"What sets them: the excursions follow the chain's mean dwell times in the high part, "
-         f"1/q = {_g(dwell_high)} steps, and in the low part, 1/p = {_g(dwell_low)} steps "
-         f"(κ̂ = {_g(chain['kappa'], 5)} ± {_g(chain.get('se'), 2)}); the acf's slow decay is "
-         f"κ^k on top of the recursion's own; the mean and variance are the mixture's by "
-         f"construction (the generalised ε equation), so there only the Monte Carlo error "
-         f"(batch means, {mc['batches']} batches of {mc['batch_steps']} steps) is left."]
+def _check_line(b: Mapping) -> str:
+    """The simulation's checks against its mixture, in one sentence."""
+    parts = [f"{row['target'].split(' within')[0]} z = {row['detail'].split('z = ')[-1]}"
+             f" ({'within' if row['met'] else '**outside**'} 1.96 SE)"
+             for row in b.get("checks", [])]
+    mc = b["mc_error"]
+    text = ("The regime-switching simulation against its own mixture (the generalised ε "
+            "equation makes its mean and variance the mixture's; batch means, "
+            f"{mc['batches']} batches of {mc['batch_steps']} steps): " + "; ".join(parts) + ".")
     if not mc.get("enough", True):
-        L.append(f"The batches are shorter than 20 chain correlation times "
-                 f"(τ = (1 + κ)/(1 − κ) = {_g(mc['chain_tau_steps'])} steps): the standard "
-                 "errors are underestimated; run with more --stats-steps.")
-    if not missed:
-        L.append("Every target is met.")
-    else:
-        L.append("Missed: " + "; ".join(f"{row['target']} ({_verdict(row, units)})"
-                                        for row in missed) + ".")
-    return [" ".join(L), ""]
+        text += (f" The batches are shorter than 20 chain correlation times (τ = (1 + κ)/(1 − κ)"
+                 f" = {_g(mc['chain_tau_steps'])} steps): these errors are underestimated.")
+    return text
+
+
+def _split_line(b: Mapping, unit: str) -> str:
+    """Which method split the velocity, how separated the parts are, Otsu's beside it."""
+    sp = b.get("split") or {}
+    method = sp.get("method")
+    if method == "gaussian-mixture":
+        mix = sp.get("mixture") or {}
+        return (f"The split: a two-component Gaussian mixture (EM from Otsu's threshold and "
+                f"quantile splits, the best likelihood kept; start {mix.get('start')}), threshold "
+                f"{_g(b['threshold'])} {unit} where the two components are equally likely; the "
+                f"parts' separation (Ashman's D) {_g(sp.get('separation'), 3)}, "
+                f"{_g(100 * (sp.get('misclassified') or 0), 2)} % of the mixture's mass on the "
+                f"wrong side; Otsu's threshold alone would be {_g(sp.get('otsu_threshold'))} "
+                f"{unit} (high part {_g(1 - sp.get('otsu_weight', float('nan')), 3)}).")
+    if method:
+        return (f"The split: {method} (threshold {_g(b['threshold'])} {unit})"
+                + (f"; {sp['note']}" if sp.get("note") else "") + ".")
+    return f"The split: threshold {_g(b['threshold'])} {unit}."
+
+
+def _chain_line(b: Mapping) -> str:
+    """The regimes' chain as the fit estimated it, and whether the data determine it."""
+    c = b.get("fit_chain") or {}
+    if not c:
+        return ""
+    inn, rec = c.get("innovations") or {}, c.get("recursion") or {}
+    text = (f"The chain is estimated jointly with the recursion ({c.get('estimator')}: the "
+            "recursion's AR(2) and the chain of what it leaves unexplained, its innovations, by "
+            f"maximum likelihood): φ1 = {_g(rec.get('phi1'))}, φ2 = {_g(rec.get('phi2'))}, "
+            f"κ̂ = {_g(c.get('kappa_estimate'), 4)} ± {_g(c.get('se'), 2)} "
+            f"({c.get('se_method')}), the innovations' high label a share "
+            f"{_g(1 - inn.get('weight', float('nan')), 3)} of the time (the parts': "
+            f"{_g(1 - b['weight'], 3)}); the tracking noise is "
+            f"{_g(100 * c.get('noise_share', 0), 2)} % of the innovations' variance.")
+    if c.get("determined") is False:
+        text += f" **κ is not determined by these data**: {c.get('why')}."
+    return text
+
+
+def _dwell_table(b: Mapping) -> list[str]:
+    """The in-sample dwell-time laws of the data and of each simulation."""
+    names = {"data": "data", "iid": "iid", "markov": "regime-switching"}
+    rows = []
+    for what, label in (("durations", "burst durations"), ("gaps", "gaps")):
+        for key, name in names.items():
+            s = ((b.get("dwell") or {}).get(key) or {}).get(what) or {}
+            q = s.get("quantiles") or [None] * 5
+            rows.append([label, name, str(s.get("n", 0)), _g(s.get("mean")), _g(s.get("cv"), 3),
+                         _g(s.get("geometric_cv"), 3), " / ".join(_g(x) for x in q)])
+    return _table(["dwell", "of", "n", "mean [steps]", "CV", "CV if geometric",
+                   "10 / 25 / 50 / 75 / 90 % [steps]"], rows)
 
 
 def bursts_section(r: Mapping, number: int, unit: str, squared: str) -> list[str]:
@@ -115,26 +136,25 @@ def bursts_section(r: Mapping, number: int, unit: str, squared: str) -> list[str
                 "drawn.", ""]
     chain, eps = b["chain"], b["epsilon"]
     backend = b["backend"]["markov"]
-    units = {"velocity": unit, "velocity²": squared}
     return [
         *head,
         "The paper's noise η_n is drawn independently at every step, so its bursts are short "
         "and frequent. Here the part each η_n is drawn from follows a two-state Markov chain "
         "(docs/paper.md §7) with the superposition's weight w as its stationary share and "
-        f"persistence κ = 1 − p − q, estimated from the data ({chain.get('estimator')}): "
-        f"κ̂ = {_g(chain['kappa'], 5)} ± {_g(chain.get('se'), 2)}, p = {_g(chain['p'])}, "
-        f"q = {_g(chain['q'])} per step. Both models use the same superposition, "
-        f"`{b['superposition']}` (moment matched, {b['family']}: the report's simplest, with the "
-        f"data's part moments); ε = {_g(eps['iid'], 6)} (iid, epsilonequation) and "
-        f"ε = {_g(eps['markov'], 6)} (regime-switching, the generalised ε equation, "
-        f"r = {_g(b.get('r'))}). Each: {b['stats_runs']} runs of {b['stats_steps']} steps from "
-        "random initial values (1000 burn-in steps dropped); the iid runs are section 6's "
-        f"`{b['superposition']}` runs (backend {b['backend']['iid']}, regime-switching: "
-        f"{backend}). Threshold {_g(b['threshold'])} {unit}; acf to lag {b['max_lag']} "
-        "(γ(k)/γ(0), pairs within a run); Figure 13 shows a stretch of each.", "",
+        f"persistence κ = {_g(chain['kappa'], 5)} (p = {_g(chain['p'])}, q = {_g(chain['q'])} "
+        f"per step), the fit's. {_split_line(b, unit)} {_chain_line(b)} Both models use the "
+        f"same superposition, `{b['superposition']}` (moment matched, {b['family']}: the "
+        f"report's simplest, with the data's part moments); ε = {_g(eps['iid'], 6)} (iid, "
+        f"epsilonequation) and ε = {_g(eps['markov'], 6)} (regime-switching, the generalised ε "
+        f"equation, r = {_g(b.get('r'))}). In sample, each: {b['stats_runs']} runs of "
+        f"{b['stats_steps']} steps from random initial values (1000 burn-in steps dropped); the "
+        f"iid runs are section 6's `{b['superposition']}` runs (backend {b['backend']['iid']}, "
+        f"regime-switching: {backend}). Threshold {_g(b['threshold'])} {unit}; acf to lag "
+        f"{b['max_lag']} (γ(k)/γ(0), pairs within a run); Figure 13 shows a stretch of each.", "",
         *_statistics_table(b, unit, squared), "",
-        "Targets for the regime-switching model (set before it was built), computed on this "
-        "run:", "",
-        *_table(["target", "required", "value", "met?"], _target_rows(b, units)), "",
-        *_closing(b, units),
+        _check_line(b), "",
+        "The dwell-time laws in sample (bursts above the split and the gaps between them, "
+        "censored runs left out; a geometric law has CV √(1 − 1/mean)):", "",
+        *_dwell_table(b), "",
+        *validation_lines(b, unit),
     ]

@@ -27,7 +27,8 @@ is cut into :data:`BATCHES_PER_RUN` consecutive batches of L = ⌊N/10⌋ steps;
 mean, the batch means b_j of v and c_j of (v − m̂)² give SE(m̂) = sd(b)/√B and SE(γ̂(0)) =
 sd(c)/√B over the B batches (sd with ddof 1).  They are honest when L is many correlation
 times; the section records L beside the chain's τ = (1 + κ)/(1 − κ) (steps) and says when
-L < 20 τ.  Targets (issue 13): :mod:`symfall.report.burst_targets`.
+L < 20 τ.  The simulation's checks against its mixture: :mod:`symfall.report.burst_targets`;
+the out-of-sample validation, the section's targets: :mod:`symfall.report.validation`.
 
 Units: time in steps, except Figure 13's axis in seconds (step × dt); velocities in the data's
 unit.
@@ -44,7 +45,7 @@ from ..errors import SymfallError
 
 __all__ = ["BURST_FAMILIES", "BURST_LAG", "BATCHES_PER_RUN", "STRETCH_STEPS", "BURST_STREAM",
            "burst_models", "burst_backend", "batch_errors", "burst_numbers", "burst_jobs",
-           "public_numbers"]
+           "validation_job", "public_numbers", "triangular_midpoints"]
 
 #: The families whose moment-matched superposition the section uses, the first built.
 BURST_FAMILIES: tuple[str, ...] = ("uniform", "triangular", "wigner")
@@ -78,17 +79,17 @@ def burst_models(fit_model, models: Mapping) -> tuple[str, Any, Any]:
         raise SymfallError("no moment-matched superposition was built")
     chain = (fit_model.parts or {}).get("chain")
     if not isinstance(chain, Mapping) or chain.get("kappa") is None:
-        why = chain.get("error") if isinstance(chain, Mapping) else None
+        why = (fit_model.parts or {}).get("chain_error")
         raise SymfallError("the fit has no regime chain (parts.chain)"
                            + (f": {why}" if why else ""))
     iid = models[name]
-    kwargs = {"midpoints": _midpoints(iid)} if iid.mixture["family"] == "triangular" else {}
+    kwargs = {"midpoints": triangular_midpoints(iid)} if iid.mixture["family"] == "triangular" else {}
     markov = mixture_for_model(fit_model, iid.mixture["family"], noise="markov",
                                where="the fit", **kwargs)
     return name, iid, markov
 
 
-def _midpoints(model) -> tuple[float, float]:
+def triangular_midpoints(model) -> tuple[float, float]:
     """The supports' midpoints (a + b)/2 of a triangular mixture (as the report matched it)."""
     return tuple((c["a"] + c["b"]) / 2 for c in model.mixture["components"])
 
@@ -161,11 +162,14 @@ def _stretch_length(series, steps: int) -> int:
 
 
 def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, seed: int,
-                  stats_steps: int, stats_runs: int, backend: str = "c") -> dict:
+                  stats_steps: int, stats_runs: int, backend: str = "c",
+                  parts: Mapping | None = None) -> dict:
     """The section's numbers (one job of the report): the data's, the iid and the
-    regime-switching simulations' statistics, the Monte Carlo errors, the targets, and the
-    stretches of Figure 13 (module docstring for the streams and the estimators)."""
-    from .burst_targets import burst_targets
+    regime-switching simulations' statistics, the Monte Carlo errors, the checks against the
+    mixture, the fit's split and chain (from ``parts``), and the stretches of Figure 13 (module
+    docstring for the streams and the estimators)."""
+    from ..patterns.dwell import dwell_summary, dwell_times
+    from .burst_targets import mixture_checks
 
     v = np.asarray(series.v, dtype=float)
     used = burst_backend(markov, backend)
@@ -189,10 +193,25 @@ def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, 
         "mixture": {"mean": markov.mixture["mean"], "variance": markov.mixture["variance"]},
         "threshold": threshold, "stats_steps": stats_steps, "stats_runs": stats_runs,
         "max_lag": BURST_LAG, "statistics": stats, "mc_error": mc,
-        "targets": burst_targets(stats, markov.mixture, mc),
+        "checks": mixture_checks(stats["markov"], markov.mixture, mc),
+        "split": (parts or {}).get("split"), "fit_chain": (parts or {}).get("chain"),
+        "dwell": {k: {w: dwell_summary(x) for w, x in zip(("durations", "gaps"),
+                                                          dwell_times(t, threshold))}
+                  for k, t in (("data", [v[s] for s in series.segments()]), *runs.items())},
         "stretch": {"dt": float(series.dt), "steps": n, "data": v[first][:n].copy(),
                     "iid": runs["iid"][0, :n].copy(), "markov": runs["markov"][0, :n].copy()},
     }
+
+
+def validation_job(series, fit_model, seed: int, runs: int) -> dict:
+    """The out-of-sample numbers (:func:`symfall.report.validation.validation_numbers`), or
+    ``{"error": why}`` when the training part cannot make the models."""
+    from .validation import validation_numbers
+
+    try:
+        return validation_numbers(series, fit_model, seed, max(int(runs), 2))
+    except SymfallError as exc:
+        return {"error": str(exc)}
 
 
 def public_numbers(bursts: Mapping | None) -> dict | None:
@@ -219,7 +238,8 @@ def burst_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int
     index = [s[0] for s in SUPERPOSITIONS].index(name)
     thr = float(fit_model.parts["threshold"])
     jobs.append(Job("bursts", burst_numbers, (name, index, iid, markov, series, thr, seed,
-                                              stats_steps, stats_runs)))
+                                              stats_steps, stats_runs, "c", fit_model.parts)))
+    jobs.append(Job("validation", validation_job, (series, fit_model, seed, stats_runs)))
     figure(13, "fig13-bursts.png", figure_bursts,
            lambda r: (r["bursts"], velocity_unit(fit_model)), needs=("bursts",))
     return "bursts"

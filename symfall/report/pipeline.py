@@ -421,7 +421,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
 
     results = run_jobs(jobs, report_workers() if workers is None else workers, done)
     if bursts is not None and "bursts" in results:
-        bursts["bursts"] = results["bursts"]
+        bursts["bursts"] = {**results["bursts"], "validation": results.get("validation")}
     files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
                                                                 if k.isdigit()), key=int)}
     if not stats_keys:

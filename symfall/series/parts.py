@@ -1,10 +1,20 @@
-r"""The two parts of a velocity sample: Otsu's split and each part's statistics.
+r"""The two parts of a velocity sample: where to split it, and each part's statistics.
 
 The soft-Lasso model superposes two velocity distributions, a slow and a fast part (docs/paper.md
-§4).  The split is a statistic of the series: Otsu's threshold, computed exactly on the sorted
-values (no histogram bins), separates the sample into the low part v ≤ threshold and the high part
-v > threshold; :func:`two_parts` gives the model file's ``parts`` (weight, means, variances and
-ranges of both parts, velocities in the data's unit).
+§4).  The split is a statistic of the series, chosen here by a two-component Gaussian mixture
+(:func:`mixture_split`, the default), started from Otsu's threshold (:func:`otsu_threshold`) and
+from a few quantile splits, the best likelihood kept; the threshold is the mixture's decision
+boundary, the velocity between the two means where both components are equally likely.  Otsu's
+criterion alone (the between-part variance) is the paper's plain choice; when the fast part holds
+only a few per cent of the samples and the slow part is broad, it cuts the slow part in two (on
+13 of 40 seeds of the benchmark generator, a high part of 30 % instead of 3 %), while the
+mixture's likelihood weighs the fast part's own mode.  :func:`two_parts` gives the model file's
+``parts`` (weight, means, variances and ranges of both parts, velocities in the data's unit) and
+``parts.split``, which method split, how separated the parts are, and Otsu's threshold beside it.
+
+Separation: Ashman's D = √2 |μ₂ − μ₁| / √(σ₁² + σ₂²) of the two fitted components (D > 2: the
+mixture is clearly bimodal) and the share of the mixture's mass on the wrong side of the
+threshold (the split's misclassification rate under the fitted components).
 """
 
 from __future__ import annotations
@@ -15,7 +25,15 @@ import numpy as np
 
 from ..errors import SymfallError
 
-__all__ = ["otsu_threshold", "two_parts"]
+__all__ = ["SPLIT_METHODS", "otsu_threshold", "mixture_split", "two_parts"]
+
+#: The split methods: the Gaussian mixture (default) or Otsu's threshold.
+SPLIT_METHODS: tuple[str, ...] = ("mixture", "otsu")
+#: Quantile splits that start the mixture's EM besides Otsu's threshold.
+_STARTS = (0.5, 0.9, 0.97)
+#: Histogram bins of the EM (the sample itself when it has fewer values).
+_BINS = 1 << 14
+_MAX_ITER, _TOL = 2000, 1e-10
 
 
 def otsu_threshold(v) -> float:
@@ -44,14 +62,123 @@ def otsu_threshold(v) -> float:
     return float(mid if x[k] <= mid < x[k + 1] else x[k])
 
 
-def two_parts(v, threshold: float | None = None) -> dict:
+def _binned(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(values, counts): the sample, or its histogram's bin centres when it is long."""
+    if v.size <= _BINS:
+        return v, np.ones(v.size)
+    counts, edges = np.histogram(v, bins=_BINS)
+    keep = counts > 0
+    return (0.5 * (edges[:-1] + edges[1:]))[keep], counts[keep].astype(float)
+
+
+def _em(x: np.ndarray, c: np.ndarray, low: np.ndarray, floor: float) -> tuple:
+    """EM of two Gaussians on values ``x`` with counts ``c`` from the hard split ``low``:
+    (log-likelihood, weights, means, variances, iterations)."""
+    n = c.sum()
+    r = low.astype(float)
+    ll_old = -math.inf
+    for it in range(1, _MAX_ITER + 1):
+        nk = np.array([(c * r).sum(), (c * (1 - r)).sum()])
+        if nk.min() <= 0:
+            return -math.inf, None, None, None, it
+        w = nk / n
+        m = np.array([(c * r * x).sum(), (c * (1 - r) * x).sum()]) / nk
+        s2 = np.maximum(np.array([(c * r * (x - m[0]) ** 2).sum(),
+                                  (c * (1 - r) * (x - m[1]) ** 2).sum()]) / nk, floor)
+        lg = [math.log(w[k]) - 0.5 * math.log(2 * math.pi * s2[k]) - 0.5 * (x - m[k]) ** 2 / s2[k]
+              for k in range(2)]
+        top = np.maximum(lg[0], lg[1])
+        e0, e1 = np.exp(lg[0] - top), np.exp(lg[1] - top)
+        r = e0 / (e0 + e1)
+        ll = float((c * (top + np.log(e0 + e1))).sum())
+        if ll - ll_old <= _TOL * abs(ll):
+            break
+        ll_old = ll
+    return ll, w, m, s2, it
+
+
+def _boundary(w, m, s2) -> float | None:
+    """The velocity between the means where w₁N(t; μ₁, σ₁²) = w₂N(t; μ₂, σ₂²), or None."""
+    a = 0.5 / s2[1] - 0.5 / s2[0]
+    b = m[0] / s2[0] - m[1] / s2[1]
+    c = (0.5 * m[1] ** 2 / s2[1] - 0.5 * m[0] ** 2 / s2[0]
+         + math.log(w[0] / w[1]) - 0.5 * math.log(s2[0] / s2[1]))
+    roots = [-c / b] if abs(a) < 1e-12 * (abs(b) + 1e-300) else \
+        [r.real for r in np.roots([a, b, c]) if abs(r.imag) <= 1e-12 * (1 + abs(r.real))]
+    inside = [float(r) for r in roots if m[0] < r < m[1]]
+    return min(inside, key=lambda r: abs(r - 0.5 * (m[0] + m[1]))) if inside else None
+
+
+def _normal_tail(z: float) -> float:
+    """P(Z > z) for a standard normal Z."""
+    return 0.5 * math.erfc(z / math.sqrt(2.0))
+
+
+def mixture_split(v) -> dict:
+    """The two-component Gaussian mixture's split of the sample ``v`` (module docstring).
+
+    EM from Otsu's split and the quantile splits :data:`_STARTS` (on a histogram of 2¹⁴ bins for
+    long samples), the largest likelihood kept, components ordered by mean.  Returns
+    ``{"threshold", "weights", "means", "variances", "log_likelihood", "start", "separation",
+    "misclassified"}``, ``threshold`` None when the components have no boundary between their
+    means (no split).
+    """
+    v = np.asarray(v, dtype=float).ravel()
+    otsu = otsu_threshold(v)
+    x, c = _binned(v)
+    floor = 1e-8 * float(np.var(v))
+    best, start = None, None
+    for name, thr in [("otsu", otsu)] + [(f"quantile {q:g}", float(np.quantile(v, q)))
+                                        for q in _STARTS]:
+        fit = _em(x, c, x <= thr, floor)
+        if fit[1] is not None and (best is None or fit[0] > best[0]):
+            best, start = fit, name
+    if best is None:
+        return {"threshold": None, "start": None}
+    ll, w, m, s2, _ = best
+    order = np.argsort(m)
+    w, m, s2 = w[order], m[order], s2[order]
+    thr = _boundary(w, m, s2)
+    out = {"threshold": thr, "weights": w.tolist(), "means": m.tolist(), "variances": s2.tolist(),
+           "log_likelihood": ll, "start": start,
+           "separation": float(math.sqrt(2.0) * (m[1] - m[0]) / math.sqrt(s2.sum()))}
+    if thr is not None:
+        sd = np.sqrt(s2)
+        out["misclassified"] = float(w[0] * _normal_tail((thr - m[0]) / sd[0])
+                                     + w[1] * _normal_tail((m[1] - thr) / sd[1]))
+    return out
+
+
+def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
+    """(threshold, ``parts.split``) for a given threshold or a method."""
+    if threshold is not None:
+        thr = float(threshold)
+        if not math.isfinite(thr):
+            raise SymfallError(f"the split threshold must be finite, got {threshold}")
+        return thr, {"method": "given"}
+    if method not in SPLIT_METHODS:
+        raise SymfallError(f"unknown split method {method!r}; choose one of "
+                           f"{', '.join(SPLIT_METHODS)}")
+    otsu = otsu_threshold(v)
+    info = {"otsu_threshold": otsu, "otsu_weight": float(np.mean(v <= otsu))}
+    if method == "otsu":
+        return otsu, {"method": "otsu", **info}
+    mix = mixture_split(v)
+    thr = mix.pop("threshold")
+    if thr is None or not (v.min() <= thr < v.max()):
+        return otsu, {"method": "otsu", **info, "mixture": mix,
+                      "note": "the Gaussian mixture has no boundary between its two means; "
+                              "Otsu's threshold splits"}
+    return thr, {"method": "gaussian-mixture", **info, "mixture": mix,
+                 "separation": mix["separation"], "misclassified": mix.get("misclassified")}
+
+
+def two_parts(v, threshold: float | None = None, method: str = "mixture") -> dict:
     """The model file's ``parts``: weight w of the low part v ≤ threshold, each part's mean,
-    variance (ddof 0) and range; threshold by Otsu unless given."""
+    variance (ddof 0) and range, and ``split`` (which method split, the parts' separation);
+    threshold by ``method`` (:data:`SPLIT_METHODS`) unless given."""
     v = np.asarray(v, dtype=float)
-    rule = "otsu" if threshold is None else "given"
-    thr = otsu_threshold(v) if threshold is None else float(threshold)
-    if not math.isfinite(thr):
-        raise SymfallError(f"the split threshold must be finite, got {threshold}")
+    thr, split = _split(v.ravel(), threshold, method)
     low, high = v[v <= thr], v[v > thr]
     if low.size == 0 or high.size == 0:
         raise SymfallError(
@@ -60,11 +187,12 @@ def two_parts(v, threshold: float | None = None) -> dict:
         )
     return {
         "threshold": thr,
-        "rule": rule,
+        "rule": split["method"],
         "weight": low.size / v.size,
         "m1": float(low.mean()), "var1": float(low.var()),
         "m2": float(high.mean()), "var2": float(high.var()),
         "range1": [float(low.min()), float(low.max())],
         "range2": [float(high.min()), float(high.max())],
         "n1": int(low.size), "n2": int(high.size),
+        "split": split,
     }

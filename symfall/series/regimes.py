@@ -1,42 +1,27 @@
-r"""The persistence κ of the velocity's regimes: a two-state hidden Markov model (issue 13).
+r"""A two-state hidden Markov model of part labels: the chain's likelihood and κ for draws V.
 
-Beyond the paper.  The regime-switching soft-Lasso model (:mod:`symfall.symbolic.regimes`) draws
-the noise's part (low or high) from a two-state Markov chain with stationary share w of the low
-part and persistence κ = 1 − p − q, p = P(low → high) = (1 − w)(1 − κ), q = P(high → low) =
-w(1 − κ).  This module estimates κ from a velocity series and its two parts
-(:func:`symfall.series.parts.two_parts`), with w fixed to the parts' weight.
+Beyond the paper (docs/paper.md §7).  The regime-switching noise draws the part (low or high) of
+each V_n from a two-state Markov chain with stationary share w of the low part and persistence
+κ = 1 − p − q, p = P(low → high) = (1 − w)(1 − κ), q = P(high → low) = w(1 − κ).  Given the labels
+the draws are independent, so a sequence of draws V_n is a hidden Markov model whose emission
+laws are the two parts (Gaussian with each part's mean and variance here: full support, and the
+two moments every family of :mod:`symfall.mixtures` matches).  This module computes that model's
+likelihood (:func:`hmm_log_likelihood`) and, for draws, the κ maximising it with w fixed
+(:func:`hmm_kappa`).
 
-Method, and why.  A two-state hidden Markov model on the velocity, the two parts as emission laws
-(Gaussian with each part's mean and variance), the likelihood computed by the scaled forward
-algorithm from the stationary start, maximised over κ alone (1-D, w fixed):
+It is the chain's likelihood of *draws*, not of a velocity: the velocity is the recursion's
+smoothing of the draws, correlated within a regime, and read as draws its persistence would
+include the recursion's own memory (κ̂ ≈ 0.84 on recursions driven by iid noise).  The fit
+estimates κ on the draws the fitted recursion cannot explain, its innovations
+(:mod:`symfall.learning.regimes`), with this likelihood.
 
-* In the paper's model the noise's law *is* the velocity's two-part law (newmainresult reads
-  η = v − v̄, and Example 2 matches the mixture to the parts of v), so the chain's regimes are the
-  velocity's regimes and their persistence is read on v directly, no fitted ε needed (ε is solved
-  later, by ``symfall match``, from the κ found here).
-* The HMM uses every sample, not only the crossings of the split: a short dip across the threshold
-  inside a long regime is weighed by its likelihood under both parts instead of being counted as
-  two regime changes, which is what makes raw dwell times at the split too short.
-* One parameter, w fixed: a 1-D maximisation in t = log(1 − κ) (κ near 1 is where the data is):
-  a coarse grid over the whole admissible range (no starting value), then a bounded Brent search
-  (``scipy.optimize.minimize_scalar``) between the best grid point's neighbours.
-* The likelihood of one κ is a product of 2 × 2 matrices (the forward algorithm written as
-  α_{n+1} = Pᵀ diag(a0_n, a1_n) α_n), which numpy multiplies pairwise in a tree, rescaling each
-  product by its largest entry (all entries are ≥ 0, so nothing cancels and ℓ is exact to a few
-  ulps): no Python loop over the samples, about 40 ms per κ for 10⁶ samples on a 2-core machine.
-* Gaussian emissions have full support (no sample has zero likelihood under both parts, which
-  the families' bounded supports could give) and only use the two moments every family of
-  :mod:`symfall.mixtures` matches.
-
-Standard error: 1/√(−ℓ''(κ̂)), the observed information of the HMM likelihood (a numerical second
-derivative).  It is the error of κ̂ for a series that follows the HMM.  The recursion's smoothing
-makes a velocity correlated within a regime, which this HMM ignores: on such a series κ̂ also
-absorbs the recursion's own memory (a few steps), a bias small when the dwell times 1/p, 1/q are
-long compared with it, and the standard error is then optimistic.  Measured: a 40 000-step
-velocity of the chain-driven recursion at the shipped benchmark's fitted ω², λ, k² and uniform
-mixture with κ = 0.98 gives κ̂ within its standard error of κ (a test); the iid model's velocity
-(κ = 0) at the same parameters gives κ̂ ≈ 0.84, the recursion's memory alone, well below the 0.98
-the HMM finds on the shipped series.
+The computation.  The likelihood of one κ is a product of 2 × 2 matrices (the forward algorithm
+written as α_{n+1} = Pᵀ diag(a0_n, a1_n) α_n), which numpy multiplies pairwise in a tree,
+rescaling each product by its largest entry (all entries are ≥ 0, so nothing cancels and ℓ is
+exact to a few ulps): no Python loop over the samples, about 1.5 ms per κ for 40 000 samples.
+The maximisation is 1-D in t = log(1 − κ) (κ near 1 is where the data often is): a coarse grid
+over the whole admissible range, then a bounded Brent search between the best grid point's
+neighbours.  Standard error: 1/√(−ℓ''(κ̂)), the observed information, with w and the parts held.
 
 Units: κ, p, q, w dimensionless (p, q per step); velocities in the data's unit.
 """
@@ -52,9 +37,9 @@ import numpy as np
 from ..errors import SymfallError
 
 __all__ = ["ESTIMATOR", "ChainEstimate", "kappa_lower_bound", "hmm_log_likelihood",
-           "estimate_chain"]
+           "emission_terms", "log_likelihood", "hmm_kappa", "forward_backward"]
 
-#: The estimator's name, recorded as ``chain.estimator`` / ``parts.chain.estimator``.
+#: The name of :func:`hmm_kappa`'s estimate (of draws V).
 ESTIMATOR = "hmm-gaussian-parts"
 
 _GRID = 8            # points of the coarse grid in log(1 − κ)
@@ -92,15 +77,16 @@ class ChainEstimate:
         return self.weight * (1 - self.kappa)
 
     def to_dict(self) -> dict:
-        """The model file's ``parts.chain`` object (docs/model-file.md); ``se`` null when ℓ is not
-        curved at κ̂ (a maximum on the boundary)."""
+        """As a ``chain`` object (docs/model-file.md); ``se`` null when ℓ is not curved at κ̂
+        (a maximum on the boundary)."""
         return {"kappa": self.kappa, "p": self.p, "q": self.q, "estimator": ESTIMATOR,
                 "se": self.se if math.isfinite(self.se) else None,
                 "log_likelihood": self.log_likelihood, "n": self.n}
 
 
-def _emissions(v: np.ndarray, parts: Mapping) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scaled likelihoods (a0, a1) of each sample under the low and high part, and log scales."""
+def emission_terms(v: np.ndarray, parts: Mapping) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scaled likelihoods (a0, a1) of each sample under the low and high part (Gaussian, with
+    ``parts``' m1, var1, m2, var2), and their log scales."""
     try:
         m = [float(parts["m1"]), float(parts["m2"])]
         var = [float(parts["var1"]), float(parts["var2"])]
@@ -118,7 +104,7 @@ def _emissions(v: np.ndarray, parts: Mapping) -> tuple[np.ndarray, np.ndarray, n
     return np.where(low, 1.0, e), np.where(low, e, 1.0), top
 
 
-def hmm_log_likelihood(v, parts: Mapping, kappas) -> np.ndarray:
+def hmmlog_likelihood(v, parts: Mapping, kappas) -> np.ndarray:
     """ℓ(κ) of the series under the two-state HMM, for each κ in ``kappas``.
 
     The forward algorithm from the stationary start α_0 = (w, 1 − w): L = 1ᵀ D_{N−1} M_{N−2} ⋯ M_0
@@ -128,11 +114,12 @@ def hmm_log_likelihood(v, parts: Mapping, kappas) -> np.ndarray:
     product is taken pairwise (:func:`_tree_product`), block by block.
     """
     v = np.asarray(v, dtype=float).ravel()
-    return _log_likelihood(_emissions(v, parts), float(parts["weight"]), kappas)
+    return log_likelihood(emission_terms(v, parts), float(parts["weight"]), kappas)
 
 
-def _log_likelihood(emissions, w: float, kappas) -> np.ndarray:
-    """:func:`hmm_log_likelihood` from the emissions (a0, a1, log scales) of the series."""
+def log_likelihood(emissions, w: float, kappas) -> np.ndarray:
+    """:func:`hmm_log_likelihood` from the emissions (a0, a1, log scales) of the series
+    (:func:`emission_terms`), for each κ in ``kappas``."""
     a0, a1, top = emissions
     kap = np.asarray(kappas, dtype=float).ravel()
     trans = (w + (1 - w) * kap, w * (1 - kap), (1 - w) * (1 - kap), 1 - w * (1 - kap))
@@ -199,8 +186,9 @@ def _grid(lo: float, hi: float) -> np.ndarray:
     return -np.expm1(t)
 
 
-def estimate_chain(v, parts: Mapping) -> ChainEstimate:
-    """κ̂ maximising the HMM likelihood (module docstring), w = ``parts["weight"]`` fixed.
+def hmm_kappa(v, parts: Mapping) -> ChainEstimate:
+    """κ̂ of draws ``v`` maximising the HMM likelihood (module docstring), w = ``parts["weight"]``
+    fixed.
 
     A coarse grid in log(1 − κ), Brent's bounded search between the best grid point's neighbours,
     and the standard error from the second difference of ℓ at κ̂.  Raises :class:`SymfallError`
@@ -211,13 +199,13 @@ def estimate_chain(v, parts: Mapping) -> ChainEstimate:
         raise SymfallError("the chain estimate needs at least 2 finite velocities")
     w = float(parts.get("weight", float("nan")))
     lo = kappa_lower_bound(w)
-    em = _emissions(v, parts)
+    em = emission_terms(v, parts)
     grid = _grid(lo + 1e-9 * (1 - lo), _KAPPA_MAX)
-    ll = _log_likelihood(em, w, grid)
+    ll = log_likelihood(em, w, grid)
     i = int(np.argmax(ll))
     kappa = _brent(em, w, grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)])
     h = 0.02 * min(1 - kappa, kappa - lo)  # ℓ varies on the scale of the distance to a bound
-    l3 = _log_likelihood(em, w, [kappa - h, kappa, kappa + h])
+    l3 = log_likelihood(em, w, [kappa - h, kappa, kappa + h])
     second = l3[0] - 2 * l3[1] + l3[2]
     resolved = h > 0 and second < -1e-10 * (abs(l3[1]) + 1)  # above ℓ's rounding
     se = 1 / math.sqrt(-second / h**2) if resolved else math.inf
@@ -229,7 +217,62 @@ def _brent(em, w: float, k_lo: float, k_hi: float) -> float:
     from scipy.optimize import minimize_scalar
 
     t_lo, t_hi = sorted((math.log1p(-k_lo), math.log1p(-k_hi)))
-    res = minimize_scalar(lambda t: -float(_log_likelihood(em, w, [-math.expm1(t)])[0]),
+    res = minimize_scalar(lambda t: -float(log_likelihood(em, w, [-math.expm1(t)])[0]),
                           bounds=(t_lo, t_hi), method="bounded",
                           options={"xatol": 1e-7})  # κ to 1e-7 (1 − κ): far below its error
     return float(-math.expm1(res.x))
+
+
+# --------------------------------------------------------------------------------------------
+# Forward–backward: the labels' smoothed probabilities, for the EM of a switching model
+# --------------------------------------------------------------------------------------------
+def _prefix(a: np.ndarray) -> np.ndarray:
+    """C[:, n] ∝ A_n ⋯ A_0 for the (4, T) entries ``a`` of T matrices (later on the left): the
+    doubling scan (log₂ T levels of pairwise products), each product rescaled by its largest
+    entry (all entries ≥ 0: only the directions are kept)."""
+    c = a.copy()
+    d = 1
+    while d < c.shape[1]:
+        new = _product(c[:, d:], c[:, :-d])
+        c[:, d:] = new / new.max(axis=0)
+        d *= 2
+    return c
+
+
+def forward_backward(log_e: np.ndarray, p: float, q: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The two-state chain's smoothing for one trajectory.
+
+    ``log_e`` (2, T): each sample's log emission density under the low (0) and high (1) label;
+    p = P(low → high), q = P(high → low), the first label from the stationary law
+    (w = q/(p + q)).  Returns (γ (2, T), the smoothed label probabilities; the expected transition
+    counts (2, 2), [from, to], summed over n; the log-likelihood).  The forward vectors
+    α_n ∝ A_n ⋯ A_1 α_0 (A_n = diag(e_n) Pᵀ) and backward vectors β_n ∝ A_{n+1}ᵀ ⋯ A_{T−1}ᵀ 1
+    are prefix products (:func:`_prefix`): no Python loop over the samples.
+    """
+    log_e = np.asarray(log_e, dtype=float)
+    t_len = log_e.shape[1]
+    if t_len < 2:
+        raise SymfallError("the chain's smoothing needs at least 2 samples")
+    top = log_e.max(axis=0)
+    e = np.exp(log_e - top)
+    w = q / (p + q)
+    trans = np.array([[1 - p, p], [q, 1 - q]])
+    a = np.stack([e[0] * trans[0, 0], e[0] * trans[1, 0], e[1] * trans[0, 1], e[1] * trans[1, 1]])
+    start = np.array([w * e[0, 0], (1 - w) * e[1, 0]])
+    alpha = np.empty((2, t_len))
+    alpha[:, 0] = start / start.sum()
+    c = _prefix(a[:, 1:])
+    x0, x1 = c[0] * alpha[0, 0] + c[1] * alpha[1, 0], c[2] * alpha[0, 0] + c[3] * alpha[1, 0]
+    alpha[0, 1:], alpha[1, 1:] = x0 / (x0 + x1), x1 / (x0 + x1)
+    pred = np.stack([trans[0, 0] * alpha[0, :-1] + trans[1, 0] * alpha[1, :-1],   # P(label n |
+                     trans[0, 1] * alpha[0, :-1] + trans[1, 1] * alpha[1, :-1]])  # samples < n)
+    loglik = math.log(start.sum()) + float(np.log((e[:, 1:] * pred).sum(axis=0)).sum())
+    b = _prefix(np.stack([a[0], a[2], a[1], a[3]])[:, :0:-1])  # Aᵀ, latest first
+    b0, b1 = b[0] + b[1], b[2] + b[3]
+    beta = np.full((2, t_len), 0.5)
+    beta[0, :-1], beta[1, :-1] = (b0 / (b0 + b1))[::-1], (b1 / (b0 + b1))[::-1]
+    gamma = alpha * beta
+    gamma /= gamma.sum(axis=0)
+    xi = alpha[:, None, :-1] * trans[:, :, None] * (e[:, 1:] * beta[:, 1:])[None, :, :]
+    xi /= xi.sum(axis=(0, 1))
+    return gamma, xi.sum(axis=2), loglik + float(top.sum())

@@ -1,0 +1,259 @@
+r"""Out-of-sample validation of the iid and the regime-switching models (the report's §8).
+
+Each trajectory of the series is cut in two: the first :data:`TRAIN_SHARE` of its samples is
+the *training* part, the rest the *held-out* part.  The whole method runs on the training parts
+alone: the fit (:func:`symfall.learning.estimator.estimate`, the report's fit options, no
+intervals), its split (the threshold of every statistic below), its regimes' chain, the
+section's superposition (:data:`symfall.report.bursts.BURST_FAMILIES`, moment matched), its ε
+for the iid noise and for the regime-switching noise.  Each model then predicts the held-out
+part: ``runs`` simulated series, each with the held-out trajectories' lengths (random initial
+values, 1000 burn-in steps dropped; streams SeedSequence(seed, spawn_key=(16, k, i)) for model
+k = 0 (iid), 1 (regime-switching) and series i).
+
+The statistics (:mod:`symfall.patterns.dwell`), of the held-out data and of each simulated
+series: the burst rate (per 1000 steps), the mean burst duration, the share of time above the
+split, the burst-duration and gap distributions, the acf at every lag to :data:`MAX_LAG`.  A
+model's prediction of a number is the mean over its series, with its Monte Carlo error
+sd/√runs and its predictive spread sd (how much one held-out series of that length varies under
+the model).  A distribution's prediction is the model's durations (gaps) pooled over its series;
+its distance to the held-out one is the Wasserstein-1 [steps] and the Kolmogorov–Smirnov
+distance, with a jackknife Monte Carlo error over the series.  The acf is scored by the rms
+difference from the data's over lags 1–50 and over lags 20–50, the same way.
+
+A row's verdict names the model closer to the data when the two differ by more than twice their
+Monte Carlo errors combined, else a tie within the Monte Carlo error; a number is also *within*
+a model's prediction when the data lie within 1.96 predictive sd of its mean.  These rows are the
+section's targets: computed, never asserted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Mapping
+
+import numpy as np
+
+from ..errors import SymfallError
+
+__all__ = ["TRAIN_SHARE", "MAX_LAG", "VALIDATION_STREAM", "split_series", "series_statistics",
+           "validation_numbers"]
+
+#: The share of each trajectory the models are fitted on (its first part).
+TRAIN_SHARE = 0.5
+#: The acf's largest lag (steps).
+MAX_LAG = 50
+#: The first spawn key of the predictions' streams, (16, model, series).
+VALIDATION_STREAM = 16
+_BURN_IN = 1000
+_Z = 1.959963984540054
+_MODELS = ("iid", "markov")
+
+
+def split_series(series, share: float = TRAIN_SHARE):
+    """(the training series: the first ``share`` of each trajectory, a :class:`Series`; the
+    held-out velocities, one array per trajectory)."""
+    keep = np.zeros(series.n, dtype=bool)
+    held = []
+    for seg in series.segments():
+        m = seg.stop - seg.start
+        cut = seg.start + int(round(share * m))
+        keep[seg.start:cut] = True
+        held.append(np.array(series.v[cut:seg.stop], dtype=float))
+    position = getattr(series, "position", None)
+    arrays = [np.array(a[keep]) for a in (series.t, series.v, series.group_index)
+              + (() if position is None else (position,))]
+    train = dataclasses.replace(series, t=arrays[0], v=arrays[1], group_index=arrays[2],
+                                position=arrays[3] if position is not None else None)
+    return train, held
+
+
+def series_statistics(v, threshold: float) -> dict:
+    """The validation's statistics of one series (a list of trajectories)."""
+    from ..patterns.dwell import burst_rate, dwell_times, pooled_acf
+
+    xs = [np.asarray(x, dtype=float) for x in v]
+    durations, gaps = dwell_times(xs, threshold)
+    total = sum(x.size for x in xs)
+    return {"rate": burst_rate(xs, threshold),
+            "duration": float(durations.mean()) if durations.size else math.nan,
+            "share": float(sum(int((x > threshold).sum()) for x in xs) / total),
+            "durations": durations, "gaps": gaps, "acf": pooled_acf(xs, MAX_LAG)}
+
+
+def _train_fit(train, full_model):
+    """(the training fit's model, where its recursion's ω², λ, c, d come from): the training
+    fit's own, or, when that fit is not admissible, the full series' (the split, the parts and
+    the regimes' chain stay the training part's)."""
+    from ..learning.estimator import estimate
+    from ..learning.options import FitOptions
+
+    options = (full_model.fit or {}).get("options") or {}
+    opts = {k: v for k, v in dict(options).items() if k in FitOptions.names()}
+    opts["replicates"] = 0
+    fit = estimate(train, FitOptions(**opts)).model
+    if fit.admissible:
+        return fit, "training part"
+    keep = {k: full_model.params[k] for k in ("omega2", "lam", "c", "d", "k2")
+            if k in (full_model.params or {})}
+    return (dataclasses.replace(fit, params={**fit.params, **keep}, admissible=True, reason=None),
+            f"the whole series (the training fit is not admissible: {fit.reason})")
+
+
+def _train_models(train, full_model):
+    """(the training fit, its iid and regime-switching models with the section's
+    superposition, the superposition's name, where the recursion comes from)."""
+    from ..mixtures.matching import mixture_for_model
+    from .bursts import BURST_FAMILIES, triangular_midpoints
+
+    fit, source = _train_fit(train, full_model)
+    last = None
+    for family in BURST_FAMILIES:
+        try:
+            iid = mixture_for_model(fit, family, where="the training fit")
+            kw = {"midpoints": triangular_midpoints(iid)} if family == "triangular" else {}
+            markov = mixture_for_model(fit, family, noise="markov", where="the training fit",
+                                       **kw)
+            return fit, {"iid": iid, "markov": markov}, f"mm-{family}", source
+        except SymfallError as exc:
+            last = exc
+    raise SymfallError(f"no model could be built on the training part: {last}")
+
+
+def _predict(model, lengths, key: int, seed: int, runs: int, backend: str) -> list[list]:
+    """``runs`` simulated series of the model, each with trajectories of ``lengths``."""
+    from ..simulation.setup import simulate
+
+    out = []
+    longest = max(lengths)
+    for i in range(runs):
+        traj = simulate(model, steps=longest, trajectories=len(lengths), backend=backend,
+                        seed=np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, key, i)),
+                        random_init=True, burn_in=_BURN_IN)
+        out.append([traj[j, :m] for j, m in enumerate(lengths)])
+    return out
+
+
+def _number_row(name: str, data: float, preds: Mapping[str, list]) -> dict:
+    """A number's row: the data's value, each model's mean, MC error and predictive sd."""
+    row = {"statistic": name, "data": float(data)}
+    for key, values in preds.items():
+        x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
+        if x.size < 2:
+            row[key] = {"mean": None, "mc_error": None, "sd": None, "within": None}
+            continue
+        mean, sd = float(x.mean()), float(x.std(ddof=1))
+        row[key] = {"mean": mean, "mc_error": sd / math.sqrt(x.size), "sd": sd,
+                    "within": bool(abs(data - mean) <= _Z * sd) if math.isfinite(data) else None,
+                    "error": abs(mean - data) if math.isfinite(data) else None}
+    return _verdict(row, "error")
+
+
+def _jackknife(values: list, stat) -> tuple[float, float]:
+    """(stat of all values pooled, its jackknife standard error over the values)."""
+    full = stat(values)
+    r = len(values)
+    loo = np.asarray([stat(values[:i] + values[i + 1:]) for i in range(r)], dtype=float)
+    if full is None or not np.all(np.isfinite(loo)):
+        return (math.nan if full is None else full), math.nan
+    return float(full), float(math.sqrt((r - 1) / r * np.sum((loo - loo.mean()) ** 2)))
+
+
+def _distribution_rows(name: str, data: np.ndarray, preds: Mapping[str, list]) -> list[dict]:
+    """The W1 and KS rows of one dwell-time distribution (durations or gaps)."""
+    from ..patterns.dwell import distances
+
+    rows = []
+    for metric in ("w1", "ks"):
+        row = {"statistic": f"{name} {'W1 [steps]' if metric == 'w1' else 'KS'}",
+               "data": 0.0, "distance": True}
+        for key, samples in preds.items():
+            d, err = _jackknife(samples, lambda s: distances(np.concatenate(s), data)[metric]
+                                if sum(x.size for x in s) else None)
+            row[key] = {"mean": d, "mc_error": err, "error": d}
+        rows.append(_verdict(row, "error"))
+    return rows
+
+
+def _acf_rows(data: np.ndarray, preds: Mapping[str, list]) -> list[dict]:
+    """The acf's rms differences from the data's, over lags 1–50 and 20–50."""
+    rows = []
+    for lo in (1, 20):
+        row = {"statistic": f"acf rms difference, lags {lo}–{MAX_LAG}", "data": 0.0,
+               "distance": True}
+        for key, acfs in preds.items():
+            d, err = _jackknife(acfs, lambda a: float(np.sqrt(np.mean(
+                (np.mean(a, axis=0)[lo:] - data[lo:]) ** 2))))
+            row[key] = {"mean": d, "mc_error": err, "error": d}
+        rows.append(_verdict(row, "error"))
+    return rows
+
+
+def _verdict(row: dict, key: str) -> dict:
+    """``closer``: the model nearer the data, when the difference exceeds twice the combined
+    Monte Carlo errors, else ``"tie"`` (None when not comparable)."""
+    a, b = row.get("iid") or {}, row.get("markov") or {}
+    ea, eb = a.get(key), b.get(key)
+    if ea is None or eb is None or not (math.isfinite(ea) and math.isfinite(eb)):
+        row["closer"] = None
+        return row
+    mc = math.sqrt((a.get("mc_error") or 0.0) ** 2 + (b.get("mc_error") or 0.0) ** 2)
+    row["closer"] = "tie" if abs(ea - eb) <= 2 * mc else ("iid" if ea < eb else "markov")
+    return row
+
+
+def _dwell_tables(data: Mapping, sims: Mapping[str, list]) -> dict:
+    """The dwell-time laws (:func:`symfall.patterns.dwell.dwell_summary`) of the held-out data
+    and of each model's pooled prediction, durations and gaps."""
+    from ..patterns.dwell import dwell_summary
+
+    out = {}
+    for what in ("durations", "gaps"):
+        out[what] = {"data": dwell_summary(data[what]),
+                     **{k: dwell_summary(np.concatenate([s[what] for s in runs]))
+                        for k, runs in sims.items()}}
+    return out
+
+
+def _rows(data: Mapping, sims: Mapping[str, list]) -> list[dict]:
+    rows = [_number_row(label, data[key], {k: [s[key] for s in runs] for k, runs in sims.items()})
+            for key, label in (("rate", "bursts per 1000 steps"),
+                               ("duration", "mean burst duration [steps]"),
+                               ("share", "share of time above the split"))]
+    for what, label in (("durations", "burst durations"), ("gaps", "gaps between bursts")):
+        rows += _distribution_rows(label, data[what], {k: [s[what] for s in runs]
+                                                       for k, runs in sims.items()})
+    return rows + _acf_rows(data["acf"], {k: [s["acf"] for s in runs] for k, runs in sims.items()})
+
+
+def _fit_record(fit) -> dict:
+    """What the training fit found: its split and its regimes' chain."""
+    parts = fit.parts or {}
+    split = parts.get("split") or {}
+    return {"threshold": parts.get("threshold"), "weight": parts.get("weight"),
+            "split_method": split.get("method"), "separation": split.get("separation"),
+            "chain": parts.get("chain"), "chain_error": parts.get("chain_error")}
+
+
+def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "c") -> dict:
+    """The out-of-sample numbers (module docstring): the training fit, the held-out data's
+    statistics, each model's predictions and the rows with their verdicts."""
+    if runs < 2:
+        raise SymfallError("the out-of-sample validation needs at least 2 runs per model")
+    train, held = split_series(series)
+    fit, models, name, source = _train_models(train, fit_model)
+    thr = float(fit.parts["threshold"])
+    lengths = [h.size for h in held]
+    data = series_statistics(held, thr)
+    sims = {k: [series_statistics(run, thr) for run in
+                _predict(models[k], lengths, i, seed, runs, backend)]
+            for i, k in enumerate(_MODELS)}
+    return {
+        "train_share": TRAIN_SHARE, "train_samples": int(train.n),
+        "held_out_samples": int(sum(lengths)), "runs": int(runs), "superposition": name,
+        "threshold": thr, "fit": _fit_record(fit), "recursion_from": source,
+        "kappa": models["markov"].mixture["chain"]["kappa"], "rows": _rows(data, sims),
+        "dwell": _dwell_tables(data, sims), "max_lag": MAX_LAG,
+        "acf": {"data": data["acf"].tolist(),
+                **{k: np.mean([s["acf"] for s in r], axis=0).tolist() for k, r in sims.items()}},
+    }
