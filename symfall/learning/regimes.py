@@ -206,8 +206,15 @@ def fit_switching_recursion(segments, noise_ac=(0.0, 0.0, 0.0), starts=(0.5, 0.9
                             ) -> SwitchingFit:
     """The joint maximum-likelihood fit (module docstring) to the velocity trajectories
     ``segments``, with the tracking noise's autocovariance ``noise_ac`` in the velocity; EM from
-    each of ``starts`` (quantile splits of the least-squares residuals), the best kept."""
+    each of ``starts`` (quantile splits of the least-squares residuals), the best kept.
+    ``noise_share`` is the larger of the noise's share at the fit's φ and at the least squares'
+    (a fit the noise has pulled away from the least squares does not hide it)."""
+    from dataclasses import replace
+
     data = _lags(segments)
+    ls = _start(data, noise_ac, 0.5)[0]
+    ls_share = _noise_share(ls, noise_ac, float(np.var(data[0] - ls[0] * data[1]
+                                                        - ls[1] * data[2])))
     runs = [_em(data, noise_ac, _start(data, noise_ac, split_at), _PROBE) for split_at in starts]
     runs = [r for r in runs if r is not None]
     if not runs:
@@ -216,7 +223,8 @@ def fit_switching_recursion(segments, noise_ac=(0.0, 0.0, 0.0), starts=(0.5, 0.9
     fit = _em(data, noise_ac, best[1], _MAX_ITER)
     if fit is None:
         raise SymfallError("the regimes' estimate did not converge")
-    return _finish(data, noise_ac, *fit[1], fit[2] + _PROBE * len(runs))
+    out = _finish(data, noise_ac, *fit[1], fit[2] + _PROBE * len(runs))
+    return replace(out, noise_share=max(out.noise_share, ls_share))
 
 
 def refit_switching_recursion(segments, noise_ac, start: SwitchingFit) -> SwitchingFit | None:

@@ -1,14 +1,18 @@
 r"""The two parts of a velocity sample: where to split it, and each part's statistics.
 
 The soft-Lasso model superposes two velocity distributions, a slow and a fast part (docs/paper.md
-§4).  The split is a statistic of the series, chosen here by a two-component Gaussian mixture
+§4).  The split is a statistic of the series, found here by a two-component Gaussian mixture
 (:func:`mixture_split`, the default), started from Otsu's threshold (:func:`otsu_threshold`) and
-from a few quantile splits, the best likelihood kept; the threshold is the mixture's decision
-boundary, the velocity between the two means where both components are equally likely.  Otsu's
-criterion alone (the between-part variance) is the paper's plain choice; when the fast part holds
-only a few per cent of the samples and the slow part is broad, it cuts the slow part in two (on
-13 of 40 seeds of the benchmark generator, a high part of 30 % instead of 3 %), while the
-mixture's likelihood weighs the fast part's own mode.  :func:`two_parts` gives the model file's
+from a few quantile splits, the best likelihood kept.  The mixture says where the gap between
+the parts is, [μ₁ + 2σ₁, μ₂ − 2σ₂] (beyond 97.7 % of each component), and Otsu's criterion
+places the threshold within it; where the components overlap so much that there is no such gap,
+the threshold is the mixture's decision boundary, the velocity between the two means where both
+components are equally likely.  Otsu's criterion over the whole sample (the between-part
+variance) is the paper's plain choice; when the fast part holds only a few per cent of the
+samples and the slow part is broad, it cuts the slow part in two (on 13 of 40 seeds of the
+benchmark generator, a high part of 30 % instead of 3 %), while the mixture's likelihood weighs
+the fast part's own mode.  The decision boundary alone would sit close to the narrower
+component (on parts of unequal widths, inside the tail of the wider one's dwell).  :func:`two_parts` gives the model file's
 ``parts`` (weight, means, variances and ranges of both parts, velocities in the data's unit) and
 ``parts.split``, which method split, how separated the parts are, and Otsu's threshold beside it.
 
@@ -36,12 +40,13 @@ _BINS = 1 << 14
 _MAX_ITER, _TOL = 2000, 1e-10
 
 
-def otsu_threshold(v) -> float:
+def otsu_threshold(v, within: tuple[float, float] | None = None) -> float:
     """Otsu's threshold of the sample v (exact, on the sorted values, no histogram bins).
 
     Maximises the between-part variance w₁w₂(m₁ − m₂)² over every split between two distinct
-    consecutive sorted values; the threshold is the midpoint of that gap (low part: v ≤ threshold),
-    or the gap's lower value when the midpoint is not representable strictly inside it.
+    consecutive sorted values (both inside ``within`` = (lo, hi) when given); the threshold is
+    the midpoint of that gap (low part: v ≤ threshold), or the gap's lower value when the midpoint
+    is not representable strictly inside it.  SymfallError when no split is allowed.
     """
     x = np.sort(np.asarray(v, dtype=float))
     n = x.size
@@ -55,6 +60,10 @@ def otsu_threshold(v) -> float:
     m2 = -c / (n - i)  # the total of xc is zero
     between = w1 * (1 - w1) * (m1 - m2) ** 2
     between[x[1:] == x[:-1]] = -np.inf  # only split between distinct values
+    if within is not None:
+        between[(x[:-1] < within[0]) | (x[1:] > within[1])] = -np.inf
+    if not np.isfinite(between).any():
+        raise SymfallError("no two distinct velocities to split between")
     k = int(np.argmax(between))
     mid = 0.5 * (x[k] + x[k + 1])
     # two neighbours closer than the float resolution (e.g. −5e−324 and 0): the midpoint rounds
@@ -164,12 +173,19 @@ def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
     if method == "otsu":
         return otsu, {"method": "otsu", **info}
     mix = mixture_split(v)
-    thr = mix.pop("threshold")
-    if thr is None or not (v.min() <= thr < v.max()):
+    boundary = mix.pop("threshold")
+    if boundary is None or not (v.min() <= boundary < v.max()):
         return otsu, {"method": "otsu", **info, "mixture": mix,
                       "note": "the Gaussian mixture has no boundary between its two means; "
                               "Otsu's threshold splits"}
-    return thr, {"method": "gaussian-mixture", **info, "mixture": mix,
+    sd = np.sqrt(mix["variances"])
+    gap = (float(mix["means"][0] + 2 * sd[0]), float(mix["means"][1] - 2 * sd[1]))
+    try:
+        thr, rule = otsu_threshold(v, gap), "otsu within the mixture's gap"
+    except SymfallError:
+        thr, rule = boundary, "the mixture's decision boundary (no gap)"
+    return thr, {"method": "gaussian-mixture", **info, "mixture": {**mix, "boundary": boundary},
+                 "gap": list(gap) if gap[0] < gap[1] else None, "threshold_rule": rule,
                  "separation": mix["separation"], "misclassified": mix.get("misclassified")}
 
 

@@ -104,7 +104,7 @@ def emission_terms(v: np.ndarray, parts: Mapping) -> tuple[np.ndarray, np.ndarra
     return np.where(low, 1.0, e), np.where(low, e, 1.0), top
 
 
-def hmmlog_likelihood(v, parts: Mapping, kappas) -> np.ndarray:
+def hmm_log_likelihood(v, parts: Mapping, kappas) -> np.ndarray:
     """ℓ(κ) of the series under the two-state HMM, for each κ in ``kappas``.
 
     The forward algorithm from the stationary start α_0 = (w, 1 − w): L = 1ᵀ D_{N−1} M_{N−2} ⋯ M_0
@@ -229,12 +229,13 @@ def _brent(em, w: float, k_lo: float, k_hi: float) -> float:
 def _prefix(a: np.ndarray) -> np.ndarray:
     """C[:, n] ∝ A_n ⋯ A_0 for the (4, T) entries ``a`` of T matrices (later on the left): the
     doubling scan (log₂ T levels of pairwise products), each product rescaled by its largest
-    entry (all entries ≥ 0: only the directions are kept)."""
+    entry (all entries ≥ 0: only the directions are kept; entries floored at 1e-250, so that a
+    product of nearly exclusive labels never underflows to zero)."""
     c = a.copy()
     d = 1
     while d < c.shape[1]:
         new = _product(c[:, d:], c[:, :-d])
-        c[:, d:] = new / new.max(axis=0)
+        c[:, d:] = np.maximum(new / np.maximum(new.max(axis=0), 1e-300), 1e-250)
         d *= 2
     return c
 
@@ -254,7 +255,7 @@ def forward_backward(log_e: np.ndarray, p: float, q: float) -> tuple[np.ndarray,
     if t_len < 2:
         raise SymfallError("the chain's smoothing needs at least 2 samples")
     top = log_e.max(axis=0)
-    e = np.exp(log_e - top)
+    e = np.maximum(np.exp(log_e - top), 1e-280)  # no label impossible: the products stay > 0
     w = q / (p + q)
     trans = np.array([[1 - p, p], [q, 1 - q]])
     a = np.stack([e[0] * trans[0, 0], e[0] * trans[1, 0], e[1] * trans[0, 1], e[1] * trans[1, 1]])

@@ -1,5 +1,6 @@
-"""The report's section "Persistent bursts (beyond the paper)" (issue 13): its figure, its numbers
-recomputed from the models and streams it documents, its targets from those numbers."""
+"""The report's section "Persistent bursts (beyond the paper)": its figure, its numbers
+recomputed from the models and streams it documents, its checks, and the out-of-sample rows in
+its text."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from symfall.report.burst_targets import Z95, burst_targets
+from symfall.report.burst_targets import Z95, mixture_checks
 from symfall.report.bursts import (BATCHES_PER_RUN, BURST_LAG, BURST_STREAM, batch_errors,
                                    burst_models)
 from symfall.report.markdown import cited_figures
@@ -38,6 +39,9 @@ def test_the_report_has_the_section_and_its_figure(bursts_report):
     b = result["bursts"]
     assert b["superposition"] == "mm-uniform" and "stretch" not in b
     assert len(b["statistics"]["markov"]["acf"]) == BURST_LAG + 1
+    assert b["split"]["method"] == "gaussian-mixture"
+    assert b["fit_chain"]["estimator"] == "markov-switching-recursion"
+    assert "**Out of sample.**" in md and len(b["validation"]["rows"]) == 9
 
 
 def test_the_iid_runs_are_section_6s(bursts_report):
@@ -78,47 +82,27 @@ def test_the_regime_switching_numbers_are_recomputed_from_the_model(bursts_repor
     assert b["mc_error"]["se_mean"] == pytest.approx(mc["se_mean"], rel=1e-9)
 
 
-def test_the_target_table_is_the_computed_targets(bursts_report):
+def test_the_checks_and_the_out_of_sample_rows_are_in_the_text(bursts_report):
     out, result = bursts_report
     b = result["bursts"]
-    again = burst_targets(b["statistics"], b["mixture"], b["mc_error"])
+    again = mixture_checks(b["statistics"]["markov"], b["mixture"], b["mc_error"])
     assert [(r["target"], r["met"]) for r in again] == [(r["target"], r["met"])
-                                                         for r in b["targets"]]
-    for mine, theirs in zip(again, b["targets"]):
-        assert mine["value"] == pytest.approx(theirs["value"], rel=1e-12)
+                                                         for r in b["checks"]]
     md = (out / "report.md").read_text().split("## 8.")[1].split("## 9.")[0]
-    rate = b["statistics"]["markov"]["excursion_rate_per_1000_steps"]
-    data_rate = b["statistics"]["data"]["excursion_rate_per_1000_steps"]
-    rel = (rate - data_rate) / data_rate
-    assert f"{rel:+.1%} (simulated {rate:.4g}, data {data_rate:.4g})" in md
-    for row in b["targets"]:
-        assert row["target"] in md
-        assert (row["met"] is True) == (row["missed_by"] == 0.0)
-    n_missed = sum(not r["met"] for r in b["targets"])
-    assert md.count("**missed**") == 2 * n_missed  # in the table and in the closing note
+    for row in b["validation"]["rows"]:
+        assert f"| {row['statistic']} |" in md
+    wins = sum(r["closer"] == "markov" for r in b["validation"]["rows"])
+    assert f"closer to the held-out data on {wins} of 9 rows" in md
+    kappa = b["fit_chain"]["kappa_estimate"]
+    assert f"κ̂ = {kappa:.4g}" in md
 
 
-def test_relative_and_acf_targets_say_by_how_much_they_are_missed():
-    data = {"mean": 0.0, "variance": 1.0, "share_above": 0.10,
-            "excursion_rate_per_1000_steps": 1.0, "excursion_mean_duration_steps": 40.0,
-            "acf": [1.0] + [0.9] * 10}
-    iid = {**data, "acf": [1.0] + [0.5] * 10}
-    markov = {**data, "excursion_rate_per_1000_steps": 1.4, "share_above": 0.11,
-              "acf": [1.0] + [0.8] * 9 + [0.2]}
-    rows = burst_targets({"data": data, "iid": iid, "markov": markov},
-                         {"mean": 0.01, "variance": 1.0}, {"se_mean": 0.01, "se_variance": 0.1})
-    by = {r["target"].split(" within")[0].split(" at")[0]: r for r in rows}
-    assert by["mean"]["met"] and by["variance"]["met"]  # |Δ| = 1 SE ≤ 1.96 SE
-    assert not by["excursion rate (per 1000 steps)"]["met"]
-    assert by["excursion rate (per 1000 steps)"]["missed_by"] == pytest.approx(0.40 - 0.25)
-    assert by["share of time above the split"]["met"]  # +10 % ≤ 20 %
-    acf = by["acf"]
-    assert not acf["met"] and acf["value"] == 9 and acf["detail"].endswith("lag 10")
-    assert acf["missed_by"] == pytest.approx(0.7 - 0.4)
-    far = burst_targets({"data": data, "iid": iid, "markov": markov},
-                        {"mean": 0.01 + 3 * 0.01, "variance": 1.0},
-                        {"se_mean": 0.01, "se_variance": 0.1})[0]
-    assert not far["met"] and far["missed_by"] == pytest.approx(0.04 - Z95 * 0.01)
+def test_a_check_says_by_how_much_it_is_missed():
+    sim = {"mean": 0.01 + 3 * 0.01, "variance": 1.0}
+    rows = mixture_checks(sim, {"mean": 0.01, "variance": 1.0},
+                          {"se_mean": 0.01, "se_variance": 0.1})
+    assert not rows[0]["met"] and rows[0]["missed_by"] == pytest.approx(0.03 - Z95 * 0.01)
+    assert rows[1]["met"] and rows[1]["missed_by"] == 0.0
 
 
 def test_batch_means_error_of_white_noise_is_sigma_over_root_n():

@@ -1,4 +1,4 @@
-"""The chain's persistence κ from a velocity series: the two-state HMM (issue 13, items 2, 6)."""
+"""The two-state HMM of part labels: κ of draws V of the chain (docs/paper.md §7)."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from symfall.errors import SymfallError
 from symfall.mixtures.chain import sample_chain
 from symfall.mixtures.matching import rule_of_thumb
 from symfall.series.parts import two_parts
-from symfall.series.regimes import ESTIMATOR, estimate_chain, hmm_log_likelihood, kappa_lower_bound
+from symfall.series.regimes import ESTIMATOR, hmm_kappa, hmm_log_likelihood, kappa_lower_bound
 
 MIX = rule_of_thumb("wigner", ((1.0, 4.0), (7.0, 9.0)), None, 0.7)
 
@@ -16,7 +16,7 @@ MIX = rule_of_thumb("wigner", ((1.0, 4.0), (7.0, 9.0)), None, 0.7)
 def test_known_kappa_is_recovered_within_its_standard_error(kappa, seed):
     v = sample_chain(MIX, kappa, 15_000, np.random.default_rng(seed))
     parts = two_parts(v)
-    est = estimate_chain(v, parts)
+    est = hmm_kappa(v, parts)
     assert est.weight == parts["weight"]
     assert abs(est.kappa - kappa) < 3 * est.se  # a 3-standard-error band
     assert 0 < est.se < 0.05
@@ -28,7 +28,7 @@ def test_known_kappa_is_recovered_within_its_standard_error(kappa, seed):
 def test_the_estimate_maximises_the_likelihood():
     v = sample_chain(MIX, 0.8, 5000, np.random.default_rng(9))
     parts = two_parts(v)
-    est = estimate_chain(v, parts)
+    est = hmm_kappa(v, parts)
     grid = np.linspace(kappa_lower_bound(parts["weight"]) + 1e-3, 0.999, 200)
     assert est.log_likelihood >= hmm_log_likelihood(v, parts, grid).max() - 1e-6
 
@@ -39,34 +39,33 @@ def test_the_standard_error_shrinks_like_one_over_root_n():
     for n in (4000, 16_000):
         v = sample_chain(MIX, 0.9, n, np.random.default_rng(5))
         parts = two_parts(v)
-        ses.append(estimate_chain(v, parts).se)
+        ses.append(hmm_kappa(v, parts).se)
     assert 1.4 < ses[0] / ses[1] < 2.8  # 2 expected
 
 
 def test_bad_input_is_refused():
     v = sample_chain(MIX, 0.5, 100, np.random.default_rng(0))
     with pytest.raises(SymfallError):
-        estimate_chain(v[:1], two_parts(v))
+        hmm_kappa(v[:1], two_parts(v))
     with pytest.raises(SymfallError):
-        estimate_chain(v, {"weight": 1.0, "m1": 0, "var1": 1, "m2": 1, "var2": 1})
+        hmm_kappa(v, {"weight": 1.0, "m1": 0, "var1": 1, "m2": 1, "var2": 1})
     with pytest.raises(SymfallError):
-        estimate_chain(v, {"weight": 0.5})
+        hmm_kappa(v, {"weight": 0.5})
 
 
-def test_kappa_is_recovered_through_the_recursions_smoothing():
-    """A velocity of the chain-driven recursion (newmain) at the shipped benchmark's fitted ω², λ,
-    k² and its markov ε, 40 000 steps like the benchmark: the regimes seen through the smoothing."""
-    from scipy.signal import lfilter
+def test_a_velocity_read_as_draws_counts_the_recursions_memory():
+    """A velocity of the recursion driven by iid draws (κ = 0) at the benchmark's fitted
+    recursion: read as draws it shows a persistence κ̂ far above 0 (the recursion's own memory);
+    the joint model of recursion and chain (symfall.learning.regimes) reads κ̂ within 3 of its
+    standard errors of 0 on the same series."""
+    import sys
+    from pathlib import Path
 
-    from symfall.mixtures.matching import superposition_for_parts
-    from symfall.symbolic.expressions import ar2_coefficients_function
+    sys.path.insert(0, str(Path(__file__).parents[1] / "learning"))
+    import test_regimes as T
 
-    parts = {"weight": 0.9662, "m1": 2.0296, "var1": 0.7206, "m2": 6.9745, "var2": 0.8173}
-    mix = superposition_for_parts("uniform", parts)
-    kappa, eps, omega2, lam, k2 = 0.98, 0.6661, 0.03839, 0.1045, 14.19
-    phi1, phi2, psi, _ = (float(x) for x in ar2_coefficients_function("paper")(
-        eps, omega2, lam, 0.0, np.sqrt(k2)))
-    eta = sample_chain(mix, kappa, 50_000, np.random.default_rng(11)) - float(mix.mean)
-    v = lfilter([psi], [1.0, -phi1, -phi2], eta)[10_000:] + float(mix.mean)
-    est = estimate_chain(v, two_parts(v))
-    assert abs(est.kappa - kappa) < 3 * est.se
+    v = T.velocity(0.0, 11)
+    on_v = hmm_kappa(v, two_parts(v))
+    joint = T.estimate_chain(T.series(v), None, T.WEIGHT)
+    assert on_v.kappa > 0.5
+    assert abs(joint.fit.kappa) < 3 * joint.se["kappa"]

@@ -1,0 +1,127 @@
+"""The out-of-sample validation (the report's §8) and the dwell-time laws it shows, on series
+whose true dwell law is known: the chain-driven recursion (geometric dwell times) and bursts of
+a fixed duration (not geometric)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from symfall.learning.estimator import estimate
+from symfall.patterns.dwell import burst_rate, distances, dwell_summary, dwell_times, pooled_acf
+from symfall.report.validation import split_series, validation_numbers
+from symfall.report.validation_text import validation_lines
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "learning"))
+import test_regimes as T  # noqa: E402  (the chain-driven recursion of the benchmark's fit)
+
+RUNS = 6
+
+
+def test_dwell_times_leave_the_censored_runs_out():
+    v = np.array([5, 5, 0, 0, 0, 5, 5, 5, 0, 5, 0, 0, 5, 5], dtype=float)
+    durations, gaps = dwell_times(v, 1.0)
+    assert durations.tolist() == [3, 1] and gaps.tolist() == [3, 1, 2]
+    assert burst_rate(v, 1.0) == pytest.approx(1000 * 4 / v.size)
+    d2, g2 = dwell_times([v, v], 1.0)  # two trajectories: their runs together
+    assert d2.tolist() == [3, 1, 3, 1] and g2.size == 6
+
+
+def test_the_pooled_acf_is_the_lag_products_within_each_trajectory():
+    rng = np.random.default_rng(1)
+    xs = [rng.normal(size=300), rng.normal(size=200) + 1]
+    m = np.concatenate(xs).mean()
+    def gamma(k):
+        num = sum(float(np.sum((x[k:] - m) * (x[:x.size - k] - m))) for x in xs)
+        return num / sum(x.size - k for x in xs)
+    acf = pooled_acf(xs, 5)
+    np.testing.assert_allclose(acf, [gamma(k) / gamma(0) for k in range(6)], rtol=1e-10)
+
+
+def test_a_geometric_law_has_the_geometric_cv_and_distances_are_scipys():
+    rng = np.random.default_rng(2)
+    t = rng.geometric(1 / 30, 4000)
+    s = dwell_summary(t)
+    assert s["cv"] == pytest.approx(s["geometric_cv"], abs=3 / math.sqrt(t.size))
+    d = distances(t, t + 5)
+    assert d["w1"] == pytest.approx(5.0) and 0 < d["ks"] < 1
+
+
+def fixed_bursts(seed: int, steps: int = 40_000, duration: int = 40, gap: float = 1250.0):
+    """A two-level velocity (2 and 7 cm/s) with bursts of exactly ``duration`` steps and
+    geometric gaps, smoothed over two steps, with AR(1) noise of sd 0.5 (correlation 0.9)."""
+    rng = np.random.default_rng(seed)
+    labels = []
+    while len(labels) < steps + 3000:
+        labels += [0.0] * int(rng.geometric(1 / gap)) + [1.0] * duration
+    level = lfilter([0.5], [1, -0.5], 2 + 5 * np.array(labels[:steps + 3000]))
+    noise = lfilter([0.5 * math.sqrt(1 - 0.81)], [1, -0.9], rng.standard_normal(level.size))
+    return (level + noise)[3000:]
+
+
+def validate(v: np.ndarray, seed: int) -> dict:
+    series = T.series(v)
+    fit = estimate(series, replicates=0, tracking_noise="none")
+    return validation_numbers(series, fit.model, seed, RUNS)
+
+
+def rows(val: dict) -> dict:
+    return {r["statistic"]: r for r in val["rows"]}
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:the series does not look stationary")
+def test_geometric_dwell_the_regime_model_predicts_the_held_out_part():
+    """The chain-driven recursion (κ = 0.97): the held-out bursts' CV is the geometric law's
+    within 3/√n (the sample CV of a geometric law has standard deviation ≈ 1/√n), the training
+    part's κ̂ is within 3 standard errors of 0.97, and out of sample the regime-switching model
+    wins the burst-duration and acf rows against the iid model, with the held-out mean
+    duration within its predictive range and outside the iid model's."""
+    val = validate(T.velocity(0.97, 1, 40_000), 3)
+    durations = val["dwell"]["durations"]["data"]
+    assert abs(durations["cv"] - durations["geometric_cv"]) < 3 / math.sqrt(durations["n"])
+    chain = val["fit"]["chain"]
+    assert abs(chain["kappa_estimate"] - 0.97) < 3 * chain["se"]
+    r = rows(val)
+    for name in ("burst durations W1 [steps]", "burst durations KS",
+                 "acf rms difference, lags 1–50"):
+        assert r[name]["closer"] == "markov", name
+    mean = r["mean burst duration [steps]"]
+    assert mean["markov"]["within"] and not mean["iid"]["within"]
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:the series does not look stationary")
+def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing():
+    """Bursts of exactly 40 steps: the held-out durations have mean 40 within two steps (the
+    smoothing and the noise move a crossing by a step or so) and a CV far below the geometric
+    law's; both models (geometric dwell times) miss the mean duration's predictive range and
+    their predicted durations are far from the held-out ones (KS at least 0.5: a point mass
+    against any geometric law), and the text shows them **out**."""
+    val = validate(fixed_bursts(4), 5)
+    durations = val["dwell"]["durations"]["data"]
+    assert durations["mean"] == pytest.approx(40, abs=2)
+    assert durations["cv"] < durations["geometric_cv"] - 3 / math.sqrt(durations["n"])
+    r = rows(val)
+    for model in ("iid", "markov"):
+        assert r["mean burst duration [steps]"][model]["within"] is False
+        assert r["burst durations KS"][model]["mean"] >= 0.5
+    text = "\n".join(validation_lines({"validation": val}, "cm/s"))
+    assert "| mean burst duration [steps] |" in text and "(**out**)" in text
+
+
+def test_the_training_part_is_the_first_half_of_each_trajectory():
+    t = np.arange(10) * 0.1
+    from symfall.series.reading import series_from_arrays
+
+    s = series_from_arrays(np.r_[t, t], np.r_[np.arange(10.0), 100 + np.arange(10.0)],
+                           group=["a"] * 10 + ["b"] * 10, sign="keep")
+    train, held = split_series(s)
+    assert train.v.tolist() == [0, 1, 2, 3, 4, 100, 101, 102, 103, 104]
+    assert [h.tolist() for h in held] == [[5, 6, 7, 8, 9], [105, 106, 107, 108, 109]]
+    assert train.n_groups == 2
