@@ -57,6 +57,9 @@ ESTIMATOR = "markov-switching-recursion"
 _MAX_ITER = 400
 #: The fewest innovations the joint model is fitted to.
 MIN_INNOVATIONS = 50
+#: The most: a longer series is fitted on the first part of each trajectory, in proportion
+#: (the EM's cost grows with the length; κ's standard error is then that of this many).
+MAX_INNOVATIONS = 200_000
 #: The largest share of the innovations' variance the tracking noise may have for the chain to
 #: count as determined by the data: with white velocity noise of 18 % of var u the tests
 #: recover κ within its standard error; at 30 % κ̂ is biased by −0.02 at κ = 0, at 47 % by −0.55
@@ -420,12 +423,17 @@ class ChainEstimate:
 
 def estimate_chain(series, noise=None, parts_weight: float | None = None, replicates: int = 0,
                    seed: int = 0) -> ChainEstimate:
-    """The joint model's fit to ``series`` (its trajectories) with the tracking-noise model
+    """The joint model's fit to ``series`` (its trajectories; at most :data:`MAX_INNOVATIONS`,
+    the first part of each trajectory in proportion) with the tracking-noise model
     ``noise`` (None: none), the standard errors by the observed information, or by
     ``replicates`` parametric-bootstrap replicates seeded by ``seed``
     (:mod:`symfall.learning.regime_bootstrap`); ``parts_weight`` the parts' w the model file's κ
     goes with (default: the chain's own)."""
     segments = [np.asarray(series.v[s], dtype=float) for s in series.segments()]
+    total = sum(max(v.size - 2, 0) for v in segments)
+    if total > MAX_INNOVATIONS:
+        f = MAX_INNOVATIONS / total
+        segments = [v[:max(int(v.size * f), 4)] for v in segments]
     noise_ac = noise_autocovariance(noise, float(series.dt))
     fit = fit_switching_recursion(segments, noise_ac)
     se = chain_standard_errors(fit, information_covariance(segments, fit))

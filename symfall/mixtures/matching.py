@@ -446,8 +446,13 @@ def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | N
         return {"kappa": _finite("κ (--kappa)", kappa), "estimator": "given"}
     chain = model.parts.get("chain")
     if not isinstance(chain, Mapping) or "kappa" not in chain:
-        raise SymfallError(f"{where} has no parts.chain (re-run symfall fit, or give --kappa)")
-    return {k: chain[k] for k in ("kappa", "estimator", "se") if k in chain}
+        why = model.parts.get("chain_error")
+        raise SymfallError(f"{where} has no parts.chain" + (f" ({why})" if why else "")
+                           + " (re-run symfall fit, or give --kappa)")
+    if chain.get("determined") is False:
+        warnings.warn(f"{where}'s regime chain is not determined by its data: {chain.get('why')}",
+                      stacklevel=3)
+    return {k: chain[k] for k in ("kappa", "estimator", "se", "determined") if k in chain}
 
 
 def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=None,

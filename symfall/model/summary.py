@@ -130,9 +130,11 @@ def _chain_line(chain, label: str) -> list[str]:
         return []
     se = chain.get("se")
     pm = f" ± {_num(se, 2)}" if isinstance(se, (int, float)) else ""
+    why = (f"; not determined by these data: {chain.get('why')}"
+           if chain.get("determined") is False else "")
     return [f"{label:<11}regime chain (beyond the paper): κ = {_num(chain.get('kappa'), 6)}{pm}, "
             f"p = {_num(chain.get('p'), 4)}, q = {_num(chain.get('q'), 4)} per step "
-            f"({chain.get('estimator')})"]
+            f"({chain.get('estimator')}){why}"]
 
 
 def _lines_params(params: Mapping, parts: Mapping, vunit: str, lam, om) -> list[str]:

@@ -226,18 +226,44 @@ def _brent(em, w: float, k_lo: float, k_hi: float) -> float:
 # --------------------------------------------------------------------------------------------
 # Forward–backward: the labels' smoothed probabilities, for the EM of a switching model
 # --------------------------------------------------------------------------------------------
+def _normalised(c: np.ndarray) -> np.ndarray:
+    """c over its largest entry per matrix, entries floored at 1e-250 (a product of nearly
+    exclusive labels never underflows to zero)."""
+    return np.maximum(c / np.maximum(c.max(axis=0), 1e-300), 1e-250)
+
+
 def _prefix(a: np.ndarray) -> np.ndarray:
-    """C[:, n] ∝ A_n ⋯ A_0 for the (4, T) entries ``a`` of T matrices (later on the left): the
-    doubling scan (log₂ T levels of pairwise products), each product rescaled by its largest
-    entry (all entries ≥ 0: only the directions are kept; entries floored at 1e-250, so that a
-    product of nearly exclusive labels never underflows to zero)."""
-    c = a.copy()
-    d = 1
-    while d < c.shape[1]:
-        new = _product(c[:, d:], c[:, :-d])
-        c[:, d:] = np.maximum(new / np.maximum(new.max(axis=0), 1e-300), 1e-250)
-        d *= 2
-    return c
+    """C[:, n] ∝ A_n ⋯ A_0 for the (4, T) entries ``a`` of T matrices (later on the left), each
+    product rescaled by its largest entry (all entries ≥ 0: only the directions are kept).
+
+    Blocked: the T matrices in about √T blocks of about √T; the prefix products within every
+    block are taken together (a loop over the positions in a block, vectorised over the blocks),
+    then the blocks' totals are chained (a loop over the blocks on 2 × 2 numbers), and each
+    block's prefixes are multiplied by the product of the blocks before it: O(T) work and O(√T)
+    Python steps."""
+    t_len = a.shape[1]
+    if t_len == 0:
+        return a.copy()
+    size = max(1, int(math.isqrt(t_len)))
+    blocks = -(-t_len // size)
+    m = np.tile(np.array([1.0, 0.0, 0.0, 1.0])[:, None], (1, blocks * size))
+    m[:, :t_len] = a
+    m = m.reshape(4, blocks, size)
+    within = np.empty_like(m)
+    within[:, :, 0] = _normalised(m[:, :, 0])
+    for j in range(1, size):
+        within[:, :, j] = _normalised(_product(m[:, :, j], within[:, :, j - 1]))
+    before = np.empty((4, blocks))
+    c = (1.0, 0.0, 0.0, 1.0)
+    for b in range(blocks):
+        before[:, b] = c
+        t = within[:, b, -1]
+        c = (t[0] * c[0] + t[1] * c[2], t[0] * c[1] + t[1] * c[3],
+             t[2] * c[0] + t[3] * c[2], t[2] * c[1] + t[3] * c[3])
+        top = max(c)
+        c = tuple(max(x / top, 1e-250) for x in c)
+    out = _normalised(_product(within, np.broadcast_to(before[:, :, None], within.shape)))
+    return out.reshape(4, -1)[:, :t_len]
 
 
 def forward_backward(log_e: np.ndarray, p: float, q: float) -> tuple[np.ndarray, np.ndarray, float]:
