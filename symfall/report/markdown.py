@@ -206,11 +206,16 @@ def _parameters_section(r: Mapping, unit: str) -> list[str]:
 
 
 def _parts_section(r: Mapping, unit: str) -> list[str]:
-    """Section 3: Otsu's split and the two parts' moments (beside the paper's for the benchmark
-    only: a user's data is never graded against the paper's numbers)."""
+    """Section 3: the split (its method, section 8 says more) and the two parts' moments (beside
+    the paper's for the benchmark only: a user's data is never graded against the paper's
+    numbers)."""
     parts = r["parts"]
-    head = [f"Otsu's threshold {parts['threshold']:.4g} {unit}: low part n1 = {parts.get('n1')}, "
-            f"high part n2 = {parts.get('n2')}.", ""]
+    rule = {"gaussian-mixture": "a two-component Gaussian mixture's split (Otsu's criterion "
+                                "within the mixture's gap, section 8)",
+            "otsu": "Otsu's threshold", "given": "the given threshold"}.get(
+        parts.get("rule"), "the threshold")
+    head = [f"The split, {rule}: {parts['threshold']:.4g} {unit}; low part "
+            f"n1 = {parts.get('n1')}, high part n2 = {parts.get('n2')}.", ""]
     if r.get("parts_vs_paper"):
         return [
             "## 3. The two parts of the velocity distribution, beside the paper's", "", *head,

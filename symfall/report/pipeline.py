@@ -7,7 +7,7 @@ r"""The main job: the whole method on one series, as figures, tables and model f
    least squares, β9 = 1, E ζ = 0, the moments corrected for the estimated tracking noise), with
    the fit's 95 % intervals (which carry the noise level's uncertainty); the same fit without
    the noise correction beside it;
-2. the derived parameters v̄, σ², λ, ω², c, d, k² and the two parts (Otsu's split);
+2. the derived parameters v̄, σ², λ, ω², c, d, k² and the two parts (the mixture's split);
 3. the six superpositions: Example 1 (rule of thumb: for the benchmark the paper's supports
    [1, 4] and [7, 9] with triangular modes 2.5 and 8, for any other series supports read off its
    two parts or given, :mod:`symfall.report.superpositions`) and Example 2 (moment matched to the

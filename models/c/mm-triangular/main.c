@@ -12,14 +12,14 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.03368980844983771, 0.03838727657551147, 0.10454940077139334, 2.196578514869663, 1.3697292189382342};
+static const double params[5] = {0.09898449707609884, 0.17540577144554423, 0.10668856004201857, 2.196577259487975, 1.0417883491859268};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: triangular */
 static const int family = 1;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
  * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
-static const double mixture[9] = {0.9662733136656833, 0.16228779553231742, 4.260487412809092, 1.6672500495910767, 4.434512859472149, 8.732477020375615, 7.739500942567108, 2.196578514869663, 0.0};
+static const double mixture[9] = {0.9662233111655583, 0.12035020114183359, 4.228971798858167, 1.7393420621264273, 4.510036212296413, 8.762270787703587, 7.651076912657291, 2.196577259487975, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

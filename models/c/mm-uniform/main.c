@@ -12,14 +12,14 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.0336898084498377, 0.03838727657551147, 0.10454940077139334, 2.196578514869663, 1.3697292189382342};
+static const double params[5] = {0.09898449707609884, 0.17540577144554423, 0.10668856004201857, 2.1965772594879747, 1.0417883491859268};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: uniform */
 static const int family = 0;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
  * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
-static const double mixture[9] = {0.9662733136656833, 0.5641460021885438, 3.495870836433114, 0.0, 5.377671271793609, 8.559989276482973, 0.0, 2.196578514869663, 0.0};
+static const double mixture[9] = {0.9662233111655583, 0.5661066383836886, 3.493002736367263, 0.0, 5.415017295564298, 8.533905312873896, 0.0, 2.1965772594879747, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -12,14 +12,14 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.03368980844983771, 0.03838727657551147, 0.10454940077139334, 2.196578514869663, 1.3697292189382342};
+static const double params[5] = {0.09898449707609884, 0.17540577144554423, 0.10668856004201857, 2.1965772594879747, 1.0417883491859268};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: wigner */
 static const int family = 2;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
  * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
-static const double mixture[9] = {0.9662733136656833, 0.3373762970698153, 3.722640541551842, 0.0, 5.131518117483894, 8.806142430792688, 0.0, 2.196578514869663, 0.0};
+static const double mixture[9] = {0.9662233111655583, 0.3397104373145938, 3.719398937436358, 0.0, 5.173770467853102, 8.775152140585092, 0.0, 2.1965772594879747, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {

@@ -12,14 +12,14 @@
 #include "symfall.h"
 
 /* (eps, omega2 [1/step^2], lam [1/step], vbar [cm/s], k) */
-static const double params[5] = {0.03479328145367485, 0.03838727657551147, 0.10454940077139334, 2.685496774838742, 1.3938540011615075};
+static const double params[5] = {0.09954061226299975, 0.17540577144554423, 0.10668856004201857, 2.6857717885894297, 1.0448602933038493};
 /* discretisation of the soft-Lasso term: paper */
 static const int discretisation = 0;
 /* mixture family: uniform */
 static const int family = 0;
 /* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
  * regime-switching chain's persistence (iid noise; 0 is the paper's iid draw) */
-static const double mixture[9] = {0.9662733136656833, 1.0, 4.0, 0.0, 7.0, 9.0, 0.0, 2.685496774838742, 0.0};
+static const double mixture[9] = {0.9662233111655583, 1.0, 4.0, 0.0, 7.0, 9.0, 0.0, 2.6857717885894297, 0.0};
 
 static int parse_count(const char *text, unsigned long long *value)
 {
