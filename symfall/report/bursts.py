@@ -3,7 +3,7 @@ r"""The report's section "Persistent bursts (beyond the paper)" (issue 13): its 
 The paper's noise η_n is independent from step to step (docs/paper.md §3), so its bursts are
 short and frequent; the regime-switching noise (docs/paper.md §7, :mod:`symfall.mixtures.chain`)
 draws the part of η_n from a two-state Markov chain of persistence κ = 1 − p − q, estimated
-from the data (the fit's ``parts.chain``, :func:`symfall.series.regimes.estimate_chain`).  This
+from the data (the fit's ``parts.chain``, :func:`symfall.learning.regimes.estimate_chain`).  This
 module sets the two models side by side on the same superposition and scores the chain's one
 against the data.
 
