@@ -86,7 +86,8 @@ def _split_line(b: Mapping, unit: str) -> str:
         return (f"The split: a two-component Gaussian mixture (EM from Otsu's threshold and "
                 f"quantile splits, the best likelihood kept; start {mix.get('start')}), threshold "
                 f"{_g(b['threshold'])} {unit} ({where}; the components are equally likely at "
-                f"{_g(mix.get('boundary'))} {unit}); the parts' separation (Ashman's D) {_g(sp.get('separation'), 3)}, "
+                f"{_g(mix.get('boundary'))} {unit}); the parts' separation (Ashman's D) "
+                f"{_g(sp.get('separation'), 3)}, "
                 f"{_g(100 * (sp.get('misclassified') or 0), 2)} % of the mixture's mass on the "
                 f"wrong side; Otsu's threshold alone would be {_g(sp.get('otsu_threshold'))} "
                 f"{unit} (high part {_g(1 - sp.get('otsu_weight', float('nan')), 3)}).")

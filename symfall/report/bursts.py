@@ -83,7 +83,8 @@ def burst_models(fit_model, models: Mapping) -> tuple[str, Any, Any]:
         raise SymfallError("the fit has no regime chain (parts.chain)"
                            + (f": {why}" if why else ""))
     iid = models[name]
-    kwargs = {"midpoints": triangular_midpoints(iid)} if iid.mixture["family"] == "triangular" else {}
+    kwargs = ({"midpoints": triangular_midpoints(iid)} if iid.mixture["family"] == "triangular"
+              else {})
     markov = mixture_for_model(fit_model, iid.mixture["family"], noise="markov",
                                where="the fit", **kwargs)
     return name, iid, markov

@@ -12,7 +12,8 @@ variance) is the paper's plain choice; when the fast part holds only a few per c
 samples and the slow part is broad, it cuts the slow part in two (on 13 of 40 seeds of the
 benchmark generator, a high part of 30 % instead of 3 %), while the mixture's likelihood weighs
 the fast part's own mode.  The decision boundary alone would sit close to the narrower
-component (on parts of unequal widths, inside the tail of the wider one's dwell).  :func:`two_parts` gives the model file's
+component (on parts of unequal widths it falls inside the wider part's tail).
+:func:`two_parts` gives the model file's
 ``parts`` (weight, means, variances and ranges of both parts, velocities in the data's unit) and
 ``parts.split``, which method split, how separated the parts are, and Otsu's threshold beside it.
 
