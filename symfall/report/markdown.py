@@ -210,8 +210,8 @@ def _parts_section(r: Mapping, unit: str) -> list[str]:
     the paper's for the benchmark only: a user's data is never graded against the paper's
     numbers)."""
     parts = r["parts"]
-    rule = {"gaussian-mixture": "a two-component Gaussian mixture's split (Otsu's criterion "
-                                "within the mixture's gap, section 8)",
+    rule = {"gaussian-mixture": "a two-component Gaussian mixture finds the gap between the "
+                                "parts and Otsu's criterion places the threshold in it (section 8)",
             "otsu": "Otsu's threshold", "given": "the given threshold"}.get(
         parts.get("rule"), "the threshold")
     head = [f"The split, {rule}: {parts['threshold']:.4g} {unit}; low part "
