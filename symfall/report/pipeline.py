@@ -3,7 +3,7 @@ r"""``symfall report``: the whole method on one series, as figures, tables and m
 :func:`run_report` runs five stages (read the series and fit it as ``symfall fit`` does, with
 its 95 % intervals, the uncorrected fit beside it: :mod:`symfall.report.fitting`; the six
 superpositions with their ε and the self-consistency refit; the model files; Figures 1–13 with
-the pattern statistics; ``report.md``, ``report.html`` and ``report.json``) and writes everything
+the pattern statistics and the out-of-sample validation of section 8; ``report.md``, ``report.html`` and ``report.json``) and writes everything
 through a staging folder, so an error leaves no half-written report.  Every random draw comes
 from the seed, by the streams of :data:`symfall.report.settings.STREAMS`.  What each stage does:
 docs/internals.md, "The report".
@@ -320,7 +320,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
 
     results = run_jobs(jobs, report_workers() if workers is None else workers, done)
     if bursts is not None and "bursts" in results:
-        bursts["bursts"] = results["bursts"]
+        bursts["bursts"] = {**results["bursts"], "validation": results.get("validation")}
     files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
                                                                 if k.isdigit()), key=int)}
     if not stats_keys:
