@@ -7,7 +7,8 @@ intervals), its split (the threshold of every statistic below), its regimes' cha
 section's superposition (:data:`symfall.report.bursts.BURST_FAMILIES`, moment matched), its ε
 for the iid noise and for the regime-switching noise.  Each model then predicts the held-out
 part: ``runs`` simulated series, each with the held-out trajectories' lengths (random initial
-values, 1000 burn-in steps dropped; streams SeedSequence(seed, spawn_key=(16, k, i)) for model
+values, 1000 burn-in steps dropped; the report's stream ``validation`` (k, i)
+(:data:`symfall.report.settings.STREAMS`) for model
 k = 0 (iid), 1 (regime-switching) and series i).
 
 The statistics (:mod:`symfall.patterns.dwell`), of the held-out data and of each simulated
@@ -34,17 +35,17 @@ from typing import Mapping
 
 import numpy as np
 
+from .settings import stream
+
 from ..errors import SymfallError
 
-__all__ = ["TRAIN_SHARE", "MAX_LAG", "VALIDATION_STREAM", "split_series", "series_statistics",
+__all__ = ["TRAIN_SHARE", "MAX_LAG", "split_series", "series_statistics",
            "validation_numbers"]
 
 #: The share of each trajectory the models are fitted on (its first part).
 TRAIN_SHARE = 0.5
 #: The acf's largest lag (steps).
 MAX_LAG = 50
-#: The first spawn key of the predictions' streams, (16, model, series).
-VALIDATION_STREAM = 16
 _BURN_IN = 1000
 _Z = 1.959963984540054
 _MODELS = ("iid", "markov")
@@ -122,13 +123,13 @@ def _train_models(train, full_model):
 
 def _predict(model, lengths, key: int, seed: int, runs: int, backend: str) -> list[list]:
     """``runs`` simulated series of the model, each with trajectories of ``lengths``."""
-    from ..simulation.setup import simulate
+    from ..patterns.fused import simulate
 
     out = []
     longest = max(lengths)
     for i in range(runs):
         traj = simulate(model, steps=longest, trajectories=len(lengths), backend=backend,
-                        seed=np.random.SeedSequence(seed, spawn_key=(VALIDATION_STREAM, key, i)),
+                        seed=stream(seed, "validation", key, i),
                         random_init=True, burn_in=_BURN_IN)
         out.append([traj[j, :m] for j, m in enumerate(lengths)])
     return out

@@ -15,7 +15,7 @@ from symfall.learning.regimes import (NOISE_LIMIT, estimate_chain, fit_switching
                                       noise_autocovariance, switching_log_likelihood)
 from symfall.learning.regime_bootstrap import bootstrap_chain
 from symfall.mixtures.chain import chain_parameters, persistent_share
-from symfall.mixtures.distributions import superposition_from_dict
+from symfall.mixtures.superposition import superposition_from_dict
 from symfall.series.reading import series_from_arrays
 from symfall.series.regimes import forward_backward
 from symfall.symbolic.epsilon import solve_epsilon

@@ -36,6 +36,7 @@ def _report_keys(runs: int = 8, figure_runs: int = 4) -> list[tuple[int, ...]]:
         keys += [stream_key("figure", figure, j) for j in range(figure_runs)]
     keys += [stream_key("figure", 10)] + [stream_key("figure", 10, j) for j in range(9)]
     keys.append(stream_key("refit"))
+    keys += [stream_key("validation", k, i, j) for k in range(2) for i in range(8) for j in range(4)]
     keys.append(stream_key("figure", 11, 0))
     for i in range(len(SUPERPOSITIONS)):
         keys += [stream_key("patterns", i, j) for j in range(runs)]
@@ -48,7 +49,7 @@ def test_every_draw_of_the_report_has_its_own_stream():
     keys = _report_keys()
     assert len(keys) == len(set(keys))
     assert {name for name in STREAMS} == {"scatter", "bootstrap", "figure", "patterns",
-                                          "initial_values", "bursts", "refit"}
+                                          "initial_values", "bursts", "refit", "validation"}
 
 
 def test_the_stream_numbers_are_the_ones_the_reports_numbers_were_drawn_with():
