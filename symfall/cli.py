@@ -108,7 +108,7 @@ def _run(argv: Sequence[str] | None) -> tuple[int, argparse.Namespace | None]:
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
             return 2, args
-        with command_inputs():  # no output of the command may replace one of its inputs
+        with command_inputs(args.command):  # no output may replace one of its inputs
             return int(args.func(args) or 0), args
     except SymfallError as exc:
         return _error(" ".join(str(exc).split()), exc.exit_status), args  # always one line

@@ -7,13 +7,12 @@ socket is refused; a symbolic link is followed (its target is replaced, the link
 that is one of the command's own inputs (the same inode) is refused.  A new file gets the mode
 the umask gives (0644 under umask 022); a replaced file keeps its mode.
 
-Folders.  A folder symfall writes (a report, a models folder, a standalone C export) holds a
-manifest, :data:`MANIFEST`, listing every file symfall put there with its SHA-256.  symfall
-replaces a folder only when it does not exist, is empty, or holds exactly what its manifest lists,
-unchanged; anything else (a file the manifest does not list, a listed file edited since, a folder
-without a manifest) is refused with one line naming the first such file.  A folder is built in a
-staging folder beside it and swapped in at the end, so an error or Ctrl-C leaves the old folder as
-it was.
+Folders.  A folder output (a report, a models folder, a C export) carries a manifest and is
+replaced only by the same kind of output, unchanged: :mod:`symfall.folders` (its names are
+importable from here as before).
+
+Package.  Nothing inside the installed symfall package (its modules, the shipped data, the C
+sources) is ever an output: :func:`check_not_package`.
 
 Temporaries.  Staging folders are named ``.symfall-tmp-*`` (beside the output), temporary
 folders ``symfall-tmp-*`` (in the system's temporary directory) and the temporary file of an
@@ -42,19 +41,21 @@ from typing import Any, Callable, IO, Iterable, Iterator
 from .errors import SymfallError
 
 __all__ = ["atomic_write", "atomic_write_text", "atomic_write_bytes", "atomic_write_json",
-           "check_memory", "file_sha256", "check_output_file", "check_output_folder",
-           "OutputFolder", "MANIFEST", "TEMP_PREFIX", "STALE_AFTER_S", "command_inputs",
-           "note_input", "input_file", "read_input", "make_temp_dir", "remove_temp_dir", "remove_stale_temporaries",
-           "remove_live", "new_file_mode"]
+           "check_memory", "file_sha256", "check_output_file", "check_not_package",
+           "TEMP_PREFIX", "STALE_AFTER_S", "MARKER", "PACKAGE_DIR", "command_inputs",
+           "current_command", "note_input", "input_paths", "input_file", "read_input",
+           "make_temp_dir", "remove_temp_dir", "remove_stale_temporaries", "remove_live",
+           "forget_live", "remove_file", "new_file_mode", "current_umask"]
 
-#: The manifest file of every folder symfall writes.
-MANIFEST = ".symfall-manifest.json"
-#: The schema tag of the manifest.
-MANIFEST_SCHEMA = "symfall.manifest/1"
+#: The names of :mod:`symfall.folders` that are importable from here too (the folder rule).
+_FOLDER_NAMES = ("OutputFolder", "check_output_folder", "write_manifest", "MANIFEST",
+                 "MANIFEST_SCHEMA")
+#: The installed package's own folder: none of its files (modules, data, C sources) is an output.
+PACKAGE_DIR = Path(__file__).resolve().parent
 #: Prefix of every temporary and staging folder (staging folders beside an output add a dot).
 TEMP_PREFIX = "symfall-tmp-"
 #: The marker file inside each temporary folder (only marked folders are ever cleaned up).
-_MARKER = ".symfall-tmp"
+MARKER = ".symfall-tmp"
 #: Age (s) after which a temporary folder left by a killed process is removed.
 STALE_AFTER_S = 24 * 3600.0
 
@@ -88,16 +89,31 @@ def check_memory(nbytes: int, what: str) -> None:
 # --------------------------------------------------------------------------------------------
 _INPUTS: contextvars.ContextVar[dict | None] = contextvars.ContextVar("symfall_inputs",
                                                                       default=None)
+_COMMAND: contextvars.ContextVar[str | None] = contextvars.ContextVar("symfall_command",
+                                                                      default=None)
 
 
 @contextlib.contextmanager
-def command_inputs() -> Iterator[None]:
-    """Scope of one command: the files :func:`note_input` records are never overwritten in it."""
+def command_inputs(command: str | None = None) -> Iterator[None]:
+    """Scope of one command (``command``: its name, as folder manifests record it): the files
+    :func:`note_input` records are never overwritten in it."""
     token = _INPUTS.set({})
+    name = _COMMAND.set(f"symfall {command}" if command else None)
     try:
         yield
     finally:
+        _COMMAND.reset(name)
         _INPUTS.reset(token)
+
+
+def current_command() -> str | None:
+    """``"symfall NAME"`` inside the command line's :func:`command_inputs`, else None."""
+    return _COMMAND.get()
+
+
+def input_paths() -> list[str]:
+    """The paths :func:`note_input` recorded in the running command (as they were given)."""
+    return list((_INPUTS.get() or {}).values())
 
 
 def note_input(path: str | os.PathLike) -> None:
@@ -154,7 +170,8 @@ _KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
-def _umask() -> int:
+def current_umask() -> int:
+    """The process's umask (read without changing it where Linux tells it)."""
     try:  # Linux ≥ 4.7 tells the umask without changing it
         with open("/proc/self/status", encoding="ascii") as fh:
             for line in fh:
@@ -169,7 +186,7 @@ def _umask() -> int:
 
 def new_file_mode() -> int:
     """The mode of a new regular file under the current umask (0644 under umask 022)."""
-    return 0o666 & ~_umask()
+    return 0o666 & ~current_umask()
 
 
 def check_output_file(path: str | os.PathLike,
@@ -185,6 +202,7 @@ def check_output_file(path: str | os.PathLike,
     path = Path(path)
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
     directory = target.parent if str(target.parent) else Path(".")
+    check_not_package(target, str(path))
     try:
         st = os.stat(target)
     except FileNotFoundError:
@@ -205,6 +223,37 @@ def check_output_file(path: str | os.PathLike,
         raise SymfallError(f"cannot write {path}: it is this command's input {same}; name "
                            "another output file")
     return target, stat.S_IMODE(st.st_mode)
+
+
+def check_not_package(path: str | os.PathLike, label: str) -> None:
+    """Refuse (one line, naming ``label``) an output at or inside the installed symfall package,
+    or a folder that holds it: the package's own files (its modules, the shipped data, the C
+    sources) are never outputs, whatever way a path leads there."""
+    real = Path(os.path.realpath(path))
+    if real == PACKAGE_DIR or PACKAGE_DIR in real.parents:
+        raise SymfallError(f"cannot write {label}: it is inside the installed symfall package "
+                           f"({PACKAGE_DIR}), whose own files are never outputs; name another "
+                           "output")
+    if real in PACKAGE_DIR.parents:
+        raise SymfallError(f"cannot write {label}: it holds the installed symfall package "
+                           f"({PACKAGE_DIR}); name another output")
+
+
+def _write_failure(exc: OSError, tmp: str) -> str:
+    """Why writing ``tmp`` failed, as the system says it.  A short write reported without an
+    errno (numpy's "N requested and M written") is probed with a write of our own into the
+    doomed temporary file, whose errno tells (a full disk: "No space left on device")."""
+    if exc.errno is not None:
+        return exc.strerror or str(exc)
+    try:
+        with open(tmp, "ab") as fh:
+            fh.write(bytes(1 << 16))
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as probe:
+        if probe.errno is not None:
+            return probe.strerror or str(probe)
+    return str(exc)
 
 
 def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *,
@@ -241,17 +290,19 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
             os.fsync(fh.fileno())
         os.replace(tmp, target)
     except OSError as exc:
-        _remove(tmp)
-        raise SymfallError(f"cannot write {path}: {exc.strerror or exc}") from None
+        why = _write_failure(exc, tmp)
+        remove_file(tmp)
+        raise SymfallError(f"cannot write {path}: {why}") from None
     except BaseException:
-        _remove(tmp)
+        remove_file(tmp)
         raise
     finally:
         _LIVE.discard(tmp)
     return target
 
 
-def _remove(tmp: str | os.PathLike) -> None:
+def remove_file(tmp: str | os.PathLike) -> None:
+    """Unlink ``tmp``; nothing when it is already gone."""
     try:
         os.unlink(tmp)
     except FileNotFoundError:
@@ -279,6 +330,11 @@ def atomic_write_json(path: str | os.PathLike, obj: Any, **kwargs) -> Path:
 #: The temporary files and staging folders of this process that exist right now, so that an
 #: emergency exit (the command line's Ctrl-C watchdog) can remove them: :func:`remove_live`.
 _LIVE: set[str] = set()
+
+
+def forget_live(path: str | os.PathLike) -> None:
+    """Forget a temporary folder of :func:`make_temp_dir` that became an output (committed)."""
+    _LIVE.discard(str(path))
 
 
 def remove_live() -> None:
@@ -311,7 +367,7 @@ def remove_stale_temporaries(parent: str | os.PathLike, prefix: str = TEMP_PREFI
             continue
         try:
             if entry.is_dir(follow_symlinks=False):
-                age = now - os.stat(os.path.join(entry.path, _MARKER)).st_mtime
+                age = now - os.stat(os.path.join(entry.path, MARKER)).st_mtime
                 if age > max_age_s:
                     shutil.rmtree(entry.path, ignore_errors=True)
                     removed.append(Path(entry.path))
@@ -337,7 +393,7 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
         raise SymfallError(f"cannot create a temporary folder in {parent}: "
                            f"{exc.strerror or exc}") from None
     _LIVE.add(str(path))  # until the caller removes it, or commits it as an OutputFolder
-    (path / _MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
+    (path / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
     return path
 
 
@@ -347,154 +403,10 @@ def remove_temp_dir(path: str | os.PathLike) -> None:
     _LIVE.discard(str(path))
 
 
-# --------------------------------------------------------------------------------------------
-# Folders
-# --------------------------------------------------------------------------------------------
-def _walk_files(root: Path) -> list[str]:
-    """Every entry of ``root`` that is not a directory (files, links, …), relative, sorted."""
-    out = []
-    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
-        rel = os.path.relpath(dirpath, root)
-        for name in dirnames:  # a link to a directory is not walked into: it is an entry
-            if os.path.islink(os.path.join(dirpath, name)):
-                filenames.append(name)
-        for name in filenames:
-            out.append(os.path.normpath(os.path.join(rel, name)))
-    return sorted(out)
+def __getattr__(name: str):
+    """The folder rule's names, importable from here as before (:mod:`symfall.folders`)."""
+    if name in _FOLDER_NAMES:
+        from . import folders
 
-
-def _read_manifest(folder: Path) -> dict[str, str] | None:
-    path = folder / MANIFEST
-    if not path.is_file() or path.is_symlink():
-        return None
-    try:
-        obj = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError):
-        return None
-    if not isinstance(obj, dict) or obj.get("schema") != MANIFEST_SCHEMA:
-        return None
-    files = obj.get("files")
-    if not isinstance(files, dict) or not all(isinstance(k, str) and isinstance(v, str)
-                                              for k, v in files.items()):
-        return None
-    return files
-
-
-def _foreign_entry(folder: Path) -> str | None:
-    """The first entry of ``folder`` that symfall may not replace, with why; None if none."""
-    entries = _walk_files(folder)
-    if not entries:
-        return None
-    listed = _read_manifest(folder)
-    if listed is None:
-        first = next((e for e in entries if e != MANIFEST), entries[0])
-        return f"{first} (the folder has no valid symfall manifest {MANIFEST})"
-    for rel in entries:
-        if rel == MANIFEST:
-            continue
-        full = folder / rel
-        if rel not in listed or full.is_symlink() or not full.is_file():
-            return f"{rel} (not written by symfall)"
-        if file_sha256(full) != listed[rel]:
-            return f"{rel} (changed since symfall wrote it)"
-    return None
-
-
-def check_output_folder(folder: str | os.PathLike, flag: str = "-o") -> Path:
-    """The absolute path of an output folder that symfall may build or replace as a whole.
-
-    It may not exist yet, be empty, or hold exactly what its manifest lists,
-    unchanged.  A symbolic link to a folder is followed.  Anything else — a file, a folder with
-    other files, the current directory or one above it — is refused with one line naming the
-    first file that would be lost.
-    """
-    given = Path(folder)
-    target = Path(os.path.realpath(given)) if given.is_symlink() else Path(os.path.abspath(given))
-    if not target.exists():
-        return target  # (its parent is checked when the folder is built)
-    if not target.is_dir():
-        raise SymfallError(f"cannot write {flag} {folder}: it exists and is not a directory")
-    cwd = Path.cwd().resolve()
-    if target.resolve() == cwd or target.resolve() in cwd.parents:
-        raise SymfallError(f"{flag} {folder} is the current directory or above it; name a new "
-                           "folder for the output")
-    foreign = _foreign_entry(target)
-    if foreign is not None:
-        raise SymfallError(f"{flag} {folder} holds other files: {foreign}; symfall replaces only "
-                           "a folder it wrote, unchanged: name a new or empty folder")
-    return target
-
-
-def write_manifest(folder: Path) -> Path:
-    """List every file under ``folder`` with its SHA-256 in ``folder/MANIFEST``."""
-    files = {rel: file_sha256(folder / rel) for rel in _walk_files(folder)
-             if rel not in (MANIFEST, _MARKER)}
-    obj = {"schema": MANIFEST_SCHEMA, "files": files}
-    path = folder / MANIFEST
-    path.write_text(json.dumps(obj, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    return path
-
-
-class OutputFolder:
-    """A folder output built in a staging folder and swapped in whole.
-
-    >>> with OutputFolder("out") as staging:          # doctest: +SKIP
-    ...     (staging / "a.txt").write_text("…")
-    ...     # leaving the block without an error: manifest written, folder swapped in
-
-    The target is checked (:func:`check_output_folder`) when the object is made, and again just
-    before the swap; on an error or Ctrl-C inside the block the staging folder is removed and the
-    target is left as it was.  The staging folder gets the umask's mode.
-    """
-
-    def __init__(self, folder: str | os.PathLike, flag: str = "-o"):
-        self.label = str(folder)
-        self.flag = flag
-        self.target = check_output_folder(folder, flag)
-        self.staging: Path | None = None
-
-    def __enter__(self) -> Path:
-        if not self.target.parent.is_dir():
-            raise SymfallError(f"cannot write {self.flag} {self.label}: directory "
-                               f"{self.target.parent} does not exist")
-        self.staging = make_temp_dir(self.target.name, self.target.parent, hidden=True)
-        os.chmod(self.staging, 0o777 & ~_umask())
-        return self.staging
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        staging, self.staging = self.staging, None
-        if staging is None:
-            return False
-        if exc_type is not None:
-            remove_temp_dir(staging)
-            return False
-        try:
-            self.commit(staging)
-        except BaseException:
-            remove_temp_dir(staging)
-            raise
-        return False
-
-    def commit(self, staging: Path) -> None:
-        """Write the manifest into ``staging`` and move it onto the target."""
-        _remove(staging / _MARKER)
-        write_manifest(staging)
-        check_output_folder(self.target, self.flag)  # nothing foreign appeared meanwhile
-        old = None
-        if self.target.exists():
-            old = self.target.with_name(f".{TEMP_PREFIX}old-{self.target.name}-{os.getpid()}")
-            if old.exists():
-                shutil.rmtree(old, ignore_errors=True)
-            os.replace(self.target, old)
-            with contextlib.suppress(OSError):  # cleaned up later if this process is killed now
-                (old / _MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
-        try:
-            os.replace(staging, self.target)
-        except OSError:
-            if old is not None:
-                _remove(old / _MARKER)
-                os.replace(old, self.target)
-            raise
-        _LIVE.discard(str(staging))
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        return getattr(folders, name)
+    raise AttributeError(f"module 'symfall.io' has no attribute {name!r}")

@@ -50,7 +50,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import InadmissibleError, SymfallError
-from ..io import OutputFolder
+from ..folders import OutputFolder
 from ..learning.bootstrap import block_bootstrap, block_length, coefficient_intervals  # noqa: F401
 from .markdown import report_markdown
 from .progress import Progress
@@ -172,8 +172,9 @@ def _check_counts(**counts: Any) -> None:
 
 def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | None]:
     """The report's and the models' output folders (checked); refused when one holds the other."""
-    out_folder = OutputFolder(out_dir, "-o")
-    models_folder = OutputFolder(models_dir, "--models") if models_dir is not None else None
+    out_folder = OutputFolder(out_dir, "-o", kind="report")
+    models_folder = (OutputFolder(models_dir, "--models", kind="models") if models_dir is not None
+                     else None)
     target = out_folder.target
     models_target = models_folder.target if models_folder is not None else None
     if models_target is not None and (models_target == target or target in models_target.parents

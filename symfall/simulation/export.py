@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .kernel import DISCRETISATION_CODES, FAMILY_CODES, kernel_sources
-from ..io import OutputFolder
+from ..folders import OutputFolder
 from .setup import SimulationSetup, setup_from_model
 
 __all__ = ["export_sources", "export_c", "main_source", "MAKEFILE"]
@@ -156,7 +156,7 @@ def export_c(model: Any, directory: str | Path, discretisation: str | None = Non
     an unusable directory; nothing is written then.
     """
     files = export_sources(model, discretisation, source)
-    folder = OutputFolder(directory, "-o")
+    folder = OutputFolder(directory, "-o", kind="c-export")
     with folder as staging:
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")

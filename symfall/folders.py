@@ -1,0 +1,317 @@
+"""Folder outputs (a report, a models folder, a standalone C export): owned by what wrote them.
+
+A folder symfall writes holds a manifest, :data:`MANIFEST`, that records which kind of output
+it is (:data:`KINDS`: ``report``, ``models``, ``c-export``), the command that wrote it, every
+folder in it and every file with its SHA-256.  symfall replaces a folder only when
+
+* it does not exist or is empty (no file and no folder in it), or it holds exactly what its
+  manifest lists, unchanged, and the manifest is of the same kind as the new output (a report
+  never replaces a C export, nor the other way round);
+* it is not part of another symfall folder (a C export inside a report is the report's);
+* it holds none of the command's inputs (:func:`symfall.io.note_input`), and it does not lie in a
+  symfall folder that holds one;
+* it is not inside the installed symfall package (:func:`symfall.io.check_not_package`).
+
+Anything else — a file the manifest does not list, a folder symfall did not write (an empty one
+included), a listed file edited since, a manifest that is not a regular file or names no kind —
+is refused with one line naming the first such entry.  A manifest written before kinds were
+recorded has its kind read off what it lists (``report.json``: a report; ``fit.json``: a models
+folder; ``symfall_kernel.c``: a C export).  A folder is built in a staging folder beside it and
+swapped in at the end (:class:`OutputFolder`), so an error or Ctrl-C leaves the old folder as it
+was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import SymfallError
+from .io import (MARKER, TEMP_PREFIX, check_not_package, current_command, current_umask,
+                 file_sha256, forget_live, input_paths, make_temp_dir, remove_file,
+                 remove_temp_dir)
+
+__all__ = ["MANIFEST", "MANIFEST_SCHEMA", "KINDS", "check_output_folder", "write_manifest",
+           "OutputFolder"]
+
+#: The manifest file of every folder symfall writes.
+MANIFEST = ".symfall-manifest.json"
+#: The schema tag of the manifest.
+MANIFEST_SCHEMA = "symfall.manifest/1"
+#: The kinds of folder output, as messages name them.  A folder is replaced only by its kind.
+KINDS = {
+    "report": "a report folder (symfall report -o)",
+    "models": "a models folder (symfall report --models)",
+    "c-export": "a standalone C export (symfall codegen -o)",
+    "folder": "a folder of symfall's Python API",
+}
+#: How the kind of a manifest that does not record one is read off the files it lists.
+_OLD_KINDS = (("report.json", "report"), ("fit.json", "models"), ("symfall_kernel.c", "c-export"))
+
+
+@dataclass(frozen=True)
+class _Manifest:
+    kind: str | None
+    files: dict
+    dirs: frozenset | None  # None: not recorded (then the folders of the listed files)
+
+
+def _walk(root: Path) -> tuple[list[str], list[str]]:
+    """(every entry of ``root`` that is not a directory: files, links, …; every directory),
+    relative and sorted.  A folder that cannot be listed is refused (one line)."""
+    files, dirs = [], []
+
+    def refuse(exc: OSError):
+        raise SymfallError(f"cannot read {exc.filename}: {exc.strerror or exc}; symfall "
+                           "replaces only a folder it can check whole")
+
+    for dirpath, dirnames, filenames in os.walk(root, onerror=refuse, followlinks=False):
+        rel = os.path.relpath(dirpath, root)
+        for name in list(dirnames):  # a link to a directory is not walked into: it is an entry
+            if os.path.islink(os.path.join(dirpath, name)):
+                filenames.append(name)
+                dirnames.remove(name)
+        dirs.extend(os.path.normpath(os.path.join(rel, name)) for name in dirnames)
+        files.extend(os.path.normpath(os.path.join(rel, name)) for name in filenames)
+    return sorted(files), sorted(dirs)
+
+
+def _parents(rel: str) -> set[str]:
+    out, parent = set(), os.path.dirname(rel)
+    while parent:
+        out.add(parent)
+        parent = os.path.dirname(parent)
+    return out
+
+
+def _read_manifest(folder: Path) -> _Manifest | None:
+    """The manifest of ``folder``; None when there is no valid one (not a regular file, not
+    JSON, another schema, a malformed listing)."""
+    path = folder / MANIFEST
+    if path.is_symlink() or not path.is_file():
+        return None
+    try:
+        if path.stat().st_size > (64 << 20):
+            return None
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return None
+    if not isinstance(obj, dict) or obj.get("schema") != MANIFEST_SCHEMA:
+        return None
+    files, dirs, kind = obj.get("files"), obj.get("dirs"), obj.get("kind")
+    if not isinstance(files, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                              for k, v in files.items()):
+        return None
+    if dirs is not None and not (isinstance(dirs, list) and all(isinstance(d, str)
+                                                                for d in dirs)):
+        return None
+    if kind is None:  # written before kinds were recorded
+        kind = next((k for name, k in _OLD_KINDS if name in files), None)
+    elif kind not in KINDS:
+        return None
+    return _Manifest(kind, files, None if dirs is None else frozenset(dirs))
+
+
+def _foreign_entry(folder: Path, listed: _Manifest | None) -> str | None:
+    """The first entry of ``folder`` that symfall may not replace, with why; None if none."""
+    files, dirs = _walk(folder)
+    if not files and not dirs:
+        return None
+    if listed is None:
+        if MANIFEST in dirs:
+            return f"{MANIFEST} (a folder, not symfall's manifest)"
+        first = next((e for e in files + dirs if e != MANIFEST), MANIFEST)
+        return f"{first} (the folder has no valid symfall manifest {MANIFEST})"
+    known = listed.dirs if listed.dirs is not None else set().union(
+        *(_parents(rel) for rel in listed.files))
+    for rel in dirs:
+        if rel not in known:
+            return f"{rel}/ (a folder symfall did not write)"
+    for rel in files:
+        if rel == MANIFEST:
+            continue
+        full = folder / rel
+        if rel not in listed.files or full.is_symlink() or not full.is_file():
+            return f"{rel} (not written by symfall)"
+        try:
+            digest = file_sha256(full)
+        except OSError as exc:
+            return f"{rel} (unreadable: {exc.strerror or exc})"
+        if digest != listed.files[rel]:
+            return f"{rel} (changed since symfall wrote it)"
+    return None
+
+
+def _owner(target: Path) -> str | None:
+    """Why ``target`` belongs to a symfall folder around it (None when it does not): it is
+    listed in that folder's manifest, or that folder holds one of the command's inputs."""
+    inputs = [Path(os.path.realpath(p)) for p in input_paths()]
+    for above in target.parents:
+        listed = _read_manifest(above)
+        if listed is None:
+            continue
+        rel = target.relative_to(above).as_posix()
+        what = KINDS.get(listed.kind or "", "a folder symfall wrote")
+        if rel in (listed.dirs or ()) or any(k.startswith(rel + "/") for k in listed.files):
+            return f"it is part of {above}, {what}"
+        held = next((p for p in inputs if above in p.parents), None)
+        if held is not None:
+            return f"it is inside {above}, {what} that holds this command's input {held}"
+    return None
+
+
+def _resolve(given: Path, flag: str, label: str) -> Path:
+    """The absolute target of ``given`` (a link to a folder followed); a link that cannot be
+    followed (a loop) or a path that cannot be examined is refused, naming the user's path."""
+    try:
+        os.stat(given)
+    except FileNotFoundError:
+        pass
+    except OSError as exc:
+        raise SymfallError(f"cannot write {flag} {label}: {exc.strerror or exc}") from None
+    if given.is_symlink():
+        return Path(os.path.realpath(given))
+    return Path(os.path.abspath(given))
+
+
+def check_output_folder(folder: str | os.PathLike, flag: str = "-o",
+                        kind: str = "folder") -> Path:
+    """The absolute path of an output folder of ``kind`` that symfall may build or replace.
+
+    The rules are the module's.  A symbolic link to a folder is followed.  Raises
+    :class:`SymfallError` (one line, naming the first entry that would be lost) otherwise.
+    """
+    label = str(folder)
+    target = _resolve(Path(folder), flag, label)
+    check_not_package(target, f"{flag} {label}")
+    if not target.exists():
+        owner = _owner(target)
+        if owner is not None:
+            raise SymfallError(f"cannot write {flag} {label}: {owner}; name a folder of its own")
+        return target  # (its parent is checked when the folder is built)
+    if not target.is_dir():
+        raise SymfallError(f"cannot write {flag} {label}: it exists and is not a directory")
+    cwd = Path.cwd().resolve()
+    if target.resolve() == cwd or target.resolve() in cwd.parents:
+        raise SymfallError(f"{flag} {label} is the current directory or above it; name a new "
+                           "folder for the output")
+    _check_replaceable(target, flag, label, kind)
+    return target
+
+
+def _check_replaceable(target: Path, flag: str, label: str, kind: str) -> None:
+    """Refuse an existing folder ``target`` that the new output of ``kind`` may not replace."""
+    owner = _owner(target)
+    if owner is not None:
+        raise SymfallError(f"cannot write {flag} {label}: {owner}; name a folder of its own")
+    held = next((p for p in map(os.path.realpath, input_paths())
+                 if target.resolve() in Path(p).parents), None)
+    if held is not None:
+        raise SymfallError(f"cannot write {flag} {label}: it holds this command's input "
+                           f"{held}; name a new folder for the output")
+    listed = _read_manifest(target)
+    foreign = _foreign_entry(target, listed)
+    if foreign is not None:
+        raise SymfallError(f"{flag} {label} holds other files: {foreign}; symfall replaces only "
+                           "a folder it wrote, unchanged: name a new or empty folder")
+    if listed is not None and listed.kind != kind:
+        theirs = KINDS.get(listed.kind or "", "a symfall folder of unknown kind")
+        raise SymfallError(f"cannot write {flag} {label}: it is {theirs}, not {KINDS[kind]}; "
+                           "symfall replaces a folder only with the same kind of output: name "
+                           "a new folder")
+
+
+def write_manifest(folder: Path, kind: str = "folder") -> Path:
+    """List every folder and every file (with its SHA-256) under ``folder`` in
+    ``folder/MANIFEST``, with the output's ``kind`` and the command that wrote it."""
+    files, dirs = _walk(folder)
+    obj = {"schema": MANIFEST_SCHEMA, "kind": kind,
+           "command": current_command() or "symfall's Python API", "dirs": dirs,
+           "files": {rel: file_sha256(folder / rel) for rel in files
+                     if rel not in (MANIFEST, MARKER)}}
+    path = folder / MANIFEST
+    path.write_text(json.dumps(obj, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    return path
+
+
+class OutputFolder:
+    """A folder output of ``kind`` (:data:`KINDS`) built in a staging folder and swapped in whole.
+
+    >>> with OutputFolder("out", kind="c-export") as staging:          # doctest: +SKIP
+    ...     (staging / "a.txt").write_text("…")
+    ...     # leaving the block without an error: manifest written, folder swapped in
+
+    The target is checked (:func:`check_output_folder`) when the object is made, and again just
+    before the swap; on an error or Ctrl-C inside the block the staging folder is removed and the
+    target is left as it was.  An OSError inside the block (a full disk) is reported as one line
+    naming the output as the user gave it.  The staging folder gets the umask's mode.
+    """
+
+    def __init__(self, folder: str | os.PathLike, flag: str = "-o", kind: str = "folder"):
+        if kind not in KINDS:
+            raise ValueError(f"unknown kind of folder output {kind!r}")
+        self.label, self.flag, self.kind = str(folder), flag, kind
+        self.target = check_output_folder(folder, flag, kind)
+        self.staging: Path | None = None
+
+    def _cannot(self, exc: OSError) -> SymfallError:
+        return SymfallError(f"cannot write {self.flag} {self.label}: {exc.strerror or exc}")
+
+    def __enter__(self) -> Path:
+        if not self.target.parent.is_dir():
+            raise SymfallError(f"cannot write {self.flag} {self.label}: directory "
+                               f"{self.target.parent} does not exist")
+        try:
+            self.staging = make_temp_dir(self.target.name, self.target.parent, hidden=True)
+            os.chmod(self.staging, 0o777 & ~current_umask())
+        except SymfallError:
+            raise SymfallError(f"cannot write {self.flag} {self.label}: cannot create a "
+                               f"folder in {self.target.parent}") from None
+        return self.staging
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        staging, self.staging = self.staging, None
+        if staging is None:
+            return False
+        if exc_type is not None:
+            remove_temp_dir(staging)
+            if isinstance(exc, OSError) and not isinstance(exc, (BrokenPipeError,)):
+                raise self._cannot(exc) from None
+            return False
+        try:
+            self.commit(staging)
+        except OSError as err:
+            remove_temp_dir(staging)
+            raise self._cannot(err) from None
+        except BaseException:
+            remove_temp_dir(staging)
+            raise
+        return False
+
+    def commit(self, staging: Path) -> None:
+        """Write the manifest into ``staging`` and move it onto the target."""
+        remove_file(staging / MARKER)
+        write_manifest(staging, self.kind)
+        check_output_folder(self.target, self.flag, self.kind)  # nothing changed meanwhile
+        old = None
+        if self.target.exists():
+            old = self.target.with_name(f".{TEMP_PREFIX}old-{self.target.name}-{os.getpid()}")
+            if old.exists():
+                shutil.rmtree(old, ignore_errors=True)
+            os.replace(self.target, old)
+            with contextlib.suppress(OSError):  # cleaned up later if this process is killed now
+                (old / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
+        try:
+            os.replace(staging, self.target)
+        except OSError:
+            if old is not None:
+                remove_file(old / MARKER)
+                os.replace(old, self.target)
+            raise
+        forget_live(staging)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
