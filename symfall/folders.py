@@ -268,9 +268,8 @@ class OutputFolder:
         try:
             self.staging = make_temp_dir(self.target.name, self.target.parent, hidden=True)
             os.chmod(self.staging, 0o777 & ~current_umask())
-        except SymfallError:
-            raise SymfallError(f"cannot write {self.flag} {self.label}: cannot create a "
-                               f"folder in {self.target.parent}") from None
+        except SymfallError as exc:
+            raise SymfallError(f"cannot write {self.flag} {self.label}: {exc}") from None
         return self.staging
 
     def __exit__(self, exc_type, exc, tb) -> bool:

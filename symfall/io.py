@@ -387,13 +387,16 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
     parent = Path(parent) if parent is not None else Path(tempfile.gettempdir())
     prefix = ("." if hidden else "") + TEMP_PREFIX
     remove_stale_temporaries(parent, prefix)
+    path = None
     try:
         path = Path(tempfile.mkdtemp(prefix=f"{prefix}{purpose}-", dir=parent))
+        _LIVE.add(str(path))  # until the caller removes it, or commits it as an OutputFolder
+        (path / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
     except OSError as exc:
+        if path is not None:
+            remove_temp_dir(path)
         raise SymfallError(f"cannot create a temporary folder in {parent}: "
                            f"{exc.strerror or exc}") from None
-    _LIVE.add(str(path))  # until the caller removes it, or commits it as an OutputFolder
-    (path / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
     return path
 
 

@@ -221,7 +221,7 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
             return simulate_statistics(setup, steps, states_of(gens), a, b, burn_in,
                                        random_init, thr, target, threshold_rule=rule, **options)
         except CompilerUnavailable as exc:
-            warnings.warn(f"no working C compiler ({exc}); using the casadi backend")
+            warnings.warn(f"{exc.summary}; using the casadi backend")
             backend = "casadi"
     x = backends.simulate(model, steps, seed, backend, v0, v1, burn_in,
                           trajectories, random_init, discretisation)

@@ -154,7 +154,7 @@ def _run_backend(backend: str, setup: SimulationSetup, gens, steps: int, burn_in
         try:
             return _run_c(setup, gens, steps, burn_in, random_init, v0, v1)
         except CompilerUnavailable as exc:
-            warnings.warn(f"no working C compiler ({exc}); using the casadi backend")
+            warnings.warn(f"{exc.summary}; using the casadi backend")
             return _run_casadi(setup, gens, steps, burn_in, random_init, v0, v1)
     return _RUNNERS[backend](setup, gens, steps, burn_in, random_init, v0, v1)
 

@@ -18,29 +18,41 @@ files get mode ``0o666 & ~umask``.  Before loading, the record must parse, name 
 library, match the compiler and flags, and the library's SHA-256 must equal the recorded one;
 otherwise (a truncated or damaged library, a bad or foreign record, a library more than a minute
 old without its record) the entry is rebuilt, with one warning ``cached kernel … is corrupt (…);
-rebuilt``, and never loaded.  When no compiler works (``$CC`` missing, failing or not a parsable
-command), :class:`CompilerUnavailable` is raised (the simulator then falls back to the
-``casadi`` backend with a warning).
+rebuilt``, and never loaded.  Only regular files are read, and only so much of them
+(``lstat`` first, ``O_NOFOLLOW | O_NONBLOCK``, at most :data:`RECORD_LIMIT` /
+:data:`LIBRARY_LIMIT` bytes): a FIFO, device, socket, symbolic link or folder in an entry's place
+is removed (a folder that is not empty is moved aside, ``NAME.moved-aside-*``) and the entry
+rebuilt, with the same one warning naming the entry.  When the cache cannot be written (a full
+disk, a read-only or unusable cache folder) the kernel compiled in the temporary build folder is
+used for this run only, with one warning saying why; the next run tries the cache again.
+
+:class:`CompilerUnavailable` is raised when the kernel cannot be had at all: no working compiler
+(``$CC`` missing, failing or not a parsable command: :attr:`CompilerUnavailable.compiler`), or no
+temporary folder to build in, or a library that does not load; the simulator then falls back to
+the ``casadi`` backend with a warning that says which (:attr:`CompilerUnavailable.summary`).
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import os
 import re
 import shlex
 import shutil
+import stat
 import subprocess
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import SymfallError
 from ..io import atomic_write_bytes, make_temp_dir, remove_temp_dir
 
-__all__ = ["CompilerUnavailable", "CFLAGS", "compiler_command", "cache_dir", "BuildInfo",
-           "compile_shared"]
+__all__ = ["CompilerUnavailable", "CFLAGS", "RECORD_LIMIT", "LIBRARY_LIMIT", "compiler_command",
+           "cache_dir", "BuildInfo", "compile_shared"]
 
 #: Flags of the ctypes library.  ISO C (no FP contraction), as the standalone export.
 CFLAGS: tuple[str, ...] = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC",
@@ -49,10 +61,28 @@ CFLAGS: tuple[str, ...] = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-math-er
 _CACHE_SCHEMA = "symfall.kernel-cache/1"
 #: A library younger than this without its record may be a concurrent writer's (record next).
 _ORPHAN_GRACE_S = 60.0
+#: The most bytes read of a cache record (a record is a few hundred bytes).
+RECORD_LIMIT = 1 << 16
+#: The most bytes read of a cached library (the kernel is about 100 kB).
+LIBRARY_LIMIT = 64 << 20
 
 
 class CompilerUnavailable(RuntimeError):
-    """No working C compiler (``$CC`` or ``cc``) could build the kernel."""
+    """The kernel cannot be built or loaded.
+
+    ``compiler`` is True when the C compiler itself is missing or fails (``$CC`` or ``cc``), False
+    when something else stands in the way (no temporary folder to build in, a library that does
+    not load); :attr:`summary` is the reason as a fallback warning gives it.
+    """
+
+    def __init__(self, message: str, compiler: bool = True):
+        super().__init__(message)
+        self.compiler = compiler
+
+    @property
+    def summary(self) -> str:
+        """``no working C compiler (…)`` when the compiler fails, else the reason itself."""
+        return f"no working C compiler ({self})" if self.compiler else str(self)
 
 
 def compiler_command() -> list[str]:
@@ -94,15 +124,91 @@ def _sha256(data: bytes) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# Reading a cache entry: regular files only, bounded
+# --------------------------------------------------------------------------------------------
+class _BadEntry(Exception):
+    """A cache entry's file is not what symfall writes there (the message says what it is)."""
+
+
+_TYPES = ((stat.S_ISDIR, "a folder"), (stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"),
+          (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"))
+
+
+def _what(mode: int) -> str:
+    return next((name for test, name in _TYPES if test(mode)), "not a regular file")
+
+
+def _read_regular(path: Path, limit: int) -> bytes | None:
+    """The bytes of the regular file ``path`` (None when nothing is there).
+
+    Never follows a link, never blocks on a FIFO, never reads more than ``limit`` bytes: raises
+    :class:`_BadEntry` for anything else in its place or a file too large, OSError when it
+    cannot be read.
+    """
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        raise _BadEntry(f"{path.name} is {_what(st.st_mode)}")
+    if st.st_size > limit:
+        raise _BadEntry(f"{path.name} has {st.st_size} bytes, more than a cache entry holds")
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        return None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):  # (replaced between the lstat and the open)
+            raise _BadEntry(f"{path.name} is {_what(st.st_mode)}")
+        chunks, left = [], limit + 1
+        while left > 0 and (block := os.read(fd, min(left, 1 << 20))):
+            chunks.append(block)
+            left -= len(block)
+    finally:
+        os.close(fd)
+    data = b"".join(chunks)
+    if len(data) > limit:
+        raise _BadEntry(f"{path.name} grew past {limit} bytes while read")
+    return data
+
+
+def _make_way(path: Path) -> str | None:
+    """Clear ``path`` for a cache file: anything there that is not a regular file is removed (a
+    folder that is not empty is moved aside); what was done, or None when nothing was."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    if stat.S_ISREG(st.st_mode):
+        return None
+    if not stat.S_ISDIR(st.st_mode):
+        os.unlink(path)
+        return f"removed {path.name}"
+    try:
+        os.rmdir(path)
+        return f"removed {path.name}"
+    except OSError:
+        aside = path.with_name(f"{path.name}.moved-aside-{time.time_ns()}")
+        os.replace(path, aside)
+        return f"moved {path.name} aside to {aside.name}"
+
+
+# --------------------------------------------------------------------------------------------
 # Checking a cache entry
 # --------------------------------------------------------------------------------------------
 def _missing_record(directory: Path, stem: str, record_path: Path) -> tuple[None, str | None]:
     """``(None, reason)`` when a library of entry ``stem`` is older than the grace without its
     record; ``(None, None)`` when there is none (not built yet, or a writer's, record next)."""
     orphans = []
-    for lib in directory.glob(f"{stem}-*.so"):
+    try:
+        libs = list(directory.glob(f"{stem}-*.so"))
+    except OSError:
+        libs = []
+    for lib in libs:
         try:
-            if time.time() - lib.stat().st_mtime > _ORPHAN_GRACE_S:
+            if time.time() - lib.lstat().st_mtime > _ORPHAN_GRACE_S:
                 orphans.append(lib)
         except OSError:
             continue
@@ -132,11 +238,13 @@ def _check_library(directory: Path, name: str, digest: str) -> tuple[Path | None
     ``(None, reason)``."""
     lib = directory / name
     try:
-        data = lib.read_bytes()
-    except FileNotFoundError:
-        return None, f"{name} is missing"
+        data = _read_regular(lib, LIBRARY_LIMIT)
+    except _BadEntry as exc:
+        return None, str(exc)
     except OSError as exc:
         return None, f"{name} is unreadable: {exc.strerror or exc}"
+    if data is None:
+        return None, f"{name} is missing"
     if _sha256(data) != digest:
         return None, f"{name} has {len(data)} bytes whose SHA-256 differs from the recorded one"
     return lib, None
@@ -146,17 +254,21 @@ def _check_entry(directory: Path, stem: str, cc: list[str], flags: tuple[str, ..
                  ) -> tuple[Path | None, str | None]:
     """``(library, None)`` for a good cache entry ``stem``; ``(None, reason)`` for a bad one;
     ``(None, None)`` for none (not built yet, or a concurrent writer's library not yet
-    recorded)."""
+    recorded, or a cache folder that cannot be read: it is rebuilt for this run)."""
     record_path = directory / f"{stem}.json"
     try:
-        text = record_path.read_text(encoding="utf-8")
-    except FileNotFoundError:
+        raw = _read_regular(record_path, RECORD_LIMIT)
+    except _BadEntry as exc:
+        return None, f"its record {exc}"
+    except NotADirectoryError:
+        return None, None  # the cache folder is not a folder: said when it is written
+    except OSError as exc:
+        return None, f"unreadable record: {exc.strerror or exc}"
+    if raw is None:
         return _missing_record(directory, stem, record_path)
-    except (OSError, UnicodeDecodeError) as exc:
-        return None, f"unreadable record: {getattr(exc, 'strerror', None) or exc}"
     try:
-        record = json.loads(text)
-    except ValueError:
+        record = json.loads(raw.decode("utf-8"))
+    except (ValueError, RecursionError):
         return None, "its record is not valid JSON"
     problem = _record_problem(record, stem, cc, flags)
     if problem is not None:
@@ -167,6 +279,10 @@ def _check_entry(directory: Path, stem: str, cc: list[str], flags: tuple[str, ..
 # --------------------------------------------------------------------------------------------
 # Building an entry
 # --------------------------------------------------------------------------------------------
+class _CacheUnwritable(Exception):
+    """The cache cannot take the entry (the message says why)."""
+
+
 def _entry_stem(sources: dict[str, str], main: str, tag: str, cc: list[str],
                 flags: tuple[str, ...]) -> str:
     """``lib<tag>-<key>``: key = 24 hex digits of the SHA-256 of compiler, flags and sources."""
@@ -178,52 +294,86 @@ def _entry_stem(sources: dict[str, str], main: str, tag: str, cc: list[str],
     return f"lib{tag}-{digest.hexdigest()[:24]}"
 
 
-def _compile(sources: dict[str, str], main: str, cc: list[str], flags: tuple[str, ...]) -> bytes:
-    """The library's bytes, compiled in a temporary build folder (CompilerUnavailable if not)."""
-    build = make_temp_dir("build")  # (stale ones removed; symfall.io)
+def _build_folder() -> Path:
+    """A temporary build folder (CompilerUnavailable, not the compiler's fault, if none)."""
+    try:
+        return make_temp_dir("build")  # (stale ones removed; symfall.io)
+    except SymfallError as exc:
+        raise CompilerUnavailable(str(exc), compiler=False) from None
+
+
+def _compile(build: Path, sources: dict[str, str], main: str, cc: list[str],
+             flags: tuple[str, ...]) -> Path:
+    """Compile in the folder ``build``; the library there (CompilerUnavailable if not)."""
     try:
         for name, text in sources.items():
             Path(build, name).write_text(text, encoding="utf-8")
-        out = "out.so"
-        # relative names in the build folder: the library's bytes do not depend on its path
-        cmd = [*cc, *flags, "-o", out, main, "-lm"]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=build)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise CompilerUnavailable(f"{cc[0]} failed: {exc}") from None
-        if proc.returncode != 0 or not Path(build, out).exists():
-            first = (proc.stderr.strip().splitlines() or ["no output"])[0]
-            raise CompilerUnavailable(f"{cc[0]} failed (status {proc.returncode}): {first}")
-        return Path(build, out).read_bytes()
-    finally:
-        remove_temp_dir(build)
+    except OSError as exc:
+        raise CompilerUnavailable(f"cannot write the kernel's sources to {build}: "
+                                  f"{exc.strerror or exc}", compiler=False) from None
+    out = "out.so"
+    # relative names in the build folder: the library's bytes do not depend on its path
+    cmd = [*cc, *flags, "-o", out, main, "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=build)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise CompilerUnavailable(f"{cc[0]} failed: {exc}") from None
+    if proc.returncode != 0 or not Path(build, out).is_file():
+        first = (proc.stderr.strip().splitlines() or ["no output"])[0]
+        raise CompilerUnavailable(f"{cc[0]} failed (status {proc.returncode}): {first}")
+    return Path(build, out)
 
 
 def _write_entry(directory: Path, stem: str, data: bytes, cc: list[str],
-                 flags: tuple[str, ...]) -> Path:
-    """Write the library, then its record, atomically; the library's path."""
+                 flags: tuple[str, ...]) -> tuple[Path, list[str]]:
+    """Write the library, then its record, atomically, clearing their places first; the
+    library's path and what was cleared.  :class:`_CacheUnwritable` when the cache cannot be
+    written (nothing of the entry is left then)."""
     sha = _sha256(data)
     path = directory / f"{stem}-{sha[:16]}.so"
+    record_path = directory / f"{stem}.json"
     record = {"schema": _CACHE_SCHEMA, "so": path.name, "sha256": sha, "cc": list(cc),
               "flags": list(flags)}
     try:
+        directory.mkdir(parents=True, exist_ok=True)
+        cleared = [note for p in (path, record_path) if (note := _make_way(p)) is not None]
         atomic_write_bytes(path, data)  # the library first: a record only describes a whole one
-        atomic_write_bytes(directory / f"{stem}.json",
-                           (json.dumps(record, indent=1) + "\n").encode("utf-8"))
     except (OSError, SymfallError) as exc:
-        raise CompilerUnavailable(f"cannot write the kernel cache {directory}: "
-                                  f"{getattr(exc, 'strerror', None) or exc}") from None
-    return path
+        raise _CacheUnwritable(getattr(exc, "strerror", None) or str(exc)) from None
+    try:
+        atomic_write_bytes(record_path, (json.dumps(record, indent=1) + "\n").encode("utf-8"))
+    except SymfallError as exc:
+        path.unlink(missing_ok=True)  # no library without its record
+        raise _CacheUnwritable(str(exc)) from None
+    return path, cleared
 
 
 def _remove_unrecorded(directory: Path, stem: str, path: Path) -> None:
     """Remove the libraries of entry ``stem`` other than ``path`` older than the grace."""
     for other in directory.glob(f"{stem}-*.so"):  # unrecorded libraries of this entry
         try:
-            if other != path and time.time() - other.stat().st_mtime > _ORPHAN_GRACE_S:
+            if other != path and time.time() - other.lstat().st_mtime > _ORPHAN_GRACE_S:
                 other.unlink()
         except OSError:
             pass
+
+
+def _cache(directory: Path, stem: str, built: Path, cc: list[str], flags: tuple[str, ...],
+           bad: str | None) -> Path | None:
+    """Put the library ``built`` into the cache and return its cached path, with the one
+    warning of a bad entry rebuilt; None (warned: this run only) when the cache cannot take it."""
+    try:
+        path, cleared = _write_entry(directory, stem, built.read_bytes(), cc, flags)
+    except _CacheUnwritable as exc:
+        warnings.warn(f"cannot write the kernel cache {directory} ({exc}); the C kernel is "
+                      "compiled for this run only", stacklevel=3)
+        return None
+    _remove_unrecorded(directory, stem, path)
+    if bad is not None or cleared:
+        why = "; ".join([bad or "its place was taken", *cleared])
+        warnings.warn(f"cached kernel {directory / stem}.* is corrupt ({why}); rebuilt",
+                      stacklevel=3)
+    return path
 
 
 def compile_shared(sources: dict[str, str], main: str, tag: str,
@@ -232,8 +382,10 @@ def compile_shared(sources: dict[str, str], main: str, tag: str,
 
     Returns ``(path, compiled)``.  The cache entry (module doc) is keyed by the SHA-256 of the
     sources, the compiler command and the flags; a good entry is returned without compiling, a
-    bad one is rebuilt with one warning.  Raises :class:`CompilerUnavailable` when the compiler
-    is missing or fails, or the cache cannot be written.
+    bad one is rebuilt with one warning; when the cache cannot be written the library is used
+    from the build folder for this run (one warning; the folder is removed at exit).  Raises
+    :class:`CompilerUnavailable` when the compiler is missing or fails, or no build folder can
+    be made.
     """
     cc = compiler_command()
     directory = cache_dir()
@@ -243,16 +395,15 @@ def compile_shared(sources: dict[str, str], main: str, tag: str,
         return found, False
     if shutil.which(cc[0]) is None:
         raise CompilerUnavailable(f"C compiler {cc[0]!r} not found ($CC)")
+    build = _build_folder()
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CompilerUnavailable(f"cannot create the cache directory {directory}: {exc}") from None
-    data = _compile(sources, main, cc, flags)
-    path = _write_entry(directory, stem, data, cc, flags)
-    _remove_unrecorded(directory, stem, path)
-    if bad is not None:
-        import warnings
-
-        warnings.warn(f"cached kernel {directory / stem}.* is corrupt ({bad}); rebuilt",
-                      stacklevel=2)
+        built = _compile(build, sources, main, cc, flags)
+        path = _cache(directory, stem, built, cc, flags, bad)
+    except BaseException:
+        remove_temp_dir(build)
+        raise
+    if path is None:  # this run only: loaded from the build folder, removed at exit
+        atexit.register(remove_temp_dir, build)
+        return built, True
+    remove_temp_dir(build)
     return path, True

@@ -314,7 +314,8 @@ def _load(cc_key: tuple[str, ...], cache_key: str) -> Kernel:
     try:
         kernel = Kernel(path, BuildInfo(str(path), compiled, 0.0))
     except OSError as exc:
-        raise CompilerUnavailable(f"cannot load {path}: {exc}") from None
+        raise CompilerUnavailable(f"cannot load the C kernel {path}: {exc}",
+                                  compiler=False) from None
     kernel.info = BuildInfo(str(path), compiled, time.perf_counter() - t0)
     return kernel
 

@@ -217,8 +217,7 @@ def _connect(client, scheduler: str | None, workers: int | None, owned: list):
         return client
     # load (compile) the kernel here first: the workers then find it cached
     if warm_kernel() is None:
-        raise SymfallError(f"no working C compiler ({kernel_error()}); "
-                           "sweeps need the C backend")
+        raise SymfallError(f"no C kernel: {kernel_error()}; sweeps need the C backend")
     cluster = local_cluster(workers)
     owned.append(cluster)
     client = Client(cluster)

@@ -67,7 +67,7 @@ def warm_kernel():
         try:
             _KERNEL["kernel"] = load_kernel()
         except CompilerUnavailable as exc:
-            _KERNEL["error"] = str(exc)
+            _KERNEL["error"] = exc.summary
     return _KERNEL["kernel"]
 
 
@@ -77,7 +77,7 @@ def kernel_loads() -> int:
 
 
 def kernel_error() -> str | None:
-    """Why this process has no C kernel (the compiler's failure), or None."""
+    """Why this process has no C kernel (:attr:`CompilerUnavailable.summary`), or None."""
     return _KERNEL["error"]
 
 
@@ -85,8 +85,8 @@ def _kernel():
     """The C kernel of this process, or one error line saying why there is none."""
     kernel = warm_kernel()
     if kernel is None:
-        raise SymfallError(f"no working C compiler on this worker ({_KERNEL['error']}); "
-                           "sweeps need the C backend")
+        raise SymfallError(f"no C kernel on this worker: {_KERNEL['error']}; sweeps need the C "
+                           "backend")
     return kernel
 
 
