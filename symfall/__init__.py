@@ -25,8 +25,7 @@ importable under their old names: each is the same module object as its new home
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.util
+import importlib.machinery
 import sys
 
 __version__ = "0.1.0"
@@ -81,12 +80,16 @@ MOVED = {
 __all__ = ["__version__", *_LAZY]
 
 
-class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Import an old module name as the very module object of its new home."""
+class _MovedModules:
+    """Import an old module name as the very module object of its new home.
+
+    A meta path finder and its loader by protocol: importing ``importlib.abc`` for the base
+    classes would add 40 ms to every start, time in which a Ctrl-C is still Python's own.
+    """
 
     def find_spec(self, fullname, path=None, target=None):
         if fullname in MOVED:
-            return importlib.util.spec_from_loader(fullname, self)
+            return importlib.machinery.ModuleSpec(fullname, self)
         return None
 
     def create_module(self, spec):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import _thread
 import argparse
+import contextlib
 import importlib
 import os
 import signal
@@ -174,11 +175,51 @@ def _on_sigint(signum, frame) -> None:
 def _unraisable(args) -> None:
     """A KeyboardInterrupt raised where Python cannot propagate it (a weakref callback, a
     finaliser) is not printed and lost: it is delivered again, from another thread, a moment
-    later, where it can unwind the command (the watchdog still bounds the time)."""
+    later, where it can unwind the command (the watchdog still bounds the time).  A SIGINT
+    that Python could not hand to a handler because :func:`_leave` had just set it aside
+    ("Signal 2 ignored due to race condition") counts as the Ctrl-C it was."""
     if isinstance(args.exc_value, KeyboardInterrupt):
         threading.Timer(0.01, _thread.interrupt_main).start()
         return
+    if isinstance(args.exc_value, OSError) and "race condition" in str(args.exc_value):
+        _INTERRUPTED.set()
+        return
     sys.__unraisablehook__(args)
+
+
+def _note_sigint(signum, frame) -> None:
+    """SIGINT once the command has ended: recorded, not raised (see :func:`_leave`)."""
+    _INTERRUPTED.set()
+
+
+def _leave(status: int) -> None:
+    """End the process with ``status``, or with 130 and the error line after a Ctrl-C.
+
+    Once the command has returned, a SIGINT is first recorded (not raised), then ignored: Python
+    resets a handler of its own to the default while it shuts down, so a Ctrl-C in that last
+    moment would otherwise kill the process by the signal (status −2) without a word.  A Ctrl-C
+    that came before the command's status was settled gives 130 and the error line.
+    """
+    signal.signal(signal.SIGINT, _note_sigint)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if status == 130 or _INTERRUPTED.is_set():
+        exit_interrupted()
+    sys.exit(status)
+
+
+def exit_interrupted() -> None:
+    """End the process at once with status 130, the error line printed once (a later Ctrl-C
+    is ignored meanwhile)."""
+    with contextlib.suppress(ValueError):  # (not in the main thread: it is ending anyway)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with _EXIT_LOCK:
+        if not _ERROR_PRINTED.is_set():
+            _ERROR_PRINTED.set()
+            print("symfall: error: interrupted", file=sys.stderr)
+        with contextlib.suppress(OSError, ValueError):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(130)
 
 
 def console_main() -> None:
@@ -194,13 +235,11 @@ def console_main() -> None:
     # options from here: after a Ctrl-C it still unlinks what the workers left, without a
     # "leaked semaphore objects" line after the error line
     sys.warnoptions.append("ignore::UserWarning:multiprocessing.resource_tracker")
-    status = main()
-    if status == 130 or _INTERRUPTED.is_set():
-        with _EXIT_LOCK:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(130)
-    sys.exit(status)
+    try:
+        status = main()
+    except KeyboardInterrupt:  # after the command, while its warnings were printed
+        status = _error("interrupted", 130)
+    _leave(status)
 
 
 if __name__ == "__main__":  # pragma: no cover
