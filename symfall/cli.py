@@ -208,11 +208,14 @@ def _leave(status: int) -> None:
 
 
 def exit_interrupted() -> None:
-    """End the process at once with status 130, the error line printed once (a later Ctrl-C
-    is ignored meanwhile)."""
+    """End the process at once with status 130, the error line printed once, after removing
+    this process's temporaries (a later Ctrl-C is ignored meanwhile)."""
+    from .io import remove_live
+
     with contextlib.suppress(ValueError):  # (not in the main thread: it is ending anyway)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     with _EXIT_LOCK:
+        remove_live()
         if not _ERROR_PRINTED.is_set():
             _ERROR_PRINTED.set()
             print("symfall: error: interrupted", file=sys.stderr)

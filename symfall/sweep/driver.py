@@ -32,16 +32,21 @@ velocities (v_0, v_1, thresholds, v̄, W1) in the model's velocity unit; ``wall_
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import os
+import shlex
 import sys
 import time
+import weakref
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from ..checks import integer
 from ..errors import SymfallError
+from ..io import make_temp_dir, remove_temp_dir
 from .models import ModelInfo, build_mixture, load_model_info  # noqa: F401 - re-exported
 from .rows import COLUMN_NAMES, COLUMNS, dedupe, failed_row, one_line  # noqa: F401
 from .spec import SCHEMA, Sweep, Task, load_spec, parse_spec, task_inputs, task_key  # noqa: F401
@@ -124,8 +129,14 @@ def _cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def local_cluster(workers: int | None = None):
+def local_cluster(workers: int | None = None, scratch: str | os.PathLike | None = None):
     """The local cluster of a sweep: ``workers`` (default: the cores) single-threaded processes.
+
+    Dask's ``temporary-directory`` (where workers keep their ``dask-scratch-space``) is a
+    symfall temporary folder (:func:`symfall.io.make_temp_dir`): ``scratch``, which the caller
+    removes after closing the cluster, or else one of the cluster's own, removed when the
+    cluster object goes (at the latest when the process exits), so that no sweep leaves
+    ``dask-scratch-space`` behind in ``$TMPDIR``.
 
     No dashboard (its HTTP server on a free port, so that two sweeps on one machine do not
     clash), logs below ERROR silenced.  Dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` in
@@ -139,11 +150,59 @@ def local_cluster(workers: int | None = None):
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-                          "distributed.worker.profile.enabled": False}):
-        return LocalCluster(n_workers=workers or _cores(), threads_per_worker=1, processes=True,
-                            dashboard_address=None, silence_logs=logging.CRITICAL,
-                            scheduler_kwargs={"dashboard_address": ":0"})
+    own = scratch is None
+    scratch = make_temp_dir("dask") if own else Path(scratch)
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                              "distributed.worker.profile.enabled": False,
+                              "temporary-directory": str(scratch)}), _deaf_to_ctrl_c(scratch):
+            cluster = LocalCluster(n_workers=workers or _cores(), threads_per_worker=1,
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.CRITICAL, local_directory=str(scratch),
+                                   scheduler_kwargs={"dashboard_address": ":0"})
+    except BaseException:
+        if own:
+            remove_temp_dir(scratch)
+        raise
+    if own:
+        weakref.finalize(cluster, remove_temp_dir, scratch)
+    return cluster
+
+
+@contextlib.contextmanager
+def _deaf_to_ctrl_c(folder: Path):
+    """Worker processes started in this block ignore SIGINT from their first instruction.
+
+    A Ctrl-C at a terminal goes to the whole process group: a worker still starting would print
+    its own KeyboardInterrupt traceback under the sweep's one error line.  The sweep stops its
+    workers itself (they also end when this process does), so they are started through a
+    two-line ``/bin/sh`` wrapper in ``folder`` that ignores SIGINT before it runs Python (an
+    interpreter started with SIGINT ignored keeps it so).  POSIX only; elsewhere a no-op.
+    """
+    import multiprocessing.spawn as mp_spawn
+
+    python = os.fsdecode(mp_spawn.get_executable())
+    if os.name != "posix" or not os.path.exists("/bin/sh"):
+        yield
+        return
+    wrapper = folder / "python-ignoring-sigint"
+    wrapper.write_text(f"#!/bin/sh\ntrap '' INT\nexec {shlex.quote(python)} \"$@\"\n")
+    wrapper.chmod(0o700)
+    mp_spawn.set_executable(str(wrapper))
+    try:
+        yield
+    finally:
+        mp_spawn.set_executable(python)
+
+
+class _Scratch:
+    """A sweep's Dask scratch folder, closed (removed) like the cluster it serves."""
+
+    def __init__(self):
+        self.path = make_temp_dir("dask")
+
+    def close(self) -> None:
+        remove_temp_dir(self.path)
 
 
 @dataclass(frozen=True)
@@ -218,7 +277,9 @@ def _connect(client, scheduler: str | None, workers: int | None, owned: list):
     # load (compile) the kernel here first: the workers then find it cached
     if warm_kernel() is None:
         raise SymfallError(f"no C kernel: {kernel_error()}; sweeps need the C backend")
-    cluster = local_cluster(workers)
+    scratch = _Scratch()
+    owned.append(scratch)  # removed after the cluster is closed
+    cluster = local_cluster(workers, scratch.path)
     owned.append(cluster)
     client = Client(cluster)
     owned.append(client)
