@@ -44,6 +44,7 @@ from ..model import Model, paper_refit_line
 from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.parts import otsu_threshold, two_parts
 from ..series.reading import Series
+from ..series.resampling import per_second
 from ..series.regimes import estimate_chain
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
 from ..vocabulary import DISCRETISATIONS
@@ -189,8 +190,8 @@ def _parameters(d: Derivatives, coefficients: dict, dt: float) -> tuple[dict, st
         (omega2, c, dd, k2), reason = _derived(betas, vbar, sigma2)
     params = {
         "vbar": vbar, "sigma2": sigma2, "lam": lam, "omega2": omega2, "c": c, "d": dd, "k2": k2,
-        "lam_per_s": lam / dt if lam is not None else None,
-        "omega2_per_s2": omega2 / dt**2 if omega2 is not None else None,
+        "lam_per_s": per_second(lam, dt, 1, "lambda"),
+        "omega2_per_s2": per_second(omega2, dt, 2, "omega2"),
         "betas": betas,
     }
     return params, reason
@@ -204,10 +205,10 @@ def _diagnostics(series: Series, d: Derivatives, g_raw: np.ndarray, fixed: int,
     w, _ = np.linalg.eigh(g_raw[np.ix_(free, free)])
     diag.update({
         "mean_ddv": float(d.ddv.mean()),
-        "mean_ddv_per_s2": float(d.ddv.mean()) / series.dt**2,
+        "mean_ddv_per_s2": per_second(float(d.ddv.mean()), series.dt, 2, "the mean of v''"),
         "mean_ddv_over_sd": float(d.ddv.mean() / d.ddv.std()) if d.ddv.std() > 0 else None,
         "rms_dv": float(np.sqrt(np.mean(d.dv**2))),
-        "rms_dv_per_s": float(np.sqrt(np.mean(d.dv**2))) / series.dt,
+        "rms_dv_per_s": per_second(float(np.sqrt(np.mean(d.dv**2))), series.dt, 1, "RMS v'"),
         "gram_condition": float(w[-1] / w[0]) if w[0] > 0 else None,
         "polished": bool(polished),
     })

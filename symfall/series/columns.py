@@ -76,10 +76,17 @@ _UNIT_ITEM = re.compile(r"^\s*(?P<col>\S.*?)\s+in\s+(?P<unit>\S.*?)\s*$")
 # --------------------------------------------------------------------------------------------
 # Lines, delimiter and header
 # --------------------------------------------------------------------------------------------
+#: The longest CSV field read (the csv module's default, 131072 characters, would end a long
+#: line of a file with ``_csv.Error``; a field this long is refused as not a number instead).
+CSV_FIELD_LIMIT = (1 << 31) - 1
+
+
 def split_fields(line: str, delimiter: str | None) -> list[str]:
     """The fields of one line (whitespace-split when ``delimiter`` is None, else csv-split)."""
     if delimiter is None:
         return line.split()
+    if csv.field_size_limit() < CSV_FIELD_LIMIT:
+        csv.field_size_limit(CSV_FIELD_LIMIT)
     return [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
 
 

@@ -10,6 +10,7 @@ resampled series would not fit in memory; both are refused before anything is al
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from typing import Sequence
 
@@ -61,10 +62,18 @@ def trajectory_slices(gidx: np.ndarray) -> list[slice]:
 
 def time_steps(t: np.ndarray, rows: np.ndarray, segs: Sequence[slice], groups: Sequence[str],
                where: str, tname: str, advice: dict) -> list[np.ndarray]:
-    """The time steps [s] of each trajectory; refuses time that does not strictly increase."""
+    """The time steps [s] of each trajectory; refuses time that does not strictly increase, and
+    a step too large for a float (two times of opposite sign near ±1.8e308)."""
     steps = []
     for k, s in enumerate(segs):
-        d = np.diff(t[s])
+        with np.errstate(over="ignore"):
+            d = np.diff(t[s])
+        if d.size and not np.isfinite(d).all():
+            i = int(np.flatnonzero(~np.isfinite(d))[0])
+            raise SymfallError(
+                f"{where}: the time step from {t[s][i]:g} s to {t[s][i + 1]:g} s in column "
+                f"{tname!r} at data row {int(rows[s][i + 1]) + 1} is too large for a float; "
+                "give the time in a unit that keeps it below 1e154 s")
         if d.size and (d <= 0).any():
             i = int(np.flatnonzero(d <= 0)[0])
             g = f" in group {groups[k]!r}" if groups else ""
@@ -91,10 +100,47 @@ def median_step(steps: Sequence[np.ndarray], v: np.ndarray, where: str) -> tuple
     if np.ptp(v) == 0:
         raise SymfallError(f"{where}: the velocity is constant (v = {v[0]:g}); there is nothing to fit")
     dt = float(np.median(all_steps))
+    check_time_step(dt, where)
     # max |d − dt| from the extreme steps: rounded subtraction is monotone, so this is the
     # same number as the maximum over every step
     jitter = max(float(all_steps.max()) - dt, dt - float(all_steps.min())) / dt
     return dt, jitter
+
+
+#: The range of time steps [s] the fit computes with: per-second rates divide by dt², which must
+#: be a normal float (neither underflow to 0 nor overflow to infinity).
+MIN_TIME_STEP = math.sqrt(sys.float_info.min)
+MAX_TIME_STEP = math.sqrt(sys.float_info.max)
+
+
+def check_time_step(dt: float, where: str) -> float:
+    """Refuse (one line) a time step whose square underflows or overflows (see
+    :data:`MIN_TIME_STEP`, :data:`MAX_TIME_STEP`): the fit's rates per second and per second²
+    (λ/dt, ω²/dt²) would be infinite or a division by zero."""
+    if not MIN_TIME_STEP <= dt <= MAX_TIME_STEP:
+        which, verb = ("small", "underflows") if dt < MIN_TIME_STEP else ("large", "overflows")
+        raise SymfallError(
+            f"{where}: the time step {dt:g} s is too {which} to compute with: its square {verb} "
+            f"a float (time steps must lie between {MIN_TIME_STEP:.2g} s and "
+            f"{MAX_TIME_STEP:.2g} s); give the time in another unit")
+    return dt
+
+
+def per_second(value: float | None, dt: float, power: int, what: str) -> float | None:
+    """``value`` [per step^power] in per second^power (``value / dt**power``; None stays None).
+
+    Refuses (one line) a result that is not a finite number, naming ``what``: the model file
+    and the report hold only finite numbers.
+    """
+    if value is None:
+        return None
+    with np.errstate(all="ignore"):
+        out = float(value) / float(dt) ** power if dt > 0 else math.inf
+    if not math.isfinite(out):
+        unit = "s" if power == 1 else f"s^{power}"
+        raise SymfallError(f"{what} = {value:g} per step is not a finite number per {unit} with "
+                           f"the time step {dt:g} s; give the time in another unit")
+    return out
 
 
 def check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname) -> None:

@@ -212,7 +212,12 @@ class CsvStore(Store):
             return []
         if not text.endswith("\n"):  # a partial last line (a crash mid-write): not a row
             text = text[: text.rfind("\n") + 1]
-        records = list(csv.reader(io.StringIO(text)))
+        reader = csv.reader(io.StringIO(text))
+        try:
+            records = list(reader)
+        except csv.Error as exc:  # a field longer than csv's limit, a NUL byte
+            raise SymfallError(f"{self.path} line {reader.line_num}: not a symfall sweep "
+                               f"results row ({exc})") from None
         if not records or tuple(records[0]) != COLUMN_NAMES:
             raise SymfallError(f"{self.path} is not a symfall sweep results file ({SCHEMA}): "
                                "its header differs")
