@@ -5,7 +5,9 @@ file's content, :meth:`Model.from_dict` validates a parsed file back into a mode
 commands add (``mixture`` by ``symfall match``, or any future key) are kept intact in
 :attr:`Model.extra`, so reading and re-saving a model never loses them.
 
-:func:`load_model` refuses a missing, corrupt, wrong-schema or incomplete file with a one-line
+:func:`load_model` refuses a missing, corrupt, wrong-schema or incomplete file, and a number
+that breaks its rule (:mod:`symfall.model.rules`: none anywhere is NaN or infinite; the weight
+in (0, 1), the parts' variances positive, …), with a one-line
 :class:`~symfall.errors.SymfallError`; :func:`save_model` writes atomically
 (:func:`symfall.io.atomic_write_json`).  :meth:`Model.summary` is the model readable at a glance
 (what ``symfall show`` prints).
@@ -26,6 +28,7 @@ from ..io import atomic_write_json, read_input
 from ..symbolic.expressions import TERM_NAMES
 from ..vocabulary import DISCRETISATIONS
 from .chain import check_chain_keys
+from .rules import check_finite_everywhere, check_numbers, check_parts
 from .summary import html_table, paper_refit_line, repr_text, summary_text
 
 __all__ = ["SCHEMA", "CONSTRAINTS", "Model", "load_model", "paper_refit_line", "save_model"]
@@ -160,6 +163,9 @@ class Model:
         _check_flags(obj, source)
         _check_optional(obj, source)
         _check_coefficients(obj["fit"]["coefficients"], source)
+        check_finite_everywhere(obj, source)  # NaN, Infinity, 1e999: nowhere (symfall.model.rules)
+        check_numbers(obj, source)  # each number the loader reads meets its rule
+        check_parts(obj["parts"], source)
         _check_params(obj, source)
         if "mixture" in obj and not isinstance(obj["mixture"], Mapping):
             raise SymfallError(f"{source}: 'mixture' is not an object")

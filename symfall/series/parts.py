@@ -58,6 +58,10 @@ def two_parts(v, threshold: float | None = None) -> dict:
             f"the split at v = {thr:g} leaves one part empty (v ranges over "
             f"[{v.min():g}, {v.max():g}])"
         )
+    for name, part in (("low", low), ("high", high)):
+        if part.min() == part.max():  # a variance of 0: no distribution to superpose
+            raise SymfallError(f"the split at v = {thr:g} leaves the {name} part with the one "
+                               f"value v = {part[0]:g}; each part needs two distinct velocities")
     return {
         "threshold": thr,
         "rule": rule,
