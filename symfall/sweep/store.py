@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from ..errors import SymfallError
+from ..io import check_not_package
 from .rows import COLUMN_NAMES, COLUMNS, clean_row, dedupe, one_line
 from .spec import SCHEMA
 
@@ -120,6 +121,9 @@ class ParquetStore(Store):
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, self.path / name)
+        except OSError as exc:  # a full disk: the parts written before are whole
+            tmp.unlink(missing_ok=True)
+            raise SymfallError(f"cannot write {self.path}: {exc.strerror or exc}") from None
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
@@ -235,6 +239,12 @@ class CsvStore(Store):
     def append(self, rows: Sequence[Mapping]) -> None:
         if not rows:
             return
+        try:
+            self._append(rows)
+        except OSError as exc:  # a full disk: a partial last line is cut off by the next run
+            raise SymfallError(f"cannot write {self.path}: {exc.strerror or exc}") from None
+
+    def _append(self, rows: Sequence[Mapping]) -> None:
         new = not self.path.exists() or self.path.stat().st_size == 0
         with open(self.path, "r+b" if not new else "wb") as fh:
             if not new:
@@ -261,6 +271,7 @@ def open_store(path: str | os.PathLike) -> Store:
     """
     p = Path(path)
     lower = p.name.lower()
+    check_not_package(p, str(p))
     if not p.parent.exists():
         raise SymfallError(f"cannot write {p}: directory {p.parent} does not exist")
     if lower.endswith(".parquet"):
