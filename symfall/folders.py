@@ -124,7 +124,8 @@ def _foreign_entry(folder: Path, listed: _Manifest | None) -> str | None:
     if listed is None:
         if MANIFEST in dirs:
             return f"{MANIFEST} (a folder, not symfall's manifest)"
-        first = next((e for e in files + dirs if e != MANIFEST), MANIFEST)
+        first = next((e for e in sorted(files + [d + "/" for d in dirs]) if e != MANIFEST),
+                     MANIFEST)
         return f"{first} (the folder has no valid symfall manifest {MANIFEST})"
     known = listed.dirs if listed.dirs is not None else set().union(
         *(_parents(rel) for rel in listed.files))
