@@ -259,8 +259,20 @@ class OutputFolder:
         self.target = check_output_folder(folder, flag, kind)
         self.staging: Path | None = None
 
-    def _cannot(self, exc: OSError) -> SymfallError:
-        return SymfallError(f"cannot write {self.flag} {self.label}: {exc.strerror or exc}")
+    #: The staging folders being built now (staging → its OutputFolder), so that a folder
+    #: built inside another's staging (a report's C exports) is named by the user's output.
+    _building: dict[Path, "OutputFolder"] = {}
+
+    def _named(self) -> str:
+        """``-o LABEL``, or the enclosing output's ``-o LABEL (models/c/x)`` inside its staging."""
+        for staging, outer in self._building.items():
+            if outer is not self and staging in self.target.parents:
+                return f"{outer._named()} ({self.target.relative_to(staging).as_posix()})"
+        return f"{self.flag} {self.label}"
+
+    def _cannot(self, exc: OSError | SymfallError) -> SymfallError:
+        why = exc.strerror or exc if isinstance(exc, OSError) else getattr(exc, "reason", exc)
+        return SymfallError(f"cannot write {self._named()}: {why}")
 
     def __enter__(self) -> Path:
         if not self.target.parent.is_dir():
@@ -270,13 +282,15 @@ class OutputFolder:
             self.staging = make_temp_dir(self.target.name, self.target.parent, hidden=True)
             os.chmod(self.staging, 0o777 & ~current_umask())
         except SymfallError as exc:
-            raise SymfallError(f"cannot write {self.flag} {self.label}: {exc}") from None
+            raise self._cannot(exc) from None
+        self._building[self.staging] = self
         return self.staging
 
     def __exit__(self, exc_type, exc, tb) -> bool:
         staging, self.staging = self.staging, None
         if staging is None:
             return False
+        self._building.pop(staging, None)
         if exc_type is not None:
             remove_temp_dir(staging)
             if isinstance(exc, OSError) and not isinstance(exc, (BrokenPipeError,)):

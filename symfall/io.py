@@ -395,8 +395,10 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
     except OSError as exc:
         if path is not None:
             remove_temp_dir(path)
-        raise SymfallError(f"cannot create a temporary folder in {parent}: "
-                           f"{exc.strerror or exc}") from None
+        err = SymfallError(f"cannot create a temporary folder in {parent}: "
+                           f"{exc.strerror or exc}")
+        err.reason = exc.strerror or str(exc)  # the cause alone, for an output's own message
+        raise err from None
     return path
 
 
