@@ -408,7 +408,7 @@ def _targets(fig: dict) -> dict[str, tuple[str, bool]]:
 def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
                    seed: int = 1) -> BenchResult:
     """The simulator benchmark (module doc).  ``steps`` for the fast pipelines; the python and
-    casadi backends run steps/10 (at least 10⁴)."""
+    casadi backends run steps/10 (at least 10⁴, at most ``steps``)."""
     from .kernel import load_kernel
     from .setup import setup_from_model
 
@@ -421,7 +421,7 @@ def bench_simulate(steps: int = 2_000_000, repeat: int = 9, model: Any = None,
     notes: list[str] = []
     _compile_figures(repeat, fig, units, notes)
     load_kernel()  # the user's cache, for the runs below
-    small = max(10_000, steps // 10)
+    small = min(steps, max(10_000, steps // 10))  # (the c run it is compared with has steps)
     best, outs = _timed_runs(model, setup, steps, small, repeat, seed)
     _check_agreement(outs, small)
     _step_figures(best, steps, small, fig, units)
