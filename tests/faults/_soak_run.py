@@ -1,0 +1,291 @@
+"""Running and checking the soak's cases (test helper; see :mod:`_soak`)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import queue
+import random
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+import traceback
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from _soak import HANG_S, ROOT, Case, build_world, changes, draw_case, relocate, snapshot
+from _soak_faults import damage_cache, fresh_cache
+
+from symfall.io import PACKAGE_DIR
+
+STATUSES = (0, 2, 3, 130)
+
+
+@dataclass
+class Outcome:
+    status: int | None
+    stdout: str = ""
+    stderr: str = ""
+    crash: str | None = None  # a traceback (an exception out of main) or "hang"
+    seconds: float = 0.0
+
+
+class _Hang(BaseException):
+    """Raised by the alarm in a case that runs too long."""
+
+
+def _alarm(signum, frame):
+    raise _Hang
+
+
+def run_here(argv: list[str]) -> Outcome:
+    """``symfall.cli.main(argv)`` in this process, output captured, with a hang alarm."""
+    from symfall.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, HANG_S)
+    t0 = time.perf_counter()
+    status, crash = None, None
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            status = main(argv)
+    except _Hang:
+        crash = "hang"
+    except BaseException:  # noqa: BLE001 - a traceback is what the soak looks for
+        crash = traceback.format_exc()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    return Outcome(status, out.getvalue(), err.getvalue(), crash, time.perf_counter() - t0)
+
+
+def _env(cache_home: Path, tmp: Path) -> dict:
+    env = dict(os.environ, XDG_CACHE_HOME=str(cache_home), TMPDIR=str(tmp))
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _cpu_ticks(pid: int) -> int | None:
+    """utime + stime of ``pid`` in clock ticks (None once it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            fields = fh.read().rsplit(b")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def startup_ticks() -> int:
+    """Clock ticks of CPU an interpreter needs before symfall's Ctrl-C handler is in place (the
+    moments before it are Python's own, not symfall's: no signal is sent then)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run([sys.executable, "-c", "import symfall.__main__, symfall.cli"],
+                   env=_env(Path("/nonexistent"), Path(os.environ.get("TMPDIR", "/tmp"))),
+                   check=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return int(cpu * os.sysconf("SC_CLK_TCK") * 1.5) + 3
+
+
+def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) -> Outcome:
+    """``python -m symfall ARGV`` in its own session; ``interrupt`` = (CPU ticks, to the whole
+    group): SIGINT once the process has used that much CPU (or never, if it ends before)."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "symfall", *argv], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    if interrupt is not None:
+        ticks, group = interrupt
+        while proc.poll() is None and time.perf_counter() - t0 < HANG_S:
+            used = _cpu_ticks(proc.pid)
+            if used is not None and used >= ticks:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(proc.pid, signal.SIGINT) if group else proc.send_signal(
+                        signal.SIGINT)
+                break
+            time.sleep(0.002)
+    try:
+        out, err = proc.communicate(timeout=max(1.0, HANG_S - (time.perf_counter() - t0)))
+        crash = None
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        crash = "hang"
+    _reap_group(proc.pid)
+    return Outcome(proc.returncode if crash is None else None, out, err, crash,
+                   time.perf_counter() - t0)
+
+
+def _reap_group(pgid: int, timeout_s: float = 10.0) -> None:
+    """Wait until no process of the group ``pgid`` is left (a sweep's workers), then go on."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.05)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(pgid, signal.SIGKILL)
+
+
+# --------------------------------------------------------------------------------------------
+# Checking an outcome
+# --------------------------------------------------------------------------------------------
+def problems(case: Case, outcome: Outcome, before: dict, after: dict) -> list[str]:
+    """What is wrong with a case's outcome (empty: nothing)."""
+    bad = []
+    if outcome.crash == "hang":
+        bad.append(f"hang (over {HANG_S:.0f} s)")
+    elif outcome.crash is not None:
+        bad.append("traceback: " + outcome.crash.strip().splitlines()[-1])
+    if outcome.status is not None and outcome.status not in STATUSES:
+        bad.append(f"exit status {outcome.status}")
+    if "Traceback" in outcome.stderr:
+        bad.append("a traceback on stderr")
+    if outcome.status not in (None, 0):
+        lines = outcome.stderr.strip().splitlines()
+        errors = [line for line in lines if line.startswith("symfall: error:")]
+        if len(errors) != 1 or not lines or lines[-1] != errors[0]:
+            bad.append(f"not one error line: {lines[-3:]}")
+        elif outcome.status == 130 and errors[0] != "symfall: error: interrupted":
+            bad.append(f"130 without the interrupted line: {errors[0]}")
+        if case.fault not in ("signal",) and len(lines) != 1:
+            bad.append(f"more than the error line: {lines[:3]}")
+    if case.must_refuse and outcome.status not in (2, None):
+        bad.append(f"output fault {case.detail!r} not refused (status {outcome.status})")
+    owned = case.owned if outcome.status == 0 or case.command.name == "sweep" else []
+    bad += changes(before, after, owned)
+    return bad
+
+
+# --------------------------------------------------------------------------------------------
+# The campaign
+# --------------------------------------------------------------------------------------------
+@dataclass
+class Summary:
+    cases: int = 0
+    seconds: float = 0.0
+    statuses: Counter = field(default_factory=Counter)
+    faults: Counter = field(default_factory=Counter)
+    commands: Counter = field(default_factory=Counter)
+    failures: list = field(default_factory=list)
+    fault_seconds: Counter = field(default_factory=Counter)
+    longest: float = 0.0
+
+    def line(self) -> str:
+        times = {k: round(v) for k, v in self.fault_seconds.items()}
+        return (f"{self.cases} cases in {self.seconds:.0f} s: statuses {dict(self.statuses)}, "
+                f"faults {dict(self.faults)} (seconds {times}), longest run "
+                f"{self.longest:.1f} s, {len(self.failures)} failing")
+
+
+class Campaign:
+    """The world, the warm cache, and the cases run one after the other."""
+
+    def __init__(self, workdir: Path, seed: int):
+        self.workdir, self.seed = workdir, seed
+        self.cache_home = workdir / "xdg"
+        os.environ["XDG_CACHE_HOME"] = str(self.cache_home)  # (this process's kernel too)
+        self.world = build_world(workdir)
+        self.ticks = startup_ticks()
+        self.package = snapshot(PACKAGE_DIR / "data"), snapshot(PACKAGE_DIR / "simulation" /
+                                                                "csrc")
+        self.trash: queue.Queue = queue.Queue()
+        self.sweeper = threading.Thread(target=self._sweep, daemon=True)
+        self.sweeper.start()
+
+    def _sweep(self) -> None:
+        while (path := self.trash.get()) is not None:
+            shutil.rmtree(path, ignore_errors=True)
+
+    def close(self) -> None:
+        """Wait until every sandbox is removed."""
+        self.trash.put(None)
+        self.sweeper.join()
+
+    def run(self, index: int) -> tuple[Case, Outcome, list[str]]:
+        sandbox = self.workdir / f"case-{index}"
+        relocate(self.world, sandbox)
+        case = draw_case(self.seed, index, sandbox)
+        before = snapshot(sandbox)
+        tmp = self.workdir / f"tmp-{index}"
+        tmp.mkdir()
+        outcome = self._outcome(case, tmp)
+        after = snapshot(sandbox)
+        bad = problems(case, outcome, before, after)
+        if case.fault in ("signal", "cache"):
+            left = [p.name for p in tmp.iterdir() if p.name != "xdg"]
+            if left:
+                bad.append(f"left in $TMPDIR: {left}")
+        self.trash.put(sandbox)  # removed by a thread of its own (unlinking is slow here)
+        self.trash.put(tmp)
+        return case, outcome, bad
+
+    def _outcome(self, case: Case, tmp: Path) -> Outcome:
+        if case.fault == "signal":
+            rng = random.Random(f"{self.seed}:{case.index}:signal")
+            ticks = self.ticks + rng.randint(0, rng.choice([30, 150]))
+            return run_process(case.argv, _env(self.cache_home, tmp), (ticks, rng.random() < 0.3))
+        if case.fault == "cache":
+            return self._cache_case(case, tmp)
+        return run_here(case.argv)
+
+    def _cache_case(self, case: Case, tmp: Path) -> Outcome:
+        """Damage a copy of the warm cache; the run must succeed with at most one warning, and
+        the run after it must be silent with the same output."""
+        home = tmp / "xdg"
+        case.detail = damage_cache(case.detail, fresh_cache(self.cache_home, home))
+        first = run_process(case.argv, _env(home, tmp), None)
+        if first.status == 0:
+            warnings = first.stderr.strip().splitlines()
+            if len(warnings) != 1 or not warnings[0].startswith("symfall: warning: cached"):
+                first.crash = first.crash or f"not the one cache warning: {warnings}"
+            second = run_process(case.argv, _env(home, tmp), None)
+            if second.status != 0 or second.stderr or second.stdout != first.stdout:
+                first.crash = first.crash or f"the run after it: {second.status} {second.stderr}"
+        return first
+
+    def package_unchanged(self) -> bool:
+        return self.package == (snapshot(PACKAGE_DIR / "data"),
+                                snapshot(PACKAGE_DIR / "simulation" / "csrc"))
+
+
+def campaign(workdir: Path, seed: int, n: int, only: int | None = None,
+             log=None) -> Summary:
+    """Run cases 0…n−1 (or only ``only``) of ``seed``; the summary."""
+    summary = Summary()
+    t0 = time.perf_counter()
+    c = Campaign(workdir, seed)
+    for index in ([only] if only is not None else range(n)):
+        case, outcome, bad = c.run(index)
+        summary.cases += 1
+        summary.statuses[outcome.status if outcome.crash is None else outcome.crash[:4]] += 1
+        summary.faults[case.fault] += 1
+        summary.fault_seconds[case.fault] += outcome.seconds
+        summary.longest = max(summary.longest, outcome.seconds)
+        summary.commands[case.command.name] += 1
+        if bad:
+            summary.failures.append({"case": index, "command": case.command.name,
+                                     "fault": case.fault, "detail": case.detail,
+                                     "argv": case.argv, "status": outcome.status,
+                                     "problems": bad, "stderr": outcome.stderr[-600:]})
+        if log is not None and (index % 100 == 99 or bad):
+            print(f"[{index + 1}/{n}] {time.perf_counter() - t0:.0f} s, "
+                  f"{len(summary.failures)} failing" + (f": {bad}" if bad else ""), file=log,
+                  flush=True)
+        if index % 100 == 99 and not c.package_unchanged():
+            summary.failures.append({"case": index, "problems": ["the package's files changed"]})
+    if not c.package_unchanged():
+        summary.failures.append({"case": None, "problems": ["the package's files changed"]})
+    c.close()
+    summary.seconds = time.perf_counter() - t0
+    return summary
