@@ -27,8 +27,13 @@ def is_number(x: Any) -> bool:
 
 
 def is_finite_number(x: Any) -> bool:
-    """A real number, not a bool, neither NaN nor infinite."""
-    return is_number(x) and math.isfinite(float(x))
+    """A real number, not a bool, neither NaN nor infinite (nor an integer beyond the floats)."""
+    if not is_number(x):
+        return False
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:  # an int such as 10**400 (JSON and TOML read them)
+        return False
 
 
 def finite_number(value: Any, what: str) -> float:
@@ -39,6 +44,9 @@ def finite_number(value: Any, what: str) -> float:
         x = float(value)
     except (TypeError, ValueError):
         raise SymfallError(f"{what} must be a number, got {value!r}") from None
+    except OverflowError:
+        raise SymfallError(f"{what} must be finite, got an integer of {len(str(value))} "
+                           "digits") from None
     if not math.isfinite(x):
         raise SymfallError(f"{what} must be finite, got {value!r}")
     return x

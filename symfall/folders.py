@@ -159,7 +159,8 @@ def _owner(target: Path) -> str | None:
         what = KINDS.get(listed.kind or "", "a folder symfall wrote")
         if rel in (listed.dirs or ()) or any(k.startswith(rel + "/") for k in listed.files):
             return f"it is part of {above}, {what}"
-        held = next((p for p in inputs if above in p.parents), None)
+        real = above.resolve()
+        held = next((p for p in inputs if real in p.parents), None)
         if held is not None:
             return f"it is inside {above}, {what} that holds this command's input {held}"
     return None

@@ -335,6 +335,8 @@ def _write_entry(directory: Path, stem: str, data: bytes, cc: list[str],
     record = {"schema": _CACHE_SCHEMA, "so": path.name, "sha256": sha, "cc": list(cc),
               "flags": list(flags)}
     try:
+        if os.path.lexists(directory) and not directory.is_dir():
+            raise _CacheUnwritable("it is not a folder")
         directory.mkdir(parents=True, exist_ok=True)
         cleared = [note for p in (path, record_path) if (note := _make_way(p)) is not None]
         atomic_write_bytes(path, data)  # the library first: a record only describes a whole one

@@ -187,6 +187,8 @@ def draw_case(seed: int, index: int, sandbox: Path) -> Case:
     if fault == "cache":
         pool = [c for c in COMMANDS if c.name in ("simulate", "stats-only", "patterns")]
     command = rng.choices(pool, weights=[c.weight for c in pool])[0]
+    if index < len(COMMANDS) and COMMANDS[index] in pool:  # the first cases: each command once
+        command = COMMANDS[index]
     case = Case(index, command, fault)
     inputs = [str(sandbox / name) for name in command.inputs]
     out = _output_name(command, sandbox)

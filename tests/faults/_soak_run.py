@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import queue
 import random
@@ -140,7 +141,39 @@ def _reap_group(pgid: int, timeout_s: float = 10.0) -> None:
 # --------------------------------------------------------------------------------------------
 # Checking an outcome
 # --------------------------------------------------------------------------------------------
-def problems(case: Case, outcome: Outcome, before: dict, after: dict) -> list[str]:
+def _whole(path: Path) -> bool:
+    """An output as symfall writes it, whole: a folder with its manifest, a JSON or .npy file
+    that loads, a CSV that ends its last line."""
+    if not os.path.lexists(path):
+        return True
+    if path.is_dir():
+        return (path / ".symfall-manifest.json").is_file()
+    try:
+        if path.suffix == ".json":
+            json.loads(path.read_text(encoding="utf-8"))
+        elif path.suffix == ".npy":
+            import numpy as np
+
+            np.load(path)
+        elif path.suffix == ".csv":
+            return path.read_bytes().endswith(b"\n")
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+def _owned_now(case: Case, status: int | None) -> list[str]:
+    """What the command owned in this outcome: its output when it succeeded, when the fit
+    wrote its inadmissible model (status 3, by design), when a Ctrl-C came after the output
+    was in place (130: whole, checked apart), and a sweep's rows (whole rows, always)."""
+    if status in (0, 130) or case.command.name == "sweep" or (
+            status == 3 and case.command.name == "fit"):
+        return case.owned
+    return []
+
+
+def problems(case: Case, outcome: Outcome, before: dict, after: dict,
+             sandbox: Path | None = None) -> list[str]:
     """What is wrong with a case's outcome (empty: nothing)."""
     bad = []
     if outcome.crash == "hang":
@@ -162,8 +195,11 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict) -> list[st
             bad.append(f"more than the error line: {lines[:3]}")
     if case.must_refuse and outcome.status not in (2, None):
         bad.append(f"output fault {case.detail!r} not refused (status {outcome.status})")
-    owned = case.owned if outcome.status == 0 or case.command.name == "sweep" else []
+    owned = _owned_now(case, outcome.status)
     bad += changes(before, after, owned)
+    if sandbox is not None:
+        bad += [f"not whole: {rel}" for rel in owned if before.get(rel) != after.get(rel)
+                and not _whole(sandbox / rel)]
     return bad
 
 
@@ -221,7 +257,7 @@ class Campaign:
         tmp.mkdir()
         outcome = self._outcome(case, tmp)
         after = snapshot(sandbox)
-        bad = problems(case, outcome, before, after)
+        bad = problems(case, outcome, before, after, sandbox)
         if case.fault in ("signal", "cache"):
             left = [p.name for p in tmp.iterdir() if p.name != "xdg"]
             if left:

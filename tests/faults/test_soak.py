@@ -39,5 +39,7 @@ def test_soak(tmp_path):
     assert summary.cases == (1 if only is not None else CASES)
     assert not summary.failures, (summary.line() + "\n" + json.dumps(summary.failures[:5],
                                                                       indent=1, default=str))
-    assert set(summary.commands) >= ({"fit", "simulate", "codegen", "report"} if CASES >= 200
-                                     else set())
+    if only is None and CASES >= 20:  # every command had its cases
+        assert set(summary.commands) >= {"fit", "show", "match", "simulate", "codegen",
+                                         "patterns", "data", "epsilon", "report", "sweep",
+                                         "check", "bench"}, summary.commands
