@@ -272,6 +272,12 @@ def open_store(path: str | os.PathLike) -> Store:
     p = Path(path)
     lower = p.name.lower()
     check_not_package(p, str(p))
+    try:
+        os.stat(p)
+    except FileNotFoundError:
+        pass
+    except OSError as exc:  # a symbolic-link loop, a path through a file
+        raise SymfallError(f"cannot write {p}: {exc.strerror or exc}") from None
     if not p.parent.exists():
         raise SymfallError(f"cannot write {p}: directory {p.parent} does not exist")
     if lower.endswith(".parquet"):
