@@ -177,11 +177,19 @@ class Case:
     must_refuse: bool = False  # an output fault that must end in exit status 2
 
 
+#: The faults and their weights (per 100 cases).
+FAULTS = {"output": 31, "input": 28, "args": 11, "none": 17, "signal": 9, "cache": 3}
+
+
+def fault_of(seed: int, index: int) -> str:
+    """The fault of case ``index`` (the first draw of its random source)."""
+    return random.Random(f"{seed}:{index}").choices(list(FAULTS), list(FAULTS.values()))[0]
+
+
 def draw_case(seed: int, index: int, sandbox: Path) -> Case:
     """Case ``index``: its command and fault, drawn and prepared in ``sandbox``."""
     rng = random.Random(f"{seed}:{index}")
-    fault = rng.choices(["output", "input", "args", "none", "signal", "cache"],
-                        weights=[31, 28, 11, 17, 9, 3])[0]
+    fault = rng.choices(list(FAULTS), list(FAULTS.values()))[0]
     pool = COMMANDS if fault == "signal" else [c for c in COMMANDS if c.quick or
                                                 fault in ("output", "input")]
     if fault == "cache":

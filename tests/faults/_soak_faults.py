@@ -10,6 +10,7 @@ import os
 import random
 import shutil
 import socket
+import tempfile
 from pathlib import Path
 
 from symfall.io import PACKAGE_DIR
@@ -20,15 +21,16 @@ DAMAGES = ["fifo-so", "fifo-json", "zero-so", "dir-so", "dir-json", "loop-so", "
 
 
 def make_socket(path: Path) -> None:
-    """A UNIX socket at ``path`` (bound from its folder: a socket's path is short)."""
-    cwd = os.getcwd()
-    os.chdir(path.parent)
+    """A UNIX socket at ``path``: bound at a short name, then renamed there (a socket's path is
+    at most 107 bytes; no chdir, the soak's lanes share the working directory)."""
+    short = Path(tempfile.mkdtemp(prefix="sk", dir="/tmp"))
     try:
         s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        s.bind(path.name)
+        s.bind(str(short / "s"))
         s.close()
+        shutil.move(str(short / "s"), str(path))
     finally:
-        os.chdir(cwd)
+        shutil.rmtree(short, ignore_errors=True)
 
 
 # --------------------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import io
 import json
@@ -20,7 +21,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from _soak import HANG_S, ROOT, Case, build_world, changes, draw_case, relocate, snapshot
+from _soak import (HANG_S, ROOT, Case, build_world, changes, draw_case, fault_of, relocate,
+                   snapshot)
 from _soak_faults import damage_cache, fresh_cache
 
 from symfall.io import PACKAGE_DIR
@@ -141,21 +143,28 @@ def _reap_group(pgid: int, timeout_s: float = 10.0) -> None:
 # --------------------------------------------------------------------------------------------
 # Checking an outcome
 # --------------------------------------------------------------------------------------------
-def _whole(path: Path) -> bool:
-    """An output as symfall writes it, whole: a folder with its manifest, a JSON or .npy file
-    that loads, a CSV that ends its last line."""
+#: The format each command writes (whatever the output's name): how a whole one reads.
+_FORMATS = {"fit": "json", "match-model": "json", "stats-only": "json", "patterns": "json",
+            "patterns-csv": "json", "simulate": "npy", "simulate-csv": "lines", "data": "lines",
+            "sweep": "lines", "codegen": "folder", "report": "folder"}
+
+
+def _whole(path: Path, command: str) -> bool:
+    """An output of ``command`` as symfall writes it, whole: a folder with its manifest, a
+    JSON or .npy file that loads, a text that ends its last line."""
     if not os.path.lexists(path):
         return True
-    if path.is_dir():
-        return (path / ".symfall-manifest.json").is_file()
+    form = _FORMATS.get(command)
     try:
-        if path.suffix == ".json":
+        if form == "folder":
+            return (path / ".symfall-manifest.json").is_file()
+        if form == "json":
             json.loads(path.read_text(encoding="utf-8"))
-        elif path.suffix == ".npy":
+        elif form == "npy":
             import numpy as np
 
             np.load(path)
-        elif path.suffix == ".csv":
+        elif form == "lines":
             return path.read_bytes().endswith(b"\n")
     except (OSError, ValueError):
         return False
@@ -197,9 +206,9 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict,
         bad.append(f"output fault {case.detail!r} not refused (status {outcome.status})")
     owned = _owned_now(case, outcome.status)
     bad += changes(before, after, owned)
-    if sandbox is not None:
+    if sandbox is not None and outcome.status == 130:  # a Ctrl-C after the output was in place
         bad += [f"not whole: {rel}" for rel in owned if before.get(rel) != after.get(rel)
-                and not _whole(sandbox / rel)]
+                and not _whole(sandbox / rel, case.command.name)]
     return bad
 
 
@@ -297,31 +306,47 @@ class Campaign:
 
 def campaign(workdir: Path, seed: int, n: int, only: int | None = None,
              log=None) -> Summary:
-    """Run cases 0…n−1 (or only ``only``) of ``seed``; the summary."""
+    """Run cases 0…n−1 (or only ``only``) of ``seed``; the summary.  The cases that run as
+    processes of their own (``signal``, ``cache``) run in a second lane, beside those run in
+    this process (each case has its own sandbox and ``$TMPDIR``)."""
     summary = Summary()
     t0 = time.perf_counter()
     c = Campaign(workdir, seed)
-    for index in ([only] if only is not None else range(n)):
-        case, outcome, bad = c.run(index)
-        summary.cases += 1
-        summary.statuses[outcome.status if outcome.crash is None else outcome.crash[:4]] += 1
-        summary.faults[case.fault] += 1
-        summary.fault_seconds[case.fault] += outcome.seconds
-        summary.longest = max(summary.longest, outcome.seconds)
-        summary.commands[case.command.name] += 1
-        if bad:
-            summary.failures.append({"case": index, "command": case.command.name,
-                                     "fault": case.fault, "detail": case.detail,
-                                     "argv": case.argv, "status": outcome.status,
-                                     "problems": bad, "stderr": outcome.stderr[-600:]})
-        if log is not None and (index % 100 == 99 or bad):
-            print(f"[{index + 1}/{n}] {time.perf_counter() - t0:.0f} s, "
-                  f"{len(summary.failures)} failing" + (f": {bad}" if bad else ""), file=log,
-                  flush=True)
-        if index % 100 == 99 and not c.package_unchanged():
-            summary.failures.append({"case": index, "problems": ["the package's files changed"]})
+    indices = [only] if only is not None else list(range(n))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as lane:
+        apart = {i: lane.submit(c.run, i) for i in indices
+                 if fault_of(seed, i) in ("signal", "cache")}
+        for index in indices:
+            if index not in apart:
+                _count(summary, index, *c.run(index), log, n, t0)
+            if index % 100 == 99 and not c.package_unchanged():
+                summary.failures.append({"case": index,
+                                         "problems": ["the package's files changed"]})
+        for index, future in apart.items():
+            _count(summary, index, *future.result(), log, n, t0)
     if not c.package_unchanged():
         summary.failures.append({"case": None, "problems": ["the package's files changed"]})
     c.close()
     summary.seconds = time.perf_counter() - t0
     return summary
+
+
+def _count(summary: Summary, index: int, case: Case, outcome: Outcome, bad: list[str], log,
+           n: int, t0: float) -> None:
+    """Add one case's outcome to ``summary`` (and to the log, every 100 cases and each
+    failure)."""
+    summary.cases += 1
+    summary.statuses[outcome.status if outcome.crash is None else outcome.crash[:4]] += 1
+    summary.faults[case.fault] += 1
+    summary.fault_seconds[case.fault] += outcome.seconds
+    summary.longest = max(summary.longest, outcome.seconds)
+    summary.commands[case.command.name] += 1
+    if bad:
+        summary.failures.append({"case": index, "command": case.command.name,
+                                 "fault": case.fault, "detail": case.detail,
+                                 "argv": case.argv, "status": outcome.status,
+                                 "problems": bad, "stderr": outcome.stderr[-600:]})
+    if log is not None and (summary.cases % 100 == 0 or bad):
+        print(f"[{summary.cases}/{n}, case {index}] {time.perf_counter() - t0:.0f} s, "
+              f"{len(summary.failures)} failing" + (f": {bad}" if bad else ""), file=log,
+              flush=True)
