@@ -127,24 +127,42 @@ def write_output(path: str, values) -> None:
         raise SymfallError(f"cannot tell the format of {path}: use a .npy or .csv extension")
 
 
-def check_sizes(args) -> None:
-    """Refuse, before anything runs, a request past the sweep's caps (one line).
-
-    ``--burn-in`` and ``--steps`` x ``--trajectories`` may each be at most
-    :data:`symfall.sweep.MAX_STEPS` (the most steps a sweep task may simulate), and the
-    returned array (plus, for the Python backends and the baselines, one trajectory with its
-    burn-in) must fit in this machine's memory.
-    """
-    from ..io import check_memory
+def check_caps(args, kept: bool = True) -> bool:
+    """Refuse a ``--burn-in`` or ``--steps`` x ``--trajectories`` past
+    :data:`symfall.sweep.MAX_STEPS` (the most steps a sweep task may simulate), one line;
+    ``kept``: the trajectories are returned (the message gives their memory).  False when the
+    counts are out of range (the simulator says what is wrong)."""
     from ..sweep.driver import MAX_STEPS
 
     steps, burn_in = args.steps, args.burn_in
     m = 1 if args.trajectories is None else args.trajectories
     if steps < 1 or m < 1 or burn_in < 0:
-        return  # the simulator says what is wrong
+        return False
     if burn_in > MAX_STEPS:
         raise SymfallError(f"--burn-in {burn_in} is more than one run may simulate "
                            f"({MAX_STEPS:.0e} steps, the sweep's cap); use a shorter burn-in")
+    if steps * m > MAX_STEPS and not kept:
+        raise SymfallError(f"--steps {steps} x --trajectories {m} = {steps * m:.3g} steps is "
+                           f"more than one run may simulate ({MAX_STEPS:.0e} steps, the sweep's "
+                           "cap); ask for fewer, or run several seeds")
+    return True
+
+
+def check_sizes(args) -> None:
+    """Refuse, before anything runs, a request past the sweep's caps (one line).
+
+    ``--burn-in`` and ``--steps`` x ``--trajectories`` may each be at most
+    :data:`symfall.sweep.MAX_STEPS` (:func:`check_caps`), and the returned array (plus, for
+    the Python backends and the baselines, one trajectory with its burn-in) must fit in this
+    machine's memory.
+    """
+    from ..io import check_memory
+    from ..sweep.driver import MAX_STEPS
+
+    if not check_caps(args):
+        return
+    steps, burn_in = args.steps, args.burn_in
+    m = 1 if args.trajectories is None else args.trajectories
     if steps * m > MAX_STEPS:
         raise SymfallError(f"--steps {steps} x --trajectories {m} = {steps * m:.3g} steps "
                            f"({8 * steps * m / 2**30:.3g} GiB of memory) is more than one run may "
@@ -173,6 +191,7 @@ def run_stats_only(args, model) -> int:
         raise SymfallError("--stats-only is for the soft-lasso model")
     if args.output is not None and not args.output.lower().endswith(".json"):
         raise SymfallError(f"--stats-only writes JSON: use a .json extension, not {args.output}")
+    check_caps(args, kept=False)  # (no trajectory is kept: no memory to check)
     stats = simulate(model, steps=args.steps, seed=args.seed, backend=args.backend or "c",
                      v0=args.v0, v1=args.v1, burn_in=args.burn_in,
                      trajectories=args.trajectories, random_init=args.random_init,

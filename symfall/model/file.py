@@ -133,7 +133,14 @@ class Model:
         the file named on the first line; ``unsimulable`` why the mixture cannot drive the
         simulation (a last ``simulable  NO`` line).
         """
-        return summary_text(self.to_dict(), path, unsimulable)
+        try:
+            return summary_text(self.to_dict(), path, unsimulable)
+        except (TypeError, KeyError, AttributeError, IndexError, ValueError) as exc:
+            # a key the loader leaves to its readers (a diagnostics figure, a mixture's part)
+            # is not what symfall writes: one line, not a traceback
+            raise SymfallError(f"{path or 'the model'} cannot be shown: a key is not as symfall "
+                               f"writes it ({type(exc).__name__}: {exc}); see "
+                               "docs/model-file.md") from None
 
     # ---- JSON ---------------------------------------------------------------------------
     def to_dict(self) -> dict:

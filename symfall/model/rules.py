@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterator, Mapping
 from ..errors import SymfallError
 
 __all__ = ["Rule", "NUMBER_RULES", "FINITE", "FINITE_OR_NULL", "POSITIVE", "POSITIVE_OR_NULL",
-           "NON_NEGATIVE", "NON_NEGATIVE_OR_NULL", "FRACTION", "COUNT", "PAIR",
+           "NON_NEGATIVE", "NON_NEGATIVE_OR_NULL", "FRACTION", "COUNT", "PAIR", "WINDOW_ORDER",
            "check_finite_everywhere", "check_numbers", "check_parts"]
 
 
@@ -70,11 +70,16 @@ COUNT = Rule("an integer >= 0", lambda x: isinstance(x, int) and not isinstance(
 PAIR = Rule("a pair [min, max] of finite numbers with min <= max",
             lambda x: isinstance(x, list) and len(x) == 2 and all(map(_real, x))
             and float(x[0]) <= float(x[1]))
+WINDOW_ORDER = Rule("null or [window, order], two integers with window > order >= 0",
+                    lambda x: isinstance(x, list) and len(x) == 2
+                    and all(isinstance(k, int) and not isinstance(k, bool) for k in x)
+                    and x[0] > x[1] >= 0, null=True)
 
 #: Every number the loader reads, and its rule (one line a key; ``*``: every key of an object).
 NUMBER_RULES: dict[str, Rule] = {
     "data.n": COUNT,
     "data.dt": POSITIVE,
+    "data.smooth": WINDOW_ORDER,
     "fit.alpha": NON_NEGATIVE,
     "fit.alpha_max": NON_NEGATIVE_OR_NULL,
     "fit.residual": NON_NEGATIVE_OR_NULL,

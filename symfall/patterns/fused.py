@@ -204,6 +204,9 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
     steps = integer(steps, "the number of steps N", 1)
     burn_in = integer(burn_in, "the burn-in", 0)
     m = 1 if trajectories is None else integer(trajectories, "the number of trajectories M", 1)
+    if m * (steps + burn_in) >= 2**53:  # the C loop's counts and the statistics' float sums
+        raise SymfallError(f"{m} x ({steps} steps + a burn-in of {burn_in}) is more steps than "
+                           "one run can count (2^53); ask for fewer")
     if backend not in backends.BACKENDS:
         raise SymfallError(f"unknown backend {backend!r}; choose one of "
                            f"{', '.join(backends.BACKENDS)}")

@@ -190,8 +190,9 @@ def draw_case(seed: int, index: int, sandbox: Path) -> Case:
     """Case ``index``: its command and fault, drawn and prepared in ``sandbox``."""
     rng = random.Random(f"{seed}:{index}")
     fault = rng.choices(list(FAULTS), list(FAULTS.values()))[0]
-    pool = COMMANDS if fault == "signal" else [c for c in COMMANDS if c.quick or
-                                                fault in ("output", "input")]
+    pool = COMMANDS if fault == "signal" else [  # a slow command only where the fault applies
+        c for c in COMMANDS if c.quick or (fault == "output" and c.output is not None)
+        or (fault == "input" and c.inputs)]
     if fault == "cache":
         pool = [c for c in COMMANDS if c.name in ("simulate", "stats-only", "patterns")]
     command = rng.choices(pool, weights=[c.weight for c in pool])[0]

@@ -174,6 +174,7 @@ def _tampered(tmp_path: Path, section: str, key: str, value) -> Path:
     ("data", "dt", 0.0, ["data.dt", "positive"]),
     ("data", "n", 10 ** 400, ["data.n"]),
     ("diagnostics", "mean_ddv", math.inf, ["diagnostics.mean_ddv"]),
+    ("data", "smooth", -1.0, ["data.smooth", "[window, order]"]),  # found by the soak
 ])
 @pytest.mark.parametrize("command", ["show", "simulate", "match", "codegen"])
 def test_a_tampered_model_number_is_refused_by_every_command(tmp_path, capsys, section, key,
@@ -188,6 +189,35 @@ def test_a_tampered_model_number_is_refused_by_every_command(tmp_path, capsys, s
     line = _refused_here(tmp_path, capsys, *args, words=[str(path), *words])
     assert "cannot write" not in line
     assert not (tmp_path / "c").exists()
+
+
+def test_show_on_a_diagnostics_figure_that_is_not_what_symfall_writes(tmp_path, capsys):
+    """A key the loader leaves to its reader (found by the soak: a traceback from show)."""
+    obj = make_model("uniform")
+    obj["diagnostics"]["tests"] = [1, 2]
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(obj))
+    _refused_here(tmp_path, capsys, "show", path, words=[str(path), "cannot be shown"])
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--steps", "1" + "0" * 30], ["--steps", "1e+10 steps"]),
+    (["--steps", "100", "--burn-in", "1" + "0" * 30], ["--burn-in"]),
+    (["--steps", "100000", "--trajectories", "1000000"], ["--trajectories"]),
+])
+def test_simulate_stats_only_has_the_caps_of_simulate(tmp_path, capsys, model_file, extra,
+                                                      words):
+    """Found by the soak: --steps 1e30 --stats-only ended in a numpy traceback, and a burn-in
+    of 1e30 would have run for ever."""
+    _refused_here(tmp_path, capsys, "simulate", model_file, "--stats-only", "--seed", "1",
+                  *extra, "-o", tmp_path / "s.json", words=words)
+
+
+def test_the_statistics_api_refuses_a_count_past_the_loop(model_file):
+    import symfall
+
+    with pytest.raises(SymfallError, match="2\\^53"):
+        symfall.simulate(json.loads(model_file.read_text()), steps=10 ** 30, seed=1, stats=True)
 
 
 def test_an_untouched_model_file_passes_every_rule(tmp_path):
