@@ -90,6 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     held = _Warnings()
     _ERROR_PRINTED.clear()
+    _PRINTED_STATUS.clear()
     with warnings.catch_warnings():
         warnings.simplefilter("default")
         warnings.showwarning = held.show
@@ -134,11 +135,14 @@ def _run(argv: Sequence[str] | None) -> tuple[int, argparse.Namespace | None]:
 
 
 def _error(message: str, status: int) -> int:
+    """Print the one error line (the first only) and return the status it goes with: once a
+    line is printed, its status stands (a Ctrl-C after it does not turn it into 130)."""
     with _EXIT_LOCK:
         if not _ERROR_PRINTED.is_set():
             _ERROR_PRINTED.set()
+            _PRINTED_STATUS[:] = [status]
             print(f"symfall: error: {message}", file=sys.stderr, flush=True)
-    return status
+    return _PRINTED_STATUS[0] if _PRINTED_STATUS else status
 
 
 # --------------------------------------------------------------------------------------------
@@ -149,6 +153,8 @@ INTERRUPT_GRACE_S = 0.8
 _EXIT_LOCK = threading.Lock()
 _INTERRUPTED = threading.Event()
 _ERROR_PRINTED = threading.Event()
+#: The status of the error line printed (empty until one is): the status the process ends with.
+_PRINTED_STATUS: list[int] = []
 
 
 def _watchdog() -> None:
@@ -162,7 +168,7 @@ def _watchdog() -> None:
         remove_live()
         if not _ERROR_PRINTED.is_set():
             print("symfall: error: interrupted", file=sys.stderr, flush=True)
-        os._exit(130)
+        os._exit(_PRINTED_STATUS[0] if _PRINTED_STATUS else 130)
 
 
 def _on_sigint(signum, frame) -> None:
@@ -202,6 +208,8 @@ def _leave(status: int) -> None:
     """
     signal.signal(signal.SIGINT, _note_sigint)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _PRINTED_STATUS and _PRINTED_STATUS[0] != 130:
+        sys.exit(_PRINTED_STATUS[0])  # the command failed, said so, and a Ctrl-C came after
     if status == 130 or _INTERRUPTED.is_set():
         exit_interrupted()
     sys.exit(status)
@@ -222,7 +230,7 @@ def exit_interrupted() -> None:
         with contextlib.suppress(OSError, ValueError):
             sys.stdout.flush()
             sys.stderr.flush()
-        os._exit(130)
+        os._exit(_PRINTED_STATUS[0] if _PRINTED_STATUS else 130)
 
 
 def console_main() -> None:

@@ -341,7 +341,7 @@ def remove_live() -> None:
     """Remove every temporary file and staging folder this process has open (see _LIVE)."""
     for path in list(_LIVE):
         if os.path.isdir(path) and not os.path.islink(path):
-            shutil.rmtree(path, ignore_errors=True)
+            _remove_tree(path)
         else:
             with contextlib.suppress(OSError):
                 os.unlink(path)
@@ -402,9 +402,18 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
     return path
 
 
+def _remove_tree(path: str | os.PathLike) -> None:
+    """``shutil.rmtree``, tried again while the folder is still there (another thread or a
+    dying child was still writing into it), at most three times; never raises."""
+    for _ in range(3):
+        shutil.rmtree(path, ignore_errors=True)
+        if not os.path.lexists(path):
+            return
+
+
 def remove_temp_dir(path: str | os.PathLike) -> None:
     """Remove a folder of :func:`make_temp_dir` (and forget it)."""
-    shutil.rmtree(path, ignore_errors=True)
+    _remove_tree(path)
     _LIVE.discard(str(path))
 
 

@@ -157,13 +157,42 @@ def _fresh_load(cache: Path) -> tuple[float, bool]:
     env = dict(os.environ, XDG_CACHE_HOME=str(cache))
     root = str(Path(__file__).resolve().parents[1])
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    proc = subprocess.run([sys.executable, "-c", _FRESH_LOAD], env=env, capture_output=True,
-                          text=True, timeout=300)
+    # its own session: a Ctrl-C reaches this process, which stops the child's whole group
+    # (the child and its compiler) before the cache folder is removed, so nothing of theirs
+    # outlives the benchmark in the cache or $TMPDIR
+    proc = subprocess.Popen([sys.executable, "-c", _FRESH_LOAD], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=300)
+    except BaseException:
+        _stop_group(proc)
+        raise
     if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        last = (stderr.strip().splitlines() or ["no output"])[-1]
         raise RuntimeError(f"the kernel could not be built in a fresh process: {last}")
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out = json.loads(stdout.strip().splitlines()[-1])
     return float(out["ms"]), bool(out["compiled"])
+
+
+def _stop_group(proc: subprocess.Popen, grace_s: float = 0.3) -> None:
+    """SIGINT to ``proc``'s process group (its finally blocks remove its build folder, the
+    compiler removes its temporaries), SIGKILL to what is left after ``grace_s``."""
+    import signal
+
+    for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(proc.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            return
+        try:
+            proc.wait(timeout=wait_s)
+        except subprocess.TimeoutExpired:
+            continue
+        try:  # the child is gone; its compiler may not be yet
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            return
 
 
 def _numpy_where_lfilter(model: dict, setup, steps: int, seed: int) -> np.ndarray:

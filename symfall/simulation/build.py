@@ -314,8 +314,12 @@ def _compile(build: Path, sources: dict[str, str], main: str, cc: list[str],
     out = "out.so"
     # relative names in the build folder: the library's bytes do not depend on its path
     cmd = [*cc, *flags, "-o", out, main, "-lm"]
+    # the compiler's own temporaries (cc*.s) go into the build folder too: a compiler killed
+    # by a Ctrl-C leaves them there, removed with the folder, not in $TMPDIR
+    env = dict(os.environ, TMPDIR=str(build), TMP=str(build), TEMP=str(build))
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=build)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=build,
+                              env=env)
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise CompilerUnavailable(f"{cc[0]} failed: {exc}") from None
     if proc.returncode != 0 or not Path(build, out).is_file():

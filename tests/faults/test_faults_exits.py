@@ -73,6 +73,21 @@ def test_a_sigint_storm_as_the_command_ends_never_kills_by_the_signal():
         _ended_well(proc, proc.stderr)
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_a_ctrl_c_after_the_error_line_keeps_its_status():
+    """Found by the soak: a command failed (exit 2, its line printed), a Ctrl-C came as it
+    ended, and the status became 130 under the other command's error line."""
+    failing = STORM.replace('["epsilon", "--omega2", "0.05", "--lam", "0.1", "--k2", "2"]',
+                            '["epsilon", "--omega2", "-1", "--lam", "0.1", "--k2", "2"]')
+    for _ in range(5):
+        proc = subprocess.run([sys.executable, "-c", failing], capture_output=True, text=True,
+                              env=_env(), timeout=120)
+        assert proc.returncode == 2, (proc.returncode, proc.stderr)
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("symfall: error:"), proc.stderr
+        assert "interrupted" not in lines[0]
+
+
 #: A Ctrl-C while the command line is still being imported (before its handler is in place).
 EARLY = """
 import sys
@@ -179,6 +194,29 @@ def test_an_interrupted_sweep_leaves_nothing_in_tmpdir(tmp_path, model_file, to_
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "symfall: error: interrupted"
+    assert _settled_listing(tmp) == []
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+@pytest.mark.parametrize("to_group, after_s", [(False, 1.0), (False, 2.5), (True, 1.5)])
+def test_an_interrupted_bench_leaves_nothing_in_tmpdir(tmp_path, to_group, after_s):
+    """Found by the soak: the compile benchmark's fresh interpreter (and its compiler) outlived
+    a Ctrl-C to the process and left its build folder and cache folder in $TMPDIR."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "symfall", "bench", "simulate", "--steps",
+                             "20000", "--repeat", "1"], cwd=tmp_path,
+                            env=_env(TMPDIR=str(tmp), XDG_CACHE_HOME=str(tmp_path / "xdg")),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    time.sleep(after_s)  # in the compile benchmark's fresh interpreters
+    if to_group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    _ended_well(proc, err)
     assert _settled_listing(tmp) == []
 
 
