@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import _thread
 import argparse
+import contextlib
 import importlib
 import os
 import signal
@@ -89,6 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     held = _Warnings()
     _ERROR_PRINTED.clear()
+    _PRINTED_STATUS.clear()
     with warnings.catch_warnings():
         warnings.simplefilter("default")
         warnings.showwarning = held.show
@@ -108,7 +110,7 @@ def _run(argv: Sequence[str] | None) -> tuple[int, argparse.Namespace | None]:
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
             return 2, args
-        with command_inputs():  # no output of the command may replace one of its inputs
+        with command_inputs(args.command):  # no output may replace one of its inputs
             return int(args.func(args) or 0), args
     except SymfallError as exc:
         return _error(" ".join(str(exc).split()), exc.exit_status), args  # always one line
@@ -133,11 +135,14 @@ def _run(argv: Sequence[str] | None) -> tuple[int, argparse.Namespace | None]:
 
 
 def _error(message: str, status: int) -> int:
+    """Print the one error line (the first only) and return the status it goes with: once a
+    line is printed, its status stands (a Ctrl-C after it does not turn it into 130)."""
     with _EXIT_LOCK:
         if not _ERROR_PRINTED.is_set():
             _ERROR_PRINTED.set()
+            _PRINTED_STATUS[:] = [status]
             print(f"symfall: error: {message}", file=sys.stderr, flush=True)
-    return status
+    return _PRINTED_STATUS[0] if _PRINTED_STATUS else status
 
 
 # --------------------------------------------------------------------------------------------
@@ -148,6 +153,8 @@ INTERRUPT_GRACE_S = 0.8
 _EXIT_LOCK = threading.Lock()
 _INTERRUPTED = threading.Event()
 _ERROR_PRINTED = threading.Event()
+#: The status of the error line printed (empty until one is): the status the process ends with.
+_PRINTED_STATUS: list[int] = []
 
 
 def _watchdog() -> None:
@@ -161,7 +168,7 @@ def _watchdog() -> None:
         remove_live()
         if not _ERROR_PRINTED.is_set():
             print("symfall: error: interrupted", file=sys.stderr, flush=True)
-        os._exit(130)
+        os._exit(_PRINTED_STATUS[0] if _PRINTED_STATUS else 130)
 
 
 def _on_sigint(signum, frame) -> None:
@@ -174,11 +181,56 @@ def _on_sigint(signum, frame) -> None:
 def _unraisable(args) -> None:
     """A KeyboardInterrupt raised where Python cannot propagate it (a weakref callback, a
     finaliser) is not printed and lost: it is delivered again, from another thread, a moment
-    later, where it can unwind the command (the watchdog still bounds the time)."""
+    later, where it can unwind the command (the watchdog still bounds the time).  A SIGINT
+    that Python could not hand to a handler because :func:`_leave` had just set it aside
+    ("Signal 2 ignored due to race condition") counts as the Ctrl-C it was."""
     if isinstance(args.exc_value, KeyboardInterrupt):
         threading.Timer(0.01, _thread.interrupt_main).start()
         return
+    if isinstance(args.exc_value, OSError) and "race condition" in str(args.exc_value):
+        _INTERRUPTED.set()
+        return
     sys.__unraisablehook__(args)
+
+
+def _note_sigint(signum, frame) -> None:
+    """SIGINT once the command has ended: recorded, not raised (see :func:`_leave`)."""
+    _INTERRUPTED.set()
+
+
+def _leave(status: int) -> None:
+    """End the process with ``status``, or with 130 and the error line after a Ctrl-C.
+
+    Once the command has returned, a SIGINT is first recorded (not raised), then ignored: Python
+    resets a handler of its own to the default while it shuts down, so a Ctrl-C in that last
+    moment would otherwise kill the process by the signal (status −2) without a word.  A Ctrl-C
+    that came before the command's status was settled gives 130 and the error line.
+    """
+    signal.signal(signal.SIGINT, _note_sigint)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _PRINTED_STATUS and _PRINTED_STATUS[0] != 130:
+        sys.exit(_PRINTED_STATUS[0])  # the command failed, said so, and a Ctrl-C came after
+    if status == 130 or _INTERRUPTED.is_set():
+        exit_interrupted()
+    sys.exit(status)
+
+
+def exit_interrupted() -> None:
+    """End the process at once with status 130, the error line printed once, after removing
+    this process's temporaries (a later Ctrl-C is ignored meanwhile)."""
+    from .io import remove_live
+
+    with contextlib.suppress(ValueError):  # (not in the main thread: it is ending anyway)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with _EXIT_LOCK:
+        remove_live()
+        if not _ERROR_PRINTED.is_set():
+            _ERROR_PRINTED.set()
+            print("symfall: error: interrupted", file=sys.stderr)
+        with contextlib.suppress(OSError, ValueError):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(_PRINTED_STATUS[0] if _PRINTED_STATUS else 130)
 
 
 def console_main() -> None:
@@ -194,13 +246,11 @@ def console_main() -> None:
     # options from here: after a Ctrl-C it still unlinks what the workers left, without a
     # "leaked semaphore objects" line after the error line
     sys.warnoptions.append("ignore::UserWarning:multiprocessing.resource_tracker")
-    status = main()
-    if status == 130 or _INTERRUPTED.is_set():
-        with _EXIT_LOCK:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(130)
-    sys.exit(status)
+    try:
+        status = main()
+    except KeyboardInterrupt:  # after the command, while its warnings were printed
+        status = _error("interrupted", 130)
+    _leave(status)
 
 
 if __name__ == "__main__":  # pragma: no cover

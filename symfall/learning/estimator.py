@@ -29,6 +29,7 @@ from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.noise import NoiseModel, noise_model
 from ..series.parts import two_parts
 from ..series.reading import Series
+from ..series.resampling import per_second
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
 from .intervals import interval_record
 from .lasso import LassoFit, penalized_fit
@@ -135,18 +136,6 @@ def _coefficients(names: Sequence[str], b: np.ndarray) -> dict[str, float]:
     return coefficients
 
 
-def _per_second(x: float | None, dt: float, power: int, name: str) -> float | None:
-    """x per step^power → per second^power; refuses a result that is not finite."""
-    if x is None:
-        return None
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        y = float(np.float64(x) / np.float64(dt) ** power)
-    if not math.isfinite(y):
-        raise SymfallError(f"{name} = {x:g} per step cannot be written per second with a time "
-                           f"step of {dt:g} s (the result is not a finite number)")
-    return y
-
-
 def _parameters(d: Derivatives, corr: Corrected, coefficients: dict, dt: float):
     """(v̄, σ² [velocity²], λ [per step]) from the corrected moments, (ω² [per step²], c, d, k²)
     from the coefficients (newmainresult), and the reason when inadmissible."""
@@ -164,8 +153,8 @@ def _parameters(d: Derivatives, corr: Corrected, coefficients: dict, dt: float):
         (omega2, c, dd, k2), reason = _derived(betas, vbar, sigma2)
     params = {
         "vbar": vbar, "sigma2": sigma2, "lam": lam, "omega2": omega2, "c": c, "d": dd, "k2": k2,
-        "lam_per_s": _per_second(lam, dt, 1, "lambda"),
-        "omega2_per_s2": _per_second(omega2, dt, 2, "omega2"),
+        "lam_per_s": per_second(lam, dt, 1, "lambda"),
+        "omega2_per_s2": per_second(omega2, dt, 2, "omega2"),
         "betas": betas,
     }
     return params, reason
@@ -180,10 +169,10 @@ def _diagnostics(series: Series, d: Derivatives, gram: np.ndarray, fixed: int,
     sd = float(d.ddv.std())
     diag.update({
         "mean_ddv": float(d.ddv.mean()),
-        "mean_ddv_per_s2": _per_second(float(d.ddv.mean()), series.dt, 2, "mean v''"),
+        "mean_ddv_per_s2": per_second(float(d.ddv.mean()), series.dt, 2, "the mean of v''"),
         "mean_ddv_over_sd": float(d.ddv.mean()) / sd if sd > 0 else None,
         "rms_dv": float(np.sqrt(np.mean(d.dv**2))),
-        "rms_dv_per_s": _per_second(float(np.sqrt(np.mean(d.dv**2))), series.dt, 1, "rms v'"),
+        "rms_dv_per_s": per_second(float(np.sqrt(np.mean(d.dv**2))), series.dt, 1, "RMS v'"),
         "gram_condition": float(w[-1] / w[0]) if w[0] > 0 else None,
         "gram_positive": bool(w[0] > 0),
         "polished": bool(polished),

@@ -159,6 +159,12 @@ def mixture_split(v) -> dict:
     return out
 
 
+def _single_valued_part(v: np.ndarray, thr: float) -> bool:
+    """True when the split at ``thr`` leaves a part with fewer than two distinct values."""
+    low, high = v[v <= thr], v[v > thr]
+    return any(p.size == 0 or p.min() == p.max() for p in (low, high))
+
+
 def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
     """(threshold, ``parts.split``) for a given threshold or a method."""
     if threshold is not None:
@@ -185,6 +191,10 @@ def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
         thr, rule = otsu_threshold(v, gap), "otsu within the mixture's gap"
     except SymfallError:
         thr, rule = boundary, "the mixture's decision boundary (no gap)"
+    if _single_valued_part(v, thr) and not _single_valued_part(v, otsu):
+        return otsu, {"method": "otsu", **info, "mixture": mix,
+                      "note": f"the Gaussian mixture's threshold {thr:g} leaves a part of one "
+                              "value; Otsu's threshold splits"}
     return thr, {"method": "gaussian-mixture", **info, "mixture": {**mix, "boundary": boundary},
                  "gap": list(gap) if gap[0] < gap[1] else None, "threshold_rule": rule,
                  "separation": mix["separation"], "misclassified": mix.get("misclassified")}
@@ -202,6 +212,10 @@ def two_parts(v, threshold: float | None = None, method: str = "mixture") -> dic
             f"the split at v = {thr:g} leaves one part empty (v ranges over "
             f"[{v.min():g}, {v.max():g}])"
         )
+    for name, part in (("low", low), ("high", high)):
+        if part.min() == part.max():  # a variance of 0: no distribution to superpose
+            raise SymfallError(f"the split at v = {thr:g} leaves the {name} part with the one "
+                               f"value v = {part[0]:g}; each part needs two distinct velocities")
     return {
         "threshold": thr,
         "rule": split["method"],

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from .kernel import DISCRETISATION_CODES, FAMILY_CODES, kernel_sources
-from ..io import OutputFolder
+from ..folders import OutputFolder
 from .setup import SimulationSetup, setup_from_model
 
 __all__ = ["export_sources", "export_models", "export_c", "write_files", "model_header", "MAIN_C"]
@@ -212,12 +212,12 @@ def export_c(model: Any, directory: str | Path, discretisation: str | None = Non
     """Write the standalone export into ``directory``, swapped in whole with a manifest.
 
     The folder may be new, empty or a previous export left unchanged
-    (:class:`symfall.io.OutputFolder`); one holding anything else (a user's Makefile) is
+    (:class:`symfall.folders.OutputFolder`); one holding anything else (a user's Makefile) is
     refused.  Returns the paths written.  Raises :class:`SymfallError` for an invalid model or
     an unusable directory; nothing is written then.
     """
     files = export_sources(model, discretisation, source, with_stats)
-    folder = OutputFolder(directory, "-o")
+    folder = OutputFolder(directory, "-o", kind="c-export")
     with folder as staging:
         write_files(staging, files)
     return [Path(directory) / name for name in files]

@@ -21,6 +21,7 @@ EXTERNAL = {
     "valgrind": re.compile(r"^valgrind not installed$"),
     "Chromium": re.compile(r"^chromium not installed$"),
     "root": re.compile(r"needs root$"),
+    "a user other than root (root reads every folder)": re.compile(r"^needs a user other than root$"),
     "the fork start method": re.compile(r"^no fork start method$"),
     "POSIX signals": re.compile(r"^POSIX signals$"),
     "the drops outside the repository": re.compile(r"^\.\./shared/data/[\w.-]+ absent$"),
