@@ -8,7 +8,7 @@ The package is laid out by the method's stages, each importing only from those b
 :mod:`symfall.symbolic` → :mod:`symfall.series` → :mod:`symfall.model` → :mod:`symfall.learning`
 → :mod:`symfall.mixtures` → :mod:`symfall.simulation` → :mod:`symfall.patterns` →
 :mod:`symfall.report`, :mod:`symfall.sweep` and :mod:`symfall.notebook` →
-:mod:`symfall.commands` (the command line).
+:mod:`symfall.campaign` → :mod:`symfall.commands` (the command line).
 
 In a notebook::
 
@@ -54,6 +54,7 @@ _LAZY = {
     "export_c": "symfall.simulation.export",
     "pattern_statistics": "symfall.patterns.statistics",
     "run_report": "symfall.report.pipeline",
+    "Campaign": "symfall.campaign.api",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -39,6 +39,7 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "data path": ("symfall data path",),
     "bench": ("symfall bench simulate --steps 100000",),
     "sweep": ("symfall sweep docs/sweep-example.toml -o results.csv --workers 2",),
+    "campaign": ("symfall campaign campaign.toml -o results --workers 2",),
 }
 
 _WIDTH = 96  # the docstrings' line length

@@ -9,7 +9,7 @@ The read line (what was read from the data, :meth:`symfall.series.Series.describ
 under the title.
 
 Section 1, the fit, is rendered from ``report.md`` as it is written, whatever it holds: the noise
-model of the fit (its own subsection, issue 20) appears there when the Markdown has it; the
+model of the fit (its own subsection) appears there when the Markdown has it; the
 place is marked in the page (``<section id="section-1" class="fit">`` and the comment
 ``symfall: section 1``).
 """
@@ -22,7 +22,7 @@ import re
 from pathlib import Path
 from typing import Callable, Mapping
 
-__all__ = ["report_html", "markdown_html", "inline_html"]
+__all__ = ["report_html", "html_page", "markdown_html", "inline_html"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"Helvetica Neue",Arial,sans-serif;
@@ -205,8 +205,14 @@ def report_html(result: Mapping, markdown: str, folder: str | Path) -> str:
     if read and f"Read: {read}" not in markdown:
         line = f'<p class="read"><strong>Read:</strong> {html.escape(read)}</p>'
         body = body.replace("</h1>", "</h1>\n" + line, 1)
-    title = html.escape((result.get("data") or {}).get("label") or "symfall report")
+    title = (result.get("data") or {}).get("label") or "symfall report"
+    return html_page(f"symfall report: {title}", body)
+
+
+def html_page(title: str, body: str) -> str:
+    """A whole self-contained page: ``body`` (HTML) under the report's style sheet, ``title``
+    (text) its title; nothing fetched from anywhere."""
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            f"<title>symfall report: {title}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
+            f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
             f"{body}\n</body>\n</html>\n")

@@ -45,7 +45,8 @@ from ..errors import SymfallError
 from .rows import failed_row, one_line
 from .spec import Sweep, Task, load_spec
 from .store import CsvStore, INSTALL_HINT, Store, open_store
-from .summary import Progress, summary_table
+from .progress import Progress
+from .summary import summary_table
 from .task import DEFAULT_CHUNK, bundle_size, kernel_error, run_tasks, warm_kernel
 
 __all__ = ["SweepResult", "require_dask", "local_cluster", "run_sweep"]

@@ -1,8 +1,8 @@
 r"""What a sweep shows: a progress line while it runs, a summary table when it ends.
 
-:class:`Progress` draws done, running, failed, the rate and the ETA on stderr;
-:func:`summary_table` groups the tasks by configuration (every input but the seed) and gives,
-over the seeds of each, mean ± sd of the share of time above the threshold, of the excursion
+:class:`symfall.sweep.progress.Progress` draws the progress line (done, running, failed,
+remaining, the rate and the ETA); :func:`summary_table` groups the tasks by configuration
+(every input but the seed) and gives, over the seeds of each, mean ± sd of the share of time above the threshold, of the excursion
 rate (per 1000 steps) and of W1 (velocity), and the mean wall time per task (seconds).
 """
 
@@ -10,73 +10,13 @@ from __future__ import annotations
 
 import json
 import math
-import sys
-import time
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from .spec import Task
 
-__all__ = ["Progress", "summary_table"]
-
-
-class Progress:
-    """A one-line progress bar on a stream (stderr): done, running, failed, rate, ETA.
-
-    On a terminal the line is redrawn in place (``\\r``) at most 10 times a second; otherwise a
-    full line is printed at most every 10 s, and at the end.
-    """
-
-    def __init__(self, total: int, stream=None, width: int = 24):
-        self.total = total
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.width = width
-        self.t0 = time.perf_counter()
-        self._last = -math.inf
-        self._shown = False
-
-    def line(self, done: int, running: int, failed: int) -> str:
-        """The progress line: a bar, the counts, the rate (tasks/s) and the ETA."""
-        elapsed = time.perf_counter() - self.t0
-        rate = done / elapsed if elapsed > 0 else 0.0
-        frac = done / self.total if self.total else 1.0
-        fill = int(round(frac * self.width))
-        eta = (self.total - done) / rate if rate > 0 else math.nan
-        eta_s = "--" if not math.isfinite(eta) else _duration(eta)
-        return (f"[{'#' * fill}{'.' * (self.width - fill)}] {done}/{self.total} done, "
-                f"{running} running, {failed} failed, {rate:.2f} tasks/s, eta {eta_s}")
-
-    def update(self, done: int, running: int, failed: int, force: bool = False) -> None:
-        """Draw the line, unless it was drawn too recently (``force``: draw it anyway)."""
-        now = time.perf_counter()
-        if not force and now - self._last < (0.1 if self.tty else 10.0):
-            return
-        self._last = now
-        text = self.line(done, running, failed)
-        if self.tty:
-            self.stream.write("\r" + text + "\x1b[K")
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-        self._shown = True
-
-    def finish(self, done: int, running: int, failed: int) -> None:
-        """Draw the final line (and end it, on a terminal)."""
-        self.update(done, running, failed, force=True)
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-def _duration(seconds: float) -> str:
-    """Seconds as "m:ss" or "h:mm:ss"."""
-    seconds = int(round(seconds))
-    h, rest = divmod(seconds, 3600)
-    m, s = divmod(rest, 60)
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
-
+__all__ = ["summary_table"]
 
 #: The inputs that make a configuration (every input but the seed), in label order.
 _CONFIG_COLUMNS = ("model", "family", "superposition", "supports", "modes", "midpoints",

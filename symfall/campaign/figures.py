@@ -1,0 +1,107 @@
+r"""The campaign report's figures: each parameter against one varied condition, with intervals.
+
+One figure a varied condition (a condition with two or more values among the runs that have
+parameters): a panel for each of ω² [per step²], c [velocity], d, k², λ [per step], ε, the
+regime chain's κ and the tracking noise's σ̂ [its unit], the estimate of each run at its
+condition's value with its 95 % interval (the fit's bootstrap interval; for κ and σ̂ ± 1.96
+standard errors), filled for an admissible run and hollow for one that is not.  A numeric
+condition is an axis of numbers; any other is an axis of its values, in first-seen order, runs
+of one value spread a little apart.  Drawn with matplotlib's Agg canvas (no display needed) as
+PNG bytes.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from typing import Mapping, Sequence
+
+__all__ = ["PANELS", "varied_conditions", "condition_figure"]
+
+#: The panels: (column, label, interval columns or the standard-error column).
+PANELS: tuple[tuple[str, str, tuple], ...] = (
+    ("omega2", "ω² [1/step²]", ("omega2_lo", "omega2_hi")),
+    ("c", "c", ("c_lo", "c_hi")),
+    ("d", "d", ("d_lo", "d_hi")),
+    ("k2", "k²", ("k2_lo", "k2_hi")),
+    ("lam", "λ [1/step]", ("lam_lo", "lam_hi")),
+    ("epsilon", "ε", ("epsilon_lo", "epsilon_hi")),
+    ("kappa", "κ (regime chain)", ("kappa_se",)),
+    ("noise_sigma", "tracking noise σ̂", ("noise_sigma_se",)),
+)
+_Z95 = 1.959963984540054
+_DPI = 90
+
+
+def varied_conditions(rows: Sequence[Mapping], conditions: Sequence[str]) -> list[str]:
+    """The conditions with two or more distinct values among the rows that have parameters."""
+    fitted = [r for r in rows if r.get("status") in ("ok", "inadmissible")]
+    return [c for c in conditions
+            if len({repr(r.get(c)) for r in fitted if r.get(c) is not None}) >= 2]
+
+
+def _positions(values: Sequence) -> tuple[list[float], list | None]:
+    """x of each value (numbers as they are; else the category's place, repeats spread), and
+    the category labels (None for a numeric axis)."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return [float(v) for v in values], None
+    labels = list(dict.fromkeys(str(v) for v in values))
+    seen: dict[str, int] = {}
+    xs = []
+    for v in values:
+        k = seen.get(str(v), 0)
+        seen[str(v)] = k + 1
+        xs.append(labels.index(str(v)) + 0.08 * (k - 0.5 * (values.count(v) - 1)))
+    return xs, labels
+
+
+def _bounds(row: Mapping, name: str, interval: tuple) -> tuple[float, float] | None:
+    """(lower, upper) error-bar lengths of a row's estimate, or None."""
+    y = row.get(name)
+    if len(interval) == 2:
+        lo, hi = (row.get(k) for k in interval)
+    else:
+        se = row.get(interval[0])
+        lo, hi = (None, None) if se is None else (y - _Z95 * se, y + _Z95 * se)
+    if lo is None or hi is None or not (math.isfinite(lo) and math.isfinite(hi)):
+        return None
+    return max(y - lo, 0.0), max(hi - y, 0.0)
+
+
+def _panel(ax, rows: Sequence[Mapping], xs, name: str, label: str, interval: tuple) -> None:
+    for row, x in zip(rows, xs):
+        y = row.get(name)
+        if y is None or not math.isfinite(y):
+            continue
+        err = _bounds(row, name, interval)
+        filled = row.get("admissible") is True
+        ax.errorbar([x], [y], yerr=None if err is None else [[err[0]], [err[1]]], fmt="o",
+                    ms=4.5, capsize=2.5, color="#2c5d8f",
+                    markerfacecolor="#2c5d8f" if filled else "white")
+    ax.set_title(label, fontsize=9)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, lw=0.3, alpha=0.5)
+
+
+def condition_figure(rows: Sequence[Mapping], condition: str, unit: str | None = None) -> bytes:
+    """The PNG of the panels (:data:`PANELS`) against ``condition`` (module docstring)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    rows = [r for r in rows if r.get("status") in ("ok", "inadmissible")
+            and r.get(condition) is not None]
+    xs, labels = _positions([r[condition] for r in rows])
+    fig = Figure(figsize=(10.0, 5.2), dpi=_DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 4)
+    for ax, (name, label, interval) in zip(axes.ravel(), PANELS):
+        _panel(ax, rows, xs, name, label, interval)
+        if labels is not None:
+            ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=7)
+            ax.set_xlim(-0.6, len(labels) - 0.4)
+    fig.supxlabel(condition + (f" [{unit}]" if unit else ""), fontsize=10)
+    fig.suptitle(f"Parameters against {condition} (95 % intervals; hollow: not admissible)",
+                 fontsize=10)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()

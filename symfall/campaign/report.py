@@ -1,0 +1,152 @@
+r"""The campaign's report: ``campaign.md`` and ``campaign.html`` (the same, one self-contained
+page, its figures inlined, rendered as the report's :mod:`symfall.report.html` renders), and the
+figures (:mod:`symfall.campaign.figures`).
+
+Its sections: the runs (conditions, noise, the parameters with their 95 % intervals, κ,
+admissibility); each parameter against each varied condition (a figure a condition); the bursts
+(the data's against the iid and the regime-switching simulation's, the targets met); the runs
+that failed or are not admissible, and why; how the numbers were made.
+"""
+
+from __future__ import annotations
+
+import base64
+from typing import Mapping, Sequence
+
+from .figures import condition_figure, varied_conditions
+from .rows import condition_column
+from .spec import CampaignSpec, file_label
+
+__all__ = ["campaign_markdown", "report_files"]
+
+
+def _g(x, digits: int = 4) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _interval(row: Mapping, name: str) -> str:
+    lo, hi = row.get(f"{name}_lo"), row.get(f"{name}_hi")
+    est = _g(row.get(name))
+    return est if lo is None or hi is None else f"{est} [{_g(lo, 3)}, {_g(hi, 3)}]"
+
+
+def _table(head: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
+    out = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
+    out += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in body]
+    return out + [""]
+
+
+def _runs_section(rows, conds: Sequence[str]) -> list[str]:
+    head = ["run", *conds, "samples", "noise σ̂", "ω² [1/step²]", "d", "k²", "ε", "κ",
+            "admissible"]
+    body = []
+    for r in rows:
+        noise = f"{_g(r.get('noise_sigma'), 3)} {r.get('noise_unit') or ''}".strip()
+        body.append([r["name"], *(_g(r.get(c)) for c in conds), _g(r.get("samples")),
+                     noise if r.get("noise_sigma") is not None else "–",
+                     _interval(r, "omega2"), _interval(r, "d"), _interval(r, "k2"),
+                     _interval(r, "epsilon"), _g(r.get("kappa")),
+                     {"ok": "yes", "inadmissible": "no"}.get(r["status"], "failed")])
+    return ["## 1. The runs", "",
+            "Each run's parameters with their 95 % intervals (the fit's block bootstrap, which "
+            "carries the tracking noise's uncertainty); κ is the regime chain's persistence.", "",
+            *_table(head, body)]
+
+
+def _conditions_section(rows, varied: Sequence[str]) -> list[str]:
+    out = ["## 2. The parameters against the conditions", ""]
+    if not varied:
+        return out + ["No condition varies among the fitted runs.", ""]
+    for c in varied:
+        out += [f"### {c}", "", f"![Parameters against {c}](figures/{_figure_name(c)})", ""]
+    return out
+
+
+def _figure_name(condition: str) -> str:
+    return f"condition-{file_label(condition)}.png"
+
+
+def _bursts_section(rows) -> list[str]:
+    head = ["run", "data: rate", "iid: rate", "markov: rate", "data: duration",
+            "iid: duration", "markov: duration", "targets met"]
+    body = []
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        met = (f"{r['burst_targets_met']} of {r['burst_targets']}"
+               if r.get("burst_targets") is not None else (r.get("burst_error") or "–"))
+        body.append([r["name"], *(_g(r.get(f"burst_{w}_excursion_rate_per_1000_steps"))
+                                  for w in ("data", "iid", "markov")),
+                     *(_g(r.get(f"burst_{w}_excursion_mean_duration_steps"))
+                       for w in ("data", "iid", "markov")), met])
+    return ["## 3. Bursts", "",
+            "Bursts above the split: rate per 1000 steps and mean duration in steps, the data's "
+            "beside the iid and the regime-switching simulation of each run's moment-matched "
+            "superposition (the report's section 8 for that file), and how many of the "
+            "regime-switching model's targets it meets.", "",
+            *(_table(head, body) if body else ["No run was fitted.", ""])]
+
+
+def _failed_section(rows) -> list[str]:
+    bad = [r for r in rows if r["status"] != "ok"]
+    out = ["## 4. Runs that failed or are not admissible", ""]
+    if not bad:
+        return out + ["None: every run was fitted, matched and simulated.", ""]
+    body = [[r["name"], r["data"], r["status"], r.get("error") or "–"] for r in bad]
+    return out + _table(["run", "data", "status", "why"], body)
+
+
+def _method_section(campaign: CampaignSpec) -> list[str]:
+    s = dict(campaign.runs[0].settings)
+    return ["## 5. How the numbers were made", "",
+            "Each run, as the commands make it for its file alone (docs/campaigns.md): "
+            "`symfall fit FILE [its reading options] --seed S`, the default method (the paper's "
+            "four terms, E ζ = 0, the moments corrected for the tracking noise, estimated unless "
+            "the run gives it); `symfall match --model MODEL --family F`, with the iid and the "
+            "regime-switching noise (`--noise markov`); `symfall simulate MODEL --steps N --seed "
+            "S --stats-only` for both; the bursts as `symfall report --seed S` counts them.", "",
+            f"Settings of the first run: family {s['family']}, {s['steps']} steps, seed "
+            f"{s['seed']}, bursts from {s['burst_runs']} runs × {s['burst_steps']} steps, "
+            f"{s['replicates']} bootstrap replicates.", ""]
+
+
+def campaign_markdown(campaign: CampaignSpec,
+                      rows: Sequence[Mapping]) -> tuple[str, list[str]]:
+    """(``campaign.md``, the varied conditions' columns drawn as figures)."""
+    conds = list(dict.fromkeys(condition_column(k) for r in campaign.runs
+                               for k, _ in r.conditions))
+    varied = varied_conditions(rows, conds)
+    n = {s: sum(r["status"] == s for r in rows) for s in ("ok", "inadmissible", "failed")}
+    lines = [f"# Campaign: {campaign.title}", "",
+             f"{len(rows)} runs from {campaign.source}: {n['ok']} fitted, matched and "
+             f"simulated; {n['inadmissible']} not admissible; {n['failed']} failed.", "",
+             *_runs_section(rows, conds), *_conditions_section(rows, varied),
+             *_bursts_section(rows), *_failed_section(rows), *_method_section(campaign)]
+    return "\n".join(lines), varied
+
+
+def report_files(campaign: CampaignSpec, rows: Sequence[Mapping]) -> dict[str, bytes]:
+    """``campaign.md``, ``campaign.html`` and ``figures/*.png`` (relative path → bytes)."""
+    from ..report.html import html_page, markdown_html
+
+    markdown, varied = campaign_markdown(campaign, rows)
+    figures = {f"figures/{_figure_name(c)}": condition_figure(rows, c) for c in varied}
+
+    def uri(src: str) -> str | None:
+        data = figures.get(src)
+        return None if data is None else \
+            "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+    page = html_page(f"symfall campaign: {campaign.title}", markdown_html(markdown, uri))
+    return {"campaign.md": (markdown + "\n").encode("utf-8"),
+            "campaign.html": page.encode("utf-8"), **figures}

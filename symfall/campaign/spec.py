@@ -1,0 +1,328 @@
+r"""A campaign's spec: the TOML file (``docs/campaigns.md``), or a table of files and conditions,
+validated whole and turned into runs.
+
+A run is one data file read with its reading options (the names ``symfall fit`` uses:
+``position_col``, ``fps``, ``scale``, ``group``, …; :data:`READ_KEYS`), the measured tracking
+noise when it was measured (``tracking_noise``), the campaign's settings (:data:`SETTINGS`: the
+mixture family, the simulations' steps and seed, the burst checks' runs) and the conditions of
+the experiment, free keys (``fluid = "CPyCl"``, ``concentration_mM = 60``).  ``[defaults]``
+gives what every run shares.  A bad spec is one :class:`~symfall.errors.SymfallError` naming the
+run, and nothing is run or written.
+
+Each :class:`Run` is keyed by the SHA-256 of what its numbers depend on (:meth:`Run.inputs`: the
+data file's SHA-256, not its path, the reading options, the noise level and the settings, every
+default resolved); the conditions are not in the key (they label a run, they do not change it),
+so correcting a condition's spelling redoes nothing.
+
+Units: steps in samples (one step = one sample); ``fps`` in frames per second; ``scale`` a
+length with its unit.
+"""
+
+from __future__ import annotations
+
+import datetime
+import difflib
+import hashlib
+import json
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from ..checks import integer, is_number
+from ..errors import SymfallError
+from ..vocabulary import DEFAULT_REPLICATES, DEFAULT_SEED, FAMILIES
+
+__all__ = ["SCHEMA", "READ_KEYS", "SETTINGS", "Run", "CampaignSpec", "parse_runs",
+           "load_spec", "campaign_from_table", "file_label"]
+
+#: Schema tag of a campaign's run keys, rows and folder.
+SCHEMA = "symfall.campaign/1"
+
+#: The reading options a run may give, as ``symfall fit`` names them (read_series's keywords).
+READ_KEYS: tuple[str, ...] = (
+    "time_col", "velocity_col", "position_col", "group_col", "group", "fps", "scale", "trim",
+    "delimiter", "drop_nonfinite", "resample", "sign", "max_gap", "split_gaps")
+_BOOL_KEYS = ("drop_nonfinite", "resample", "split_gaps")
+_TEXT_KEYS = ("time_col", "velocity_col", "position_col", "group_col", "group", "delimiter")
+
+#: The campaign's settings with their defaults: the moment-matched superposition's family, the
+#: simulations' steps and seed (the fit's bootstrap seed too), the burst checks' runs and steps,
+#: the fit's bootstrap replicates.
+SETTINGS: dict[str, Any] = {"family": "uniform", "steps": 100_000, "seed": DEFAULT_SEED,
+                            "burst_steps": 100_000, "burst_runs": 8,
+                            "replicates": DEFAULT_REPLICATES}
+_LEAST = {"steps": 1000, "seed": 0, "burst_steps": 1000, "burst_runs": 2, "replicates": 0}
+#: Keys that are neither reading options, settings nor conditions.
+_OWN = ("data", "name", "tracking_noise")
+_KNOWN = (*_OWN, *READ_KEYS, *SETTINGS)
+#: Most runs a campaign may hold.
+MAX_RUNS = 100_000
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a campaign: a data file, how to read it, the settings and the conditions.
+
+    Attributes
+    ----------
+    name : the run's label (``name``, else the data file's path relative to the spec, without
+        its suffix); data : the path as the spec writes it; path : the file; data_sha256 : its
+        SHA-256; read : the reading options given ((name, value), …, sorted); tracking_noise :
+        ``"auto"`` or the level given; settings : :data:`SETTINGS` resolved ((name, value), …);
+        conditions : the free keys ((name, value), …, in the spec's order); key : SHA-256 (hex)
+        of :meth:`inputs`.
+    """
+
+    name: str
+    data: str
+    path: str
+    data_sha256: str
+    read: tuple
+    tracking_noise: str
+    settings: tuple
+    conditions: tuple
+    key: str = field(default="")
+
+    def inputs(self) -> dict:
+        """What the run's numbers depend on, canonical (the key's content)."""
+        return {"schema": SCHEMA, "data_sha256": self.data_sha256, "read": dict(self.read),
+                "tracking_noise": self.tracking_noise, "settings": dict(self.settings)}
+
+    def setting(self, name: str):
+        """The value of setting ``name`` (:data:`SETTINGS`)."""
+        return dict(self.settings)[name]
+
+    def read_options(self) -> dict:
+        """The keywords of :func:`symfall.series.reading.read_series` for this run."""
+        return dict(self.read)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign: its runs in order, where it came from, its title."""
+
+    source: str
+    runs: tuple
+    title: str
+
+
+def _key(inputs: Mapping) -> str:
+    text = json.dumps(inputs, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+# --------------------------------------------------------------------------------------------
+# The values
+# --------------------------------------------------------------------------------------------
+def _read_value(name: str, value, where: str):
+    """A reading option's value, checked as ``symfall fit`` would check it."""
+    from ..series.trimming import parse_trim
+    from ..series.units import parse_fps, parse_scale
+
+    if name in _BOOL_KEYS:
+        if not isinstance(value, bool):
+            raise SymfallError(f"{where}: {name} must be true or false, got {value!r}")
+        return value
+    if name in _TEXT_KEYS:
+        if not isinstance(value, (str, int)) or isinstance(value, bool):
+            raise SymfallError(f"{where}: {name} must be a column name, got {value!r}")
+        return str(value)
+    if name == "sign":
+        if value not in ("auto", "keep", "flip"):
+            raise SymfallError(f"{where}: sign must be auto, keep or flip, got {value!r}")
+        return value
+    if name in ("fps", "max_gap"):
+        if not is_number(value) or not float(value) > 0 or \
+                (name == "fps" and not math.isfinite(float(value))):
+            raise SymfallError(f"{where}: {name} must be a number > 0, got {value!r}")
+        return parse_fps(float(value)) if name == "fps" else float(value)
+    if name == "scale":
+        parse_scale(value)
+        return value if isinstance(value, str) else float(value)
+    parse_trim(value)  # trim
+    return value if isinstance(value, str) else float(value)
+
+
+def _setting(name: str, value, where: str):
+    if name == "family":
+        if value not in FAMILIES:
+            raise SymfallError(f"{where}: family must be one of {', '.join(FAMILIES)}, "
+                               f"got {value!r}")
+        return value
+    n = integer(value, f"{where}: {name}", _LEAST[name])
+    if name == "replicates" and 0 < n < 20:
+        raise SymfallError(f"{where}: replicates must be 0 or at least 20, got {n}")
+    return n
+
+
+def _condition(name: str, value, where: str):
+    """A condition's value: a string, number or boolean (a TOML date as its ISO text)."""
+    close = difflib.get_close_matches(name, _KNOWN, n=1, cutoff=0.8)
+    if close and name not in _KNOWN:
+        raise SymfallError(f"{where}: unknown key {name!r}: did you mean {close[0]!r}? (a "
+                           "condition may not be named so like an option)")
+    if isinstance(value, (datetime.date, datetime.time)):
+        return value.isoformat()
+    if isinstance(value, float) and not math.isfinite(value):
+        raise SymfallError(f"{where}: condition {name} must be finite, got {value!r}")
+    if isinstance(value, (str, bool, int, float)):
+        return value
+    raise SymfallError(f"{where}: condition {name} must be a string, a number or a boolean, "
+                       f"got {type(value).__name__}")
+
+
+def _noise_text(value, where: str) -> str:
+    from ..series.noise import parse_tracking_noise
+
+    try:
+        return parse_tracking_noise(value).text()
+    except SymfallError as exc:
+        raise SymfallError(f"{where}: {exc}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# One run
+# --------------------------------------------------------------------------------------------
+def _data_file(value, where: str, base: Path) -> tuple[str, Path, str]:
+    """(the path as written, the file, its SHA-256); a missing or unreadable file is refused."""
+    from ..io import file_sha256, input_file
+
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise SymfallError(f"{where}: data must be a file name, got {value!r}")
+    path = Path(value) if Path(value).is_absolute() else base / value
+    input_file(path, "data file", f"{where}: data {value}")
+    try:
+        return str(value), path, file_sha256(path)
+    except OSError as exc:
+        raise SymfallError(f"{where}: cannot read data {value}: {exc.strerror or exc}") from None
+
+
+def _default_name(data: str) -> str:
+    p = Path(data)
+    return str(p.with_suffix("")) if not p.is_absolute() else p.stem
+
+
+def _run(point: Mapping[str, Any], where: str, base: Path) -> Run:
+    """One run from its table (defaults merged in), checked."""
+    if "data" not in point:
+        raise SymfallError(f"{where}: no data file (data = \"FILE\", relative to the spec)")
+    data, path, sha = _data_file(point["data"], where, base)
+    read, conditions = {}, []
+    settings = dict(SETTINGS)
+    for name, value in point.items():
+        if name in READ_KEYS:
+            read[name] = _read_value(name, value, where)
+        elif name in SETTINGS:
+            settings[name] = _setting(name, value, where)
+        elif name not in _OWN:
+            conditions.append((name, _condition(name, value, where)))
+    if "group" in read and "group_col" in read and read["group"] != read["group_col"]:
+        raise SymfallError(f"{where}: group and group_col disagree; give one")
+    if "position_col" in read and "velocity_col" in read:
+        raise SymfallError(f"{where}: give velocity_col or position_col, not both")
+    name = point.get("name", _default_name(data))
+    if not isinstance(name, str) or not name.strip():
+        raise SymfallError(f"{where}: name must be a non-empty string, got {name!r}")
+    run = Run(name=name.strip(), data=data, path=str(path), data_sha256=sha,
+              read=tuple(sorted(read.items())),
+              tracking_noise=_noise_text(point.get("tracking_noise", "auto"), where),
+              settings=tuple(sorted(settings.items())), conditions=tuple(conditions))
+    return Run(**{**run.__dict__, "key": _key(run.inputs())})
+
+
+def _distinct(runs: Iterable[Run], wheres: list[str]) -> None:
+    """Refuse two runs with one key (the same file read the same way) or one name."""
+    keys: dict[str, str] = {}
+    names: dict[str, str] = {}
+    for run, where in zip(runs, wheres):
+        if run.key in keys:
+            raise SymfallError(f"{where} is {keys[run.key]} again (the same data read with the "
+                               "same options and settings); list it once")
+        if run.name in names:
+            raise SymfallError(f"{where} has the name {run.name!r} of {names[run.name]}; give "
+                               "each run its own name")
+        keys[run.key], names[run.name] = where, where
+
+
+def parse_runs(points: Iterable[Mapping[str, Any]], defaults: Mapping[str, Any], base: Path,
+               source: str, title: str | None = None) -> CampaignSpec:
+    """A :class:`CampaignSpec` from its runs' tables and the defaults (checked whole)."""
+    if not isinstance(defaults, Mapping):
+        raise SymfallError(f"{source}: [defaults] must be a table")
+    if "data" in defaults or "name" in defaults:
+        raise SymfallError(f"{source}: [defaults] may not give data or name (each run's own)")
+    runs, wheres = [], []
+    for i, point in enumerate(points, start=1):
+        where = f"run {i}"
+        if not isinstance(point, Mapping):
+            raise SymfallError(f"{source}: {where} must be a table")
+        if i > MAX_RUNS:
+            raise SymfallError(f"{source}: more than {MAX_RUNS} runs")
+        runs.append(_run({**defaults, **point}, where, base))
+        wheres.append(where)
+    if not runs:
+        raise SymfallError(f"{source}: no runs ([[run]] tables, each with data = \"FILE\")")
+    _distinct(runs, wheres)
+    return CampaignSpec(source=source, runs=tuple(runs), title=title or Path(source).stem)
+
+
+def load_spec(path: str | os.PathLike) -> CampaignSpec:
+    """Read a campaign spec (TOML) and validate it whole."""
+    from ..io import read_input
+
+    p = Path(path)
+    raw = read_input(p, "campaign spec")
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise SymfallError(f"{p} is not a TOML campaign spec (binary data)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SymfallError(f"{p} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise SymfallError(f"{p}: its arrays or tables are nested too deeply") from None
+    unknown = sorted(set(doc) - {"defaults", "run", "title"})
+    if unknown:
+        raise SymfallError(f"{p}: unknown top-level key {unknown[0]!r} (a spec holds [defaults], "
+                           "[[run]] tables and a title)")
+    runs = doc.get("run", [])
+    if not isinstance(runs, list):
+        raise SymfallError(f"{p}: run must be an array of tables ([[run]])")
+    title = doc.get("title")
+    if title is not None and not isinstance(title, str):
+        raise SymfallError(f"{p}: title must be a string")
+    return parse_runs(runs, doc.get("defaults", {}), p.parent, str(p), title)
+
+
+def campaign_from_table(table, base: str | os.PathLike = ".",
+                        defaults: Mapping[str, Any] | None = None,
+                        title: str = "campaign") -> CampaignSpec:
+    """A :class:`CampaignSpec` from a table of runs: a pandas DataFrame (or a list of mappings)
+    with a ``data`` column (file paths, relative to ``base``), optional reading options and settings
+    by their names, and the conditions as further columns; an empty cell (None, NaN) is not
+    given."""
+    records = table.to_dict("records") if hasattr(table, "to_dict") else list(table)
+    points = []
+    for rec in records:
+        if not isinstance(rec, Mapping):
+            raise SymfallError("a campaign table's rows must be mappings of column to value")
+        points.append({str(k): _plain(v) for k, v in rec.items() if not _empty(v)})
+    return parse_runs(points, dict(defaults or {}), Path(base), "the campaign table", title)
+
+
+def _empty(value) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def _plain(value):
+    """A numpy or pandas scalar as the Python value it holds."""
+    item = getattr(value, "item", None)
+    return item() if callable(item) and not isinstance(value, (str, bytes)) else value
+
+
+def file_label(name: str) -> str:
+    """A run's name as a file name (what is not a letter, digit, dot or dash becomes ``_``)."""
+    return re.sub(r"[^\w.-]+", "_", name).strip("._") or "run"
