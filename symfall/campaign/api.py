@@ -69,13 +69,11 @@ class Campaign:
     def run(self, output: str | os.PathLike, *, workers: int | None = None,
             scheduler: str | None = None, client=None, progress: bool | Any = True):
         """Run the campaign into the folder ``output`` (done runs are kept, not redone) and
-        return its table as a pandas DataFrame (one row a run, in the spec's order)."""
-        import pandas as pd
-
+        return its table as a pandas DataFrame (``campaign.parquet``: one row a run, in the
+        spec's order)."""
         from .driver import run_campaign
-        from .products import table_rows
+        from .products import read_table
 
         self.result_ = run_campaign(self.spec, output, client=client, scheduler=scheduler,
                                     workers=workers, progress=progress)
-        _, columns = table_rows(self.spec, {})
-        return pd.DataFrame(self.result_.rows, columns=[name for name, _ in columns])
+        return read_table(output)

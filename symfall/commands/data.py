@@ -6,6 +6,10 @@ columns ``t`` (s) and ``v`` (cm/s) at 50 frames/s, after ``#`` header lines that
 synthetic, the model, its parameters, the seed and the symfall version.  With the default seed
 and samples it reproduces the series shipped inside the package byte for byte.
 ``symfall data path`` prints the path of the shipped series (the default input of the commands).
+``symfall data campaign -o DIR [--samples N]`` writes an example campaign
+(:mod:`symfall.series.campaign_data`): the shipped series and eleven synthetic series of other
+ball diameters and surfactant concentrations, with the spec ``DIR/campaign.toml`` for
+``symfall campaign``.
 """
 
 from __future__ import annotations
@@ -37,13 +41,22 @@ def register(subparsers) -> None:
     b.set_defaults(func=run_benchmark)
     q = sub.add_parser("path", help="print the path of the shipped benchmark series")
     q.set_defaults(func=run_path)
+    c = sub.add_parser(
+        "campaign", help="write an example campaign: the benchmark and eleven other conditions",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="the folder to write (new, empty, or an earlier example unchanged)")
+    c.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="samples of each generated series (default 40000)")
+    c.set_defaults(func=run_campaign)
     p.set_defaults(func=run_missing)
 
 
 def run_missing(args) -> int:
     from ..errors import SymfallError
 
-    raise SymfallError("data needs a data set: `symfall data benchmark -o FILE.csv` or `symfall data path`")
+    raise SymfallError("data needs a data set: `symfall data benchmark -o FILE.csv`, `symfall "
+                       "data campaign -o DIR` or `symfall data path`")
 
 
 def run_benchmark(args) -> int:
@@ -60,4 +73,15 @@ def run_path(args) -> int:
     from ..series.synthetic import benchmark_path
 
     print(benchmark_path())
+    return 0
+
+
+def run_campaign(args) -> int:
+    from ..series import synthetic as bd
+    from ..series.campaign_data import campaign_conditions, write_campaign_example
+
+    samples = bd.DEFAULT_SAMPLES if args.samples is None else args.samples
+    spec = write_campaign_example(args.output, samples)
+    print(f"wrote {spec} (the shipped series and {len(campaign_conditions())} SYNTHETIC series "
+          f"of {samples} samples); run it with: symfall campaign {spec} -o RESULTS")
     return 0

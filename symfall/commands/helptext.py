@@ -37,6 +37,8 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "data": ("symfall data benchmark -o benchmark.csv",),
     "data benchmark": ("symfall data benchmark -o benchmark.csv --seed 1 --samples 20000",),
     "data path": ("symfall data path",),
+    "data campaign": ("symfall data campaign -o example && symfall campaign example/campaign.toml"
+                      " -o results",),
     "bench": ("symfall bench simulate --steps 100000",),
     "sweep": ("symfall sweep docs/sweep-example.toml -o results.csv --workers 2",),
     "campaign": ("symfall campaign campaign.toml -o results --workers 2",),
