@@ -193,7 +193,7 @@ def _data_file(value, where: str, base: Path) -> tuple[str, Path, str]:
 
     if not isinstance(value, (str, os.PathLike)) or not str(value):
         raise SymfallError(f"{where}: data must be a file name, got {value!r}")
-    path = Path(value) if Path(value).is_absolute() else base / value
+    path = Path(os.path.abspath(Path(base) / value))  # (workers may run elsewhere)
     input_file(path, "data file", f"{where}: data {value}")
     try:
         return str(value), path, file_sha256(path)

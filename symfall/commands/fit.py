@@ -99,6 +99,10 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", metavar="MODEL.json", required=True, help="model file to write")
     add_input_arguments(p)
     add_fit_arguments(p)
+    p.add_argument("--chunk", metavar="ROWS", type=int, default=None,
+                   help="read and fit the file in chunks of ROWS rows (a file too large for "
+                        "memory: 10^8 samples in under 2 GB; one uniformly sampled trajectory of "
+                        "velocities; the same numbers to rounding)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=run)
 
@@ -112,6 +116,8 @@ def run(args) -> int:
     from .show import format_model
 
     options = fit_options(args)
+    if args.chunk is not None:
+        return _run_chunked(args, options)
     series = read_series(args.data, **read_options(args))
     model = estimate(series, options).model
     save_model(model, args.output)
@@ -120,4 +126,26 @@ def run(args) -> int:
         print(format_model(model, args.output))
     if not model.admissible:
         raise InadmissibleError(f"the fit is not admissible: {model.reason} (model written to {args.output})")
+    return 0
+
+
+def _run_chunked(args, options) -> int:
+    """``symfall fit --chunk ROWS``: the chunked fit (:mod:`symfall.learning.chunked`)."""
+    from ..checks import integer
+    from ..errors import InadmissibleError
+    from ..learning.chunked import estimate_stream
+    from ..model import save_model
+    from ..series.streaming import open_stream
+    from .show import format_model
+
+    integer(args.chunk, "--chunk", 1 << 12)
+    with open_stream(args.data, **read_options(args)) as stream:
+        model = estimate_stream(stream, options, chunk=args.chunk).model
+        save_model(model, args.output)
+        print_input_line(stream, args.quiet or getattr(args, "global_quiet", False))
+    if not args.quiet:
+        print(format_model(model, args.output))
+    if not model.admissible:
+        raise InadmissibleError(f"the fit is not admissible: {model.reason} (model written to "
+                                f"{args.output})")
     return 0

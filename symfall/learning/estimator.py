@@ -39,7 +39,8 @@ from .options import FitOptions
 from .soft_lasso import paper_refit, soft_lasso_diagnostics
 from .stationarity import MIN_TRAJECTORY, stationarity
 
-__all__ = ["FitResult", "estimate"]
+__all__ = ["FitResult", "RowSummary", "row_summary", "estimate", "fit_statistics",
+           "correct_parts", "parameters_at", "library_moments_for"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,10 +51,11 @@ class FitResult:
     ----------
     model : Model
         The model file's content.
-    derivatives : Derivatives
-        v, v', v'' at the library rows (as observed, noise included).
-    theta : numpy.ndarray
-        Θᵀ over the fitted terms (``model.fit["terms"]``), shape (terms, rows).
+    derivatives : Derivatives or None
+        v, v', v'' at the library rows (as observed, noise included); None for a chunked fit.
+    theta : numpy.ndarray or None
+        Θᵀ over the fitted terms (``model.fit["terms"]``), shape (terms, rows); None for a
+        chunked fit.
     gram, means : numpy.ndarray
         The corrected G(σ̂²) and m(σ̂²) the fit solved with (terms × terms, terms).
     moments : LibraryMoments
@@ -67,8 +69,8 @@ class FitResult:
     """
 
     model: Model
-    derivatives: Derivatives
-    theta: np.ndarray
+    derivatives: Derivatives | None
+    theta: np.ndarray | None
     gram: np.ndarray
     means: np.ndarray
     moments: LibraryMoments
@@ -80,6 +82,28 @@ class FitResult:
         """The parameters (ω², c, d, k², λ, ε) refitted with the noise variance ``sigma2``
         [observation unit²] in place of the estimate (the same data, options and terms)."""
         return parameters_at(self.moments, sigma2, self.options)
+
+
+@dataclass(frozen=True, eq=False)
+class RowSummary:
+    """What the fit reads of the library rows besides their moments: ``n`` rows, whether any
+    v'' is nonzero, the mean and standard deviation of v'' [velocity per step²], the mean of
+    v''² and the RMS of v' [velocity per step], as the rows give them."""
+
+    n: int
+    any_ddv: bool
+    mean_ddv: float
+    sd_ddv: float
+    mean_ddv2: float
+    rms_dv: float
+
+
+def row_summary(d: Derivatives) -> RowSummary:
+    """The :class:`RowSummary` of the rows ``d``."""
+    return RowSummary(n=d.n, any_ddv=bool(np.any(d.ddv)), mean_ddv=float(d.ddv.mean()),
+                      sd_ddv=float(d.ddv.std()),
+                      mean_ddv2=float(np.mean(d.ddv**2)) if d.n else 0.0,
+                      rms_dv=float(np.sqrt(np.mean(d.dv**2))))
 
 
 # --------------------------------------------------------------------------------------------
@@ -148,13 +172,13 @@ def _per_second(x: float | None, dt: float, power: int, name: str) -> float | No
     return y
 
 
-def _parameters(d: Derivatives, corr: Corrected, coefficients: dict, dt: float):
+def _parameters(rows: RowSummary, corr: Corrected, coefficients: dict, dt: float):
     """(v̄, σ² [velocity²], λ [per step]) from the corrected moments, (ω² [per step²], c, d, k²)
     from the coefficients (newmainresult), and the reason when inadmissible."""
     vbar, sigma2 = float(corr.vbar), float(corr.var)
     lam = math.sqrt(float(corr.dv2) / sigma2) if sigma2 > 0 and corr.dv2 >= 0 else None
     betas = paper_betas(coefficients)
-    if not np.any(d.ddv):
+    if not rows.any_ddv:
         (omega2, c, dd, k2), reason = (None,) * 4, (
             "v'' is identically zero (the data have no curvature): the ddv^2 term vanishes")
     elif sigma2 <= 0:
@@ -172,19 +196,19 @@ def _parameters(d: Derivatives, corr: Corrected, coefficients: dict, dt: float):
     return params, reason
 
 
-def _diagnostics(series: Series, d: Derivatives, gram: np.ndarray, fixed: int,
+def _diagnostics(series, stationary: dict, rows: RowSummary, gram: np.ndarray, fixed: int,
                  polished: bool) -> dict:
     """Stationarity tests, mean v'' [per step², per s²], RMS v', cond(G_ff), the KKT polish."""
-    diag = stationarity(series)
+    diag = dict(stationary)
     free = [j for j in range(gram.shape[0]) if j != fixed]
     w, _ = np.linalg.eigh(gram[np.ix_(free, free)])
-    sd = float(d.ddv.std())
+    sd = rows.sd_ddv
     diag.update({
-        "mean_ddv": float(d.ddv.mean()),
-        "mean_ddv_per_s2": _per_second(float(d.ddv.mean()), series.dt, 2, "mean v''"),
-        "mean_ddv_over_sd": float(d.ddv.mean()) / sd if sd > 0 else None,
-        "rms_dv": float(np.sqrt(np.mean(d.dv**2))),
-        "rms_dv_per_s": _per_second(float(np.sqrt(np.mean(d.dv**2))), series.dt, 1, "rms v'"),
+        "mean_ddv": rows.mean_ddv,
+        "mean_ddv_per_s2": _per_second(rows.mean_ddv, series.dt, 2, "mean v''"),
+        "mean_ddv_over_sd": rows.mean_ddv / sd if sd > 0 else None,
+        "rms_dv": rows.rms_dv,
+        "rms_dv_per_s": _per_second(rows.rms_dv, series.dt, 1, "rms v'"),
         "gram_condition": float(w[-1] / w[0]) if w[0] > 0 else None,
         "gram_positive": bool(w[0] > 0),
         "polished": bool(polished),
@@ -192,13 +216,13 @@ def _diagnostics(series: Series, d: Derivatives, gram: np.ndarray, fixed: int,
     return diag
 
 
-def _warn_if_not_stationary(series: Series, diag: dict) -> None:
+def _warn_if_not_stationary(series, diag: dict) -> None:
     """Warn (at the caller of :func:`estimate`) of a non-stationary series."""
     if not diag["stationary"]:
         where = series.path or "the series"
         warnings.warn(
             f"{where} does not look stationary (see diagnostics): the soft-Lasso model assumes a "
-            "stationary regime", stacklevel=4)
+            "stationary regime", stacklevel=5)
 
 
 def _fit_section(lasso: LassoFit, names: Sequence[str], coefficients: dict, residual: float,
@@ -229,20 +253,20 @@ def _lasso(corr: Corrected, names, options: FitOptions, rows: int) -> LassoFit:
                          means=corr.means, constraint=options.constraint)
 
 
-def _derive(series: Series, d: Derivatives, corr: Corrected, names: Sequence[str],
+def _derive(series, rows: RowSummary, corr: Corrected, names: Sequence[str],
             lasso: LassoFit):
     """(params, reason, the ``soft_lasso`` and ``paper_refit`` diagnostics): from the fit's
     coefficients, or from the four-term refit's when the fit keeps other terms (warned)."""
     coefficients = _coefficients(names, lasso.b)
     refit = paper_refit(corr.gram, names, lasso.b, corr.means, lasso.constraint)
     source = coefficients if refit is None else refit[0]
-    params, reason = _parameters(d, corr, source, series.dt)
+    params, reason = _parameters(rows, corr, source, series.dt)
     soft = soft_lasso_diagnostics(corr, names, source, params)
     if soft is not None:
         soft.update(coefficients_from="fit" if refit is None else "paper_refit",
                     constraint=lasso.constraint)
     if refit is not None:
-        warnings.warn(paper_refit_line(refit[1]), stacklevel=4)
+        warnings.warn(paper_refit_line(refit[1]), stacklevel=5)
     return params, reason, soft, None if refit is None else refit[1]
 
 
@@ -289,10 +313,10 @@ def _sensitivity(moments: LibraryMoments, noise: NoiseModel, options: FitOptions
             for name, s2 in levels.items()}
 
 
-def _noise_record(noise: NoiseModel, d: Derivatives) -> dict:
+def _noise_record(noise: NoiseModel, rows: RowSummary) -> dict:
     """The model file's ``tracking_noise``: the model, the level, the noise's share of E v''²."""
     rec = noise.to_dict()
-    raw = float(np.mean(d.ddv**2)) if d.n else 0.0
+    raw = rows.mean_ddv2
     rec["share_ddv2"] = float(noise.variance * noise.shape[2, 2] / raw) if raw > 0 else None
     return rec
 
@@ -302,6 +326,12 @@ def _parts(d: Derivatives, options: FitOptions, noise: NoiseModel) -> dict:
     variance less the tracking noise's σ² S_vv (the raw ones kept as ``var1_raw``, ``var2_raw``)."""
     parts = two_parts(d.v, options.split)
     parts["chain"] = estimate_chain(d.v, parts).to_dict()  # κ of the regimes, on the data
+    return correct_parts(parts, noise)
+
+
+def correct_parts(parts: dict, noise: NoiseModel) -> dict:
+    """The parts with each part's variance less the tracking noise's σ² S_vv (the raw ones kept
+    as ``var1_raw``, ``var2_raw``) and ``noise_variance``."""
     nv = noise.variance * float(noise.shape[0, 0])
     if nv > 0:
         for key in ("var1", "var2"):
@@ -376,30 +406,49 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
     d = _derivatives(series, options.smooth)
     theta9 = library_matrix(d, TERM_NAMES)
     moments = library_moments(d, names, noise.shape, theta9)
+    return fit_statistics(
+        series, options, noise, moments, row_summary(d),
+        stationary=lambda: stationarity(series), parts=lambda: _parts(d, options, noise),
+        intervals=lambda params: _intervals(moments, theta9, series, params, noise, options),
+        smooth=d.smooth, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]])
+
+
+def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: LibraryMoments,
+                   rows: RowSummary, *, stationary, parts, intervals, smooth=None,
+                   derivatives: Derivatives | None = None,
+                   theta: np.ndarray | None = None) -> FitResult:
+    """The fit from what it reads of the data (the one core of :func:`estimate` and of the
+    chunked fit, :mod:`symfall.learning.chunked`): the library's ``moments`` (sums over the
+    rows), ``rows`` (:class:`RowSummary`), the noise model; ``stationary()`` the stationarity
+    diagnostic, ``parts()`` the model file's ``parts``, ``intervals(params)`` the intervals and
+    the replicates' values (called when the intervals are made).  ``series`` gives ``dt``,
+    ``path`` and ``to_dict()``; ``options`` are checked."""
+    names = TERM_SETS[options.terms]
     corr = moments.at(noise.variance)
-    lasso = _lasso(corr, names, options, d.n)
+    lasso = _lasso(corr, names, options, rows.n)
     coefficients = _coefficients(names, lasso.b)
     residual = 0.5 * float(lasso.b @ corr.gram @ lasso.b)
-    params, reason, soft, refit = _derive(series, d, corr, names, lasso)
+    params, reason, soft, refit = _derive(series, rows, corr, names, lasso)
     params["epsilon"] = _epsilon(params, options.discretisation) if reason is None else None
-    diag = _diagnostics(series, d, corr.gram, names.index(FIXED_TERM), lasso.polished)
+    diag = _diagnostics(series, stationary(), rows, corr.gram, names.index(FIXED_TERM),
+                        lasso.polished)
     diag.update({k: v for k, v in (("soft_lasso", soft), ("paper_refit", refit)) if v is not None})
     _warn_if_not_stationary(series, diag)
     data = series.to_dict()
-    data["smooth"] = list(d.smooth) if d.smooth is not None else None
-    extra, samples = {"tracking_noise": _noise_record(noise, d)}, None
+    data["smooth"] = list(smooth) if smooth is not None else None
+    extra, samples = {"tracking_noise": _noise_record(noise, rows)}, None
     reason = _noise_context(reason, extra["tracking_noise"])
-    if options.replicates and np.any(d.ddv) and params["sigma2"] > 0:  # inadmissible too:
-        extra["intervals"], samples = _intervals(  # the intervals say what the data allow
-            moments, theta9, series, params, noise, options)
+    if options.replicates and rows.any_ddv and params["sigma2"] > 0:  # inadmissible too:
+        extra["intervals"], samples = intervals(params)  # the intervals say what data allow
     extra["tracking_noise"]["sensitivity"] = _sensitivity(moments, noise, options)
-    model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options, d.n),
-                  params=params, parts=_parts(d, options, noise), diagnostics=diag,
+    model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options,
+                                              rows.n),
+                  params=params, parts=parts(), diagnostics=diag,
                   admissible=reason is None, reason=reason,
                   discretisation=options.discretisation, extra=extra)
-    return FitResult(model=model, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]],
-                     gram=corr.gram, means=corr.means, moments=moments, noise=noise,
-                     options=options, samples=samples)
+    return FitResult(model=model, derivatives=derivatives, theta=theta, gram=corr.gram,
+                     means=corr.means, moments=moments, noise=noise, options=options,
+                     samples=samples)
 
 
 def _intervals(moments, theta9, series, params, noise, options) -> tuple[dict, dict]:

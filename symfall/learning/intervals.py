@@ -27,7 +27,7 @@ from ..symbolic.expressions import k2_expression, reformulation
 from .moments import Corrected, LibraryMoments, block_sums
 
 __all__ = ["PARAMETERS", "FAILED_SHARE", "block_length", "paper_parameters", "constrained_fit",
-           "interval_record", "rows", "undetermined"]
+           "interval_record", "intervals_from_blocks", "rows", "undetermined"]
 
 #: The parameters with intervals (model file ``intervals``), in order.
 PARAMETERS: tuple[str, ...] = ("omega2", "c", "d", "k2", "lam", "epsilon")
@@ -109,16 +109,25 @@ def _epsilons(p: dict, discretisation: str) -> np.ndarray:
     return out
 
 
-def _replicates(moments: LibraryMoments, theta9, sigma2: float, sigma2_se: float,
-                block: int, replicates: int, rng, constrained: bool):
-    gg, t9, rows = block_sums(theta9, moments.names, block)
-    nb = gg.shape[0]
+def _resampled(sums: tuple, pick: np.ndarray, gather: bool) -> tuple:
+    """Each replicate's sums of its picked blocks: gathered for all replicates at once
+    (``gather``), or one replicate at a time, in less memory (the same sums in the same order)."""
+    gg, t9, rows = sums
+    if gather:
+        return gg[pick].sum(axis=1), t9[pick].sum(axis=1), rows[pick].sum(axis=1)
+    return (np.stack([gg[p].sum(axis=0) for p in pick]),
+            np.stack([t9[p].sum(axis=0) for p in pick]), np.array([rows[p].sum() for p in pick]))
+
+
+def _replicates(moments: LibraryMoments, sums: tuple, sigma2: float, sigma2_se: float,
+                replicates: int, rng, constrained: bool, gather: bool = True):
+    nb = sums[0].shape[0]
     pick = rng.integers(0, nb, size=(replicates, nb))
     s2 = np.full(replicates, sigma2)
     if sigma2_se > 0:
         s2 = np.clip(sigma2 + sigma2_se * rng.standard_normal(replicates), 0.0, None)
-    corr = moments.at(s2, gg=gg[pick].sum(axis=1), t9=t9[pick].sum(axis=1),
-                      n=rows[pick].sum(axis=1))
+    gg, t9, n = _resampled(sums, pick, gather)
+    corr = moments.at(s2, gg=gg, t9=t9, n=n)
     b = constrained_fit(corr.gram, corr.means if constrained else None,
                         list(moments.names).index("ddv^2"))
     return b, corr
@@ -130,12 +139,23 @@ def interval_record(moments: LibraryMoments, theta9, series_v, point: dict, nois
     """(the model file's ``intervals``: ``[lo, hi]`` of each of :data:`PARAMETERS`, their
     bootstrap ``se``, ``failed_share``, ``undetermined`` (names) and how they were made; the
     admissible replicates' values of each parameter, for intervals at other levels)."""
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=(0,))))
     block = block_length(series_v, moments.n)
+    return intervals_from_blocks(moments, block, block_sums(theta9, moments.names, block), point,
+                                 noise, replicates=replicates, seed=seed,
+                                 constrained=constrained, discretisation=discretisation)
+
+
+def intervals_from_blocks(moments: LibraryMoments, block: int, sums: tuple, point: dict, noise,
+                          *, replicates: int, seed: int, constrained: bool, discretisation: str,
+                          gather: bool = True) -> tuple[dict, dict]:
+    """:func:`interval_record` from the blocks' sums (:func:`symfall.learning.moments.block_sums`
+    of blocks of ``block`` rows), as a chunked fit accumulates them; ``gather=False`` sums one
+    replicate's blocks at a time, in less memory."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=(0,))))
     sigma2, se = noise.variance, noise.variance_se if noise.method == "estimated" else 0.0
     if noise.method == "estimated":
         sigma2 = float(noise.details.get("variance_raw", sigma2))
-    b, corr = _replicates(moments, theta9, sigma2, se, block, replicates, rng, constrained)
+    b, corr = _replicates(moments, sums, sigma2, se, replicates, rng, constrained, gather)
     p = paper_parameters(b, corr, moments.names)
     p["epsilon"] = _epsilons(p, discretisation)
     ok = (p["omega2"] > 0) & (p["k2"] > 0) & np.isfinite(p["epsilon"])

@@ -17,7 +17,9 @@ import numpy as np
 
 from ..series.reading import Series
 
-__all__ = ["MIN_TRAJECTORY", "stationarity", "adf_test", "drift_test"]
+__all__ = ["MIN_TRAJECTORY", "stationarity", "adf_test", "drift_test", "bandwidth",
+           "long_run_variance", "drift_result", "normal_equations_solution", "adf_result",
+           "trajectory_record", "summary"]
 
 # MacKinnon (2010), Table 2, one variable, constant, no trend: crit(T) = b0 + b1/T + b2/T² + b3/T³.
 _MACKINNON_C = {
@@ -38,16 +40,28 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.einsum("i,i->", a, b))
 
 
+def bandwidth(n: int) -> int:
+    """The Bartlett kernel's bandwidth ⌊4(n/100)^{2/9}⌋ (at most n − 1) for n samples."""
+    bw = int(math.floor(4.0 * (n / 100.0) ** (2.0 / 9.0)))
+    return min(bw, n - 1)
+
+
+def long_run_variance(products, n: int, bw: int) -> float:
+    """The Bartlett (Newey–West) long-run variance from the lagged products Σ xc_i xc_{i−j},
+    j = 0 … bw, of the n centred samples xc."""
+    lrv = products[0] / n
+    for j in range(1, bw + 1):
+        lrv += 2.0 * (1.0 - j / (bw + 1.0)) * products[j] / n
+    return max(lrv, 0.0)
+
+
 def _long_run_variance(x: np.ndarray) -> tuple[float, int]:
     """Bartlett-kernel (Newey–West) long-run variance of x, bandwidth ⌊4(n/100)^{2/9}⌋."""
     n = x.size
     xc = x - x.mean()
-    bw = int(math.floor(4.0 * (n / 100.0) ** (2.0 / 9.0)))
-    bw = min(bw, n - 1)
-    lrv = _dot(xc, xc) / n
-    for j in range(1, bw + 1):
-        lrv += 2.0 * (1.0 - j / (bw + 1.0)) * _dot(xc[j:], xc[:-j]) / n
-    return max(lrv, 0.0), bw
+    bw = bandwidth(n)
+    products = [_dot(xc, xc)] + [_dot(xc[j:], xc[:-j]) for j in range(1, bw + 1)]
+    return long_run_variance(products, n, bw), bw
 
 
 def drift_test(y) -> dict:
@@ -57,8 +71,13 @@ def drift_test(y) -> dict:
     a, b = y[:h], y[h:]
     la, bw = _long_run_variance(a)
     lb, _ = _long_run_variance(b)
-    se = math.sqrt(la / a.size + lb / b.size)
-    diff = float(b.mean() - a.mean())
+    return drift_result(a.mean(), b.mean(), la, lb, a.size, b.size, bw)
+
+
+def drift_result(mean1, mean2, la: float, lb: float, n1: int, n2: int, bw: int) -> dict:
+    """:func:`drift_test`'s record from the halves' means, long-run variances and sizes."""
+    se = math.sqrt(la / n1 + lb / n2)
+    diff = float(mean2 - mean1)
     if se > 0:
         z = diff / se
         p = math.erfc(abs(z) / math.sqrt(2.0))
@@ -66,7 +85,7 @@ def drift_test(y) -> dict:
         z, p = (0.0, 1.0) if diff == 0 else (math.copysign(math.inf, diff), 0.0)
     passed = abs(z) < _DRIFT_Z
     return {
-        "mean1": float(a.mean()), "mean2": float(b.mean()),
+        "mean1": float(mean1), "mean2": float(mean2),
         "z": z if math.isfinite(z) else None, "p": p, "bandwidth": bw,
         "level": 0.01, "passed": bool(passed),
     }
@@ -120,11 +139,9 @@ def _adf_regression(ys, dy, p, start):
     squares of the nested model with q ≤ p lags on the same sample (from one QR factorisation:
     the design's first q + 2 columns are model q).  Short series: Householder QR of the design;
     long ones: the normal equations from sums of lagged products (Cholesky), the residual
-    recomputed explicitly when
-    the normal equations would cancel.
+    recomputed explicitly when the normal equations would cancel
+    (:func:`normal_equations_solution`).
     """
-    from scipy.linalg import solve_triangular
-
     n_obs = dy.size - start
     k = p + 2
     target = dy[start:]
@@ -133,29 +150,52 @@ def _adf_regression(ys, dy, p, start):
         q, r = np.linalg.qr(x)
         qty = q.T @ target
         resid = target - q @ qty
-    else:
-        xtx, xty = _adf_normal_equations(ys, dy, p, start)
-        try:
-            r = np.linalg.cholesky(xtx).T
-        except np.linalg.LinAlgError:
-            r = np.zeros((k, k))
-        qty = solve_triangular(r, xty, trans="T") if np.all(np.diag(r) > 0) else np.zeros(k)
-        resid = None
+        return _solution(r, qty, n_obs, k, rss=lambda coef: float(resid @ resid))
+
+    def residual(coef) -> float:  # the residual sum of squares, explicitly
+        rss = 0.0
+        for lo in range(start, dy.size, 200_000):
+            hi = min(dy.size, lo + 200_000)
+            e = dy[lo:hi] - _adf_design(ys, dy, p, lo, hi) @ coef
+            rss += float(e @ e)
+        return rss
+
+    xtx, xty = _adf_normal_equations(ys, dy, p, start)
+    return normal_equations_solution(xtx, xty, lambda: _dot(target, target), n_obs, residual)
+
+
+def normal_equations_solution(xtx: np.ndarray, xty: np.ndarray, yty, n_obs: int, residual):
+    """:func:`_adf_regression`'s result from the normal equations XᵀX, Xᵀ(Δy), ``yty()`` =
+    Σ Δy² over the sample, and ``residual(coef)``, the residual sum of squares recomputed
+    explicitly (when the normal equations would cancel)."""
+    from scipy.linalg import solve_triangular
+
+    k = xtx.shape[0]
+    try:
+        r = np.linalg.cholesky(xtx).T
+    except np.linalg.LinAlgError:
+        r = np.zeros((k, k))
+    qty = solve_triangular(r, xty, trans="T") if np.all(np.diag(r) > 0) else np.zeros(k)
+
+    def rss_of(coef) -> float:
+        total = yty()
+        rss = total - float(qty @ qty)
+        return residual(coef) if rss < 1e-6 * total else rss  # cancellation: explicitly
+
+    return _solution(r, qty, n_obs, k, rss=rss_of)
+
+
+def _solution(r, qty, n_obs: int, k: int, rss):
+    """(coef, se(ρ), rss, nobs, rss_nested) from the triangular factor and Qᵀ(Δy); ``rss(coef)``
+    the residual sum of squares; None for a collinear design."""
+    from scipy.linalg import solve_triangular
+
     diag_r = np.abs(np.diag(r))
     if not np.all(diag_r > 1e-12 * max(1.0, float(diag_r.max(initial=0.0)))):
         return None  # collinear design (e.g. a deterministic trajectory)
     coef = solve_triangular(r, qty)
-    if resid is not None:
-        rss = float(resid @ resid)
-    else:
-        yty = _dot(target, target)
-        rss = yty - float(qty @ qty)
-        if rss < 1e-6 * yty:  # cancellation: recompute the residual explicitly
-            rss = 0.0
-            for lo in range(start, dy.size, 200_000):
-                hi = min(dy.size, lo + 200_000)
-                e = dy[lo:hi] - _adf_design(ys, dy, p, lo, hi) @ coef
-                rss += float(e @ e)
+    rss = rss(coef)
+    p = k - 2
     tail = np.concatenate([np.cumsum((qty**2)[::-1])[::-1][1:], [0.0]])  # Σ_{i>j} qty_i²
     rss_nested = [rss + float(tail[q + 1]) for q in range(p + 1)]
     dof = n_obs - k
@@ -173,14 +213,19 @@ def adf_test(y) -> dict:
     (deterministic) gets no statistic and does not pass.
     """
     y = np.asarray(y, dtype=float)
-    n = y.size
     sd = float(np.std(y))
     ys = (y - y.mean()) / (sd if sd > 0 else 1.0)
     dy = np.diff(ys)
+    return adf_result(y.size, lambda p, start: _adf_regression(ys, dy, p, start))
+
+
+def adf_result(n: int, regression) -> dict:
+    """:func:`adf_test`'s record for n samples, ``regression(p, start)`` the regression of the
+    standardised differences with p lags on t = start … n − 2 (:func:`_adf_regression`)."""
     pmax = int(min(math.floor(12.0 * (n / 100.0) ** 0.25), _ADF_MAX_LAGS, max(0, (n - 4) // 3)))
     best_p = 0
     while pmax > 0:
-        full = _adf_regression(ys, dy, pmax, pmax)  # AIC on the common sample t = pmax..n−2
+        full = regression(pmax, pmax)  # AIC on the common sample t = pmax..n−2
         if full is not None:
             nobs = full[3]
             aic = [nobs * math.log(max(r / nobs, 1e-300)) + 2 * (q + 2)
@@ -188,10 +233,10 @@ def adf_test(y) -> dict:
             best_p = int(np.argmin(aic))
             break
         pmax -= 1
-    res = _adf_regression(ys, dy, best_p, best_p)
+    res = regression(best_p, best_p)
     if res is None:
         return {"statistic": None, "rho": None, "lags": best_p, "max_lags": pmax,
-                "nobs": int(dy.size - best_p), "critical_values": None, "level": 0.05,
+                "nobs": int(n - 1 - best_p), "critical_values": None, "level": 0.05,
                 "passed": False, "note": "collinear regression (deterministic trajectory)"}
     coef, se, rss, nobs, _ = res
     rho = float(coef[1])
@@ -213,12 +258,23 @@ def stationarity(series: Series) -> dict:
         y = np.asarray(series.v[s], dtype=float)
         label = series.groups[k] if series.groups else None
         if np.ptp(y) == 0:
-            drift = {"passed": False, "note": "constant trajectory"}
-            adf = {"passed": False, "note": "constant trajectory"}
+            tests.append(trajectory_record(label, y.size, None, None))
         else:
-            drift, adf = drift_test(y), adf_test(y)
-        tests.append({"group": label, "n": int(y.size), "drift": drift, "adf": adf,
-                      "stationary": bool(drift["passed"] and adf["passed"])})
+            tests.append(trajectory_record(label, y.size, drift_test(y), adf_test(y)))
+    return summary(tests)
+
+
+def trajectory_record(label, n: int, drift: dict | None, adf: dict | None) -> dict:
+    """One trajectory's tests (None, None: a constant trajectory)."""
+    if drift is None:
+        drift = {"passed": False, "note": "constant trajectory"}
+        adf = {"passed": False, "note": "constant trajectory"}
+    return {"group": label, "n": int(n), "drift": drift, "adf": adf,
+            "stationary": bool(drift["passed"] and adf["passed"])}
+
+
+def summary(tests: list) -> dict:
+    """The diagnostic from the trajectories' tests (:func:`trajectory_record`)."""
     return {
         "stationary": bool(tests) and all(t["stationary"] for t in tests),
         "rule": "stationary iff in every trajectory the ADF test (constant, lags by AIC) rejects "

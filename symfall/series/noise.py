@@ -42,7 +42,8 @@ from ..errors import SymfallError
 
 __all__ = [
     "MODES", "BAND", "SEGMENTS", "SIGNAL_POWERS", "METHOD", "NoiseSpec", "NoiseModel",
-    "parse_tracking_noise", "noise_shape", "observations", "estimate_level", "noise_model",
+    "parse_tracking_noise", "noise_shape", "observations", "band_design", "band_filter",
+    "estimate_level", "given_sigma", "noise_model",
 ]
 
 #: The ``--tracking-noise`` words besides a level with its unit.
@@ -208,7 +209,7 @@ def _segments(pieces, length: int) -> np.ndarray:
     return np.array(rows).reshape(-1, length)
 
 
-def _design(length: int, observed: str) -> tuple[np.ndarray, np.ndarray]:
+def band_design(length: int, observed: str) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies (rfft bins) of the band and the design [signal powers of u…, noise shape]."""
     taper = np.hanning(length + 2)[1:-1]
     rho = [float(np.dot(taper[j:], taper[:length - j]) / np.dot(taper, taper)) for j in (1, 2)]
@@ -234,6 +235,18 @@ def _choose_segments(pieces) -> tuple[np.ndarray, int]:
     return seg, length
 
 
+def band_filter(design: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    """h with σ̂² = h · (a segment's periodogram over the band): the weighted least squares of
+    the mean periodogram ``mean`` on ``design`` (:func:`band_design`), weights 1/fit²."""
+    coef = np.linalg.lstsq(design, mean, rcond=None)[0]
+    floor = 1e-6 * max(float(mean.max()), 1e-300)
+    for _ in range(6):  # weights 1/fit² (the periodogram's variance is its mean squared)
+        fit = np.maximum(design @ coef, floor)
+        weighted = design / fit[:, None]
+        coef = np.linalg.lstsq(weighted, mean / fit, rcond=None)[0]
+    return np.linalg.pinv(weighted)[-1] / fit  # σ̂² = h · (mean periodogram)
+
+
 def estimate_level(series) -> dict:
     """σ̂² of the white noise on the observations and its standard error (module docstring):
     ``{"variance", "variance_se", "segments", "segment", "observed"}`` (variance in the
@@ -241,7 +254,7 @@ def estimate_level(series) -> dict:
     observed, pieces = observations(series)
     seg, length = _choose_segments(pieces)
     taper = np.hanning(length + 2)[1:-1]
-    k, design = _design(length, observed)
+    k, design = band_design(length, observed)
     with np.errstate(over="ignore", invalid="ignore"):
         spec = np.abs(np.fft.rfft(seg * taper, axis=1)[:, k]) ** 2 / np.dot(taper, taper)
         mean = spec.mean(axis=0)
@@ -249,13 +262,7 @@ def estimate_level(series) -> dict:
         raise SymfallError("the tracking-noise estimate overflows (the second differences' "
                            "spectrum is not finite: velocities too large for double precision, "
                            "or none vary): rescale the series (another unit)")
-    coef = np.linalg.lstsq(design, mean, rcond=None)[0]
-    floor = 1e-6 * max(float(mean.max()), 1e-300)
-    for _ in range(6):  # weights 1/fit² (the periodogram's variance is its mean squared)
-        fit = np.maximum(design @ coef, floor)
-        weighted = design / fit[:, None]
-        coef = np.linalg.lstsq(weighted, mean / fit, rcond=None)[0]
-    h = np.linalg.pinv(weighted)[-1] / fit  # σ̂² = h · (mean periodogram)
+    h = band_filter(design, mean)
     z = spec @ h
     return {"observed": observed, "variance": float(z.mean()),
             "variance_se": float(z.std(ddof=1) / math.sqrt(z.size)),
