@@ -5,7 +5,7 @@ In one run, each figure beside its baseline (interleaved rounds, best of ``repea
 * the sweep task's statistics fused into the simulation
   (:func:`symfall.patterns.fused.simulate_statistics` with the arguments
   :func:`symfall.sweep.task.run_task` passes: the model's threshold, the mixture as the W1
-  target, 9 windows, the trajectory kept for the W1 pass up to 2²⁰ steps) against the bare
+  target on a grid fixed on its support, 9 windows: one pass, nothing kept) against the bare
   simulation of the same steps by the same kernel (target ≤ 1.5×), and against the task as it
   was (the simulation, then the Python statistics in chunks of 2¹⁶ samples);
 * the same without a W1 target (one pass, nothing kept);

@@ -25,16 +25,17 @@ import numpy as np
 
 from .accumulators import Moments
 
-__all__ = ["STATS_BLOCK", "MOMENTS", "ABOVE", "HIST", "REF_FIRST", "StatsState", "stats_library",
-           "CRunAccumulator", "c_range", "c_histogram"]
+__all__ = ["STATS_BLOCK", "MOMENTS", "ABOVE", "HIST", "REF_FIRST", "TAILS", "StatsState",
+           "stats_library", "CRunAccumulator", "c_range", "c_histogram"]
 
 #: Samples per inner block of the C pass (``SYMFALL_STATS_BLOCK``).
 STATS_BLOCK = 4096
 #: Copies of the histogram's counts (``SYMFALL_STATS_HIST_COPIES``), added at the end.
 HIST_COPIES = 4
 #: Feed flags (``symfall_stats.h``): moments and lags; threshold counts; histogram; the
-#: reference velocity of the lag sums taken from the first sample fed.
-MOMENTS, ABOVE, HIST, REF_FIRST = 1, 2, 4, 8
+#: reference velocity of the lag sums taken from the first sample fed; with the histogram, the
+#: tails beyond its edges.
+MOMENTS, ABOVE, HIST, REF_FIRST, TAILS = 1, 2, 4, 8, 16
 
 _dp = ctypes.POINTER(ctypes.c_double)
 _ip = ctypes.POINTER(ctypes.c_int64)
@@ -51,7 +52,8 @@ class StatsState(ctypes.Structure):
                 ("tail", _dp), ("pairs", _ip), ("ext", _dp), ("win_edges", _ip),
                 ("win_n", _ip), ("win_mean", _dp), ("win_m2", _dp), ("win_above", _ip),
                 ("hist_edges", _dp), ("hist_counts", _ip), ("hist_inv_width", _f64),
-                ("bad", _i64), ("hist_uniform", _i64)]
+                ("bad", _i64), ("hist_uniform", _i64), ("under_n", _i64), ("over_n", _i64),
+                ("under", _f64 * 2), ("over", _f64 * 2)]
 
 
 @functools.lru_cache(maxsize=None)
@@ -122,6 +124,8 @@ class CRunAccumulator:
         self.state.hist_counts = _ptr(self._hist, _ip)
         self.state.hist_inv_width = bins / span if span > 0 else 0.0
         self.state.hist_uniform = -1  # symfall_stats_uniform, at the first block
+        self.state.under_n = self.state.over_n = 0
+        self.state.under[0] = self.state.under[1] = self.state.over[0] = self.state.over[1] = 0.0
 
     def another_pass(self, flags: int, threshold: float | None = None,
                      hist_edges: np.ndarray | None = None) -> None:
@@ -135,6 +139,14 @@ class CRunAccumulator:
         if threshold is not None:
             s.threshold = float(threshold)
         self._set_histogram(hist_edges)
+
+    @property
+    def tails(self) -> tuple[int, float, int, float]:
+        """(samples below the histogram's first edge, the sum of their distances to it, samples
+        above its last edge, the sum of theirs), with :data:`TAILS`."""
+        s = self.state
+        return (int(s.under_n), float(s.under[0] + s.under[1]), int(s.over_n),
+                float(s.over[0] + s.over[1]))
 
     @property
     def hist_counts(self) -> np.ndarray:
@@ -241,23 +253,34 @@ def c_histogram_all(arr, chunk: int, edges: np.ndarray) -> np.ndarray:
 
 
 def c_accumulate(arr, chunk: int, threshold: float, ref: float, windows: int, max_lag: int,
-                 hist_edges: np.ndarray | None = None):
+                 hist_edges: np.ndarray | None = None, tails: bool = False):
     """Pass 2 in C: (pooled moments, each run's :class:`CRunAccumulator`, histogram counts on
-    ``hist_edges`` or None)."""
+    ``hist_edges`` or None); with ``tails`` the counts are (counts, the runs' tails summed,
+    :attr:`CRunAccumulator.tails`)."""
     M, N = arr.shape
     pooled = Moments()
     accs = []
     counts = None if hist_edges is None else np.zeros(len(hist_edges) - 1, dtype=np.int64)
+    flags = MOMENTS | ABOVE | HIST | (TAILS if tails else 0)
     for r in range(M):
-        acc = CRunAccumulator(N, threshold, ref, windows, max_lag, MOMENTS | ABOVE | HIST,
-                              hist_edges)
+        acc = CRunAccumulator(N, threshold, ref, windows, max_lag, flags, hist_edges)
         for _, block in _blocks(arr[r], chunk):
             acc.feed(block)
         pooled.merge(acc.moments)
         accs.append(acc)
         if counts is not None:
             counts += acc.hist_counts
+    if tails and counts is not None:
+        return pooled, accs, (counts, sum_tails(a.tails for a in accs))
     return pooled, accs, counts
 
 
-__all__ += ["c_value_range", "c_histogram_all", "c_accumulate"]
+def sum_tails(tails) -> tuple[int, float, int, float]:
+    """The tails of several runs (:attr:`CRunAccumulator.tails`) added."""
+    nl, sl, nh, sh = 0, 0.0, 0, 0.0
+    for a, b, c, d in tails:
+        nl, sl, nh, sh = nl + a, sl + b, nh + c, sh + d
+    return nl, sl, nh, sh
+
+
+__all__ += ["c_value_range", "c_histogram_all", "c_accumulate", "sum_tails"]

@@ -8,12 +8,16 @@ memory is O(max_lag + bins + windows) whatever N.  The velocities are those of
 :func:`symfall.patterns.statistics.pattern_statistics` on them (to rounding, 1e-12 relative).
 
 Some statistics need a range first: Otsu's threshold (a histogram on [lo, hi]) and the W1 grid
-(the trajectory's range extended to the target's).  The first pass simulates and takes the
-range, moments and lags (and the threshold counts when the threshold is given); each later pass
-(Otsu's histogram; then the threshold counts and the W1 histogram) reads the trajectory from
-memory when it is at most ``keep`` samples in all (kept by the first pass, 8 bytes a sample),
-else simulates it again from the saved generator states (the same numbers, bit for bit).  With
-a given threshold and no target it is one pass and nothing is kept.
+of a target sample (the trajectory's range extended to the sample's).  The W1 grid of a mixture
+(the sweeps', ``simulate --stats-only``'s) is fixed on its support before the simulation, the
+samples beyond it counted exactly (:func:`symfall.patterns.wasserstein.fixed_edges`), so it is
+taken in the first pass.  The first pass simulates and takes the range, moments and lags (and
+the threshold counts when the threshold is given, and the mixture's W1 histogram); each later
+pass (Otsu's histogram; then the threshold counts and a sample's W1 histogram) reads the
+trajectory from memory when it is at most ``keep`` samples in all (kept by the first pass, 8
+bytes a sample), else simulates it again from the saved generator states (the same numbers, bit
+for bit).  With a given threshold and no target or a mixture, it is one pass and nothing is
+kept.
 
 Units: time in steps (one sample); velocities in the model's velocity unit.
 """
@@ -27,12 +31,12 @@ import numpy as np
 
 from ..errors import SymfallError
 from .accumulators import Moments
-from .cstats import (ABOVE, HIST, MOMENTS, REF_FIRST, STATS_BLOCK, CRunAccumulator,
-                     stats_library)
+from .cstats import (ABOVE, HIST, MOMENTS, REF_FIRST, STATS_BLOCK, TAILS, CRunAccumulator,
+                     stats_library, sum_tails)
 from .statistics import (MAX_LAG, PatternStatistics, check_options, check_span,
                          check_threshold, otsu_from_histogram, pattern_statistics,
                          statistics_from_accumulators)
-from .wasserstein import w1_edges, w1_from_counts
+from .wasserstein import fixed_edges, w1_edges, w1_from_counts
 
 __all__ = ["KEEP_STEPS", "SLICE_STEPS", "simulate_statistics"]
 
@@ -102,15 +106,23 @@ def _check(accs, N: int) -> tuple[float, float]:
 def _passes(runs: list[_Run], N: int, threshold, rule, target, windows: int, bins: int,
             max_lag: int):
     """The passes over the simulated runs (module doc); (threshold, rule, accs, w1, width)."""
-    flags = MOMENTS | REF_FIRST | (ABOVE if threshold is not None else 0)
+    fixed = None if target is None else fixed_edges(target, bins)  # W1 in the first pass
+    flags = MOMENTS | REF_FIRST | (ABOVE if threshold is not None else 0) | \
+        (HIST | TAILS if fixed is not None else 0)
     accs = []
     for run in runs:
         ref = accs[0].state.ref if accs else 0.0
         acc = CRunAccumulator(N, math.nan if threshold is None else threshold, ref, windows,
-                              max_lag, flags if not accs else flags & ~REF_FIRST)
+                              max_lag, flags if not accs else flags & ~REF_FIRST, fixed)
         run.feed(acc)
         accs.append(acc)
     lo, hi = _check(accs, N)
+    if fixed is not None:
+        w1 = w1_from_counts(sum(a.hist_counts for a in accs), fixed, target, None, len(runs) * N,
+                            sum_tails(a.tails for a in accs))
+        target = None  # (done)
+    else:
+        w1 = (None, None)
     if threshold is None:
         if lo == hi:
             raise SymfallError("the trajectory is constant: there is no split threshold")
@@ -121,8 +133,7 @@ def _passes(runs: list[_Run], N: int, threshold, rule, target, windows: int, bin
             run.feed(acc)
             counts += acc.hist_counts
         threshold, rule = otsu_from_histogram(counts, edges), rule or "otsu"
-    w1 = width = None
-    edges = sample = None
+    (w1, width), edges, sample = w1, None, None
     if target is not None:
         edges, sample = w1_edges(target, bins, lo, hi)
     if edges is not None or not flags & ABOVE:
@@ -166,7 +177,8 @@ def simulate_statistics(setup, steps: int, states: np.ndarray, v0: float, v1: fl
     _, windows, bins, max_lag = check_options(1, windows, bins, max_lag, M, steps)
     if threshold is not None:
         threshold = check_threshold(threshold)
-    kept = (threshold is None or target is not None) and M * steps <= keep
+    ranged = target is not None and fixed_edges(target, bins) is None  # W1 needs the range
+    kept = (threshold is None or ranged) and M * steps <= keep
     runs = [_Run(setup, st, random_init, v0, v1, burn_in, steps, kept) for st in states]
     thr, rule, accs, w1, width = _passes(runs, steps, threshold, threshold_rule, target,
                                          windows, bins, max_lag)

@@ -52,7 +52,7 @@ from ..checks import finite_number
 from ..errors import SymfallError
 from .accumulators import Moments, RunAccumulator
 from .trajectories import load_trajectory
-from .wasserstein import w1_edges, w1_from_counts
+from .wasserstein import fixed_edges, grid_tails, w1_edges, w1_from_counts
 
 __all__ = [
     "MAX_LAG",
@@ -382,7 +382,9 @@ def _one_c_pass(arr, chunk: int, bins: int, threshold, threshold_rule, target, r
         if target is None:
             raise
         checked, problem = math.nan, exc
-    pooled, accs, _ = cstats.c_accumulate(arr, chunk, checked, ref, windows, max_lag)
+    fixed = None if target is None else fixed_edges(target, bins)  # W1 in the same pass
+    pooled, accs, counts = cstats.c_accumulate(arr, chunk, checked, ref, windows, max_lag, fixed,
+                                               tails=fixed is not None)
     for acc in accs:
         if acc.state.bad >= 0:
             raise SymfallError(f"the trajectory has a non-finite value at step {acc.state.bad}")
@@ -391,7 +393,9 @@ def _one_c_pass(arr, chunk: int, bins: int, threshold, threshold_rule, target, r
     if problem is not None:
         raise problem
     w1 = width = None
-    if target is not None:
+    if fixed is not None:
+        w1, width = w1_from_counts(counts[0], fixed, target, None, arr.size, counts[1])
+    elif target is not None:
         edges, sample = w1_edges(target, bins, lo, hi)
         counts = cstats.c_histogram_all(arr, chunk, edges)
         w1, width = w1_from_counts(counts, edges, target, sample, arr.shape[0] * arr.shape[1])
@@ -416,18 +420,21 @@ def _passes(arr, engine: str, chunk: int, bins: int, threshold, threshold_rule, 
     check_span(lo, hi, M * N)
     threshold, rule = _split_threshold(arr, chunk, bins, lo, hi, threshold, threshold_rule,
                                        histogram)
-    edges = sample = None
+    edges = sample = tails = None
+    fixed = None if target is None else fixed_edges(target, bins)
     if target is not None:
-        edges, sample = w1_edges(target, bins, lo, hi)
+        edges, sample = (fixed, None) if fixed is not None else w1_edges(target, bins, lo, hi)
     if engine == "c":
         pooled, accs, counts = cstats.c_accumulate(arr, chunk, threshold, ref, windows, max_lag,
-                                                   edges)
+                                                   edges, tails=fixed is not None)
+        counts, tails = counts if fixed is not None else (counts, None)
     else:
         pooled, accs = _accumulate(arr, chunk, threshold, ref, windows, max_lag)
         counts = None if edges is None else _histogram(arr, chunk, edges)
+        tails = None if fixed is None else grid_tails(_chunks(arr.ravel(), chunk), fixed)
     w1 = width = None
     if target is not None:
-        w1, width = w1_from_counts(counts, edges, target, sample, M * N)
+        w1, width = w1_from_counts(counts, edges, target, sample, M * N, tails)
     return threshold, rule, pooled, accs, w1, width
 
 

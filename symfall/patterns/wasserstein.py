@@ -3,9 +3,13 @@ r"""The Wasserstein-1 distance of :func:`symfall.patterns.statistics.pattern_sta
 W1 = ∫ |F_traj(v) − F_target(v)| dv on a grid of ``bins`` equal bins covering both laws: the
 trajectory's histogram on the grid (integer counts, exact at the edges), the target's cdf (or its
 sample's histogram) at the edges, and the trapezoid rule; its error is at most 2·(bin width).
-The grid: for a target with a ``cdf``, the trajectory's range [lo, hi] extended until the cdf is
-≈0 below and ≈1 above; for a target sample, the range of both.  Velocities in the trajectory's
-unit.
+The grid: for a mixture or a distribution of the paper's families (a bounded support [a, b],
+its cdf 0 below and 1 above), fixed on that support before the trajectory is seen, the
+trajectory's samples outside it counted with their distances to its ends, which is their part of
+the integral exactly (Σ (a − v)/N below, Σ (v − b)/N above: :func:`fixed_edges`, ``tails`` of
+:func:`w1_from_counts`), so that one pass over the trajectory gives W1; for another target with
+a ``cdf``, the trajectory's range [lo, hi] extended until the cdf is ≈0 below and ≈1 above; for a
+target sample, the range of both.  Velocities in the trajectory's unit.
 """
 
 from __future__ import annotations
@@ -16,7 +20,8 @@ import numpy as np
 
 from ..errors import SymfallError
 
-__all__ = ["wasserstein1_samples", "target_cdf_range", "w1_grid", "w1_edges", "w1_from_counts"]
+__all__ = ["wasserstein1_samples", "target_cdf_range", "w1_grid", "w1_edges", "fixed_edges",
+           "grid_tails", "w1_from_counts"]
 
 
 def wasserstein1_samples(a, b) -> float:
@@ -71,12 +76,44 @@ def w1_edges(target, bins: int, lo: float, hi: float) -> tuple[np.ndarray, Any]:
     return np.linspace(glo, ghi, bins + 1), sample
 
 
+def fixed_edges(target, bins: int) -> np.ndarray | None:
+    """The ``bins + 1`` edges of the W1 grid on a bounded target's support [a, b] (a
+    superposition of two parts, or one part, of the paper's families), or None for any other
+    target (whose grid needs the trajectory's range)."""
+    parts = getattr(target, "components", None)
+    parts = parts if parts is not None else (target,)
+    try:
+        lo = min(float(p.a) for p in parts)
+        hi = max(float(p.b) for p in parts)
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if not (hasattr(target, "cdf") and np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        return None
+    return np.linspace(lo, hi, bins + 1)
+
+
+def grid_tails(blocks, edges: np.ndarray) -> tuple[int, float, int, float]:
+    """(samples below ``edges[0]``, Σ of their distances to it, samples above ``edges[-1]``,
+    Σ of theirs) of the samples in ``blocks`` (arrays): the W1 integral beyond the grid."""
+    e0, eb = float(edges[0]), float(edges[-1])
+    nl, sl, nh, sh = 0, 0.0, 0, 0.0
+    for x in blocks:
+        low, high = x[x < e0], x[x > eb]
+        nl, sl = nl + low.size, sl + float(np.sum(e0 - low))
+        nh, sh = nh + high.size, sh + float(np.sum(high - eb))
+    return nl, sl, nh, sh
+
+
 def w1_from_counts(counts: np.ndarray, edges: np.ndarray, target, sample,
-                    total: int) -> tuple[float, float]:
-    """(W1 = ∫|F_traj − F_target| dv on the grid ``edges``, the grid's bin width), velocity
-    units; the trapezoid rule on the exact F_traj at the edges (``counts``: the trajectory's
-    histogram on ``edges``)."""
-    F = np.concatenate([[0.0], np.cumsum(counts) / total])
+                    total: int, tails=None) -> tuple[float, float]:
+    """(W1 = ∫|F_traj − F_target| dv, the grid's bin width), velocity units; the trapezoid rule
+    on the exact F_traj at the edges (``counts``: the trajectory's histogram on ``edges``), and
+    with ``tails`` = (samples below the grid, Σ of their distances to it, samples above, Σ …)
+    the integral beyond the grid exactly (the grid on a bounded target's support,
+    :func:`fixed_edges`)."""
+    below = 0 if tails is None else tails[0]
+    F = np.concatenate([[0.0], np.cumsum(counts)]) / total + below / total if tails else \
+        np.concatenate([[0.0], np.cumsum(counts) / total])
     if sample is None:
         G = np.clip(np.asarray(target.cdf(edges), dtype=float).ravel(), 0.0, 1.0)
         if G.shape != edges.shape or not np.all(np.isfinite(G)):
@@ -85,4 +122,7 @@ def w1_from_counts(counts: np.ndarray, edges: np.ndarray, target, sample,
         G = np.concatenate([[0.0], np.cumsum(np.histogram(sample, bins=edges)[0]) / sample.size])
     h = np.abs(F - G)
     width = float(edges[1] - edges[0])
-    return float(np.sum(0.5 * (h[1:] + h[:-1])) * width), width
+    w1 = float(np.sum(0.5 * (h[1:] + h[:-1])) * width)
+    if tails:
+        w1 += (tails[1] + tails[3]) / total
+    return w1, width

@@ -16,6 +16,9 @@
  *   histogram    counts[j] = #{edges[j] <= v < edges[j+1]} (the last bin closed), values outside
  *                ignored: numpy.histogram(v, bins=edges) exactly (on a uniform grid most bins
  *                come from the bin width alone: symfall_stats_hist);
+ *   tails        with the histogram: the samples below edges[0] and above edges[bins], and
+ *                the sums of their distances to those edges (the W1 integral beyond a fixed
+ *                grid, exactly, so that the grid need not cover the trajectory's range);
  *   range        the smallest and largest value.
  * Each part is its own tight loop over the block (vectorised where the compiler has vector
  * extensions; the lag products four-lane with AVX2 where the processor has it, the same sums).
@@ -65,6 +68,7 @@ static inline symfall_v2d symfall_vmax(symfall_v2d a, symfall_v2d b)
 #define SYMFALL_STATS_ABOVE 2   /* samples above the threshold and excursions, per window too */
 #define SYMFALL_STATS_HIST 4    /* the histogram on the given edges */
 #define SYMFALL_STATS_REF_FIRST 8 /* ref := the first sample fed (then the flag is cleared) */
+#define SYMFALL_STATS_TAILS 16  /* with the histogram: the tails beyond its edges */
 
 /* The state of one trajectory's accumulator; the arrays belong to the caller.  Field order and
  * types are mirrored by symfall/patterns/cstats.py (ctypes): every field is 8 bytes. */
@@ -90,6 +94,8 @@ typedef struct {
     double hist_inv_width;    /* bins / (edges[bins] - edges[0]), for the first guess of a bin */
     int64_t bad;              /* position of the first non-finite sample fed, or -1 */
     int64_t hist_uniform;     /* symfall_stats_uniform of the edges; -1: not yet known */
+    int64_t under_n, over_n;  /* samples below edges[0], above edges[bins] (SYMFALL_STATS_TAILS) */
+    double under[2], over[2]; /* sums of edges[0] - v and v - edges[bins] (sum, compensation) */
 } symfall_stats;
 
 /* total += x with Neumaier's compensation (sum in t[0], compensation in t[1]). */
@@ -427,6 +433,35 @@ static inline void symfall_stats_hist(const double *x, int64_t n, const double *
     }
 }
 
+/* The tails of x[0..n) beyond [e0, eb]: counts and the sums of the distances (four partial
+ * sums each way, added to the totals with compensation). */
+static inline void symfall_stats_tails(symfall_stats *s, const double *x, int64_t n)
+{
+    const double e0 = s->hist_edges[0], eb = s->hist_edges[s->bins];
+    double lo[4] = {0.0, 0.0, 0.0, 0.0}, hi[4] = {0.0, 0.0, 0.0, 0.0};
+    int64_t nl = 0, nh = 0, i, c;
+    for (i = 0; i + 4 <= n; i += 4) {
+        for (c = 0; c < 4; ++c) {
+            const double d0 = e0 - x[i + c], d1 = x[i + c] - eb;
+            lo[c] += d0 > 0.0 ? d0 : 0.0;
+            hi[c] += d1 > 0.0 ? d1 : 0.0;
+            nl += d0 > 0.0;
+            nh += d1 > 0.0;
+        }
+    }
+    for (; i < n; ++i) {
+        const double d0 = e0 - x[i], d1 = x[i] - eb;
+        lo[0] += d0 > 0.0 ? d0 : 0.0;
+        hi[0] += d1 > 0.0 ? d1 : 0.0;
+        nl += d0 > 0.0;
+        nh += d1 > 0.0;
+    }
+    s->under_n += nl;
+    s->over_n += nh;
+    symfall_stats_add(s->under, (lo[0] + lo[1]) + (lo[2] + lo[3]));
+    symfall_stats_add(s->over, (hi[0] + hi[1]) + (hi[2] + hi[3]));
+}
+
 /* The entry points (defined once, in symfall_kernel.c, which defines SYMFALL_STATS_DEFINE). */
 int symfall_stats_feed(symfall_stats *s, const double *x, int64_t n);
 int64_t symfall_stats_range(const double *x, int64_t n, double *lo, double *hi);
@@ -682,6 +717,9 @@ static void symfall_stats_block(symfall_stats *s, const double *x, int64_t n, in
         }
         symfall_stats_hist(x, n, s->hist_edges, s->bins, s->hist_inv_width,
                            (int)s->hist_uniform, s->hist_counts);
+        if (s->flags & SYMFALL_STATS_TAILS) {
+            symfall_stats_tails(s, x, n);
+        }
     }
 }
 
