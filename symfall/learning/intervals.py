@@ -92,21 +92,11 @@ def paper_parameters(b: np.ndarray, corr: Corrected, names=_PAPER) -> dict:
 
 
 def _epsilons(p: dict, discretisation: str) -> np.ndarray:
-    """The selected ε of each replicate (NaN where none is admissible or the inputs are not)."""
-    from ..errors import SymfallError
-    from ..symbolic.epsilon import solve_epsilon
+    """The selected ε of each replicate (NaN where none is admissible or the inputs are not),
+    all replicates solved together (:func:`symfall.symbolic.epsilon_batch.selected_epsilons`)."""
+    from ..symbolic.epsilon_batch import selected_epsilons
 
-    out = np.full(p["omega2"].shape, np.nan)
-    for i in np.ndindex(out.shape):
-        w, lam, k2 = p["omega2"][i], p["lam"][i], p["k2"][i]
-        if not (np.isfinite(w) and np.isfinite(lam) and np.isfinite(k2) and w > 0 and k2 > 0):
-            continue
-        try:
-            sel = solve_epsilon(float(w), float(lam), float(k2), discretisation).selected
-        except SymfallError:
-            sel = None
-        out[i] = np.nan if sel is None else sel
-    return out
+    return selected_epsilons(p["omega2"], p["lam"], p["k2"], discretisation)
 
 
 def _resampled(sums: tuple, pick: np.ndarray, gather: bool) -> tuple:

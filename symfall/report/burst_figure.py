@@ -15,6 +15,8 @@ from typing import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
+from .frames import frame
+
 __all__ = ["figure_bursts"]
 
 _DPI = 110
@@ -35,7 +37,7 @@ def figure_bursts(bursts: Mapping, unit: str) -> Figure:
     (seconds) beside their autocorrelations to lag 50 (module docstring)."""
     stretch = bursts["stretch"]
     labels = _labels(bursts)
-    fig = Figure(figsize=(10.0, 6.4), dpi=_DPI, layout="constrained")
+    fig = frame(10.0, 6.4, _DPI, top=0.5, hspace=0.45, wspace=0.2)
     grid = fig.add_gridspec(3, 2, width_ratios=(3.0, 1.25))
     left = [fig.add_subplot(grid[0, 0])]
     left += [fig.add_subplot(grid[i, 0], sharex=left[0], sharey=left[0]) for i in (1, 2)]

@@ -38,6 +38,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import SymfallError
+from .frames import frame
 from .settings import stream
 
 __all__ = [
@@ -187,7 +188,7 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     thr = model.parts.get("threshold")
     segments = series_segments(series)
     several = len(segments) > 1
-    fig = Figure(figsize=(8.0, 4.6), dpi=_DPI, layout="constrained")
+    fig = frame(8.0, 4.6, _DPI, top=0.3, hspace=0.5)
     top, bottom = fig.subplots(2, 1)
     t_all, v_all = _end_to_end(segments, series.dt)
     top.plot(t_all, v_all, lw=0.4, color=_BLUE)
@@ -242,7 +243,7 @@ def figure_scatter(series, model, max_points: int = 20000, seed: int = 0, *,
     unit = velocity_unit(model)
     rng = np.random.Generator(np.random.PCG64(stream(seed, "scatter")))
     idx = np.arange(d.n) if d.n <= max_points else rng.choice(d.n, max_points, replace=False)
-    fig = Figure(figsize=(6.4, 4.4), dpi=_DPI, layout="constrained")
+    fig = frame(6.4, 4.4, _DPI, top=0.3)
     ax = fig.subplots()
     ax.scatter(d.ddv[idx], d.v[idx], s=2, color=_GREY, alpha=0.35, lw=0, label="data")
     lo, hi = np.quantile(d.ddv, [0.002, 0.998])
@@ -286,7 +287,7 @@ def figure_histogram(series, models: Sequence, bins: int = 120) -> Figure:
     (Example 2), one curve per family.
     """
     unit = velocity_unit(models[0])
-    fig = Figure(figsize=(9.0, 3.8), dpi=_DPI, layout="constrained")
+    fig = frame(9.0, 3.8, _DPI, top=0.6, wspace=0.05)
     axes = fig.subplots(1, 2, sharey=True)
     v = series.v
     lo = min(float(v.min()), *(m.mixture["components"][0]["a"] for m in models)) - 0.2
@@ -327,7 +328,7 @@ def figure_simulations(model, figure: int, seed: int, steps: int = 2000, runs: i
                     burn_in=burn_in)
     unit = velocity_unit(model)
     thr = model.parts.get("threshold")
-    fig = Figure(figsize=(9.0, 5.4), dpi=_DPI, layout="constrained")
+    fig = frame(9.0, 5.4, _DPI, top=0.5, wspace=0.05, hspace=0.15)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
     for ax, row in zip(axes, traj):
         ax.plot(np.arange(steps), row, lw=0.5, color=_BLUE)
@@ -367,7 +368,7 @@ def figure_initial_values(model, seed: int, steps: int = 1000, count: int = 9) -
     mix = _mixture(model)
     starts = initial_values(model, seed, count)
     unit = velocity_unit(model)
-    fig = Figure(figsize=(9.0, 6.6), dpi=_DPI, layout="constrained")
+    fig = frame(9.0, 6.6, _DPI, top=0.55, wspace=0.05, hspace=0.2)
     axes = fig.subplots(3, 3, sharex=True, sharey=True).ravel()
     for j, (ax, x0) in enumerate(zip(axes, starts)):
         row = simulate(model, steps=steps, seed=stream(seed, "figure", 10, j), v0=float(x0),
@@ -397,7 +398,7 @@ def figure_long_time(model, seed: int, steps: int = 6500, windows: int = 9) -> F
     unit = velocity_unit(model)
     edges = np.linspace(0, steps, windows + 1).astype(int)
     side = int(math.ceil(math.sqrt(windows)))
-    fig = Figure(figsize=(9.0, 6.6), dpi=_DPI, layout="constrained")
+    fig = frame(9.0, 6.6, _DPI, top=0.55, bottom=0.4, wspace=0.05, hspace=0.35)
     axes = fig.subplots(side, side, sharey=True).ravel()
     for k, ax in enumerate(axes):
         if k >= windows:
@@ -449,7 +450,7 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
     autocorrelation to lag 10.
     """
     names = list(simulations)
-    fig = Figure(figsize=(10.0, 7.2), dpi=_DPI, layout="constrained")
+    fig = frame(10.0, 7.2, _DPI, left=0.6, top=0.5, bottom=0.7, hspace=0.95)
     axes = fig.subplots(3, 3).ravel()
     x = np.arange(len(names))
     for ax, (key, label) in zip(axes, _PATTERN_PANELS):

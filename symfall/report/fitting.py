@@ -1,6 +1,7 @@
 """The report's first stage: read the series and fit it as ``symfall fit`` does, the same fit
 without the tracking-noise correction beside it, the intervals as the tables read them, and the
-self-consistency refit of the first moment-matched model (:mod:`symfall.report.refit`)."""
+self-consistency refit of the first moment-matched model (:mod:`symfall.report.refit`), a job of
+the figures' pool."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from .progress import Progress
 from .results import ReportRun
 from .settings import stream
 
-__all__ = ["read_and_fit", "interval_rows", "refit_of", "fit_options"]
+__all__ = ["read_and_fit", "interval_rows", "refit_job", "fit_options"]
 
 
 def _read(data, columns: Mapping[str, str | None]) -> tuple[Any, bool, str]:
@@ -78,19 +79,26 @@ def interval_rows(model) -> dict:
             "rows": rows(iv, model.params)}
 
 
-def refit_of(run: ReportRun, seed: int) -> dict | None:
+def refit_job(run: ReportRun, seed: int):
     """The self-consistency check (:mod:`symfall.report.refit`) on the first moment-matched
-    model: the data's length of simulated steps (10 000 to 20 000) refitted by the paper's estimator and by the
-    recursion's likelihood (the report's stream ``refit``)."""
-    from .refit import refit_check
+    model, as a job of the figures' pool (:class:`symfall.report.rendering.Job`, key
+    ``"refit"``; None without a moment-matched model): the data's length of simulated steps
+    (10 000 to 20 000) refitted by the paper's estimator and by the recursion's likelihood
+    (the report's stream ``refit``)."""
+    from .rendering import Job
 
     name = next((n for n in ("mm-uniform", "mm-wigner", "mm-triangular") if n in run.models),
                 None)
     if name is None:
         return None
-    result = refit_check(run.models[name], steps=min(max(run.series.n, 10_000), 20_000),
-                         seed=stream(seed, "refit"))
-    return {"model": name, **result}
+    return Job("refit", _refit, (name, run.models[name], min(max(run.series.n, 10_000), 20_000),
+                                 stream(seed, "refit")))
+
+
+def _refit(name: str, model, steps: int, seed) -> dict:
+    from .refit import refit_check
+
+    return {"model": name, **refit_check(model, steps=steps, seed=seed)}
 
 
 def _portable_data_path(model):

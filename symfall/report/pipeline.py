@@ -2,8 +2,8 @@ r"""``symfall report``: the whole method on one series, as figures, tables and m
 
 :func:`run_report` runs five stages (read the series and fit it as ``symfall fit`` does, with
 its 95 % intervals, the uncorrected fit beside it: :mod:`symfall.report.fitting`; the six
-superpositions with their ε and the self-consistency refit; the model files; Figures 1–13 with
-the pattern statistics; ``report.md``, ``report.html`` and ``report.json``) and writes everything
+superpositions with their ε; the model files; Figures 1–13 with the pattern statistics and the
+self-consistency refit, as jobs of one pool; ``report.md``, ``report.html`` and ``report.json``) and writes everything
 through a staging folder, so an error leaves no half-written report.  Every random draw comes
 from the seed, by the streams of :data:`symfall.report.settings.STREAMS`.  What each stage does:
 docs/internals.md, "The report".
@@ -23,7 +23,7 @@ from typing import Any, Mapping
 
 from ..errors import SymfallError
 from ..io import OutputFolder
-from .fitting import fit_options as fit_options_of, interval_rows, read_and_fit, refit_of
+from .fitting import fit_options as fit_options_of, interval_rows, read_and_fit, refit_job
 from .markdown import report_markdown
 from .progress import Progress
 from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
@@ -150,7 +150,6 @@ def _superpose(step: Progress, run: ReportRun, seed: int, supports=None) -> None
         run.rule_of_thumb = rule_of_thumb_choice(run.series, run.model.parts, run.synthetic,
                                                  supports)
         run.models, run.failed, run.notes = build_superpositions(run.model, run.rule_of_thumb)
-        run.refit = refit_of(run, seed)
 
 
 def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
@@ -186,14 +185,15 @@ def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: 
     :mod:`symfall.report.rendering`; on a terminal "figure k of n"), and the section
     "Persistent bursts"'s numbers (None without Figure 13)."""
     which = "Figures 1–13" if len(want) == 13 else "Figures " + ", ".join(map(str, sorted(want)))
-    with step(f"{which} and the pattern statistics "
-              f"({stats_runs} runs × {stats_steps} steps per superposition)") as stage:
-        bursts: dict = {}
+    with step(f"{which}, the pattern statistics ({stats_runs} runs × {stats_steps} steps per "
+              "superposition) and the self-consistency refit") as stage:
+        bursts: dict = {"refit": refit_job(run, seed)}
         files, skipped, data_stats, sims = draw_figures(
             run.series, run.model, run.models, figdir, seed=seed, which=want,
             stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed,
             derivatives=run.fit_result.derivatives, bursts=bursts,
             on_figure=lambda k, n: stage.note(f"figure {k} of {n}"))
+        run.refit = bursts.get("refit")
     for k in sorted(set(range(1, 14)) - want):
         skipped[str(k)] = "not requested with --figures"
     return files, skipped, data_stats, sims, bursts.get("bursts")
@@ -286,7 +286,9 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
     :func:`symfall.report.rendering.report_workers`; 1: serially here), the same bytes either
     way; ``on_figure(k, n)`` is called when the k-th of the n figures is saved; with Figure 13
     the section "Persistent bursts"'s numbers (:func:`symfall.report.bursts.burst_numbers`)
-    are put into ``bursts`` (a dict) under the key ``"bursts"``.
+    are put into ``bursts`` (a dict) under the key ``"bursts"``; a job given there under the
+    key ``"refit"`` (:func:`symfall.report.fitting.refit_job`) runs in the same pool, first,
+    and its result replaces it.
     Used by ``symfall report`` and by ``reports/make_figures.py``.
     Returns (figure files by number, skipped figures with the reason, data statistics,
     simulation statistics) — the statistics are empty unless Figure 12 is drawn.
@@ -296,6 +298,10 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
     jobs: list = []
     skipped: dict[str, str] = {}
     from .bursts import burst_jobs
+
+    extra = (bursts or {}).pop("refit", None)  # another job of the pool (refit_job), first
+    if extra is not None:
+        jobs.append(extra)
 
     want = set(range(1, 14)) if which is None else set(which)
     figure = _figure_jobs(jobs, Path(figdir))
@@ -319,8 +325,9 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                 on_figure(len(saved), n_figures)
 
     results = run_jobs(jobs, report_workers() if workers is None else workers, done)
-    if bursts is not None and "bursts" in results:
-        bursts["bursts"] = results["bursts"]
+    for key in ("bursts", "refit"):
+        if bursts is not None and key in results:
+            bursts[key] = results[key]
     files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
                                                                 if k.isdigit()), key=int)}
     if not stats_keys:
