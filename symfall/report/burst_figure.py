@@ -19,7 +19,7 @@ from .frames import frame
 
 __all__ = ["figure_bursts"]
 
-_DPI = 110
+_DPI = 96  # (a lighter resolution: a quarter fewer pixels to draw and compress than 110)
 _COLOURS = {"data": "#1f5fa8", "iid": "#7f7f7f", "markov": "#2ca02c"}
 _RED = "#c0392b"
 

@@ -71,7 +71,7 @@ SIMULATION_FIGURES: tuple[tuple[int, str, str], ...] = (
     (9, "triangular", "moment-matched"),
 )
 
-_DPI = 110
+_DPI = 96  # (a lighter resolution: a quarter fewer pixels to draw and compress than 110)
 _BLUE, _RED, _GREY = "#1f5fa8", "#c0392b", "#7f7f7f"
 _FAMILY_COLOURS = {"wigner": "#1f77b4", "uniform": "#2ca02c", "triangular": "#d62728"}
 #: Lines of their own colour (Figure 1's groups, 12's simulations): no red, the data's colour.
@@ -450,7 +450,7 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
     autocorrelation to lag 10.
     """
     names = list(simulations)
-    fig = frame(10.0, 7.2, _DPI, left=0.6, top=0.5, bottom=0.7, hspace=0.95)
+    fig = frame(10.0, 7.2, _DPI, left=0.6, top=0.6, bottom=0.95, hspace=1.0)
     axes = fig.subplots(3, 3).ravel()
     x = np.arange(len(names))
     for ax, (key, label) in zip(axes, _PATTERN_PANELS):
