@@ -133,7 +133,7 @@ def run_campaign(spec, output: str | os.PathLike, *, client=None, scheduler: str
         if stream is not None and len(pending) < len(campaign.runs):
             stream.write(f"symfall campaign: {len(campaign.runs) - len(pending)} of "
                          f"{len(campaign.runs)} runs already in {output}, skipped\n")
-        nthreads, ran = 0, 0
+        nthreads, ran, rows = 0, 0, None
         if pending:
             require_dask()
             owned: list = []
@@ -141,9 +141,11 @@ def run_campaign(spec, output: str | os.PathLike, *, client=None, scheduler: str
                 client_ = _connect(client, scheduler, workers, owned)
                 nthreads = _register(client_)
                 ran = _drive(client_, pending, folder, records, nthreads, stream, on_row)
+                rows = write_products(folder, campaign, records, client_)
             finally:
                 _close(owned)
-        rows = write_products(folder, campaign, records)
+        if rows is None:  # (nothing ran: no cluster)
+            rows = write_products(folder, campaign, records)
     failed = sum(r["status"] == "failed" for r in rows)
     inadmissible = sum(r["status"] == "inadmissible" for r in rows)
     return CampaignResult(len(campaign.runs), len(campaign.runs) - len(pending), ran, failed,

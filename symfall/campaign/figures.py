@@ -5,8 +5,8 @@ parameters): a panel for each of ω² [per step²], c [velocity], d, k², λ [pe
 regime chain's κ and the tracking noise's σ̂ [its unit], the estimate of each run at its
 condition's value with its 95 % interval (the fit's bootstrap interval; for κ and σ̂ ± 1.96
 standard errors), filled for an admissible run and hollow for one that is not.  A numeric
-condition is an axis of numbers; any other is an axis of its values, in first-seen order, runs
-of one value spread a little apart.  Drawn with matplotlib's Agg canvas (no display needed) as
+condition is an axis of numbers; any other is an axis of its values, in first-seen order; runs
+of one value are spread a little apart.  Drawn with matplotlib's Agg canvas (no display needed) as
 PNG bytes.
 """
 
@@ -15,6 +15,8 @@ from __future__ import annotations
 import io
 import math
 from typing import Mapping, Sequence
+
+import numpy as np
 
 __all__ = ["PANELS", "varied_conditions", "condition_figure"]
 
@@ -43,15 +45,19 @@ def varied_conditions(rows: Sequence[Mapping], conditions: Sequence[str]) -> lis
 def _positions(values: Sequence) -> tuple[list[float], list | None]:
     """x of each value (numbers as they are; else the category's place, repeats spread), and
     the category labels (None for a numeric axis)."""
-    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        return [float(v) for v in values], None
-    labels = list(dict.fromkeys(str(v) for v in values))
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    labels = None if numeric else list(dict.fromkeys(str(v) for v in values))
+    if numeric:
+        span = (max(values) - min(values)) if values else 0.0
+        place, step = (lambda v: float(v)), 0.012 * (span or 1.0)
+    else:
+        place, step = (lambda v: float(labels.index(str(v)))), 0.08
     seen: dict[str, int] = {}
     xs = []
-    for v in values:
-        k = seen.get(str(v), 0)
-        seen[str(v)] = k + 1
-        xs.append(labels.index(str(v)) + 0.08 * (k - 0.5 * (values.count(v) - 1)))
+    for v in values:  # runs of one value spread a little apart, in their order
+        k = seen.get(repr(v), 0)
+        seen[repr(v)] = k + 1
+        xs.append(place(v) + step * (k - 0.5 * (values.count(v) - 1)))
     return xs, labels
 
 
@@ -69,15 +75,15 @@ def _bounds(row: Mapping, name: str, interval: tuple) -> tuple[float, float] | N
 
 
 def _panel(ax, rows: Sequence[Mapping], xs, name: str, label: str, interval: tuple) -> None:
-    for row, x in zip(rows, xs):
-        y = row.get(name)
-        if y is None or not math.isfinite(y):
-            continue
-        err = _bounds(row, name, interval)
-        filled = row.get("admissible") is True
-        ax.errorbar([x], [y], yerr=None if err is None else [[err[0]], [err[1]]], fmt="o",
-                    ms=4.5, capsize=2.5, color="#2c5d8f",
-                    markerfacecolor="#2c5d8f" if filled else "white")
+    """One panel: the admissible runs filled, the others hollow (one errorbar call each)."""
+    for filled in (True, False):
+        pts = [(x, row[name], _bounds(row, name, interval) or (0.0, 0.0))
+               for row, x in zip(rows, xs) if (row.get("admissible") is True) == filled
+               and row.get(name) is not None and math.isfinite(row[name])]
+        if pts:
+            x, y, err = zip(*pts)
+            ax.errorbar(x, y, yerr=np.array(err).T, fmt="o", ms=4.5, capsize=2.5,
+                        color="#2c5d8f", markerfacecolor="#2c5d8f" if filled else "white")
     ax.set_title(label, fontsize=9)
     ax.tick_params(labelsize=7)
     ax.grid(True, lw=0.3, alpha=0.5)
@@ -86,12 +92,14 @@ def _panel(ax, rows: Sequence[Mapping], xs, name: str, label: str, interval: tup
 def condition_figure(rows: Sequence[Mapping], condition: str, unit: str | None = None) -> bytes:
     """The PNG of the panels (:data:`PANELS`) against ``condition`` (module docstring)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+
+    from ..report.frames import frame
 
     rows = [r for r in rows if r.get("status") in ("ok", "inadmissible")
             and r.get(condition) is not None]
     xs, labels = _positions([r[condition] for r in rows])
-    fig = Figure(figsize=(10.0, 5.2), dpi=_DPI, layout="constrained")
+    fig = frame(10.0, 5.4, _DPI, left=0.55, top=0.55, bottom=0.75 if labels else 0.65,
+                wspace=0.35, hspace=0.45)
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 4)
     for ax, (name, label, interval) in zip(axes.ravel(), PANELS):

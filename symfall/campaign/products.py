@@ -110,15 +110,16 @@ def _model_files(campaign: CampaignSpec,
     return out
 
 
-def write_products(folder, campaign: CampaignSpec,
-                   records: Mapping[str, Mapping]) -> list[dict]:
+def write_products(folder, campaign: CampaignSpec, records: Mapping[str, Mapping],
+                   client=None) -> list[dict]:
     """Rebuild the table, the models and the report in ``folder`` (a
-    :class:`~symfall.campaign.folder.CampaignFolder`); returns the table's rows."""
+    :class:`~symfall.campaign.folder.CampaignFolder`; the report's figures drawn on the Dask
+    ``client``'s workers when one is given); returns the table's rows."""
     from .report import report_files
 
     rows, columns = table_rows(campaign, records)
     products = {"campaign.parquet": parquet_bytes(rows, columns),
                 "campaign.csv": csv_bytes(rows, columns), **_model_files(campaign, records),
-                **report_files(campaign, rows)}
+                **report_files(campaign, rows, client)}
     folder.write_products(products, PRODUCTS)
     return rows

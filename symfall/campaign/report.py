@@ -135,12 +135,19 @@ def campaign_markdown(campaign: CampaignSpec,
     return "\n".join(lines), varied
 
 
-def report_files(campaign: CampaignSpec, rows: Sequence[Mapping]) -> dict[str, bytes]:
-    """``campaign.md``, ``campaign.html`` and ``figures/*.png`` (relative path → bytes)."""
+def report_files(campaign: CampaignSpec, rows: Sequence[Mapping],
+                 client=None) -> dict[str, bytes]:
+    """``campaign.md``, ``campaign.html`` and ``figures/*.png`` (relative path → bytes); the
+    figures drawn on the Dask ``client``'s workers when one is given, else here."""
     from ..report.html import html_page, markdown_html
 
     markdown, varied = campaign_markdown(campaign, rows)
-    figures = {f"figures/{_figure_name(c)}": condition_figure(rows, c) for c in varied}
+    if client is not None and varied:
+        drawn = client.gather(client.map(condition_figure, [list(rows)] * len(varied), varied,
+                                         pure=False))
+    else:
+        drawn = [condition_figure(rows, c) for c in varied]
+    figures = {f"figures/{_figure_name(c)}": png for c, png in zip(varied, drawn)}
 
     def uri(src: str) -> str | None:
         data = figures.get(src)
