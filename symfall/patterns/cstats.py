@@ -117,7 +117,8 @@ class CRunAccumulator:
             hist_edges = np.zeros(2)
         self.hist_edges = np.ascontiguousarray(hist_edges, dtype=np.float64)
         bins = self.hist_edges.size - 1
-        self._hist = np.zeros(HIST_COPIES * bins, dtype=np.int64)  # symfall_stats_hist's copies
+        self._hist = np.zeros(HIST_COPIES * (bins + 1), dtype=np.int64)  # the C copies, each
+        # of bins + 1 slots (the last for samples outside the grid: symfall_stats_hist)
         span = float(self.hist_edges[-1] - self.hist_edges[0])
         self.state.bins = bins
         self.state.hist_edges = _ptr(self.hist_edges, _dp)
@@ -151,7 +152,7 @@ class CRunAccumulator:
     @property
     def hist_counts(self) -> np.ndarray:
         """The histogram's counts on ``hist_edges`` (int64)."""
-        return self._hist.reshape(HIST_COPIES, -1).sum(axis=0)
+        return self._hist.reshape(HIST_COPIES, -1)[:, :-1].sum(axis=0)
 
     def feed(self, v: np.ndarray) -> None:
         """Add the next chunk ``v`` of the trajectory (converted to contiguous float64)."""
@@ -210,10 +211,10 @@ def c_range(block: np.ndarray, lo: float, hi: float) -> tuple[float, float, int]
 def c_histogram(block: np.ndarray, edges: np.ndarray, counts: np.ndarray) -> None:
     """Add ``numpy.histogram(block, bins=edges)[0]`` to ``counts`` (int64), in C."""
     bins = edges.size - 1
-    copies = np.zeros(HIST_COPIES * bins, dtype=np.int64)
+    copies = np.zeros(HIST_COPIES * (bins + 1), dtype=np.int64)
     stats_library().symfall_stats_histogram(_ptr(block, _dp), block.size, _ptr(edges, _dp),
                                             bins, _ptr(copies, _ip))
-    counts += copies.reshape(HIST_COPIES, -1).sum(axis=0)
+    counts += copies.reshape(HIST_COPIES, -1)[:, :-1].sum(axis=0)
 
 
 # --------------------------------------------------------------------------------------------

@@ -156,7 +156,8 @@ def test_symfall_campaign_returns_the_table_as_a_dataframe(done, client, tmp_pat
     d, _ = done
     table = pd.DataFrame({"data": FILES, "ball_mm": [3.5, 2.5, 3.0],
                           "concentration_mM": [40, 60, 80]})
-    camp = symfall.Campaign(table, base=d, defaults={"fluid": "CPyCl", **SMALL})
+    camp = symfall.Campaign(table, base=d, defaults={"fluid": "CPyCl", **SMALL},
+                            title="test campaign")
     df = camp.run(d / "out", client=client, progress=False)
     assert camp.result_.ran == 0  # the same runs as the spec's: nothing to do
     assert df.equals(read_table(d / "out"))

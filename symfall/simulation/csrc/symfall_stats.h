@@ -18,7 +18,9 @@
  *                come from the bin width alone: symfall_stats_hist);
  *   tails        with the histogram: the samples below edges[0] and above edges[bins], and
  *                the sums of their distances to those edges (the W1 integral beyond a fixed
- *                grid, exactly, so that the grid need not cover the trajectory's range);
+ *                grid, exactly, so that the grid need not cover the trajectory's range), taken
+ *                where the histogram's vector loop hands a sample outside the grid to the
+ *                scalar one (symfall_stats_hist_one);
  *   range        the smallest and largest value.
  * Each part is its own tight loop over the block (vectorised where the compiler has vector
  * extensions; the lag products four-lane with AVX2 where the processor has it, the same sums).
@@ -90,7 +92,7 @@ typedef struct {
     double *win_mean, *win_m2;
     int64_t *win_above;
     const double *hist_edges; /* bins + 1, increasing */
-    int64_t *hist_counts;     /* SYMFALL_STATS_HIST_COPIES bins (symfall_stats_hist) */
+    int64_t *hist_counts;     /* SYMFALL_STATS_HIST_COPIES (bins + 1) (symfall_stats_hist) */
     double hist_inv_width;    /* bins / (edges[bins] - edges[0]), for the first guess of a bin */
     int64_t bad;              /* position of the first non-finite sample fed, or -1 */
     int64_t hist_uniform;     /* symfall_stats_uniform of the edges; -1: not yet known */
@@ -314,9 +316,10 @@ static inline int64_t symfall_stats_bin(double v, const double *edges, int64_t b
     return j;
 }
 
-/* The histogram of x[0..n) on edges[0..bins] added to counts (SYMFALL_STATS_HIST_COPIES bins:
- * sample i counts in copy i % 4, four independent chains of increments; the caller adds the
- * copies).  Values outside [edges[0], edges[bins]] are not counted.
+/* The histogram of x[0..n) on edges[0..bins] added to counts (SYMFALL_STATS_HIST_COPIES copies
+ * of bins + 1 slots: sample i counts in copy i % 4, four independent chains of increments; the
+ * caller adds the copies' first bins slots; the last slot of a copy takes the vector loop's
+ * samples outside the grid).  Values outside [edges[0], edges[bins]] are not counted.
  *
  * On a uniform grid (symfall_stats_uniform: every edge within 2^-20 of a bin of
  * e0 + j (eb - e0) / bins, and the bins wide against the values' ulp, so that the guess
@@ -344,6 +347,41 @@ static inline int symfall_stats_uniform(const double *edges, int64_t bins)
     return 1;
 }
 
+/* The tails of a histogram's samples beyond [e0, eb] (SYMFALL_STATS_TAILS): counts and the sums
+ * of the distances to e0 and eb, for one call (the caller adds them to its totals). */
+typedef struct {
+    int64_t under_n, over_n;
+    double under, over;
+} symfall_stats_tails_acc;
+
+/* One sample that the vector loop did not place: in [e0, eb] its bin, from the guess when the
+ * guess's fraction is safely inside a bin (as in the vector loop), else from the edges; beyond,
+ * its tail (when t is not NULL; a NaN is neither). */
+static inline void symfall_stats_hist_one(double v, const double *edges, int64_t bins,
+                                          double e0, double eb, double inv_width, int uniform,
+                                          int64_t *counts, symfall_stats_tails_acc *t)
+{
+    if (v >= e0 && v <= eb) {
+        const double g = (v - e0) * inv_width;
+        const int64_t j = g < (double)bins ? (int64_t)g : bins;
+        const double f = g - (double)j;
+        if (uniform && j < bins && f > SYMFALL_STATS_HIST_MARGIN &&
+            f < 1.0 - SYMFALL_STATS_HIST_MARGIN) {
+            counts[j] += 1;
+        } else {
+            counts[symfall_stats_bin(v, edges, bins, e0, inv_width)] += 1;
+        }
+    } else if (t != NULL) {
+        if (v < e0) {
+            t->under_n += 1;
+            t->under += e0 - v;
+        } else if (v > eb) {
+            t->over_n += 1;
+            t->over += v - eb;
+        }
+    }
+}
+
 #if defined(SYMFALL_STATS_VEC) && defined(__SSE2__)
 /* The histogram on a uniform grid (bins < 2^30), four samples at a time: the guesses from the
  * bin width, and where all four fractions are more than the margin from an integer the
@@ -352,57 +390,81 @@ static inline int symfall_stats_uniform(const double *edges, int64_t bins)
  * <= 0, one of bins or more an integer part >= bins, one past the int32 range the integer
  * part -2^31 (CVTTPD2DQ) and a fraction >= 1, a NaN no fraction: all take the slow way. */
 static inline void symfall_stats_hist_uniform(const double *x, int64_t n, const double *edges,
-                                              int64_t bins, double inv_width, int64_t *counts)
+                                              int64_t bins, double inv_width, int64_t *counts,
+                                              symfall_stats_tails_acc *t)
 {
     const double e0 = edges[0], eb = edges[bins];
-    const __m128d E0 = _mm_set1_pd(e0), INV = _mm_set1_pd(inv_width),
-                  LOW = _mm_set1_pd(SYMFALL_STATS_HIST_MARGIN),
+    const __m128d E0 = _mm_set1_pd(e0), EB = _mm_set1_pd(eb),
+                  INV = _mm_set1_pd(inv_width), LOW = _mm_set1_pd(SYMFALL_STATS_HIST_MARGIN),
                   HIGH = _mm_set1_pd(1.0 - SYMFALL_STATS_HIST_MARGIN);
-    const __m128i LAST = _mm_set1_epi32((int32_t)(bins - 1));
-    int64_t *c0 = counts, *c1 = counts + bins, *c2 = counts + 2 * bins, *c3 = counts + 3 * bins;
-    int64_t i = 0, c;
+    const __m128i LAST = _mm_set1_epi32((int32_t)(bins - 1)), DUMP = _mm_set1_epi32((int32_t)bins);
+    const int64_t stride = bins + 1; /* each copy: the bins, then a slot for samples outside */
+    int64_t *c0 = counts, *c1 = counts + stride, *c2 = counts + 2 * stride, *c3 = counts + 3 * stride;
+    double lo_sum = 0.0, hi_sum = 0.0;
+    int64_t i = 0, c, nu = 0, no = 0;
     for (; i + 4 <= n; i += 4) {
-        const __m128d g = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(x + i), E0), INV);
-        const __m128d h = _mm_mul_pd(_mm_sub_pd(_mm_loadu_pd(x + i + 2), E0), INV);
+        const __m128d xa = _mm_loadu_pd(x + i), xb = _mm_loadu_pd(x + i + 2);
+        const __m128d g = _mm_mul_pd(_mm_sub_pd(xa, E0), INV);
+        const __m128d h = _mm_mul_pd(_mm_sub_pd(xb, E0), INV);
         const __m128i k = _mm_cvttpd_epi32(g), l = _mm_cvttpd_epi32(h); /* int32, low half */
         const __m128d f = _mm_sub_pd(g, _mm_cvtepi32_pd(k)), q = _mm_sub_pd(h, _mm_cvtepi32_pd(l));
-        /* not (LOW < fraction < HIGH), NaN included, as four int32 lanes */
-        const __m128d off = _mm_or_pd(_mm_cmpngt_pd(f, LOW), _mm_cmpnlt_pd(f, HIGH));
-        const __m128d offq = _mm_or_pd(_mm_cmpngt_pd(q, LOW), _mm_cmpnlt_pd(q, HIGH));
-        const __m128i j = _mm_unpacklo_epi64(k, l);
+        /* inside [e0, eb] (NaN is not), and inside but not (LOW < fraction < HIGH) */
+        const __m128d ina = _mm_and_pd(_mm_cmpge_pd(xa, E0), _mm_cmple_pd(xa, EB));
+        const __m128d inb = _mm_and_pd(_mm_cmpge_pd(xb, E0), _mm_cmple_pd(xb, EB));
+        const __m128d off = _mm_and_pd(ina, _mm_or_pd(_mm_cmpngt_pd(f, LOW), _mm_cmpnlt_pd(f, HIGH)));
+        const __m128d offq = _mm_and_pd(inb, _mm_or_pd(_mm_cmpngt_pd(q, LOW), _mm_cmpnlt_pd(q, HIGH)));
+        const __m128i in32 = _mm_castps_si128(_mm_shuffle_ps(_mm_castpd_ps(ina),
+                                                             _mm_castpd_ps(inb), 0x88));
+        const __m128i j0 = _mm_unpacklo_epi64(k, l);
         const __m128i bad = _mm_or_si128(
             _mm_castps_si128(_mm_shuffle_ps(_mm_castpd_ps(off), _mm_castpd_ps(offq), 0x88)),
-            _mm_cmpgt_epi32(j, LAST));
-        if (_mm_movemask_epi8(bad) == 0) {
+            _mm_and_si128(in32, _mm_cmpgt_epi32(j0, LAST)));
+        if (t != NULL && _mm_movemask_epi8(in32) != 0xFFFF) { /* a sample outside: its tail */
+            for (c = 0; c < 4; ++c) {
+                const double v = x[i + c];
+                if (v < e0) {
+                    nu += 1;
+                    lo_sum += e0 - v;
+                } else if (v > eb) {
+                    no += 1;
+                    hi_sum += v - eb;
+                }
+            }
+        }
+        if (_mm_movemask_epi8(bad) == 0) { /* outside lanes count in the copies' last slot */
+            const __m128i j = _mm_or_si128(_mm_and_si128(in32, j0), _mm_andnot_si128(in32, DUMP));
             c0[_mm_cvtsi128_si32(j)] += 1;
             c1[_mm_cvtsi128_si32(_mm_shuffle_epi32(j, 1))] += 1;
             c2[_mm_cvtsi128_si32(_mm_shuffle_epi32(j, 2))] += 1;
             c3[_mm_cvtsi128_si32(_mm_shuffle_epi32(j, 3))] += 1;
             continue;
         }
-        for (c = 0; c < 4; ++c) {
-            if (x[i + c] >= e0 && x[i + c] <= eb) {
-                counts[c * bins + symfall_stats_bin(x[i + c], edges, bins, e0, inv_width)] += 1;
-            }
+        for (c = 0; c < 4; ++c) { /* (the tails are counted above) */
+            symfall_stats_hist_one(x[i + c], edges, bins, e0, eb, inv_width, 1,
+                                   counts + c * stride, NULL);
         }
     }
+    if (t != NULL) {
+        t->under += lo_sum;
+        t->over += hi_sum;
+        t->under_n += nu;
+        t->over_n += no;
+    }
     for (; i < n; ++i) {
-        if (x[i] >= e0 && x[i] <= eb) {
-            counts[symfall_stats_bin(x[i], edges, bins, e0, inv_width)] += 1;
-        }
+        symfall_stats_hist_one(x[i], edges, bins, e0, eb, inv_width, 1, counts, t);
     }
 }
 #endif
 
 static inline void symfall_stats_hist(const double *x, int64_t n, const double *edges,
                                       int64_t bins, double inv_width, int uniform,
-                                      int64_t *counts)
+                                      int64_t *counts, symfall_stats_tails_acc *t)
 {
     const double e0 = edges[0], eb = edges[bins];
     int64_t i = 0;
 #if defined(SYMFALL_STATS_VEC) && defined(__SSE2__)
     if (uniform) {
-        symfall_stats_hist_uniform(x, n, edges, bins, inv_width, counts);
+        symfall_stats_hist_uniform(x, n, edges, bins, inv_width, counts, t);
         return;
     }
 #else
@@ -421,45 +483,17 @@ static inline void symfall_stats_hist(const double *x, int64_t n, const double *
                 j += v >= edges[j + 1];
                 j = j < bins - 1 ? j : bins - 1;
                 j = j > 0 ? j : 0;
-                counts[c * bins + j] += (v >= e0) & (v <= eb);
+                counts[c * (bins + 1) + j] += (v >= e0) & (v <= eb);
+                if (t != NULL && !((v >= e0) & (v <= eb))) {
+                    symfall_stats_hist_one(v, edges, bins, e0, eb, inv_width, 0, counts, t);
+                }
             }
         }
     }
 #endif
     for (; i < n; ++i) {
-        if (x[i] >= e0 && x[i] <= eb) {
-            counts[symfall_stats_bin(x[i], edges, bins, e0, inv_width)] += 1;
-        }
+        symfall_stats_hist_one(x[i], edges, bins, e0, eb, inv_width, 0, counts, t);
     }
-}
-
-/* The tails of x[0..n) beyond [e0, eb]: counts and the sums of the distances (four partial
- * sums each way, added to the totals with compensation). */
-static inline void symfall_stats_tails(symfall_stats *s, const double *x, int64_t n)
-{
-    const double e0 = s->hist_edges[0], eb = s->hist_edges[s->bins];
-    double lo[4] = {0.0, 0.0, 0.0, 0.0}, hi[4] = {0.0, 0.0, 0.0, 0.0};
-    int64_t nl = 0, nh = 0, i, c;
-    for (i = 0; i + 4 <= n; i += 4) {
-        for (c = 0; c < 4; ++c) {
-            const double d0 = e0 - x[i + c], d1 = x[i + c] - eb;
-            lo[c] += d0 > 0.0 ? d0 : 0.0;
-            hi[c] += d1 > 0.0 ? d1 : 0.0;
-            nl += d0 > 0.0;
-            nh += d1 > 0.0;
-        }
-    }
-    for (; i < n; ++i) {
-        const double d0 = e0 - x[i], d1 = x[i] - eb;
-        lo[0] += d0 > 0.0 ? d0 : 0.0;
-        hi[0] += d1 > 0.0 ? d1 : 0.0;
-        nl += d0 > 0.0;
-        nh += d1 > 0.0;
-    }
-    s->under_n += nl;
-    s->over_n += nh;
-    symfall_stats_add(s->under, (lo[0] + lo[1]) + (lo[2] + lo[3]));
-    symfall_stats_add(s->over, (hi[0] + hi[1]) + (hi[2] + hi[3]));
 }
 
 /* The entry points (defined once, in symfall_kernel.c, which defines SYMFALL_STATS_DEFINE). */
@@ -712,13 +746,18 @@ static void symfall_stats_block(symfall_stats *s, const double *x, int64_t n, in
         symfall_stats_above(s, x, n, w);
     }
     if (s->flags & SYMFALL_STATS_HIST) {
+        symfall_stats_tails_acc t = {0, 0, 0.0, 0.0};
+        const int tails = (s->flags & SYMFALL_STATS_TAILS) != 0;
         if (s->hist_uniform < 0) {
             s->hist_uniform = symfall_stats_uniform(s->hist_edges, s->bins);
         }
         symfall_stats_hist(x, n, s->hist_edges, s->bins, s->hist_inv_width,
-                           (int)s->hist_uniform, s->hist_counts);
-        if (s->flags & SYMFALL_STATS_TAILS) {
-            symfall_stats_tails(s, x, n);
+                           (int)s->hist_uniform, s->hist_counts, tails ? &t : NULL);
+        if (tails) {
+            s->under_n += t.under_n;
+            s->over_n += t.over_n;
+            symfall_stats_add(s->under, t.under);
+            symfall_stats_add(s->over, t.over);
         }
     }
 }
@@ -798,14 +837,14 @@ int64_t symfall_stats_range(const double *x, int64_t n, double *lo, double *hi)
     return -1;
 }
 
-/* numpy.histogram(x, bins=edges)[0] of x[0..n) added to counts (SYMFALL_STATS_HIST_COPIES bins:
- * add the copies). */
+/* numpy.histogram(x, bins=edges)[0] of x[0..n) added to counts (SYMFALL_STATS_HIST_COPIES copies
+ * of bins + 1: add the copies' first bins slots). */
 void symfall_stats_histogram(const double *x, int64_t n, const double *edges, int64_t bins,
                              int64_t *counts)
 {
     const double span = edges[bins] - edges[0];
     symfall_stats_hist(x, n, edges, bins, span > 0 ? (double)bins / span : 0.0,
-                       symfall_stats_uniform(edges, bins), counts);
+                       symfall_stats_uniform(edges, bins), counts, NULL);
 }
 
 #endif /* SYMFALL_STATS_DEFINE */
