@@ -295,13 +295,11 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
     """
     from .rendering import report_workers, run_jobs
 
-    jobs: list = []
-    skipped: dict[str, str] = {}
     from .bursts import burst_jobs
 
+    skipped: dict[str, str] = {}
     extra = (bursts or {}).pop("refit", None)  # another job of the pool (refit_job), first
-    if extra is not None:
-        jobs.append(extra)
+    jobs: list = [] if extra is None else [extra]
 
     want = set(range(1, 14)) if which is None else set(which)
     figure = _figure_jobs(jobs, Path(figdir))

@@ -23,6 +23,7 @@ EXTERNAL = {
     "the fork start method": re.compile(r"^no fork start method$"),
     "POSIX signals": re.compile(r"^POSIX signals$"),
     "the drops outside the repository": re.compile(r"^\.\./shared/data/[\w.-]+ absent$"),
+    "a Chromium browser": re.compile(r"^no Chromium binary on this machine\b"),
 }
 _SKIPS = {"skip", "skipif", "importorskip", "xfail"}
 
