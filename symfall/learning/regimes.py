@@ -56,7 +56,8 @@ from ..series.regimes import forward_backward
 __all__ = ["ESTIMATOR", "SwitchingFit", "fit_switching_recursion", "refit_switching_recursion",
            "noise_autocovariance", "switching_log_likelihood", "information_covariance",
            "chain_standard_errors",
-           "ChainEstimate", "estimate_chain", "NOISE_LIMIT"]
+           "ChainEstimate", "innovation_lengths", "estimate_chain", "estimate_chain_of",
+           "NOISE_LIMIT"]
 
 #: The estimator's name, recorded as ``parts.chain.estimator``.
 ESTIMATOR = "markov-switching-recursion"
@@ -429,20 +430,36 @@ class ChainEstimate:
         return {"determined": True, "why": None}
 
 
+def innovation_lengths(sizes) -> list[int]:
+    """How many samples of each trajectory (sizes ``sizes``) the joint model is fitted on: all,
+    or when they hold more than :data:`MAX_INNOVATIONS` innovations the first part of each in
+    proportion (at least 4 samples)."""
+    sizes = [int(n) for n in sizes]
+    total = sum(max(n - 2, 0) for n in sizes)
+    if total <= MAX_INNOVATIONS:
+        return sizes
+    f = MAX_INNOVATIONS / total
+    return [min(n, max(int(n * f), 4)) for n in sizes]
+
+
 def estimate_chain(series, noise=None, parts_weight: float | None = None, replicates: int = 0,
                    seed: int = 0) -> ChainEstimate:
     """The joint model's fit to ``series`` (its trajectories; at most :data:`MAX_INNOVATIONS`,
-    the first part of each trajectory in proportion) with the tracking-noise model
-    ``noise`` (None: none), the standard errors by the observed information, or by
-    ``replicates`` parametric-bootstrap replicates seeded by ``seed``
+    the first part of each trajectory in proportion, :func:`innovation_lengths`) with the
+    tracking-noise model ``noise`` (None: none), the standard errors by the observed
+    information, or by ``replicates`` parametric-bootstrap replicates seeded by ``seed``
     (:mod:`symfall.learning.regime_bootstrap`); ``parts_weight`` the parts' w the model file's κ
     goes with (default: the chain's own)."""
     segments = [np.asarray(series.v[s], dtype=float) for s in series.segments()]
-    total = sum(max(v.size - 2, 0) for v in segments)
-    if total > MAX_INNOVATIONS:
-        f = MAX_INNOVATIONS / total
-        segments = [v[:max(int(v.size * f), 4)] for v in segments]
-    noise_ac = noise_autocovariance(noise, float(series.dt))
+    keep = innovation_lengths([v.size for v in segments])
+    segments = [v[:m] for v, m in zip(segments, keep)]
+    return estimate_chain_of(segments, float(series.dt), noise, parts_weight, replicates, seed)
+
+
+def estimate_chain_of(segments, dt: float, noise=None, parts_weight: float | None = None,
+                      replicates: int = 0, seed: int = 0) -> ChainEstimate:
+    """:func:`estimate_chain` on the velocity ``segments`` as given (time step ``dt`` [s])."""
+    noise_ac = noise_autocovariance(noise, float(dt))
     fit = fit_switching_recursion(segments, noise_ac)
     se = chain_standard_errors(fit, information_covariance(segments, fit))
     w = fit.weight if parts_weight is None else float(parts_weight)

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import SymfallError
 
-__all__ = ["SPLIT_METHODS", "otsu_threshold", "mixture_split", "two_parts"]
+__all__ = ["SPLIT_METHODS", "otsu_threshold", "mixture_split", "split_of", "two_parts"]
 
 #: The split methods: the Gaussian mixture (default) or Otsu's threshold.
 SPLIT_METHODS: tuple[str, ...] = ("mixture", "otsu")
@@ -124,8 +124,20 @@ def _normal_tail(z: float) -> float:
     return 0.5 * math.erfc(z / math.sqrt(2.0))
 
 
-def mixture_split(v) -> dict:
+def _sorted_quantile(x: np.ndarray, q: float) -> float:
+    """np.quantile(x, q) (its default, linear method) of the sorted sample ``x``, no copy."""
+    h = (x.size - 1) * q
+    lo = int(math.floor(h))
+    hi = min(lo + 1, x.size - 1)
+    return float(x[lo] + (h - lo) * (x[hi] - x[lo]))
+
+
+def mixture_split(v, *, otsu: float | None = None, variance: float | None = None,
+                  presorted: bool = False) -> dict:
     """The two-component Gaussian mixture's split of the sample ``v`` (module docstring).
+
+    ``otsu`` (Otsu's threshold of ``v``), ``variance`` (its variance) and ``presorted`` (``v``
+    is sorted) spare a large sample's copies: the chunked fit gives them.
 
     EM from Otsu's split and the quantile splits :data:`_STARTS` (on a histogram of 2¹⁴ bins for
     long samples), the largest likelihood kept, components ordered by mean.  Returns
@@ -134,11 +146,12 @@ def mixture_split(v) -> dict:
     means (no split).
     """
     v = np.asarray(v, dtype=float).ravel()
-    otsu = otsu_threshold(v)
+    otsu = otsu_threshold(v) if otsu is None else otsu
     x, c = _binned(v)
-    floor = 1e-8 * float(np.var(v))
+    floor = 1e-8 * float(np.var(v) if variance is None else variance)
     best, start = None, None
-    for name, thr in [("otsu", otsu)] + [(f"quantile {q:g}", float(np.quantile(v, q)))
+    quantile = _sorted_quantile if presorted else np.quantile
+    for name, thr in [("otsu", otsu)] + [(f"quantile {q:g}", float(quantile(v, q)))
                                         for q in _STARTS]:
         fit = _em(x, c, x <= thr, floor)
         if fit[1] is not None and (best is None or fit[0] > best[0]):
@@ -161,12 +174,18 @@ def mixture_split(v) -> dict:
 
 def _single_valued_part(v: np.ndarray, thr: float) -> bool:
     """True when the split at ``thr`` leaves a part with fewer than two distinct values."""
-    low, high = v[v <= thr], v[v > thr]
-    return any(p.size == 0 or p.min() == p.max() for p in (low, high))
+    low = v <= thr
+    if low.all() or not low.any():
+        return True
+    return bool(np.max(v, where=low, initial=-np.inf) == v.min()
+                or np.min(v, where=~low, initial=np.inf) == v.max())
 
 
-def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
-    """(threshold, ``parts.split``) for a given threshold or a method."""
+def split_of(v: np.ndarray, threshold, method: str, *, otsu=otsu_threshold,
+             variance: float | None = None, presorted: bool = False) -> tuple[float, dict]:
+    """(threshold, ``parts.split``) for a given threshold or a method; ``otsu(v, within)`` the
+    Otsu threshold (the chunked fit's by chunks), ``variance`` and ``presorted`` as
+    :func:`mixture_split` takes them."""
     if threshold is not None:
         thr = float(threshold)
         if not math.isfinite(thr):
@@ -175,11 +194,12 @@ def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
     if method not in SPLIT_METHODS:
         raise SymfallError(f"unknown split method {method!r}; choose one of "
                            f"{', '.join(SPLIT_METHODS)}")
-    otsu = otsu_threshold(v)
-    info = {"otsu_threshold": otsu, "otsu_weight": float(np.mean(v <= otsu))}
+    otsu_of = otsu
+    otsu = otsu_of(v)
+    info = {"otsu_threshold": otsu, "otsu_weight": float(np.count_nonzero(v <= otsu) / v.size)}
     if method == "otsu":
         return otsu, {"method": "otsu", **info}
-    mix = mixture_split(v)
+    mix = mixture_split(v, otsu=otsu, variance=variance, presorted=presorted)
     boundary = mix.pop("threshold")
     if boundary is None or not (v.min() <= boundary < v.max()):
         return otsu, {"method": "otsu", **info, "mixture": mix,
@@ -188,7 +208,7 @@ def _split(v: np.ndarray, threshold, method: str) -> tuple[float, dict]:
     sd = np.sqrt(mix["variances"])
     gap = (float(mix["means"][0] + 2 * sd[0]), float(mix["means"][1] - 2 * sd[1]))
     try:
-        thr, rule = otsu_threshold(v, gap), "otsu within the mixture's gap"
+        thr, rule = otsu_of(v, gap), "otsu within the mixture's gap"
     except SymfallError:
         thr, rule = boundary, "the mixture's decision boundary (no gap)"
     if _single_valued_part(v, thr) and not _single_valued_part(v, otsu):
@@ -205,7 +225,7 @@ def two_parts(v, threshold: float | None = None, method: str = "mixture") -> dic
     variance (ddof 0) and range, and ``split`` (which method split, the parts' separation);
     threshold by ``method`` (:data:`SPLIT_METHODS`) unless given."""
     v = np.asarray(v, dtype=float)
-    thr, split = _split(v.ravel(), threshold, method)
+    thr, split = split_of(v.ravel(), threshold, method)
     low, high = v[v <= thr], v[v > thr]
     if low.size == 0 or high.size == 0:
         raise SymfallError(
