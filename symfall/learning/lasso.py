@@ -50,7 +50,6 @@ from ..model import CONSTRAINTS
 from .library import FIXED_TERM
 
 __all__ = [
-    "CONSTRAINTS",
     "DEFAULT_ALPHA_RATIO",
     "PATH_POINTS",
     "PATH_RATIO",

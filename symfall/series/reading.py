@@ -15,7 +15,7 @@ made here, at the door, so every later stage may trust its input:
 * the velocity is not constant;
 * sampling that is not uniform (a step more than 1 % away from the median step) is resampled
   linearly onto the median step, with a warning (``resample=False`` refuses instead); a gap
-  longer than ``max_gap`` median steps (default :data:`MAX_GAP_STEPS`) is refused rather than
+  longer than ``max_gap`` median steps (default :data:`symfall.vocabulary.MAX_GAP_STEPS`) is refused rather than
   filled with interpolated samples, and so is a resampled series too large for the memory, both
   before anything is allocated;
 * a series whose velocities are mostly negative is a fall recorded with an up-positive
@@ -50,8 +50,6 @@ from .layout import group_hint, label_text
 from .text import decoded_text, file_bytes
 from .tables import table_columns
 from .resampling import (
-    JITTER_TOLERANCE,
-    MAX_GAP_STEPS,
     check_max_gap,
     median_step,
     resample_jittered,
@@ -65,8 +63,6 @@ __all__ = [
     "Series",
     "read_series",
     "series_from_arrays",
-    "JITTER_TOLERANCE",
-    "MAX_GAP_STEPS",
     "SIGN_MODES",
 ]
 
@@ -223,7 +219,7 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
     drop_nonfinite, resample, max_gap
         Drop NaN/inf rows instead of refusing; resample jitter or missing frames (> 1 %) onto
         the median step (False: refuse); longest gap filled, in median steps (default
-        :data:`MAX_GAP_STEPS`).
+        :data:`symfall.vocabulary.MAX_GAP_STEPS`).
     split_gaps : bool
         A gap longer than ``max_gap`` cuts its trajectory (``L#1``, ``L#2``), not refused.
     sign : {"auto", "keep", "flip"}
@@ -433,7 +429,7 @@ def series_from_arrays(
     The same checks as :func:`read_series` (which calls this): finite values, time strictly
     increasing within each trajectory, non-constant velocity, resampling of a jittered series,
     sign handling.  ``where`` in messages is ``path`` (or ``"series"``).  ``max_gap`` is the
-    longest gap (in median time steps) the resampler fills (default :data:`MAX_GAP_STEPS`);
+    longest gap (in median time steps) the resampler fills (default :data:`symfall.vocabulary.MAX_GAP_STEPS`);
     ``split_gaps``: a longer one cuts its trajectory (``L#1``, ``L#2``), :attr:`Series.input`
     records it (``gap_splits``) and each trajectory as read (``trajectories``).
     ``_advice`` (from :func:`read_series`, messages only): ``time_default`` (the time column was

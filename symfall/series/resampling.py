@@ -3,7 +3,7 @@ r"""The time grid of a velocity series: increasing time, the median step, jitter
 Time is in seconds.  Within each trajectory time must strictly increase; the time step dt [s] is
 the median of the raw steps, and the jitter the largest relative deviation of a step from dt.
 Sampling whose jitter exceeds :data:`JITTER_TOLERANCE` (1 %) is resampled linearly onto the median
-step, unless a gap is longer than ``max_gap`` median steps (default :data:`MAX_GAP_STEPS`) or the
+step, unless a gap is longer than ``max_gap`` median steps (default :data:`symfall.vocabulary.MAX_GAP_STEPS`) or the
 resampled series would not fit in memory; both are refused before anything is allocated.  With
 ``split_gaps`` a gap longer than ``max_gap`` steps splits its trajectory in two instead
 (:func:`split_long_gaps`): resampling never fills it, and never bridges two trajectories.
@@ -25,7 +25,6 @@ from .columns import group_advice
 
 __all__ = [
     "JITTER_TOLERANCE",
-    "MAX_GAP_STEPS",
     "check_max_gap",
     "trajectory_slices",
     "time_steps",

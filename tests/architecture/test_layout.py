@@ -187,14 +187,9 @@ def _used(tree: ast.Module) -> set[str]:
     return used
 
 
-#: Re-exports left in the two stages whose modules other work is rewriting now (the learning
-#: stage's estimator, the series stage's readers), module → names.  Each must still be one (a
-#: test says so), so the table can only shrink; it goes when that work lands.
-PENDING = {
-    "symfall/learning/lasso.py": {"CONSTRAINTS"},
-    "symfall/series/reading.py": {"JITTER_TOLERANCE", "MAX_GAP_STEPS"},
-    "symfall/series/resampling.py": {"MAX_GAP_STEPS"},
-}
+#: Re-exports allowed for now, module → names (none left).  Each must still be one (a test says
+#: so), so the table can only shrink.
+PENDING: dict[str, set[str]] = {}
 
 
 def _reexports() -> list[tuple[str, str, str]]:

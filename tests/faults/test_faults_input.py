@@ -125,7 +125,7 @@ def test_a_huge_resampled_length_is_refused_up_front_even_with_max_gap(tmp_path)
 
 
 def test_max_gap_allows_a_gap_and_the_default_is_one_hundred_steps(tmp_path):
-    from symfall.series.reading import MAX_GAP_STEPS
+    from symfall.vocabulary import MAX_GAP_STEPS
 
     assert MAX_GAP_STEPS == 100
     v = 3 + np.sin(np.arange(400) / 7.0)
