@@ -60,39 +60,6 @@ def _plugin():
     return SymfallCampaignPlugin()
 
 
-def _connect(client, scheduler: str | None, workers: int | None, owned: list):
-    """The client to run on (given, on ``scheduler``, or on a new local cluster); what is
-    opened goes into ``owned``."""
-    from distributed import Client
-
-    from ..sweep.driver import local_cluster
-    from ..sweep.rows import one_line
-
-    if client is not None:
-        return client
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout="30s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SymfallError(f"cannot connect to the scheduler {scheduler}: "
-                               f"{one_line(exc)}") from None
-        owned.append(client)
-        return client
-    cluster = local_cluster(workers)
-    owned.append(cluster)
-    client = Client(cluster)
-    owned.append(client)
-    return client
-
-
-def _close(owned: list) -> None:
-    for obj in reversed(owned):
-        try:
-            obj.close()
-        except Exception:  # noqa: BLE001 - closing must not hide the real error
-            pass
-
-
 def pending_runs(campaign: CampaignSpec, records: dict) -> list[Run]:
     """The runs without a row, or whose row is ``failed``."""
     return [r for r in campaign.runs
@@ -120,7 +87,7 @@ def run_campaign(spec, output: str | os.PathLike, *, client=None, scheduler: str
     processes; ``progress`` True (stderr), False, or a stream; ``on_row(row)`` after each row is
     written.
     """
-    from ..sweep.driver import require_dask
+    from ..sweep.driver import close_all, connect, require_dask
     from .products import write_products
 
     t0 = time.perf_counter()
@@ -138,12 +105,12 @@ def run_campaign(spec, output: str | os.PathLike, *, client=None, scheduler: str
             require_dask()
             owned: list = []
             try:
-                client_ = _connect(client, scheduler, workers, owned)
+                client_ = connect(client, scheduler, workers, owned)
                 nthreads = _register(client_)
                 ran = _drive(client_, pending, folder, records, nthreads, stream, on_row)
                 rows = write_products(folder, campaign, records, client_)
             finally:
-                _close(owned)
+                close_all(owned)
         if rows is None:  # (nothing ran: no cluster)
             rows = write_products(folder, campaign, records)
     failed = sum(r["status"] == "failed" for r in rows)

@@ -4,7 +4,8 @@ figures (:mod:`symfall.campaign.figures`).
 
 Its sections: the runs (conditions, noise, the parameters with their 95 % intervals, κ,
 admissibility); each parameter against each varied condition (a figure a condition); the bursts
-(the data's against the iid and the regime-switching simulation's, the targets met); the runs
+(the data's against the iid and the regime-switching simulation's; out of sample, each model's
+acf distance from the held-out data and the closer model); the runs
 that failed or are not admissible, and why; how the numbers were made.
 """
 

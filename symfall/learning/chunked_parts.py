@@ -141,8 +141,3 @@ def pairwise_sum(n: int, leaf: Callable[[int, int], float]):
         return rec(lo, half) + rec(lo + half, m - half)
 
     return rec(0, n)
-
-
-# --------------------------------------------------------------------------------------------
-# The chain: the one-shot's forward products, block by block
-# --------------------------------------------------------------------------------------------

@@ -54,7 +54,7 @@ from .progress import Progress
 from .summary import summary_table
 from .task import DEFAULT_CHUNK, bundle_size, kernel_error, run_tasks, warm_kernel
 
-__all__ = ["SweepResult", "require_dask", "local_cluster", "run_sweep"]
+__all__ = ["SweepResult", "require_dask", "local_cluster", "connect", "close_all", "run_sweep"]
 
 
 def require_dask() -> None:
@@ -228,11 +228,13 @@ def _pending(sweep: Sweep, store: Store, output, stream) -> tuple[list[Task], in
     return pending, skipped
 
 
-def _connect(client, scheduler: str | None, workers: int | None, owned: list):
-    """The client to run on: given, on ``scheduler``, or on a new local cluster.
-
-    What it opens (a cluster, a client) goes into ``owned`` as it is opened, to be closed after.
-    """
+def connect(client, scheduler: str | None, workers: int | None, owned: list,
+            before_local: Callable[[], None] | None = None):
+    """The client to run on: given, on ``scheduler``, or on a new local cluster of ``workers``
+    (``before_local()`` called first) whose Dask scratch space is a symfall temporary folder,
+    removed after the cluster closes.  What it opens (the scratch folder, a cluster, a client)
+    goes into ``owned`` as it is opened, to be closed after (:func:`close_all`).  Sweeps and
+    campaigns connect through it."""
     from distributed import Client
 
     if client is not None:
@@ -245,9 +247,8 @@ def _connect(client, scheduler: str | None, workers: int | None, owned: list):
                                f"{one_line(exc)}") from None
         owned.append(client)
         return client
-    # load (compile) the kernel here first: the workers then find it cached
-    if warm_kernel() is None:
-        raise SymfallError(f"no C kernel: {kernel_error()}; sweeps need the C backend")
+    if before_local is not None:
+        before_local()
     scratch = _Scratch()
     owned.append(scratch)  # removed after the cluster is closed
     cluster = local_cluster(workers, scratch.path)
@@ -257,8 +258,19 @@ def _connect(client, scheduler: str | None, workers: int | None, owned: list):
     return client
 
 
-def _close(owned: list) -> None:
-    """Close what the sweep opened, the client before its cluster; closing never raises."""
+def _warm_kernel() -> None:
+    """Load (compile) the kernel here first: the workers then find it cached."""
+    if warm_kernel() is None:
+        raise SymfallError(f"no C kernel: {kernel_error()}; sweeps need the C backend")
+
+
+def _connect(client, scheduler: str | None, workers: int | None, owned: list):
+    """:func:`connect`, the C kernel compiled first for a local cluster."""
+    return connect(client, scheduler, workers, owned, _warm_kernel)
+
+
+def close_all(owned: list) -> None:
+    """Close what :func:`connect` opened, the client before its cluster; never raises."""
     for obj in reversed(owned):
         try:
             obj.close()
@@ -331,7 +343,7 @@ def run_sweep(spec: str | os.PathLike | Sweep, output: str | os.PathLike, *,
             _drive(client, pending, store, chunk, nthreads, stream, flush_seconds, on_row,
                    written, batch)
     finally:
-        _close(owned)
+        close_all(owned)
     spec_rows, failed = _finish(sweep, store, written, stream)
     return SweepResult(len(sweep.tasks), skipped, len(written), failed, sweep.duplicates,
                        time.perf_counter() - t_start, nthreads, spec_rows)

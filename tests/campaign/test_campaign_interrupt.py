@@ -1,9 +1,11 @@
 """Ctrl-C in a campaign: exit status 130 soon after SIGINT with the one error line, only whole
 records left, and the rerun finishes with each run's row exactly once (the records written
-before the signal kept as they were)."""
+before the signal kept as they were); neither leaves anything in $TMPDIR (Dask's scratch space
+included)."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import signal
 import subprocess
@@ -23,9 +25,21 @@ pytestmark = pytest.mark.slow
 BOUND_S = 10.0
 
 
-def _campaign(argv, cwd):
+def _campaign(argv, cwd, env):
     return subprocess.Popen([sys.executable, "-m", "symfall", "campaign", *map(str, argv)],
-                            cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env=env)
+
+
+def _settled_listing(folder, timeout_s: float = 30.0) -> list[str]:
+    """The listing of ``folder`` once it is empty, or after ``timeout_s`` (workers may take a
+    moment to go)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        names = sorted(os.listdir(folder))
+        if not names or time.monotonic() > deadline:
+            return names
+        time.sleep(0.2)
 
 
 def test_an_interrupted_campaign_resumes_with_each_row_once(example, tmp_path):
@@ -33,7 +47,10 @@ def test_an_interrupted_campaign_resumes_with_each_row_once(example, tmp_path):
     for f in files:
         shutil.copy(example / f, tmp_path / f)
     (tmp_path / "c.toml").write_text(spec_text(files))
-    proc = _campaign(["c.toml", "-o", "out", "--workers", "2"], tmp_path)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp))
+    proc = _campaign(["c.toml", "-o", "out", "--workers", "2"], tmp_path, env)
     deadline = time.monotonic() + 300
     while not list((tmp_path / "out" / "runs").glob("*.json")):  # the first row is written
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
@@ -51,10 +68,12 @@ def test_an_interrupted_campaign_resumes_with_each_row_once(example, tmp_path):
         before = {p.name: p.read_bytes() for p in (tmp_path / "out" / "runs").iterdir()}
         assert 1 <= len(folder.records()) == len(before) < len(files)
     assert not (tmp_path / "out" / "campaign.parquet").exists()
+    assert _settled_listing(tmp) == []
     again = subprocess.run([sys.executable, "-m", "symfall", "campaign", "c.toml", "-o", "out",
                             "--workers", "2", "--no-progress"], cwd=tmp_path,
-                           capture_output=True, text=True)
+                           capture_output=True, text=True, env=env)
     assert again.returncode in (0, 1), again.stderr
+    assert _settled_listing(tmp) == []
     table = read_table(tmp_path / "out")
     assert sorted(table["name"]) == sorted(f.removesuffix(".csv") for f in files)
     assert table["key"].is_unique and len(list((tmp_path / "out" / "runs").iterdir())) == len(files)
