@@ -27,8 +27,8 @@ import importlib
 __version__ = "0.1.0"
 
 _LAZY = {
-    "SoftLasso": "symfall.notebook.estimator",
-    "NotFittedError": "symfall.notebook.estimator",
+    "SoftLasso": "symfall.notebook.softlasso",
+    "NotFittedError": "symfall.notebook.softlasso",
     "SymfallError": "symfall.errors",
     "InadmissibleError": "symfall.errors",
     "solve_epsilon": "symfall.symbolic.epsilon",
@@ -41,7 +41,7 @@ _LAZY = {
     "load_model": "symfall.model",
     "save_model": "symfall.model",
     "Model": "symfall.model",
-    "fit": "symfall.notebook.estimator",
+    "fit": "symfall.notebook.softlasso",
     "estimate": "symfall.learning.estimator",
     "FitOptions": "symfall.learning.options",
     "series_from_arrays": "symfall.series.reading",

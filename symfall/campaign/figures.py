@@ -93,7 +93,7 @@ def condition_figure(rows: Sequence[Mapping], condition: str, unit: str | None =
     """The PNG of the panels (:data:`PANELS`) against ``condition`` (module docstring)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from ..report.frames import frame
+    from ..report.figure_layout import frame
 
     rows = [r for r in rows if r.get("status") in ("ok", "inadmissible")
             and r.get(condition) is not None]

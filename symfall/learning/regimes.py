@@ -14,7 +14,7 @@ model of the innovations u_n(φ) = v_{n+1} − φ1 v_n − φ2 v_{n−1}, the pa
 recursion cannot explain from the two before it (each trajectory's chain from its stationary
 law, the first two velocities given).  All of (φ1, φ2, μ_low, μ_high, σ²_low, σ²_high, p, q) are
 estimated jointly by maximum likelihood, by EM (:func:`fit_switching_recursion`): the E-step is
-the chain's smoothing (:func:`symfall.series.regimes.forward_backward`), the M-step a weighted
+the chain's smoothing (:func:`symfall.series.label_hmm.forward_backward`), the M-step a weighted
 least squares for (φ1, φ2, μ_low, μ_high) with weights γ_n(s)/σ_s², then σ_s² and (p, q) in
 closed form.  So the recursion's own memory is the recursion's, and the chain is read on what is
 left: a velocity read as the chain's draws counts the recursion's memory as persistence too
@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SymfallError
-from ..series.regimes import forward_backward
+from ..series.label_hmm import forward_backward
 
 __all__ = ["ESTIMATOR", "SwitchingFit", "fit_switching_recursion", "refit_switching_recursion",
            "noise_autocovariance", "switching_log_likelihood", "information_covariance",
@@ -316,12 +316,12 @@ def _unpack(theta):
 def switching_log_likelihood(segments, theta) -> float:
     """The joint model's log-likelihood at the working coordinates ``theta``
     (:meth:`SwitchingFit.theta`), by the forward algorithm's matrix products
-    (:func:`symfall.series.regimes.log_likelihood`)."""
+    (:func:`symfall.series.label_hmm.log_likelihood`)."""
     return _log_likelihood(_lags(segments), theta)
 
 
 def _log_likelihood(data, theta) -> float:
-    from ..series.regimes import emission_terms, log_likelihood
+    from ..series.label_hmm import emission_terms, log_likelihood
 
     phi, mu, s2, p, q = _unpack(theta)
     ys, yn, yp, cuts = data
@@ -392,7 +392,7 @@ class ChainEstimate:
     @property
     def kappa(self) -> float:
         """κ for the parts' weight: κ̂ within [max(−w/(1−w), −(1−w)/w), 1 − 1e-9]."""
-        from ..series.regimes import kappa_lower_bound
+        from ..series.label_hmm import kappa_lower_bound
 
         return float(min(max(self.fit.kappa, kappa_lower_bound(self.parts_weight)), 1 - 1e-9))
 

@@ -13,7 +13,7 @@ data's unit:
 
 Each is a frozen dataclass of its support (a, b) (and mode) in velocity units; cdf, pdf (the
 CasADi derivative of the cdf), mean and variance come from the CasADi expressions of
-:mod:`symfall.mixtures.expressions`, sampling follows the stream contract of
+:mod:`symfall.mixtures.family_expressions`, sampling follows the stream contract of
 :mod:`symfall.mixtures.sampling`, and the quantile is a closed form where there is one
 (bisection on the cdf for the Wigner family).  Their superpositions:
 :mod:`symfall.mixtures.superposition`.
@@ -26,7 +26,7 @@ from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from .expressions import PARAM_NAMES, ExpressionNumerics, check_family
+from .family_expressions import PARAM_NAMES, ExpressionNumerics, check_family
 from .sampling import part_transform, sample_count
 from ..checks import generator, is_finite_number, is_number
 from ..errors import SymfallError

@@ -10,7 +10,7 @@ velocity²]:
   the midpoint of that part's observed range.
 
 The equations are built from the CasADi mean and variance expressions of
-:mod:`symfall.mixtures.expressions` and solved with CasADi's Newton ``rootfinder`` in standard units
+:mod:`symfall.mixtures.family_expressions` and solved with CasADi's Newton ``rootfinder`` in standard units
 (location-scale equivariance: parameters m + σξ, with ξ solving the equations for mean 0 and
 variance 1), from the neutral start a = m − σ, b = m + σ (and c = m).
 
@@ -32,7 +32,7 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from .expressions import check_family, family_expressions
+from .family_expressions import check_family, family_expressions
 from .families import FAMILY_CLASSES, Triangular
 from .superposition import Superposition
 from ..checks import is_finite_number

@@ -32,7 +32,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .expressions import PARAM_NAMES, check_family
+from .family_expressions import PARAM_NAMES, check_family
 from ..errors import SymfallError
 
 __all__ = ["part_transform", "parts_transform", "transform_uniforms", "sample_count"]

@@ -2,7 +2,7 @@ r"""The two-part superposition F = w F_1 + (1 − w) F_2 of one family (docs/pap
 
 In the paper's notation F_{u2}(v, w, (a1, b1), (a2, b2)), F_{W2}(v, w, (a1, b1), (a2, b2)) and
 F_{t2}(v, w, (a1, c1, b1), (a2, c2, b2)), with weight w on the first (low-velocity) part.  Its
-cdf, pdf and moments come from :func:`symfall.mixtures.expressions.superposition_expressions`;
+cdf, pdf and moments come from :func:`symfall.mixtures.family_expressions.superposition_expressions`;
 sampling follows the stream contract of :mod:`symfall.mixtures.sampling`.
 """
 
@@ -13,7 +13,7 @@ from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
 
-from .expressions import ExpressionNumerics, check_family
+from .family_expressions import ExpressionNumerics, check_family
 from .families import Distribution, bisect_quantile, distribution_from_dict
 from .sampling import sample_count, transform_uniforms
 from ..checks import generator, is_finite_number

@@ -1,6 +1,6 @@
 """Stage 3, the model file ``symfall.model/1``: the frozen :class:`Model` with its validation,
 :func:`load_model` and :func:`save_model` (:mod:`~symfall.model.file`), the checks of its
-regime-chain keys (:mod:`~symfall.model.chain`) and its readable summary
+regime-chain keys (:mod:`~symfall.model.chain_keys`) and its readable summary
 (:mod:`~symfall.model.summary`).
 """
 

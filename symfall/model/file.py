@@ -27,7 +27,7 @@ from ..errors import SymfallError
 from ..io import atomic_write_json, read_input
 from ..symbolic.expressions import TERM_NAMES
 from ..vocabulary import DISCRETISATIONS
-from .chain import check_chain_keys
+from .chain_keys import check_chain_keys
 from .rules import check_finite_everywhere, check_numbers, check_parts
 from .summary import html_table, repr_text, summary_text
 

@@ -15,7 +15,7 @@ from typing import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
-from .frames import frame
+from .figure_layout import frame
 
 __all__ = ["figure_bursts"]
 

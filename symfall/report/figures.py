@@ -38,7 +38,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import SymfallError
-from .frames import frame
+from .figure_layout import frame
 from .settings import stream
 
 __all__ = [

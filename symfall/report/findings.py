@@ -5,7 +5,7 @@ the simulated moments come to the superposition's, the lag-1 autocorrelation aga
 recursion's a = 1 − ω² − ελ (relation0and1), the integrated autocorrelation time τ estimated
 (Sokal's window) beside the recursion's exact one, the sudden accelerations (bursts) explained by
 their durations measured in correlation times, and the initial-value test (Figure 10; the
-numbers come from :mod:`symfall.report.memory`).  Time in steps.
+numbers come from :mod:`symfall.report.memory_section`).  Time in steps.
 """
 
 from __future__ import annotations

@@ -233,7 +233,7 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
     random initial values (1000 burn-in steps dropped) from the stream ``patterns`` (i);
     its W1 target is the data's sample.  Returns (data statistics, {name: statistics}) as
     :meth:`symfall.patterns.PatternStatistics.to_dict` dictionaries, with the memory numbers
-    added (:mod:`symfall.report.memory`): ``correlation_time`` (the data's: Sokal's estimate of
+    added (:mod:`symfall.report.memory_section`): ``correlation_time`` (the data's: Sokal's estimate of
     τ; a simulation's: the estimate and the exact τ of its recursion) and, for a simulation,
     ``initial_values`` (the initial-value test, the streams ``initial_values`` (i)).
     """
@@ -261,7 +261,7 @@ def _superposition_patterns(model, i: int, v, threshold: float, seed: int, stats
     (:data:`symfall.report.settings.STREAMS`)."""
     from ..patterns.statistics import pattern_statistics
     from ..patterns.fused import simulate
-    from .memory import correlation_time, initial_value_comparison
+    from .memory_section import correlation_time, initial_value_comparison
 
     traj = simulate(model, steps=stats_steps, trajectories=stats_runs,
                     seed=stream(seed, "patterns", i),

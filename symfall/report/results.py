@@ -6,7 +6,7 @@ intervals, the Example 2 comparison (:func:`matching_rows`) and the pattern stat
 ``report.json`` content, and :func:`jsonable` makes that content JSON (NaN and ∞ as null).
 Velocities in the data's unit, time in steps.
 
-The memory numbers (:mod:`symfall.report.memory`, :mod:`symfall.patterns.memory`), under
+The memory numbers (:mod:`symfall.report.memory_section`, :mod:`symfall.patterns.memory`), under
 ``patterns``:
 
 * ``patterns.data.correlation_time.estimate`` and

@@ -11,7 +11,7 @@ from .models import build_mixture
 from .rows import COLUMNS
 from .spec import SCHEMA, Sweep, Task, load_spec, parse_spec
 from .store import INSTALL_HINT, open_store, read_results
-from .summary import summary_table
+from .results_table import summary_table
 from .task import bundle_size, run_task, run_tasks, simulate_chunks
 from .values import MAX_STEPS, MAX_TASKS
 

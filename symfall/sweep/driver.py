@@ -21,7 +21,7 @@ The stages, one module each:
 * :func:`run_sweep` (here) is the Dask driver: a local cluster (one single-threaded worker
   process per core) or an existing scheduler, a worker plugin that loads the C kernel once per
   worker, tasks submitted in a bounded window and collected with ``as_completed``, a progress
-  line on stderr and a summary table (:mod:`symfall.sweep.summary`).
+  line on stderr and a summary table (:mod:`symfall.sweep.results_table`).
 
 Dask and pyarrow are optional (``pip install 'symfall[distributed]'``); these modules import
 them only inside the functions that need them.
@@ -51,7 +51,7 @@ from .spec import Sweep, Task, load_spec
 from .store import CsvStore, INSTALL_HINT, Store, open_store
 from ..io import make_temp_dir, remove_temp_dir
 from .progress import Progress
-from .summary import summary_table
+from .results_table import summary_table
 from .task import DEFAULT_CHUNK, bundle_size, kernel_error, run_tasks, warm_kernel
 
 __all__ = ["SweepResult", "require_dask", "local_cluster", "connect", "close_all", "run_sweep"]

@@ -31,7 +31,7 @@ Algorithm
    weaker Stokes term).
 
 Regime-switching noise (beyond the paper, docs/paper.md §7).  With the chain's persistence κ and the
-persistent share r of var η (:mod:`symfall.symbolic.regimes`), ``solve_epsilon(…, kappa=κ, r=r)``
+persistent share r of var η (:mod:`symfall.symbolic.regime_drive`), ``solve_epsilon(…, kappa=κ, r=r)``
 solves the generalised equation γ(0) = σ_η², the quartic
 ε(1 − a²)D − ω⁴k²[D + 2κr(a(1 + ε) − (1 − ε)κ)] = 0 (a = 1 − ω² − ελ, D = (1 + ε) − 2κa + (1 − ε)κ²),
 derived from the recursion, with the same steps 1–5: the same exact signs, brackets, Newton polish,
@@ -59,7 +59,7 @@ from . import expressions as sym
 from . import realroots
 from .algebra import degree_bound, taylor_coefficients
 from .derivations import effective_omega2, epsilon_polynomial_function
-from .regimes import markov_epsilon_monomials
+from .regime_drive import markov_epsilon_monomials
 from ..errors import InadmissibleError, SymfallError
 from ..vocabulary import DISCRETISATIONS
 

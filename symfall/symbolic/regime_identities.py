@@ -1,8 +1,8 @@
 r"""The regime-switching model's identities (beyond the paper), each with a negative twin.
 
 Each row compares a form derived from the recursion with the chain's drive
-(:mod:`symfall.symbolic.regimes`) with a closed form typed in here only as the reference it is checked
-against (derived by hand in the module docstring of :mod:`symfall.symbolic.regimes`; ω² reads
+(:mod:`symfall.symbolic.regime_drive`) with a closed form typed in here only as the reference it is checked
+against (derived by hand in the module docstring of :mod:`symfall.symbolic.regime_drive`; ω² reads
 ω²/2 for the consistent discretisation).  The check is the catalogue's
 (:func:`symfall.symbolic.identities.check`: cleared denominators, every Taylor coefficient, random
 witnesses).  The last row checks that κ = 0 reduces each derived quantity to the paper's, derived
@@ -21,7 +21,7 @@ import casadi as ca
 from .algebra import Frac
 from .derivations import derive, effective_omega2
 from .identities import Identity
-from .regimes import MarkovDerivation, derive_markov, lag_relations
+from .regime_drive import MarkovDerivation, derive_markov, lag_relations
 
 __all__ = ["markov_identities"]
 

@@ -121,6 +121,27 @@ def test_no_module_is_named_like_a_function_of_the_api():
     assert not modules & functions, modules & functions
 
 
+#: Module names that may appear in more than one stage because they play the same part there:
+#: a stage's benchmark, and the sweep's and the campaign's parallel pieces (the campaign's
+#: bursts and figures are the report's, for many runs).
+SAME_PART = {"bench", "driver", "rows", "spec", "task", "progress", "bursts", "figures"}
+
+
+def test_a_module_name_says_its_stage():
+    """No module name is reused by another stage for something else: ``learning.estimator``
+    beside ``notebook.estimator`` made a reader ask which one is meant.  The command modules
+    are named by their sub-command and are not counted."""
+    seen: dict[str, list[str]] = {}
+    for path in _modules():
+        rel = path.relative_to(PACKAGE)
+        if path.name == "__init__.py" or rel.parts[0] == "commands":
+            continue
+        seen.setdefault(path.stem, []).append(str(rel))
+    reused = {name: where for name, where in seen.items()
+              if len(where) > 1 and name not in SAME_PART}
+    assert not reused, reused
+
+
 # --------------------------------------------------------------------------------------------
 # No re-exports and no imports kept for others (a name is imported from where it is defined)
 # --------------------------------------------------------------------------------------------

@@ -17,7 +17,7 @@ from symfall.learning.regime_bootstrap import bootstrap_chain
 from symfall.mixtures.chain import chain_parameters, persistent_share
 from symfall.mixtures.superposition import superposition_from_dict
 from symfall.series.reading import series_from_arrays
-from symfall.series.regimes import forward_backward
+from symfall.series.label_hmm import forward_backward
 from symfall.symbolic.epsilon import solve_epsilon
 from symfall.symbolic.expressions import ar2_coefficients_function, k2_expression
 

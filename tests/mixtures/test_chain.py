@@ -18,7 +18,7 @@ from symfall.mixtures.matching import rule_of_thumb
 from symfall.model import load_model
 from symfall.symbolic.epsilon import solve_epsilon
 from symfall.symbolic.expressions import ar2_coefficients_function
-from symfall.symbolic.regimes import derive_markov
+from symfall.symbolic.regime_drive import derive_markov
 
 ROOT = Path(__file__).resolve().parents[2]
 MIX = rule_of_thumb("uniform", ((1.0, 4.0), (7.0, 9.0)), None, 0.6)

@@ -10,7 +10,7 @@ import pytest
 import _sim_models
 from symfall.model import load_model
 from symfall.report.findings import findings
-from symfall.report.memory import initial_value_comparison, mixture_starts
+from symfall.report.memory_section import initial_value_comparison, mixture_starts
 from symfall.report.pipeline import run_report
 
 

@@ -7,7 +7,7 @@ from symfall.errors import SymfallError
 from symfall.mixtures.chain import sample_chain
 from symfall.mixtures.matching import rule_of_thumb
 from symfall.series.parts import two_parts
-from symfall.series.regimes import ESTIMATOR, hmm_kappa, hmm_log_likelihood, kappa_lower_bound
+from symfall.series.label_hmm import ESTIMATOR, hmm_kappa, hmm_log_likelihood, kappa_lower_bound
 
 MIX = rule_of_thumb("wigner", ((1.0, 4.0), (7.0, 9.0)), None, 0.7)
 

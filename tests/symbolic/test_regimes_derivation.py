@@ -8,7 +8,7 @@ import pytest
 from symfall.errors import SymfallError
 from symfall.symbolic.epsilon import solve_epsilon
 from symfall.symbolic.identities import check, identities
-from symfall.symbolic.regimes import markov_epsilon_polynomial_function
+from symfall.symbolic.regime_drive import markov_epsilon_polynomial_function
 
 ROWS = {"markov: unbiasedness", "markov: drive–state covariance", "markov: lag-1 relation",
         "markov: variance", "markov: lag-j relation", "markov: ε equation",

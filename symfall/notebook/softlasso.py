@@ -128,7 +128,7 @@ class SoftLasso:
 
     def _repr_html_(self) -> str:
         """The estimator in a notebook: its parameters, and the fit's summary once fitted."""
-        from .tables import estimator_html
+        from .result_tables import estimator_html
 
         return estimator_html(self)
 
@@ -202,18 +202,18 @@ class SoftLasso:
     def params_(self):
         """The parameters as a pandas Series (a dict when pandas is not installed)."""
         self._check_fitted("params_")
-        from .tables import PARAMETER_NAMES, as_series
+        from .result_tables import PARAMETER_NAMES, as_series
 
         return as_series({k: self.model_.params.get(k) for k in PARAMETER_NAMES}, "params")
 
     # ---- results --------------------------------------------------------------------------
     def summary(self):
-        """The fit in the manner of statsmodels (a :class:`~symfall.notebook.tables.Summary`:
+        """The fit in the manner of statsmodels (a :class:`~symfall.notebook.result_tables.Summary`:
         ``print`` it, or ``as_text()``, ``as_html()``; a notebook shows its HTML): the data and
         the fit, the tracking-noise model, the coefficients and the paper's β, the parameters
         with their units and 95 % intervals (which carry the noise level's uncertainty), what
         the data do not determine, the diagnostics."""
-        from .tables import Summary
+        from .result_tables import Summary
 
         self._check_fitted("summary()")
         return Summary(self.model_, self.series_)
@@ -221,7 +221,7 @@ class SoftLasso:
     def conf_int(self, alpha: float = 0.05):
         """The (1 − ``alpha``) intervals of ω², c, d, k², λ, ε as a pandas DataFrame (columns
         ``lower``, ``upper``; a dict without pandas), from the fit's bootstrap replicates."""
-        from .tables import PARAMETER_NAMES, as_frame
+        from .result_tables import PARAMETER_NAMES, as_frame
 
         self._check_fitted("conf_int()")
         if not (isinstance(alpha, float) and 0.0 < alpha < 1.0):
@@ -242,7 +242,7 @@ class SoftLasso:
     def velocity_frame(self):
         """The velocity read (pandas DataFrame indexed by group and time [s]; columns ``v``
         [velocity unit] and, for positions, ``position``)."""
-        from .tables import velocity_frame
+        from .result_tables import velocity_frame
 
         self._check_fitted("velocity_frame()")
         return velocity_frame(self.series_)
