@@ -35,8 +35,8 @@ __all__ = [
     "bracket_unit",
     "declared_units",
     "lookup_unit",
+    "frame_name",
     "velocity_unit",
-    "time_scale",
     "resolve_column",
     "choose_columns",
     "check_numeric",
@@ -67,7 +67,14 @@ TIME_UNITS: dict[str, tuple[int, int]] = {
 #: Names taken as the time column before other numeric columns (``time``, ``t (s)``, ``time_ms``).
 _TIME_NAME = re.compile(r"^\s*(t|time)(\s*[\[(].*|_[A-Za-z]+)?\s*$", re.IGNORECASE)
 _VELOCITY_NAME = re.compile(r"^\s*(v|vel|velocity|speed)([^A-Za-z]|$)", re.IGNORECASE)
-_FRAME_NAME = re.compile(r"^\s*frames?(_?(number|no|index))?\s*$", re.IGNORECASE)
+_FRAME_NAME = re.compile(r"^\s*frames?(_?(number|no|index)|\s*#)?\s*$", re.IGNORECASE)
+
+
+def frame_name(name: str) -> bool:
+    """True for a column name that says it counts frames: ``frame``, ``frames``,
+    ``frame_number``, ``frameno``, ``frame_index``, ``frame #`` (any case); the one rule every
+    reader uses."""
+    return bool(_FRAME_NAME.match(name))
 
 _UNITS_COMMENT = re.compile(r"^\s*#+\s*units?\s*:\s*(?P<body>.*?)\s*$", re.IGNORECASE)
 _UNIT_ITEM = re.compile(r"^\s*(?P<col>\S.*?)\s+in\s+(?P<unit>\S.*?)\s*$")
@@ -351,31 +358,6 @@ def lookup_unit(declared: dict[str, str], name: str) -> str | None:
     return lowered.get(name.lower())
 
 
-def time_scale(name: str, declared: dict[str, str], path: str) -> tuple[int, int]:
-    """(multiplier, divisor) turning the time column into seconds.
-
-    The unit is the ``# units:`` comment's for the column, else the one in brackets at the end of
-    its name (``t [ms]``), else a recognised suffix (``t_s``, ``time_ms``), else seconds.  A unit
-    stated in the comment or in brackets that is not a time unit is refused.
-    """
-    for unit, source in ((lookup_unit(declared, name), "the '# units:' comment"),
-                         (bracket_unit(name), "the column name")):
-        if unit is None:
-            continue
-        key = unit.strip()
-        key = key if key in TIME_UNITS else key.lower()
-        if key in TIME_UNITS:
-            return TIME_UNITS[key]
-        raise SymfallError(
-            f"{path}: time column {name!r} is in {unit!r} ({source}), not a time unit symfall "
-            f"knows ({', '.join(('s', 'ms', 'us', 'ns', 'min', 'h'))}); convert it to seconds"
-        )
-    m = re.search(r"_([A-Za-z]+)$", name)
-    if m and m.group(1).lower() in TIME_UNITS:
-        return TIME_UNITS[m.group(1).lower()]
-    return (1, 1)
-
-
 # --------------------------------------------------------------------------------------------
 # Choosing the columns
 # --------------------------------------------------------------------------------------------
@@ -404,7 +386,7 @@ def _default_columns(names: list[str], numeric: list[bool], taken: set, t_idx, v
     if not any(numeric):
         raise SymfallError(f"{path}: no numeric columns")
     timeish = [j for j in candidates if _TIME_NAME.match(names[j])] + [
-        j for j in candidates if _FRAME_NAME.match(names[j])]
+        j for j in candidates if frame_name(names[j])]
     if not time_given and "t" in names and names.index("t") not in taken:
         t_idx = names.index("t")
         taken.add(t_idx)

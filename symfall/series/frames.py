@@ -38,7 +38,7 @@ import numpy as np
 
 from ..checks import is_finite_number
 from ..errors import SymfallError
-from .columns import choose_columns, resolve_column, time_scale
+from .columns import choose_columns, resolve_column
 from .columns import velocity_unit as column_velocity_unit
 from .layout import default_group, group_like, likely_group
 from .positions import series_from_positions, warn_if_position_like
@@ -52,7 +52,7 @@ from .units import (
     parse_scale,
     position_unit,
     stated_velocity_unit,
-    time_conversion,
+    time_column,
 )
 
 __all__ = ["series_from_data", "series_for_fit", "describe_data"]
@@ -118,13 +118,8 @@ def _seconds(times: np.ndarray, name: str | None, fps, where: str) -> tuple[np.n
         check_frame_counts(times, name or "t", where)
     if name is None:
         return (times / fps, "frames") if fps is not None else (times, "s")
-    unit, fps_used = time_conversion(name, {}, fps, where)
-    if fps_used is not None:
-        return times / fps_used, unit
-    mul, div = time_scale(name, {}, where)
-    if (mul, div) != (1, 1):
-        times = times * mul if div == 1 else times / div
-    return times, unit
+    conv = time_column(name, {}, fps, where)
+    return conv.seconds(times, name, where), conv.unit
 
 
 def _velocity_only(names, numeric, v, groups, where) -> tuple[int, int | None]:

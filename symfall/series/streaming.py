@@ -145,9 +145,9 @@ def _first_data_line(text: str, spath: str, delimiter: str | None) -> int:
 
 def _layout(text: str, spath: str, options: dict) -> dict:
     """The columns, their conversions and the record, chosen on the head as the reader does."""
-    from .columns import declared_units, time_scale
+    from .columns import declared_units
     from .tables import table_columns
-    from .units import convert_velocity, time_conversion
+    from .units import convert_velocity, time_column
 
     _, _, table, record = table_columns(text, spath, options)
     if record["group_column"] is not None:
@@ -156,7 +156,8 @@ def _layout(text: str, spath: str, options: dict) -> dict:
     names = record["file_columns"]
     declared = declared_units([x for x in text.splitlines() if x.lstrip().startswith("#")])
     tname, vname = record["time_column"], record["velocity_column"]
-    _, fps = time_conversion(tname, declared, options.get("fps"), spath)
+    conv = time_column(tname, declared, options.get("fps"), spath)
+    fps = conv.fps
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # (said once by table_columns)
         factor, _ = convert_velocity(record.pop("_stated_unit"), options.get("scale"),
@@ -166,7 +167,7 @@ def _layout(text: str, spath: str, options: dict) -> dict:
         raise SymfallError(f"{spath}: the chunked fit reads comma-, semicolon- or tab-separated "
                            "files; this one is separated by whitespace (fit it without --chunk)")
     return {"names": names, "t": names.index(tname), "v": names.index(vname), "fps": fps,
-            "time_scale": time_scale(tname, declared, spath) if fps is None else (1, 1),
+            "time_scale": conv.scale,
             "factor": factor, "delim": delim, "table": table, "record": record,
             "first": _first_data_line(text, spath, options.get("delimiter"))}
 

@@ -21,7 +21,6 @@ from .columns import (
     table_delimiter,
     table_header,
     table_lines,
-    time_scale,
     velocity_unit as column_velocity_unit,
 )
 from .layout import (
@@ -33,12 +32,11 @@ from .layout import (
     likely_group,
 )
 from .units import (
-    check_frame_counts,
     convert_velocity,
     position_unit,
     position_velocity_unit,
     stated_velocity_unit,
-    time_conversion,
+    time_column,
 )
 
 __all__ = ["table_columns", "describe_input", "read_options_of"]
@@ -60,14 +58,8 @@ def _layout(text: str, spath: str, delimiter: str | None):
 
 def _time_seconds(column, name: str, declared: dict, fps, spath: str):
     """(time [s], unit as read) of the time column: frames / fps, or the stated unit."""
-    unit, fps_used = time_conversion(name, declared, fps, spath)
-    if fps_used is not None:
-        check_frame_counts(column, name, spath)
-        return column / fps_used, unit
-    mul, div = time_scale(name, declared, spath)
-    if (mul, div) != (1, 1):
-        column = column * mul if div == 1 else column / div
-    return column, unit
+    conv = time_column(name, declared, fps, spath)
+    return conv.seconds(column, name, spath), conv.unit
 
 
 def table_columns(text: str, spath: str, options: dict):

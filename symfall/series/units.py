@@ -25,9 +25,10 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from dataclasses import dataclass
 
 from ..errors import SymfallError
-from .columns import TIME_UNITS, bracket_unit, lookup_unit
+from .columns import TIME_UNITS, bracket_unit, frame_name, lookup_unit
 
 __all__ = [
     "LENGTH_UNITS",
@@ -37,6 +38,9 @@ __all__ = [
     "parse_fps",
     "frame_like",
     "time_conversion",
+    "time_scale",
+    "time_column",
+    "TimeColumn",
     "position_unit",
     "position_velocity_unit",
     "convert_velocity",
@@ -53,7 +57,6 @@ LENGTH_UNITS: dict[str, str] = {
 PIXEL_UNITS: tuple[str, ...] = ("px", "pix", "pixel", "pixels")
 #: Spellings of a frame (a time column that counts frames).
 FRAME_UNITS: tuple[str, ...] = ("frame", "frames", "fr")
-_FRAME_NAMES = ("frame", "frames", "frame_number", "frame_no", "frameno", "frame_index", "frame #")
 
 _SCALE = re.compile(r"^\s*(?P<value>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*"
                     r"(?P<unit>[A-Za-z\u00b5\u03bc]+)?\s*(/\s*(px|pix|pixel))?\s*$")
@@ -100,29 +103,79 @@ def parse_fps(fps) -> float | None:
 
 def frame_like(name: str) -> bool:
     """True for a column name that says it counts frames (``frame``, ``frame_number``, …)."""
-    low = name.strip().lower()
     unit = bracket_unit(name)
-    return low in _FRAME_NAMES or (unit is not None and unit.strip().lower() in FRAME_UNITS)
+    return frame_name(name) or (unit is not None and unit.strip().lower() in FRAME_UNITS)
 
 
-def _stated_time_unit(name: str, declared: dict) -> str | None:
-    """The unit the comment, brackets or a suffix (``time_ms``) state for the time column."""
-    for unit in (lookup_unit(declared, name), bracket_unit(name)):
+def _stated_time_unit(name: str, declared: dict) -> tuple[str | None, str | None]:
+    """(the unit the comment, brackets or a suffix (``time_ms``) state for the time column, where
+    it is stated), or (None, None)."""
+    for unit, source in ((lookup_unit(declared, name), "the '# units:' comment"),
+                         (bracket_unit(name), "the column name")):
         if unit is not None:
-            return unit.strip()
+            return unit.strip(), source
     m = re.search(r"_([A-Za-z]+)$", name)
     if m and m.group(1).lower() in TIME_UNITS:
-        return m.group(1)
-    return None
+        return m.group(1), "the column name's suffix"
+    return None, None
+
+
+def time_scale(name: str, declared: dict[str, str], path: str) -> tuple[int, int]:
+    """(multiplier, divisor) turning the time column into seconds.
+
+    The unit is the ``# units:`` comment's for the column, else the one in brackets at the end of
+    its name (``t [ms]``), else a recognised suffix (``t_s``, ``time_ms``), else seconds.  A unit
+    stated in the comment or in brackets that is not a time unit is refused.
+    """
+    unit, source = _stated_time_unit(name, declared)
+    if unit is None:
+        return (1, 1)
+    key = unit if unit in TIME_UNITS else unit.lower()
+    if key in TIME_UNITS:
+        return TIME_UNITS[key]
+    raise SymfallError(
+        f"{path}: time column {name!r} is in {unit!r} ({source}), not a time unit symfall "
+        f"knows ({', '.join(('s', 'ms', 'us', 'ns', 'min', 'h'))}); convert it to seconds"
+    )
+
+
+@dataclass(frozen=True)
+class TimeColumn:
+    """How a time column becomes seconds: ``unit`` as read (``"frames"`` or the stated unit),
+    ``fps`` the frame rate its frame counts are divided by (None: not frames), ``scale`` the
+    (multiplier, divisor) of any other unit."""
+
+    unit: str
+    fps: float | None
+    scale: tuple[int, int]
+
+    def seconds(self, column, name: str, path: str):
+        """The column [s] (frame counts checked to be whole numbers first)."""
+        if self.fps is not None:
+            check_frame_counts(column, name, path)
+            return column / self.fps
+        mul, div = self.scale
+        if (mul, div) == (1, 1):
+            return column
+        return column * mul if div == 1 else column / div
+
+
+def time_column(name: str, declared: dict, fps: float | None, path: str) -> TimeColumn:
+    """The time column's unit and conversion (:class:`TimeColumn`): the one door every reader
+    (files, DataFrames, the chunked fit) takes to seconds; the refusals of
+    :func:`time_conversion` and :func:`time_scale`."""
+    unit, fps_used = time_conversion(name, declared, fps, path)
+    return TimeColumn(unit, fps_used, (1, 1) if fps_used is not None else
+                      time_scale(name, declared, path))
 
 
 def time_conversion(name: str, declared: dict, fps: float | None, path: str) -> tuple[str, float | None]:
     """(time unit as read: ``"frames"`` or the stated unit, the fps to divide by or None).
 
     Refuses frames without ``fps`` and a time unit together with ``fps`` (module docstring);
-    seconds-like units are converted by :func:`symfall.series.columns.time_scale`.
+    seconds-like units are converted by :func:`time_scale`.
     """
-    stated = _stated_time_unit(name, declared)
+    stated, _ = _stated_time_unit(name, declared)
     frames = frame_like(name) or (stated is not None and stated.lower() in FRAME_UNITS)
     if fps is None:
         if frames:

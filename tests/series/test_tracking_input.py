@@ -205,3 +205,31 @@ def test_positions_read_as_a_velocity_are_caught(tmp_path):
         _read(p)
     s, caught = _read(p, velocity_col="column2")  # the user says it is a velocity: a warning
     assert any("as a position does" in m for m in caught) and s.velocity_unit == "unknown"
+
+
+@pytest.mark.parametrize("name, frames", [
+    ("frame", True), ("Frames", True), ("frame_number", True), ("frameno", True),
+    ("frame_index", True), ("frame #", True), ("t", False), ("framerate", False),
+    ("time_ms", False), ("frame_s", False)])
+def test_one_rule_says_a_column_counts_frames(name, frames):
+    """The time-column chooser and the unit reader agree on which names count frames (they
+    were a regex and a tuple that accepted different names)."""
+    from symfall.series.columns import frame_name
+    from symfall.series.units import frame_like
+
+    assert frame_name(name) == frames and frame_like(name) == frames
+
+
+def test_one_door_turns_a_time_column_into_seconds():
+    """Frames over fps, milliseconds by their factor, seconds as they are, from one place."""
+    from symfall.series.units import time_column
+
+    t = np.array([0.0, 20.0, 40.0])
+    assert time_column("time_ms", {}, None, "x").seconds(t, "time_ms", "x").tolist() == \
+        [0.0, 0.02, 0.04]
+    frames = time_column("frame", {}, 50.0, "x")
+    assert frames.unit == "frames" and frames.seconds(np.array([0.0, 1.0, 2.0]), "frame",
+                                                      "x").tolist() == [0.0, 0.02, 0.04]
+    assert time_column("t", {"t": "s"}, None, "x").scale == (1, 1)
+    with pytest.raises(SymfallError, match="not a time unit"):
+        time_column("t", {"t": "kg"}, None, "x")
