@@ -75,6 +75,42 @@ def test_each_row_is_what_fit_match_and_simulate_give_for_its_file(done, tmp_pat
     assert row["read"].endswith("6000 samples, dt 0.02 s")
 
 
+def test_the_out_of_sample_columns_are_the_reports_section_8_for_the_file(done, tmp_path,
+                                                                           capsys):
+    """``oos_*`` are :func:`symfall.report.validation.validation_numbers` of the file alone (the
+    fit ``symfall fit`` writes, the run's seed and burst runs): the held-out data's values, each
+    model's mean prediction or distance, the verdict."""
+    import math
+    import warnings
+
+    from symfall.campaign.bursts import VALIDATION_STATISTICS
+    from symfall.model import load_model
+    from symfall.report.validation import validation_numbers
+    from symfall.series.reading import read_series
+
+    d, _ = done
+    row = read_table(d / "out").set_index("name").loc["ball3.5mm-40mM"]
+    m = tmp_path / "m.json"
+    assert main(["-q", "fit", str(d / OK), "-o", str(m), "--seed", str(SMALL["seed"]),
+                 "--replicates", str(SMALL["replicates"])]) == 0
+    capsys.readouterr()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        numbers = validation_numbers(read_series(d / OK), load_model(m), SMALL["seed"],
+                                     SMALL["burst_runs"])
+    rows = {r["statistic"]: r for r in numbers["rows"]}
+    for statistic, stem, distance in VALIDATION_STATISTICS:
+        r = rows[statistic]
+        if not distance:
+            assert row[f"oos_{stem}_data"] == pytest.approx(r["data"], rel=1e-12), stem
+        for who in ("iid", "markov"):
+            want = r[who]["mean"]
+            got = row[f"oos_{stem}_{who}"]
+            assert (want is None and (got is None or math.isnan(got))) or \
+                got == pytest.approx(want, rel=1e-9), (stem, who)
+        assert row[f"oos_{stem}_closer"] == r["closer"], stem
+
+
 def test_the_parquet_and_csv_tables_hold_one_row_a_run_with_the_same_numbers(done):
     d, result = done
     df = read_table(d / "out")
