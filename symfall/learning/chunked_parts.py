@@ -1,4 +1,4 @@
-r"""The two parts and the regime chain's κ of a series read in chunks.
+r"""The two parts of a series read in chunks (the chain: :mod:`symfall.learning.chunked`).
 
 The parts (:func:`symfall.series.parts.two_parts` on the rows' velocities): the split
 needs the whole sample's order statistics, which no chunked sum gives, so the rows' velocities
