@@ -27,7 +27,6 @@ import json
 import math
 import os
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -272,18 +271,10 @@ def parse_runs(points: Iterable[Mapping[str, Any]], defaults: Mapping[str, Any],
 
 def load_spec(path: str | os.PathLike) -> CampaignSpec:
     """Read a campaign spec (TOML) and validate it whole."""
-    from ..io import read_input
+    from ..sweep.spec import read_toml
 
     p = Path(path)
-    raw = read_input(p, "campaign spec")
-    try:
-        doc = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise SymfallError(f"{p} is not a TOML campaign spec (binary data)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SymfallError(f"{p} is not valid TOML: {exc}") from None
-    except RecursionError:
-        raise SymfallError(f"{p}: its arrays or tables are nested too deeply") from None
+    doc = read_toml(p, "campaign spec")
     unknown = sorted(set(doc) - {"defaults", "run", "title"})
     if unknown:
         raise SymfallError(f"{p}: unknown top-level key {unknown[0]!r} (a spec holds [defaults], "

@@ -10,7 +10,8 @@ import argparse
 
 from ..errors import SymfallError
 
-__all__ = ["Parser", "max_gap_type", "add_max_gap_argument", "add_input_arguments",
+__all__ = ["Parser", "max_gap_type", "add_max_gap_argument", "add_cluster_arguments",
+           "add_input_arguments",
            "read_options", "input_keywords", "print_input_line"]
 
 
@@ -40,6 +41,16 @@ def add_max_gap_argument(group) -> None:
                        help="longest gap between two samples, in median time steps, that "
                             f"resampling fills (default {MAX_GAP_STEPS:g}); a longer one is refused, "
                             "or with --split-gaps cuts its trajectory in two")
+
+
+def add_cluster_arguments(parser) -> None:
+    """``--scheduler ADDRESS`` and ``--workers N``: where a sweep's or a campaign's tasks run."""
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="address of an existing Dask scheduler (e.g. tcp://host:8786); "
+                             "default: a local cluster")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="local cluster: N worker processes of one thread (default: the "
+                             "cores)")
 
 
 def _fps_type(text: str) -> float:

@@ -32,6 +32,7 @@ import argparse
 import sys
 
 from ..checks import integer
+from .arguments import add_cluster_arguments
 
 DESCRIPTION = __doc__
 
@@ -44,11 +45,7 @@ def register(subparsers) -> None:
     p.add_argument("spec", metavar="SPEC.toml", help="the campaign spec (TOML)")
     p.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="the campaign's folder (new, or one a campaign wrote: it is resumed)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="address of an existing Dask scheduler (e.g. tcp://host:8786); "
-                        "default: a local cluster")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local cluster: N worker processes of one thread (default: the cores)")
+    add_cluster_arguments(p)
     p.add_argument("--dry-run", action="store_true",
                    help="check the spec and the folder, say how many runs would run, stop")
     p.add_argument("--no-progress", action="store_true", help="no progress line")

@@ -27,6 +27,7 @@ import argparse
 import sys
 
 from ..checks import integer
+from .arguments import add_cluster_arguments
 
 DESCRIPTION = __doc__
 
@@ -39,11 +40,7 @@ def register(subparsers) -> None:
     p.add_argument("spec", metavar="SWEEP.toml", help="the sweep spec (TOML)")
     p.add_argument("-o", "--output", required=True, metavar="RESULTS",
                    help="results: RESULTS.parquet (a directory of part files) or RESULTS.csv")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="address of an existing Dask scheduler (e.g. tcp://host:8786); "
-                        "default: a local cluster")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local cluster: N worker processes of one thread (default: the cores)")
+    add_cluster_arguments(p)
     p.add_argument("--chunk", type=int, default=1 << 20, metavar="C",
                    help="steps simulated and samples summarised at a time (bounds each task's "
                         "memory; default 1048576)")

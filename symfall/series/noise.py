@@ -43,7 +43,7 @@ from ..errors import SymfallError
 __all__ = [
     "MODES", "BAND", "SEGMENTS", "SIGNAL_POWERS", "METHOD", "NoiseSpec", "NoiseModel",
     "parse_tracking_noise", "noise_shape", "observations", "band_design", "band_filter",
-    "estimate_level", "given_sigma", "noise_model",
+    "estimate_level", "given_sigma", "noise_model", "model_of",
 ]
 
 #: The ``--tracking-noise`` words besides a level with its unit.
@@ -310,18 +310,24 @@ def given_sigma(spec: NoiseSpec, series, observed: str) -> tuple[float, str]:
 
 def noise_model(series, spec) -> NoiseModel:
     """The :class:`NoiseModel` of ``series`` under ``spec`` (:func:`parse_tracking_noise`)."""
-    spec = parse_tracking_noise(spec)
     observed, _ = observations(series)
-    shape = noise_shape(observed, series.dt)
-    vunit = series.velocity_unit
+    return model_of(series, parse_tracking_noise(spec), observed, estimate_level)
+
+
+def model_of(data, spec: NoiseSpec, observed: str, level) -> NoiseModel:
+    """The :class:`NoiseModel` of ``data`` (a series, or the chunked fit's stream: its ``dt``
+    and ``velocity_unit``) with its ``observed`` quantity, under the parsed ``spec``;
+    ``level(data)`` the estimate (:func:`estimate_level`'s record) when the spec says auto."""
+    shape = noise_shape(observed, data.dt)
+    vunit = data.velocity_unit
     unit = vunit.split("/")[0] if observed == "position" and "/" in vunit else vunit
     if spec.mode == "none":
         return NoiseModel(observed, "none", 0.0, 0.0, unit, shape, {"spec": "none"})
     if spec.mode == "given":
-        sigma, unit = given_sigma(spec, series, observed)
+        sigma, unit = given_sigma(spec, data, observed)
         return NoiseModel(observed, "given", sigma, 0.0, unit, shape,
                           {"spec": spec.text(), "variance_se": 0.0})
-    est = estimate_level(series)
+    est = level(data)
     var, se = est["variance"], est["variance_se"]
     sigma = math.sqrt(max(var, 0.0))
     sigma_se = 0.5 * se / sigma if sigma > 0 else math.sqrt(max(se, 0.0))

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from ..errors import SymfallError
-from .noise import (METHOD, MIN_COVER, MIN_SEGMENTS, SEGMENTS, NoiseModel, band_design,
-                    band_filter, given_sigma, noise_shape, parse_tracking_noise)
+from .noise import (MIN_COVER, MIN_SEGMENTS, SEGMENTS, NoiseModel, band_design,
+                    band_filter, model_of, parse_tracking_noise)
 
 __all__ = ["segment_length", "stream_level", "stream_noise_model"]
 
@@ -79,19 +79,4 @@ def stream_level(stream) -> dict:
 def stream_noise_model(stream, spec) -> NoiseModel:
     """The :class:`~symfall.series.noise.NoiseModel` of a stream under ``spec``, as
     :func:`symfall.series.noise.noise_model` makes it for the series in memory."""
-    spec = parse_tracking_noise(spec)
-    shape = noise_shape("velocity", stream.dt)
-    unit = stream.velocity_unit
-    if spec.mode == "none":
-        return NoiseModel("velocity", "none", 0.0, 0.0, unit, shape, {"spec": "none"})
-    if spec.mode == "given":
-        sigma, unit = given_sigma(spec, stream, "velocity")
-        return NoiseModel("velocity", "given", sigma, 0.0, unit, shape,
-                          {"spec": spec.text(), "variance_se": 0.0})
-    est = stream_level(stream)
-    var, se = est["variance"], est["variance_se"]
-    sigma = math.sqrt(max(var, 0.0))
-    sigma_se = 0.5 * se / sigma if sigma > 0 else math.sqrt(max(se, 0.0))
-    details = {"spec": "auto", "estimator": METHOD, "variance_raw": var, "variance_se": se,
-               "segments": est["segments"], "segment": est["segment"]}
-    return NoiseModel("velocity", "estimated", sigma, sigma_se, unit, shape, details)
+    return model_of(stream, parse_tracking_noise(spec), "velocity", stream_level)

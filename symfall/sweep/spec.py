@@ -36,7 +36,7 @@ from ..vocabulary import EXAMPLE1_SUPPORTS
 from .models import ModelInfo, build_mixture, load_model_info
 from .values import DEFAULTS, MAX_TASKS, OVERRIDES, axis_values, single_value
 
-__all__ = ["SCHEMA", "Task", "Sweep", "task_inputs", "task_key", "parse_spec", "load_spec"]
+__all__ = ["SCHEMA", "Task", "Sweep", "task_inputs", "task_key", "parse_spec", "read_toml", "load_spec"]
 
 #: Schema tag of a sweep's task keys and results.
 SCHEMA = "symfall.sweep/1"
@@ -384,19 +384,27 @@ def parse_spec(doc: Mapping[str, Any], base: str | os.PathLike = ".",
     return Sweep(source, tuple(seen.values()), len(tasks) - len(seen))
 
 
-def load_spec(path: str | os.PathLike) -> Sweep:
-    """Read a sweep spec (TOML, with :mod:`tomllib`) and validate it whole (:func:`parse_spec`)."""
+def read_toml(path: str | os.PathLike, what: str) -> dict:
+    """The TOML document of the spec at ``path`` (``what``: "sweep spec", "campaign spec"),
+    read as an input (an output may not replace it, :mod:`symfall.io`); one line for a file that
+    is not TOML or is nested too deeply for :mod:`tomllib`."""
     from ..io import read_input
 
     p = Path(path)
-    raw = read_input(p, "sweep spec")  # (noted: an output may not replace it, symfall.io)
+    raw = read_input(p, what)
     try:
-        doc = tomllib.loads(raw.decode("utf-8"))
+        return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
-        raise SymfallError(f"{p} is not a TOML sweep spec (binary data)") from None
+        raise SymfallError(f"{p} is not a TOML {what} (binary data)") from None
     except tomllib.TOMLDecodeError as exc:
         raise SymfallError(f"{p} is not valid TOML: {exc}") from None
     except RecursionError:  # tomllib recurses once per nested array or table
-        raise SymfallError(f"{p} is not a usable sweep spec: its arrays or tables are nested too "
+        raise SymfallError(f"{p} is not a usable {what}: its arrays or tables are nested too "
                            "deeply") from None
+
+
+def load_spec(path: str | os.PathLike) -> Sweep:
+    """Read a sweep spec (TOML, with :mod:`tomllib`) and validate it whole (:func:`parse_spec`)."""
+    p = Path(path)
+    doc = read_toml(p, "sweep spec")
     return parse_spec(doc, p.parent, str(p))

@@ -15,6 +15,7 @@ import time
 import pytest
 
 from _campaigns import spec_text
+from _listing import settled_listing
 from symfall.campaign.folder import CampaignFolder
 from symfall.campaign.products import read_table
 
@@ -29,17 +30,6 @@ def _campaign(argv, cwd, env):
     return subprocess.Popen([sys.executable, "-m", "symfall", "campaign", *map(str, argv)],
                             cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env=env)
-
-
-def _settled_listing(folder, timeout_s: float = 30.0) -> list[str]:
-    """The listing of ``folder`` once it is empty, or after ``timeout_s`` (workers may take a
-    moment to go)."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        names = sorted(os.listdir(folder))
-        if not names or time.monotonic() > deadline:
-            return names
-        time.sleep(0.2)
 
 
 def test_an_interrupted_campaign_resumes_with_each_row_once(example, tmp_path):
@@ -68,12 +58,12 @@ def test_an_interrupted_campaign_resumes_with_each_row_once(example, tmp_path):
         before = {p.name: p.read_bytes() for p in (tmp_path / "out" / "runs").iterdir()}
         assert 1 <= len(folder.records()) == len(before) < len(files)
     assert not (tmp_path / "out" / "campaign.parquet").exists()
-    assert _settled_listing(tmp) == []
+    assert settled_listing(tmp) == []
     again = subprocess.run([sys.executable, "-m", "symfall", "campaign", "c.toml", "-o", "out",
                             "--workers", "2", "--no-progress"], cwd=tmp_path,
                            capture_output=True, text=True, env=env)
     assert again.returncode in (0, 1), again.stderr
-    assert _settled_listing(tmp) == []
+    assert settled_listing(tmp) == []
     table = read_table(tmp_path / "out")
     assert sorted(table["name"]) == sorted(f.removesuffix(".csv") for f in files)
     assert table["key"].is_unique and len(list((tmp_path / "out" / "runs").iterdir())) == len(files)

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from _listing import settled_listing
+
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 
@@ -150,16 +152,6 @@ def _spec(tmp_path: Path, model_file: Path, steps: int, count: int) -> Path:
     return spec
 
 
-def _settled_listing(folder: Path, timeout_s: float = 30.0) -> list[str]:
-    """The listing of ``folder`` once it stops changing (workers may take a moment to go)."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        names = sorted(os.listdir(folder))
-        if not names or time.monotonic() > deadline:
-            return names
-        time.sleep(0.2)
-
-
 def test_a_sweep_leaves_nothing_in_tmpdir(tmp_path, model_file):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
@@ -168,7 +160,7 @@ def test_a_sweep_leaves_nothing_in_tmpdir(tmp_path, model_file):
                            str(tmp_path / "r.csv"), "--workers", "2"], cwd=tmp_path,
                           env=_env(TMPDIR=str(tmp)), capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    assert _settled_listing(tmp) == []
+    assert settled_listing(tmp) == []
 
 
 @pytest.mark.slow
@@ -192,7 +184,7 @@ def test_an_interrupted_sweep_leaves_nothing_in_tmpdir(tmp_path, model_file, to_
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "symfall: error: interrupted"
-    assert _settled_listing(tmp) == []
+    assert settled_listing(tmp) == []
 
 
 @pytest.mark.slow
@@ -215,7 +207,7 @@ def test_an_interrupted_bench_leaves_nothing_in_tmpdir(tmp_path, to_group, after
         proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     _ended_well(proc, err)
-    assert _settled_listing(tmp) == []
+    assert settled_listing(tmp) == []
 
 
 # --------------------------------------------------------------------------------------------
