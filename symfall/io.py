@@ -47,9 +47,6 @@ __all__ = ["atomic_write", "atomic_write_text", "atomic_write_bytes", "atomic_wr
            "make_temp_dir", "remove_temp_dir", "remove_stale_temporaries", "remove_live",
            "forget_live", "remove_file", "new_file_mode", "current_umask"]
 
-#: The names of :mod:`symfall.folders` that are importable from here too (the folder rule).
-_FOLDER_NAMES = ("OutputFolder", "check_output_folder", "write_manifest", "MANIFEST",
-                 "MANIFEST_SCHEMA")
 #: The installed package's own folder: none of its files (modules, data, C sources) is an output.
 PACKAGE_DIR = Path(__file__).resolve().parent
 #: Prefix of every temporary and staging folder (staging folders beside an output add a dot).
@@ -415,12 +412,3 @@ def remove_temp_dir(path: str | os.PathLike) -> None:
     """Remove a folder of :func:`make_temp_dir` (and forget it)."""
     _remove_tree(path)
     _LIVE.discard(str(path))
-
-
-def __getattr__(name: str):
-    """The folder rule's names, importable from here as before (:mod:`symfall.folders`)."""
-    if name in _FOLDER_NAMES:
-        from . import folders
-
-        return getattr(folders, name)
-    raise AttributeError(f"module 'symfall.io' has no attribute {name!r}")

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from symfall.series.positions import series_from_positions
-from symfall.series.reading import series_from_arrays
+from symfall.series.arrays import series_from_arrays
 from symfall.series.synthetic import BenchmarkParameters, generate_benchmark
 
 DT = 0.02

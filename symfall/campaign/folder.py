@@ -32,7 +32,8 @@ from pathlib import Path
 from typing import Mapping
 
 from ..errors import SymfallError
-from ..io import MANIFEST, TEMP_PREFIX, atomic_write_bytes, atomic_write_text, file_sha256
+from ..folders import MANIFEST
+from ..io import TEMP_PREFIX, atomic_write_bytes, atomic_write_text, file_sha256
 from .spec import SCHEMA
 
 __all__ = ["KIND", "RUNS", "CampaignFolder", "record_bytes"]

@@ -45,7 +45,7 @@ from .estimator import FitResult, chain_record, correct_parts, fit_statistics
 from .intervals import intervals_from_blocks
 from .library import TERM_SETS, minimum_samples
 from .options import FitOptions
-from .regimes import estimate_chain_of, innovation_lengths
+from .chain_estimate import estimate_chain_of, innovation_lengths
 
 __all__ = ["DEFAULT_CHUNK", "estimate_file", "estimate_stream"]
 

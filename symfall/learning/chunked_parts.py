@@ -11,7 +11,7 @@ sums them in the series' order).
 The split is :func:`symfall.series.parts.split_of` on the sorted array (the Gaussian mixture's
 EM runs on a histogram of it, its quantiles read off the order, no copy), with this module's
 Otsu scan.  The regimes' chain is the one-shot's, on the first samples
-(:func:`symfall.learning.regimes.innovation_lengths`), read back in order.
+(:func:`symfall.learning.chain_estimate.innovation_lengths`), read back in order.
 """
 
 from __future__ import annotations

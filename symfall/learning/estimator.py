@@ -28,7 +28,7 @@ from ..model import Model, paper_refit_line
 from ..series.differences import Derivatives, derivatives as _derivatives
 from ..series.noise import NoiseModel, noise_model
 from ..series.parts import two_parts
-from ..series.reading import Series
+from ..series.arrays import Series
 from ..series.resampling import per_second
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
 from .intervals import interval_record
@@ -36,7 +36,7 @@ from .lasso import LassoFit, penalized_fit
 from .library import FIXED_TERM, TERM_SETS, library_matrix, minimum_samples
 from .moments import Corrected, LibraryMoments, library_moments
 from .options import FitOptions
-from .regimes import estimate_chain
+from .chain_estimate import estimate_chain
 from .soft_lasso import paper_refit, soft_lasso_diagnostics
 from .stationarity import MIN_TRAJECTORY, stationarity
 
@@ -347,7 +347,7 @@ def _noise_context(reason: str | None, record: dict) -> str | None:
 
 def chain_record(estimate) -> dict:
     """``{"chain": …}``: the regimes' chain that ``estimate()`` fits jointly with the recursion,
-    from what the recursion leaves unexplained (:func:`symfall.learning.regimes.estimate_chain`),
+    from what the recursion leaves unexplained (:func:`symfall.learning.chain_estimate.estimate_chain`),
     its κ for the parts' weight; ``{"chain_error": why}`` when it cannot be estimated."""
     try:
         return {"chain": estimate().to_dict()}

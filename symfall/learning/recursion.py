@@ -221,7 +221,7 @@ def _with_batch_errors(result: RecursionFit, series, noise, lam, drive, kr, disc
     cumulants add to the variance), and the batches see that."""
     from dataclasses import replace
 
-    from ..series.reading import series_from_arrays
+    from ..series.arrays import series_from_arrays
 
     n = series.n
     if n < batches * 2000 or series.n_groups > 1:

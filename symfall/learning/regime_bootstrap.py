@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from ..errors import SymfallError
+from .regimes import refit_switching_recursion
 
 __all__ = ["MAX_STEPS", "chain_path", "simulate_switching", "bootstrap_chain"]
 
@@ -92,8 +93,6 @@ def _lengths(lengths) -> tuple[list[int], float]:
 def bootstrap_chain(fit, lengths, noise_ac, replicates: int, seed: int) -> dict:
     """{"se": {kappa, p, q, weight}, "bias": κ's, "values": the replicates' κ} over
     ``replicates`` replicates (module docstring)."""
-    from .regimes import refit_switching_recursion
-
     if int(replicates) < 2:
         raise SymfallError("the regimes' bootstrap needs at least 2 replicates")
     sim_lengths, scale = _lengths(lengths)

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ..series.reading import Series
+from ..series.arrays import Series
 
 __all__ = ["MIN_TRAJECTORY", "stationarity", "adf_test", "drift_test", "bandwidth",
            "long_run_variance", "drift_result", "normal_equations_solution", "adf_result",

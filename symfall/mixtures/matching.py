@@ -47,6 +47,7 @@ __all__ = [
     "mixture_k2",
     "mixture_object",
     "mixture_for_model",
+    "triangular_midpoints",
 ]
 
 
@@ -476,3 +477,9 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     discretisation = discretisation or model.discretisation
     mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation, chain)
     return replace(model, discretisation=discretisation).with_extra(mixture=mixture)
+
+
+def triangular_midpoints(model) -> tuple[float, float]:
+    """The supports' midpoints (a + b)/2 [velocity unit] of ``model``'s triangular mixture: the
+    ``midpoints`` that match another triangular superposition to the same supports' centres."""
+    return tuple((c["a"] + c["b"]) / 2 for c in model.mixture["components"])

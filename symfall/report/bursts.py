@@ -3,13 +3,13 @@ r"""The report's section "Persistent bursts (beyond the paper)": its numbers and
 The paper's noise η_n is independent from step to step (docs/paper.md §3), so its bursts are
 short and frequent; the regime-switching noise (docs/paper.md §7, :mod:`symfall.mixtures.chain`)
 draws the part of η_n from a two-state Markov chain of persistence κ = 1 − p − q, estimated
-from the data (the fit's ``parts.chain``, :func:`symfall.learning.regimes.estimate_chain`).  This
+from the data (the fit's ``parts.chain``, :func:`symfall.learning.chain_estimate.estimate_chain`).  This
 module sets the two models side by side on the same superposition and scores the chain's one
 against the data.
 
 The superposition: the moment-matched uniform one (Example 2, ``mm-uniform``), the report's
 simplest, whose parts have the data's part moments exactly; the moment-matched triangular, then
-Wigner one when it could not be built (:data:`BURST_FAMILIES`).  The iid model is that
+Wigner one when it could not be built (:data:`symfall.report.settings.BURST_FAMILIES`).  The iid model is that
 superposition as section 6 simulates it; the regime-switching model is the same superposition
 with ``noise = "markov"`` and the fit's κ̂ (:func:`symfall.mixtures.matching.mixture_for_model`),
 its ε solved from the generalised ε equation.
@@ -42,14 +42,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import SymfallError
-from .settings import stream
+from ..mixtures.matching import triangular_midpoints
+from .settings import BURST_FAMILIES, stream
+from .validation import validation_numbers
 
-__all__ = ["BURST_FAMILIES", "BURST_LAG", "BATCHES_PER_RUN", "STRETCH_STEPS",
+__all__ = ["BURST_LAG", "BATCHES_PER_RUN", "STRETCH_STEPS",
            "burst_models", "burst_backend", "batch_errors", "burst_numbers", "burst_jobs",
-           "validation_job", "public_numbers", "triangular_midpoints"]
+           "validation_job", "public_numbers"]
 
-#: The families whose moment-matched superposition the section uses, the first built.
-BURST_FAMILIES: tuple[str, ...] = ("uniform", "triangular", "wigner")
 #: The autocorrelation's largest lag in the section (steps).
 BURST_LAG = 50
 #: Batches per run of the batch-means Monte Carlo error.
@@ -65,7 +65,7 @@ _BURN_IN = 1000
 def burst_models(fit_model, models: Mapping) -> tuple[str, Any, Any]:
     """(name, iid model, regime-switching model) of the section's superposition.
 
-    The first of :data:`BURST_FAMILIES` whose moment-matched superposition (``mm-FAMILY``) is
+    The first of :data:`~symfall.report.settings.BURST_FAMILIES` whose moment-matched superposition (``mm-FAMILY``) is
     among the report's ``models``; its regime-switching twin has the same mixture with
     ``noise = "markov"`` and the fit's κ̂ (``parts.chain.kappa``).  Raises
     :class:`SymfallError` (the section's reason for not being there) when none is built, the fit
@@ -87,11 +87,6 @@ def burst_models(fit_model, models: Mapping) -> tuple[str, Any, Any]:
     markov = mixture_for_model(fit_model, iid.mixture["family"], noise="markov",
                                where="the fit", **kwargs)
     return name, iid, markov
-
-
-def triangular_midpoints(model) -> tuple[float, float]:
-    """The supports' midpoints (a + b)/2 of a triangular mixture (as the report matched it)."""
-    return tuple((c["a"] + c["b"]) / 2 for c in model.mixture["components"])
 
 
 def burst_backend(model, backend: str = "c") -> str:
@@ -206,8 +201,6 @@ def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, 
 def validation_job(series, fit_model, seed: int, runs: int) -> dict:
     """The out-of-sample numbers (:func:`symfall.report.validation.validation_numbers`), or
     ``{"error": why}`` when the training part cannot make the models."""
-    from .validation import validation_numbers
-
     try:
         return validation_numbers(series, fit_model, seed, max(int(runs), 2))
     except SymfallError as exc:

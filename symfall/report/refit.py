@@ -87,7 +87,7 @@ def refit_check(model, *, steps: int | None = None, seed: int = 0, noise: str = 
 
     from ..learning.estimator import estimate
     from ..patterns.fused import simulate
-    from ..series.reading import series_from_arrays
+    from ..series.arrays import series_from_arrays
 
     if noise not in ("iid", "markov"):
         raise SymfallError(f"--noise takes iid or markov, got {noise!r}")

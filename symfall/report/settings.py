@@ -9,7 +9,7 @@ from .. import vocabulary
 from ..errors import SymfallError
 
 __all__ = ["DEFAULT_SEED", "STREAMS", "stream_key", "stream", "BOOTSTRAP_REPLICATES",
-           "SUPERPOSITIONS", "series_keywords"]
+           "SUPERPOSITIONS", "BURST_FAMILIES", "series_keywords"]
 
 #: Default seed of the report (every random thing derives from it) and bootstrap replicates of
 #: the fit's intervals: the fit's own defaults (symfall.vocabulary), so that the report's fit is
@@ -39,6 +39,10 @@ STREAMS: dict[str, tuple[tuple[int, ...], str]] = {
                           "chain), simulated series i: (16, k, i), run j (16, k, i, j)"),
 }
 
+
+#: The families whose moment-matched superposition section 8 uses (the first one built) for its
+#: iid and regime-switching models.
+BURST_FAMILIES: tuple[str, ...] = ("uniform", "triangular", "wigner")
 
 def stream_key(name: str, *index: int) -> tuple[int, ...]:
     """The spawn key of the report's stream ``name`` (:data:`STREAMS`) and its indices."""

@@ -4,7 +4,7 @@ Each trajectory of the series is cut in two: the first :data:`TRAIN_SHARE` of it
 the *training* part, the rest the *held-out* part.  The whole method runs on the training parts
 alone: the fit (:func:`symfall.learning.estimator.estimate`, the report's fit options, no
 intervals), its split (the threshold of every statistic below), its regimes' chain, the
-section's superposition (:data:`symfall.report.bursts.BURST_FAMILIES`, moment matched), its ε
+section's superposition (:data:`symfall.report.settings.BURST_FAMILIES`, moment matched), its ε
 for the iid noise and for the regime-switching noise.  Each model then predicts the held-out
 part: ``runs`` simulated series, each with the held-out trajectories' lengths (random initial
 values, 1000 burn-in steps dropped; the report's stream ``validation`` (k, i)
@@ -35,7 +35,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .settings import stream
+from .settings import BURST_FAMILIES, stream
 
 from ..errors import SymfallError
 
@@ -104,8 +104,7 @@ def _train_fit(train, full_model):
 def _train_models(train, full_model):
     """(the training fit, its iid and regime-switching models with the section's
     superposition, the superposition's name, where the recursion comes from)."""
-    from ..mixtures.matching import mixture_for_model
-    from .bursts import BURST_FAMILIES, triangular_midpoints
+    from ..mixtures.matching import mixture_for_model, triangular_midpoints
 
     fit, source = _train_fit(train, full_model)
     last = None

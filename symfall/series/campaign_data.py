@@ -69,9 +69,9 @@ def campaign_spec(samples: int = DEFAULT_SAMPLES) -> str:
 
 def write_campaign_example(folder: str | os.PathLike, samples: int = DEFAULT_SAMPLES) -> Path:
     """Write the example (``campaign.toml``, ``benchmark.csv`` and the generated series) as a
-    symfall folder (:class:`symfall.io.OutputFolder`: new, empty or an earlier example
+    symfall folder (:class:`symfall.folders.OutputFolder`: new, empty or an earlier example
     unchanged); returns the spec's path."""
-    from ..io import OutputFolder
+    from ..folders import OutputFolder
 
     out = OutputFolder(folder)
     with out as staging:

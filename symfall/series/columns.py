@@ -36,7 +36,6 @@ __all__ = [
     "declared_units",
     "lookup_unit",
     "frame_name",
-    "velocity_unit",
     "resolve_column",
     "choose_columns",
     "check_numeric",
@@ -294,22 +293,6 @@ def bracket_unit(name: str) -> str | None:
     """The unit a column name states in brackets at its end (``v [m/s]``, ``t (ms)``)."""
     m = re.search(r"[\[(]\s*([^\])]+?)\s*[\])]\s*$", name)
     return m.group(1) if m else None
-
-
-def velocity_unit(name: str, declared: dict[str, str] | None = None) -> str:
-    """Unit of the velocity column: a ``# units:`` comment naming the column, else the column
-    name (``v [m/s]``, ``velocity_m_per_s``), else ``"unknown"``."""
-    unit = lookup_unit(declared or {}, name)
-    if unit is not None:
-        return unit
-    unit = bracket_unit(name)
-    if unit is not None:
-        return unit
-    m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name) or re.search(
-        r"_(m|cm|mm|um|px)_(s|ms|min|frame)$", name, re.IGNORECASE)
-    if m:
-        return f"{m.group(1)}/{m.group(2)}"
-    return "unknown"
 
 
 def _split_top_level(text: str) -> list[str]:

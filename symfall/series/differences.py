@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import integer
 from ..errors import SymfallError
-from .reading import Series
+from .arrays import Series
 
 __all__ = ["Derivatives", "central_differences", "derivatives", "parse_smooth"]
 
@@ -98,7 +99,12 @@ def parse_smooth(text: str | None) -> tuple[int, int] | str | None:
 
 
 def _check_smooth(smooth) -> tuple[int, int]:
-    window, order = (int(x) for x in smooth)
+    try:
+        window, order = smooth
+    except (TypeError, ValueError):
+        raise SymfallError(f"smooth takes (WINDOW, ORDER), two integers, got {smooth!r}") from None
+    window = integer(window, "the Savitzky-Golay window")
+    order = integer(order, "the Savitzky-Golay order")
     if window < 3 or window % 2 == 0:
         raise SymfallError(f"Savitzky-Golay window must be odd and at least 3, got {window}")
     if not 0 <= order < window:

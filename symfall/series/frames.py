@@ -39,20 +39,18 @@ import numpy as np
 from ..checks import is_finite_number
 from ..errors import SymfallError
 from .columns import choose_columns, resolve_column
-from .columns import velocity_unit as column_velocity_unit
 from .layout import default_group, group_like, likely_group
 from .positions import series_from_positions, warn_if_position_like
-from .reading import Series, read_series, series_from_arrays
+from .arrays import Series, series_from_arrays
+from .reading import read_series
 from .trimming import trim_series
 from .units import (
-    check_frame_counts,
+    TimeColumn,
     frame_like,
-    convert_velocity,
     parse_fps,
     parse_scale,
-    position_unit,
-    stated_velocity_unit,
     time_column,
+    value_column,
 )
 
 __all__ = ["series_from_data", "series_for_fit", "describe_data"]
@@ -114,12 +112,9 @@ def _step_axis(n: int, dt, fps) -> np.ndarray:
 
 def _seconds(times: np.ndarray, name: str | None, fps, where: str) -> tuple[np.ndarray, str]:
     """(time [s], unit as read) of a named (or unnamed) time: frames / fps, or its unit."""
-    if fps is not None:
-        check_frame_counts(times, name or "t", where)
-    if name is None:
-        return (times / fps, "frames") if fps is not None else (times, "s")
-    conv = time_column(name, {}, fps, where)
-    return conv.seconds(times, name, where), conv.unit
+    conv = (time_column(name, {}, fps, where) if name is not None
+            else TimeColumn("s" if fps is None else "frames", fps, (1, 1)))
+    return conv.seconds(times, name or "t", where), conv.unit
 
 
 def _velocity_only(names, numeric, v, groups, where) -> tuple[int, int | None]:
@@ -236,30 +231,26 @@ def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Se
     columns = {"time": names["time"] or "t", "group": names["group"],
                "velocity": f"d({vname})/dt" if position else vname}
     advice = {"likely_group": tab.get("likely_group"), "group_option": "groups="}
+    col = value_column(vname, {}, position=position, scale=scale, fps=fps, path=where,
+                       unit=unit, named=tab["named"])
     if position:
-        punit = unit if unit is not None or not tab["named"] else position_unit(vname, {})
-        series = series_from_positions(tab["t"], tab["values"], group=tab["labels"],
-                                       scale=scale, unit=punit, _table={"_advice": advice},
-                                       **reading)
-        vunit = series.velocity_unit
+        series = series_from_positions(tab["t"], tab["values"], group=tab["labels"], _table={
+            "_advice": advice, "_factor": col.factor, "velocity_unit": col.velocity_unit},
+            **reading)
         series = dataclasses.replace(series, columns=columns)
-        record = {"velocity_column": None, "position_column": vname, "position_unit": punit}
+        record = {"velocity_column": None, "position_column": vname, "position_unit": col.unit}
     else:
-        stated = unit if unit is not None else (
-            stated_velocity_unit(vname, column_velocity_unit(vname), where) if tab["named"]
-            else "unknown")
-        factor, vunit = convert_velocity(stated, scale, fps, where)
-        series = series_from_arrays(tab["t"], tab["values"] * factor, group=tab["labels"],
-                                    columns=columns, velocity_unit=vunit, delimiter="arrays",
-                                    _advice=advice, **reading)
+        series = series_from_arrays(tab["t"], tab["values"] * col.factor, group=tab["labels"],
+                                    columns=columns, velocity_unit=col.velocity_unit,
+                                    delimiter="arrays", _advice=advice, **reading)
         if tab["named"] or scale is not None:
             warn_if_position_like(series, vname if tab["named"] else "values", tab["v_default"],
-                                  stated_unit=stated, scaled=scale is not None,
+                                  stated_unit=col.unit, scaled=scale is not None,
                                   options=_PYTHON_OPTIONS)
         record = {"velocity_column": vname, "position_column": None, "position_unit": None}
     record.update(time_column=columns["time"], time_unit=tab["time_unit"], fps=fps,
                   scale=None if scale is None else {"value": scale[0], "unit": scale[1]},
-                  velocity_unit=vunit, group_column=names["group"],
+                  velocity_unit=col.velocity_unit, group_column=names["group"],
                   group_default=tab["group_default"], metadata_lines=0, index_columns=[],
                   source=where)
     return dataclasses.replace(series, input={**series.input, **record})

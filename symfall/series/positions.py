@@ -26,6 +26,7 @@ import warnings
 import numpy as np
 
 from ..errors import SymfallError
+from .arrays import series_from_arrays
 from .units import parse_scale, position_velocity_unit
 
 __all__ = ["POSITION_LIKE_SAMPLES", "POSITION_LIKE_SHARE", "POSITION_LIKE_TREND",
@@ -43,8 +44,6 @@ def position_velocity(t, y, *, factor: float = 1.0, group=None, drop_nonfinite: 
     ``factor`` multiplies the positions' differences (the scale, length per position unit);
     ``advice``: the ``_advice`` of :func:`symfall.series.series_from_arrays` (messages only).
     """
-    from .reading import series_from_arrays
-
     y = np.asarray(y, dtype=float)
     finite = y[np.isfinite(y)]
     if finite.size and np.ptp(finite) == 0:
@@ -86,8 +85,6 @@ def series_from_positions(t, y, *, group=None, scale=None, unit: str | None = No
     ``_table`` (from :func:`symfall.series.read_series`): the file's other arguments of
     :func:`symfall.series.series_from_arrays` and the position factor.
     """
-    from .reading import series_from_arrays
-
     where = path or "series"
     table = dict(_table or {})
     factor = table.pop("_factor", None)

@@ -145,23 +145,17 @@ def _first_data_line(text: str, spath: str, delimiter: str | None) -> int:
 
 def _layout(text: str, spath: str, options: dict) -> dict:
     """The columns, their conversions and the record, chosen on the head as the reader does."""
-    from .columns import declared_units
     from .tables import table_columns
-    from .units import convert_velocity, time_column
 
     _, _, table, record = table_columns(text, spath, options)
     if record["group_column"] is not None:
         raise SymfallError(f"{spath}: the chunked fit reads one trajectory; this file has the "
                            f"group column {record['group_column']!r} (fit it without --chunk)")
     names = record["file_columns"]
-    declared = declared_units([x for x in text.splitlines() if x.lstrip().startswith("#")])
     tname, vname = record["time_column"], record["velocity_column"]
-    conv = time_column(tname, declared, options.get("fps"), spath)
+    readers = {k: record.pop(k) for k in [k for k in record if k.startswith("_")]}
+    conv, factor = readers["_time"], readers["_velocity_factor"]
     fps = conv.fps
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # (said once by table_columns)
-        factor, _ = convert_velocity(record.pop("_stated_unit"), options.get("scale"),
-                                     options.get("fps"), spath)
     delim = {"comma": ",", "semicolon": ";", "tab": "\t"}.get(table["delimiter"])
     if delim is None:
         raise SymfallError(f"{spath}: the chunked fit reads comma-, semicolon- or tab-separated "

@@ -51,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import integer
 from ..errors import SymfallError
 
 __all__ = [
@@ -131,8 +132,7 @@ class BenchmarkParameters:
                 raise SymfallError(f"benchmark parameter {name} must be finite and >= 0, got {value}")
         if self.U_fast <= self.U_slow:
             raise SymfallError("benchmark parameter U_fast must exceed U_slow")
-        if int(self.burn_in) != self.burn_in or self.burn_in < 0:
-            raise SymfallError(f"benchmark parameter burn_in must be an integer >= 0, got {self.burn_in}")
+        integer(self.burn_in, "benchmark parameter burn_in", 0)
 
     @property
     def dt(self) -> float:
@@ -158,11 +158,8 @@ class BenchmarkSeries:
 
 
 def _check_count(samples) -> int:
-    try:
-        n = int(samples)
-    except (TypeError, ValueError):
-        raise SymfallError(f"--samples must be an integer, got {samples!r}") from None
-    if n != samples or n < 100:
+    n = integer(samples, "--samples")
+    if n < 100:
         raise SymfallError(f"the benchmark needs at least 100 samples, got {samples}")
     from ..io import check_memory
 
@@ -171,13 +168,7 @@ def _check_count(samples) -> int:
 
 
 def _check_seed(seed) -> int:
-    try:
-        s = int(seed)
-    except (TypeError, ValueError):
-        raise SymfallError(f"--seed must be a non-negative integer, got {seed!r}") from None
-    if s != seed or s < 0:
-        raise SymfallError(f"--seed must be a non-negative integer, got {seed}")
-    return s
+    return integer(seed, "--seed", 0)
 
 
 def generate_benchmark(samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,

@@ -21,7 +21,6 @@ from .columns import (
     table_delimiter,
     table_header,
     table_lines,
-    velocity_unit as column_velocity_unit,
 )
 from .layout import (
     content_after,
@@ -31,13 +30,7 @@ from .layout import (
     leading_metadata,
     likely_group,
 )
-from .units import (
-    convert_velocity,
-    position_unit,
-    position_velocity_unit,
-    stated_velocity_unit,
-    time_column,
-)
+from .units import time_column, value_column
 
 __all__ = ["table_columns", "describe_input", "read_options_of"]
 
@@ -56,14 +49,14 @@ def _layout(text: str, spath: str, delimiter: str | None):
     return lines, names, first_data, delim, skip, index
 
 
-def _time_seconds(column, name: str, declared: dict, fps, spath: str):
-    """(time [s], unit as read) of the time column: frames / fps, or the stated unit."""
-    conv = time_column(name, declared, fps, spath)
-    return conv.seconds(column, name, spath), conv.unit
 
 
 def table_columns(text: str, spath: str, options: dict):
     """(time [s], velocity or positions, keyword arguments of ``series_from_arrays``, record).
+
+    The record's keys that start with ``_`` are for the readers, not the Series' ``input``:
+    ``_time`` (the :class:`~symfall.series.units.TimeColumn`), ``_stated_unit`` and
+    ``_velocity_factor`` (a velocity's :class:`~symfall.series.units.ValueColumn`).
 
     ``options``: ``delimiter``, ``time_col``, ``velocity_col``, ``position_col``, ``group_col``,
     ``fps`` (float or None), ``scale`` ((value, unit) or None).  The velocity is returned
@@ -79,8 +72,8 @@ def table_columns(text: str, spath: str, options: dict):
         avoid=index | set(groupish), what="position" if position is not None else "velocity")
     check_numeric(columns, numeric, names, t_idx, v_idx, spath)
     declared = declared_units([line for line in lines if line.lstrip().startswith("#")])
-    t_col, time_unit = _time_seconds(columns[t_idx], names[t_idx], declared, options.get("fps"),
-                                     spath)
+    conv = time_column(names[t_idx], declared, options.get("fps"), spath)
+    t_col = conv.seconds(columns[t_idx], names[t_idx], spath)
     by_default = False
     if g_idx is None:
         g_idx = default_group(names, columns, [j for j in groupish if j not in (t_idx, v_idx)],
@@ -94,7 +87,8 @@ def table_columns(text: str, spath: str, options: dict):
                            f"{'position' if position is not None else 'velocity'} column")
     values, record = _second_column(columns[v_idx], names[v_idx], position is not None, declared,
                                     options, spath)
-    record.update(time_column=names[t_idx], time_unit=time_unit, fps=options.get("fps"),
+    record.update(time_column=names[t_idx], time_unit=conv.unit, fps=options.get("fps"),
+                  _time=conv,
                   group_column=names[g_idx] if g_idx is not None else None,
                   group_default=by_default, metadata_lines=skip,
                   index_columns=[j + 1 for j in sorted(index)], file_columns=list(names))
@@ -115,17 +109,16 @@ def table_columns(text: str, spath: str, options: dict):
 def _second_column(column, name: str, is_position: bool, declared: dict, options: dict,
                    spath: str):
     """(values, record) of the velocity column (converted) or the position column (as read)."""
+    col = value_column(name, declared, position=is_position, scale=options.get("scale"),
+                       fps=options.get("fps"), path=spath)
     if is_position:
-        unit = position_unit(name, declared)
-        factor, vunit = position_velocity_unit(name, unit, options.get("scale"), spath)
         return column, {"velocity_column": None, "position_column": name,
-                        "position_unit": unit, "scale": _scale_record(options),
-                        "position_factor": factor, "velocity_unit": vunit}
-    stated = stated_velocity_unit(name, column_velocity_unit(name, declared), spath)
-    factor, vunit = convert_velocity(stated, options.get("scale"), options.get("fps"), spath)
-    return (column * factor if factor != 1 else column), {
+                        "position_unit": col.unit, "scale": _scale_record(options),
+                        "position_factor": col.factor, "velocity_unit": col.velocity_unit}
+    return (column * col.factor if col.factor != 1 else column), {
         "velocity_column": name, "position_column": None, "position_unit": None,
-        "scale": _scale_record(options), "velocity_unit": vunit, "_stated_unit": stated}
+        "scale": _scale_record(options), "velocity_unit": col.velocity_unit,
+        "_stated_unit": col.unit, "_velocity_factor": col.factor}
 
 
 def _scale_record(options: dict):

@@ -46,6 +46,9 @@ __all__ = [
     "convert_velocity",
     "check_frame_counts",
     "stated_velocity_unit",
+    "named_velocity_unit",
+    "ValueColumn",
+    "value_column",
 ]
 
 #: Length units of ``--scale`` and of position columns, their spellings → the canonical name.
@@ -251,8 +254,7 @@ _LENGTH_SUFFIX = re.compile(r"_([A-Za-z\u00b5\u03bc]+)$")
 
 
 def stated_velocity_unit(name: str, unit: str, path: str) -> str:
-    """``unit`` (the velocity column's, as :func:`symfall.series.columns.velocity_unit` reads
-    it), refusing one that gives a length only (``v_px``, ``v [mm]``, ``# units: v in px``):
+    """``unit`` (the velocity column's, as :func:`named_velocity_unit` reads it), refusing one that gives a length only (``v_px``, ``v [mm]``, ``# units: v in px``):
     per frame or per second is not said (docs/input-format.md)."""
     length = None
     if unit != "unknown" and "/" not in unit:
@@ -287,3 +289,48 @@ def convert_velocity(unit: str, scale: tuple[float, str] | None, fps: float | No
         warnings.warn(f"{path}: the velocity is in {num}/{den} and no --scale is given (pass "
                       "--scale, e.g. 0.0125cm, for cm/s)", stacklevel=4)
     return factor, f"{num}/{den}"
+
+
+def named_velocity_unit(name: str, declared: dict[str, str] | None = None) -> str:
+    """Unit of the velocity column: a ``# units:`` comment naming the column, else the column
+    name (``v [m/s]``, ``velocity_m_per_s``), else ``"unknown"``."""
+    unit = lookup_unit(declared or {}, name)
+    if unit is not None:
+        return unit
+    unit = bracket_unit(name)
+    if unit is not None:
+        return unit
+    m = re.search(r"_([A-Za-z]+)_per_([A-Za-z]+)$", name) or re.search(
+        r"_(m|cm|mm|um|px)_(s|ms|min|frame)$", name, re.IGNORECASE)
+    if m:
+        return f"{m.group(1)}/{m.group(2)}"
+    return "unknown"
+
+
+@dataclass(frozen=True)
+class ValueColumn:
+    """How the second column becomes the velocity: ``role`` ``"velocity"`` or ``"position"``;
+    ``unit`` as stated (a velocity's unit text or ``"unknown"``; a position's ``"px"``, a length
+    or None); ``factor`` the multiplier (a velocity's values, or a position's differences, by
+    the length per position unit); ``velocity_unit`` the velocity's unit once converted."""
+
+    role: str
+    unit: str | None
+    factor: float
+    velocity_unit: str
+
+
+def value_column(name: str, declared: dict, *, position: bool, scale, fps, path: str,
+                 unit: str | None = None, named: bool = True) -> ValueColumn:
+    """The second column's unit and conversion (:class:`ValueColumn`): the one door files and
+    DataFrames take from a column's name (``named``; arrays have none), its ``# units:`` line
+    (``declared``) or an explicit ``unit``, with ``--scale`` (parsed) and ``--fps``."""
+    if position:
+        stated = unit if unit is not None or not named else position_unit(name, declared)
+        factor, vunit = position_velocity_unit(name, stated, scale, path)
+        return ValueColumn("position", stated, factor, vunit)
+    stated = unit if unit is not None else (
+        stated_velocity_unit(name, named_velocity_unit(name, declared), path) if named
+        else "unknown")
+    factor, vunit = convert_velocity(stated, scale, fps, path)
+    return ValueColumn("velocity", stated, factor, vunit)

@@ -20,7 +20,7 @@ import casadi as ca
 
 from .algebra import Frac
 from .derivations import derive, effective_omega2
-from .identities import Identity
+from .claims import Identity
 from .regime_drive import MarkovDerivation, derive_markov, lag_relations
 
 __all__ = ["markov_identities"]

@@ -250,3 +250,73 @@ def test_every_pending_re_export_is_still_one():
     stale = [f"{where}: {name}" for where, names in PENDING.items() for name in sorted(names)
              if (where, name) not in left]
     assert not stale, "fixed; remove from PENDING:\n" + "\n".join(stale)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """Module → the symfall modules it imports, at the top or inside a function alike (a late
+    import is still an edge: it only hides a circle from the interpreter, not from a reader)."""
+    modules = {".".join(_dotted(p)): p for p in _modules()}
+    graph = {}
+    for name, path in modules.items():
+        edges = set()
+        for _, target, names in _imports(path):
+            base = ".".join(target)
+            subs = {f"{base}.{n}" for n in names if f"{base}.{n}" in modules}
+            edges |= subs
+            if base in modules and (not names or len(subs) < len(names)):
+                edges.add(base)
+        # a module reaching its own package's front is not a circle of modules
+        graph[name] = {e for e in edges if e != name and not name.startswith(e + ".")}
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan, iterative)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph.get(root, ()))))]
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[v])
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        x = stack.pop()
+                        on.discard(x)
+                        comp.append(x)
+                        if x == v:
+                            break
+                    if len(comp) > 1:
+                        out.append(sorted(comp))
+            elif w not in index:
+                index[w] = low[w] = counter[0]
+                counter[0] += 1
+                stack.append(w)
+                on.add(w)
+                work.append((w, iter(sorted(graph.get(w, ())))))
+            elif w in on:
+                low[v] = min(low[v], index[w])
+    return out
+
+
+def test_the_circle_rule_finds_circles_and_nothing_else():
+    assert _circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _circles({"a": {"b"}, "b": set(), "c": {"a", "b"}}) == []
+    assert _circles({"a": {"b"}, "b": {"a"}, "c": {"d"}, "d": {"c"}}) == [["a", "b"], ["c", "d"]]
+
+
+def test_no_import_circle():
+    """No two modules import each other, directly or round a loop, even through an import
+    inside a function: the shared piece lives in a module below both."""
+    circles = _circles(_import_graph())
+    assert not circles, "\n".join(" ↔ ".join(c) for c in circles)

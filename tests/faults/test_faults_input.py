@@ -23,7 +23,8 @@ from _sim_models import make_model  # noqa: E402
 
 from symfall.series.synthetic import benchmark_path  # noqa: E402
 from symfall.errors import SymfallError  # noqa: E402
-from symfall.series.reading import read_series, series_from_arrays  # noqa: E402
+from symfall.series.arrays import series_from_arrays  # noqa: E402
+from symfall.series.reading import read_series  # noqa: E402
 from symfall.sweep.values import MAX_STEPS  # noqa: E402
 
 

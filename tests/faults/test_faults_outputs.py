@@ -19,7 +19,8 @@ from pathlib import Path
 import pytest
 
 from symfall.cli import main
-from symfall.io import MANIFEST, OutputFolder, remove_stale_temporaries
+from symfall.folders import MANIFEST, OutputFolder
+from symfall.io import remove_stale_temporaries
 
 #: A report that is quick to make: the folder rules do not need the figures and statistics.
 REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--figures",

@@ -14,7 +14,7 @@ from symfall.learning.intervals import block_length, constrained_fit
 from symfall.learning.library import gram_matrix, library_matrix
 from symfall.learning.options import FitOptions
 from symfall.series.differences import derivatives
-from symfall.series.reading import series_from_arrays
+from symfall.series.arrays import series_from_arrays
 from _fits import fit_series
 
 

@@ -19,7 +19,7 @@ from symfall.learning.library import TERM_SETS, library_matrix, minimum_samples
 from symfall.learning.stationarity import adf_test, drift_test
 from symfall.series.parts import otsu_threshold, two_parts
 from _fits import fit_series
-from symfall.series.reading import series_from_arrays
+from symfall.series.arrays import series_from_arrays
 from symfall.symbolic.expressions import TERM_NAMES, evaluate_library
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared"

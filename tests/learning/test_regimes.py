@@ -11,12 +11,13 @@ from scipy.stats import binom
 
 import symfall
 from symfall.errors import SymfallError
-from symfall.learning.regimes import (NOISE_LIMIT, estimate_chain, fit_switching_recursion,
-                                      noise_autocovariance, switching_log_likelihood)
+from symfall.learning.chain_estimate import estimate_chain
+from symfall.learning.regimes import (NOISE_LIMIT, fit_switching_recursion, noise_autocovariance,
+                                      switching_log_likelihood)
 from symfall.learning.regime_bootstrap import bootstrap_chain
 from symfall.mixtures.chain import chain_parameters, persistent_share
 from symfall.mixtures.superposition import superposition_from_dict
-from symfall.series.reading import series_from_arrays
+from symfall.series.arrays import series_from_arrays
 from symfall.series.label_hmm import forward_backward
 from symfall.symbolic.epsilon import solve_epsilon
 from symfall.symbolic.expressions import ar2_coefficients_function, k2_expression

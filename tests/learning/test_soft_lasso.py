@@ -15,7 +15,8 @@ from symfall.learning.estimator import TERM_SETS
 from _fits import fit_series
 from symfall.model import Model
 from symfall.series.differences import derivatives
-from symfall.series.reading import read_series, series_from_arrays
+from symfall.series.arrays import series_from_arrays
+from symfall.series.reading import read_series
 from symfall.series.synthetic import benchmark_path
 from symfall.symbolic.expressions import TERM_NAMES
 

@@ -69,7 +69,7 @@ def _truth_and_noisy(name: str, seed: int, where: str, rel: float):
     with 6σ_v² = ``rel`` × E s''² on the velocities, or the same velocity-noise variance on the
     positions."""
     from symfall.series.positions import series_from_positions
-    from symfall.series.reading import series_from_arrays
+    from symfall.series.arrays import series_from_arrays
 
     v = G.SIGNALS[name](seed)
     if where == "velocity":
@@ -181,7 +181,7 @@ def _implicit_ade(dt: float, unit: float):
     """Four orbits of v''² + 100 v v'' + 400 v'' + 15800 v = 0 (s-units), 10 000 samples each."""
     from scipy.integrate import solve_ivp
 
-    from symfall.series.reading import series_from_arrays
+    from symfall.series.arrays import series_from_arrays
 
     def vdd(v):
         return (-(100 * v + 400) + np.sqrt((100 * v + 400) ** 2 - 63200 * v)) / 2

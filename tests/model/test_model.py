@@ -13,7 +13,7 @@ from symfall.cli import main
 from symfall.errors import SymfallError
 from _fits import fit_series
 from symfall.model import SCHEMA, Model, save_model
-from symfall.series.reading import series_from_arrays
+from symfall.series.arrays import series_from_arrays
 
 
 @pytest.fixture(scope="module")

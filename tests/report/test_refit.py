@@ -14,7 +14,7 @@ from symfall.learning.recursion import fit_recursion, soft_lasso_from_ar2
 from symfall.model import Model
 from symfall.report.refit import refit_check
 from symfall.series.noise import noise_model
-from symfall.series.reading import series_from_arrays
+from symfall.series.arrays import series_from_arrays
 from symfall.symbolic.expressions import ar2_coefficients_function
 
 

@@ -117,7 +117,7 @@ def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing(
 
 def test_the_training_part_is_the_first_half_of_each_trajectory():
     t = np.arange(10) * 0.1
-    from symfall.series.reading import series_from_arrays
+    from symfall.series.arrays import series_from_arrays
 
     s = series_from_arrays(np.r_[t, t], np.r_[np.arange(10.0), 100 + np.arange(10.0)],
                            group=["a"] * 10 + ["b"] * 10, sign="keep")

@@ -14,7 +14,8 @@ import pytest
 import _generators as G
 from symfall.errors import SymfallError
 from symfall.series import noise as N
-from symfall.series.reading import read_series, series_from_arrays
+from symfall.series.arrays import series_from_arrays
+from symfall.series.reading import read_series
 
 
 def test_the_shapes_are_the_difference_maps_applied_to_white_noise():

@@ -11,7 +11,8 @@ from hypothesis import given, settings, strategies as st
 
 from symfall.series.differences import central_differences, derivatives, parse_smooth
 from symfall.errors import SymfallError
-from symfall.series.reading import read_series, series_from_arrays
+from symfall.series.arrays import series_from_arrays
+from symfall.series.reading import read_series
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared"
 DROPS = SHARED / "data" / "ball-drops-air"

@@ -18,7 +18,8 @@ from symfall.cli import main
 from symfall.errors import SymfallError
 from symfall.series.frames import series_from_data
 from symfall.series.positions import moves_like_a_position
-from symfall.series.reading import read_series, series_from_arrays
+from symfall.series.arrays import series_from_arrays
+from symfall.series.reading import read_series
 from symfall.series.synthetic import generate_benchmark
 
 README = Path(__file__).resolve().parents[2] / "README.md"

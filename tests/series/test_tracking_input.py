@@ -14,7 +14,8 @@ import _tracking_fixtures as fx
 from symfall.cli import main
 from symfall.errors import SymfallError
 from symfall.learning.stationarity import stationarity
-from symfall.series.reading import read_series, series_from_arrays
+from symfall.series.arrays import series_from_arrays
+from symfall.series.reading import read_series
 from symfall.series.trimming import TRIM_BAND, steady_start, trim_series
 from symfall.series.units import parse_scale
 

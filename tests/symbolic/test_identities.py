@@ -43,7 +43,7 @@ def test_every_negative_control_is_reported_as_not_holding(negatives):
 
 def test_exact_check_detects_a_tiny_coefficient_error():
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
-    from symfall.symbolic.identities import Identity
+    from symfall.symbolic.claims import Identity
     good = Identity("t", "t", None, (x + y) ** 3, x**3 + 3 * x**2 * y + 3 * x * y**2 + y**3, x)
     bad = Identity("t", "t", None, (x + y) ** 3, x**3 + 3 * x**2 * y + 3.0001 * x * y**2 + y**3, x)
     assert check(good).holds and not check(bad).holds and not check(bad).exact
@@ -51,7 +51,7 @@ def test_exact_check_detects_a_tiny_coefficient_error():
 
 def test_rational_identity_needs_clearing_denominators():
     a, b = ca.SX.sym("a"), ca.SX.sym("b")
-    from symfall.symbolic.identities import Identity
+    from symfall.symbolic.claims import Identity
     # 1/a + 1/b = (a + b)/(ab): the denominators vanish at the origin, the cleared form does not
     ident = Identity("t", "t", None, Frac(1, a) + Frac(1, b), Frac(a + b, a * b), Frac(a, b))
     assert check(ident).holds
