@@ -45,14 +45,14 @@ def main(argv=None) -> int:
         series = series_for_model(fit_model, args.data)
         out = Path(args.output)
         out.mkdir(parents=True, exist_ok=True)
-        files, skipped, _, _ = draw_figures(series, fit_model, models, out, seed=args.seed,
-                                            which=set(args.figure) if args.figure else None)
+        drawn = draw_figures(series, fit_model, models, out, seed=args.seed,
+                             which=set(args.figure) if args.figure else None)
     except SymfallError as exc:
         print(f"symfall: error: {exc}", file=sys.stderr)
         return 2
-    for number, name in sorted(files.items(), key=lambda kv: int(kv[0])):
+    for number, name in sorted(drawn.files.items(), key=lambda kv: int(kv[0])):
         print(f"Figure {number}: {out / Path(name).name}")
-    for number, why in skipped.items():
+    for number, why in drawn.skipped.items():
         print(f"Figure {number}: skipped ({why})", file=sys.stderr)
     return 0
 

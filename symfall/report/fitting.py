@@ -10,7 +10,7 @@ from typing import Any, Mapping
 
 from ..errors import InadmissibleError
 from .progress import Progress
-from .results import ReportRun
+from .stages import FittedSeries
 from .settings import stream
 
 __all__ = ["read_and_fit", "interval_rows", "refit_job", "fit_options"]
@@ -45,9 +45,10 @@ def fit_options(options, seed: int, replicates: int):
     return dataclasses.replace(options, seed=seed, replicates=replicates).checked()
 
 
-def read_and_fit(step: Progress, data, options, columns: Mapping[str, Any]) -> ReportRun:
+def read_and_fit(step: Progress, data, options, columns: Mapping[str, Any]) -> FittedSeries:
     """Stage 1: read the series and fit it (the options of ``symfall fit``, the default the
-    paper's method); the same fit without the tracking-noise correction beside it."""
+    paper's method), with its intervals; the same fit without the tracking-noise correction
+    beside it."""
     import dataclasses
 
     from ..learning.estimator import estimate
@@ -63,9 +64,10 @@ def read_and_fit(step: Progress, data, options, columns: Mapping[str, Any]) -> R
             raise InadmissibleError(f"the fit is not admissible: {model.reason}")
         if data is None:
             model = _portable_data_path(model)
-    return ReportRun(series=series, model=model, synthetic=synthetic, data_label=label,
-                     fit_result=fitted, comparison=plain.model,
-                     read_options={k: v for k, v in columns.items() if v is not None})
+    return FittedSeries(series=series, model=model, synthetic=synthetic, data_label=label,
+                        fit_result=fitted, comparison=plain.model,
+                        read_options={k: v for k, v in columns.items() if v is not None},
+                        intervals=interval_rows(model))
 
 
 def interval_rows(model) -> dict:
@@ -79,19 +81,18 @@ def interval_rows(model) -> dict:
             "rows": rows(iv, model.params)}
 
 
-def refit_job(run: ReportRun, seed: int):
+def refit_job(models: Mapping, samples: int, seed: int):
     """The self-consistency check (:mod:`symfall.report.refit`) on the first moment-matched
-    model, as a job of the figures' pool (:class:`symfall.report.rendering.Job`, key
-    ``"refit"``; None without a moment-matched model): the data's length of simulated steps
-    (10 000 to 20 000) refitted by the paper's estimator and by the recursion's likelihood
+    model of ``models`` (the superpositions by name), as a job of the figures' pool (:class:`symfall.report.rendering.Job`, key
+    ``"refit"``; None without a moment-matched model): the data's length ``samples`` of
+    simulated steps (10 000 to 20 000) refitted by the paper's estimator and by the recursion's likelihood
     (the report's stream ``refit``)."""
     from .rendering import Job
 
-    name = next((n for n in ("mm-uniform", "mm-wigner", "mm-triangular") if n in run.models),
-                None)
+    name = next((n for n in ("mm-uniform", "mm-wigner", "mm-triangular") if n in models), None)
     if name is None:
         return None
-    return Job("refit", _refit, (name, run.models[name], min(max(run.series.n, 10_000), 20_000),
+    return Job("refit", _refit, (name, models[name], min(max(int(samples), 10_000), 20_000),
                                  stream(seed, "refit")))
 
 

@@ -13,6 +13,7 @@ docs/internals.md, "The report".
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import numbers
 import os
@@ -24,11 +25,12 @@ from typing import Any, Mapping
 
 from ..errors import SymfallError
 from ..folders import OutputFolder
-from .fitting import fit_options as fit_options_of, interval_rows, read_and_fit, refit_job
+from .fitting import fit_options as fit_options_of, read_and_fit, refit_job
 from .markdown import report_markdown
 from .progress import Progress
-from .results import ReportRun, fill_data_matching, jsonable, matching_rows, report_result
+from .results import fill_data_matching, jsonable, matching_rows, report_result
 from .settings import BOOTSTRAP_REPLICATES, DEFAULT_SEED, SUPERPOSITIONS, series_keywords, stream
+from .stages import Drawn, FittedSeries, ReportSettings, Superpositions
 
 __all__ = [
     "draw_figures",
@@ -84,29 +86,26 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
     _check_counts(seed=seed, replicates=replicates, stats_steps=stats_steps, stats_runs=stats_runs)
     out_folder, models_folder = _output_folders(out_dir, models_dir)
     t_start, step = time.perf_counter(), Progress(total=5, enabled=progress)
-    run = read_and_fit(step, data, fit_options_of(fit_options, seed, replicates),
-                        series_keywords(time_col=time_col, velocity_col=velocity_col,
-                                        group_col=group_col, max_gap=max_gap,
-                                        extra=read_options))
-    intervals = interval_rows(run.model)
-    _superpose(step, run, seed, supports)
+    fitted = read_and_fit(step, data, fit_options_of(fit_options, seed, replicates),
+                          series_keywords(time_col=time_col, velocity_col=velocity_col,
+                                          group_col=group_col, max_gap=max_gap,
+                                          extra=read_options))
+    built = _superpose(step, fitted, supports)
+    settings = ReportSettings(seed=seed, stats_steps=stats_steps, stats_runs=stats_runs,
+                              models_target=models_dir, exported_c=codegen)
     with contextlib.ExitStack() as stack:  # on success: models folder swapped in, then the report
         staging, models_staging, figdir = _staging_folders(stack, out_folder, models_folder)
-        _write_models(step, run, models_staging, codegen)
-        drawn = _figures_and_statistics(step, run, figdir, seed, stats_steps, stats_runs,
-                                        _wanted(figures))
-        result = _write_report(step, run, staging, intervals, drawn, t_start, seed=seed,
-                               replicates=replicates, stats_steps=stats_steps,
-                               stats_runs=stats_runs, out_dir=out_folder.target,
-                               models_target=models_dir, exported_c=codegen)
+        _write_models(step, fitted.model, built, models_staging, codegen)
+        drawn = _figures_and_statistics(step, fitted, built, figdir, settings, _wanted(figures))
+        result = _write_report(step, fitted, built, drawn, settings, staging, t_start)
     if progress:
-        _say_done(run, out_dir, result)
+        _say_done(fitted, out_dir, result)
     return result
 
 
-def _say_done(run: ReportRun, out_dir, result: Mapping) -> None:
+def _say_done(fitted: FittedSeries, out_dir, result: Mapping) -> None:
     """The last lines on stderr: how the series was read (columns, units, trim) and where."""
-    print(f"symfall: read {run.series.describe()}\nreport written to "
+    print(f"symfall: read {fitted.series.describe()}\nreport written to "
           f"{Path(str(out_dir)) / 'report.md'} ({result['seconds']:.1f} s)", file=sys.stderr)
 
 
@@ -142,16 +141,17 @@ def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | N
     return out_folder, models_folder
 
 
-def _superpose(step: Progress, run: ReportRun, seed: int, supports=None) -> None:
-    """Stage 3: the six superpositions (Examples 1 and 2) with their ε, into ``run.models``;
-    Example 1's supports the paper's for the benchmark, else the data's or ``supports``
+def _superpose(step: Progress, fitted: FittedSeries, supports=None) -> Superpositions:
+    """Stage 3: the six superpositions (Examples 1 and 2) with their ε; Example 1's supports
+    the paper's for the benchmark, else the data's or ``supports``
     (:mod:`symfall.report.superpositions`, with its fallbacks)."""
     from .superpositions import build_superpositions, rule_of_thumb_choice
 
     with step("six superpositions: Example 1 (rule of thumb) and Example 2 (moment matched), ε"):
-        run.rule_of_thumb = rule_of_thumb_choice(run.series, run.model.parts, run.synthetic,
-                                                 supports)
-        run.models, run.failed, run.notes = build_superpositions(run.model, run.rule_of_thumb)
+        rule = rule_of_thumb_choice(fitted.series, fitted.model.parts, fitted.synthetic,
+                                    supports)
+        models, failed, notes = build_superpositions(fitted.model, rule)
+    return Superpositions(models=models, failed=failed, notes=notes, rule_of_thumb=rule)
 
 
 def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
@@ -166,56 +166,52 @@ def _staging_folders(stack: contextlib.ExitStack, out_folder: OutputFolder,
     return staging, models_staging, figdir
 
 
-def _write_models(step: Progress, run: ReportRun, models_staging: Path, codegen: bool) -> None:
+def _write_models(step: Progress, fit_model, built: Superpositions, models_staging: Path,
+                  codegen: bool) -> None:
     """Stage 4: the fit's model file and each superposition's; with ``codegen`` their simulator
     as C over one kernel in ``c/`` (:func:`symfall.simulation.export.export_models`)."""
     from ..model import save_model
     from ..simulation.export import export_models, write_files
 
     with step("model files" + (" and their C" if codegen else "")):
-        save_model(run.model, models_staging / "fit.json")
-        for name, m in run.models.items():
+        save_model(fit_model, models_staging / "fit.json")
+        for name, m in built.models.items():
             save_model(m, models_staging / f"{name}.json")
         if codegen:
-            write_files(models_staging / "c", export_models(run.models, source="models"))
+            write_files(models_staging / "c", export_models(dict(built.models), source="models"))
 
 
-def _figures_and_statistics(step: Progress, run: ReportRun, figdir: Path, seed: int,
-                            stats_steps: int, stats_runs: int, want: set[int]) -> tuple:
-    """Stage 5: the figures ``want`` and the pattern statistics, as :func:`draw_figures` returns
-    them, the figures not wanted listed as not requested (in worker processes,
-    :mod:`symfall.report.rendering`; on a terminal "figure k of n"), and the section
-    "Persistent bursts"'s numbers (None without Figure 13)."""
+def _figures_and_statistics(step: Progress, fitted: FittedSeries, built: Superpositions,
+                            figdir: Path, settings: ReportSettings, want: set[int]) -> Drawn:
+    """Stage 5: the figures ``want``, the pattern statistics, the section "Persistent bursts"
+    and the self-consistency refit, as :func:`draw_figures` returns them, the figures not wanted
+    listed as not requested (in worker processes, :mod:`symfall.report.rendering`; on a
+    terminal "figure k of n")."""
     which = "Figures 1–13" if len(want) == 13 else "Figures " + ", ".join(map(str, sorted(want)))
-    with step(f"{which}, the pattern statistics ({stats_runs} runs × {stats_steps} steps per "
-              "superposition) and the self-consistency refit") as stage:
-        bursts: dict = {"refit": refit_job(run, seed)}
-        files, skipped, data_stats, sims = draw_figures(
-            run.series, run.model, run.models, figdir, seed=seed, which=want,
-            stats_steps=stats_steps, stats_runs=stats_runs, failed=run.failed,
-            derivatives=run.fit_result.derivatives, bursts=bursts,
+    with step(f"{which}, the pattern statistics ({settings.stats_runs} runs × "
+              f"{settings.stats_steps} steps per superposition) and the self-consistency "
+              "refit") as stage:
+        drawn = draw_figures(
+            fitted.series, fitted.model, built.models, figdir, seed=settings.seed, which=want,
+            stats_steps=settings.stats_steps, stats_runs=settings.stats_runs,
+            failed=built.failed, derivatives=fitted.fit_result.derivatives,
+            refit=refit_job(built.models, fitted.series.n, settings.seed),
             on_figure=lambda k, n: stage.note(f"figure {k} of {n}"))
-        run.refit = bursts.get("refit")
-    for k in sorted(set(range(1, 14)) - want):
-        skipped[str(k)] = "not requested with --figures"
-    return files, skipped, data_stats, sims, bursts.get("bursts")
+    skipped = {**drawn.skipped, **{str(k): "not requested with --figures"
+                                   for k in sorted(set(range(1, 14)) - want)}}
+    return dataclasses.replace(drawn, skipped=skipped)
 
 
-def _write_report(step: Progress, run: ReportRun, staging: Path, intervals: dict, drawn: tuple,
-                  t_start: float, **settings: Any) -> dict:
+def _write_report(step: Progress, fitted: FittedSeries, built: Superpositions, drawn: Drawn,
+                  settings: ReportSettings, staging: Path, t_start: float) -> dict:
     """Stage 6: ``report.json`` (every number), ``report.md`` and ``report.html`` (the same, one
     self-contained page, :mod:`symfall.report.html`); returns the former's content."""
     from .html import report_html
 
-    figure_files, skipped, data_stats, sims, bursts = drawn
     with step("report.md, report.html and report.json"):
         matching = matching_rows()
-        fill_data_matching(matching, run.models)
-        exported_c = settings.pop("exported_c")
-        result = report_result(run, intervals, matching, data_stats, sims, figure_files,
-                               skipped, bursts=bursts, **settings)
-        if exported_c:  # the key only when there is C (the default report's json is unchanged)
-            result["exported_c"] = "c/"
+        fill_data_matching(matching, built.models)
+        result = report_result(fitted, built, drawn, settings, matching)
         result["seconds"] = round(time.perf_counter() - t_start, 2)
         (staging / "report.json").write_text(json.dumps(jsonable(result), indent=2) + "\n")
         markdown = report_markdown(result)
@@ -277,7 +273,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  seed: int = DEFAULT_SEED, which: set[int] | None = None,
                  stats_steps: int = 100_000, stats_runs: int = 8,
                  failed: Mapping[str, str] | None = None, derivatives=None,
-                 workers: int | None = None, on_figure=None, bursts: dict | None = None):
+                 workers: int | None = None, on_figure=None, refit=None) -> Drawn:
     """Draw Figures 1–13 (:mod:`symfall.report.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
@@ -286,21 +282,21 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
     :class:`~symfall.learning.estimator.FitResult`), are reused by Figure 2 instead of computed
     again.  The figures and the statistics are jobs run by ``workers`` processes (default
     :func:`symfall.report.rendering.report_workers`; 1: serially here), the same bytes either
-    way; ``on_figure(k, n)`` is called when the k-th of the n figures is saved; with Figure 13
-    the section "Persistent bursts"'s numbers (:func:`symfall.report.bursts.burst_numbers`)
-    are put into ``bursts`` (a dict) under the key ``"bursts"``; a job given there under the
-    key ``"refit"`` (:func:`symfall.report.fitting.refit_job`) runs in the same pool, first,
-    and its result replaces it.
-    Used by ``symfall report`` and by ``reports/make_figures.py``.
-    Returns (figure files by number, skipped figures with the reason, data statistics,
-    simulation statistics) — the statistics are empty unless Figure 12 is drawn.
+    way; ``on_figure(k, n)`` is called when the k-th of the n figures is saved; ``refit``, the
+    self-consistency check's job (:func:`symfall.report.fitting.refit_job`), runs in the same
+    pool, first.  Used by ``symfall report`` and by ``reports/make_figures.py``.
+
+    Returns a :class:`~symfall.report.stages.Drawn`: the figure files by number, the skipped
+    figures with the reason, the data's and the superpositions' statistics (empty unless
+    Figure 12 is drawn), with Figure 13 the section "Persistent bursts"'s numbers
+    (:func:`symfall.report.bursts.burst_numbers`) and section 8's validation, and the refit's
+    result.
     """
     from .bursts import burst_jobs
     from .rendering import report_workers, run_jobs
 
     skipped: dict[str, str] = {}
-    extra = (bursts or {}).pop("refit", None)  # another job of the pool (refit_job), first
-    jobs: list = [] if extra is None else [extra]
+    jobs: list = [] if refit is None else [refit]  # another job of the pool, first
 
     want = set(range(1, 14)) if which is None else set(which)
     figure = _figure_jobs(jobs, Path(figdir))
@@ -324,23 +320,14 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                 on_figure(len(saved), n_figures)
 
     results = run_jobs(jobs, report_workers() if workers is None else workers, done)
-    _collect(results, bursts)
     files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
                                                                 if k.isdigit()), key=int)}
-    if not stats_keys:
-        return files, skipped, {}, {}
-    return files, skipped, results["data"], {key: results[key] for key in stats_keys[1:]}
-
-
-def _collect(results: Mapping, bursts: dict | None) -> None:
-    """Into ``bursts``: section "Persistent bursts"'s numbers with section 8's validation
-    (``"bursts"``), and the refit job's result (``"refit"``)."""
-    if bursts is None:
-        return
-    if "bursts" in results:
-        bursts["bursts"] = {**results["bursts"], "validation": results.get("validation")}
-    if "refit" in results:
-        bursts["refit"] = results["refit"]
+    bursts = ({**results["bursts"], "validation": results.get("validation")}
+              if "bursts" in results else None)
+    return Drawn(files=files, skipped=skipped,
+                 data_stats=results["data"] if stats_keys else {},
+                 sims={key: results[key] for key in stats_keys[1:]},
+                 bursts=bursts, refit=results.get("refit"))
 
 
 def _figure_jobs(jobs: list, figdir: Path):

@@ -1,9 +1,8 @@
 """``report.json``: every number of the report, gathered from one run of the method.
 
-:class:`ReportRun` holds what the stages of :func:`symfall.report.run_report` made (the series,
-the fit, the superpositions' models and the failures); :func:`report_result` gathers it with the
-intervals, the Example 2 comparison (:func:`matching_rows`) and the pattern statistics into the
-``report.json`` content, and :func:`jsonable` makes that content JSON (NaN and ∞ as null).
+:func:`report_result` gathers what the stages of :func:`symfall.report.run_report` made (their
+records, :mod:`symfall.report.stages`) with the Example 2 comparison (:func:`matching_rows`) into
+the ``report.json`` content, and :func:`jsonable` makes that content JSON (NaN and ∞ as null).
 Velocities in the data's unit, time in steps.
 
 The memory numbers (:mod:`symfall.report.memory_section`, :mod:`symfall.patterns.memory`), under
@@ -42,34 +41,16 @@ each computed from these numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 
 from ..vocabulary import EXAMPLE2_MIDPOINTS, EXAMPLE2_PARTS, EXAMPLE2_TABLE
 from .settings import SUPERPOSITIONS
+from .stages import Drawn, FittedSeries, ReportSettings, Superpositions
 
-__all__ = ["fit_summary", "ReportRun", "part_rows", "matching_rows", "fill_data_matching",
+__all__ = ["fit_summary", "part_rows", "matching_rows", "fill_data_matching",
            "jsonable", "report_result"]
-
-
-@dataclass
-class ReportRun:
-    """What the report's stages made: the series, the fit and the superpositions' models."""
-
-    series: Any
-    model: Any
-    synthetic: bool
-    data_label: str
-    models: dict = field(default_factory=dict)  # name -> Model with mixture
-    failed: dict = field(default_factory=dict)  # name -> reason
-    fit_result: Any = None  # the fit's FitResult (differences, Θ, Gram), passed forward
-    comparison: Any = None  # the unconstrained fit on raw differences, shown beside the fit
-    rule_of_thumb: dict = field(default_factory=dict)  # Example 1's supports, their source, rule
-    notes: dict = field(default_factory=dict)  # name -> the fallback it was built with, and why
-    read_options: dict = field(default_factory=dict)  # the keywords the series was read with
-    refit: Any = None  # the self-consistency check on the first moment-matched model
 
 
 def part_rows(parts: Mapping) -> list[dict]:
@@ -143,16 +124,16 @@ def _compact_stats(d: Mapping) -> dict:
     return out
 
 
-def _superposition_entries(run: ReportRun) -> list[dict]:
+def _superposition_entries(built: Superpositions) -> list[dict]:
     """One entry per superposition: its mixture, v̄, σ_η², k² and ε, or why it failed."""
     from .figures import mixture_label
 
     supers = []
     for name, family, source, fig in SUPERPOSITIONS:
-        m = run.models.get(name)
+        m = built.models.get(name)
         if m is None:
             supers.append({"name": name, "family": family, "source": source, "figure": fig,
-                           "failed": run.failed[name]})
+                           "failed": built.failed[name]})
             continue
         mix = m.mixture
         supers.append({"name": name, "family": family, "source": source, "figure": fig,
@@ -182,11 +163,10 @@ def fit_summary(model) -> dict:
             "residual": model.fit["residual"]}
 
 
-def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_files, skipped,
-                  seed, replicates, stats_steps, stats_runs, out_dir, models_target,
-                  bursts=None) -> dict:
-    """The ``report.json`` content (before :func:`jsonable`; ``seconds`` is added after);
-    ``bursts`` the section "Persistent bursts"'s numbers (None without Figure 13)."""
+def report_result(fitted: FittedSeries, built: Superpositions, drawn: Drawn,
+                  settings: ReportSettings, matching: list[dict]) -> dict:
+    """The ``report.json`` content (before :func:`jsonable`; ``seconds`` is added after) of the
+    stages' records and Example 2's ``matching`` rows (:func:`matching_rows`)."""
     from .bursts import public_numbers
 
     from .. import __version__
@@ -195,13 +175,12 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
     from .findings import findings
     from .superpositions import long_run_name
 
-    model = run.model
-    supers = _superposition_entries(run)
+    model = fitted.model
     result = {
         "symfall_version": __version__,
-        "data": {"label": run.data_label, "synthetic": run.synthetic, **model.data,
-                 "read_options": dict(run.read_options), "read": run.series.describe()},
-        "seed": seed,
+        "data": {"label": fitted.data_label, "synthetic": fitted.synthetic, **model.data,
+                 "read_options": dict(fitted.read_options), "read": fitted.series.describe()},
+        "seed": settings.seed,
         "fit": {"terms": model.fit["terms"], "alpha": model.fit["alpha"],
                 "constraint": model.fit.get("constraint", "none"),
                 "smooth": model.data.get("smooth"),
@@ -209,27 +188,30 @@ def report_result(run: ReportRun, intervals, matching, data_stats, sims, figure_
                 "coefficients": model.fit["coefficients"],
                 "paper_betas": paper_betas(model.fit["coefficients"]),
                 "residual": model.fit["residual"]},
-        "fits_compared": [fit_summary(m) for m in (model, run.comparison) if m is not None],
-        "intervals": intervals,
+        "fits_compared": [fit_summary(m) for m in (model, fitted.comparison) if m is not None],
+        "intervals": dict(fitted.intervals),
         "params": model.params,
         "parts": model.parts,
         # the paper's parts are a yardstick for the shipped benchmark only, never for a user's data
-        "parts_vs_paper": part_rows(model.parts) if run.synthetic else None,
-        "rule_of_thumb": {k: run.rule_of_thumb.get(k) for k in ("source", "supports", "modes",
-                                                                "rule")},
-        "fallbacks": dict(run.notes),
-        "long_run": long_run_name(run.models),
+        "parts_vs_paper": part_rows(model.parts) if fitted.synthetic else None,
+        "rule_of_thumb": {k: built.rule_of_thumb.get(k) for k in ("source", "supports", "modes",
+                                                                  "rule")},
+        "fallbacks": dict(built.notes),
+        "long_run": long_run_name(built.models),
         "stationary": model.diagnostics.get("stationary"),
-        "superpositions": supers,
+        "superpositions": _superposition_entries(built),
         "matching": matching,
-        "patterns": {"data": _compact_stats(data_stats),
-                     "simulations": {k: _compact_stats(v) for k, v in sims.items()},
-                     "stats_steps": stats_steps, "stats_runs": stats_runs},
-        "bursts": public_numbers(bursts),
-        "refit": run.refit,
-        "figures": figure_files,
-        "skipped_figures": skipped,
-        "models_dir": str(models_target) if models_target is not None else "models",  # as given
+        "patterns": {"data": _compact_stats(drawn.data_stats),
+                     "simulations": {k: _compact_stats(v) for k, v in drawn.sims.items()},
+                     "stats_steps": settings.stats_steps, "stats_runs": settings.stats_runs},
+        "bursts": public_numbers(drawn.bursts),
+        "refit": drawn.refit,
+        "figures": dict(drawn.files),
+        "skipped_figures": dict(drawn.skipped),
+        "models_dir": (str(settings.models_target) if settings.models_target is not None
+                       else "models"),  # as given
     }
-    result["findings"] = findings(result) if sims else []
+    result["findings"] = findings(result) if drawn.sims else []
+    if settings.exported_c:  # the key only when there is C (the default report's json is unchanged)
+        result["exported_c"] = "c/"
     return result
