@@ -378,8 +378,8 @@ def working_scale(g_raw: np.ndarray, fixed: int, standardize: bool,
     s_j = rms(θ_j) when ``standardize``."""
     k = g_raw.shape[0]
     if standardize:
-        scale = np.sqrt(np.diag(g_raw))
-        scale = np.where(scale > 0, scale, 1.0)
+        scale = np.sqrt(np.clip(np.diag(g_raw), 0.0, None))  # (a noise-corrected column's
+        scale = np.where(scale > 0, scale, 1.0)  # E θ_j² may come out ≤ 0: left unscaled)
     else:
         rms = np.sqrt(np.clip(np.diag(g_raw), 1e-300, None))  # equilibrated: the columns of
         ls = _least_squares(g_raw / np.outer(rms, rms), fixed, float(rms[fixed]),  # the library

@@ -37,8 +37,6 @@ __all__ = [
     "parse_scale",
     "parse_fps",
     "frame_like",
-    "time_conversion",
-    "time_scale",
     "time_column",
     "TimeColumn",
     "position_unit",
@@ -123,7 +121,7 @@ def _stated_time_unit(name: str, declared: dict) -> tuple[str | None, str | None
     return None, None
 
 
-def time_scale(name: str, declared: dict[str, str], path: str) -> tuple[int, int]:
+def _time_scale(name: str, declared: dict[str, str], path: str) -> tuple[int, int]:
     """(multiplier, divisor) turning the time column into seconds.
 
     The unit is the ``# units:`` comment's for the column, else the one in brackets at the end of
@@ -166,17 +164,17 @@ class TimeColumn:
 def time_column(name: str, declared: dict, fps: float | None, path: str) -> TimeColumn:
     """The time column's unit and conversion (:class:`TimeColumn`): the one door every reader
     (files, DataFrames, the chunked fit) takes to seconds; the refusals of
-    :func:`time_conversion` and :func:`time_scale`."""
-    unit, fps_used = time_conversion(name, declared, fps, path)
+    :func:`_time_conversion` and :func:`_time_scale`."""
+    unit, fps_used = _time_conversion(name, declared, fps, path)
     return TimeColumn(unit, fps_used, (1, 1) if fps_used is not None else
-                      time_scale(name, declared, path))
+                      _time_scale(name, declared, path))
 
 
-def time_conversion(name: str, declared: dict, fps: float | None, path: str) -> tuple[str, float | None]:
+def _time_conversion(name: str, declared: dict, fps: float | None, path: str) -> tuple[str, float | None]:
     """(time unit as read: ``"frames"`` or the stated unit, the fps to divide by or None).
 
     Refuses frames without ``fps`` and a time unit together with ``fps`` (module docstring);
-    seconds-like units are converted by :func:`time_scale`.
+    seconds-like units are converted by :func:`_time_scale`.
     """
     stated, _ = _stated_time_unit(name, declared)
     frames = frame_like(name) or (stated is not None and stated.lower() in FRAME_UNITS)
