@@ -310,7 +310,13 @@ def series_for_fit(data, v=None, *, dt=None, groups=None, position: bool = False
     ``position_col``, ``group_col``; ``delimiter`` for a file), ``(t, v)`` or ``(v, dt=…)``
     arrays (``groups`` a label per sample, ``position=True`` for arrays of positions);
     ``options`` (``fps``, ``scale``, ``unit``, ``trim``, ``drop_nonfinite``, ``resample``,
-    ``sign``, ``max_gap``, ``split_gaps``) as for :func:`series_from_data`."""
+    ``sign``, ``max_gap``, ``split_gaps``) as for :func:`series_from_data`.  A
+    :class:`~symfall.series.Series` (:func:`~symfall.series.read_series`'s) is fitted as it
+    was read, ``trim`` the one option that still applies."""
+    if isinstance(data, Series):
+        return _read_already(data, v=v, dt=dt, groups=groups, position=position,
+                             time_col=time_col, velocity_col=velocity_col, group_col=group_col,
+                             position_col=position_col, delimiter=delimiter, **options)
     if isinstance(data, (str, os.PathLike, Mapping)) or hasattr(data, "columns"):
         if v is not None or dt is not None or groups is not None or position:
             raise SymfallError("with a file or a DataFrame, name the columns (time_col=, "
@@ -330,6 +336,16 @@ def series_for_fit(data, v=None, *, dt=None, groups=None, position: bool = False
                            "fit(v, dt=…)")
     t, values = (None, data) if v is None else (data, v)
     return series_from_data(values, t, dt=dt, groups=groups, position=position, **options)
+
+
+def _read_already(series: Series, trim=None, **options) -> Series:
+    """A Series as it was read (``trim`` applied); the reading options are refused with it."""
+    given = sorted(k for k, x in options.items() if x is not None and x is not False)
+    if given:
+        raise SymfallError(f"the series is read already (a symfall Series): {', '.join(given)} "
+                           "apply when reading a file, a DataFrame or arrays; pass those instead, "
+                           "or read the series with these options")
+    return trim_series(series, trim)
 
 
 def _read_path(path, t, v, dt, groups, position, scale, fps, unit, trim, reading) -> Series:

@@ -185,6 +185,21 @@ def test_symfall_fit_takes_a_path_arrays_or_a_dataframe(bench, fitted, csv_file)
         symfall.fit(csv_file, v)
 
 
+def test_a_series_read_already_fits_as_it_was_read(fitted, csv_file):
+    """symfall.fit(read_series(path)) is symfall.fit(path); trim still applies to it, and a
+    reading option, which it cannot take any more, is refused in one line."""
+    series = symfall.read_series(csv_file)
+    m = _quiet(symfall.fit, series)
+    got = [m.fit["coefficients"][k] for k in PAPER_TERMS]
+    np.testing.assert_allclose(got, list(fitted.coef_.values()), rtol=1e-6)
+    assert m.data["path"] == str(csv_file) and m.data["sha256"] == series.sha256
+    trimmed = _quiet(symfall.SoftLasso(replicates=0).fit, series, trim=1.0)
+    assert trimmed.n_samples_ == series.n - 50  # 1 s at dt = 0.02 s
+    for bad in ({"fps": 50}, {"velocity_col": "v"}, {"dt": 0.02}, {"position": True}):
+        with pytest.raises(SymfallError, match="read already"):
+            symfall.SoftLasso().fit(series, **bad)
+
+
 # ---- results ------------------------------------------------------------------------------------
 def test_summary_is_a_table_of_the_terms_and_parameters(fitted):
     summary = fitted.summary()
