@@ -17,7 +17,16 @@ from .regime_bootstrap import bootstrap_chain
 from .regimes import (ESTIMATOR, MAX_INNOVATIONS, NOISE_LIMIT, SwitchingFit, chain_standard_errors,
                       fit_switching_recursion, information_covariance, noise_autocovariance)
 
-__all__ = ["ChainEstimate", "innovation_lengths", "estimate_chain", "estimate_chain_of"]
+__all__ = ["ChainEstimate", "innovation_lengths", "estimate_chain", "estimate_chain_of",
+           "MIN_LABEL_INNOVATIONS", "EDGE"]
+
+#: The fewest innovations (on average, n·w and n·(1 − w)) each label of the chain must hold for
+#: κ to count as determined: below it the "high" label is a handful of outlying innovations
+#: (a 6000-sample series gave 4, each alone, κ̂ at its admissible edge with a tiny s.e.).
+MIN_LABEL_INNOVATIONS = 20
+#: How close to 0 or 1 a transition probability may come before κ stops counting as
+#: determined (the EM holds p, q within 1e-9 of the edges).
+EDGE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -59,10 +68,25 @@ class ChainEstimate:
 
 
     def determined(self) -> dict:
-        """``{"determined": bool, "why": …}``: κ counts as determined by the data when its
-        standard error is finite and the tracking noise is at most :data:`NOISE_LIMIT` of the
-        innovations' variance."""
-        se, share = self.se.get("kappa"), self.fit.noise_share
+        """``{"determined": bool, "why": …}``: κ counts as determined by the data when each
+        label holds at least :data:`MIN_LABEL_INNOVATIONS` innovations (n·w and n·(1 − w)),
+        neither p nor q sits at the edge of (0, 1) (within :data:`EDGE` of it, where the
+        standard error's asymptotics fail), its standard error is finite and the tracking
+        noise is at most :data:`NOISE_LIMIT` of the innovations' variance."""
+        f = self.fit
+        rare = f.n * min(f.weight, 1 - f.weight)
+        if rare < MIN_LABEL_INNOVATIONS:
+            return {"determined": False,
+                    "why": f"the innovations' rarer label holds about {rare:.0f} of {f.n} "
+                           f"innovations (at least {MIN_LABEL_INNOVATIONS} for its persistence "
+                           "to be read)"}
+        edge = [name for name, x in (("p", f.p), ("q", f.q)) if min(x, 1 - x) < EDGE]
+        if edge:
+            return {"determined": False,
+                    "why": f"the chain's {' and '.join(edge)} is at the edge of (0, 1) "
+                           f"({', '.join(f'{n} = {getattr(f, n):.9g}' for n in edge)}), where "
+                           "the standard error does not hold"}
+        se, share = self.se.get("kappa"), f.noise_share
         if se is None or not math.isfinite(se):
             return {"determined": False, "why": "the likelihood is not curved at the estimate "
                                                 "(no finite standard error)"}

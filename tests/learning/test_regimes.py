@@ -130,6 +130,30 @@ def test_heavy_tracking_noise_leaves_kappa_not_determined():
     assert d["determined"] is False and d["why"]
 
 
+def test_a_label_of_a_few_outlying_innovations_leaves_kappa_not_determined():
+    """The campaign example's 6000-sample series at 3.5 mm, 40 mM: the joint model's high label
+    catches 4 outlying innovations, each alone (q at its edge, κ̂ = −0.0007 at the edge of its
+    range with s.e. 0.0003).  That κ̂ is not read off the data, and the fit says so; the
+    recursions of the coverage tests above (thousands of innovations in each label) still count
+    as determined."""
+    import warnings
+
+    from symfall.learning.chain_estimate import EDGE, MIN_LABEL_INNOVATIONS
+    from symfall.series.campaign_data import (FIRST_SEED, campaign_conditions,
+                                              condition_parameters)
+    from symfall.series.synthetic import generate_benchmark
+
+    i = campaign_conditions().index((3.5, 40))
+    b = generate_benchmark(6000, seed=FIRST_SEED + i, params=condition_parameters(3.5, 40))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        chain = symfall.fit(b.t, b.v, replicates=0).parts["chain"]
+    inn = chain["innovations"]
+    rare = chain["n"] * min(inn["weight"], 1 - inn["weight"])
+    assert rare < MIN_LABEL_INNOVATIONS and min(inn["q"], 1 - inn["q"]) < EDGE
+    assert chain["determined"] is False and "rarer label" in chain["why"]
+
+
 def test_position_noise_has_the_central_differences_autocovariance():
     class Positions:
         observed, variance = "position", 0.09
