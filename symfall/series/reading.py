@@ -1,37 +1,14 @@
 r"""Reading a velocity series from a file: the first stage of symfall's pipeline.
 
-A velocity series is a text table (CSV and friends) with a time column (seconds) and a velocity
-column, optionally a group column when one file holds several trajectories (one per drop, say).
-:func:`read_series` turns such a file into a validated, frozen :class:`~symfall.series.arrays.Series`
-(the checks on the values are :func:`~symfall.series.arrays.series_from_arrays`'s, the same for
-every door), so every later stage may trust its input:
-
-* the file exists, is not empty and is text (a binary file is refused);
-* the delimiter is detected (comma, semicolon, tab, else whitespace), lines starting with ``#``
-  are comments, a header line is recognised when its fields are not all numbers;
-* the columns: ``--time-col`` / ``--velocity-col`` by name (or 1-based position), by default the
-  columns named ``t`` and ``v``, else the first two numeric columns (the group column excluded);
-* NaN or infinite values are refused, or dropped with ``drop_nonfinite=True``;
-* time strictly increases within each trajectory;
-* the velocity is not constant;
-* sampling that is not uniform (a step more than 1 % away from the median step) is resampled
-  linearly onto the median step, with a warning (``resample=False`` refuses instead); a gap
-  longer than ``max_gap`` median steps (default :data:`symfall.vocabulary.MAX_GAP_STEPS`) is refused rather than
-  filled with interpolated samples, and so is a resampled series too large for the memory, both
-  before anything is allocated;
-* a series whose velocities are mostly negative is a fall recorded with an up-positive
-  convention: the speed −v is used, with a warning (``sign="keep"`` keeps v as it is).
-
-Units.  Time in seconds; :attr:`Series.dt` is the time step in seconds per sample.  A time column
-that says it is in another unit (ms, us, ns, min, h), by a comment line ``# units: t in ms`` or by
-its name (``t [ms]``, ``time_ms``), is converted to seconds; a stated unit that is not a time unit
-is refused.  Velocities are in the data's unit (:attr:`Series.velocity_unit`): the one a comment
-line ``# units: t in s, v in cm/s (downward positive)`` gives for the velocity column (a trailing
-parenthesised note is dropped), else the one its name says (``velocity_m_per_s``, ``v [m/s]``),
-else ``"unknown"``.  Later stages measure time in samples (one step = one sample, as in the
-paper's recursions).
-
-Every problem raises :class:`~symfall.errors.SymfallError` with a one-line message.
+:func:`read_series` reads a text table (CSV and friends: the delimiter detected, ``#``
+comments, an optional header) with a time column, a velocity (or position) column and
+optionally a group column, one trajectory per drop.  The table's layout comes from
+:mod:`~symfall.series.tables`, the units from :mod:`~symfall.series.units`, and the values'
+checks (finite, time increasing within each trajectory, jitter resampled, gaps refused or
+split, the sign rule) from :func:`~symfall.series.arrays.series_from_arrays`, the same for
+every door.  The rules, with examples: docs/input-format.md.  Time in seconds (a stated ms, us, ns, min or h,
+or frames with ``fps``, is converted); velocities in the data's unit.  Every problem raises
+:class:`~symfall.errors.SymfallError` with a one-line message.
 """
 
 from __future__ import annotations
