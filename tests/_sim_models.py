@@ -64,3 +64,27 @@ def make_model(family: str = "uniform", discretisation: str = "paper",
         "admissible": True, "reason": None, "discretisation": discretisation,
         "mixture": mixture,
     }
+
+
+#: A non-geometric dwell law of each part (steps), for the semi-Markov chain's tests: bursts of
+#: 10 to 30 steps (a triangular pmf peaked at 20) with a 5 % geometric tail from 31 on, gaps
+#: uniform on 100 … 299 steps (70 %) with a geometric tail from 300 on (mean excess 199 steps).
+BURSTS = {"pmf": [0.0] * 9 + [(11 - abs(d - 20)) / 121 * 0.95 for d in range(10, 31)],
+          "tail_ratio": 0.8}
+GAPS = {"pmf": [0.0] * 99 + [0.7 / 200] * 200, "tail_ratio": 199 / 200}
+
+
+def semi_markov_model(family: str = "uniform", discretisation: str = "paper",
+                      gaps: dict | None = None, bursts: dict | None = None) -> dict:
+    """make_model's model with the semi-Markov chain's noise (``gaps``, ``bursts`` the two dwell
+    laws, default GAPS and BURSTS), its weight the chain's stationary share, and the drive's ε."""
+    from symfall.mixtures.matching import mixture_object
+    from symfall.mixtures.semi_markov import stationary_share
+
+    gaps, bursts = gaps or GAPS, bursts or BURSTS
+    m = make_model(family, discretisation)
+    sp = superposition_from_dict({**m["mixture"], "weight": stationary_share(gaps, bursts)})
+    m["mixture"] = mixture_object(sp, "moment-matched", OMEGA2, LAM, C, D, discretisation,
+                                  {"kind": "semi-markov", "estimator": "given", "gaps": gaps,
+                                   "bursts": bursts})
+    return m

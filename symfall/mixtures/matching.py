@@ -408,11 +408,16 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
     vbar, sigma2, k2 = mixture_k2(mix, c, d)
     extra: dict = {}
     kappa = r = 0.0
-    if chain is not None:
-        params = chain_parameters(mix.weight, chain.get("kappa"))
-        kappa, r = params["kappa"], persistent_share(mix)
-        extra = {"noise": "markov", "chain": {**dict(chain), **params, "r": r}}
-    solution = solve_epsilon(omega2, lam, k2, discretisation, kappa=kappa, r=r)
+    record: dict = {}
+    if chain is not None and chain.get("kind") == "semi-markov":
+        solution, record, extra = _semi_markov_epsilon(mix, omega2, lam, k2, discretisation,
+                                                       chain)
+    else:
+        if chain is not None:
+            params = chain_parameters(mix.weight, chain.get("kappa"))
+            kappa, r = params["kappa"], persistent_share(mix)
+            extra = {"noise": "markov", "chain": {**dict(chain), **params, "r": r}}
+        solution = solve_epsilon(omega2, lam, k2, discretisation, kappa=kappa, r=r)
     solution.require_admissible()
     return {
         **mix.to_dict(),
@@ -421,18 +426,47 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
         "variance": sigma2,
         "k2": k2,
         **extra,
-        "epsilon": solution.to_dict(),
+        "epsilon": {**solution.to_dict(), **record},
     }
 
 
+def _semi_markov_epsilon(mix: Superposition, omega2: float, lam: float, k2: float,
+                         discretisation: str, chain: Mapping) -> tuple:
+    """(ε's solution, its record, the mixture's ``noise`` and ``chain`` keys) of the semi-Markov
+    chain ``chain`` (its ``gaps`` and ``bursts`` laws, :mod:`symfall.mixtures.semi_markov`),
+    whose stationary share of the low part must be the superposition's weight."""
+    from .chain import persistent_share
+    from .semi_markov import chain_tables, solve_semi_markov_epsilon
+
+    tables = chain_tables(chain.get("gaps"), chain.get("bursts"))
+    if not math.isclose(tables.low_share, mix.weight, rel_tol=1e-9, abs_tol=1e-12):
+        raise SymfallError(f"the semi-Markov chain's stationary share of the low part, "
+                           f"{tables.low_share:.12g}, is not the superposition's weight "
+                           f"{mix.weight:.12g}")
+    solution, record = solve_semi_markov_epsilon(omega2, lam, k2, discretisation, tables, mix)
+    body = {k: v for k, v in chain.items() if k not in ("kappa", "p", "q")}
+    return solution, record, {"noise": "semi-markov",
+                              "chain": {**body, "r": persistent_share(mix),
+                                        "low_share": tables.low_share}}
+
+
 def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:
-    """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``."""
-    if noise not in ("iid", "markov"):
-        raise SymfallError(f"unknown noise {noise!r} (iid or markov)")
+    """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``; for
+    "semi-markov" the fit's dwell laws ``parts.dwell`` (``symfall fit --chain semi-markov``)."""
+    if noise not in ("iid", "markov", "semi-markov"):
+        raise SymfallError(f"unknown noise {noise!r} (iid, markov or semi-markov)")
+    if noise != "markov" and kappa is not None:
+        raise SymfallError("a chain persistence κ applies to --noise markov only")
     if noise == "iid":
-        if kappa is not None:
-            raise SymfallError("a chain persistence κ applies to --noise markov only")
         return None
+    if noise == "semi-markov":
+        dwell = model.parts.get("dwell")
+        if not isinstance(dwell, Mapping) or "gaps" not in dwell or "bursts" not in dwell:
+            why = model.parts.get("dwell_error")
+            raise SymfallError(f"{where} has no parts.dwell" + (f" ({why})" if why else "")
+                               + " (re-run symfall fit --chain semi-markov)")
+        return {"kind": "semi-markov", "estimator": dwell.get("estimator", "given"),
+                "gaps": dwell["gaps"], "bursts": dwell["bursts"]}
     if kappa is not None:
         return {"kappa": _finite("κ (--kappa)", kappa), "estimator": "given"}
     chain = model.parts.get("chain")
@@ -456,7 +490,9 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
     weight w defaults to ``parts.weight``.  Then :func:`mixture_object`: v̄, σ_η², k² and ε for
     the model's discretisation (or ``discretisation``).  ``noise="markov"``: the regime-switching
-    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (:func:`mixture_object`).
+    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (:func:`mixture_object`);
+    ``noise="semi-markov"``: the explicit-duration chain of the fit's ``parts.dwell``, the
+    weight (unless given) its stationary share of the low part.
 
     Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
     :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
@@ -472,6 +508,10 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
     c, d = _model_param(model, "c", where), _model_param(model, "d", where)
     source = "rule-of-thumb" if supports is not None else "moment-matched"
+    if chain is not None and chain.get("kind") == "semi-markov" and weight is None:
+        from .semi_markov import stationary_share
+
+        weight = stationary_share(chain["gaps"], chain["bursts"])
     mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
     discretisation = discretisation or model.discretisation
     mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation, chain)

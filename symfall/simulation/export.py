@@ -63,9 +63,10 @@ static const double params[5] = {{{params}}};
 static const int discretisation = {disc_code};
 /* mixture family: {family} */
 static const int family = {family_code};
-/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa) of the two-part mixture of V; kappa: the
- * regime-switching chain's persistence ({noise} noise; 0 is the paper's iid draw) */
-static const double mixture[9] = {{{mixture}}};
+/* (weight, a1, b1, mode1, a2, b2, mode2, mean, kappa, K, ...) of the two-part mixture of V; kappa:
+ * the regime-switching chain's persistence ({noise} noise; 0 is the paper's iid draw); K = 0, or
+ * the semi-Markov chain's 2L states followed by its tables cont[K], start[K] */
+static const double mixture[{size}] = {{{mixture}}};
 
 #endif /* SYMFALL_MODEL_H */
 """
@@ -149,6 +150,7 @@ def model_header(setup: SimulationSetup, source: str = "a model",
         disc=setup.discretisation, disc_code=DISCRETISATION_CODES[setup.discretisation],
         family=setup.family, family_code=FAMILY_CODES[setup.family],
         mixture=", ".join(_c_double(x) for x in setup.mixture_vector), noise=setup.noise,
+        size=len(setup.mixture_vector),
     )
 
 

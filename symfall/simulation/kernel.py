@@ -189,6 +189,14 @@ class Kernel:
             raise ValueError(f"expected {n} numbers, got shape {arr.shape}")
         return arr
 
+    @staticmethod
+    def _mixture(values) -> np.ndarray:
+        """The mixture vector: 10 numbers and the semi-Markov chain's 2K table entries."""
+        arr = np.ascontiguousarray(values, dtype=np.float64)
+        if arr.ndim != 1 or arr.size < 10 or arr.size != 10 + 2 * int(arr[9]):
+            raise ValueError(f"expected 10 + 2K mixture numbers, got shape {arr.shape}")
+        return arr
+
     def coefficients(self, discretisation: str, params) -> np.ndarray:
         """(φ1, φ2, ψ, μ) from (ε, ω², λ, v̄, k) by the generated coefficient function."""
         p = self._doubles(params, 5)
@@ -208,8 +216,9 @@ class Kernel:
         ``states`` (trajectories × 4 uint64: state_hi, state_lo, inc_hi, inc_lo) gives each
         trajectory's PCG64 state; without it, ``seed`` seeds trajectory j as
         ``PCG64(SeedSequence(seed, spawn_key=(j,)))`` in C.  ``mixture`` = (w, a1, b1, mode1,
-        a2, b2, mode2, E V, κ), κ the regime-switching chain's persistence (0: the paper's iid
-        noise; :attr:`symfall.simulation.setup.SimulationSetup.mixture_vector`).  The GIL is
+        a2, b2, mode2, E V, κ, K, the semi-Markov chain's tables), κ the regime-switching chain's
+        persistence (0: the paper's iid noise), K = 0 but for the semi-Markov chain
+        (:attr:`symfall.simulation.setup.SimulationSetup.mixture_vector`).  The GIL is
         released during the call.
 
         A call of more than :data:`THREADED_STEPS` steps in all runs in a worker thread while
@@ -218,7 +227,7 @@ class Kernel:
         is re-raised.  A call stopped by another thread's interrupt raises :class:`RuntimeError`.
         """
         p = self._doubles(params, 5)
-        mix = self._doubles(mixture, 9)
+        mix = self._mixture(mixture)
         out = np.empty((trajectories, steps), dtype=np.float64)
         common = (DISCRETISATION_CODES[discretisation], p.ctypes.data_as(_c_double_p),
                   FAMILY_CODES[family], mix.ctypes.data_as(_c_double_p), int(bool(random_init)),

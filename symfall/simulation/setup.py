@@ -26,7 +26,7 @@ entry point is :func:`symfall.simulate`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
@@ -60,12 +60,15 @@ class SimulationSetup:
     components : ((a1, b1, mode1), (a2, b2, mode2)); modes are NaN unless triangular.
     coefficients : (φ1, φ2, ψ, μ) of v_{n+1} = μ + φ1 v_n + φ2 v_{n−1} + ψ η_n.
     spectral_radius : max |z| over the roots of z² − φ1 z − φ2 (< 1: stationary).
-    noise : "iid" (the paper's: each η_n drawn independently) or "markov" (beyond the paper,
+    noise : "iid" (the paper's: each η_n drawn independently), "markov" (beyond the paper,
         docs/paper.md §7: the part of each draw follows the two-state chain of
-        :mod:`symfall.mixtures.chain`).
+        :mod:`symfall.mixtures.chain`) or "semi-markov" (the explicit-duration chain of
+        :mod:`symfall.mixtures.semi_markov`).
     kappa : the chain's persistence κ = 1 − p − q (dimensionless; 0 for "iid").
     r : the persistent share of var η, w(1 − w)(m_high − m_low)²/σ_η² (0 for "iid"), the
         generalised ε equation's parameter.
+    dwell : the semi-Markov chain's :class:`~symfall.mixtures.semi_markov.ChainTables` (None
+        unless ``noise == "semi-markov"``), and ``dwell_laws`` its ``mixture.chain`` object.
     """
 
     discretisation: str
@@ -82,6 +85,8 @@ class SimulationSetup:
     noise: str = "iid"
     kappa: float = 0.0
     r: float = 0.0
+    dwell: Any = field(default=None, compare=False, repr=False)
+    dwell_laws: Any = field(default=None, compare=False, repr=False)
 
     @property
     def params(self) -> tuple[float, float, float, float, float]:
@@ -90,12 +95,14 @@ class SimulationSetup:
 
     @property
     def mixture_vector(self) -> tuple[float, ...]:
-        """(w, a1, b1, mode1, a2, b2, mode2, v̄, κ) for the C kernel (mode 0 unless triangular;
-        κ = 0 for the paper's iid noise)."""
+        """(w, a1, b1, mode1, a2, b2, mode2, v̄, κ, K, cont[K], start[K]) for the C kernel
+        (mode 0 unless triangular; κ = 0 for the paper's iid noise; K = 0 and no tables but for
+        the semi-Markov chain, whose K = 2L states' tables follow: symfall_mixture.h)."""
         (a1, b1, c1), (a2, b2, c2) = self.components
         c1 = 0.0 if math.isnan(c1) else c1
         c2 = 0.0 if math.isnan(c2) else c2
-        return (self.weight, a1, b1, c1, a2, b2, c2, self.vbar, self.kappa)
+        tables = (0.0,) if self.dwell is None else self.dwell.vector()
+        return (self.weight, a1, b1, c1, a2, b2, c2, self.vbar, self.kappa, *tables)
 
     @property
     def chain_thresholds(self) -> tuple[float, float]:
@@ -114,11 +121,14 @@ class SimulationSetup:
             comps.append(d)
         out = {"family": self.family, "weight": self.weight, "components": comps,
                "mean": self.vbar}
-        if self.noise != "iid":
+        if self.noise == "markov":
             from ..mixtures.chain import chain_parameters
 
             out["noise"] = self.noise
             out["chain"] = chain_parameters(self.weight, self.kappa)
+        elif self.noise == "semi-markov":
+            out["noise"] = self.noise
+            out["chain"] = dict(self.dwell_laws)
         return out
 
     def to_dict(self) -> dict:
@@ -174,6 +184,21 @@ def _solves_epsilon_equation(eps: float, omega2: float, lam: float, k2: float, d
     terms = c * eps ** np.arange(c.size)
     scale = float(np.sum(np.abs(terms)))
     return bool(scale > 0 and abs(float(np.sum(terms))) <= rel_tol * scale)
+
+
+def _solves_drive_equation(eps: float, omega2: float, lam: float, k2: float, disc: str,
+                           mixture: Mapping, tables, rel_tol: float = 1e-8) -> bool:
+    """Whether ε solves the semi-Markov drive's ε equation, γ(0)/σ_η² = 1 within ``rel_tol``
+    (:mod:`symfall.symbolic.semi_markov_epsilon`), over the lags its record names."""
+    from ..mixtures.semi_markov import drive_autocorrelation
+    from ..mixtures.superposition import superposition_from_dict
+    from ..symbolic.semi_markov_epsilon import FIRST_LAGS, variance_ratio
+
+    lags = mixture.get("epsilon", {}).get("lags", FIRST_LAGS)
+    lags = lags if isinstance(lags, int) and 0 < lags <= 1 << 17 else FIRST_LAGS
+    rho = drive_autocorrelation(tables, superposition_from_dict(mixture))(lags)
+    ratio = float(variance_ratio(eps, omega2, lam, k2, disc, rho)[0])
+    return bool(abs(ratio - 1.0) <= rel_tol)
 
 
 def _check_admissible(m: Mapping) -> None:
@@ -258,10 +283,14 @@ def mixture_noise(mixture: Mapping, weight: float) -> tuple[str, float, float]:
     noise = mixture.get("noise", "iid")
     if noise == "iid":
         return "iid", 0.0, 0.0
-    if noise != "markov":
-        raise SymfallError(f"model: unknown mixture.noise {noise!r}; choose iid or markov")
     from ..mixtures.chain import chain_parameters, persistent_share
     from ..mixtures.superposition import superposition_from_dict
+
+    if noise == "semi-markov":
+        return "semi-markov", 0.0, persistent_share(superposition_from_dict(mixture))
+    if noise != "markov":
+        raise SymfallError(f"model: unknown mixture.noise {noise!r}; choose iid, markov or "
+                           "semi-markov")
 
     chain = mixture.get("chain")
     if not isinstance(chain, Mapping):
@@ -272,8 +301,24 @@ def mixture_noise(mixture: Mapping, weight: float) -> tuple[str, float, float]:
     return "markov", kappa, persistent_share(superposition_from_dict(mixture))
 
 
+def dwell_tables(mixture: Mapping, weight: float):
+    """The semi-Markov chain's tables of a ``mixture`` object whose noise is "semi-markov"
+    (SymfallError for a missing or bad ``mixture.chain``, or a stationary share of the low part
+    that is not the mixture's weight w)."""
+    from ..mixtures.semi_markov import chain_tables
+
+    chain = mixture.get("chain")
+    if not isinstance(chain, Mapping):
+        raise SymfallError("model: mixture.noise is 'semi-markov' but mixture.chain is missing")
+    tables = chain_tables(chain.get("gaps"), chain.get("bursts"))
+    if not math.isclose(tables.low_share, weight, rel_tol=1e-9, abs_tol=1e-12):
+        raise SymfallError(f"model: the semi-Markov chain's stationary share of the low part, "
+                           f"{tables.low_share:.12g}, is not mixture.weight = {weight:.12g}")
+    return tables
+
+
 def _epsilon(eps_info: Mapping, omega2: float, lam: float, k2: float, disc: str,
-             solved_disc: str, kappa: float = 0.0, r: float = 0.0) -> float:
+             solved_disc: str, kappa: float = 0.0, r: float = 0.0, drive=None) -> float:
     """ε: the mixture's selected root, or (another discretisation) solved again for ``disc``."""
     if disc == solved_disc:
         eps_raw = eps_info.get("selected")
@@ -283,7 +328,8 @@ def _epsilon(eps_info: Mapping, omega2: float, lam: float, k2: float, disc: str,
         return _number(eps_raw, "mixture.epsilon.selected (ε)")
     from ..symbolic.epsilon import solve_epsilon
 
-    sol = solve_epsilon(omega2, lam, k2, disc, kappa=kappa, r=r)
+    sol = (solve_epsilon(omega2, lam, k2, disc, kappa=kappa, r=r) if drive is None else
+           drive(disc))
     if sol.selected is None:
         raise InadmissibleError(f"no admissible ε for the {disc} discretisation: "
                                 f"{sol.failure_reason()}")
@@ -334,15 +380,29 @@ def setup_from_model(model: Any, discretisation: str | None = None) -> Simulatio
     vbar = _number(mixture.get("mean"), "mixture.mean (v̄)")
     k2 = _k2(mixture)
     noise, kappa, r = mixture_noise(mixture, weight)
-    eps = _epsilon(eps_info, omega2, lam, k2, disc, solved_disc, kappa, r)
+    tables = dwell_tables(mixture, weight) if noise == "semi-markov" else None
+    drive = None if tables is None else _drive_solver(omega2, lam, k2, mixture, tables)
+    eps = _epsilon(eps_info, omega2, lam, k2, disc, solved_disc, kappa, r, drive)
     coef, rho = _stationary_recursion(eps, omega2, lam, vbar, k2, disc)
-    if disc == solved_disc and not _solves_epsilon_equation(eps, omega2, lam, k2, disc,
-                                                            kappa=kappa, r=r):
+    solves = (_solves_epsilon_equation(eps, omega2, lam, k2, disc, kappa=kappa, r=r)
+              if tables is None else
+              _solves_drive_equation(eps, omega2, lam, k2, disc, mixture, tables))
+    if disc == solved_disc and not solves:
         raise SymfallError(f"inconsistent model: ε = {eps:g} does not solve the ε equation "
                            f"(epsilonequation) for this model's ω², λ and k² (re-run "
                            f"`symfall match`)")
     return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family, weight,
-                           parts, coef, rho, noise, kappa, r)
+                           parts, coef, rho, noise, kappa, r, tables,
+                           None if tables is None else dict(mixture["chain"]))
+
+
+def _drive_solver(omega2: float, lam: float, k2: float, mixture: Mapping, tables):
+    """disc → the semi-Markov drive's ε solution for another discretisation."""
+    from ..mixtures.semi_markov import solve_semi_markov_epsilon
+    from ..mixtures.superposition import superposition_from_dict
+
+    sp = superposition_from_dict(mixture)
+    return lambda disc: solve_semi_markov_epsilon(omega2, lam, k2, disc, tables, sp)[0]
 
 
 def initial_value(value: Any, default: float, what: str) -> float:

@@ -17,7 +17,9 @@ three doubles per draw and no more: the part of each draw is chosen by its first
 the chain's thresholds given the previous draw's part (:mod:`symfall.mixtures.chain`), the first
 draw of a trajectory (an initial value with ``random_init``, else the first noise) from the
 stationary law.  So a sampler of the chain carries that part from one call to the next, and a
-backend takes a fresh :func:`sampler` for each trajectory.
+backend takes a fresh :func:`sampler` for each trajectory.  The explicit-duration chain
+(``noise = "semi-markov"``, :mod:`symfall.mixtures.semi_markov`) reads the stream the same way,
+u0 against its tables given the previous draw's (part, age) state, which its sampler carries.
 """
 
 from __future__ import annotations
@@ -107,15 +109,39 @@ class _ChainSampler:
         return parts_transform(u, low, family, params)
 
 
+class _SemiMarkovSampler:
+    """n, rng → the next n draws V of one trajectory of the semi-Markov chain's noise (velocity
+    units), carrying the (part, age) state of the last draw from call to call."""
+
+    def __init__(self, setup: SimulationSetup):
+        (a1, b1, c1), (a2, b2, c2) = setup.components
+        params = ((a1, c1, b1), (a2, c2, b2)) if setup.family == "triangular" else \
+            ((a1, b1), (a2, b2))
+        self._tables, self._family, self._params = setup.dwell, setup.family, params
+        self._previous: int | None = None  # the state of the last draw; None: the start
+
+    def __call__(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        from ..mixtures.sampling import parts_transform
+        from ..mixtures.semi_markov import chain_states
+
+        u = rng.random((n, 3))
+        z = chain_states(u[:, 0], self._tables, self._previous)
+        if n:
+            self._previous = int(z[-1])
+        return parts_transform(u, z < self._tables.ages, self._family, self._params)
+
+
 def sampler(setup: SimulationSetup) -> Callable[[int, np.random.Generator], np.ndarray]:
     """n, rng → n draws V of the setup's mixture (velocity units), by the stream contract.
 
     :meth:`symfall.mixtures.superposition.Superposition.sample`.  For the chain's noise
-    (``setup.noise == "markov"``) a sampler of ONE trajectory, which remembers the part of its
+    (``setup.noise`` "markov" or "semi-markov") a sampler of ONE trajectory, which remembers the part of its
     last draw: take one per trajectory.
     """
     if setup.noise == "markov":
         return _ChainSampler(setup)
+    if setup.noise == "semi-markov":
+        return _SemiMarkovSampler(setup)
     md = setup.mixture_dict()
     key = (md["family"], md["weight"],
            tuple(tuple(sorted(c.items())) for c in md["components"]))

@@ -97,7 +97,7 @@ def test_setup_reads_the_chain_and_checks_its_epsilon():
     m = markov_model(kappa=0.8)
     s = setup_from_model(m)
     assert (s.noise, s.kappa) == ("markov", 0.8)
-    assert s.mixture_vector[-1] == 0.8
+    assert s.mixture_vector[8:] == (0.8, 0.0)  # κ, and no semi-Markov tables (K = 0)
     assert s.chain_thresholds == (s.weight + (1 - s.weight) * 0.8, s.weight - s.weight * 0.8)
     bad = json.loads(json.dumps(m))
     bad["mixture"]["epsilon"] = make_model()["mixture"]["epsilon"]  # the iid ε: not a root

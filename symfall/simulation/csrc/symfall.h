@@ -26,20 +26,20 @@ int symfall_coefficients(int discretisation, const double params[5], double coef
 
 /* m trajectories of n velocities into out (m x n, row-major), after burn_in dropped steps.
  * family: 0 uniform, 1 triangular, 2 wigner; mixture = (weight, a1, b1, mode1, a2, b2, mode2,
- * mean, kappa): kappa = 0 is the paper's iid noise; kappa != 0 the regime-switching noise (beyond
- * the paper), whose part choice follows a two-state Markov chain of persistence kappa with
- * stationary share weight of the first part, from the same three doubles per draw
- * (symfall_mixture.h).  Initial values v0, v1, or two draws of the mixture when random_init != 0.
+ * mean, kappa, K, ...): kappa = 0 is the paper's iid noise; kappa != 0 the regime-switching noise
+ * (beyond the paper), whose part choice follows a two-state Markov chain of persistence kappa with
+ * stationary share weight of the first part, from the same three doubles per draw; K = 0, or the
+ * semi-Markov chain's 2L states followed by its tables cont[K] and start[K] (symfall_mixture.h).  Initial values v0, v1, or two draws of the mixture when random_init != 0.
  * symfall_run takes each trajectory's PCG64 state (state_hi, state_lo, inc_hi, inc_lo per
  * trajectory, 4*m words); symfall_simulate seeds trajectory j with
  * numpy.random.PCG64(numpy.random.SeedSequence(seed, spawn_key=(j,))).
  * Returns 0, -1 for bad arguments, or SYMFALL_INTERRUPTED (-2) when symfall_interrupt was
  * called before or during the run (out is then incomplete). */
-int symfall_run(int discretisation, const double params[5], int family, const double mixture[9],
+int symfall_run(int discretisation, const double params[5], int family, const double *mixture,
                 int random_init, double v0, double v1, int64_t burn_in, int64_t n, int64_t m,
                 const uint64_t *states, double *out, int nthreads);
 int symfall_simulate(int discretisation, const double params[5], int family,
-                     const double mixture[9], int random_init, double v0, double v1,
+                     const double *mixture, int random_init, double v0, double v1,
                      int64_t burn_in, int64_t n, int64_t m, uint64_t seed, double *out,
                      int nthreads);
 

@@ -10,7 +10,8 @@
  * mixture, before any noise), then for each step the noise eta_n = V_n - E V (one draw of the
  * mixture, in step order) and v_{n+1} = step(v_{n-1}, v_n, eta_n).  Every loop carries thr, the
  * threshold of the next draw's part choice (symfall_mixture.h: w at a trajectory's start, then
- * the regime-switching chain's; always w for the paper's iid noise).  The first burn_in values
+ * the regime-switching chain's; always w for the paper's iid noise), or the semi-Markov chain's
+ * state (-1 at the start).  The first burn_in values
  * after v_1 are dropped, the next n are written.  Trajectory j reads only its own stream, so the
  * result does not depend on how trajectories are shared among threads.
  *
@@ -260,7 +261,7 @@ static int symfall_trajectories_lanes(const double coef[4], const symfall_mixtur
     double v_prev[SYMFALL_LANES], v_n[SYMFALL_LANES], thr[SYMFALL_LANES];
     int l;
     for (l = 0; l < SYMFALL_LANES; ++l) {
-        thr[l] = mix->weight; /* the chain's stationary start */
+        thr[l] = symfall_chain_start(mix); /* the chain's stationary start */
         if (random_init) {
             v_prev[l] = symfall_mixture_sample(mix, &rng[l], &thr[l]);
             v_n[l] = symfall_mixture_sample(mix, &rng[l], &thr[l]);
@@ -303,7 +304,7 @@ static int symfall_trajectory(const double coef[4], const symfall_mixture *mix, 
                                double v0, double v1, int64_t burn_in, int64_t n,
                                symfall_pcg64 *rng, double *out)
 {
-    double v_prev, v_n, thr = mix->weight; /* the chain's stationary start */
+    double v_prev, v_n, thr = symfall_chain_start(mix); /* the chain's stationary start */
     if (random_init) {
         v_prev = symfall_mixture_sample(mix, rng, &thr);
         v_n = symfall_mixture_sample(mix, rng, &thr);
@@ -385,7 +386,7 @@ static void *symfall_thread(void *job)
 }
 #endif
 
-static int symfall_run_jobs(const double coef[4], int family, const double mixture[9],
+static int symfall_run_jobs(const double coef[4], int family, const double *mixture,
                             int random_init, double v0, double v1, int64_t burn_in, int64_t n,
                             int64_t m, const uint64_t *states, uint64_t seed, double *out,
                             int nthreads)
@@ -457,7 +458,7 @@ static int symfall_run_jobs(const double coef[4], int family, const double mixtu
     return 0;
 }
 
-int symfall_run(int discretisation, const double params[5], int family, const double mixture[9],
+int symfall_run(int discretisation, const double params[5], int family, const double *mixture,
                 int random_init, double v0, double v1, int64_t burn_in, int64_t n, int64_t m,
                 const uint64_t *states, double *out, int nthreads)
 {
@@ -470,7 +471,7 @@ int symfall_run(int discretisation, const double params[5], int family, const do
 }
 
 int symfall_simulate(int discretisation, const double params[5], int family,
-                     const double mixture[9], int random_init, double v0, double v1,
+                     const double *mixture, int random_init, double v0, double v1,
                      int64_t burn_in, int64_t n, int64_t m, uint64_t seed, double *out,
                      int nthreads)
 {

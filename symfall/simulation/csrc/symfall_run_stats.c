@@ -15,14 +15,14 @@
  * The velocities are those of symfall_run, bit for bit: the same draws in the same order, the
  * same step.  v_state = (v_prev, v_n, thr): (v_prev, v_n) start as (v0, v1), or two draws of the
  * mixture with random_init, and end as the last two velocities; thr is the next draw's part
- * threshold (symfall_mixture.h), any value outside [0, 1] (e.g. -1) at a trajectory's start, and
+ * threshold (symfall_mixture.h; the semi-Markov chain's state), -1 at a trajectory's start, and
  * ends as the next one's; state ends as the generator after the last draw, so a later
  * call continues the trajectory (random_init = 0, burn_in = 0).  keep: NULL, or n doubles that
  * receive the kept velocities (then the blocks are simulated there instead of in scratch), for a
  * later pass over them.  Returns 0, -1 for bad arguments, SYMFALL_INTERRUPTED (the stop flag is
  * read before each block). */
 int symfall_run_stats(int discretisation, const double params[5], int family,
-                      const double mixture[9], int random_init, double v_state[3], int64_t burn_in,
+                      const double *mixture, int random_init, double v_state[3], int64_t burn_in,
                       int64_t n, uint64_t state[4], double *scratch, double *keep,
                       symfall_stats *s)
 {
@@ -42,8 +42,8 @@ int symfall_run_stats(int discretisation, const double params[5], int family,
     rng.state_lo = state[1];
     rng.inc_hi = state[2];
     rng.inc_lo = state[3];
-    if (!(thr >= 0.0 && thr <= 1.0)) {
-        thr = mix.weight; /* the chain's stationary start */
+    if (mix.n_states > 0 ? !(thr >= 0.0 && thr < (double)mix.n_states) : !(thr >= 0.0 && thr <= 1.0)) {
+        thr = symfall_chain_start(&mix); /* the chain's stationary start */
     }
     if (random_init) {
         v_prev = symfall_mixture_sample(&mix, &rng, &thr);

@@ -503,7 +503,7 @@ void symfall_stats_histogram(const double *x, int64_t n, const double *edges, in
                              int64_t *counts);
 /* One trajectory simulated in blocks and fed to s, keeping none (symfall_run_stats.c). */
 int symfall_run_stats(int discretisation, const double params[5], int family,
-                      const double mixture[9], int random_init, double v_state[3], int64_t burn_in,
+                      const double *mixture, int random_init, double v_state[3], int64_t burn_in,
                       int64_t n, uint64_t state[4], double *scratch, double *keep,
                       symfall_stats *s);
 
