@@ -73,6 +73,10 @@ def add_fit_arguments(p) -> None:
                         "(default), Otsu's threshold alone, or a threshold V (velocity)")
     add("--discretisation", choices=("paper", "consistent"), default=d.discretisation,
                    help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
+    add("--chain", choices=("markov", "semi-markov"), default=d.chain,
+                   help="the regimes' chain recorded beside the two-state one: semi-markov also "
+                        "estimates the parts' dwell laws (parts.dwell, for match --noise "
+                        f"semi-markov; default {d.chain})")
     add("--replicates", metavar="B", type=int, default=d.replicates,
                    help=f"bootstrap replicates of the 95%% intervals (default {d.replicates}; 0: none)")
     add("--seed", metavar="S", type=int, default=d.seed,
@@ -87,7 +91,7 @@ def fit_options(args):
                       tracking_noise=args.tracking_noise, smooth=args.smooth,
                       standardize=args.standardize, debias=args.debias, split=args.split,
                       discretisation=args.discretisation, replicates=args.replicates,
-                      seed=args.seed).checked()
+                      seed=args.seed, chain=args.chain).checked()
 
 
 def register(subparsers) -> None:

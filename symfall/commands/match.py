@@ -16,7 +16,10 @@ Two forms:
   ``--noise markov`` (beyond the paper, docs/paper.md §7): the noise's part follows a two-state Markov
   chain with the fit's persistence κ (``parts.chain.kappa``, or ``--kappa K``); the mixture gains
   ``noise`` and ``chain`` and ε solves the generalised ε equation γ(0) = σ_η² for κ and the
-  persistent share r of σ_η².  ``--noise iid`` (default) is the paper's model.
+  persistent share r of σ_η².  ``--noise semi-markov``: the explicit-duration chain whose
+  sojourns follow the fit's dwell laws (``parts.dwell``, written by ``symfall fit --chain
+  semi-markov``); the weight is the chain's stationary share of the low part and ε solves
+  γ(0) = σ_η² for the chain's autocovariance.  ``--noise iid`` (default) is the paper's model.
 """
 
 from __future__ import annotations
@@ -64,9 +67,10 @@ def register(subparsers) -> None:
     p.add_argument("--discretisation", choices=("paper", "consistent"), default=None,
                    help="with --model: the soft-Lasso discretisation ε is solved for (default the "
                         "model's)")
-    p.add_argument("--noise", choices=("iid", "markov"), default=None,
-                   help="with --model: the paper's iid noise (default) or the regime-switching "
-                        "chain over the parts (beyond the paper)")
+    p.add_argument("--noise", choices=("iid", "markov", "semi-markov"), default=None,
+                   help="with --model: the paper's iid noise (default), the regime-switching "
+                        "chain over the parts, or the explicit-duration chain of the fit's "
+                        "dwell laws (both beyond the paper)")
     p.add_argument("--kappa", type=float, metavar="K",
                    help="with --noise markov: the chain's persistence κ (default the fit's "
                         "parts.chain.kappa)")
@@ -162,5 +166,10 @@ def _run_model(args) -> int:
             chain = mixture["chain"]
             print(f"regime-switching noise: κ = {chain['kappa']:.6g} (p = {chain['p']:.4g}, "
                   f"q = {chain['q']:.4g} per step), r = {chain['r']:.4g}")
+        if mixture.get("noise") == "semi-markov":
+            chain = mixture["chain"]
+            print(f"semi-Markov noise: mean gap {chain['gaps'].get('mean', float('nan')):.4g}, "
+                  f"mean burst {chain['bursts'].get('mean', float('nan')):.4g} steps, "
+                  f"r = {chain['r']:.4g}")
         print(f"wrote mixture to {path}", file=sys.stderr)
     return 0

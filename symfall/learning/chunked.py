@@ -57,6 +57,9 @@ def _checked(options: FitOptions | None, keywords: dict) -> FitOptions:
     if options is not None and keywords:
         raise SymfallError("give the fit's options either as FitOptions or as keywords, not both")
     options = (options or FitOptions(**keywords)).checked()
+    if options.chain != "markov":
+        raise SymfallError("the chunked fit records the two-state chain only; fit without "
+                           "--chunk for --chain semi-markov")
     if options.smooth is not None:
         raise SymfallError("the chunked fit does not smooth (it removes the tracking noise from "
                            "the moments instead); drop smooth, or fit without --chunk")

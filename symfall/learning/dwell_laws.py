@@ -18,11 +18,14 @@ longer than the longest of the fit's sample, which a prediction of a longer (or 
 must allow; the geometric tail is the law of constant hazard, the two-state chain's, so it adds
 one parameter and nothing beyond the data's memory.
 
-The test of the geometric law (:func:`geometric_test`): the geometric law (the two-state chain's,
-p = 1/mean by maximum likelihood) is nested in this one (pmf = p(1 − p)^{d−1}, ρ = 1 − p), so
-2 (ℓ_pmf − ℓ_geometric) is asymptotically χ² with L − 1 degrees of freedom (L − 1 pmf entries and
-ρ against p); ``geometric`` is False when its p-value is below :data:`GEOMETRIC_LEVEL` for either
-part.  Durations in steps.
+The test of the geometric law (:func:`geometric_test`): Pearson's χ² of the geometric law (the
+two-state chain's, p = 1/mean by maximum likelihood) on k = min(10, max(3, ⌊n/5⌋)) bins of about
+equal probability under it (edges at its quantiles, the bins' probabilities exact for the discrete
+law), k − 2 degrees of freedom (one parameter estimated): the expected counts stay near n/k ≥ 5
+however few the sojourns, where a likelihood ratio against the empirical pmf would have as many
+degrees of freedom as distinct durations and no χ² law.  ``geometric`` is False when its p-value
+is below :data:`GEOMETRIC_LEVEL` for either part.  The test also records the sample's coefficient
+of variation beside the geometric law's √(1 − p).  Durations in steps.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import numpy as np
 from ..errors import SymfallError
 
 __all__ = ["GEOMETRIC_LEVEL", "MIN_SOJOURNS", "sojourns", "estimate_law", "geometric_test",
-           "estimate_dwell_laws"]
+           "estimate_dwell_laws", "dwell_record"]
 
 #: The level of the test of the geometric law.
 GEOMETRIC_LEVEL = 0.01
@@ -79,31 +82,30 @@ def estimate_law(durations) -> dict:
             "cv": float(d.std() / d.mean()) if n > 1 else None}
 
 
-def _loglik_law(d: np.ndarray, law: dict) -> float:
-    """ℓ of durations ``d`` under a law of :func:`estimate_law` (module docstring)."""
-    L, rho = law["tail_start"], law["tail_ratio"]
-    pmf = np.asarray(law["pmf"], dtype=float)
-    head = d[d < L]
-    tail = d[d >= L]
-    ell = float(np.sum(np.log(pmf[head - 1])))
-    if tail.size:
-        ell += tail.size * math.log(tail.size / d.size) + tail.size * math.log(1 - rho)
-        ell += float(np.sum(tail - L)) * (math.log(rho) if rho > 0 else 0.0)
-    return ell
-
-
-def geometric_test(durations, law: dict | None = None) -> dict:
-    """The likelihood-ratio test of the geometric law against ``law`` (module docstring):
-    ``statistic``, ``df``, ``p_value`` and the geometric law's ``p``."""
+def geometric_test(durations) -> dict:
+    """Pearson's χ² test of the geometric law on ``durations`` (module docstring):
+    ``statistic``, ``df``, ``p_value``, ``bins``, the geometric law's ``p`` and its ``cv``."""
     from scipy.stats import chi2
 
     d = np.asarray(durations, dtype=np.int64)
-    law = law or estimate_law(d)
+    n = d.size
     p = 1.0 / float(d.mean())
-    ell_geo = d.size * math.log(p) + float(np.sum(d - 1)) * (math.log1p(-p) if p < 1 else 0.0)
-    stat = max(0.0, 2.0 * (_loglik_law(d, law) - ell_geo))
-    df = max(1, law["tail_start"] - 1)
-    return {"statistic": stat, "df": int(df), "p_value": float(chi2.sf(stat, df)), "p": p}
+    k = min(10, max(3, n // 5))
+    q = 1.0 - p
+    # edges e_i: the smallest durations with P(D <= e_i) >= i/k (P(D <= e) = 1 - q^e)
+    edges = [0]
+    for i in range(1, k):
+        e = max(edges[-1] + 1, math.ceil(math.log1p(-i / k) / math.log(q)) if q > 0 else 1)
+        edges.append(e)
+    edges = sorted(set(edges))
+    cdf = np.asarray([1.0 - q ** e for e in edges[1:]] + [1.0])
+    expected = n * np.diff(np.r_[0.0, cdf])
+    observed = np.diff(np.r_[0, np.searchsorted(np.sort(d), edges[1:], side="right"), n])
+    bins = expected.size
+    stat = float(np.sum((observed - expected) ** 2 / expected))
+    df = max(1, bins - 2)
+    return {"statistic": stat, "df": int(df), "p_value": float(chi2.sf(stat, df)),
+            "bins": int(bins), "p": p, "cv": math.sqrt(q)}
 
 
 def estimate_dwell_laws(trajectories, threshold: float) -> dict:
@@ -114,7 +116,16 @@ def estimate_dwell_laws(trajectories, threshold: float) -> dict:
     out: dict = {"estimator": _ESTIMATOR, "level": GEOMETRIC_LEVEL}
     for name, d in (("gaps", gaps), ("bursts", bursts)):
         law = estimate_law(d)
-        out[name] = {**law, "geometric_test": geometric_test(d, law)}
+        out[name] = {**law, "geometric_test": geometric_test(d)}
     out["geometric"] = bool(all(out[k]["geometric_test"]["p_value"] >= GEOMETRIC_LEVEL
                                 for k in ("gaps", "bursts")))
     return out
+
+
+def dwell_record(trajectories, threshold: float) -> dict:
+    """``{"dwell": …}`` (:func:`estimate_dwell_laws`) for the model file's ``parts``, or
+    ``{"dwell_error": why}`` when a part has too few sojourns."""
+    try:
+        return {"dwell": estimate_dwell_laws(trajectories, threshold)}
+    except SymfallError as exc:
+        return {"dwell_error": str(exc)}

@@ -36,6 +36,7 @@ from .lasso import LassoFit, penalized_fit
 from .library import FIXED_TERM, TERM_SETS, library_matrix, minimum_samples
 from .moments import Corrected, LibraryMoments, library_moments
 from .options import FitOptions
+from .dwell_laws import dwell_record
 from .regimes import estimate_chain
 from .soft_lasso import paper_refit, soft_lasso_diagnostics
 from .stationarity import MIN_TRAJECTORY, stationarity
@@ -318,6 +319,8 @@ def _parts(series: Series, d: Derivatives, options: FitOptions, noise: NoiseMode
     parts = two_parts(d.v, *((None, split) if isinstance(split, str) else (split,)))
     parts = correct_parts(parts, noise)
     parts.update(chain_record(lambda: estimate_chain(series, noise, parts["weight"])))
+    if options.chain == "semi-markov":
+        parts.update(dwell_record([series.v[s] for s in series.segments()], parts["threshold"]))
     return parts
 
 

@@ -20,6 +20,8 @@ from ..vocabulary import DEFAULT_REPLICATES, DEFAULT_SEED, DISCRETISATIONS
 
 __all__ = ["FitOptions", "READING_OPTIONS", "TERM_SET_NAMES", "split_options"]
 
+#: The regimes' chains the fit can record (:attr:`FitOptions.chain`).
+CHAINS: tuple[str, ...] = ("markov", "semi-markov")
 #: The term sets (:data:`symfall.learning.library.TERM_SETS`).
 TERM_SET_NAMES: tuple[str, ...] = ("paper", "all")
 
@@ -63,6 +65,12 @@ class FitOptions:
         Bootstrap replicates of the 95 % intervals (0: none).
     seed : int
         Seed of the intervals' bootstrap (PCG64): the same seed, the same intervals.
+    chain : {"markov", "semi-markov"}
+        The regimes' chain the fit records beside ``parts.chain`` (the two-state chain, always):
+        ``"semi-markov"`` also estimates each part's dwell law from the split's labels and tests
+        the geometric law against it (``parts.dwell``, :mod:`symfall.learning.dwell_laws`), for
+        ``symfall match --noise semi-markov``.  The default, ``"markov"``, is the chain that the
+        out-of-sample validation (the report's §8) does not find worse on the benchmark.
     """
 
     terms: str = "paper"
@@ -77,6 +85,7 @@ class FitOptions:
     solver: str = "CLARABEL"
     replicates: int = DEFAULT_REPLICATES
     seed: int = DEFAULT_SEED
+    chain: str = "markov"
     _checked: bool = field(default=False, repr=False, compare=False)
 
     @classmethod
@@ -116,6 +125,8 @@ class FitOptions:
         _check_int(self.replicates, "replicates", 0, allowed=lambda r: r == 0 or r >= 20)
         _check_int(self.seed, "seed", 0)
         split = _split(self.split)
+        if self.chain not in CHAINS:
+            raise SymfallError(f"unknown chain {self.chain!r}; choose one of {', '.join(CHAINS)}")
         return dataclasses.replace(self, alpha=alpha, constraint=constraint_mode(self.constraint),
                                    tracking_noise=noise, smooth=smooth, split=split,
                                    _checked=True)
@@ -127,7 +138,7 @@ class FitOptions:
                 "tracking_noise": o.tracking_noise.text(),
                 "smooth": list(o.smooth) if o.smooth else None, "standardize": o.standardize,
                 "debias": o.debias, "split": o.split, "discretisation": o.discretisation,
-                "replicates": o.replicates, "seed": o.seed}
+                "replicates": o.replicates, "seed": o.seed, "chain": o.chain}
 
 
 def _split(value):

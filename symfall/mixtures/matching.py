@@ -410,8 +410,10 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
     kappa = r = 0.0
     record: dict = {}
     if chain is not None and chain.get("kind") == "semi-markov":
-        solution, record, extra = _semi_markov_epsilon(mix, omega2, lam, k2, discretisation,
-                                                       chain)
+        from .semi_markov import semi_markov_mixture
+
+        solution, record, extra = semi_markov_mixture(mix, omega2, lam, k2, discretisation,
+                                                      chain)
     else:
         if chain is not None:
             params = chain_parameters(mix.weight, chain.get("kappa"))
@@ -428,26 +430,6 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
         **extra,
         "epsilon": {**solution.to_dict(), **record},
     }
-
-
-def _semi_markov_epsilon(mix: Superposition, omega2: float, lam: float, k2: float,
-                         discretisation: str, chain: Mapping) -> tuple:
-    """(ε's solution, its record, the mixture's ``noise`` and ``chain`` keys) of the semi-Markov
-    chain ``chain`` (its ``gaps`` and ``bursts`` laws, :mod:`symfall.mixtures.semi_markov`),
-    whose stationary share of the low part must be the superposition's weight."""
-    from .chain import persistent_share
-    from .semi_markov import chain_tables, solve_semi_markov_epsilon
-
-    tables = chain_tables(chain.get("gaps"), chain.get("bursts"))
-    if not math.isclose(tables.low_share, mix.weight, rel_tol=1e-9, abs_tol=1e-12):
-        raise SymfallError(f"the semi-Markov chain's stationary share of the low part, "
-                           f"{tables.low_share:.12g}, is not the superposition's weight "
-                           f"{mix.weight:.12g}")
-    solution, record = solve_semi_markov_epsilon(omega2, lam, k2, discretisation, tables, mix)
-    body = {k: v for k, v in chain.items() if k not in ("kappa", "p", "q")}
-    return solution, record, {"noise": "semi-markov",
-                              "chain": {**body, "r": persistent_share(mix),
-                                        "low_share": tables.low_share}}
 
 
 def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:

@@ -51,7 +51,7 @@ from ..errors import SymfallError
 
 __all__ = ["DwellLaw", "dwell_law", "ChainTables", "chain_tables", "chain_states",
            "indicator_autocovariance", "stationary_share", "drive_autocorrelation",
-           "solve_semi_markov_epsilon"]
+           "solve_semi_markov_epsilon", "semi_markov_mixture"]
 
 #: The longest table a law may have (entries of ``pmf``): the chain has 2(L) states.
 MAX_TABLE = 1 << 16
@@ -247,3 +247,22 @@ def solve_semi_markov_epsilon(omega2: float, lam: float, k2: float, disc: str,
 
     return solve_drive_epsilon(omega2, lam, k2, disc, drive_autocorrelation(tables, mix),
                                persistent_share(mix))
+
+
+def semi_markov_mixture(mix, omega2: float, lam: float, k2: float, discretisation: str,
+                        chain: Mapping) -> tuple:
+    """(ε's solution, its record, the mixture's ``noise`` and ``chain`` keys) of the semi-Markov
+    chain ``chain`` (its ``gaps`` and ``bursts`` laws) for the superposition ``mix``, whose
+    weight must be the chain's stationary share of the low part."""
+    from .chain import persistent_share
+
+    tables = chain_tables(chain.get("gaps"), chain.get("bursts"))
+    if not math.isclose(tables.low_share, mix.weight, rel_tol=1e-9, abs_tol=1e-12):
+        raise SymfallError(f"the semi-Markov chain's stationary share of the low part, "
+                           f"{tables.low_share:.12g}, is not the superposition's weight "
+                           f"{mix.weight:.12g}")
+    solution, record = solve_semi_markov_epsilon(omega2, lam, k2, discretisation, tables, mix)
+    body = {k: v for k, v in chain.items() if k not in ("kappa", "p", "q")}
+    return solution, record, {"noise": "semi-markov",
+                              "chain": {**body, "r": persistent_share(mix),
+                                        "low_share": tables.low_share}}

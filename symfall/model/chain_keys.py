@@ -4,6 +4,13 @@
 ``symfall match --noise markov``): the chain's persistence κ, admissible for the weight w it goes
 with (max(−w/(1−w), −(1−w)/w) ≤ κ < 1), p = (1 − w)(1 − κ) and q = w(1 − κ) probabilities
 [per step], an estimator name.  A file without these keys is the paper's iid model.
+
+The explicit-duration chain (``mixture.noise`` "semi-markov", ``symfall match --noise
+semi-markov``; the fit's laws in ``parts.dwell``, ``symfall fit --chain semi-markov``):
+``gaps`` and ``bursts``, each a dwell law, ``pmf`` (P(D = d) for d = 1 … L − 1 [steps]: 1 to
+65536 probabilities summing to at most 1, the last > 0 when they sum to 1) and ``tail_ratio``
+(the geometric tail's ratio, in [0, 1)); its stationary share of the low part is the mixture's
+weight (checked where the simulator reads it, :func:`symfall.simulation.setup.dwell_tables`).
 """
 
 from __future__ import annotations
@@ -16,8 +23,11 @@ from ..errors import SymfallError
 
 __all__ = ["NOISES", "check_chain_keys"]
 
-#: ``mixture.noise``: the paper's iid draw, or the two-state chain over the parts.
-NOISES = ("iid", "markov")
+#: ``mixture.noise``: the paper's iid draw, the two-state chain over the parts, or the
+#: explicit-duration chain.
+NOISES = ("iid", "markov", "semi-markov")
+#: The longest pmf of a dwell law (entries).
+MAX_PMF = 1 << 16
 
 
 def _number(x: Any) -> bool:
@@ -45,11 +55,47 @@ def _check_chain(chain: Any, weight: Any, where: str) -> None:
                                f"(expected {value:.6g})")
 
 
+def _check_law(law: Any, where: str) -> None:
+    """One dwell law: ``pmf`` a list of probabilities (sum ≤ 1), ``tail_ratio`` in [0, 1)."""
+    if not isinstance(law, Mapping):
+        raise SymfallError(f"{where} is not an object with pmf and tail_ratio")
+    pmf = law.get("pmf")
+    if not isinstance(pmf, list) or not 1 <= len(pmf) <= MAX_PMF:
+        raise SymfallError(f"{where}.pmf must be a list of 1 to {MAX_PMF} probabilities")
+    for d, x in enumerate(pmf, start=1):
+        if not (_number(x) and 0 <= x <= 1):
+            raise SymfallError(f"{where}.pmf[{d - 1}] (P(D = {d})) is {x!r}, not a number in "
+                               "[0, 1]")
+    total = math.fsum(pmf)
+    if total > 1 + 1e-9:
+        raise SymfallError(f"{where}.pmf sums to {total:.12g}, more than 1")
+    if total >= 1 and pmf[-1] == 0:
+        raise SymfallError(f"{where}.pmf sums to 1 but its last entry is 0 (drop the trailing "
+                           "zeros)")
+    rho = law.get("tail_ratio")
+    if not (_number(rho) and 0 <= rho < 1):
+        raise SymfallError(f"{where}.tail_ratio is {rho!r}, not a number in [0, 1)")
+
+
+def _check_dwell(dwell: Any, where: str) -> None:
+    """A semi-Markov chain's object: its ``gaps`` and ``bursts`` laws."""
+    if not isinstance(dwell, Mapping):
+        raise SymfallError(f"{where} is not an object")
+    for key in ("gaps", "bursts"):
+        if key not in dwell:
+            raise SymfallError(f"{where}.{key} (the dwell law of the "
+                               f"{'low' if key == 'gaps' else 'high'} part) is missing")
+        _check_law(dwell[key], f"{where}.{key}")
+
+
 def check_chain_keys(obj: Mapping, source: str) -> None:
-    """``parts.chain`` if present; ``mixture.noise`` in NOISES and, for markov, ``mixture.chain``."""
+    """``parts.chain`` and ``parts.dwell`` if present; ``mixture.noise`` in NOISES and, for
+    markov and semi-markov, ``mixture.chain``."""
     parts = obj.get("parts")
     if isinstance(parts, Mapping) and "chain" in parts:
         _check_chain(parts["chain"], parts.get("weight"), f"{source}: parts.chain")
+    if isinstance(parts, Mapping) and "dwell" in parts:
+        _check_dwell(parts["dwell"], f"{source}: parts.dwell")
     mixture = obj.get("mixture")
     if not isinstance(mixture, Mapping):
         return
@@ -60,3 +106,8 @@ def check_chain_keys(obj: Mapping, source: str) -> None:
         if "chain" not in mixture:
             raise SymfallError(f"{source}: mixture.noise is 'markov' but mixture.chain is missing")
         _check_chain(mixture["chain"], mixture.get("weight"), f"{source}: mixture.chain")
+    if noise == "semi-markov":
+        if "chain" not in mixture:
+            raise SymfallError(f"{source}: mixture.noise is 'semi-markov' but mixture.chain is "
+                               "missing")
+        _check_dwell(mixture["chain"], f"{source}: mixture.chain")

@@ -24,7 +24,8 @@ from typing import Any, Callable, Iterator, Mapping
 from ..errors import SymfallError
 
 __all__ = ["Rule", "NUMBER_RULES", "FINITE", "FINITE_OR_NULL", "POSITIVE", "POSITIVE_OR_NULL",
-           "NON_NEGATIVE", "NON_NEGATIVE_OR_NULL", "FRACTION", "COUNT", "PAIR", "PAIR_OR_NULL",
+           "NON_NEGATIVE", "NON_NEGATIVE_OR_NULL", "FRACTION", "RATIO", "COUNT", "PAIR",
+           "PAIR_OR_NULL",
            "WINDOW_ORDER",
            "check_finite_everywhere", "check_numbers", "check_parts"]
 
@@ -66,6 +67,7 @@ POSITIVE_OR_NULL = Rule("a positive finite number or null", POSITIVE.test, null=
 NON_NEGATIVE = Rule("a finite number >= 0", _number(lambda x: x >= 0))
 NON_NEGATIVE_OR_NULL = Rule("a finite number >= 0 or null", NON_NEGATIVE.test, null=True)
 FRACTION = Rule("a number in (0, 1)", _number(lambda x: 0 < x < 1))
+RATIO = Rule("a number in [0, 1)", _number(lambda x: 0 <= x < 1))
 COUNT = Rule("an integer >= 0", lambda x: isinstance(x, int) and not isinstance(x, bool)
              and x >= 0)
 PAIR = Rule("a pair [min, max] of finite numbers with min <= max",
@@ -109,6 +111,13 @@ NUMBER_RULES: dict[str, Rule] = {
     "parts.var1_raw": POSITIVE,
     "parts.var2_raw": POSITIVE,
     "parts.noise_variance": NON_NEGATIVE,
+    "parts.dwell.*.tail_ratio": RATIO,  # the semi-Markov chain's dwell laws (gaps, bursts)
+    "parts.dwell.*.n": COUNT,
+    "parts.dwell.*.tail_start": COUNT,
+    "mixture.chain.*.tail_ratio": RATIO,
+    "mixture.chain.low_share": FRACTION,
+    "mixture.epsilon.lags": COUNT,
+    "mixture.epsilon.truncation_bound": NON_NEGATIVE,
     "tracking_noise.sigma": NON_NEGATIVE,
     "tracking_noise.sigma_se": NON_NEGATIVE_OR_NULL,
     "tracking_noise.variance": NON_NEGATIVE,

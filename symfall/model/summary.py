@@ -121,7 +121,25 @@ def _summary_equation(coefs: Mapping) -> list[str]:
 def _summary_params(params: Mapping, parts: Mapping, vunit: str) -> list[str]:
     """The ``params`` and ``parts`` lines: v̄, σ², λ [1/step], ω² [1/step²], c, d, k², the split."""
     lam, om = params.get("lam"), params.get("omega2")
-    return [*_lines_params(params, parts, vunit, lam, om), *_chain_line(parts.get("chain"), "")]
+    return [*_lines_params(params, parts, vunit, lam, om), *_chain_line(parts.get("chain"), ""),
+            *_dwell_line(parts.get("dwell"), "")]
+
+
+def _dwell_line(dwell, label: str) -> list[str]:
+    """The semi-Markov chain's line (beyond the paper): each part's dwell law's table length and
+    tail, and the fit's test of the geometric law."""
+    if not isinstance(dwell, Mapping):
+        return []
+    laws = []
+    for key in ("bursts", "gaps"):
+        law = dwell.get(key) if isinstance(dwell.get(key), Mapping) else {}
+        pmf = law.get("pmf") if isinstance(law.get("pmf"), list) else []
+        test = law.get("geometric_test") if isinstance(law.get("geometric_test"), Mapping) \
+            else {}
+        p = f", geometric p = {_num(test.get('p_value'), 3)}" if test else ""
+        laws.append(f"{key}: pmf to {len(pmf)} steps, tail ratio "
+                    f"{_num(law.get('tail_ratio'), 4)}{p}")
+    return [f"{label:<11}dwell laws (semi-Markov, beyond the paper): " + "; ".join(laws)]
 
 
 def _chain_line(chain, label: str) -> list[str]:
@@ -262,6 +280,7 @@ def _summary_mixture(d: Mapping) -> list[str]:
         f"           mean = {_num(mix.get('mean'))}, variance = {_num(mix.get('variance'))}, "
         f"k2 = {_num(mix.get('k2'))}",
         *(_chain_line(mix.get("chain"), "noise") if mix.get("noise") == "markov" else []),
+        *(_dwell_line(mix.get("chain"), "noise") if mix.get("noise") == "semi-markov" else []),
         *_summary_epsilon(mix.get("epsilon"), d.get("discretisation"))]
 
 
