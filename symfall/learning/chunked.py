@@ -41,6 +41,7 @@ from ..series.streaming import open_stream
 from .chunked_parts import mean_var, part_moments, sorted_rows, stream_parts
 from .chunked_rows import block_length_of, block_sums_of, row_sums
 from .chunked_stationarity import MEMORY_SAMPLES, stream_stationarity
+from .dwell_laws import dwell_record
 from .estimator import FitResult, chain_record, correct_parts, fit_statistics
 from .intervals import intervals_from_blocks
 from .library import TERM_SETS, minimum_samples
@@ -57,9 +58,6 @@ def _checked(options: FitOptions | None, keywords: dict) -> FitOptions:
     if options is not None and keywords:
         raise SymfallError("give the fit's options either as FitOptions or as keywords, not both")
     options = (options or FitOptions(**keywords)).checked()
-    if options.chain != "markov":
-        raise SymfallError("the chunked fit records the two-state chain only; fit without "
-                           "--chunk for --chain semi-markov")
     if options.smooth is not None:
         raise SymfallError("the chunked fit does not smooth (it removes the tracking noise from "
                            "the moments instead); drop smooth, or fit without --chunk")
@@ -81,6 +79,9 @@ def _parts(stream, options: FitOptions, noise, size: int) -> dict:
     first = innovation_lengths([stream.n])[0]
     parts.update(chain_record(lambda: estimate_chain_of([stream.read(0, first)], stream.dt,
                                                         noise, parts["weight"])))
+    if options.chain == "semi-markov":  # the sojourns of the whole trajectory, chunk by chunk
+        chunks = (stream.read(lo, min(stream.n, lo + size)) for lo in range(0, stream.n, size))
+        parts.update(dwell_record([chunks], parts["threshold"]))
     return parts
 
 

@@ -47,21 +47,42 @@ _ESTIMATOR = ("empirical pmf of the uncensored sojourns of the split's labels, g
               "(maximum likelihood) over the longest tenth")
 
 
+def _runs(high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lengths, labels) of the maximal runs of a boolean array, in order."""
+    starts = np.r_[0, np.flatnonzero(np.diff(high.astype(np.int8))) + 1]
+    return np.diff(np.r_[starts, high.size]), high[starts]
+
+
 def sojourns(trajectories, threshold: float) -> tuple[np.ndarray, np.ndarray]:
     """(gaps, bursts): the uncensored sojourn lengths [steps] of the low (v <= threshold) and the
-    high labels, pooled over the trajectories (a list of arrays)."""
-    gaps, bursts = [], []
+    high labels, pooled over the trajectories: each an array, or an iterable of consecutive
+    chunks of one trajectory (arrays; a run that goes on from one chunk into the next is one)."""
+    lengths, labels = [], []
     for x in trajectories:
-        high = np.asarray(x, dtype=float).ravel() > threshold
-        if high.size == 0:
-            continue
-        starts = np.r_[0, np.flatnonzero(np.diff(high.astype(np.int8))) + 1]
-        lengths = np.diff(np.r_[starts, high.size])[1:-1]
-        kind = high[starts][1:-1]
-        gaps.append(lengths[~kind])
-        bursts.append(lengths[kind])
-    cat = (lambda a: np.concatenate(a).astype(np.int64) if a else np.zeros(0, dtype=np.int64))
-    return cat(gaps), cat(bursts)
+        chunks = [x] if isinstance(x, np.ndarray) else x
+        runs, kinds, open_run = [], [], None  # open_run: (label, length) of the last run so far
+        for chunk in chunks:
+            high = np.asarray(chunk, dtype=float).ravel() > threshold
+            if high.size == 0:
+                continue
+            n, k = _runs(high)
+            if open_run is not None and bool(k[0]) == open_run[0]:
+                n = np.r_[n[0] + open_run[1], n[1:]]
+            elif open_run is not None:
+                runs.append(open_run[1])
+                kinds.append(open_run[0])
+            runs.extend(n[:-1].tolist())
+            kinds.extend(k[:-1].tolist())
+            open_run = (bool(k[-1]), int(n[-1]))
+        if open_run is not None:
+            runs.append(open_run[1])
+            kinds.append(open_run[0])
+        lengths.append(np.asarray(runs[1:-1], dtype=np.int64))
+        labels.append(np.asarray(kinds[1:-1], dtype=bool))
+    if not lengths:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    d, k = np.concatenate(lengths), np.concatenate(labels)
+    return d[~k], d[k]
 
 
 def estimate_law(durations) -> dict:

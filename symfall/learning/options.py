@@ -69,8 +69,10 @@ class FitOptions:
         The regimes' chain the fit records beside ``parts.chain`` (the two-state chain, always):
         ``"semi-markov"`` also estimates each part's dwell law from the split's labels and tests
         the geometric law against it (``parts.dwell``, :mod:`symfall.learning.dwell_laws`), for
-        ``symfall match --noise semi-markov``.  The default, ``"markov"``, is the chain that the
-        out-of-sample validation (the report's §8) does not find worse on the benchmark.
+        ``symfall match --noise semi-markov``; ``"markov"`` records the two-state chain alone.
+        The default is ``"semi-markov"``: out of sample (the report's §8) the semi-Markov model
+        is closer to the shipped benchmark's held-out part than the two-state chain's on every
+        row but one, a tie (docs/paper.md §7).
     """
 
     terms: str = "paper"
@@ -85,7 +87,7 @@ class FitOptions:
     solver: str = "CLARABEL"
     replicates: int = DEFAULT_REPLICATES
     seed: int = DEFAULT_SEED
-    chain: str = "markov"
+    chain: str = "semi-markov"
     _checked: bool = field(default=False, repr=False, compare=False)
 
     @classmethod

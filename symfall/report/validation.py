@@ -1,15 +1,18 @@
-r"""Out-of-sample validation of the iid and the regime-switching models (the report's §8).
+r"""Out-of-sample validation of the iid, the regime-switching and the semi-Markov models (§8).
 
 Each trajectory of the series is cut in two: the first :data:`TRAIN_SHARE` of its samples is
 the *training* part, the rest the *held-out* part.  The whole method runs on the training parts
 alone: the fit (:func:`symfall.learning.estimator.estimate`, the report's fit options, no
-intervals), its split (the threshold of every statistic below), its regimes' chain, the
-section's superposition (:data:`symfall.report.bursts.BURST_FAMILIES`, moment matched), its ε
-for the iid noise and for the regime-switching noise.  Each model then predicts the held-out
-part: ``runs`` simulated series, each with the held-out trajectories' lengths (random initial
-values, 1000 burn-in steps dropped; the report's stream ``validation`` (k, i)
-(:data:`symfall.report.settings.STREAMS`) for model
-k = 0 (iid), 1 (regime-switching) and series i).
+intervals; ``chain="semi-markov"``, so that it records the parts' dwell laws too), its split
+(the threshold of every statistic below), its regimes' chain, its dwell laws, the section's
+superposition (:data:`symfall.report.bursts.BURST_FAMILIES`, moment matched), its ε for the iid
+noise, for the regime-switching noise and for the semi-Markov noise (the explicit-duration chain
+of the training part's dwell laws, :mod:`symfall.mixtures.semi_markov`; its weight the chain's
+stationary share; left out, with the reason, when a part has too few sojourns).  Each model then
+predicts the held-out part: ``runs`` simulated series, each with the held-out trajectories'
+lengths (random initial values, 1000 burn-in steps dropped; the report's stream ``validation``
+(k, i) (:data:`symfall.report.settings.STREAMS`) for model k = 0 (iid), 1 (regime-switching),
+2 (semi-Markov) and series i).
 
 The statistics (:mod:`symfall.patterns.dwell`), of the held-out data and of each simulated
 series: the burst rate (per 1000 steps), the mean burst duration, the share of time above the
@@ -21,8 +24,9 @@ its distance to the held-out one is the Wasserstein-1 [steps] and the Kolmogorov
 distance, with a jackknife Monte Carlo error over the series.  The acf is scored by the rms
 difference from the data's over lags 1–50 and over lags 20–50, the same way.
 
-A row's verdict names the model closer to the data when the two differ by more than twice their
-Monte Carlo errors combined, else a tie within the Monte Carlo error; a number is also *within*
+A row's verdict (``closer``) names the model closest to the data when it is closer than each
+other model by more than twice their Monte Carlo errors combined, else ``"tie"`` (``tied``: the
+models within that margin of the closest, the closest first); a number is also *within*
 a model's prediction when the data lie within 1.96 predictive sd of its mean.  These rows are the
 section's targets: computed, never asserted.
 """
@@ -48,7 +52,7 @@ TRAIN_SHARE = 0.5
 MAX_LAG = 50
 _BURN_IN = 1000
 _Z = 1.959963984540054
-_MODELS = ("iid", "markov")
+_MODELS = ("iid", "markov", "semi-markov")
 
 
 def split_series(series, share: float = TRAIN_SHARE):
@@ -91,7 +95,7 @@ def _train_fit(train, full_model):
 
     options = (full_model.fit or {}).get("options") or {}
     opts = {k: v for k, v in dict(options).items() if k in FitOptions.names()}
-    opts["replicates"] = 0
+    opts["replicates"], opts["chain"] = 0, "semi-markov"
     fit = estimate(train, FitOptions(**opts)).model
     if fit.admissible:
         return fit, "training part"
@@ -102,8 +106,9 @@ def _train_fit(train, full_model):
 
 
 def _train_models(train, full_model):
-    """(the training fit, its iid and regime-switching models with the section's
-    superposition, the superposition's name, where the recursion comes from)."""
+    """(the training fit, its models with the section's superposition (iid, regime-switching
+    and, unless it cannot be built, semi-Markov), the superposition's name, where the recursion
+    comes from, why the semi-Markov model is missing or None)."""
     from ..mixtures.matching import mixture_for_model
     from .bursts import BURST_FAMILIES, triangular_midpoints
 
@@ -115,9 +120,16 @@ def _train_models(train, full_model):
             kw = {"midpoints": triangular_midpoints(iid)} if family == "triangular" else {}
             markov = mixture_for_model(fit, family, noise="markov", where="the training fit",
                                        **kw)
-            return fit, {"iid": iid, "markov": markov}, f"mm-{family}", source
         except SymfallError as exc:
             last = exc
+            continue
+        models, why = {"iid": iid, "markov": markov}, None
+        try:
+            models["semi-markov"] = mixture_for_model(fit, family, noise="semi-markov",
+                                                      where="the training fit", **kw)
+        except SymfallError as exc:
+            why = str(exc)
+        return fit, models, f"mm-{family}", source, why
     raise SymfallError(f"no model could be built on the training part: {last}")
 
 
@@ -191,15 +203,20 @@ def _acf_rows(data: np.ndarray, preds: Mapping[str, list]) -> list[dict]:
 
 
 def _verdict(row: dict, key: str) -> dict:
-    """``closer``: the model nearer the data, when the difference exceeds twice the combined
-    Monte Carlo errors, else ``"tie"`` (None when not comparable)."""
-    a, b = row.get("iid") or {}, row.get("markov") or {}
-    ea, eb = a.get(key), b.get(key)
-    if ea is None or eb is None or not (math.isfinite(ea) and math.isfinite(eb)):
-        row["closer"] = None
+    """``closer``: the model nearest the data, when it is nearer than every other by more than
+    twice their combined Monte Carlo errors, else ``"tie"``, with ``tied`` the models within
+    that margin of the nearest (None when fewer than two models are comparable)."""
+    errors = {k: (row[k].get(key), row[k].get("mc_error") or 0.0) for k in _MODELS
+              if isinstance(row.get(k), dict)}
+    errors = {k: v for k, v in errors.items() if v[0] is not None and math.isfinite(v[0])}
+    if len(errors) < 2:
+        row["closer"], row["tied"] = None, []
         return row
-    mc = math.sqrt((a.get("mc_error") or 0.0) ** 2 + (b.get("mc_error") or 0.0) ** 2)
-    row["closer"] = "tie" if abs(ea - eb) <= 2 * mc else ("iid" if ea < eb else "markov")
+    best = min(errors, key=lambda k: errors[k][0])
+    eb, mb = errors[best]
+    tied = [best] + [k for k, (e, m) in errors.items()
+                     if k != best and abs(e - eb) <= 2 * math.sqrt(mb ** 2 + m ** 2)]
+    row["closer"], row["tied"] = (best if len(tied) == 1 else "tie"), tied
     return row
 
 
@@ -227,6 +244,18 @@ def _rows(data: Mapping, sims: Mapping[str, list]) -> list[dict]:
     return rows + _acf_rows(data["acf"], {k: [s["acf"] for s in runs] for k, runs in sims.items()})
 
 
+def _dwell_record(fit) -> dict | None:
+    """The training part's dwell laws without their pmfs: each part's mean, CV, tail and test of
+    the geometric law, and ``geometric`` (:mod:`symfall.learning.dwell_laws`)."""
+    dwell = (fit.parts or {}).get("dwell")
+    if not isinstance(dwell, Mapping):
+        return None
+    out = {"geometric": dwell.get("geometric"), "level": dwell.get("level")}
+    for key in ("gaps", "bursts"):
+        out[key] = {k: v for k, v in dwell[key].items() if k != "pmf"}
+    return out
+
+
 def _fit_record(fit) -> dict:
     """What the training fit found: its split and its regimes' chain."""
     parts = fit.parts or {}
@@ -242,18 +271,19 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
     if runs < 2:
         raise SymfallError("the out-of-sample validation needs at least 2 runs per model")
     train, held = split_series(series)
-    fit, models, name, source = _train_models(train, fit_model)
+    fit, models, name, source, why = _train_models(train, fit_model)
     thr = float(fit.parts["threshold"])
     lengths = [h.size for h in held]
     data = series_statistics(held, thr)
     sims = {k: [series_statistics(run, thr) for run in
                 _predict(models[k], lengths, i, seed, runs, backend)]
-            for i, k in enumerate(_MODELS)}
+            for i, k in enumerate(_MODELS) if k in models}
     return {
         "train_share": TRAIN_SHARE, "train_samples": int(train.n),
         "held_out_samples": int(sum(lengths)), "runs": int(runs), "superposition": name,
         "threshold": thr, "fit": _fit_record(fit), "recursion_from": source,
-        "kappa": models["markov"].mixture["chain"]["kappa"], "rows": _rows(data, sims),
+        "kappa": models["markov"].mixture["chain"]["kappa"], "semi_markov_error": why,
+        "dwell_laws": _dwell_record(fit), "rows": _rows(data, sims),
         "dwell": _dwell_tables(data, sims), "max_lag": MAX_LAG,
         "acf": {"data": data["acf"].tolist(),
                 **{k: np.mean([s["acf"] for s in r], axis=0).tolist() for k, r in sims.items()}},

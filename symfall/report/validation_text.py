@@ -1,8 +1,10 @@
 r"""``report.md``'s out-of-sample part of §8, from report.json's ``bursts.validation``.
 
 The numbers are :func:`symfall.report.validation.validation_numbers`'s (how they are made is
-said there): the table of predictions of the held-out part by the iid and the regime-switching
-models (the data's value, each model's mean ± its Monte Carlo error, which model is closer), the
+said there): the table of predictions of the held-out part by the iid, the regime-switching and
+the semi-Markov models (the data's value, each model's mean ± its Monte Carlo error, which model
+is closest, or the models tied within the Monte Carlo error), the training part's dwell laws and
+their test of the geometric law, the
 dwell-time laws of the held-out data and of each model (mean, coefficient of variation beside a
 geometric law's, quantiles), and a closing note that counts the rows each model wins and names
 those it loses.  Time in steps, velocities in the data's unit.
@@ -15,7 +17,7 @@ from typing import Any, Mapping
 
 __all__ = ["validation_lines"]
 
-_NAMES = {"iid": "iid", "markov": "regime-switching"}
+_NAMES = {"iid": "iid", "markov": "regime-switching", "semi-markov": "semi-Markov"}
 
 
 def _g(x: Any, digits: int = 4) -> str:
@@ -43,23 +45,52 @@ def _closer(row: Mapping) -> str:
     c = row.get("closer")
     if c is None:
         return "—"
-    return "tie (within MC error)" if c == "tie" else _NAMES[c]
+    if c != "tie":
+        return _NAMES[c]
+    tied = row.get("tied") or []
+    return "tie within MC error" + (f" ({', '.join(_NAMES[k] for k in tied)})" if tied else "")
+
+
+def _models(v: Mapping) -> list[str]:
+    """The models of the table: those with predictions in the rows."""
+    return [k for k in _NAMES if any(isinstance(r.get(k), Mapping) for r in v["rows"])]
 
 
 def _rows_table(v: Mapping) -> list[str]:
-    rows = []
+    rows, models = [], _models(v)
     for row in v["rows"]:
         data = "0 (the data's own)" if row.get("distance") else _g(row["data"])
-        rows.append([row["statistic"], data, _cell(row.get("iid")), _cell(row.get("markov")),
+        rows.append([row["statistic"], data, *(_cell(row.get(k)) for k in models),
                      _closer(row)])
-    return _table(["statistic (held-out part)", "data", "iid prediction",
-                   "regime-switching prediction", "closer to the data"], rows)
+    return _table(["statistic (held-out part)", "data",
+                   *(f"{_NAMES[k]} prediction" for k in models), "closest to the data"], rows)
+
+
+def _dwell_law_lines(v: Mapping) -> list[str]:
+    """The training part's dwell laws and their test of the geometric law (or why the
+    semi-Markov model is missing)."""
+    laws = v.get("dwell_laws")
+    if not laws:
+        return [f"The semi-Markov model is missing: {v.get('semi_markov_error')}.", ""]
+    parts = []
+    for key, name in (("bursts", "burst durations"), ("gaps", "gaps")):
+        law, test = laws[key], laws[key].get("geometric_test") or {}
+        parts.append(f"{name}: {law.get('n')} sojourns, mean {_g(law.get('mean'))} steps, CV "
+                     f"{_g(law.get('cv'), 3)} (geometric {_g(test.get('cv'), 3)}), χ² of the "
+                     f"geometric law {_g(test.get('statistic'), 3)} on {test.get('df')} df, "
+                     f"p = {_g(test.get('p_value'), 3)}")
+    verdict = ("not rejected" if laws.get("geometric") else "rejected") + \
+        f" at the {_g(laws.get('level'), 2)} level"
+    return ["The training part's dwell laws, which the semi-Markov model draws its sojourns "
+            "from (the empirical pmf, a geometric tail over the longest tenth): "
+            + "; ".join(parts) + f". The geometric law (the regime-switching chain's) is "
+            f"{verdict}.", ""]
 
 
 def _dwell_table(v: Mapping) -> list[str]:
     rows = []
     for what, label in (("durations", "burst durations"), ("gaps", "gaps")):
-        for key in ("data", "iid", "markov"):
+        for key in ("data", *_models(v)):
             s = v["dwell"][what][key]
             q = s.get("quantiles") or [None] * 5
             rows.append([label, "held-out data" if key == "data" else _NAMES[key], str(s["n"]),
@@ -74,21 +105,24 @@ def _acf_table(v: Mapping) -> list[str]:
     lags = [k for k in (1, 2, 5, 10, 20, 30, 40, 50) if k < len(acf["data"])]
     return _table(["acf at lag", *map(str, lags)],
                   [[name] + [_g(acf[key][k], 3) for k in lags]
-                   for key, name in (("data", "held-out data"), ("iid", "iid"),
-                                     ("markov", "regime-switching"))])
+                   for key, name in (("data", "held-out data"),
+                                     *((k, _NAMES[k]) for k in _models(v)))])
 
 
 def _closing(v: Mapping) -> str:
-    rows = v["rows"]
-    wins = {k: [r["statistic"] for r in rows if r.get("closer") == k] for k in _NAMES}
+    rows, models = v["rows"], _models(v)
+    wins = {k: [r["statistic"] for r in rows if r.get("closer") == k] for k in models}
     ties = [r["statistic"] for r in rows if r.get("closer") == "tie"]
-    out = [f"Out of sample the regime-switching model is closer to the held-out data on "
-           f"{len(wins['markov'])} of {len(rows)} rows, the iid model on {len(wins['iid'])}, "
-           f"{len(ties)} are ties within the Monte Carlo error."]
-    if wins["iid"]:
-        out.append("The regime-switching model loses on: " + "; ".join(wins["iid"]) + ".")
+    out = ["Out of sample the closest model to the held-out data is "
+           + ", ".join(f"the {_NAMES[k]} one on {len(wins[k])}" for k in models)
+           + f" of {len(rows)} rows; {len(ties)} are ties within the Monte Carlo error."]
+    for k in models:
+        lost = [r["statistic"] for r in rows if r.get("closer") is not None
+                and k not in (r.get("tied") or [r.get("closer")])]
+        if lost:
+            out.append(f"The {_NAMES[k]} model loses on: " + "; ".join(lost) + ".")
     outside = [f"{r['statistic']} ({_NAMES[k]})" for r in rows if not r.get("distance")
-               for k in _NAMES if (r.get(k) or {}).get("within") is False]
+               for k in models if (r.get(k) or {}).get("within") is False]
     if outside:
         out.append("Held-out values outside a model's 95 % predictive range: "
                    + "; ".join(outside) + ".")
@@ -113,9 +147,10 @@ def _intro(v: Mapping, unit: str) -> str:
             "jackknife's over the series), *in* or **out** says whether the held-out value lies "
             "within 1.96 predictive sd of it; distances are Wasserstein-1 [steps] and "
             "Kolmogorov–Smirnov between the model's pooled dwell times and the held-out ones; "
-            "the acf's rms difference is over every lag in the range. A model closer by more "
-            "than twice the combined Monte Carlo errors wins the row. These rows are the "
-            "section's targets.")
+            "the acf's rms difference is over every lag in the range. The model closer than every "
+            "other by more than twice their combined Monte Carlo errors wins the row, else the "
+            "models within that margin of the closest tie. These rows are the section's "
+            "targets.")
 
 
 def validation_lines(b: Mapping, unit: str) -> list[str]:
@@ -124,7 +159,7 @@ def validation_lines(b: Mapping, unit: str) -> list[str]:
     if not v or "rows" not in v:
         why = (v or {}).get("error", "not computed")
         return [f"**Out of sample.** Not computed ({why}).", ""]
-    return [_intro(v, unit), "", *_rows_table(v), "",
+    return [_intro(v, unit), "", *_dwell_law_lines(v), *_rows_table(v), "",
             "The dwell-time laws of the held-out part and of each model's predictions (a "
             "geometric law, the two-state chain's, has CV √(1 − 1/mean)):", "",
             *_dwell_table(v), "", "The acf of the held-out part and of each model's "
