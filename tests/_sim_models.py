@@ -81,7 +81,7 @@ def semi_markov_model(family: str = "uniform", discretisation: str = "paper",
     from symfall.mixtures.matching import mixture_object
     from symfall.mixtures.semi_markov import stationary_share
 
-    gaps, bursts = gaps or GAPS, bursts or BURSTS
+    gaps, bursts = copy.deepcopy(gaps or GAPS), copy.deepcopy(bursts or BURSTS)
     m = make_model(family, discretisation)
     sp = superposition_from_dict({**m["mixture"], "weight": stationary_share(gaps, bursts)})
     m["mixture"] = mixture_object(sp, "moment-matched", OMEGA2, LAM, C, D, discretisation,

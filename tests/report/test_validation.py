@@ -74,23 +74,34 @@ def rows(val: dict) -> dict:
     return {r["statistic"]: r for r in val["rows"]}
 
 
+def beats(row: dict, a: str, b: str) -> bool:
+    """Model ``a`` is closer to the data than ``b`` by more than twice their combined Monte
+    Carlo errors (the section's rule for a pair)."""
+    ea, eb = row[a], row[b]
+    return eb["error"] - ea["error"] > 2 * math.hypot(ea["mc_error"], eb["mc_error"])
+
+
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:the series does not look stationary")
 def test_geometric_dwell_the_regime_model_predicts_the_held_out_part():
     """The chain-driven recursion (κ = 0.97): the held-out bursts' CV is the geometric law's
     within 3/√n (the sample CV of a geometric law has standard deviation ≈ 1/√n), the training
-    part's κ̂ is within 3 standard errors of 0.97, and out of sample the regime-switching model
-    wins the burst-duration and acf rows against the iid model, with the held-out mean
-    duration within its predictive range and outside the iid model's."""
+    part's κ̂ is within 3 standard errors of 0.97 and its test does not reject the geometric
+    dwell law, and out of sample the regime-switching model wins the burst-duration and acf rows
+    against the iid model, with the held-out mean duration within its predictive range and
+    outside the iid model's; the semi-Markov model, whose laws are then near-geometric, is not
+    beaten by the regime-switching model on any of those rows."""
     val = validate(T.velocity(0.97, 1, 40_000), 3)
     durations = val["dwell"]["durations"]["data"]
     assert abs(durations["cv"] - durations["geometric_cv"]) < 3 / math.sqrt(durations["n"])
     chain = val["fit"]["chain"]
     assert abs(chain["kappa_estimate"] - 0.97) < 3 * chain["se"]
+    assert val["dwell_laws"]["geometric"] is True
     r = rows(val)
     for name in ("burst durations W1 [steps]", "burst durations KS",
                  "acf rms difference, lags 1–50"):
-        assert r[name]["closer"] == "markov", name
+        assert beats(r[name], "markov", "iid"), name
+        assert not beats(r[name], "markov", "semi-markov"), name
     mean = r["mean burst duration [steps]"]
     assert mean["markov"]["within"] and not mean["iid"]["within"]
 
@@ -100,9 +111,12 @@ def test_geometric_dwell_the_regime_model_predicts_the_held_out_part():
 def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing():
     """Bursts of exactly 40 steps: the held-out durations have mean 40 within two steps (the
     smoothing and the noise move a crossing by a step or so) and a CV far below the geometric
-    law's; both models (geometric dwell times) miss the mean duration's predictive range and
-    their predicted durations are far from the held-out ones (KS at least 0.5: a point mass
-    against any geometric law), and the text shows them **out**."""
+    law's; both geometric models miss the mean duration's predictive range and their predicted
+    durations are far from the held-out ones (KS at least 0.5: a point mass against any
+    geometric law), and the text shows them **out**.  The training part's test rejects the
+    geometric burst law, and the semi-Markov model, which draws its bursts from the estimated
+    law, predicts the mean duration within two steps of 40 and is the closest model on the
+    burst-duration, gap and acf rows."""
     val = validate(fixed_bursts(4), 5)
     durations = val["dwell"]["durations"]["data"]
     assert durations["mean"] == pytest.approx(40, abs=2)
@@ -111,8 +125,15 @@ def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing(
     for model in ("iid", "markov"):
         assert r["mean burst duration [steps]"][model]["within"] is False
         assert r["burst durations KS"][model]["mean"] >= 0.5
+    assert val["dwell_laws"]["bursts"]["geometric_test"]["p_value"] < 0.01
+    assert val["dwell_laws"]["geometric"] is False
+    assert r["mean burst duration [steps]"]["semi-markov"]["mean"] == pytest.approx(40, abs=2)
+    for name in ("burst durations W1 [steps]", "burst durations KS", "gaps between bursts KS",
+                 "acf rms difference, lags 1–50", "acf rms difference, lags 20–50"):
+        assert r[name]["closer"] == "semi-markov", name
     text = "\n".join(validation_lines({"validation": val}, "cm/s"))
     assert "| mean burst duration [steps] |" in text and "(**out**)" in text
+    assert "semi-Markov prediction" in text and "The iid model loses on" in text
 
 
 def test_the_training_part_is_the_first_half_of_each_trajectory():
