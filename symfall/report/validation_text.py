@@ -115,7 +115,8 @@ def _closing(v: Mapping) -> str:
     ties = [r["statistic"] for r in rows if r.get("closer") == "tie"]
     out = ["Out of sample the closest model to the held-out data is "
            + ", ".join(f"the {_NAMES[k]} one on {len(wins[k])}" for k in models)
-           + f" of {len(rows)} rows; {len(ties)} are ties within the Monte Carlo error."]
+           + f" of {len(rows)} rows; {len(ties)} "
+           + ("is a tie" if len(ties) == 1 else "are ties") + " within the Monte Carlo error."]
     for k in models:
         lost = [r["statistic"] for r in rows if r.get("closer") is not None
                 and k not in (r.get("tied") or [r.get("closer")])]

@@ -91,8 +91,10 @@ def test_the_checks_and_the_out_of_sample_rows_are_in_the_text(bursts_report):
     md = (out / "report.md").read_text().split("## 8.")[1].split("## 9.")[0]
     for row in b["validation"]["rows"]:
         assert f"| {row['statistic']} |" in md
-    wins = sum(r["closer"] == "markov" for r in b["validation"]["rows"])
-    assert f"closer to the held-out data on {wins} of 9 rows" in md
+    wins = {k: sum(r["closer"] == k for r in b["validation"]["rows"])
+            for k in ("iid", "markov", "semi-markov")}
+    assert (f"the iid one on {wins['iid']}, the regime-switching one on {wins['markov']}, the "
+            f"semi-Markov one on {wins['semi-markov']} of 9 rows") in md
     kappa = b["fit_chain"]["kappa_estimate"]
     assert f"κ̂ = {kappa:.4g}" in md
 
