@@ -257,7 +257,9 @@ class SoftLasso:
         ``noise="markov"`` (beyond the paper, docs/paper.md §7): the part of each draw follows
         the two-state chain of persistence κ (dimensionless; default the fit's
         ``parts_["chain"]["kappa"]``, estimated from the data), ε from the generalised ε
-        equation; ``"iid"`` (default) is the paper's model (``kappa`` must then be None)."""
+        equation; ``"semi-markov"``: the explicit-duration chain of the fit's dwell laws
+        ``parts_["dwell"]`` (the weight its stationary share); ``"iid"`` (default) is the paper's
+        model (``kappa`` is the two-state chain's only)."""
         from ..mixtures.matching import mixture_for_model
 
         self._check_fitted("matched()")
@@ -266,9 +268,9 @@ class SoftLasso:
                                f"{', '.join(SUPERPOSITIONS)}")
         if superposition == "rule-of-thumb" and supports is None:
             supports = (tuple(self.parts_["range1"]), tuple(self.parts_["range2"]))
-        if noise not in ("iid", "markov"):
-            raise SymfallError(f"unknown noise {noise!r}; choose iid or markov")
-        if noise == "iid" and kappa is not None:
+        if noise not in ("iid", "markov", "semi-markov"):
+            raise SymfallError(f"unknown noise {noise!r}; choose iid, markov or semi-markov")
+        if noise != "markov" and kappa is not None:
             raise SymfallError("kappa is the regime-switching noise's: give noise=\"markov\"")
         key = (family, superposition, None if supports is None else
                tuple(tuple(float(x) for x in s) for s in supports), noise,
@@ -285,8 +287,9 @@ class SoftLasso:
         """Simulate the recursion (newmain) of the fitted model under a matched mixture.
 
         The mixture is :meth:`matched` (``family``, ``superposition``, ``supports``, ``noise``:
-        ``"iid"``, the paper's, or ``"markov"``, the regime-switching noise whose chain is the
-        fit's ``parts_["chain"]`` unless ``kappa`` is given); then :func:`symfall.simulate`.
+        ``"iid"``, the paper's, ``"markov"``, the regime-switching noise whose chain is the
+        fit's ``parts_["chain"]`` unless ``kappa`` is given, or ``"semi-markov"``, the
+        explicit-duration chain of the fit's ``parts_["dwell"]``); then :func:`symfall.simulate`.
         Time is in steps (one step = one sample of the data, dt seconds), velocities in the
         data's unit.  Returns shape (``steps``,) for one trajectory,
         (``trajectories``, ``steps``) for several; the same ``seed`` gives the same numbers.

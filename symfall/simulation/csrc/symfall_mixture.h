@@ -119,7 +119,7 @@ static inline int symfall_semi_markov_part(const symfall_mixture *m, double u0, 
             ++k;
         }
     } else if (u0 < m->cont[k]) {
-        if (k % m->ages != m->ages - 1) {
+        if (k != m->ages - 1 && k != m->n_states - 1) { /* age L stays L */
             ++k;
         }
     } else {
