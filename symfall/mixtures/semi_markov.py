@@ -53,8 +53,9 @@ __all__ = ["DwellLaw", "dwell_law", "ChainTables", "chain_tables", "chain_states
            "indicator_autocovariance", "stationary_share", "drive_autocorrelation",
            "solve_semi_markov_epsilon", "semi_markov_mixture"]
 
-#: The longest table a law may have (entries of ``pmf``): the chain has 2(L) states.
-MAX_TABLE = 1 << 16
+#: The longest table a law may have (entries of ``pmf``): the chain then has 2L ≤ 2^17 states,
+#: L = len(pmf) + 1, the C loop's bound.
+MAX_TABLE = (1 << 16) - 1
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ with (max(−w/(1−w), −(1−w)/w) ≤ κ < 1), p = (1 − w)(1 − κ) and q
 The explicit-duration chain (``mixture.noise`` "semi-markov", ``symfall match --noise
 semi-markov``; the fit's laws in ``parts.dwell``, ``symfall fit --chain semi-markov``):
 ``gaps`` and ``bursts``, each a dwell law, ``pmf`` (P(D = d) for d = 1 … L − 1 [steps]: 1 to
-65536 probabilities summing to at most 1, the last > 0 when they sum to 1) and ``tail_ratio``
+65535 probabilities summing to at most 1, the last > 0 when they sum to 1) and ``tail_ratio``
 (the geometric tail's ratio, in [0, 1)); its stationary share of the low part is the mixture's
 weight (checked where the simulator reads it, :func:`symfall.simulation.setup.dwell_tables`).
 """
@@ -26,8 +26,8 @@ __all__ = ["NOISES", "check_chain_keys"]
 #: ``mixture.noise``: the paper's iid draw, the two-state chain over the parts, or the
 #: explicit-duration chain.
 NOISES = ("iid", "markov", "semi-markov")
-#: The longest pmf of a dwell law (entries).
-MAX_PMF = 1 << 16
+#: The longest pmf of a dwell law (entries; the chain's 2(len + 1) states at most 2^17).
+MAX_PMF = (1 << 16) - 1
 
 
 def _number(x: Any) -> bool:

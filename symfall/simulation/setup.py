@@ -37,7 +37,7 @@ from ..errors import InadmissibleError, SymfallError
 from ..symbolic.epsilon import ar2_spectral_radius
 from ..vocabulary import DISCRETISATIONS, FAMILIES
 
-__all__ = ["SimulationSetup", "setup_from_model", "initial_value", "mixture_noise"]
+__all__ = ["SimulationSetup", "setup_from_model", "initial_value", "mixture_noise", "dwell_tables"]
 
 
 # --------------------------------------------------------------------------------------------

@@ -135,8 +135,8 @@ def sampler(setup: SimulationSetup) -> Callable[[int, np.random.Generator], np.n
     """n, rng → n draws V of the setup's mixture (velocity units), by the stream contract.
 
     :meth:`symfall.mixtures.superposition.Superposition.sample`.  For the chain's noise
-    (``setup.noise`` "markov" or "semi-markov") a sampler of ONE trajectory, which remembers the part of its
-    last draw: take one per trajectory.
+    (``setup.noise`` "markov" or "semi-markov") a sampler of ONE trajectory, which remembers
+    the part (the state) of its last draw: take one per trajectory.
     """
     if setup.noise == "markov":
         return _ChainSampler(setup)

@@ -191,7 +191,7 @@ def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: f
     Its variance then need not be σ² (docs/paper.md §3); ε ≤ 0 or ρ ≥ 1 is inadmissible.
     """
     from .. import symbolic as sym
-    from ..simulation.setup import SimulationSetup, mixture_noise
+    from ..simulation.setup import SimulationSetup, dwell_tables, mixture_noise
     from ..symbolic.epsilon import spectral_radius
 
     if not eps > 0:
@@ -206,8 +206,11 @@ def _override_setup(disc: str, family: str, mixture: dict, eps: float, omega2: f
     for comp in mixture["components"]:
         comps.append((float(comp["a"]), float(comp["b"]), float(comp.get("mode", math.nan))))
     weight = float(mixture["weight"])
+    noise = mixture_noise(mixture, weight)
+    tables = dwell_tables(mixture, weight) if noise[0] == "semi-markov" else None
     return SimulationSetup(disc, eps, omega2, lam, vbar, math.sqrt(k2), family, weight,
-                           (comps[0], comps[1]), coef, rho, *mixture_noise(mixture, weight))
+                           (comps[0], comps[1]), coef, rho, *noise, tables,
+                           None if tables is None else dict(mixture["chain"]))
 
 
 @functools.lru_cache(maxsize=256)

@@ -8,8 +8,9 @@ drive of autocovariance γ_η(h),
 
     γ(0) = Σ_h γ_η(h) g(h),   g(h) = ψ² (2 − δ_{h0}) γ_AR(h),   γ_AR(h) = Σ_j h_j h_{j+h},
 
-γ_AR the autocovariance of the unit-innovation AR(2): γ_AR(0) = (1 − φ2)/((1 + φ2)((1 − φ2)² − φ1²)),
-γ_AR(1) = φ1 γ_AR(0)/(1 − φ2), γ_AR(h) = φ1 γ_AR(h − 1) + φ2 γ_AR(h − 2).  The semi-Markov drive
+γ_AR the autocovariance of the unit-innovation AR(2):
+γ_AR(0) = (1 − φ2)/((1 + φ2)((1 − φ2)² − φ1²)), γ_AR(1) = φ1 γ_AR(0)/(1 − φ2),
+γ_AR(h) = φ1 γ_AR(h − 1) + φ2 γ_AR(h − 2) (h ≥ 0 in the sum).  The semi-Markov drive
 η_n = c_n + e_n (c the part means' centred value, e white within the part) has γ_η(0) = σ_η² and
 γ_η(h) = (m_high − m_low)² Cov(1{high}_n, 1{high}_{n+h}) for h ≥ 1, the indicator's
 autocovariance of the chain (:func:`symfall.mixtures.semi_markov.indicator_autocovariance`).

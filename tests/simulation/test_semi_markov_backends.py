@@ -155,7 +155,8 @@ def test_export_reproduces_the_cli(tmp_path, capsys):
     assert proc.returncode == 0, proc.stderr
     run = subprocess.run([str(out / "example"), "5000", "77"], capture_output=True, text=True)
     capsys.readouterr()
-    assert main(["simulate", str(mf), "--steps", "5000", "--seed", "77", "--backend", "python"]) == 0
+    assert main(["simulate", str(mf), "--steps", "5000", "--seed", "77",
+                 "--backend", "python"]) == 0
     assert run.stdout == capsys.readouterr().out
 
 

@@ -1,6 +1,7 @@
 """The ε equation of a drive with any stationary autocovariance (symfall.symbolic.
-semi_markov_epsilon): it is the paper's cubic for a white drive and the two-state chain's quartic
-for a geometric autocorrelation r κ^h, and its truncation bound bounds what the lags beyond H add."""
+semi_markov_epsilon): it is the paper's cubic for a white drive and the two-state chain's
+quartic for a geometric autocorrelation r κ^h, and its truncation bound bounds what the lags
+beyond H add."""
 
 from __future__ import annotations
 

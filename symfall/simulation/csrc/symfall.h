@@ -29,7 +29,8 @@ int symfall_coefficients(int discretisation, const double params[5], double coef
  * mean, kappa, K, ...): kappa = 0 is the paper's iid noise; kappa != 0 the regime-switching noise
  * (beyond the paper), whose part choice follows a two-state Markov chain of persistence kappa with
  * stationary share weight of the first part, from the same three doubles per draw; K = 0, or the
- * semi-Markov chain's 2L states followed by its tables cont[K] and start[K] (symfall_mixture.h).  Initial values v0, v1, or two draws of the mixture when random_init != 0.
+ * semi-Markov chain's 2L states followed by its tables cont[K] and start[K] (symfall_mixture.h).
+ * Initial values v0, v1, or two draws of the mixture when random_init != 0.
  * symfall_run takes each trajectory's PCG64 state (state_hi, state_lo, inc_hi, inc_lo per
  * trajectory, 4*m words); symfall_simulate seeds trajectory j with
  * numpy.random.PCG64(numpy.random.SeedSequence(seed, spawn_key=(j,))).

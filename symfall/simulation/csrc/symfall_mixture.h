@@ -13,8 +13,8 @@
  * (w + (1 - w) * kappa, w - w * kappa); with kappa = 0 (the paper's iid noise) thr is always w.
  * The explicit-duration (semi-Markov) chain (symfall.mixtures.semi_markov) uses the same three
  * doubles too: its state z = s * L + age - 1 (part s, age capped at L) is carried in the same
- * double *thr (an exact integer >= 0, or -1 before a trajectory's first draw); the first draw's z is
- * the first k with u0 < start[k] (else the last), every later one z + 1 (or z at age L) iff
+ * double *thr (an exact integer >= 0, or -1 before a trajectory's first draw); the first draw's
+ * z is the first k with u0 < start[k] (else the last), every later one z + 1 (or z at age L) iff
  * u0 < cont[z], else the other part's first age; the part is z >= L.  The tables are doubles
  * computed once by symfall (the mixture vector's tail), so only comparisons are made here.
  * The operations are written in the same order as numpy evaluates them (left to right), so the

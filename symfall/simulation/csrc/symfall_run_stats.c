@@ -42,7 +42,8 @@ int symfall_run_stats(int discretisation, const double params[5], int family,
     rng.state_lo = state[1];
     rng.inc_hi = state[2];
     rng.inc_lo = state[3];
-    if (mix.n_states > 0 ? !(thr >= 0.0 && thr < (double)mix.n_states) : !(thr >= 0.0 && thr <= 1.0)) {
+    if (mix.n_states > 0 ? !(thr >= 0.0 && thr < (double)mix.n_states)
+                         : !(thr >= 0.0 && thr <= 1.0)) {
         thr = symfall_chain_start(&mix); /* the chain's stationary start */
     }
     if (random_init) {
