@@ -139,7 +139,11 @@ def _dwell_line(dwell, label: str) -> list[str]:
         p = f", geometric p = {_num(test.get('p_value'), 3)}" if test else ""
         laws.append(f"{key}: pmf to {len(pmf)} steps, tail ratio "
                     f"{_num(law.get('tail_ratio'), 4)}{p}")
-    return [f"{label:<11}dwell laws (semi-Markov, beyond the paper): " + "; ".join(laws)]
+    verdict = {False: "; the geometric law (the two-state chain's) is rejected: symfall match "
+                      "--noise semi-markov draws from these laws",
+               True: "; the geometric law is not rejected"}.get(dwell.get("geometric"), "")
+    return [f"{label:<11}dwell laws (semi-Markov, beyond the paper): " + "; ".join(laws)
+            + verdict]
 
 
 def _chain_line(chain, label: str) -> list[str]:
