@@ -11,8 +11,8 @@ The estimate of each part's law (the ``mixture.chain`` law of :mod:`symfall.mixt
 * a geometric tail from L on, with the empirical mass #{D ≥ L}/n and the maximum-likelihood
   ratio ρ = m/(1 + m), m the mean excess of the tail's durations over L.
 
-L is the m-th longest duration, m = max(5, ⌈n/10⌉): the tail holds the longest tenth of the
-sojourns (at least five).  Why a tail and not a cap at the longest duration seen: the longest
+L is the m-th longest duration, m = max(5, ⌈n/10⌉) (at least 2): the tail holds the longest
+tenth of the sojourns (at least five; none when they all last one step, ρ = 0 then).  Why a tail and not a cap at the longest duration seen: the longest
 durations are each seen once, their empirical pmf is noise, and a cap would forbid every sojourn
 longer than the longest of the fit's sample, which a prediction of a longer (or another) series
 must allow; the geometric tail is the law of constant hazard, the two-state chain's, so it adds
@@ -94,10 +94,10 @@ def estimate_law(durations) -> dict:
         raise SymfallError(f"too few sojourns to estimate a dwell law ({n} uncensored, need "
                            f"{MIN_SOJOURNS})")
     m = max(5, math.ceil(n / 10))
-    L = int(np.sort(d)[n - m])
+    L = max(2, int(np.sort(d)[n - m]))  # at least P(D = 1) in the pmf
     counts = np.bincount(d[d < L], minlength=L)[1:L]
     tail = d[d >= L]
-    excess = float(np.mean(tail - L))
+    excess = float(np.mean(tail - L)) if tail.size else 0.0
     return {"pmf": (counts / n).tolist(), "tail_ratio": excess / (1.0 + excess), "n": int(n),
             "tail_start": L, "mean": float(d.mean()),
             "cv": float(d.std() / d.mean()) if n > 1 else None}
@@ -113,6 +113,8 @@ def geometric_test(durations) -> dict:
     p = 1.0 / float(d.mean())
     k = min(10, max(3, n // 5))
     q = 1.0 - p
+    if not q > 0:  # every sojourn one step long: the geometric law of p = 1 itself
+        return {"statistic": 0.0, "df": 1, "p_value": 1.0, "bins": 1, "p": p, "cv": 0.0}
     # edges e_i: the smallest durations with P(D <= e_i) >= i/k (P(D <= e) = 1 - q^e)
     edges = [0]
     for i in range(1, k):

@@ -74,6 +74,17 @@ def test_the_chi_square_test_keeps_geometric_laws_and_rejects_fixed_ones():
         p = np.array([geometric_test(rng.geometric(1 / 30, n))["p_value"] for _ in range(200)])
         assert np.mean(p < 0.01) <= 0.05, n
     assert geometric_test(40 + rng.integers(-2, 3, 20))["p_value"] < 1e-6
+    ones = geometric_test(np.ones(30, dtype=int))  # the geometric law of p = 1 exactly
+    assert (ones["statistic"], ones["p_value"]) == (0.0, 1.0)
+
+
+def test_sojourns_of_one_length_give_a_valid_law():
+    from symfall.learning.dwell_laws import estimate_law
+    from symfall.mixtures.semi_markov import dwell_law
+
+    for length in (1, 7):
+        law = estimate_law(np.full(30, length))
+        assert dwell_law(law).mean() == pytest.approx(length)
 
 
 def test_censored_first_and_last_sojourns_are_left_out():
