@@ -79,13 +79,13 @@ def _figure_name(condition: str) -> str:
 
 def _bursts_section(rows) -> list[str]:
     head = ["run", "data: rate", "iid: rate", "markov: rate", "data: duration",
-            "iid: duration", "markov: duration", "out of sample: acf 20–50 (iid, markov)",
-            "closer"]
+            "iid: duration", "markov: duration",
+            "out of sample: acf 20–50 (iid, markov, semi-markov)", "closest"]
     body = []
     for r in rows:
         if r["status"] != "ok":
             continue
-        acf = (f"{_g(r.get('oos_acf_20_50_iid'))}, {_g(r.get('oos_acf_20_50_markov'))}"
+        acf = (", ".join(_g(r.get(f"oos_acf_20_50_{w}")) for w in ("iid", "markov", "semi_markov"))
                if r.get("oos_error") is None else r["oos_error"])
         body.append([r["name"], *(_g(r.get(f"burst_{w}_excursion_rate_per_1000_steps"))
                                   for w in ("data", "iid", "markov")),
@@ -96,10 +96,10 @@ def _bursts_section(rows) -> list[str]:
             "Bursts above the split: rate per 1000 steps and mean duration in steps, the data's "
             "beside the iid and the regime-switching simulation of each run's moment-matched "
             "superposition (in-sample, as the report's section 8 for that file); then out of "
-            "sample (both models fitted on the first half of each trajectory, judged on the "
-            "second): each model's rms difference from the held-out data's autocorrelation over "
-            "lags 20–50, and the model closer to the data (tie: within twice the Monte Carlo "
-            "errors). The table's CSV holds the other out-of-sample statistics (oos_*).", "",
+            "sample (the iid, the regime-switching and the semi-Markov model fitted on the first "
+            "half of each trajectory, judged on the second): each model's rms difference from "
+            "the held-out data's autocorrelation over lags 20–50, and the model closest to the "
+            "data (tie: within twice the Monte Carlo errors). The table's CSV holds the other out-of-sample statistics (oos_*).", "",
             *(_table(head, body) if body else ["No run was fitted.", ""])]
 
 

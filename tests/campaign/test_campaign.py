@@ -103,9 +103,9 @@ def test_the_out_of_sample_columns_are_the_reports_section_8_for_the_file(done, 
         r = rows[statistic]
         if not distance:
             assert row[f"oos_{stem}_data"] == pytest.approx(r["data"], rel=1e-12), stem
-        for who in ("iid", "markov"):
-            want = r[who]["mean"]
-            got = row[f"oos_{stem}_{who}"]
+        for who in ("iid", "markov", "semi-markov"):  # semi-markov: None without sojourns
+            want = (r.get(who) or {}).get("mean")
+            got = row[f"oos_{stem}_{who.replace('-', '_')}"]
             assert (want is None and (got is None or math.isnan(got))) or \
                 got == pytest.approx(want, rel=1e-9), (stem, who)
         assert row[f"oos_{stem}_closer"] == r["closer"], stem
