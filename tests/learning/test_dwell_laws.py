@@ -92,3 +92,15 @@ def test_censored_first_and_last_sojourns_are_left_out():
     gaps, bursts = sojourns([v], 1.0)
     assert bursts.tolist() == [3, 1] and gaps.tolist() == [3, 1, 2]
     assert math.isclose(sum(sojourns([v, v], 1.0)[1]), 8)
+
+
+def test_chain_markov_records_no_dwell_laws_and_a_bad_chain_is_one_line(fitted):
+    from symfall.errors import SymfallError
+    from symfall.learning.estimator import estimate
+    from symfall.series.reading import read_series
+
+    fit = estimate(read_series(fitted / "bench.csv"), chain="markov", replicates=0).model
+    assert "dwell" not in fit.parts and "chain" in fit.parts
+    assert fit.fit["options"]["chain"] == "markov"
+    with pytest.raises(SymfallError, match="unknown chain 'hmm'"):
+        FitOptions(chain="hmm").checked()
