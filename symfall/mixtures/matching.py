@@ -47,7 +47,6 @@ __all__ = [
     "mixture_k2",
     "mixture_object",
     "mixture_for_model",
-    "triangular_midpoints",
 ]
 
 
@@ -409,11 +408,18 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
     vbar, sigma2, k2 = mixture_k2(mix, c, d)
     extra: dict = {}
     kappa = r = 0.0
-    if chain is not None:
-        params = chain_parameters(mix.weight, chain.get("kappa"))
-        kappa, r = params["kappa"], persistent_share(mix)
-        extra = {"noise": "markov", "chain": {**dict(chain), **params, "r": r}}
-    solution = solve_epsilon(omega2, lam, k2, discretisation, kappa=kappa, r=r)
+    record: dict = {}
+    if chain is not None and chain.get("kind") == "semi-markov":
+        from .semi_markov import semi_markov_mixture
+
+        solution, record, extra = semi_markov_mixture(mix, omega2, lam, k2, discretisation,
+                                                      chain)
+    else:
+        if chain is not None:
+            params = chain_parameters(mix.weight, chain.get("kappa"))
+            kappa, r = params["kappa"], persistent_share(mix)
+            extra = {"noise": "markov", "chain": {**dict(chain), **params, "r": r}}
+        solution = solve_epsilon(omega2, lam, k2, discretisation, kappa=kappa, r=r)
     solution.require_admissible()
     return {
         **mix.to_dict(),
@@ -422,18 +428,27 @@ def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c
         "variance": sigma2,
         "k2": k2,
         **extra,
-        "epsilon": solution.to_dict(),
+        "epsilon": {**solution.to_dict(), **record},
     }
 
 
 def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:
-    """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``."""
-    if noise not in ("iid", "markov"):
-        raise SymfallError(f"unknown noise {noise!r} (iid or markov)")
+    """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``; for
+    "semi-markov" the fit's dwell laws ``parts.dwell`` (``symfall fit --chain semi-markov``)."""
+    if noise not in ("iid", "markov", "semi-markov"):
+        raise SymfallError(f"unknown noise {noise!r} (iid, markov or semi-markov)")
+    if noise != "markov" and kappa is not None:
+        raise SymfallError("a chain persistence κ applies to --noise markov only")
     if noise == "iid":
-        if kappa is not None:
-            raise SymfallError("a chain persistence κ applies to --noise markov only")
         return None
+    if noise == "semi-markov":
+        dwell = model.parts.get("dwell")
+        if not isinstance(dwell, Mapping) or "gaps" not in dwell or "bursts" not in dwell:
+            why = model.parts.get("dwell_error")
+            raise SymfallError(f"{where} has no parts.dwell" + (f" ({why})" if why else "")
+                               + " (re-run symfall fit --chain semi-markov)")
+        return {"kind": "semi-markov", "estimator": dwell.get("estimator", "given"),
+                "gaps": dwell["gaps"], "bursts": dwell["bursts"]}
     if kappa is not None:
         return {"kappa": _finite("κ (--kappa)", kappa), "estimator": "given"}
     chain = model.parts.get("chain")
@@ -457,7 +472,9 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
     weight w defaults to ``parts.weight``.  Then :func:`mixture_object`: v̄, σ_η², k² and ε for
     the model's discretisation (or ``discretisation``).  ``noise="markov"``: the regime-switching
-    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (:func:`mixture_object`).
+    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (:func:`mixture_object`);
+    ``noise="semi-markov"``: the explicit-duration chain of the fit's ``parts.dwell``, the
+    weight (unless given) its stationary share of the low part.
 
     Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
     :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
@@ -473,13 +490,11 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
     c, d = _model_param(model, "c", where), _model_param(model, "d", where)
     source = "rule-of-thumb" if supports is not None else "moment-matched"
+    if chain is not None and chain.get("kind") == "semi-markov" and weight is None:
+        from .semi_markov import stationary_share
+
+        weight = stationary_share(chain["gaps"], chain["bursts"])
     mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
     discretisation = discretisation or model.discretisation
     mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation, chain)
     return replace(model, discretisation=discretisation).with_extra(mixture=mixture)
-
-
-def triangular_midpoints(model) -> tuple[float, float]:
-    """The supports' midpoints (a + b)/2 [velocity unit] of ``model``'s triangular mixture: the
-    ``midpoints`` that match another triangular superposition to the same supports' centres."""
-    return tuple((c["a"] + c["b"]) / 2 for c in model.mixture["components"])

@@ -19,7 +19,7 @@ from .sampling import sample_count, transform_uniforms
 from ..checks import generator, is_finite_number
 from ..errors import SymfallError
 
-__all__ = ["Superposition", "superposition_from_dict"]
+__all__ = ["Superposition", "superposition_from_dict", "triangular_midpoints"]
 
 
 @dataclass(frozen=True)
@@ -110,3 +110,8 @@ def superposition_from_dict(d: Mapping[str, Any]) -> Superposition:
         raise SymfallError("mixture components must be a list of two objects")
     first, second = (distribution_from_dict(family, c) for c in comps)
     return Superposition(d["weight"], first, second)
+
+def triangular_midpoints(model) -> tuple[float, float]:
+    """The supports' midpoints (a + b)/2 [velocity unit] of ``model``'s triangular mixture (``model.mixture``): the
+    ``midpoints`` that match another triangular superposition to the same supports' centres."""
+    return tuple((c["a"] + c["b"]) / 2 for c in model.mixture["components"])

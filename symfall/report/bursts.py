@@ -42,7 +42,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import SymfallError
-from ..mixtures.matching import triangular_midpoints
+from ..mixtures.superposition import triangular_midpoints
 from .settings import BURST_FAMILIES, stream
 from .validation import validation_numbers
 
