@@ -17,6 +17,18 @@ from symfall.errors import SymfallError
 PAPER_TERMS = ["v", "ddv", "v*ddv", "ddv^2"]
 
 
+def _series_helper(name: str):
+    """A helper module of tests/series (its fixtures' generators), imported from there."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "series" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _quiet(fn, *args, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -300,8 +312,8 @@ def test_trackpys_own_dataframe_and_names_fit_with_no_hand_editing():
     trackpy's ``mpp`` (microns per pixel) and ``fps``: positions, frames and the three drops are
     found by themselves, the velocity in µm/s is the known one (the mean telescopes, 10 µm/s)."""
     import pandas as pd
-    import _trackpy_video as tv
 
+    tv = _series_helper("_trackpy_video")
     df = pd.read_csv(tv.FILE, index_col=0)
     est = _quiet(symfall.SoftLasso(replicates=0).fit, df, mpp=tv.SCALE_CM * 1e4, fps=tv.FPS)
     assert est.series_.groups == ("0", "1", "2") and est.velocity_unit_ == "um/s"
