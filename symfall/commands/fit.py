@@ -47,7 +47,7 @@ Examples:
 
 def add_fit_arguments(p) -> None:
     """The fit's options (``fit`` and ``report``), defaults from FitOptions (written once)."""
-    from ..learning.options import FitOptions
+    from ..learning.options import CHAINS, FitOptions
 
     d = FitOptions()
     have = {o for a in p._actions for o in a.option_strings}
@@ -73,10 +73,11 @@ def add_fit_arguments(p) -> None:
                         "(default), Otsu's threshold alone, or a threshold V (velocity)")
     add("--discretisation", choices=("paper", "consistent"), default=d.discretisation,
                    help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
-    add("--chain", choices=("markov", "semi-markov"), default=d.chain,
-                   help="the regimes' chain recorded beside the two-state one: semi-markov also "
-                        "estimates the parts' dwell laws (parts.dwell, for match --noise "
-                        f"semi-markov; default {d.chain})")
+    add("--chain", choices=CHAINS, default=d.chain,
+                   help="the regimes' chains recorded: markov the two-state one (parts.chain), "
+                        "semi-markov also the parts' dwell laws (parts.dwell, for match --noise "
+                        "semi-markov), none neither (the paper's method alone, about 3x faster; "
+                        f"default {d.chain})")
     add("--replicates", metavar="B", type=int, default=d.replicates,
                    help=f"bootstrap replicates of the 95%% intervals (default {d.replicates}; 0: none)")
     add("--seed", metavar="S", type=int, default=d.seed,

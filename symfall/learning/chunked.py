@@ -45,7 +45,7 @@ from .dwell_laws import dwell_record
 from .estimator import FitResult, chain_record, correct_parts, fit_statistics
 from .intervals import intervals_from_blocks
 from .library import TERM_SETS, minimum_samples
-from .options import FitOptions
+from .options import NOT_ESTIMATED, FitOptions
 from .chain_estimate import estimate_chain_of, innovation_lengths
 
 __all__ = ["DEFAULT_CHUNK", "estimate_file", "estimate_stream"]
@@ -76,6 +76,8 @@ def _parts(stream, options: FitOptions, noise, size: int) -> dict:
     parts = stream_parts(x, options.split, size, var_v)
     del x  # the rest reads the rows back in order, chunk by chunk
     parts = correct_parts(part_moments(parts, rows, n, size), noise)
+    if options.chain == "none":
+        return {**parts, "chain_error": NOT_ESTIMATED}
     first = innovation_lengths([stream.n])[0]
     parts.update(chain_record(lambda: estimate_chain_of([stream.read(0, first)], stream.dt,
                                                         noise, parts["weight"])))

@@ -35,7 +35,7 @@ from .intervals import interval_record
 from .lasso import LassoFit, penalized_fit
 from .library import FIXED_TERM, TERM_SETS, library_matrix, minimum_samples
 from .moments import Corrected, LibraryMoments, library_moments
-from .options import FitOptions
+from .options import NOT_ESTIMATED, FitOptions
 from .chain_estimate import estimate_chain
 from .dwell_laws import dwell_record
 from .soft_lasso import paper_refit, soft_lasso_diagnostics
@@ -318,6 +318,8 @@ def _parts(series: Series, d: Derivatives, options: FitOptions, noise: NoiseMode
     split = options.split
     parts = two_parts(d.v, *((None, split) if isinstance(split, str) else (split,)))
     parts = correct_parts(parts, noise)
+    if options.chain == "none":
+        return {**parts, "chain_error": NOT_ESTIMATED}
     parts.update(chain_record(lambda: estimate_chain(series, noise, parts["weight"])))
     if options.chain == "semi-markov":
         parts.update(dwell_record([series.v[s] for s in series.segments()], parts["threshold"]))

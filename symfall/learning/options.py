@@ -18,10 +18,13 @@ from dataclasses import dataclass, field
 from ..errors import SymfallError
 from ..vocabulary import DEFAULT_REPLICATES, DEFAULT_SEED, DISCRETISATIONS
 
-__all__ = ["FitOptions", "READING_OPTIONS", "TERM_SET_NAMES", "split_options"]
+__all__ = ["FitOptions", "READING_OPTIONS", "TERM_SET_NAMES", "CHAINS", "NOT_ESTIMATED",
+           "split_options"]
 
 #: The regimes' chains the fit can record (:attr:`FitOptions.chain`).
-CHAINS: tuple[str, ...] = ("markov", "semi-markov")
+CHAINS: tuple[str, ...] = ("markov", "semi-markov", "none")
+#: Why a fit with ``chain="none"`` has no regimes' chain (``parts.chain_error``).
+NOT_ESTIMATED = "not estimated: the fit was made with --chain none (chain='none')"
 #: The term sets (:data:`symfall.learning.library.TERM_SETS`).
 TERM_SET_NAMES: tuple[str, ...] = ("paper", "all")
 
@@ -65,11 +68,13 @@ class FitOptions:
         Bootstrap replicates of the 95 % intervals (0: none).
     seed : int
         Seed of the intervals' bootstrap (PCG64): the same seed, the same intervals.
-    chain : {"markov", "semi-markov"}
-        The regimes' chain the fit records beside ``parts.chain`` (the two-state chain, always):
-        ``"semi-markov"`` also estimates each part's dwell law from the split's labels and tests
-        the geometric law against it (``parts.dwell``, :mod:`symfall.learning.dwell_laws`), for
-        ``symfall match --noise semi-markov``; ``"markov"`` records the two-state chain alone.
+    chain : {"markov", "semi-markov", "none"}
+        The regimes' chains the fit records: ``"markov"`` the two-state chain (``parts.chain``);
+        ``"semi-markov"`` that and each part's dwell law from the split's labels, with the test
+        of the geometric law against it (``parts.dwell``, :mod:`symfall.learning.dwell_laws`),
+        for ``symfall match --noise semi-markov``; ``"none"`` neither (the paper's method alone,
+        for fits that need no regimes: the joint chain is most of a fit's time, about 5 s of
+        7.5 on 40 000 samples; the report's §8 is then left out, with the reason).
         The default is ``"semi-markov"``: out of sample (the report's §8) the semi-Markov model
         is closer to the shipped benchmark's held-out part than the two-state chain's on every
         row but one, a tie (docs/paper.md §7).

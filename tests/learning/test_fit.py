@@ -334,3 +334,42 @@ def test_show_prints_the_unit_the_units_comment_declares(tmp_path, capsys):
     assert main(["show", str(out)]) == 0
     text = capsys.readouterr().out
     assert "vbar = " in text and "cm/s" in text.split("vbar = ", 1)[1].split(",", 1)[0]
+
+
+def test_chain_none_fits_the_same_numbers_without_the_regimes(tmp_path, capsys):
+    """--chain none: the same parameters, intervals and parts as the default fit, no regimes'
+    chain and no dwell laws (parts.chain_error says why), and what needs the chain refuses in one
+    line naming the option."""
+    from symfall.learning.estimator import estimate
+    from symfall.learning.options import NOT_ESTIMATED
+    from symfall.model import load_model
+    from symfall.report.bursts import burst_models
+    from symfall.series.reading import read_series
+    from symfall.series.synthetic import benchmark_path
+
+    series = read_series(benchmark_path())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        full = estimate(series, replicates=30).model
+        bare = estimate(series, replicates=30, chain="none").model
+    assert bare.params == full.params and bare.extra["intervals"] == full.extra["intervals"]
+    assert "chain" in full.parts and "dwell" in full.parts
+    assert "chain" not in bare.parts and "dwell" not in bare.parts
+    assert bare.parts["chain_error"] == NOT_ESTIMATED
+    assert {k: v for k, v in bare.parts.items() if k != "chain_error"} == \
+        {k: v for k, v in full.parts.items() if k not in ("chain", "dwell")}
+    with pytest.raises(SymfallError, match="--chain none"):
+        burst_models(bare, {"mm-uniform": bare})
+    out = tmp_path / "bare.json"
+    assert main(["fit", str(benchmark_path()), "--chain", "none", "--replicates", "0", "-o",
+                 str(out), "-q"]) == 0
+    assert load_model(out).fit["options"]["chain"] == "none"
+    capsys.readouterr()
+    before = out.read_bytes()
+    for noise in ("markov", "semi-markov"):
+        assert main(["match", "--model", str(out), "--family", "uniform", "--noise",
+                     noise]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("symfall: error:"), err
+        assert "--chain" in err[0], err
+    assert out.read_bytes() == before  # the model file is left as it was

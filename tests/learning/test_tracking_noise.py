@@ -86,16 +86,17 @@ def _truth_and_noisy(name: str, seed: int, where: str, rel: float):
 
 def _relative_errors(name, where, rel, seeds, noise, replicates=0):
     """Median over ``seeds`` of |estimate/truth − 1| per parameter, and for each parameter how
-    many seeds' fits are within 20 % or have a 95 % interval that holds the truth."""
+    many seeds' fits are within 20 % or have a 95 % interval that holds the truth (the fits
+    without the regimes' chain, ``chain="none"``: the same parameters, a third of the time)."""
     errors = {p: [] for p in PARAMS}
     said = {p: 0 for p in PARAMS}
     for seed in seeds:
         clean, noisy, level = _truth_and_noisy(name, seed, where, rel)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            truth = estimate(clean, tracking_noise="none", replicates=0).model.params
+            truth = estimate(clean, tracking_noise="none", replicates=0, chain="none").model.params
             model = estimate(noisy, tracking_noise=level if noise == "given" else "auto",
-                             replicates=replicates).model
+                             replicates=replicates, chain="none").model
         iv = model.extra.get("intervals") or {}
         for p in PARAMS:
             errors[p].append(abs(model.params[p] / truth[p] - 1))
@@ -152,8 +153,8 @@ def test_the_intervals_cover_the_noise_free_values_over_20_seeds(where):
         clean, noisy, _ = _truth_and_noisy("benchmark", seed, where, 3.2)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            truth = estimate(clean, tracking_noise="none", replicates=0).model.params
-            iv = estimate(noisy, replicates=100, seed=seed).model.extra["intervals"]
+            truth = estimate(clean, tracking_noise="none", replicates=0, chain="none").model.params
+            iv = estimate(noisy, replicates=100, seed=seed, chain="none").model.extra["intervals"]
         for p in PARAMS:
             cover[p] += iv[p][0] <= truth[p] <= iv[p][1]
     assert min(cover.values()) >= 16, cover
