@@ -253,6 +253,15 @@ def _write_failure(exc: OSError, tmp: str) -> str:
     return str(exc)
 
 
+def _cannot_write(path, why: str) -> SymfallError:
+    """"cannot write PATH: WHY", with the path and the cause alone as attributes (``path``,
+    ``reason``), so that an output folder can name the file by the user's output instead of its
+    staging folder (:class:`symfall.folders.OutputFolder`)."""
+    err = SymfallError(f"cannot write {path}: {why}")
+    err.path, err.reason = Path(os.path.abspath(path)), why
+    return err
+
+
 def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *,
                  inputs: Iterable[str | os.PathLike] = (), replace_input: bool = False) -> Path:
     """Call ``writer(fh)`` on a temporary binary file, then move it onto ``path`` atomically.
@@ -277,7 +286,7 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
         fd, tmp = tempfile.mkstemp(prefix=f".{TEMP_PREFIX}{target.name}.", suffix=".tmp",
                                    dir=directory)
     except OSError as exc:
-        raise SymfallError(f"cannot write {path}: {exc.strerror or exc}") from None
+        raise _cannot_write(path, exc.strerror or str(exc)) from None
     _LIVE.add(tmp)
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -289,7 +298,7 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
     except OSError as exc:
         why = _write_failure(exc, tmp)
         remove_file(tmp)
-        raise SymfallError(f"cannot write {path}: {why}") from None
+        raise _cannot_write(path, why) from None
     except BaseException:
         remove_file(tmp)
         raise
