@@ -88,3 +88,17 @@ def semi_markov_model(family: str = "uniform", discretisation: str = "paper",
                                   {"kind": "semi-markov", "estimator": "given", "gaps": gaps,
                                    "bursts": bursts})
     return m
+
+
+def assert_backends_agree(model, steps: int) -> None:
+    """The python, casadi and c backends give the same trajectories bit for bit: M = 5 (four in
+    the C loop's interleaved lanes, one alone), a burn-in, fixed and random initial values."""
+    import numpy as np
+
+    import symfall
+
+    for random_init in (False, True):
+        runs = [symfall.simulate(model, steps, seed=11, backend=b, trajectories=5, burn_in=9,
+                                 random_init=random_init) for b in ("python", "casadi", "c")]
+        assert np.array_equal(runs[0], runs[1])
+        assert np.array_equal(runs[0], runs[2])

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _sim_models import make_model  # noqa: E402
+from _sim_models import assert_backends_agree, make_model  # noqa: E402
 
 import symfall
 from symfall.cli import main
@@ -48,13 +48,7 @@ def markov_model(family: str = "uniform", disc: str = "paper", kappa: float = 0.
 @pytest.mark.parametrize("family, disc", [("uniform", "paper"), ("wigner", "consistent"),
                                           ("triangular", "paper")])
 def test_backends_agree_bit_for_bit(family, disc):
-    m = markov_model(family, disc, kappa=0.95)
-    # M = 5: four trajectories in the C loop's interleaved lanes, one alone
-    for random_init in (False, True):
-        runs = [symfall.simulate(m, 700, seed=11, backend=b, trajectories=5, burn_in=9,
-                                 random_init=random_init) for b in ("python", "casadi", "c")]
-        assert np.array_equal(runs[0], runs[1])
-        assert np.array_equal(runs[0], runs[2])
+    assert_backends_agree(markov_model(family, disc, kappa=0.95), 700)
 
 
 def test_kappa_zero_is_the_iid_model_bit_for_bit():

@@ -13,7 +13,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from _sim_models import semi_markov_model
+from _sim_models import assert_backends_agree, semi_markov_model
 
 import symfall
 from symfall.cli import main
@@ -30,14 +30,9 @@ needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler")
 @pytest.mark.parametrize("family, disc", [("uniform", "paper"), ("wigner", "consistent"),
                                           ("triangular", "paper")])
 def test_backends_agree_bit_for_bit(family, disc):
-    m = semi_markov_model(family, disc)
-    # M = 5: four trajectories in the C loop's interleaved lanes, one alone; 3000 steps cross
-    # several bursts and gaps, and the draws of 5 x 3000 > 2^13 cross a numpy chunk
-    for random_init in (False, True):
-        runs = [symfall.simulate(m, 3000, seed=11, backend=b, trajectories=5, burn_in=9,
-                                 random_init=random_init) for b in ("python", "casadi", "c")]
-        assert np.array_equal(runs[0], runs[1])
-        assert np.array_equal(runs[0], runs[2])
+    # 3000 steps cross several bursts and gaps, and the draws of 5 x 3000 > 2^13 cross a numpy
+    # chunk
+    assert_backends_agree(semi_markov_model(family, disc), 3000)
 
 
 def test_the_python_sampler_carries_the_chain_across_its_chunks():
