@@ -201,11 +201,11 @@ def _implicit_ade(dt: float, unit: float):
 @pytest.mark.parametrize("alpha", [None, "path"])
 def test_the_default_penalty_and_the_path_select_the_true_support(dt, unit, alpha):
     s = _implicit_ade(dt, unit)
-    m = estimate(s, terms="all", alpha=alpha, constraint="none", tracking_noise="none",
-                 replicates=0).model
+    plain = dict(terms="all", alpha=alpha, constraint="none", tracking_noise="none",
+                 replicates=0, chain="none")  # (the support alone: no regimes needed)
+    m = estimate(s, **plain).model
     assert m.fit["support"] == ["v", "ddv", "v*ddv", "ddv^2"], m.fit["support"]
-    debiased = estimate(s, terms="all", alpha=alpha, constraint="none", tracking_noise="none",
-                        replicates=0, debias=True).model.fit["coefficients"]
+    debiased = estimate(s, **plain, debias=True).model.fit["coefficients"]
     # least squares on the selected support gives the equation's coefficients (β9 = 1; the
     # velocity unit cancels from the v v'' term): 100 dt² in step units
     assert debiased["v*ddv"] / dt**2 == pytest.approx(100, rel=0.01)
@@ -215,7 +215,7 @@ def test_a_plain_l1_weight_misses_the_true_support():
     """Negative twin: the unit-RMS penalty (--standardize) at the default ratio drops a true term."""
     s = _implicit_ade(0.002, 1.0)
     m = estimate(s, terms="all", alpha=None, standardize=True, constraint="none",
-                 tracking_noise="none", replicates=0).model
+                 tracking_noise="none", replicates=0, chain="none").model
     assert m.fit["support"] != ["v", "ddv", "v*ddv", "ddv^2"]
 
 
