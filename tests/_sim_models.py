@@ -102,3 +102,22 @@ def assert_backends_agree(model, steps: int) -> None:
                                  random_init=random_init) for b in ("python", "casadi", "c")]
         assert np.array_equal(runs[0], runs[1])
         assert np.array_equal(runs[0], runs[2])
+
+
+def assert_fused_statistics_match(model) -> None:
+    """The statistics fused into the simulation (``stats=True``) are those of the trajectories
+    the same seed gives (two of 50 000 steps): mean, variance and acf to rounding, excursions
+    exactly."""
+    import numpy as np
+    import pytest
+
+    import symfall
+    from symfall.patterns.statistics import pattern_statistics
+
+    fused = symfall.simulate(model, 50_000, seed=8, trajectories=2, stats=True)
+    x = symfall.simulate(model, 50_000, seed=8, trajectories=2)
+    ref = pattern_statistics(x, threshold=fused.threshold)
+    assert fused.mean == pytest.approx(ref.mean, rel=1e-12)
+    assert fused.variance == pytest.approx(ref.variance, rel=1e-12)
+    assert np.allclose(fused.acf, ref.acf, rtol=0, atol=1e-12)
+    assert fused.excursions == ref.excursions

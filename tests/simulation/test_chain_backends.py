@@ -16,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from _sim_models import assert_backends_agree, make_model  # noqa: E402
+from _sim_models import (assert_backends_agree, assert_fused_statistics_match,  # noqa: E402
+                         make_model)
 
 import symfall
 from symfall.cli import main
 from symfall.errors import SymfallError
 from symfall.mixtures.chain import chain_parameters, persistent_share
 from symfall.mixtures.superposition import superposition_from_dict
-from symfall.patterns.statistics import pattern_statistics
 from symfall.simulation.setup import setup_from_model
 from symfall.symbolic.epsilon import solve_epsilon
 
@@ -77,14 +77,7 @@ def test_the_c_chain_keeps_the_variance_its_epsilon_was_solved_for():
 
 
 def test_fused_statistics_equal_those_of_the_trajectory():
-    m = markov_model(kappa=0.9)
-    fused = symfall.simulate(m, 50_000, seed=8, trajectories=2, stats=True)
-    x = symfall.simulate(m, 50_000, seed=8, trajectories=2)
-    ref = pattern_statistics(x, threshold=fused.threshold)
-    assert fused.mean == pytest.approx(ref.mean, rel=1e-12)
-    assert fused.variance == pytest.approx(ref.variance, rel=1e-12)
-    assert np.allclose(fused.acf, ref.acf, rtol=0, atol=1e-12)
-    assert fused.excursions == ref.excursions
+    assert_fused_statistics_match(markov_model(kappa=0.9))
 
 
 def test_setup_reads_the_chain_and_checks_its_epsilon():

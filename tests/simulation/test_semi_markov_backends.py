@@ -13,13 +13,13 @@ import subprocess
 
 import numpy as np
 import pytest
-from _sim_models import assert_backends_agree, semi_markov_model
+from _sim_models import (assert_backends_agree, assert_fused_statistics_match,
+                         semi_markov_model)
 
 import symfall
 from symfall.cli import main
 from symfall.errors import SymfallError
 from symfall.mixtures.chain import chain_parameters
-from symfall.patterns.statistics import pattern_statistics
 from symfall.simulation.setup import setup_from_model
 from symfall.simulation.streams import sampler, trajectory_generators
 
@@ -45,14 +45,7 @@ def test_the_python_sampler_carries_the_chain_across_its_chunks():
 
 
 def test_fused_statistics_equal_those_of_the_trajectory():
-    m = semi_markov_model("wigner", "consistent")
-    fused = symfall.simulate(m, 50_000, seed=8, trajectories=2, stats=True)
-    x = symfall.simulate(m, 50_000, seed=8, trajectories=2)
-    ref = pattern_statistics(x, threshold=fused.threshold)
-    assert fused.mean == pytest.approx(ref.mean, rel=1e-12)
-    assert fused.variance == pytest.approx(ref.variance, rel=1e-12)
-    assert np.allclose(fused.acf, ref.acf, rtol=0, atol=1e-12)
-    assert fused.excursions == ref.excursions
+    assert_fused_statistics_match(semi_markov_model("wigner", "consistent"))
 
 
 def variance_ratio(setup, eps: float, sigma2: float, steps: int = 4_000_000,
