@@ -296,10 +296,9 @@ class OutputFolder:
             remove_temp_dir(staging)
             if isinstance(exc, OSError) and not isinstance(exc, (BrokenPipeError,)):
                 raise self._cannot(exc) from None
-            inside = getattr(exc, "path", None)  # a file of the staging folder not written
-            if isinstance(exc, SymfallError) and inside is not None and \
-                    Path(os.path.abspath(staging)) in inside.parents:
-                where = inside.relative_to(Path(os.path.abspath(staging))).as_posix()
+            inside, root = getattr(exc, "path", None), Path(os.path.abspath(staging))
+            if isinstance(exc, SymfallError) and inside is not None and root in inside.parents:
+                where = inside.relative_to(root).as_posix()  # a file of the staging folder
                 raise SymfallError(f"cannot write {self._named()} ({where}): "
                                    f"{exc.reason}") from None
             return False

@@ -99,17 +99,15 @@ def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:
                   sign=sign, path=spath, max_gap=options["max_gap"],
                   split_gaps=options["split_gaps"])
     table["sha256"] = hashlib.sha256(raw).hexdigest()
-    del record["_time"]
+    col = record.pop("_readers")["value"]
     if options["position_col"] is not None:
         labels = table.pop("group")
         series = series_from_positions(t, values, group=labels, _table={
-            **table, "_factor": record.pop("position_factor")}, **common)
+            **table, "_factor": col.factor}, **common)
     else:
-        stated = record.pop("_stated_unit")
-        del record["_velocity_factor"]
         series = series_from_arrays(t, values, **common, **table)
         warn_if_position_like(series, record["velocity_column"], options["velocity_col"] is None,
-                              stated_unit=stated, scaled=options["scale"] is not None)
+                              stated_unit=col.unit, scaled=options["scale"] is not None)
     record["read_options"] = _read_options(series, record, options, trim)
     series = dataclasses.replace(series, input={**series.input, **record})
     return trim_series(series, trim)

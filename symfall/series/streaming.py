@@ -153,8 +153,8 @@ def _layout(text: str, spath: str, options: dict) -> dict:
                            f"group column {record['group_column']!r} (fit it without --chunk)")
     names = record["file_columns"]
     tname, vname = record["time_column"], record["velocity_column"]
-    readers = {k: record.pop(k) for k in [k for k in record if k.startswith("_")]}
-    conv, factor = readers["_time"], readers["_velocity_factor"]
+    readers = record.pop("_readers")
+    conv, factor = readers["time"], readers["value"].factor
     fps = conv.fps
     delim = {"comma": ",", "semicolon": ";", "tab": "\t"}.get(table["delimiter"])
     if delim is None:

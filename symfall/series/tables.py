@@ -54,9 +54,9 @@ def _layout(text: str, spath: str, delimiter: str | None):
 def table_columns(text: str, spath: str, options: dict):
     """(time [s], velocity or positions, keyword arguments of ``series_from_arrays``, record).
 
-    The record's keys that start with ``_`` are for the readers, not the Series' ``input``:
-    ``_time`` (the :class:`~symfall.series.units.TimeColumn`), ``_stated_unit`` and
-    ``_velocity_factor`` (a velocity's :class:`~symfall.series.units.ValueColumn`).
+    The record's ``_readers`` entry is for the readers, not the Series' ``input`` (pop it):
+    ``{"time": TimeColumn, "value": ValueColumn}`` (:mod:`symfall.series.units`), the two
+    columns' units and conversions.
 
     ``options``: ``delimiter``, ``time_col``, ``velocity_col``, ``position_col``, ``group_col``,
     ``fps`` (float or None), ``scale`` ((value, unit) or None).  The velocity is returned
@@ -85,10 +85,10 @@ def table_columns(text: str, spath: str, options: dict):
     if g_idx is not None and g_idx in (t_idx, v_idx):
         raise SymfallError(f"{spath}: the group column {names[g_idx]!r} is also the time or "
                            f"{'position' if position is not None else 'velocity'} column")
-    values, record = _second_column(columns[v_idx], names[v_idx], position is not None, declared,
-                                    options, spath)
+    values, record, col = _second_column(columns[v_idx], names[v_idx], position is not None,
+                                         declared, options, spath)
     record.update(time_column=names[t_idx], time_unit=conv.unit, fps=options.get("fps"),
-                  _time=conv,
+                  _readers={"time": conv, "value": col},
                   group_column=names[g_idx] if g_idx is not None else None,
                   group_default=by_default, metadata_lines=skip,
                   index_columns=[j + 1 for j in sorted(index)], file_columns=list(names))
@@ -108,17 +108,17 @@ def table_columns(text: str, spath: str, options: dict):
 
 def _second_column(column, name: str, is_position: bool, declared: dict, options: dict,
                    spath: str):
-    """(values, record) of the velocity column (converted) or the position column (as read)."""
+    """(values, record, its ValueColumn) of the velocity column (converted) or the position
+    column (as read)."""
     col = value_column(name, declared, position=is_position, scale=options.get("scale"),
                        fps=options.get("fps"), path=spath)
-    if is_position:
-        return column, {"velocity_column": None, "position_column": name,
-                        "position_unit": col.unit, "scale": _scale_record(options),
-                        "position_factor": col.factor, "velocity_unit": col.velocity_unit}
-    return (column * col.factor if col.factor != 1 else column), {
-        "velocity_column": name, "position_column": None, "position_unit": None,
-        "scale": _scale_record(options), "velocity_unit": col.velocity_unit,
-        "_stated_unit": col.unit, "_velocity_factor": col.factor}
+    record = {"velocity_column": None if is_position else name,
+              "position_column": name if is_position else None,
+              "position_unit": col.unit if is_position else None,
+              "scale": _scale_record(options), "velocity_unit": col.velocity_unit}
+    if is_position or col.factor == 1:
+        return column, record, col
+    return column * col.factor, record, col
 
 
 def _scale_record(options: dict):
