@@ -320,11 +320,12 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                 on_figure(len(saved), n_figures)
 
     results = run_jobs(jobs, report_workers() if workers is None else workers, done)
-    files = {key: f"figures/{results[key]}" for key in sorted((k for k in results
-                                                                if k.isdigit()), key=int)}
+    numbers = sorted((k for k in results if k.isdigit()), key=int)
+    files = {key: f"figures/{results[key]['file']}" for key in numbers}
     bursts = ({**results["bursts"], "validation": results.get("validation")}
               if "bursts" in results else None)
     return Drawn(files=files, skipped=skipped,
+                 figure_data={key: results[key]["data"] for key in numbers},
                  data_stats=results["data"] if stats_keys else {},
                  sims={key: results[key] for key in stats_keys[1:]},
                  bursts=bursts, refit=results.get("refit"))

@@ -59,12 +59,15 @@ def report_workers() -> int:
     return max(1, int(n or 1))
 
 
-def save_figure(figdir: str, fname: str, draw: Callable, args: tuple, kwargs: Mapping) -> str:
+def save_figure(figdir: str, fname: str, draw: Callable, args: tuple, kwargs: Mapping) -> dict:
     """Draw one figure (``draw(*args, **kwargs)``, a :mod:`symfall.report.figures` function)
-    and save it as ``figdir/fname`` (PNG); returns ``fname``."""
+    and save it as ``figdir/fname`` (PNG); returns ``{"file": fname, "data": digest}``, the
+    digest of what it plots (:func:`symfall.report.figure_data.figure_digest`)."""
+    from .figure_data import figure_digest
+
     fig = draw(*args, **kwargs)
     fig.savefig(Path(figdir) / fname)
-    return fname
+    return {"file": fname, "data": figure_digest(fig)}
 
 
 def run_jobs(jobs: Iterable[Job], workers: int = 1,

@@ -207,6 +207,7 @@ def report_result(fitted: FittedSeries, built: Superpositions, drawn: Drawn,
         "bursts": public_numbers(drawn.bursts),
         "refit": drawn.refit,
         "figures": dict(drawn.files),
+        "figure_data": dict(drawn.figure_data),
         "skipped_figures": dict(drawn.skipped),
         "models_dir": (str(settings.models_target) if settings.models_target is not None
                        else "models"),  # as given

@@ -14,7 +14,7 @@ Velocities in the data's unit, time in steps.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Mapping
 
@@ -70,7 +70,8 @@ class Drawn:
     there; ``data_stats`` and ``sims``: the pattern statistics of the data and of each
     superposition (empty without Figure 12); ``bursts``: the section "Persistent bursts" with
     section 8's out-of-sample validation under ``validation`` (None without Figure 13);
-    ``refit``: the self-consistency check (None when it was not run)."""
+    ``refit``: the self-consistency check (None when it was not run); ``figure_data``: figure
+    number → the digest of what it plots (:mod:`symfall.report.figure_data`)."""
 
     files: Mapping[str, str]
     skipped: Mapping[str, str]
@@ -78,6 +79,7 @@ class Drawn:
     sims: Mapping[str, Mapping]
     bursts: Mapping | None = None
     refit: Mapping | None = None
+    figure_data: Mapping[str, Mapping] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -1,63 +1,161 @@
 """The committed default report (reports/default) and model files (models/) are what the README's
-command, ``symfall report -o reports/default --models models``, writes today: the same files and
-the same numbers (to 1e-9 relative: the last bits of a least-squares solve may differ between
-BLAS builds), and no generated C in models/."""
+command, ``symfall report -o reports/default --models models``, writes today on *this* machine:
+the same files, the same numbers to what floating point promises across machines, the same
+text with its numbers as printed, the same figures by what they plot (``tests/_same_output.py``
+says how, and derives the tolerances).  Nothing is regenerated in CI: the committed files are
+compared with a fresh run; and the comparison is shown to catch a real change of the code."""
 
 from __future__ import annotations
 
 import json
-import math
-import re
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
+import _same_output as same
 from symfall.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-#: report.json keys that say where and how long, not what.
-WHERE = {"seconds", "read", "models_dir", "path"}
-#: A number that is zero but for rounding (E ζ / sd ζ of the constrained fit, ~1e-17).
-_ROUNDING = re.compile(r"-?\d(?:\.\d+)?e-(?:1[3-9]|[2-9]\d)")
+COMMITTED, COMMITTED_MODELS = ROOT / "reports" / "default", ROOT / "models"
+REGENERATE = "regenerate: symfall report -o reports/default --models models\n"
 
 
-def _same(a, b, where: str = "") -> list[str]:
-    """Where ``a`` and ``b`` (JSON values) differ, numbers to 1e-9 relative (1e-12 absolute)."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        if set(a) != set(b):
-            return [f"{where}: keys {sorted(set(a) ^ set(b))}"]
-        return [d for k in a if k not in WHERE for d in _same(a[k], b[k], f"{where}.{k}")]
-    if isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
-            return [f"{where}: {len(a)} != {len(b)} items"]
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _same(x, y, f"{where}[{i}]")]
-    if isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
-        return [] if math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12) else [f"{where}: {a} != {b}"]
-    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+def _report(where: Path) -> tuple[Path, Path]:
+    out, models = where / "default", where / "models"
+    assert main(["report", "-o", str(out), "--models", str(models), "--quiet"]) == 0
+    return out, models
 
 
-def _markdown(path: Path, models: str = "models") -> list[str]:
-    text = path.read_text(encoding="utf-8").replace(f"`{models}/", "`models/")
-    return [_ROUNDING.sub("0", line) for line in text.splitlines()
-            if not line.startswith("symfall 0.1.0, seed")]  # its "Made in … s"
-
-
-def _json(path: Path):
-    return json.loads(path.read_text(encoding="utf-8"))
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory) -> tuple[Path, Path]:
+    """The default report written now, in this process."""
+    return _report(tmp_path_factory.mktemp("fresh"))
 
 
 @pytest.mark.slow
-def test_the_committed_report_and_models_are_what_the_code_writes(tmp_path):
-    out, models = tmp_path / "default", tmp_path / "models"
-    assert main(["report", "-o", str(out), "--models", str(models), "--quiet"]) == 0
-    committed_out, committed_models = ROOT / "reports" / "default", ROOT / "models"
-    assert sorted(p.name for p in committed_models.iterdir()) == sorted(
-        p.name for p in models.iterdir())  # the model files and the manifest: no c/
-    assert sorted(p.name for p in (committed_out / "figures").iterdir()) == sorted(
-        p.name for p in (out / "figures").iterdir())
-    bad = _same(_json(committed_out / "report.json"), _json(out / "report.json"), "report.json")
-    for model in sorted(models.glob("*.json")):
-        bad += _same(_json(committed_models / model.name), _json(model), model.name)
-    assert not bad, "regenerate: symfall report -o reports/default --models models\n" + \
-        "\n".join(bad[:20])
-    assert _markdown(committed_out / "report.md") == _markdown(out / "report.md", str(models))
+def test_the_committed_report_and_models_are_what_the_code_writes(fresh):
+    out, models = fresh
+    assert not (COMMITTED_MODELS / "c").exists()  # no generated C in models/
+    bad = same.report_differences(COMMITTED, out, COMMITTED_MODELS, models)
+    assert not bad, REGENERATE + "\n".join(bad[:20])
+
+
+def _mutated_report(tmp_path, monkeypatch, patch) -> list[str]:
+    patch(monkeypatch)
+    out, models = _report(tmp_path)
+    return same.report_differences(COMMITTED, out, COMMITTED_MODELS, models)
+
+
+@pytest.mark.slow
+def test_the_comparison_catches_a_change_of_one_part_in_ten_thousand(tmp_path, monkeypatch):
+    """A mutation of the code: the tracking-noise variance estimated 1e-4 higher (relative).
+    Every number downstream moves by about that; the comparison must see it in the numbers
+    (not only in a hash or a label)."""
+    import symfall.series.noise as noise
+
+    real = noise.estimate_level
+
+    def patch(mp):
+        def inflated(series):
+            est = dict(real(series))
+            est["variance"] *= 1.0 + 1e-4
+            return est
+        mp.setattr(noise, "estimate_level", inflated)
+
+    bad = _mutated_report(tmp_path, monkeypatch, patch)
+    numeric = [d for d in bad if d.startswith("report.json.params.")]
+    assert numeric, "a 1e-4 change of the noise level went unseen:\n" + "\n".join(bad[:10])
+    assert any(d.startswith("report.json.fit.tracking_noise") for d in bad)
+
+
+@pytest.mark.slow
+def test_the_comparison_catches_a_figure_that_plots_other_data(tmp_path, monkeypatch):
+    """A mutation of one figure only: the histogram drawn with 119 bins instead of 120.  The
+    PNG is not compared; what it plots is, and that is where it must be seen."""
+    import symfall.report.figures as figures
+
+    def patch(mp):
+        mp.setattr(figures.figure_histogram, "__defaults__", (119,))
+
+    bad = _mutated_report(tmp_path, monkeypatch, patch)
+    assert bad and all(d.startswith("report.json.figure_data.3.") for d in bad), bad[:10]
+
+
+@pytest.mark.slow
+def test_another_blas_kernel_and_thread_count_stay_within_the_tolerances(fresh, tmp_path):
+    """Another machine, as near as one machine gets: OpenBLAS's generic (Prescott) kernels and
+    one thread, in a fresh process, against this process's run: no difference beyond the
+    tolerances."""
+    env = dict(os.environ, OPENBLAS_CORETYPE="Prescott", OPENBLAS_NUM_THREADS="1",
+               SYMFALL_REPORT_WORKERS="1")
+    out, models = tmp_path / "other", tmp_path / "other-models"
+    subprocess.run([sys.executable, "-m", "symfall", "report", "-o", str(out), "--models",
+                    str(models), "--quiet"], env=env, check=True, timeout=600)
+    bad = same.report_differences(fresh[0], out, fresh[1], models)
+    assert not bad, "\n".join(bad[:20])
+
+
+# ---- the comparison itself (fast) ---------------------------------------------------------
+def test_printed_decimals_may_differ_in_their_last_digit_integers_not_at_all():
+    assert same.markdown_differences("ε = 0.1234, n = 27", "ε = 0.1235, n = 27") == []
+    assert same.markdown_differences("ε = 0.1234", "ε = 0.1236")
+    assert same.markdown_differences("n = 27", "n = 28")
+    assert same.markdown_differences("ε = 1.5e-05", "ε = 1.6e-05") == []
+    assert same.markdown_differences("ε = 1.5e-05", "ε = 1.7e-05")
+    assert same.markdown_differences("the fit is admissible", "the fit is inadmissible")
+    assert same.markdown_differences("a\nb", "a") == ["2 != 1 lines"]
+
+
+def test_json_numbers_within_the_tolerance_are_the_same_and_beyond_it_are_not():
+    a = {"x": 1.0, "n": 3, "ok": True, "why": "omega2 = 0.175 <= 0"}
+    assert same.differences(a, {**a, "x": 1.0 + 0.5 * same.RTOL}) == []
+    assert same.differences(a, {**a, "x": 1.0 + 2 * same.RTOL})
+    assert same.differences(a, {**a, "n": 4})
+    assert same.differences(a, {**a, "ok": False})
+    assert same.differences(a, {**a, "why": "omega2 = 0.176 <= 0"}) == []
+    assert same.differences(a, {**a, "why": "omega2 = 0.177 <= 0"})
+    assert same.differences(a, {**a, "seconds": 9.0}) == []  # where and how long, not what
+    assert same.differences({"v": 1e-17}, {"v": -1e-17}) == []  # zero but for rounding
+
+
+def test_a_figure_digest_sees_values_their_order_and_their_count():
+    from symfall.report.figure_data import array_digest
+
+    x = [0.0, 1.0, 2.0, 3.0]
+    base = {"d": array_digest(x)}
+    assert same.differences(base, {"d": array_digest(x)}) == []
+    assert same.differences(base, {"d": array_digest([0.0, 1.0, 2.0, 3.0 + 1e-3])})
+    assert same.differences(base, {"d": array_digest([1.0, 0.0, 2.0, 3.0])})  # reordered
+    assert same.differences(base, {"d": array_digest(x + [1.5])})
+    # a mean that is zero but for rounding is compared on the array's scale, not its own
+    sym = {"d": array_digest([-1.0, 1.0])}
+    assert same.differences(sym, {"d": {**sym["d"], "mean": 1e-15}}) == []
+
+
+def test_the_figure_digest_reads_what_matplotlib_drew():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from symfall.report.figure_data import figure_digest
+
+    fig, (a, b) = plt.subplots(1, 2)
+    a.plot([0, 1, 2], [3, 4, 5], label="data")
+    a.set_xlabel("t [s]")
+    b.hist([1, 2, 2, 3], bins=3)
+    b.scatter([1, 2], [3, 4])
+    fig.suptitle("two panels")
+    d = json.loads(json.dumps(figure_digest(fig)))
+    plt.close(fig)
+    assert d["title"] == "two panels" and len(d["axes"]) == 2
+    line = d["axes"][0]["artists"][0]
+    assert line["label"] == "data" and line["y"]["mean"] == 4.0 and line["x"]["n"] == 3
+    assert d["axes"][0]["xlabel"] == "t [s]"
+    kinds = {art["kind"] for art in d["axes"][1]["artists"]}
+    assert kinds == {"PathCollection", "Rectangle"}
+    bars = next(art for art in d["axes"][1]["artists"] if art["kind"] == "Rectangle")
+    assert bars["count"] == 3 and bars["y"]["max"] == 2.0  # the tallest bar holds two values

@@ -38,7 +38,7 @@ def test_report_json_is_the_records_of_the_stages(small_report, small_settings):
     drawn = stages.Drawn(files=result["figures"], skipped=result["skipped_figures"],
                          data_stats=result["patterns"]["data"],
                          sims=result["patterns"]["simulations"], bursts=result["bursts"],
-                         refit=result["refit"])
+                         refit=result["refit"], figure_data=result["figure_data"])
     settings = stages.ReportSettings(seed=s["seed"], stats_steps=s["stats_steps"],
                                      stats_runs=s["stats_runs"], exported_c=True)
     matching = matching_rows()
