@@ -5,6 +5,8 @@ Four signals (velocities, 50 frames/s): the shipped benchmark's generator with i
 a smooth one (white noise under a Gaussian filter of 6 frames), and a rough AR(1) (φ = 0.9).  A
 measured version adds white noise on the velocities, or on the positions made from the same
 motion (p_n = Σ v dt, whose central difference is the velocity a tracker would report).
+Motions whose positions are the exact integral of their velocity (simulated on a sub-grid), and
+their three readings (positions, a velocity column, differenced positions), are ``_motions``'.
 """
 
 from __future__ import annotations
