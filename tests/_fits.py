@@ -1,9 +1,10 @@
 """The plain estimators the lower-level tests fit with (test helper, not a test module).
 
-``fit_series`` is the nine-term L1 fit with no constraint and no tracking-noise correction (the
-fit those tests check: the Lasso, the refit, the diagnostics), written with today's one core
-:func:`symfall.learning.estimator.estimate`; ``plain`` its FitResult.  The default method (the
-paper's four terms, E ζ = 0, the noise estimated) is tested through ``estimate`` itself.
+``fit_series`` is the paper's estimator alone (the nine-term L1 fit with no constraint and no
+tracking-noise correction: the fit those tests check, the Lasso, the refit, the diagnostics),
+written with today's one core :func:`symfall.learning.estimator.estimate` without the
+recursion's likelihood beside it; ``plain`` its FitResult.  The default (the likelihood's
+model, the paper's four terms, E ζ = 0, the noise estimated) is tested through ``estimate``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ PLAIN = {"terms": "all", "constraint": "none", "tracking_noise": "none", "replic
 
 def plain(series, **options):
     """The FitResult of the plain fit (``options`` override :data:`PLAIN`)."""
-    return estimate(series, **{**PLAIN, **options})
+    return estimate(series, with_likelihood=False, **{**PLAIN, **options})
 
 
 def fit_series(series, **options):

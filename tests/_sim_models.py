@@ -78,7 +78,7 @@ def semi_markov_model(family: str = "uniform", discretisation: str = "paper",
                       gaps: dict | None = None, bursts: dict | None = None) -> dict:
     """make_model's model with the semi-Markov chain's noise (``gaps``, ``bursts`` the two dwell
     laws, default GAPS and BURSTS), its weight the chain's stationary share, and the drive's ε."""
-    from symfall.mixtures.matching import mixture_object
+    from symfall.mixtures.objects import mixture_object
     from symfall.mixtures.semi_markov import stationary_share
 
     gaps, bursts = copy.deepcopy(gaps or GAPS), copy.deepcopy(bursts or BURSTS)

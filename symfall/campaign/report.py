@@ -116,9 +116,10 @@ def _method_section(campaign: CampaignSpec) -> list[str]:
     s = dict(campaign.runs[0].settings)
     return ["## 5. How the numbers were made", "",
             "Each run, as the commands make it for its file alone (docs/campaigns.md): "
-            "`symfall fit FILE [its reading options] --seed S`, the default method (the paper's "
-            "four terms, E ζ = 0, the moments corrected for the tracking noise, estimated unless "
-            "the run gives it); `symfall match --model MODEL --family F`, with the iid and the "
+            "`symfall fit FILE [its reading options] --seed S`, the default model (the "
+            "recursion fitted by its likelihood with the tracking noise in it, within the "
+            "paper's admissible region; the paper's estimator beside it, its four terms with "
+            "E ζ = 0, in the `paper_*` columns); `symfall match --model MODEL --family F`, with the iid and the "
             "regime-switching noise (`--noise markov`); `symfall simulate MODEL --steps N --seed "
             "S --stats-only` for both; the bursts as `symfall report --seed S` counts them.", "",
             f"Settings of the first run: family {s['family']}, {s['steps']} steps, seed "

@@ -68,11 +68,30 @@ def _fit_columns(series, model) -> dict:
            "kappa": chain.get("kappa"), "kappa_se": chain.get("se"),
            "kappa_determined": chain.get("determined"),
            "admissible": model.admissible, "reason": model.reason}
-    for name in PARAMETERS:
+    for name in (*PARAMETERS, "s"):
         lo_hi = intervals.get(name) or (None, None)
         row.update({name: p.get(name), f"{name}_lo": lo_hi[0], f"{name}_hi": lo_hi[1]})
     row.update({k: parts.get(k) for k in ("threshold", "weight", "m1", "var1", "m2", "var2")})
-    return row
+    return {**row, **_estimator_columns(model, noise)}
+
+
+def _estimator_columns(model, noise) -> dict:
+    """The estimator's columns: which made the model, how the motion was read, whether the
+    paper's family holds it (the likelihood-ratio test), and the paper's own estimate."""
+    est = model.extra.get("estimators") or {}
+    lik, paper = est.get("likelihood") or {}, est.get("paper") or {}
+    pp = paper.get("params") or {}
+    out = {"estimator": model.extra.get("estimator", "paper"),
+           "measurement": lik.get("measurement"), "at_boundary": lik.get("at_boundary"),
+           "p_contained": lik.get("p_contained"),
+           "paper_admissible": paper.get("admissible"), "paper_reason": paper.get("reason"),
+           **{f"paper_{k}": pp.get(k) for k in ("omega2", "c", "d", "k2", "epsilon")}}
+    model_noise = noise.get("likelihood") if out["estimator"] == "likelihood" else None
+    if isinstance(model_noise, dict):  # the model's noise level is the likelihood's
+        out.update(noise_sigma=model_noise.get("sigma"), noise_sigma_se=model_noise.get("sigma_se"),
+                   noise_sigma_band=noise.get("sigma"), noise_observed=model_noise.get("observed"),
+                   noise_unit=model_noise.get("unit"))
+    return out
 
 
 def _statistics(model, steps: int, seed: int, prefix: str) -> dict:

@@ -12,13 +12,19 @@ import argparse
 from .arguments import add_input_arguments, print_input_line, read_options
 
 DESCRIPTION = """\
-Learn the quadric ADE (model-equation) from a velocity or position series, reformulate it as the
-paper's soft-Lasso model (omega^2, c, d, k^2, epsilon) with 95% intervals, split the velocity
-distribution in two parts, test stationarity, and write the model file (schema symfall.model/1,
-see docs/model-file.md).  By default: the paper's four terms v, v'', v v'', v''^2 by least squares
-with beta9 = 1 and E zeta = 0, on plain differences in step units (v'_n = (v_{n+1}-v_{n-1})/2,
-v''_n = v_{n+1}-2v_n+v_{n-1}), with the moments corrected for white tracking noise whose level is
-estimated from the series (--tracking-noise auto).
+Fit the paper's soft-Lasso model to a velocity or position series and write the model file
+(schema symfall.model/1, docs/model-file.md), with 95% intervals and what the data do not
+determine.  Two estimators run on the same data (docs/paper.md sections 8 and 9):
+- likelihood (the model by default): the recursion (newmain) fitted by its Whittle likelihood,
+  the tracking noise level in it: epsilon and omega^2 + epsilon*lambda from the motion's
+  dynamics, lambda the recursion's own, k^2 from the variance identity, within the paper's
+  admissible region (on its boundary, with a likelihood-ratio test, when the data's dynamics
+  lie outside);
+- paper: the quadric ADE (model-equation), by default the four terms v, v'', v v'', v''^2 by least
+  squares with beta9 = 1 and E zeta = 0 on plain differences in step units, the completed square
+  (omega^2, c, d, k^2) and epsilon from the epsilon equation, with the moments corrected for the
+  white tracking noise estimated from the series (--tracking-noise auto).
+The velocity distribution is split in two parts, stationarity tested.
 """
 
 EPILOG = """\
@@ -31,7 +37,8 @@ terms all: the nine-term L1 fit (cvxpy) with the adaptive penalty alpha sum |b_j
 (units-free); alpha: a number >= 0, 'path' (31 values from alpha_max down to 1e-6 alpha_max,
 minimum BIC), or the default 1e-3 alpha_max.  A nine-term fit that keeps terms outside the four
 takes omega^2, c, d, k^2 from the least-squares refit on those four (with a warning).
-Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
+Exit status: 0 admissible model, 3 inadmissible model (file written, reason given: only with
+--estimator paper, or when the likelihood cannot be fitted), 2 bad input.
 Reading: the columns, units, groups, frames, positions and trimming are in docs/input-format.md;
 what was read is printed on stderr ('symfall: read ...') and recorded in the model's data.input.
 
@@ -47,7 +54,7 @@ Examples:
 
 def add_fit_arguments(p) -> None:
     """The fit's options (``fit`` and ``report``), defaults from FitOptions (written once)."""
-    from ..learning.options import CHAINS, FitOptions
+    from ..learning.options import CHAINS, ESTIMATORS, VELOCITY_FROM, FitOptions
 
     d = FitOptions()
     have = {o for a in p._actions for o in a.option_strings}
@@ -78,6 +85,15 @@ def add_fit_arguments(p) -> None:
                         "semi-markov also the parts' dwell laws (parts.dwell, for match --noise "
                         "semi-markov), none neither (the paper's method alone, about 3x faster; "
                         f"default {d.chain})")
+    add("--estimator", choices=ESTIMATORS, default=d.estimator,
+                   help="whose parameters the model carries (both are fitted and shown): "
+                        "likelihood (default: the recursion's likelihood with the tracking noise) "
+                        "or paper (the ADE, completed square and epsilon equation)")
+    add("--velocity-from", choices=VELOCITY_FROM, default=d.velocity_from,
+                   help="how a velocity column was made: measured (white noise on the velocity), "
+                        "positions (central differences of tracked positions, as Tracker "
+                        "exports v: their noise is correlated at lag 2), or auto (default: the "
+                        "reading of higher likelihood, said in the output)")
     add("--replicates", metavar="B", type=int, default=d.replicates,
                    help=f"bootstrap replicates of the 95%% intervals (default {d.replicates}; 0: none)")
     add("--seed", metavar="S", type=int, default=d.seed,
@@ -92,7 +108,8 @@ def fit_options(args):
                       tracking_noise=args.tracking_noise, smooth=args.smooth,
                       standardize=args.standardize, debias=args.debias, split=args.split,
                       discretisation=args.discretisation, replicates=args.replicates,
-                      seed=args.seed, chain=args.chain).checked()
+                      seed=args.seed, chain=args.chain, estimator=args.estimator,
+                      velocity_from=args.velocity_from).checked()
 
 
 def register(subparsers) -> None:

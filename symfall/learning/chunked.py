@@ -32,6 +32,7 @@ method; no smoothing).
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 import numpy as np
 
@@ -43,6 +44,7 @@ from .chunked_rows import block_length_of, block_sums_of, row_sums
 from .chunked_stationarity import MEMORY_SAMPLES, stream_stationarity
 from .dwell_laws import dwell_record
 from .estimator import FitResult, chain_record, correct_parts, fit_statistics
+from .estimators import combine, likelihood_stage
 from .intervals import intervals_from_blocks
 from .library import TERM_SETS, minimum_samples
 from .options import NOT_ESTIMATED, FitOptions
@@ -88,10 +90,12 @@ def _parts(stream, options: FitOptions, noise, size: int) -> dict:
 
 
 def estimate_stream(stream, options: FitOptions | None = None, chunk: int = DEFAULT_CHUNK,
-                    memory_samples: int = MEMORY_SAMPLES, **keywords) -> FitResult:
+                    memory_samples: int = MEMORY_SAMPLES, *, with_likelihood: bool = True,
+                    **keywords) -> FitResult:
     """The fit (:func:`symfall.learning.estimator.estimate`'s) of a
     :class:`~symfall.series.streaming.SeriesStream`, in chunks of ``chunk`` rows; its
-    ``derivatives`` and ``theta`` are None (they are never in memory)."""
+    ``derivatives`` and ``theta`` are None (they are never in memory).  The recursion's
+    likelihood reads the stream block by block (:data:`symfall.learning.likelihood.BLOCK`)."""
     from ..checks import integer
 
     options = _checked(options, keywords)
@@ -101,7 +105,9 @@ def estimate_stream(stream, options: FitOptions | None = None, chunk: int = DEFA
     if stream.n < max(need, 4):
         raise SymfallError(f"too few samples for the fit ({stream.path}): {stream.n} samples; "
                            f"the fit needs at least {max(need, 4)}")
-    noise = stream_noise_model(stream, options.tracking_noise)
+    stage = likelihood_stage(stream, options) if with_likelihood else None
+    noise = (stage.noise if stage is not None and stage.measurement == "position"  # differenced
+             else stream_noise_model(stream, options.tracking_noise))
     moments, rows = row_sums(stream, names, noise.shape, size)
 
     def intervals(params: dict):
@@ -114,10 +120,14 @@ def estimate_stream(stream, options: FitOptions | None = None, chunk: int = DEFA
                                      constrained=options.constraint == "soft-lasso",
                                      discretisation=options.discretisation, gather=False)
 
-    return fit_statistics(
+    result = fit_statistics(
         stream, options, noise, moments, rows,
         stationary=lambda: stream_stationarity(stream, size, memory_samples),
         parts=lambda: _parts(stream, options, noise, size), intervals=intervals)
+    if stage is None:
+        return replace(result, paper_model=result.model)
+    return replace(result, model=combine(result.model, stage, options.estimator, stream.dt),
+                   paper_model=result.model, likelihood=stage)
 
 
 def estimate_file(path: str | os.PathLike, options: FitOptions | None = None, *,

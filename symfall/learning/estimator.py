@@ -36,13 +36,14 @@ from .lasso import LassoFit, penalized_fit
 from .library import FIXED_TERM, TERM_SETS, library_matrix, minimum_samples
 from .moments import Corrected, LibraryMoments, library_moments
 from .options import NOT_ESTIMATED, FitOptions
+from .paper_parameters import epsilon_of, parameters_at, sensitivity
 from .chain_estimate import estimate_chain
 from .dwell_laws import dwell_record
 from .soft_lasso import paper_refit, soft_lasso_diagnostics
 from .stationarity import MIN_TRAJECTORY, stationarity
 
 __all__ = ["FitResult", "RowSummary", "row_summary", "estimate", "fit_statistics",
-           "chain_record", "correct_parts", "parameters_at", "library_moments_for"]
+           "chain_record", "correct_parts", "library_moments_for"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +69,10 @@ class FitResult:
         The options, checked.
     samples : dict or None
         The bootstrap replicates' values of each parameter (admissible ones), or None.
+    paper_model : Model or None
+        The paper's estimator's model (the same as ``model`` when it is the one chosen).
+    likelihood : LikelihoodStage or None
+        The recursion's likelihood fit (:mod:`symfall.learning.estimators`), or None.
     """
 
     model: Model
@@ -79,6 +84,8 @@ class FitResult:
     noise: NoiseModel
     options: FitOptions
     samples: dict | None = None
+    paper_model: Model | None = None
+    likelihood: object = None
 
     def at(self, sigma2: float) -> dict:
         """The parameters (ω², c, d, k², λ, ε) refitted with the noise variance ``sigma2``
@@ -260,49 +267,6 @@ def _derive(series, rows: RowSummary, corr: Corrected, names: Sequence[str],
     return params, reason, soft, None if refit is None else refit[1]
 
 
-def _epsilon(params: dict, discretisation: str) -> float | None:
-    """The selected root of the paper's ε equation (epsilonequation), or None."""
-    from ..symbolic.epsilon import solve_epsilon
-
-    if params.get("omega2") is None or params.get("k2") is None or params.get("lam") is None:
-        return None
-    try:
-        return solve_epsilon(params["omega2"], params["lam"], params["k2"], discretisation).selected
-    except SymfallError:
-        return None
-
-
-def parameters_at(moments: LibraryMoments, sigma2: float, options: FitOptions) -> dict:
-    """ω², c, d, k², λ, ε of the four-term least squares (β9 = 1, the options' constraint) on
-    the moments corrected at ``sigma2`` (None for what is undefined or inadmissible)."""
-    from .intervals import constrained_fit, paper_parameters
-
-    corr = moments.at(sigma2)
-    idx = [moments.names.index(t) for t in TERM_SETS["paper"]] \
-        if all(t in moments.names for t in TERM_SETS["paper"]) else None
-    if idx is None:
-        return {}
-    gram, means = corr.gram[np.ix_(idx, idx)], corr.means[idx]
-    b = constrained_fit(gram, means if options.constraint == "soft-lasso" else None,
-                        TERM_SETS["paper"].index(FIXED_TERM))
-    p = {k: float(v) for k, v in paper_parameters(b, corr, TERM_SETS["paper"]).items()}
-    p = {k: (v if math.isfinite(v) else None) for k, v in p.items()}
-    ok = p["omega2"] is not None and p["omega2"] > 0 and p["k2"] is not None and p["k2"] > 0
-    p["epsilon"] = _epsilon(p, options.discretisation) if ok else None
-    return p
-
-
-def _sensitivity(moments: LibraryMoments, noise: NoiseModel, options: FitOptions) -> dict:
-    """ω², c, d, k², λ, ε at the noise level σ̂² − se, σ̂², σ̂² + se and with no correction."""
-    levels = {"uncorrected": 0.0, "estimate": noise.variance}
-    if noise.method == "estimated" and noise.variance_se > 0:
-        raw = float(noise.details.get("variance_raw", noise.variance))
-        levels["minus_se"] = max(raw - noise.variance_se, 0.0)
-        levels["plus_se"] = max(raw + noise.variance_se, 0.0)
-    return {name: {"variance": s2, **parameters_at(moments, s2, options)}
-            for name, s2 in levels.items()}
-
-
 def _noise_record(noise: NoiseModel, rows: RowSummary) -> dict:
     """The model file's ``tracking_noise``: the model, the level, the noise's share of E v''²."""
     rec = noise.to_dict()
@@ -381,7 +345,8 @@ def _check_series(series) -> None:
                            "symfall.fit (or symfall.SoftLasso().fit)")
 
 
-def estimate(series: Series, options: FitOptions | None = None, **keywords) -> FitResult:
+def estimate(series: Series, options: FitOptions | None = None, *,
+             with_likelihood: bool = True, **keywords) -> FitResult:
     """Fit the ADE to a validated series (module docstring); the one core of every fit.
 
     Parameters
@@ -390,6 +355,9 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
         From :func:`symfall.read_series`, :func:`symfall.series_from_data` or arrays.
     options : FitOptions, optional
         The options (:class:`~symfall.learning.options.FitOptions`); or give them as keywords.
+    with_likelihood : bool
+        Fit the recursion's likelihood too (:mod:`symfall.learning.estimators`); False: the
+        paper's estimator alone (its model, with no ``estimators`` record).
 
     Returns
     -------
@@ -408,19 +376,29 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
     SymfallError
         Bad options, not a Series, too few samples, a noise level that cannot be used.
     """
+    from dataclasses import replace
+
+    from .estimators import combine, likelihood_stage, paper_noise
+
     _check_series(series)
     options = _check_options(options, keywords)
     names = TERM_SETS[options.terms]
     _check_samples(series, names)
-    noise = noise_model(series, options.tracking_noise)
+    stage = likelihood_stage(series, options) if with_likelihood else None
+    noise = (paper_noise(series, options, stage) if stage is not None
+             else noise_model(series, options.tracking_noise))
     d = _derivatives(series, options.smooth)
     theta9 = library_matrix(d, TERM_NAMES)
     moments = library_moments(d, names, noise.shape, theta9)
-    return fit_statistics(
+    result = fit_statistics(
         series, options, noise, moments, row_summary(d),
         stationary=lambda: stationarity(series), parts=lambda: _parts(series, d, options, noise),
         intervals=lambda params: _intervals(moments, theta9, series, params, noise, options),
         smooth=d.smooth, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]])
+    if stage is None:
+        return replace(result, paper_model=result.model)
+    return replace(result, model=combine(result.model, stage, options.estimator, series.dt),
+                   paper_model=result.model, likelihood=stage)
 
 
 def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: LibraryMoments,
@@ -439,7 +417,7 @@ def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: Libr
     coefficients = _coefficients(names, lasso.b)
     residual = 0.5 * float(lasso.b @ corr.gram @ lasso.b)
     params, reason, soft, refit = _derive(series, rows, corr, names, lasso)
-    params["epsilon"] = _epsilon(params, options.discretisation) if reason is None else None
+    params["epsilon"] = epsilon_of(params, options.discretisation) if reason is None else None
     diag = _diagnostics(series, stationary(), rows, corr.gram, names.index(FIXED_TERM),
                         lasso.polished)
     diag.update({k: v for k, v in (("soft_lasso", soft), ("paper_refit", refit)) if v is not None})
@@ -450,7 +428,7 @@ def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: Libr
     reason = _noise_context(reason, extra["tracking_noise"])
     if options.replicates and rows.any_ddv and params["sigma2"] > 0:  # inadmissible too:
         extra["intervals"], samples = intervals(params)  # the intervals say what data allow
-    extra["tracking_noise"]["sensitivity"] = _sensitivity(moments, noise, options)
+    extra["tracking_noise"]["sensitivity"] = sensitivity(moments, noise, options)
     model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options,
                                               rows.n),
                   params=params, parts=parts(), diagnostics=diag,

@@ -19,7 +19,12 @@ from ..errors import SymfallError
 from ..vocabulary import DEFAULT_REPLICATES, DEFAULT_SEED, DISCRETISATIONS
 
 __all__ = ["FitOptions", "READING_OPTIONS", "TERM_SET_NAMES", "CHAINS", "NOT_ESTIMATED",
-           "split_options"]
+           "ESTIMATORS", "VELOCITY_FROM", "split_options"]
+
+#: The estimators of the model (:attr:`FitOptions.estimator`; symfall.learning.estimators).
+ESTIMATORS: tuple[str, ...] = ("likelihood", "paper")
+#: How a velocity column was made (:attr:`FitOptions.velocity_from`).
+VELOCITY_FROM: tuple[str, ...] = ("auto", "measured", "positions")
 
 #: The regimes' chains the fit can record (:attr:`FitOptions.chain`).
 CHAINS: tuple[str, ...] = ("markov", "semi-markov", "none")
@@ -78,6 +83,16 @@ class FitOptions:
         The default is ``"semi-markov"``: out of sample (the report's §8) the semi-Markov model
         is closer to the shipped benchmark's held-out part than the two-state chain's on every
         row but one, a tie (docs/paper.md §7).
+    estimator : {"likelihood", "paper"}
+        Whose parameters the model carries (both are fitted and recorded): ``"likelihood"``, the
+        recursion fitted by its likelihood with the tracking noise in it, within the paper's
+        admissible region (:mod:`symfall.learning.estimators`); ``"paper"``, the paper's ADE,
+        completed square and ε equation.
+    velocity_from : {"auto", "measured", "positions"}
+        How a velocity column was made: measured (white noise on the velocity), or the central
+        difference of tracked positions (the positions' noise, correlated −½ at lag 2); ``"auto"``
+        reads it the way of higher likelihood and says so.  Positions read as positions need
+        ``"auto"`` or ``"positions"``.
     """
 
     terms: str = "paper"
@@ -93,6 +108,8 @@ class FitOptions:
     replicates: int = DEFAULT_REPLICATES
     seed: int = DEFAULT_SEED
     chain: str = "semi-markov"
+    estimator: str = "likelihood"
+    velocity_from: str = "auto"
     _checked: bool = field(default=False, repr=False, compare=False)
 
     @classmethod
@@ -134,6 +151,12 @@ class FitOptions:
         split = _split(self.split)
         if self.chain not in CHAINS:
             raise SymfallError(f"unknown chain {self.chain!r}; choose one of {', '.join(CHAINS)}")
+        if self.estimator not in ESTIMATORS:
+            raise SymfallError(f"unknown estimator {self.estimator!r}; choose one of "
+                               f"{', '.join(ESTIMATORS)}")
+        if self.velocity_from not in VELOCITY_FROM:
+            raise SymfallError(f"unknown velocity_from {self.velocity_from!r}; choose one of "
+                               f"{', '.join(VELOCITY_FROM)}")
         return dataclasses.replace(self, alpha=alpha, constraint=constraint_mode(self.constraint),
                                    tracking_noise=noise, smooth=smooth, split=split,
                                    _checked=True)
@@ -145,7 +168,8 @@ class FitOptions:
                 "tracking_noise": o.tracking_noise.text(),
                 "smooth": list(o.smooth) if o.smooth else None, "standardize": o.standardize,
                 "debias": o.debias, "split": o.split, "discretisation": o.discretisation,
-                "replicates": o.replicates, "seed": o.seed, "chain": o.chain}
+                "replicates": o.replicates, "seed": o.seed, "chain": o.chain,
+                "estimator": o.estimator, "velocity_from": o.velocity_from}
 
 
 def _split(value):

@@ -44,8 +44,6 @@ __all__ = [
     "rule_of_thumb",
     "superposition_for_parts",
     "build_superposition",
-    "mixture_k2",
-    "mixture_object",
     "mixture_for_model",
 ]
 
@@ -367,71 +365,6 @@ def build_superposition(family: str, source: str, parts: Mapping[str, Any] | Non
                        "(moment-matched or rule-of-thumb)")
 
 
-def mixture_k2(mix: Superposition, c: float, d: float) -> tuple[float, float, float]:
-    """(v̄, σ_η², k²) of a superposition (docs/paper.md §3): its mean and variance, and
-    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² (newmainresult) with the fit's c and d.
-
-    Raises :class:`~symfall.errors.InadmissibleError` when k² is not > 0.
-    """
-    from .. import symbolic
-    from ..errors import InadmissibleError
-
-    vbar, sigma2 = float(mix.mean), float(mix.variance)
-    k2 = float(symbolic.k2_expression(sigma2, vbar, c, d))
-    if not (math.isfinite(k2) and k2 > 0):
-        raise InadmissibleError(
-            f"k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² = {k2:.6g} is not > 0 for this mixture "
-            f"(v̄ = {vbar:.6g}, σ_η² = {sigma2:.6g}, c = {c:.6g}, d = {d:.6g})"
-        )
-    return vbar, sigma2, k2
-
-
-def mixture_object(mix: Superposition, source: str, omega2: float, lam: float, c: float,
-                   d: float, discretisation: str = "paper", chain: Mapping | None = None) -> dict:
-    """The model file's ``mixture`` object of a superposition (docs/model-file.md).
-
-    docs/paper.md §3: v̄ and σ_η² are the superposition's mean and variance,
-    k² = (σ_η² + 2 v̄ c (1 − d))/σ_η² with the fit's c and d, and ε solves (epsilonequation) for
-    ``discretisation``; the admissible root with the smallest spectral radius is selected.
-
-    ``chain`` (beyond the paper, docs/paper.md §7): ``{"kappa": κ, "estimator": …, …}`` makes the noise
-    the two-state chain over the parts (:mod:`symfall.mixtures.chain`): the object gains
-    ``"noise": "markov"`` and ``"chain"`` (κ, p, q for the mixture's weight, r the persistent share
-    of σ_η², the other keys given), and ε solves the generalised equation γ(0) = σ_η² for κ and r
-    (:func:`symfall.symbolic.epsilon.solve_epsilon`).  None: the paper's iid noise (no ``noise``
-    key, the object as before).
-    Raises :class:`~symfall.errors.InadmissibleError` when k² ≤ 0 or no root is admissible.
-    """
-    from ..symbolic.epsilon import solve_epsilon
-    from .chain import chain_parameters, persistent_share
-
-    vbar, sigma2, k2 = mixture_k2(mix, c, d)
-    extra: dict = {}
-    kappa = r = 0.0
-    record: dict = {}
-    if chain is not None and chain.get("kind") == "semi-markov":
-        from .semi_markov import semi_markov_mixture
-
-        solution, record, extra = semi_markov_mixture(mix, omega2, lam, k2, discretisation,
-                                                      chain)
-    else:
-        if chain is not None:
-            params = chain_parameters(mix.weight, chain.get("kappa"))
-            kappa, r = params["kappa"], persistent_share(mix)
-            extra = {"noise": "markov", "chain": {**dict(chain), **params, "r": r}}
-        solution = solve_epsilon(omega2, lam, k2, discretisation, kappa=kappa, r=r)
-    solution.require_admissible()
-    return {
-        **mix.to_dict(),
-        "source": source,
-        "mean": vbar,
-        "variance": sigma2,
-        "k2": k2,
-        **extra,
-        "epsilon": {**solution.to_dict(), **record},
-    }
-
-
 def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:
     """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``; for
     "semi-markov" the fit's dwell laws ``parts.dwell`` (``symfall fit --chain semi-markov``)."""
@@ -470,9 +403,10 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     Moment matched to the model's ``parts`` (Example 2; triangular midpoints default to the
     midpoints of the parts' observed ranges), or with ``supports=((a1, b1), (a2, b2))``
     Example 1's fixed supports (triangular ``modes`` default to the supports' midpoints).  The
-    weight w defaults to ``parts.weight``.  Then :func:`mixture_object`: v̄, σ_η², k² and ε for
+    weight w defaults to ``parts.weight``.  Then
+    :func:`symfall.mixtures.objects.mixture_object`: v̄, σ_η², k² and ε for
     the model's discretisation (or ``discretisation``).  ``noise="markov"``: the regime-switching
-    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (:func:`mixture_object`);
+    noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (the same function);
     ``noise="semi-markov"``: the explicit-duration chain of the fit's ``parts.dwell``, the
     weight (unless given) its stationary share of the low part.
 
@@ -483,12 +417,15 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     from dataclasses import replace
 
     from ..errors import InadmissibleError
+    from .objects import mixture_object
 
     if not model.admissible:
         raise InadmissibleError(f"{where} is not admissible: {model.reason or 'no reason given'}")
     chain = _model_chain(model, noise, kappa, where)
     omega2, lam = _model_param(model, "omega2", where), _model_param(model, "lam", where)
-    c, d = _model_param(model, "c", where), _model_param(model, "d", where)
+    held = model.extra.get("estimator") == "likelihood"
+    c, d = (None, None) if held else (_model_param(model, "c", where),
+                                      _model_param(model, "d", where))
     source = "rule-of-thumb" if supports is not None else "moment-matched"
     if chain is not None and chain.get("kind") == "semi-markov" and weight is None:
         from .semi_markov import stationary_share
@@ -496,5 +433,9 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
         weight = stationary_share(chain["gaps"], chain["bursts"])
     mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
     discretisation = discretisation or model.discretisation
-    mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation, chain)
+    if held and discretisation != model.discretisation:
+        raise SymfallError(f"{where}'s epsilon was fitted for the {model.discretisation} "
+                           f"discretisation: refit with --discretisation {discretisation}")
+    mixture = mixture_object(mix, source, omega2, lam, c, d, discretisation, chain,
+                             _model_param(model, "epsilon", where) if held else None)
     return replace(model, discretisation=discretisation).with_extra(mixture=mixture)

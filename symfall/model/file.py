@@ -264,13 +264,19 @@ def _check_coefficients(coefs, source: str) -> None:
         raise SymfallError(f"{source}: unknown library term(s) {', '.join(sorted(unknown))}")
 
 
+#: Parameters the recursion's likelihood does not identify (docs/paper.md §8): null in its model.
+_NOT_IDENTIFIED = {"likelihood": ("c", "d")}
+
+
 def _check_params(obj: Mapping, source: str) -> None:
-    """Finite parameters (or null); an admissible model has them all, with ω² > 0 and k² > 0."""
+    """Finite parameters (or null); an admissible model has them all, with ω² > 0 and k² > 0
+    (a likelihood model all but c and d, which its estimator does not identify)."""
+    free = _NOT_IDENTIFIED.get(obj.get("estimator"), ())
     for k in _PARAM_KEYS:
         val = obj["params"][k]
         if val is not None and not _is_finite_number(val):
             raise SymfallError(f"{source}: 'params.{k}' is not a finite number or null")
-        if obj["admissible"] and val is None:
+        if obj["admissible"] and val is None and k not in free:
             raise SymfallError(f"{source}: admissible model without 'params.{k}'")
     if obj["admissible"] and not (obj["params"]["omega2"] > 0 and obj["params"]["k2"] > 0):
         raise SymfallError(f"{source}: marked admissible but omega2 or k2 is not positive")

@@ -13,6 +13,7 @@ from typing import Mapping
 
 from ..checks import is_finite_number
 from ..symbolic.expressions import PAPER_TERMS, TERM_NAMES, paper_betas
+from .estimator_lines import estimator_lines, noise_agreement
 
 __all__ = ["summary_text", "number_text", "paper_refit_line", "repr_text", "html_table"]
 
@@ -22,11 +23,11 @@ def summary_text(d: Mapping, path: str | None = None, unsimulable: str | None = 
     ``unsimulable``: why an admissible model's mixture cannot drive the simulation (the last
     line, ``simulable  NO: …``, as ``symfall show`` prints it)."""
     vunit = (d["data"].get("units") or {}).get("velocity", "?")
-    lines = [*_summary_source(d, path), *_summary_fit(d["fit"]),
+    lines = [*_summary_source(d, path), *estimator_lines(d), *_summary_fit(d["fit"]),
              *_summary_equation(d["fit"]["coefficients"]),
              *_summary_noise(d.get("tracking_noise")),
              *_summary_params(d["params"], d["parts"], vunit),
-             *_summary_intervals(d.get("intervals"), d["params"]),
+             *([] if d.get("estimators") else _summary_intervals(d.get("intervals"), d["params"])),
              *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
              *_summary_mixture(d)]
     if unsimulable is not None and d["admissible"]:
@@ -207,9 +208,10 @@ def _summary_noise(tn) -> list[str]:
     pm = f" ± {_num(tn.get('sigma_se'), 2)}" if tn.get("method") == "estimated" else ""
     share = tn.get("share_ddv2")
     share = f"; {_num(100 * share, 3)} % of the raw E v''²" if isinstance(share, float) else ""
+    lik = noise_agreement(tn)
     return [f"noise      white tracking noise on the {where}, {tn.get('method')}: "
             f"sigma = {_num(tn.get('sigma'), 4)}{pm} {tn.get('unit', '')}{share}; the moments are "
-            "corrected for it"]
+            "corrected for it" + (f" (the model-free band estimate); {lik}" if lik else "")]
 
 
 _INTERVAL_KEYS = (("omega2", "omega2"), ("c", "c"), ("d", "d"), ("k2", "k2"), ("lam", "lam"),

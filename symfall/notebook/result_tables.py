@@ -12,6 +12,7 @@ the views that return pandas objects (:func:`as_series`, :func:`as_frame`,
 
 from __future__ import annotations
 
+import math
 import textwrap
 from typing import Mapping
 
@@ -133,14 +134,26 @@ def _notes(model: Model) -> list[str]:
     inadmissibility."""
     notes = ["The equation is normalised by β9 = 1 (the ddv^2 coefficient)."]
     iv = model.extra.get("intervals")
+    lik = (model.extra.get("estimators") or {}).get("likelihood") or {}
+    if model.extra.get("estimator") == "likelihood":
+        notes.append("The parameters are the recursion's, fitted by its likelihood with the "
+                     f"tracking noise in it (read as {lik.get('measurement')}s: "
+                     f"{lik.get('measurement_why')}); the coefficients are the paper's ADE "
+                     "fit's, beside it.")
+        if lik.get("finding"):
+            notes.append(f"Finding: {lik['finding']}.")
     if iv:
-        notes.append(f"Intervals: {iv['method']}; {iv['replicates']} replicates, blocks of "
-                     f"{iv['block_length']} samples, seed {iv.get('seed', 0)}.")
+        how = (f"; {iv['replicates']} replicates, blocks of {iv.get('block_length')} samples, "
+               f"seed {iv.get('seed', 0)}" if iv.get("replicates") else "")
+        notes.append(f"Intervals: {iv['method']}{how}.")
         if iv.get("undetermined"):
             notes.append("NOT DETERMINED by these data: " + ", ".join(iv["undetermined"])
-                         + " (each interval is wider than the value; the tracking noise is "
-                           "too large a part of v'' to tell: give its level from a recording of "
-                           "a still ball, --tracking-noise, or take the intervals as the answer).")
+                         + (" (omega2 lies on the boundary of the paper's admissible region: "
+                            "only omega2*k is determined; c and d are the paper's ADE's alone)"
+                            if iv.get("at_boundary") else
+                            " (each interval is wider than the value: a longer series, or the "
+                            "tracking noise's level measured on a still ball, --tracking-noise, "
+                            "would narrow them; or take the intervals as the answer)") + ".")
     trim = (model.data.get("input") or {}).get("trim")
     if trim:
         notes.append(trim_line(trim) + ".")
@@ -161,6 +174,10 @@ def summary_table(model: Model, series) -> str:
     from ..learning.intervals import rows as interval_rows
 
     rows = interval_rows(model.extra.get("intervals"), model.params)
+    paper = (model.extra.get("estimators") or {}).get("paper")
+    if isinstance(paper, Mapping) and paper.get("intervals"):  # the coefficients' β are the ADE's
+        paper_rows = interval_rows(paper["intervals"], paper.get("params") or {})
+        rows = {**rows, **{k: v for k, v in paper_rows.items() if k.startswith("beta")}}
     rule = "=" * WIDTH
     noise = _noise(model)
     lines = ["SoftLasso results".center(WIDTH).rstrip(), rule, *_header(model, series), rule,
@@ -240,3 +257,22 @@ def estimator_html(est) -> str:
     if "model_" not in est.__dict__:
         return head + "<p>not fitted</p>"
     return head + Summary(est.model_, est.series_).as_html()
+
+
+def likelihood_conf_int(model: Model, alpha: float):
+    """:meth:`symfall.SoftLasso.conf_int` of a likelihood model (its docstring)."""
+    from statistics import NormalDist
+
+    rec = (model.extra.get("estimators") or {}).get("likelihood") or {}
+    values, se = rec.get("values") or {}, rec.get("se") or {}
+    z = NormalDist().inv_cdf(1 - alpha / 2)
+    out = {}
+    for name in ("epsilon", "s", "omega2", "k2", "lam", "phi1", "phi2", "sigma_u2"):
+        if rec.get("at_boundary") and name in ("omega2", "k2"):
+            iv = (rec.get("intervals") or {}).get(name)
+            if abs(alpha - 0.05) < 1e-12 and iv:
+                out[name] = (iv[0], math.inf if iv[1] is None else iv[1])
+            continue
+        if name in values and name in se:
+            out[name] = (values[name] - z * se[name], values[name] + z * se[name])
+    return as_frame(out)

@@ -219,13 +219,21 @@ class SoftLasso:
         return Summary(self.model_, self.series_)
 
     def conf_int(self, alpha: float = 0.05):
-        """The (1 − ``alpha``) intervals of ω², c, d, k², λ, ε as a pandas DataFrame (columns
-        ``lower``, ``upper``; a dict without pandas), from the fit's bootstrap replicates."""
+        """The (1 − ``alpha``) intervals of the model's parameters as a pandas DataFrame
+        (columns ``lower``, ``upper``; a dict without pandas): for the likelihood's model
+        (the default) estimate ± z se of ε, ω² + ελ, ω², k², λ, φ1, φ2, σ_u² (ω² and k² on the
+        admissible boundary: their 95 % profile interval, at alpha = 0.05 only); for the
+        paper's estimator's (``estimator="paper"``) the quantiles of the bootstrap replicates
+        of ω², c, d, k², λ, ε."""
         from .result_tables import PARAMETER_NAMES, as_frame
 
         self._check_fitted("conf_int()")
         if not (isinstance(alpha, float) and 0.0 < alpha < 1.0):
             raise SymfallError(f"alpha must be a number in (0, 1), got {alpha!r}")
+        if self.model_.extra.get("estimator") == "likelihood":
+            from .result_tables import likelihood_conf_int
+
+            return likelihood_conf_int(self.model_, alpha)
         samples = self._fit_result.samples
         if not samples:
             raise SymfallError("no intervals: the fit is not admissible or was made with "

@@ -54,20 +54,38 @@ def read_and_fit(step: Progress, data, options, columns: Mapping[str, Any]) -> F
     from ..learning.estimator import estimate
     from ..series.noise import NoiseSpec
 
-    with step("reading the series and fitting the ADE, with its 95 % intervals"):
+    with step("reading the series and fitting the model, with its 95 % intervals"):
         series, synthetic, label = _read(data, columns)
         fitted = estimate(series, options)
         plain = estimate(series, dataclasses.replace(options, tracking_noise=NoiseSpec("none"),
-                                                     replicates=0))  # shown beside it
-        model = fitted.model
-        if not model.admissible:
-            raise InadmissibleError(f"the fit is not admissible: {model.reason}")
+                                                     replicates=0, estimator="paper"),
+                         with_likelihood=False)  # the paper's, uncorrected, shown beside it
+        model, note = _admissible(fitted)
         if data is None:
             model = _portable_data_path(model)
     return FittedSeries(series=series, model=model, synthetic=synthetic, data_label=label,
                         fit_result=fitted, comparison=plain.model,
                         read_options={k: v for k, v in columns.items() if v is not None},
-                        intervals=interval_rows(model))
+                        intervals=interval_rows(fitted.paper_model or model), note=note)
+
+
+def _admissible(fitted):
+    """(the model the report goes on with, why it is not the one asked for): the paper's
+    estimator's model when asked and admissible, else the likelihood's; InadmissibleError
+    when neither estimator gives an admissible model."""
+    from ..learning.estimators import likelihood_model_of
+
+    model = fitted.model
+    if model.admissible:
+        return model, None
+    other = likelihood_model_of(fitted)
+    if other is None:
+        lik = (model.extra.get("estimators") or {}).get("likelihood") or {}
+        raise InadmissibleError(f"the fit is not admissible: {model.reason}; the recursion's "
+                                f"likelihood gave no model either ({lik.get('error')})")
+    return other, (f"The paper's estimator was asked for (`--estimator paper`) but is not "
+                   f"admissible ({model.reason}); the report goes on with the recursion's "
+                   "likelihood, the default model.")
 
 
 def interval_rows(model) -> dict:

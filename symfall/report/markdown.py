@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .burst_text import bursts_section
+from .model_text import headline_section
 from .figures import squared_unit
 from .noise_text import noise_description, noise_section, refit_section
 from .findings import findings
@@ -89,7 +90,8 @@ def report_markdown(r: Mapping) -> str:
     """The whole ``report.md`` from ``report.json``'s content ``r``."""
     unit = (r["data"].get("units") or {}).get("velocity")
     unit = unit if unit and unit != "unknown" else "velocity units"
-    L = [*_title(r, unit), *_fit_section(r, unit), *_parameters_section(r, unit),
+    L = [*_title(r, unit), *headline_section(r, unit, _table), *_fit_section(r, unit),
+         *_parameters_section(r, unit),
          *_parts_section(r, unit), *_superpositions_section(r), *_matching_section(r),
          *_patterns_section(r, unit), *_findings_section(r),
          *bursts_section(r, 8, unit, squared_unit(unit)), *_figures_section(r),
@@ -133,11 +135,14 @@ def _fit_section(r: Mapping, unit: str) -> list[str]:
              "d": "d, 1 − d = 2β1β9/(β3β6)", "k2": "k² = (σ² + 2v̄c(1−d))/σ²",
              "lam": "λ [1/step]", "epsilon": "ε (the ε equation)"}
     return [
-        "## 1. The fitted ADE (the paper's model equation)", "",
+        "## 1. The paper's estimator: the fitted ADE (the paper's model equation)", "",
         f"{_fit_description(r['fit'], unit)}: β9 v''² + β6 v''v − β3 v'' − β1 v = 0 with "
         f"β9 = {b['beta9']:.6g}, β6 = {b['beta6']:.6g}, β3 = {b['beta3']:.6g}, "
         f"β1 = {b['beta1']:.6g} (the paper's labels, docs/paper.md §1). Residual "
-        f"(1/2n)‖Θβ‖² = {r['fit']['residual']:.4g}. Every number below comes from this fit.", "",
+        f"(1/2n)‖Θβ‖² = {r['fit']['residual']:.4g}." + (
+            " Every number below comes from this fit." if r.get("estimator") == "paper" else
+            " Its ω², c, d, k², ε are the paper's estimator's, beside the model's (above); the "
+            "superpositions and simulations below use the model's."), "",
         f"95 % intervals: {iv['method']}, {iv['replicates']} replicates, blocks of "
         f"{iv['block_length']} samples.", "",
         _table(["quantity", "estimate", "95 % interval", "bootstrap s.e."],

@@ -35,7 +35,8 @@ class FittedSeries:
     ``fit_result`` the fit's differences, Θ and Gram matrix (Figure 2 reuses them);
     ``comparison`` the same fit without the tracking-noise correction; ``read_options`` the
     reader's keywords as given; ``intervals`` the 95 % intervals as the tables read them
-    (:func:`symfall.report.fitting.interval_rows`)."""
+    (:func:`symfall.report.fitting.interval_rows`, the paper's estimator's); ``note`` why the
+    model is not the estimator asked for (its fit was inadmissible), or None."""
 
     series: Series
     model: Model
@@ -45,6 +46,7 @@ class FittedSeries:
     comparison: Model | None
     read_options: Mapping
     intervals: Mapping
+    note: str | None = None
 
 
 @dataclass(frozen=True)

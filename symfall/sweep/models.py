@@ -28,7 +28,10 @@ class ModelInfo:
     ----------
     path : the path as the spec writes it; file : the resolved path.
     sha256 : SHA-256 of the file's bytes (enters the task key instead of the path).
-    omega2 : ω² (per step²); lam : λ (per step); c, d : the fit's c and d (k², newmainresult).
+    omega2 : ω² (per step²); lam : λ (per step); c, d : the fit's c and d (k², newmainresult;
+        None for a model of the recursion's likelihood, which does not identify them).
+    epsilon_held : the likelihood's ε, held by every superposition of its model (k² then
+        from the variance identity, :mod:`symfall.mixtures.held_epsilon`); None for the paper's.
     threshold : ``parts.threshold`` (velocity), or None.
     parts : the model's ``parts`` (moment matching, Example 2).
     mixture : the model's ``mixture`` (``symfall match``), or None.
@@ -40,12 +43,13 @@ class ModelInfo:
     sha256: str
     omega2: float
     lam: float
-    c: float
-    d: float
+    c: float | None
+    d: float | None
     threshold: float | None
     parts: dict
     mixture: dict | None
     discretisation: str
+    epsilon_held: float | None = None
 
 
 def load_model_info(path_text: str, base: Path) -> ModelInfo:
@@ -58,8 +62,9 @@ def load_model_info(path_text: str, base: Path) -> ModelInfo:
     if not model.admissible:
         raise InadmissibleError(f"model {path_text} is not admissible: "
                            f"{model.reason or 'no reason given'}")
-    values = {}
-    for name in ("omega2", "lam", "c", "d"):
+    held = model.extra.get("estimator") == "likelihood"
+    values = {"c": None, "d": None}
+    for name in ("omega2", "lam", "epsilon") if held else ("omega2", "lam", "c", "d"):
         v = model.params.get(name)
         if not is_finite_number(v):
             raise SymfallError(f"model {path_text}: params.{name} must be a finite number")
@@ -68,7 +73,8 @@ def load_model_info(path_text: str, base: Path) -> ModelInfo:
     thr = float(thr) if is_finite_number(thr) else None
     digest = hashlib.sha256(file.read_bytes()).hexdigest()
     return ModelInfo(path_text, str(file), digest, values["omega2"], values["lam"], values["c"],
-                     values["d"], thr, dict(model.parts), model.mixture, model.discretisation)
+                     values["d"], thr, dict(model.parts), model.mixture, model.discretisation,
+                     values.get("epsilon") if held else None)
 
 
 def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | None = None,

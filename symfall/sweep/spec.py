@@ -310,7 +310,7 @@ def _resolve(point: Mapping[str, Any], where: str, base: Path,
         steps=p["steps"], burn_in=p["burn_in"], discretisation=disc, threshold=p["threshold"],
         windows=p["windows"], mixture=mixture,
         model_params={"omega2": info.omega2, "lam": info.lam, "c": info.c, "d": info.d,
-                      "threshold": info.threshold},
+                      "threshold": info.threshold, "epsilon_held": info.epsilon_held},
         noise=noise, kappa=kappa,
     )
 

@@ -221,11 +221,13 @@ def _setup_cached(disc: str, family: str, mixture_json: str, model_params: tuple
     ``info`` holds v̄, σ_η², k² (newmainresult), ω², λ, c, d, ε, where ε came from and ρ.
     """
     from ..mixtures.superposition import superposition_from_dict
-    from ..mixtures.matching import mixture_k2
+    from ..mixtures.objects import mixture_k2
 
     mixture = json.loads(mixture_json)
     sp = superposition_from_dict(mixture)
     params = {**dict(model_params), **dict(overrides)}
+    if params.get("epsilon_held") is not None:
+        return _held_setup(disc, family, mixture, sp, params)
     omega2, lam, c, d = (float(params[n]) for n in ("omega2", "lam", "c", "d"))
     vbar, sigma2, k2 = mixture_k2(sp, c, d)
     info = {"vbar": vbar, "sigma2": sigma2, "k2": k2, "omega2": omega2, "lam": lam, "c": c,
@@ -239,6 +241,29 @@ def _setup_cached(disc: str, family: str, mixture_json: str, model_params: tuple
         info["epsilon_source"] = "override"
     info["epsilon"] = setup.eps
     info["spectral_radius"] = setup.spectral_radius
+    return setup, info, sp
+
+
+def _held_setup(disc: str, family: str, mixture: dict, sp, params: dict):
+    """The setup of a likelihood model's task: ε its own (or the task's ``epsilon``), ω² and λ
+    its own or the task's, k² from the variance identity for the drive (c and d, which the
+    likelihood does not identify, are refused as overrides)."""
+    from ..symbolic.epsilon import k2_for_epsilon
+
+    for name in ("c", "d"):
+        if params.get(name) is not None:
+            raise SymfallError(f"{name}: a model of the recursion's likelihood has no {name} "
+                               "(the recursion does not identify c and d; vary omega2, lam or "
+                               "epsilon)")
+    omega2, lam = float(params["omega2"]), float(params["lam"])
+    eps = float(params.get("epsilon", params["epsilon_held"]))
+    kappa, r = _chain_kappa_r(mixture)
+    k2 = k2_for_epsilon(eps, omega2, lam, disc, kappa=kappa, r=r)
+    vbar, sigma2 = float(sp.mean), float(sp.variance)
+    setup = _override_setup(disc, family, mixture, eps, omega2, lam, vbar, k2)
+    info = {"vbar": vbar, "sigma2": sigma2, "k2": k2, "omega2": omega2, "lam": lam, "c": None,
+            "d": None, "epsilon": setup.eps, "spectral_radius": setup.spectral_radius,
+            "epsilon_source": "likelihood" if "epsilon" not in params else "override"}
     return setup, info, sp
 
 

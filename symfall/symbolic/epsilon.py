@@ -430,3 +430,39 @@ def _as_float(c) -> float:
         return float(c)
     except OverflowError:
         return math.inf if c > 0 else -math.inf
+
+
+def k2_for_epsilon(eps: float, omega2: float, lam: float, discretisation: str = "paper",
+                   kappa: float = 0.0, r: float = 0.0) -> float:
+    """The k² for which ``eps`` solves (epsilonequation) (or the generalised equation of the
+    regime drive κ, r): the variance identity γ(0) = σ_η² read for k² with ε held.  The equation
+    is P(ε) = P₀(ε) + k² P₁(ε) = 0, affine in k² (ω⁴k² is its only k² term), so
+    k² = −P₀(ε)/P₁(ε), with P₀ and P₁ from the derived polynomial at two values of k².  This is
+    how a model fitted by the recursion's likelihood (ε from its dynamics) gets its k²."""
+    p1 = polynomial_coefficients(omega2, lam, 1.0, discretisation, kappa=kappa, r=r)
+    p2 = polynomial_coefficients(omega2, lam, 2.0, discretisation, kappa=kappa, r=r)
+    slope = p2 - p1
+    base = p1 - slope
+    at = np.polynomial.polynomial.polyval
+    k2 = -float(at(eps, base)) / float(at(eps, slope))
+    if not (math.isfinite(k2) and k2 > 0):
+        raise InadmissibleError(f"no k² > 0 makes ε = {eps:.6g} solve the ε equation "
+                                f"(ω² = {omega2:.6g}, λ = {lam:.6g}): k² = {k2:.6g}")
+    return k2
+
+
+def with_selected(solution: EpsilonSolution, eps: float) -> EpsilonSolution:
+    """``solution`` with the root nearest ``eps`` selected (it must be within 1e-7 relative and
+    admissible): the ε a likelihood fit chose, among the roots of its own equation."""
+    import dataclasses
+
+    if not solution.roots:
+        raise InadmissibleError(solution.failure_reason())
+    i = min(range(len(solution.roots)), key=lambda j: abs(solution.roots[j] - eps))
+    if abs(solution.roots[i] - eps) > 1e-7 * abs(eps) or not solution.admissible[i]:
+        raise InadmissibleError(f"ε = {eps:.10g} is not an admissible root of its equation "
+                                f"(roots {', '.join(f'{x:.10g}' for x in solution.roots)})")
+    return dataclasses.replace(solution, selected=solution.roots[i], selected_index=i)
+
+
+__all__ += ["k2_for_epsilon", "with_selected"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -57,11 +58,23 @@ def test_each_row_is_what_fit_match_and_simulate_give_for_its_file(done, tmp_pat
     capsys.readouterr()
     model, p = cli["model"], cli["model"]["params"]
     same = pytest.approx
-    for name in ("omega2", "c", "d", "k2", "lam", "epsilon", "vbar", "sigma2"):
-        assert row[name] == same(p[name], rel=1e-12), name
-    for name in ("omega2", "c", "d", "k2", "lam", "epsilon"):
-        assert [row[f"{name}_lo"], row[f"{name}_hi"]] == same(model["intervals"][name], rel=1e-12)
-    assert row["noise_sigma"] == same(model["tracking_noise"]["sigma"], rel=1e-12)
+
+    def blank(x):
+        return x is None or (isinstance(x, float) and math.isnan(x))
+
+    for name in ("omega2", "c", "d", "k2", "lam", "epsilon", "vbar", "sigma2", "s"):
+        assert (blank(p[name]) and blank(row[name])) or row[name] == same(p[name], rel=1e-12), \
+            name
+    for name in ("omega2", "c", "d", "k2", "lam", "epsilon", "s"):
+        want = model["intervals"][name]
+        got = [row[f"{name}_lo"], row[f"{name}_hi"]]
+        assert (want is None and all(map(blank, got))) or got == same(want, rel=1e-12), name
+    assert row["estimator"] == model["estimator"] == "likelihood"
+    assert row["noise_sigma"] == same(model["tracking_noise"]["likelihood"]["sigma"], rel=1e-12)
+    assert row["noise_sigma_band"] == same(model["tracking_noise"]["sigma"], rel=1e-12)
+    paper = model["estimators"]["paper"]
+    assert row["paper_omega2"] == same(paper["params"]["omega2"], rel=1e-12)
+    assert row["paper_admissible"] == paper["admissible"]
     assert row["kappa"] == same(model["parts"]["chain"]["kappa"], rel=1e-12)
     assert row["threshold"] == model["parts"]["threshold"]
     assert row["epsilon_iid"] == same(model["mixture"]["epsilon"]["selected"], rel=1e-12)
@@ -115,7 +128,7 @@ def test_the_parquet_and_csv_tables_hold_one_row_a_run_with_the_same_numbers(don
     d, result = done
     df = read_table(d / "out")
     assert list(df["name"]) == [Path(f).stem for f in FILES] == [r["name"] for r in result.rows]
-    assert list(df["status"]) == ["ok", "ok", "inadmissible"]
+    assert list(df["status"]) == ["ok", "ok", "ok"]  # the likelihood's model: always admissible
     with open(d / "out" / "campaign.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == list(df.columns)
@@ -124,8 +137,10 @@ def test_the_parquet_and_csv_tables_hold_one_row_a_run_with_the_same_numbers(don
             w = want[k]
             assert (got[k] == "" and (w is None or w != w)) or float(got[k]) == w, k
     assert df["concentration_mM"].dtype.kind == "i" and df["fluid"].tolist() == ["CPyCl"] * 3
-    bad = df.set_index("name").loc["ball3mm-80mM"]
-    assert not bad["admissible"] and bad["error"] == bad["reason"] and bad["omega2"] < 0
+    bad = df.set_index("name").loc["ball3mm-80mM"]  # the paper's estimator is not admissible
+    assert bad["admissible"] and bad["at_boundary"] and bad["p_contained"] < 0.05
+    assert not bad["paper_admissible"] and bad["paper_omega2"] < 0
+    assert "omega2" in bad["paper_reason"]
 
 
 def test_the_folder_holds_a_manifest_the_records_the_models_and_the_report(done):
@@ -139,8 +154,7 @@ def test_the_folder_holds_a_manifest_the_records_the_models_and_the_report(done)
     assert sorted(p.name for p in (out / "models").iterdir()) == \
         sorted(f.replace(".csv", ".json") for f in FILES)
     md = (out / "campaign.md").read_text()
-    assert "## 4. Runs that failed or are not admissible" in md
-    assert "| ball3mm-80mM | ball3mm-80mM.csv | inadmissible |" in md
+    assert "## 4. Runs that failed or are not admissible\n\nNone: every run was fitted" in md
     assert "![Parameters against concentration_mM](figures/condition-concentration_mM.png)" in md
     assert "fluid" not in {p.stem.removeprefix("condition-") for p in (out / "figures").iterdir()}
 
@@ -175,11 +189,14 @@ def test_only_missing_and_failed_runs_run_again(example, client, tmp_path):
     assert len(list((tmp_path / "out" / "runs").iterdir())) == 3
 
 
-def test_the_command_exits_1_when_a_run_has_no_fitted_model(done, capsys):
+def test_the_command_exits_0_when_every_run_has_a_fitted_model(done, capsys):
+    """Every run of the example has a model (the likelihood's, admissible on each file: the
+    paper's estimator is not on ball3mm-80mM); a run without one makes the command exit 1
+    (tests/campaign/test_campaign_interrupt.py and the faults' tests make such runs)."""
     d, _ = done
-    assert main(["campaign", str(d / "c.toml"), "-o", str(d / "out")]) == 1
+    assert main(["campaign", str(d / "c.toml"), "-o", str(d / "out")]) == 0
     err = capsys.readouterr().err
-    assert "3 of 3 runs already in" in err and "1 of 3 runs have no fitted model" in err
+    assert "3 of 3 runs already in" in err and "have no fitted model" not in err
     assert main(["campaign", str(d / "c.toml"), "-o", str(d / "out"), "--dry-run"]) == 0
     assert "3 runs: 3 done" in capsys.readouterr().out
 

@@ -30,7 +30,8 @@ def test_without_noise_the_fit_solves_the_data_gram_and_returns_its_inputs(optio
     r = estimate(s, **{**{"tracking_noise": "none", "constraint": "none", "terms": "all",
                           "replicates": 0}, **options})
     assert isinstance(r, FitResult)
-    assert r.model.to_dict() == fit_series(s, **options).to_dict()
+    assert r.paper_model.to_dict() == fit_series(s, **options).to_dict()
+    assert r.model.extra["estimators"]["paper"]["params"] == r.paper_model.params
     d = derivatives(s)
     names = r.model.fit["terms"]
     np.testing.assert_array_equal(r.derivatives.v, d.v)
@@ -50,9 +51,11 @@ def test_the_defaults_are_the_papers_method_with_the_noise_estimated():
 
 def test_the_same_seed_gives_the_same_intervals_and_another_seed_others():
     s = _series()
-    a, b = (estimate(s, seed=5).model.extra["intervals"] for _ in range(2))
-    c = estimate(s, seed=6).model.extra["intervals"]
-    assert a == b and a["omega2"] != c["omega2"]
+    a, b = (estimate(s, seed=5).paper_model.extra["intervals"] for _ in range(2))
+    c = estimate(s, seed=6).paper_model.extra["intervals"]
+    assert a == b and a["omega2"] != c["omega2"]  # the paper's: a bootstrap
+    assert estimate(s, seed=6).model.extra["intervals"] == estimate(s, seed=5).model.extra[
+        "intervals"]  # the likelihood's: no random draw
 
 
 def test_options_are_given_once_and_checked_at_the_door():
@@ -72,10 +75,11 @@ def test_options_are_given_once_and_checked_at_the_door():
 
 def test_the_sensitivity_rows_are_the_fit_at_those_noise_levels():
     r = estimate(_series(), tracking_noise="none", replicates=0)
-    sens = r.model.extra["tracking_noise"]["sensitivity"]
-    assert sens["uncorrected"]["omega2"] == pytest.approx(r.model.params["omega2"], rel=1e-9)
+    sens = r.model.extra["tracking_noise"]["sensitivity"]  # the paper's estimator's
+    assert sens["uncorrected"]["omega2"] == pytest.approx(r.paper_model.params["omega2"],
+                                                          rel=1e-9)
     other = r.at(0.01)
-    assert other["omega2"] != pytest.approx(r.model.params["omega2"], rel=1e-3)
+    assert other["omega2"] != pytest.approx(r.paper_model.params["omega2"], rel=1e-3)
 
 
 def test_the_batched_constrained_fit_is_each_replicates_kkt_solution():
@@ -107,6 +111,6 @@ def test_the_parts_live_in_the_series_stage():
 
 def test_a_fit_result_can_be_refitted_at_another_noise_level_without_the_data():
     r = estimate(_series(), replicates=0)
-    same = r.at(r.noise.variance)
-    assert same["omega2"] == pytest.approx(r.model.params["omega2"], rel=1e-9)
+    same = r.at(r.noise.variance)  # the paper's estimator at another noise level
+    assert same["omega2"] == pytest.approx(r.paper_model.params["omega2"], rel=1e-9)
     assert dataclasses.is_dataclass(r.options)

@@ -260,12 +260,20 @@ def test_cli_inadmissible_fit_writes_the_model_and_exits_3(tmp_path, capsys):
     data = _csv(tmp_path, ar2_series(500))
     out = tmp_path / "m.json"
     rc = main(["fit", str(data), "-o", str(out), "--terms", "paper", "--alpha", "1e12", "-q",
-               "--constraint", "none", "--tracking-noise", "none"])
+               "--constraint", "none", "--tracking-noise", "none", "--estimator", "paper"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 3
     assert err[-1].startswith("symfall: error: the fit is not admissible: beta6")
     obj = json.loads(out.read_text())
     assert obj["admissible"] is False and "beta6" in obj["reason"]
+    # the default model, the likelihood's, is admissible on the same file: exit 0, the paper's
+    # estimator's failure said beside it
+    assert main(["fit", str(data), "-o", str(out), "--terms", "paper", "--alpha", "1e12", "-q",
+                 "--constraint", "none", "--tracking-noise", "none"]) == 0
+    obj = json.loads(out.read_text())
+    assert obj["admissible"] is True and obj["estimator"] == "likelihood"
+    assert obj["estimators"]["paper"]["admissible"] is False
+    assert "beta6" in obj["estimators"]["paper"]["reason"]
 
 
 @pytest.mark.parametrize("content", ["", "t,v\n0,1\n1,2\n2,3\n", "t,v\n" + "".join(f"{i},{i % 3}\n" for i in range(8)),

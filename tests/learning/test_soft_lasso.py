@@ -97,9 +97,12 @@ def test_the_benchmark_constrained_fit_at_default_alpha_keeps_e_theta_b_zero(ben
     from symfall import fit
 
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
-        m = fit(benchmark_path(), terms="all", tracking_noise="none", replicates=0)
+        m = fit(benchmark_path(), terms="all", tracking_noise="none", replicates=0,
+                estimator="paper")
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
-        assert m.to_dict() == fit_series(benchmark, constraint="soft-lasso").to_dict()
+        plain = fit_series(benchmark, constraint="soft-lasso", estimator="paper").to_dict()
+    got = {k: v for k, v in m.to_dict().items() if k not in ("estimator", "estimators")}
+    assert got == {**plain, "fit": {**plain["fit"], "options": got["fit"]["options"]}}
     assert m.fit["alpha"] > 0 and m.diagnostics["polished"] is True
     ratio = fit_series(benchmark, terms="paper", alpha=0, constraint="soft-lasso").fit["alpha_max"]
     m = fit_series(benchmark, terms="paper", alpha=1e-3 * ratio, constraint="soft-lasso")
@@ -162,7 +165,8 @@ def test_the_refit_uses_the_constraint_and_the_intervals_follow_it(benchmark):
     from symfall.learning.estimator import estimate as core
 
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
-        r = core(benchmark, terms="all", alpha=None, tracking_noise="none", replicates=50)
+        r = core(benchmark, terms="all", alpha=None, tracking_noise="none", replicates=50,
+                 with_likelihood=False)
     four = fit_series(benchmark, alpha=0, terms="paper", constraint="soft-lasso")
     assert r.model.params["k2"] == pytest.approx(four.params["k2"], rel=1e-9)
     iv = r.model.extra["intervals"]

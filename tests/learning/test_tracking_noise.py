@@ -2,7 +2,9 @@
 intervals, what the data do not determine, the adaptive penalty, the self-consistency check.
 
 Truth is the same estimator (the paper's four terms, α = 0, E ζ = 0) on the noise-free series of
-tests/_generators.py; the numbers each test states were measured on those generators.
+tests/_generators.py; the numbers each test states were measured on those generators.  These are
+the paper's estimator's tests: ``estimate`` here fits it alone (the recursion's likelihood, the
+default model, is tested in tests/learning/test_likelihood.py).
 """
 
 from __future__ import annotations
@@ -16,9 +18,14 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import _generators as G
-from symfall.learning.estimator import estimate
+from symfall.learning.estimator import estimate as estimate_both
 from symfall.symbolic.expressions import TERM_NAMES, evaluate_library
 from symfall.symbolic.measurement import constant_terms, operator_coefficients
+
+
+def estimate(series, **options):
+    """The paper's estimator alone (this module tests its noise correction)."""
+    return estimate_both(series, with_likelihood=False, **options)
 
 PARAMS = ("omega2", "c", "d", "k2", "lam")
 
@@ -235,7 +242,7 @@ def test_every_way_in_fits_the_same_way_by_default(tmp_path, capsys):
     assert main(["fit", str(path), "-o", str(out), "-q"]) == 0
     cli = json.loads(out.read_text())
     models = [symfall.fit(path).to_dict(), symfall.SoftLasso().fit(path).model_.to_dict(),
-              estimate(read_series(path)).model.to_dict()]
+              estimate_both(read_series(path)).model.to_dict()]
     for m in models:
         for key in ("params", "intervals", "tracking_noise"):
             assert m[key] == cli[key], key

@@ -232,18 +232,21 @@ def test_intervals_contain_the_estimates_are_seeded_and_read_as_statsmodels_does
     a = _quiet(symfall.SoftLasso(seed=3, replicates=60).fit, t, v, unit="cm/s")
     b = _quiet(symfall.SoftLasso(seed=3, replicates=60).fit, t, v, unit="cm/s")
     c = _quiet(symfall.SoftLasso(seed=4, replicates=60).fit, t, v, unit="cm/s")
-    assert a.intervals_ == b.intervals_ and a.intervals_["omega2"] != c.intervals_["omega2"]
-    for name in ("omega2", "c", "d", "k2", "lam", "epsilon"):
+    assert a.intervals_ == b.intervals_ == c.intervals_  # the likelihood's: no random draw
+    paper = [m.model_.extra["estimators"]["paper"]["intervals"] for m in (a, b, c)]
+    assert paper[0] == paper[1] and paper[0]["omega2"] != paper[2]["omega2"]  # a bootstrap
+    for name in ("epsilon", "s", "lam", "phi1", "phi2", "sigma_u2"):
         lo, hi = a.intervals_[name]
         assert lo <= a.model_.params[name] <= hi, name
     ci = a.conf_int()
     if hasattr(ci, "loc"):
         assert list(ci.columns) == ["lower", "upper"]
-        assert ci.loc["omega2", "lower"] == pytest.approx(a.intervals_["omega2"][0], rel=1e-12)
+        assert ci.loc["epsilon", "lower"] == pytest.approx(a.intervals_["epsilon"][0],
+                                                           rel=1e-12)
         wide = a.conf_int(alpha=0.01)
-        assert wide.loc["omega2", "lower"] <= ci.loc["omega2", "lower"]
+        assert wide.loc["epsilon", "lower"] <= ci.loc["epsilon", "lower"]
     rows = {line.split()[0]: line.split() for line in str(a.summary()).splitlines() if line.strip()}
-    assert rows["omega2"][4:6] == [f"{x:.5g}" for x in a.intervals_["omega2"]]
+    assert rows["epsilon"][4:6] == [f"{x:.5g}" for x in a.intervals_["epsilon"]]
     with pytest.raises(SymfallError, match="alpha"):
         a.conf_int(alpha=2.0)
 

@@ -22,7 +22,8 @@ def short_report(tmp_path_factory):
     memory beside the data's long one."""
     out = tmp_path_factory.mktemp("memory") / "rep"
     run_report(out_dir=out, replicates=50, stats_steps=2000, stats_runs=2, progress=False,
-               fit_options={"constraint": "none", "tracking_noise": "none"}, figures={12})
+               fit_options={"constraint": "none", "tracking_noise": "none",
+                            "estimator": "paper"}, figures={12})
     return out, json.loads((out / "report.json").read_text())
 
 

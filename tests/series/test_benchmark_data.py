@@ -164,7 +164,8 @@ def test_real_fit_has_an_admissible_eps_for_each_family_and_source():
     from symfall.symbolic.expressions import k2_expression
 
     # the plain four-term least squares, as _own_four_term_fit computes it
-    model = fit(bd.benchmark_path(), constraint="none", tracking_noise="none", replicates=0)
+    model = fit(bd.benchmark_path(), constraint="none", tracking_noise="none", replicates=0,
+                estimator="paper")
     assert model.admissible, model.reason
     p = model.params
     own = _own_four_term_fit(bd.load_benchmark()[1])

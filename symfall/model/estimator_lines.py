@@ -1,0 +1,102 @@
+"""The summary's lines of the two estimators (docs/paper.md §8): the likelihood's parameters
+with their intervals, whether the paper's family holds the data's dynamics, and the paper's
+estimate beside them.  Works on the model file's JSON object."""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+from ..checks import is_finite_number
+
+__all__ = ["estimator_lines", "interval_text"]
+
+#: The likelihood's quantities in the summary, with their labels and units ("v" the velocity).
+_ROWS = (("epsilon", "eps", ""), ("s", "omega2+eps*lam", "/step²"), ("omega2", "omega2", "/step²"),
+         ("k2", "k2", ""), ("lam", "lam", "/step"), ("lam_data", "lam (the data's)", "/step"),
+         ("noise_sigma", "noise sigma", "NOISE"),
+         ("sigma_u2", "sigma_u2", "v²"), ("phi1", "phi1", ""), ("phi2", "phi2", ""))
+
+
+_READ = {"velocity": "velocities", "position": "positions"}
+
+
+def _num(x, digits: int = 4) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return str(x)
+    return f"{x + 0.0:.{digits}g}" if math.isfinite(x) else str(x)
+
+
+def interval_text(iv) -> str:
+    """``[lo, hi]`` (``∞`` for an open end), or ``-``."""
+    if not isinstance(iv, (list, tuple)) or len(iv) != 2:
+        return "-"
+    return f"[{_num(iv[0])}, {'∞' if iv[1] is None else _num(iv[1])}]"
+
+
+def _likelihood_lines(rec: Mapping, vunit: str, chosen: bool) -> list[str]:
+    values, iv = rec.get("values") or {}, rec.get("intervals") or {}
+    und = set(rec.get("undetermined") or [])
+    noise_unit = vunit if rec.get("measurement") == "velocity" else vunit.split("/")[0]
+    cells = []
+    for key, label, unit in _ROWS:
+        if key not in values:
+            continue
+        unit = {"NOISE": noise_unit, "v²": f"({vunit})²"}.get(unit, unit)
+        flag = " (not determined)" if key in und else ""
+        cells.append(f"{label} = {_num(values[key])} {interval_text(iv.get(key))}"
+                     f"{(' ' + unit) if unit else ''}{flag}")
+    head = ("model      the recursion fitted by its likelihood (Whittle, the tracking noise in it; "
+            f"read as {_READ.get(rec.get('measurement'), '?')})" if chosen else
+            "beside     the recursion's likelihood (not the model: --estimator likelihood)")
+    lines = [head, *(f"           {c}" for c in cells)]
+    lines.append(f"           {rec.get('measurement_why')}")
+    if rec.get("finding"):
+        lines.append(f"finding    {rec['finding']}")
+    return lines
+
+
+def _paper_lines(rec: Mapping, chosen: bool) -> list[str]:
+    p, iv = rec.get("params") or {}, rec.get("intervals") or {}
+    und = set(iv.get("undetermined") or [])
+    cells = [f"{k} = {_num(p.get(k))} {interval_text(iv.get(k))}"
+             + (" (not determined)" if k in und else "")
+             for k in ("omega2", "c", "d", "k2", "epsilon")]
+    adm = "admissible" if rec.get("admissible") else f"NOT admissible: {rec.get('reason')}"
+    head = ("model      the paper's estimator (ADE, E zeta = 0, the completed square, the "
+            "epsilon equation)" if chosen else
+            "beside     the paper's estimator (ADE, E zeta = 0, the completed square, the "
+            "epsilon equation; --estimator paper makes it the model)")
+    return [head, f"           {', '.join(cells[:3])}", f"           {', '.join(cells[3:])}; {adm}"]
+
+
+def estimator_lines(d: Mapping) -> list[str]:
+    """The estimators' lines of the model ``d`` (none for a file without ``estimators``)."""
+    est = d.get("estimators")
+    if not isinstance(est, Mapping):
+        return []
+    vunit = (d.get("data", {}).get("units") or {}).get("velocity", "?")
+    chosen = d.get("estimator")
+    lik, paper = est.get("likelihood"), est.get("paper")
+    lines: list[str] = []
+    if isinstance(lik, Mapping) and lik.get("error"):
+        lines.append(f"beside     the recursion's likelihood could not be fitted: {lik['error']}")
+    elif isinstance(lik, Mapping):
+        lines += _likelihood_lines(lik, vunit, chosen == "likelihood")
+    if isinstance(paper, Mapping):
+        lines += _paper_lines(paper, chosen == "paper")
+    return lines
+
+
+def noise_agreement(tn: Mapping) -> str | None:
+    """The likelihood's noise level against the model-free band estimate, in one clause."""
+    lik = tn.get("likelihood")
+    if not isinstance(lik, Mapping) or not is_finite_number(lik.get("sigma")):
+        return None
+    return (f"the likelihood's sigma = {_num(lik['sigma'])} ± {_num(lik.get('sigma_se'), 2)} "
+            f"{lik.get('unit', '')} on the {_READ.get(lik.get('observed'), '?')}")
+
+
+__all__ += ["noise_agreement"]
