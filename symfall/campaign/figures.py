@@ -3,8 +3,10 @@ r"""The campaign report's figures: each parameter against one varied condition, 
 One figure a varied condition (a condition with two or more values among the runs that have
 parameters): a panel for each of ω² [per step²], c [velocity], d, k², λ [per step], ε, the
 regime chain's κ and the tracking noise's σ̂ [its unit], the estimate of each run at its
-condition's value with its 95 % interval (the fit's bootstrap interval; for κ and σ̂ ± 1.96
-standard errors), filled for an admissible run and hollow for one that is not.  A numeric
+condition's value with its 95 % interval (the fit's bootstrap interval; for κ its record's,
+κ̂ ± 1.96 standard errors held to its range; for σ̂ ± 1.96 standard errors), filled for an
+admissible run and hollow for one that is not, grey where the data do not determine the
+parameter (:func:`symfall.campaign.rows.not_determined`).  A numeric
 condition is an axis of numbers; any other is an axis of its values, in first-seen order; runs
 of one value are spread a little apart.  Drawn with matplotlib's Agg canvas (no display needed) as
 PNG bytes.
@@ -18,6 +20,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from .rows import not_determined
+
 __all__ = ["PANELS", "varied_conditions", "condition_figure"]
 
 #: The panels: (column, label, interval columns or the standard-error column).
@@ -28,7 +32,7 @@ PANELS: tuple[tuple[str, str, tuple], ...] = (
     ("k2", "k²", ("k2_lo", "k2_hi")),
     ("lam", "λ [1/step]", ("lam_lo", "lam_hi")),
     ("epsilon", "ε", ("epsilon_lo", "epsilon_hi")),
-    ("kappa", "κ (regime chain)", ("kappa_se",)),
+    ("kappa", "κ (regime chain)", ("kappa_lo", "kappa_hi")),
     ("noise_sigma", "tracking noise σ̂", ("noise_sigma_se",)),
 )
 _Z95 = 1.959963984540054
@@ -75,15 +79,19 @@ def _bounds(row: Mapping, name: str, interval: tuple) -> tuple[float, float] | N
 
 
 def _panel(ax, rows: Sequence[Mapping], xs, name: str, label: str, interval: tuple) -> None:
-    """One panel: the admissible runs filled, the others hollow (one errorbar call each)."""
+    """One panel: the admissible runs filled, the others hollow, grey where the parameter is
+    not determined (one errorbar call each)."""
     for filled in (True, False):
-        pts = [(x, row[name], _bounds(row, name, interval) or (0.0, 0.0))
-               for row, x in zip(rows, xs) if (row.get("admissible") is True) == filled
-               and row.get(name) is not None and math.isfinite(row[name])]
-        if pts:
-            x, y, err = zip(*pts)
-            ax.errorbar(x, y, yerr=np.array(err).T, fmt="o", ms=4.5, capsize=2.5,
-                        color="#2c5d8f", markerfacecolor="#2c5d8f" if filled else "white")
+        for known in (True, False):
+            pts = [(x, row[name], _bounds(row, name, interval) or (0.0, 0.0))
+                   for row, x in zip(rows, xs) if (row.get("admissible") is True) == filled
+                   and row.get(name) is not None and math.isfinite(row[name])
+                   and not_determined(row, name) != known]
+            if pts:
+                x, y, err = zip(*pts)
+                colour = "#2c5d8f" if known else "#9a9a9a"
+                ax.errorbar(x, y, yerr=np.array(err).T, fmt="o", ms=4.5, capsize=2.5,
+                            color=colour, markerfacecolor=colour if filled else "white")
     ax.set_title(label, fontsize=9)
     ax.tick_params(labelsize=7)
     ax.grid(True, lw=0.3, alpha=0.5)
@@ -108,7 +116,8 @@ def condition_figure(rows: Sequence[Mapping], condition: str, unit: str | None =
             ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=7)
             ax.set_xlim(-0.6, len(labels) - 0.4)
     fig.supxlabel(condition + (f" [{unit}]" if unit else ""), fontsize=10)
-    fig.suptitle(f"Parameters against {condition} (95 % intervals; hollow: not admissible)",
+    fig.suptitle(f"Parameters against {condition} (95 % intervals; hollow: not admissible; "
+                 "grey: not determined)",
                  fontsize=10)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")

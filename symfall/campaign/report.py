@@ -2,8 +2,8 @@ r"""The campaign's report: ``campaign.md`` and ``campaign.html`` (the same, one 
 page, its figures inlined, rendered as the report's :mod:`symfall.report.html` renders), and the
 figures (:mod:`symfall.campaign.figures`).
 
-Its sections: the runs (conditions, noise, the parameters with their 95 % intervals, κ,
-admissibility); each parameter against each varied condition (a figure a condition); the bursts
+Its sections: the runs (conditions, noise, the parameters and κ with their 95 % intervals,
+marked where the data do not determine them, with κ's reason; admissibility); each parameter against each varied condition (a figure a condition); the bursts
 (the data's against the iid and the regime-switching simulation's; out of sample, each model's
 acf distance from the held-out data and the closer model); the runs
 that failed or are not admissible, and why; how the numbers were made.
@@ -15,7 +15,7 @@ import base64
 from typing import Mapping, Sequence
 
 from .figures import condition_figure, varied_conditions
-from .rows import condition_column
+from .rows import condition_column, not_determined
 from .spec import CampaignSpec, file_label
 
 __all__ = ["campaign_markdown", "report_files"]
@@ -36,9 +36,11 @@ def _cell(text: str) -> str:
 
 
 def _interval(row: Mapping, name: str) -> str:
+    """The estimate with its 95 % interval, and † where the data do not determine it."""
     lo, hi = row.get(f"{name}_lo"), row.get(f"{name}_hi")
     est = _g(row.get(name))
-    return est if lo is None or hi is None else f"{est} [{_g(lo, 3)}, {_g(hi, 3)}]"
+    text = est if lo is None or hi is None else f"{est} [{_g(lo, 3)}, {_g(hi, 3)}]"
+    return text + (" †" if row.get(name) is not None and not_determined(row, name) else "")
 
 
 def _table(head: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
@@ -56,12 +58,20 @@ def _runs_section(rows, conds: Sequence[str]) -> list[str]:
         body.append([r["name"], *(_g(r.get(c)) for c in conds), _g(r.get("samples")),
                      noise if r.get("noise_sigma") is not None else "–",
                      _interval(r, "omega2"), _interval(r, "d"), _interval(r, "k2"),
-                     _interval(r, "epsilon"), _g(r.get("kappa")),
+                     _interval(r, "epsilon"), _interval(r, "kappa"),
                      {"ok": "yes", "inadmissible": "no"}.get(r["status"], "failed")])
+    why = [f"* {r['name']}: {r['kappa_why']}" for r in rows
+           if r.get("kappa") is not None and not_determined(r, "kappa") and r.get("kappa_why")]
     return ["## 1. The runs", "",
             "Each run's parameters with their 95 % intervals (the fit's block bootstrap, which "
-            "carries the tracking noise's uncertainty); κ is the regime chain's persistence.", "",
-            *_table(head, body)]
+            "carries the tracking noise's uncertainty); κ is the regime chain's persistence, "
+            "its interval κ̂ ± 1.96 standard errors of the joint model. † marks what the data do "
+            "not determine: for ω², d, k², ε an interval wider than the estimate (for d wider "
+            "than 1) or more than 5 % of the replicates without an admissible model; for κ, "
+            "too few sojourns of a part, an edge, no finite standard error, too much tracking "
+            "noise, or a chain whose simulated bursts do not last as the data's (why, below "
+            "the table).", "", *_table(head, body),
+            *(["κ not determined:", "", *why, ""] if why else [])]
 
 
 def _conditions_section(rows, varied: Sequence[str]) -> list[str]:

@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 from .bursts import VALIDATION_STATISTICS
 
 __all__ = ["PARAMETERS", "STATISTICS", "COLUMNS", "table_columns", "condition_column",
-           "clean_value"]
+           "clean_value", "not_determined"]
 
 #: The parameters with 95 % intervals, in the model file's order.
 PARAMETERS: tuple[str, ...] = ("omega2", "c", "d", "k2", "lam", "epsilon")
@@ -44,7 +44,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("omega2_per_s2", "float"), ("lam_per_s", "float"), ("undetermined", "str"),
     ("threshold", "float"), ("weight", "float"), ("m1", "float"), ("var1", "float"),
     ("m2", "float"), ("var2", "float"), ("kappa", "float"), ("kappa_se", "float"),
-    ("kappa_determined", "bool"),
+    ("kappa_lo", "float"), ("kappa_hi", "float"), ("kappa_determined", "bool"),
+    ("kappa_why", "str"),
     ("admissible", "bool"), ("reason", "str"),
     ("family", "str"), ("mixture_k2", "float"), ("epsilon_iid", "float"),
     ("epsilon_markov", "float"), ("markov_r", "float"), ("markov_error", "str"),
@@ -96,6 +97,14 @@ def table_columns(conditions: Sequence[Mapping[str, Any]]) -> tuple[tuple[str, s
 def condition_column(name: str) -> str:
     """The column of condition ``name`` (:func:`table_columns`)."""
     return f"condition_{name}" if name in {n for n, _ in COLUMNS} else name
+
+
+def not_determined(row: Mapping, name: str) -> bool:
+    """Whether a run's parameter ``name`` is not determined by its data: κ by its flag
+    (``kappa_determined``), the others by the fit's list (``undetermined``)."""
+    if name == "kappa":
+        return row.get("kappa_determined") is False
+    return name in (row.get("undetermined") or "").split(",")
 
 
 def clean_value(value: Any, kind: str):

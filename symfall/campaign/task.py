@@ -66,7 +66,9 @@ def _fit_columns(series, model) -> dict:
            "omega2_per_s2": p.get("omega2_per_s2"), "lam_per_s": p.get("lam_per_s"),
            "undetermined": ",".join(intervals.get("undetermined") or []) or None,
            "kappa": chain.get("kappa"), "kappa_se": chain.get("se"),
-           "kappa_determined": chain.get("determined"),
+           "kappa_lo": (chain.get("interval") or (None, None))[0],
+           "kappa_hi": (chain.get("interval") or (None, None))[1],
+           "kappa_determined": chain.get("determined"), "kappa_why": chain.get("why"),
            "admissible": model.admissible, "reason": model.reason}
     for name in PARAMETERS:
         lo_hi = intervals.get(name) or (None, None)

@@ -1,6 +1,10 @@
 """κ̂ and its standard error as the model file keeps them (``parts.chain``): the joint model of
 :mod:`symfall.learning.regimes` fitted to a series' innovations, with standard errors from the
-observed information or a parametric bootstrap (:mod:`symfall.learning.regime_bootstrap`).
+observed information or a parametric bootstrap (:mod:`symfall.learning.regime_bootstrap`), and
+whether the data determine it (:meth:`ChainEstimate.determined`): the data's parts hold enough
+sojourns, and the chain read on the innovations is their persistence (the joint model's bursts
+and gaps last as long as the data's, :mod:`symfall.learning.chain_sojourns`), not that of the
+few innovations that mark the bursts' edges.
 
 Units: velocities in the data's unit, p, q per step, κ dimensionless.
 """
@@ -13,17 +17,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..series.label_hmm import kappa_lower_bound
+from .chain_sojourns import sojourn_check, sojourn_mismatch, too_few_sojourns
 from .regime_bootstrap import bootstrap_chain
 from .regimes import (ESTIMATOR, MAX_INNOVATIONS, NOISE_LIMIT, SwitchingFit, chain_standard_errors,
                       fit_switching_recursion, information_covariance, noise_autocovariance)
 
-__all__ = ["ChainEstimate", "innovation_lengths", "estimate_chain", "estimate_chain_of",
-           "MIN_LABEL_INNOVATIONS", "EDGE"]
+__all__ = ["ChainEstimate", "innovation_lengths", "estimate_chain", "estimate_chain_of", "EDGE",
+           "Z95"]
 
-#: The fewest innovations (on average, n·w and n·(1 − w)) each label of the chain must hold for
-#: κ to count as determined: below it the "high" label is a handful of outlying innovations
-#: (a 6000-sample series gave 4, each alone, κ̂ at its admissible edge with a tiny s.e.).
-MIN_LABEL_INNOVATIONS = 20
+#: The standard normal's 97.5 % quantile (κ's 95 % interval).
+Z95 = 1.959963984540054
 #: How close to 0 or 1 a transition probability may come before κ stops counting as
 #: determined (the EM holds p, q within 1e-9 of the edges).
 EDGE = 1e-6
@@ -42,6 +45,7 @@ class ChainEstimate:
     parts_weight: float
     bias: float | None = None
     replicates: int = 0
+    sojourns: dict | None = None
 
     @property
     def kappa(self) -> float:
@@ -55,7 +59,7 @@ class ChainEstimate:
 
         w, f = self.parts_weight, self.fit
         return {**self.determined(), "kappa": self.kappa, "p": (1 - w) * (1 - self.kappa),
-                "q": w * (1 - self.kappa),
+                "q": w * (1 - self.kappa), "interval": self.interval(),
                 "estimator": ESTIMATOR, "se": num(self.se.get("kappa")),
                 "se_method": self.se_method, "kappa_estimate": f.kappa,
                 "bias": num(self.bias), "replicates": self.replicates,
@@ -64,37 +68,56 @@ class ChainEstimate:
                                 "mu": list(f.mu), "sigma2": list(f.sigma2)},
                 "recursion": {"phi1": f.phi[0], "phi2": f.phi[1]},
                 "noise_share": f.noise_share, "log_likelihood": f.loglik, "n": f.n,
-                "iterations": f.iterations}
+                "iterations": f.iterations, "sojourns": self.sojourns}
 
+
+    def interval(self) -> list[float] | None:
+        """κ's 95 % interval: κ̂ ± 1.96 se (the standard error of ``se_method``) held to κ's
+        range for the parts' weight (and widened to hold :attr:`kappa` where κ̂ was held to
+        it); None without a finite standard error."""
+        se = self.se.get("kappa")
+        if se is None or not math.isfinite(se):
+            return None
+        bound, top, k = kappa_lower_bound(self.parts_weight), 1 - 1e-9, self.kappa
+        lo = max(self.fit.kappa - Z95 * se, bound)
+        hi = min(self.fit.kappa + Z95 * se, top)
+        return [float(min(lo, k)), float(max(hi, k))]
 
     def determined(self) -> dict:
-        """``{"determined": bool, "why": …}``: κ counts as determined by the data when each
-        label holds at least :data:`MIN_LABEL_INNOVATIONS` innovations (n·w and n·(1 − w)),
-        neither p nor q sits at the edge of (0, 1) (within :data:`EDGE` of it, where the
-        standard error's asymptotics fail), its standard error is finite and the tracking
-        noise is at most :data:`NOISE_LIMIT` of the innovations' variance."""
+        """``{"determined": bool, "why": …}``: κ counts as determined by the data when the data's
+        parts (the split at the parts' weight w) hold at least
+        :data:`~symfall.learning.dwell_laws.MIN_SOJOURNS` uncensored sojourns each (their time,
+        n·w and n·(1 − w) samples, not the innovations a label of the chain holds), neither p
+        nor q sits at the edge of (0, 1) (within :data:`EDGE` of it, where the standard error's
+        asymptotics fail), its standard error is finite, the tracking noise is at most
+        :data:`NOISE_LIMIT` of the innovations' variance, and the joint model simulated has the
+        data's mean burst and gap durations within their standard errors (``sojourns``,
+        :mod:`symfall.learning.chain_sojourns`): otherwise κ̂ is the persistence of the
+        innovations' label, not of the data's bursts.  ``why`` gives every reason that holds
+        (only the first when the parts have too few sojourns to read the rest on)."""
         f = self.fit
-        rare = f.n * min(f.weight, 1 - f.weight)
-        if rare < MIN_LABEL_INNOVATIONS:
-            return {"determined": False,
-                    "why": f"the innovations' rarer label holds about {rare:.0f} of {f.n} "
-                           f"innovations (at least {MIN_LABEL_INNOVATIONS} for its persistence "
-                           "to be read)"}
+        few = too_few_sojourns(self.sojourns) if self.sojourns is not None else None
+        if few is not None:  # the rest cannot be read on so few sojourns
+            return {"determined": False, "why": few}
+        why = []
         edge = [name for name, x in (("p", f.p), ("q", f.q)) if min(x, 1 - x) < EDGE]
         if edge:
-            return {"determined": False,
-                    "why": f"the chain's {' and '.join(edge)} is at the edge of (0, 1) "
-                           f"({', '.join(f'{n} = {getattr(f, n):.9g}' for n in edge)}), where "
-                           "the standard error does not hold"}
+            why.append(f"the chain's {' and '.join(edge)} is at the edge of (0, 1) "
+                       f"({', '.join(f'{n} = {getattr(f, n):.9g}' for n in edge)}), where the "
+                       "standard error does not hold")
         se, share = self.se.get("kappa"), f.noise_share
-        if se is None or not math.isfinite(se):
-            return {"determined": False, "why": "the likelihood is not curved at the estimate "
-                                                "(no finite standard error)"}
+        if not edge and (se is None or not math.isfinite(se)):
+            why.append("the likelihood is not curved at the estimate (no finite standard error)")
         if not 0 <= share <= NOISE_LIMIT:
-            return {"determined": False,
-                    "why": f"the tracking noise is {share:.0%} of the innovations' variance "
-                           f"(at most {NOISE_LIMIT:.0%} for the chain to be read on them)"}
-        return {"determined": True, "why": None}
+            why.append(f"the tracking noise is {share:.0%} of the innovations' variance (at most "
+                       f"{NOISE_LIMIT:.0%} for the chain to be read on them)")
+        apart = sojourn_mismatch(self.sojourns) if self.sojourns is not None else None
+        if apart is not None:
+            stay = 1 / (f.q if f.weight >= 0.5 else f.p)
+            why.append(f"κ̂ is the persistence of the innovations' rarer label (about "
+                       f"{f.n * min(f.weight, 1 - f.weight):.0f} of {f.n} innovations, a mean "
+                       f"stay of {stay:.3g} steps), not of the data's parts: {apart}")
+        return {"determined": not why, "why": "; ".join(why) or None}
 
 
 def innovation_lengths(sizes) -> list[int]:
@@ -130,7 +153,8 @@ def estimate_chain_of(segments, dt: float, noise=None, parts_weight: float | Non
     fit = fit_switching_recursion(segments, noise_ac)
     se = chain_standard_errors(fit, information_covariance(segments, fit))
     w = fit.weight if parts_weight is None else float(parts_weight)
-    est = ChainEstimate(fit, se, "observed information", w)
+    check = sojourn_check(fit, segments, w, noise_ac, seed)
+    est = ChainEstimate(fit, se, "observed information", w, sojourns=check)
     if replicates:
         boot = bootstrap_chain(fit, [s.size for s in segments], noise_ac, replicates, seed)
         est = replace(est, se={**se, **boot["se"]}, bias=boot["bias"], replicates=int(replicates),

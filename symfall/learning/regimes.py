@@ -305,10 +305,18 @@ def _noise_share(phi, noise_ac, u_var: float) -> float:
     return float(var / u_var) if u_var > 0 else 0.0
 
 
+def _logistic(x: float) -> float:
+    """1/(1 + e^(−x)) held within [:data:`_P_FLOOR`, 1 − :data:`_P_FLOOR`], as the M-step holds
+    p and q, without overflow at any x (SQUAREM's extrapolation may step far out)."""
+    z = math.exp(-abs(float(x)))
+    return min(max(1 / (1 + z) if x >= 0 else z / (1 + z), _P_FLOOR), 1 - _P_FLOOR)
+
+
 def _unpack(theta):
-    """(φ, μ, σ², p, q) of the working coordinates."""
-    return (theta[:2], theta[2:4], np.exp(theta[4:6]), 1 / (1 + math.exp(-theta[6])),
-            1 / (1 + math.exp(-theta[7])))
+    """(φ, μ, σ², p, q) of the working coordinates (log σ² held within ±700, where e^x is
+    finite)."""
+    return (theta[:2], theta[2:4], np.exp(np.clip(theta[4:6], -700.0, 700.0)),
+            _logistic(theta[6]), _logistic(theta[7]))
 
 
 def switching_log_likelihood(segments, theta) -> float:

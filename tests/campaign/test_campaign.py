@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -62,7 +63,12 @@ def test_each_row_is_what_fit_match_and_simulate_give_for_its_file(done, tmp_pat
     for name in ("omega2", "c", "d", "k2", "lam", "epsilon"):
         assert [row[f"{name}_lo"], row[f"{name}_hi"]] == same(model["intervals"][name], rel=1e-12)
     assert row["noise_sigma"] == same(model["tracking_noise"]["sigma"], rel=1e-12)
-    assert row["kappa"] == same(model["parts"]["chain"]["kappa"], rel=1e-12)
+    chain = model["parts"]["chain"]
+    assert row["kappa"] == same(chain["kappa"], rel=1e-12)
+    assert [row["kappa_lo"], row["kappa_hi"]] == same(chain["interval"], rel=1e-12)
+    assert row["kappa_lo"] <= row["kappa"] <= row["kappa_hi"]
+    assert bool(row["kappa_determined"]) is chain["determined"] is False  # 5 bursts in 6000
+    assert row["kappa_why"] == chain["why"] and "uncensored bursts" in row["kappa_why"]
     assert row["threshold"] == model["parts"]["threshold"]
     assert row["epsilon_iid"] == same(model["mixture"]["epsilon"]["selected"], rel=1e-12)
     assert row["epsilon_markov"] == same(cli["markov"]["mixture"]["epsilon"]["selected"],
@@ -141,6 +147,12 @@ def test_the_folder_holds_a_manifest_the_records_the_models_and_the_report(done)
     md = (out / "campaign.md").read_text()
     assert "## 4. Runs that failed or are not admissible" in md
     assert "| ball3mm-80mM | ball3mm-80mM.csv | inadmissible |" in md
+    runs = md.split("## 1. The runs")[1].split("## 2.")[0]
+    rows = {line.split(" | ")[0].lstrip("| "): line.split(" | ") for line in runs.splitlines()
+            if line.startswith("| ball")}
+    kappa = rows["ball3.5mm-40mM"][-2]  # κ [lo, hi] †: κ like every other parameter
+    assert re.fullmatch(r"-?[\d.e-]+ \[-?[\d.e-]+, -?[\d.e-]+\] †", kappa), kappa
+    assert "* ball3.5mm-40mM: the data's parts (split at w = " in md
     assert "![Parameters against concentration_mM](figures/condition-concentration_mM.png)" in md
     assert "fluid" not in {p.stem.removeprefix("condition-") for p in (out / "figures").iterdir()}
 

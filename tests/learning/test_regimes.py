@@ -130,28 +130,122 @@ def test_heavy_tracking_noise_leaves_kappa_not_determined():
     assert d["determined"] is False and d["why"]
 
 
-def test_a_label_of_a_few_outlying_innovations_leaves_kappa_not_determined():
-    """The campaign example's 6000-sample series at 3.5 mm, 40 mM: the joint model's high label
-    catches 4 outlying innovations, each alone (q at its edge, κ̂ = −0.0007 at the edge of its
-    range with s.e. 0.0003).  That κ̂ is not read off the data, and the fit says so; the
-    recursions of the coverage tests above (thousands of innovations in each label) still count
-    as determined."""
+def campaign_fit(ball_mm: float, concentration_mM: int, samples: int, **options) -> dict:
+    """``parts.chain`` of ``symfall.fit`` (no replicates) on the campaign example's series."""
     import warnings
 
-    from symfall.learning.chain_estimate import EDGE, MIN_LABEL_INNOVATIONS
     from symfall.series.campaign_data import (FIRST_SEED, campaign_conditions,
                                               condition_parameters)
     from symfall.series.synthetic import generate_benchmark
 
-    i = campaign_conditions().index((3.5, 40))
-    b = generate_benchmark(6000, seed=FIRST_SEED + i, params=condition_parameters(3.5, 40))
+    i = campaign_conditions().index((ball_mm, concentration_mM))
+    b = generate_benchmark(samples, seed=FIRST_SEED + i,
+                           params=condition_parameters(ball_mm, concentration_mM))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        chain = symfall.fit(b.t, b.v, replicates=0).parts["chain"]
-    inn = chain["innovations"]
-    rare = chain["n"] * min(inn["weight"], 1 - inn["weight"])
-    assert rare < MIN_LABEL_INNOVATIONS and min(inn["q"], 1 - inn["q"]) < EDGE
-    assert chain["determined"] is False and "rarer label" in chain["why"]
+        return symfall.fit(b.t, b.v, replicates=0, **options).parts["chain"]
+
+
+def test_a_chain_that_marks_the_bursts_edges_leaves_kappa_not_determined():
+    """The campaign example at 3.5 mm, 40 mM as ``symfall data campaign`` writes it (40 000
+    samples), fitted without a tracking-noise model: the joint model's rarer label holds 46
+    innovations (more than the 20 a count of the label's innovations asked) of mean stay
+    1/q = 1.3 steps, while the data spend 1234 samples above the split in 22 bursts of
+    56.1 ± 0.54 steps.  Simulated, the joint model's bursts last 21 steps: z = −33, far beyond
+    the limit, so κ̂ (0.24 ± 0.10) is the persistence of the bursts' edges, not of the bursts,
+    and the fit says so (the count of the label's innovations called it determined)."""
+    from symfall.learning.chain_sojourns import Z_LIMIT
+
+    chain = campaign_fit(3.5, 40, 40_000, tracking_noise="none")
+    assert chain["determined"] is False and "bursts last" in chain["why"]
+    inn, check = chain["innovations"], chain["sojourns"]
+    rare_label = chain["n"] * min(inn["weight"], 1 - inn["weight"])
+    data, model = check["data"], check["model"]
+    assert 20 <= rare_label < check["high_samples"] / 10  # edges, not the burst samples
+    assert 1 / inn["q"] < 2 < 50 < data["burst_mean"] and data["bursts"] >= 10
+    assert model["burst_mean"] < data["burst_mean"] - 10 * data["burst_se"]
+    assert check["z"]["burst"] < -Z_LIMIT and f"{data['bursts']} bursts" in chain["why"]
+
+
+@pytest.mark.parametrize("ball_mm, concentration_mM, bursts", [(3.5, 40, 5), (3.5, 60, 5)])
+def test_a_series_of_a_few_bursts_leaves_kappa_not_determined(ball_mm, concentration_mM,
+                                                              bursts):
+    """The campaign example's series shortened to 6000 samples (as the campaign tests use them):
+    5 uncensored bursts above the split each, fewer than the 10 a part's persistence needs.  At
+    3.5 mm, 40 mM the joint model's label is 4 innovations (q at its edge); at 60 mM it holds 27
+    (a count of the label's innovations, at least 20, called κ = 0.70 ± 0.10 determined) while
+    the data's 5 bursts are 190 samples: κ is not determined either way, and ``why`` says the
+    data's bursts are too few."""
+    from symfall.learning.dwell_laws import MIN_SOJOURNS
+
+    chain = campaign_fit(ball_mm, concentration_mM, 6000)
+    assert chain["determined"] is False and f"in {bursts} uncensored bursts" in chain["why"]
+    assert chain["sojourns"]["data"]["bursts"] == bursts < MIN_SOJOURNS
+
+
+@pytest.mark.parametrize("kappa", [0.0, 0.9])
+def test_a_chain_driven_recursion_of_known_kappa_stays_determined(kappa):
+    """The two-state drive of known κ (20 000 steps, the coverage tests' model): the joint
+    model's bursts last as the data's (|z| ≤ 0.4 here; over 56 seeds at κ = 0 and 16 at 0.6,
+    0.9 the largest |z| is 2.5 against the limit 3.29), so κ stays determined.  At κ = 0 the
+    velocity's bursts last 2.5 steps although the drive's 1/q is 1.03: the recursion's
+    filtering, which the simulated check carries and a bare 1/q would not."""
+    from symfall.learning.chain_sojourns import Z_LIMIT
+
+    est = estimate_chain(series(velocity(kappa, 0)), None, WEIGHT)
+    check = est.sojourns
+    assert check["data"]["bursts"] >= 70 and abs(check["z"]["burst"]) < Z_LIMIT
+    assert est.determined() == {"determined": True, "why": None}
+    assert abs(est.fit.kappa - kappa) < 3 * est.se["kappa"]
+    lo, hi = est.interval()
+    assert lo < kappa < hi and hi - lo == pytest.approx(2 * 1.959964 * est.se["kappa"], rel=1e-6)
+    if kappa == 0:
+        assert 1 / est.fit.q < 1.1 < 2 < check["data"]["burst_mean"]
+
+
+def test_the_sojourn_check_names_too_few_sojourns_and_a_rarer_part_that_disagrees():
+    """The verdicts on a check's record: too few sojourns of a part (9 < 10, not 10), the rarer
+    part's |z| beyond the limit (3.3 > 3.29, not 3.2), and the rarer part is the gaps when the
+    low part is the rarer (w < ½)."""
+    from symfall.learning.chain_sojourns import (Z_LIMIT, rarer_part, sojourn_mismatch,
+                                                 too_few_sojourns)
+
+    def check(bursts, z_burst, weight=0.97, z_gap=0.0):
+        part = {"bursts": bursts, "burst_mean": 50.0, "burst_se": 2.0,
+                "gaps": bursts, "gap_mean": 900.0, "gap_se": 80.0}
+        return {"weight": weight, "high_samples": 50 * bursts, "samples": 40_000,
+                "data": part, "model": {**part, "steps": 800_000}, "limit": Z_LIMIT,
+                "z": {"burst": z_burst, "gap": z_gap}}
+
+    assert "in 9 uncensored bursts" in too_few_sojourns(check(9, 0.0))
+    assert too_few_sojourns(check(10, 0.0)) is None
+    assert sojourn_mismatch(check(20, 3.2)) is None
+    assert "z = +3.3, beyond |z| = 3.29" in sojourn_mismatch(check(20, 3.3))
+    assert "z = not defined" in sojourn_mismatch(check(20, None))
+    assert rarer_part(check(20, 0.0, 0.3)) == "gap"
+    assert sojourn_mismatch(check(20, 5.0, 0.3)) is None  # the bursts are the common part
+    assert "gaps last" in sojourn_mismatch(check(20, 0.0, 0.3, z_gap=-4.0))
+
+
+def test_the_sojourn_check_is_the_same_for_the_same_seed():
+    """The check's simulation reads its own stream of the seed: the same seed, the same z."""
+    from symfall.learning.chain_sojourns import sojourn_check
+
+    v = velocity(0.9, 2, 8000)
+    fit = fit_switching_recursion([v])
+    one, two = (sojourn_check(fit, [v], WEIGHT, seed=5) for _ in range(2))
+    other = sojourn_check(fit, [v], WEIGHT, seed=6)
+    assert one == two and one["z"] != other["z"] and one["data"] == other["data"]
+    assert one["model"]["steps"] == 200_000
+
+
+def test_the_em_survives_squarem_extrapolating_far_out():
+    """The campaign example at 2.5 mm, 80 mM (40 000 samples, the default fit): an EM step's
+    SQUAREM extrapolation put logit q at −800, where ``math.exp`` overflowed and ``symfall fit``
+    ended in a traceback; the logistic is now evaluated without overflow (and held within the
+    M-step's bounds), and the fit has its chain."""
+    chain = campaign_fit(2.5, 80, 40_000)
+    assert chain["estimator"] == "markov-switching-recursion" and 0 < chain["q"] < 1
 
 
 def test_position_noise_has_the_central_differences_autocovariance():
