@@ -1,7 +1,8 @@
 """The plain estimators the lower-level tests fit with (test helper, not a test module).
 
 ``fit_series`` is the nine-term L1 fit with no constraint and no tracking-noise correction (the
-fit those tests check: the Lasso, the refit, the diagnostics), written with today's one core
+fit those tests check: the Lasso, the refit, the diagnostics), its penalised solution itself
+(``debias=False``: the default refits the selected support), written with today's one core
 :func:`symfall.learning.estimator.estimate`; ``plain`` its FitResult.  The default method (the
 paper's four terms, E ζ = 0, the noise estimated) is tested through ``estimate`` itself.
 """
@@ -10,7 +11,8 @@ from __future__ import annotations
 
 from symfall.learning.estimator import estimate
 
-PLAIN = {"terms": "all", "constraint": "none", "tracking_noise": "none", "replicates": 0}
+PLAIN = {"terms": "all", "constraint": "none", "tracking_noise": "none", "replicates": 0,
+         "debias": False}
 
 
 def plain(series, **options):

@@ -29,8 +29,13 @@ positions (--position-col), 0.08cm/s for velocities.  Parameters the data do not
 (the tracking noise swamps v'') are named in the output.
 terms all: the nine-term L1 fit (cvxpy) with the adaptive penalty alpha sum |b_j|/|b_j(LS)|
 (units-free); alpha: a number >= 0, 'path' (31 values from alpha_max down to 1e-6 alpha_max,
-minimum BIC), or the default 1e-3 alpha_max.  A nine-term fit that keeps terms outside the four
-takes omega^2, c, d, k^2 from the least-squares refit on those four (with a warning).
+minimum BIC), or the default 1e-3 alpha_max.  The selected model's coefficients are then refitted
+by least squares on the selected support (--debias, the default for a penalised fit: the penalty
+selects, the refit estimates; on a series of a known ADE the penalised coefficients are 39-64% of
+the true ones, the refit's within 0.12%), with 95% intervals (intervals.coefficients, the block
+bootstrap's replicates, conditional on the support); --no-debias keeps the penalised ones.  A
+nine-term fit that keeps terms outside the four takes omega^2, c, d, k^2 from the least-squares
+refit on those four (with a warning).
 Exit status: 0 admissible model, 3 inadmissible model (file written, reason given), 2 bad input.
 Reading: the columns, units, groups, frames, positions and trimming are in docs/input-format.md;
 what was read is printed on stderr ('symfall: read ...') and recorded in the model's data.input.
@@ -67,7 +72,11 @@ def add_fit_arguments(p) -> None:
                    help="Savitzky-Golay smoothing before differencing (with --tracking-noise none)")
     add("--standardize", action="store_true",
                    help="penalize coefficients of unit-RMS columns (instead of the adaptive weights)")
-    add("--debias", action="store_true", help="refit least squares on the selected support")
+    add("--debias", action=argparse.BooleanOptionalAction, default=d.debias,
+                   help="refit least squares on the selected support, the selected model's "
+                        "coefficients unbiased, with 95%% intervals (default for a penalised "
+                        "fit, --terms all; at --alpha 0 the fit is least squares already); "
+                        "--no-debias keeps the penalised, shrunken coefficients")
     add("--split", metavar="mixture|otsu|V", default=None,
                    help="the two-part split: a Gaussian mixture started from Otsu's threshold "
                         "(default), Otsu's threshold alone, or a threshold V (velocity)")

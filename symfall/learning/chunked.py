@@ -11,7 +11,9 @@ chunks of ``chunk`` rows, so that a 10⁸-sample file fits in less than 2 GB:
   (:mod:`symfall.learning.chunked_rows`);
 * the bootstrap's block length (the autocorrelation from lagged products per chunk) and the sums
   of each block (chunk boundaries on block boundaries); each replicate's sums by the counts of
-  its blocks (:func:`symfall.learning.intervals.intervals_from_blocks`, ``gather=False``);
+  its blocks (:func:`symfall.learning.intervals.intervals_from_blocks`, ``gather=False``; a
+  nine-term fit's refitted coefficients by
+  :func:`symfall.learning.intervals.coefficient_intervals_from_blocks`);
 * the two parts: the split needs the whole sample's order statistics, so the rows'
   velocities are read into one array and sorted in place (8 bytes a row: the fit's one array of
   the file's size, freed before the rest), scanned by chunks (:mod:`symfall.learning.chunked_parts`);
@@ -43,7 +45,7 @@ from .chunked_rows import block_length_of, block_sums_of, row_sums
 from .chunked_stationarity import MEMORY_SAMPLES, stream_stationarity
 from .dwell_laws import dwell_record
 from .estimator import FitResult, chain_record, correct_parts, fit_statistics
-from .intervals import intervals_from_blocks
+from .intervals import coefficient_intervals_from_blocks, intervals_from_blocks
 from .library import TERM_SETS, minimum_samples
 from .options import NOT_ESTIMATED, FitOptions
 from .chain_estimate import estimate_chain_of, innovation_lengths
@@ -114,10 +116,18 @@ def estimate_stream(stream, options: FitOptions | None = None, chunk: int = DEFA
                                      constrained=options.constraint == "soft-lasso",
                                      discretisation=options.discretisation, gather=False)
 
+    def refit_intervals(b: np.ndarray) -> dict:
+        block = block_length_of(stream, moments.n, size)
+        return coefficient_intervals_from_blocks(
+            moments, block, block_sums_of(stream, names, block, size), b, noise,
+            replicates=options.replicates, seed=options.seed,
+            constrained=options.constraint == "soft-lasso", gather=False)
+
     return fit_statistics(
         stream, options, noise, moments, rows,
         stationary=lambda: stream_stationarity(stream, size, memory_samples),
-        parts=lambda: _parts(stream, options, noise, size), intervals=intervals)
+        parts=lambda: _parts(stream, options, noise, size), intervals=intervals,
+        refit_intervals=refit_intervals)
 
 
 def estimate_file(path: str | os.PathLike, options: FitOptions | None = None, *,

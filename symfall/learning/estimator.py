@@ -31,7 +31,7 @@ from ..series.parts import two_parts
 from ..series.arrays import Series
 from ..series.resampling import per_second
 from ..symbolic.expressions import TERM_NAMES, k2_expression, paper_betas, reformulation_function
-from .intervals import interval_record
+from .intervals import coefficient_intervals, interval_record
 from .lasso import LassoFit, penalized_fit
 from .library import FIXED_TERM, TERM_SETS, library_matrix, minimum_samples
 from .moments import Corrected, LibraryMoments, library_moments
@@ -420,18 +420,23 @@ def estimate(series: Series, options: FitOptions | None = None, **keywords) -> F
         series, options, noise, moments, row_summary(d),
         stationary=lambda: stationarity(series), parts=lambda: _parts(series, d, options, noise),
         intervals=lambda params: _intervals(moments, theta9, series, params, noise, options),
-        smooth=d.smooth, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]])
+        smooth=d.smooth, derivatives=d, theta=theta9[[TERM_NAMES.index(t) for t in names]],
+        refit_intervals=lambda b: coefficient_intervals(
+            moments, theta9, series.v, b, noise, replicates=options.replicates,
+            seed=options.seed, constrained=options.constraint == "soft-lasso"))
 
 
 def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: LibraryMoments,
                    rows: RowSummary, *, stationary, parts, intervals, smooth=None,
-                   derivatives: Derivatives | None = None,
-                   theta: np.ndarray | None = None) -> FitResult:
+                   derivatives: Derivatives | None = None, theta: np.ndarray | None = None,
+                   refit_intervals=None) -> FitResult:
     """The fit from what it reads of the data (the one core of :func:`estimate` and of the
     chunked fit, :mod:`symfall.learning.chunked`): the library's ``moments`` (sums over the
     rows), ``rows`` (:class:`RowSummary`), the noise model; ``stationary()`` the stationarity
     diagnostic, ``parts()`` the model file's ``parts``, ``intervals(params)`` the intervals and
-    the replicates' values (called when the intervals are made).  ``series`` gives ``dt``,
+    the replicates' values (called when the intervals are made), ``refit_intervals(b)`` the
+    intervals of a nine-term fit's refitted coefficients (``intervals.coefficients``; called
+    when the fit's coefficients are a least squares on their support, debiased or α = 0).  ``series`` gives ``dt``,
     ``path`` and ``to_dict()``; ``options`` are checked."""
     names = TERM_SETS[options.terms]
     corr = moments.at(noise.variance)
@@ -450,6 +455,9 @@ def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: Libr
     reason = _noise_context(reason, extra["tracking_noise"])
     if options.replicates and rows.any_ddv and params["sigma2"] > 0:  # inadmissible too:
         extra["intervals"], samples = intervals(params)  # the intervals say what data allow
+        if refit_intervals is not None and names != TERM_SETS["paper"] and \
+                (options.debias or options.alpha == 0):
+            extra["intervals"]["coefficients"] = refit_intervals(lasso.b)
     extra["tracking_noise"]["sensitivity"] = _sensitivity(moments, noise, options)
     model = Model(data=data, fit=_fit_section(lasso, names, coefficients, residual, options,
                                               rows.n),

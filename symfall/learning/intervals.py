@@ -24,10 +24,12 @@ import math
 import numpy as np
 
 from ..symbolic.expressions import k2_expression, reformulation
+from .lasso import least_squares_on_support
 from .moments import Corrected, LibraryMoments, block_sums
 
 __all__ = ["PARAMETERS", "FAILED_SHARE", "block_length", "paper_parameters", "constrained_fit",
-           "interval_record", "intervals_from_blocks", "rows", "undetermined"]
+           "interval_record", "intervals_from_blocks", "coefficient_intervals",
+           "coefficient_intervals_from_blocks", "rows", "undetermined"]
 
 #: The parameters with intervals (model file ``intervals``), in order.
 PARAMETERS: tuple[str, ...] = ("omega2", "c", "d", "k2", "lam", "epsilon")
@@ -109,18 +111,22 @@ def _resampled(sums: tuple, pick: np.ndarray, gather: bool) -> tuple:
             np.stack([t9[p].sum(axis=0) for p in pick]), np.array([rows[p].sum() for p in pick]))
 
 
-def _replicates(moments: LibraryMoments, sums: tuple, sigma2: float, sigma2_se: float,
-                replicates: int, rng, constrained: bool, gather: bool = True):
+def _resampled_moments(moments: LibraryMoments, sums: tuple, noise, replicates: int, seed: int,
+                       gather: bool = True) -> Corrected:
+    """The replicates' corrected moments: each replicate's blocks drawn with replacement and,
+    when the noise level is estimated, its level redrawn (module docstring), from the stream
+    PCG64(SeedSequence(seed, spawn_key=(0,))): the same seed and blocks, the same replicates."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=(0,))))
+    sigma2, sigma2_se = noise.variance, noise.variance_se if noise.method == "estimated" else 0.0
+    if noise.method == "estimated":
+        sigma2 = float(noise.details.get("variance_raw", sigma2))
     nb = sums[0].shape[0]
     pick = rng.integers(0, nb, size=(replicates, nb))
     s2 = np.full(replicates, sigma2)
     if sigma2_se > 0:
         s2 = np.clip(sigma2 + sigma2_se * rng.standard_normal(replicates), 0.0, None)
     gg, t9, n = _resampled(sums, pick, gather)
-    corr = moments.at(s2, gg=gg, t9=t9, n=n)
-    b = constrained_fit(corr.gram, corr.means if constrained else None,
-                        list(moments.names).index("ddv^2"))
-    return b, corr
+    return moments.at(s2, gg=gg, t9=t9, n=n)
 
 
 def interval_record(moments: LibraryMoments, theta9, series_v, point: dict, noise, *,
@@ -141,11 +147,9 @@ def intervals_from_blocks(moments: LibraryMoments, block: int, sums: tuple, poin
     """:func:`interval_record` from the blocks' sums (:func:`symfall.learning.moments.block_sums`
     of blocks of ``block`` rows), as a chunked fit accumulates them; ``gather=False`` sums one
     replicate's blocks at a time, in less memory."""
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=(0,))))
-    sigma2, se = noise.variance, noise.variance_se if noise.method == "estimated" else 0.0
-    if noise.method == "estimated":
-        sigma2 = float(noise.details.get("variance_raw", sigma2))
-    b, corr = _replicates(moments, sums, sigma2, se, replicates, rng, constrained, gather)
+    corr = _resampled_moments(moments, sums, noise, replicates, seed, gather)
+    b = constrained_fit(corr.gram, corr.means if constrained else None,
+                        list(moments.names).index("ddv^2"))
     p = paper_parameters(b, corr, moments.names)
     p["epsilon"] = _epsilons(p, discretisation)
     ok = (p["omega2"] > 0) & (p["k2"] > 0) & np.isfinite(p["epsilon"])
@@ -169,6 +173,55 @@ def intervals_from_blocks(moments: LibraryMoments, block: int, sums: tuple, poin
                      "percentile 95 % intervals; four-term least squares with beta9 = 1"
                      + (" and E zeta = 0" if constrained else ""))
     return rec, kept
+
+
+def coefficient_intervals(moments: LibraryMoments, theta9, series_v, b: np.ndarray, noise, *,
+                          replicates: int, seed: int, constrained: bool) -> dict:
+    """:func:`coefficient_intervals_from_blocks` of the library rows ``theta9`` (all nine terms,
+    as :func:`interval_record` reads them) in blocks of the series' memory."""
+    block = block_length(series_v, moments.n)
+    return coefficient_intervals_from_blocks(
+        moments, block, block_sums(theta9, moments.names, block), b, noise,
+        replicates=replicates, seed=seed, constrained=constrained)
+
+
+def coefficient_intervals_from_blocks(moments: LibraryMoments, block: int, sums: tuple,
+                                      b: np.ndarray, noise, *, replicates: int, seed: int,
+                                      constrained: bool, gather: bool = True) -> dict:
+    """95 % intervals of the coefficients of the least squares on the support of ``b`` (over
+    ``moments.names``, b9 = 1; under m·b = 0 when ``constrained``): the model file's
+    ``intervals.coefficients``.
+
+    The replicates are the parameters' (:func:`intervals_from_blocks`: the same blocks, noise
+    levels and seed); in each, the least squares is refitted on the support (the debiased
+    fit's refit, :func:`symfall.learning.lasso.least_squares_on_support`), and the intervals
+    are the replicates' 2.5 % and 97.5 % quantiles.  They are conditional on the support: the
+    selection is not redone in a replicate (a bootstrap of the Lasso itself is inconsistent
+    where coefficients are zero, Chatterjee & Lahiri 2011), so they say how well the data fix
+    the selected model's coefficients, not how sure the selection is."""
+    corr = _resampled_moments(moments, sums, noise, replicates, seed, gather)
+    names = list(moments.names)
+    fixed = names.index("ddv^2")
+    b = np.asarray(b, dtype=float)
+    out = np.stack([least_squares_on_support(corr.gram[i], b, fixed,
+                                             corr.means[i] if constrained else None)
+                    for i in range(int(replicates))])
+    ok = np.all(np.isfinite(out), axis=1)
+    support = [j for j, name in enumerate(names) if b[j] != 0.0 and j != fixed]
+    terms = {}
+    for j in support:
+        x = out[ok, j]
+        lo_hi = [float(q) for q in np.quantile(x, [0.025, 0.975])] if x.size >= 10 else None
+        terms[names[j]] = {"estimate": float(b[j]), "interval": lo_hi,
+                           "se": float(np.std(x, ddof=1)) if x.size >= 10 else None}
+    return {"level": 0.95, "terms": terms, "replicates": int(replicates),
+            "block_length": int(block), "seed": int(seed),
+            "failed_share": float(1.0 - ok.mean()) if ok.size else 1.0,
+            "method": ("block bootstrap of the library rows (the parameters' replicates), the "
+                       "least squares with beta9 = 1" + (" and E Theta b = 0" if constrained
+                                                         else "")
+                       + " refitted on the selected support in each; percentile 95 % "
+                       "intervals, conditional on the support")}
 
 
 def _valid(name: str, x: np.ndarray, admissible: np.ndarray) -> np.ndarray:

@@ -54,8 +54,17 @@ class FitOptions:
         or none (:mod:`symfall.series.noise`).
     smooth : (window, order) or None
         Savitzky–Golay smoothing before differencing (with ``tracking_noise="none"`` only).
-    standardize, debias : bool
-        Penalize unit-RMS columns; refit least squares on the support.
+    standardize : bool
+        Penalize the coefficients of unit-RMS columns instead of the adaptive weights.
+    debias : bool or None
+        Refit least squares on the selected support (the selected model's coefficients
+        unbiased, as the adaptive Lasso's users expect; on the implicit ADE of
+        tests/learning/test_lasso_debias.py the penalised ones are 39–64 % of the true values,
+        the refitted ones within 0.12 % at dt 0.01 s, the central differences' error).  None
+        (the default): True for a penalised fit (the nine-term Lasso, ``alpha`` the default, a
+        number > 0 or ``"path"``), False at α = 0 (least squares already: the paper's four
+        terms are unaffected); False keeps the penalised (shrunken) coefficients.  The refit's
+        coefficients get 95 % intervals (``intervals.coefficients``).
     split : float, "mixture", "otsu" or None
         The two-part split: a threshold [velocity], or how it is found: ``"mixture"`` (None, the
         default: a two-component Gaussian mixture started from Otsu's threshold) or ``"otsu"``
@@ -86,7 +95,7 @@ class FitOptions:
     tracking_noise: object = "auto"
     smooth: tuple | None = None
     standardize: bool = False
-    debias: bool = False
+    debias: bool | None = None
     split: float | str | None = None
     discretisation: str = "paper"
     solver: str = "CLARABEL"
@@ -132,11 +141,14 @@ class FitOptions:
         _check_int(self.replicates, "replicates", 0, allowed=lambda r: r == 0 or r >= 20)
         _check_int(self.seed, "seed", 0)
         split = _split(self.split)
+        debias = alpha != 0 if self.debias is None else self.debias
+        if not isinstance(debias, bool):
+            raise SymfallError(f"debias must be True, False or None, got {self.debias!r}")
         if self.chain not in CHAINS:
             raise SymfallError(f"unknown chain {self.chain!r}; choose one of {', '.join(CHAINS)}")
         return dataclasses.replace(self, alpha=alpha, constraint=constraint_mode(self.constraint),
                                    tracking_noise=noise, smooth=smooth, split=split,
-                                   _checked=True)
+                                   debias=debias, _checked=True)
 
     def to_dict(self) -> dict:
         """The options as the model file records them (``fit.options``)."""

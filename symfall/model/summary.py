@@ -227,6 +227,13 @@ def _summary_intervals(iv, params: Mapping) -> list[str]:
             cells.append(f"{label} [{_num(r[0], 4)}, {_num(r[1], 4)}]")
     lines = [f"95%        {', '.join(cells[:3])}", f"           {', '.join(cells[3:])}"
              f"  ({iv.get('replicates')} bootstrap replicates, the noise level's error included)"]
+    coefs = iv.get("coefficients") if isinstance(iv.get("coefficients"), Mapping) else {}
+    terms = [f"{name} [{_num(r['interval'][0], 4)}, {_num(r['interval'][1], 4)}]"
+             for name, r in (coefs.get("terms") or {}).items()
+             if isinstance(r, Mapping) and isinstance(r.get("interval"), list)]
+    if terms:
+        lines.append(f"95% coefs  {', '.join(terms)}  (the least squares refitted on the "
+                     "selected support, conditional on it)")
     und = iv.get("undetermined") or []
     if und:
         lines.append(f"NOT DETERMINED by these data: {', '.join(und)} (each 95% interval is wider "

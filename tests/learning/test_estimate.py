@@ -28,7 +28,7 @@ def _series(n=3000, seed=1):
 def test_without_noise_the_fit_solves_the_data_gram_and_returns_its_inputs(options):
     s = _series()
     r = estimate(s, **{**{"tracking_noise": "none", "constraint": "none", "terms": "all",
-                          "replicates": 0}, **options})
+                          "replicates": 0, "debias": False}, **options})
     assert isinstance(r, FitResult)
     assert r.model.to_dict() == fit_series(s, **options).to_dict()
     d = derivatives(s)

@@ -99,7 +99,8 @@ def test_the_benchmark_constrained_fit_at_default_alpha_keeps_e_theta_b_zero(ben
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
         m = fit(benchmark_path(), terms="all", tracking_noise="none", replicates=0)
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
-        assert m.to_dict() == fit_series(benchmark, constraint="soft-lasso").to_dict()
+        assert m.to_dict() == fit_series(benchmark, constraint="soft-lasso",
+                                         debias=True).to_dict()  # the default refit
     assert m.fit["alpha"] > 0 and m.diagnostics["polished"] is True
     ratio = fit_series(benchmark, terms="paper", alpha=0, constraint="soft-lasso").fit["alpha_max"]
     m = fit_series(benchmark, terms="paper", alpha=1e-3 * ratio, constraint="soft-lasso")
