@@ -112,7 +112,9 @@ class ChainEstimate:
             why.append(f"the tracking noise is {share:.0%} of the innovations' variance (at most "
                        f"{NOISE_LIMIT:.0%} for the chain to be read on them)")
         apart = sojourn_mismatch(self.sojourns) if self.sojourns is not None else None
-        if apart is not None:
+        if apart is not None and self.sojourns.get("model") is None:
+            why.append(apart)
+        elif apart is not None:
             stay = 1 / (f.q if f.weight >= 0.5 else f.p)
             why.append(f"κ̂ is the persistence of the innovations' rarer label (about "
                        f"{f.n * min(f.weight, 1 - f.weight):.0f} of {f.n} innovations, a mean "

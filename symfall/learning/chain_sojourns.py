@@ -137,7 +137,8 @@ def sojourn_mismatch(check: dict) -> str | None:
     (:func:`sojourn_check`) are not the data's (its |z| above the limit, or the model cannot
     be simulated), or None."""
     if check.get("model") is None:
-        return f"the fitted switching recursion cannot be simulated ({check.get('model_error')})"
+        return (f"the joint model cannot be simulated to check its sojourns against the data's "
+                f"({check.get('model_error')})")
     d, m, part = check["data"], check["model"], rarer_part(check)
     z = check["z"][part]
     if z is not None and abs(z) <= check["limit"]:

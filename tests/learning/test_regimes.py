@@ -203,10 +203,10 @@ def test_a_chain_driven_recursion_of_known_kappa_stays_determined(kappa):
         assert 1 / est.fit.q < 1.1 < 2 < check["data"]["burst_mean"]
 
 
-def test_the_sojourn_check_names_too_few_sojourns_and_a_rarer_part_that_disagrees():
+def test_the_sojourn_check_names_too_few_sojourns_a_rarer_part_that_disagrees_and_no_model():
     """The verdicts on a check's record: too few sojourns of a part (9 < 10, not 10), the rarer
-    part's |z| beyond the limit (3.3 > 3.29, not 3.2), and the rarer part is the gaps when the
-    low part is the rarer (w < ½)."""
+    part's |z| beyond the limit (3.3 > 3.29, not 3.2), the rarer part is the gaps when the
+    low part is the rarer (w < ½), and a fit that is not stationary cannot be checked."""
     from symfall.learning.chain_sojourns import (Z_LIMIT, rarer_part, sojourn_mismatch,
                                                  too_few_sojourns)
 
@@ -223,6 +223,14 @@ def test_the_sojourn_check_names_too_few_sojourns_and_a_rarer_part_that_disagree
     assert "z = +3.3, beyond |z| = 3.29" in sojourn_mismatch(check(20, 3.3))
     assert "z = not defined" in sojourn_mismatch(check(20, None))
     assert rarer_part(check(20, 0.0, 0.3)) == "gap"
+    from symfall.learning.chain_sojourns import sojourn_check
+    from symfall.learning.regimes import SwitchingFit
+
+    explosive = SwitchingFit((1.5, -0.4), (0.0, 1.0), (1.0, 1.0), 0.01, 0.3, 0.0, 1, 1000)
+    v = velocity(0.9, 1, 4000)
+    unsimulable = sojourn_check(explosive, [v], WEIGHT)
+    assert unsimulable["model"] is None and "not stationary" in unsimulable["model_error"]
+    assert "cannot be simulated to check its sojourns" in sojourn_mismatch(unsimulable)
     assert sojourn_mismatch(check(20, 5.0, 0.3)) is None  # the bursts are the common part
     assert "gaps last" in sojourn_mismatch(check(20, 0.0, 0.3, z_gap=-4.0))
 
