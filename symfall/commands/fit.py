@@ -32,7 +32,7 @@ terms all: the nine-term L1 fit (cvxpy) with the adaptive penalty alpha sum |b_j
 minimum BIC), or the default 1e-3 alpha_max.  The selected model's coefficients are then refitted
 by least squares on the selected support (--debias, the default for a penalised fit: the penalty
 selects, the refit estimates; on a series of a known ADE the penalised coefficients are 39-64% of
-the true ones, the refit's within 0.12%), with 95% intervals (intervals.coefficients, the block
+the true ones, the refit's within 0.11%), with 95% intervals (intervals.coefficients, the block
 bootstrap's replicates, conditional on the support); --no-debias keeps the penalised ones.  A
 nine-term fit that keeps terms outside the four takes omega^2, c, d, k^2 from the least-squares
 refit on those four (with a warning).

@@ -60,7 +60,7 @@ class FitOptions:
         Refit least squares on the selected support (the selected model's coefficients
         unbiased, as the adaptive Lasso's users expect; on the implicit ADE of
         tests/learning/test_lasso_debias.py the penalised ones are 39–64 % of the true values,
-        the refitted ones within 0.12 % at dt 0.01 s, the central differences' error).  None
+        the refitted ones within 0.11 % at dt 0.01 s, the central differences' error).  None
         (the default): True for a penalised fit (the nine-term Lasso, ``alpha`` the default, a
         number > 0 or ``"path"``), False at α = 0 (least squares already: the paper's four
         terms are unaffected); False keeps the penalised (shrunken) coefficients.  The refit's
