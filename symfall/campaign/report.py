@@ -3,10 +3,11 @@ page, its figures inlined, rendered as the report's :mod:`symfall.report.html` r
 figures (:mod:`symfall.campaign.figures`).
 
 Its sections: the runs (conditions, noise, the parameters and κ with their 95 % intervals,
-marked where the data do not determine them, with κ's reason; admissibility); each parameter against each varied condition (a figure a condition); the bursts
-(the data's against the iid and the regime-switching simulation's; out of sample, each model's
-acf distance from the held-out data and the closer model); the runs
-that failed or are not admissible, and why; how the numbers were made.
+marked where the data do not determine them, with κ's reason; admissibility); each parameter
+against each varied condition (a figure a condition); the bursts (the data's against the iid
+and the regime-switching simulation's; out of sample, each model's acf distance from the
+held-out data and the closer model); the runs that failed or are not admissible, and why; how
+the numbers were made.
 """
 
 from __future__ import annotations

@@ -11,8 +11,8 @@ in each part, n·w and n·(1 − w) samples, in J sojourns, not the innovations 
 whether the chain is that part's persistence is read on the velocities, where the bursts are:
 
 * the data's sojourns: the split at the parts' weight w (the w-quantile of the fitted
-  velocities, the parts' threshold), its uncensored runs (:func:`symfall.learning.dwell_laws.sojourns`):
-  J_b bursts of mean duration D̄_b (n(1 − w) samples) and J_g gaps of mean D̄_g [steps];
+  velocities, the parts' threshold), its uncensored runs
+  (:func:`symfall.learning.dwell_laws.sojourns`): J_b bursts of mean duration D̄_b (n(1 − w) samples) and J_g gaps of mean D̄_g [steps];
 * the joint model's: the fitted switching recursion simulated for S steps
   (:func:`symfall.learning.regime_bootstrap.simulate_switching`, with the fit's tracking noise;
   S = 20 n, at least :data:`MIN_STEPS` and at most :data:`MAX_STEPS`), read through the same

@@ -436,8 +436,8 @@ def fit_statistics(series, options: FitOptions, noise: NoiseModel, moments: Libr
     diagnostic, ``parts()`` the model file's ``parts``, ``intervals(params)`` the intervals and
     the replicates' values (called when the intervals are made), ``refit_intervals(b)`` the
     intervals of a nine-term fit's refitted coefficients (``intervals.coefficients``; called
-    when the fit's coefficients are a least squares on their support, debiased or α = 0).  ``series`` gives ``dt``,
-    ``path`` and ``to_dict()``; ``options`` are checked."""
+    when the fit's coefficients are a least squares on their support, debiased or α = 0).
+    ``series`` gives ``dt``, ``path`` and ``to_dict()``; ``options`` are checked."""
     names = TERM_SETS[options.terms]
     corr = moments.at(noise.variance)
     lasso = _lasso(corr, names, options, rows.n)
