@@ -2,6 +2,7 @@
 
 ``fit_series`` is the paper's estimator alone (the nine-term L1 fit with no constraint and no
 tracking-noise correction: the fit those tests check, the Lasso, the refit, the diagnostics),
+its penalised solution itself (``debias=False``: the default refits the selected support),
 written with today's one core :func:`symfall.learning.estimator.estimate` without the
 recursion's likelihood beside it; ``plain`` its FitResult.  The default (the likelihood's
 model, the paper's four terms, E ζ = 0, the noise estimated) is tested through ``estimate``.
@@ -11,7 +12,8 @@ from __future__ import annotations
 
 from symfall.learning.estimator import estimate
 
-PLAIN = {"terms": "all", "constraint": "none", "tracking_noise": "none", "replicates": 0}
+PLAIN = {"terms": "all", "constraint": "none", "tracking_noise": "none", "replicates": 0,
+         "debias": False}
 
 
 def plain(series, **options):

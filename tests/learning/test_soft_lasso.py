@@ -100,7 +100,8 @@ def test_the_benchmark_constrained_fit_at_default_alpha_keeps_e_theta_b_zero(ben
         m = fit(benchmark_path(), terms="all", tracking_noise="none", replicates=0,
                 estimator="paper")
     with pytest.warns(UserWarning, match="outside the paper's four terms"):
-        plain = fit_series(benchmark, constraint="soft-lasso", estimator="paper").to_dict()
+        plain = fit_series(benchmark, constraint="soft-lasso", estimator="paper",
+                           debias=True).to_dict()  # the default refit
     got = {k: v for k, v in m.to_dict().items() if k not in ("estimator", "estimators")}
     assert got == {**plain, "fit": {**plain["fit"], "options": got["fit"]["options"]}}
     assert m.fit["alpha"] > 0 and m.diagnostics["polished"] is True
