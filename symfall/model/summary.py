@@ -27,7 +27,8 @@ def summary_text(d: Mapping, path: str | None = None, unsimulable: str | None = 
              *_summary_equation(d["fit"]["coefficients"]),
              *_summary_noise(d.get("tracking_noise")),
              *_summary_params(d["params"], d["parts"], vunit),
-             *([] if d.get("estimators") else _summary_intervals(d.get("intervals"), d["params"])),
+             *(_coefficient_lines(((d.get("estimators") or {}).get("paper") or {}).get("intervals"))
+               if d.get("estimators") else _summary_intervals(d.get("intervals"), d["params"])),
              *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
              *_summary_mixture(d)]
     if unsimulable is not None and d["admissible"]:
@@ -229,19 +230,27 @@ def _summary_intervals(iv, params: Mapping) -> list[str]:
             cells.append(f"{label} [{_num(r[0], 4)}, {_num(r[1], 4)}]")
     lines = [f"95%        {', '.join(cells[:3])}", f"           {', '.join(cells[3:])}"
              f"  ({iv.get('replicates')} bootstrap replicates, the noise level's error included)"]
-    coefs = iv.get("coefficients") if isinstance(iv.get("coefficients"), Mapping) else {}
-    terms = [f"{name} [{_num(r['interval'][0], 4)}, {_num(r['interval'][1], 4)}]"
-             for name, r in (coefs.get("terms") or {}).items()
-             if isinstance(r, Mapping) and isinstance(r.get("interval"), list)]
-    if terms:
-        lines.append(f"95% coefs  {', '.join(terms)}  (the least squares refitted on the "
-                     "selected support, conditional on it)")
+    lines += _coefficient_lines(iv)
     und = iv.get("undetermined") or []
     if und:
         lines.append(f"NOT DETERMINED by these data: {', '.join(und)} (each 95% interval is wider "
                      "than its value: give the tracking noise measured on a still ball, "
                      "--tracking-noise LEVEL)")
     return lines
+
+
+def _coefficient_lines(iv) -> list[str]:
+    """The ``95% coefs`` line of a nine-term fit's refitted coefficients (none without)."""
+    if not isinstance(iv, Mapping):
+        return []
+    coefs = iv.get("coefficients") if isinstance(iv.get("coefficients"), Mapping) else {}
+    terms = [f"{name} [{_num(r['interval'][0], 4)}, {_num(r['interval'][1], 4)}]"
+             for name, r in (coefs.get("terms") or {}).items()
+             if isinstance(r, Mapping) and isinstance(r.get("interval"), list)]
+    if not terms:
+        return []
+    return [f"95% coefs  {', '.join(terms)}  (the least squares refitted on the selected "
+            "support, conditional on it)"]
 
 
 def paper_refit_line(record: Mapping) -> str:

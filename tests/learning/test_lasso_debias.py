@@ -75,7 +75,7 @@ def test_the_refitted_coefficients_carry_95_percent_intervals():
     estimate; ``show`` prints them.  At dt = 0.002 s the noise-free orbits fix the coefficients
     to within 0.01 %."""
     m = nine_term_fit(0.002, replicates=40)
-    rec = m.extra["intervals"]["coefficients"]
+    rec = m.extra["estimators"]["paper"]["intervals"]["coefficients"]  # the ADE's
     assert list(rec["terms"]) == ["v", "ddv", "v*ddv"] and rec["replicates"] == 40
     truth = true_coefficients(0.002)
     for t, r in rec["terms"].items():
@@ -85,7 +85,7 @@ def test_the_refitted_coefficients_carry_95_percent_intervals():
     assert rec["failed_share"] == 0.0 and "conditional on the support" in rec["method"]
     assert "95% coefs  v [" in m.summary()
     penalised = nine_term_fit(0.002, replicates=40, debias=False)
-    assert "coefficients" not in penalised.extra["intervals"]  # no refit, no intervals of one
+    assert "coefficients" not in penalised.extra["estimators"]["paper"]["intervals"]
 
 
 def test_the_paper_four_term_default_is_not_refitted():
@@ -147,7 +147,7 @@ def test_the_coefficient_intervals_cover_the_supports_population_least_squares()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return estimate(s, terms="all", tracking_noise="none", chain="none",
-                            replicates=replicates, seed=seed)
+                            replicates=replicates, seed=seed, with_likelihood=False)
 
     population = fit(symfall.simulate(model, 2_000_000, seed=999, burn_in=2000,
                                       random_init=True), 0)
