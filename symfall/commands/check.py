@@ -22,29 +22,35 @@ def register(subparsers) -> None:
     p.add_argument("--negative", action="store_true", help="check the negative controls instead "
                    "(deliberately wrong variants; each must be reported as not holding)")
     p.add_argument("--refit", metavar="MODEL", default=None,
-                   help="instead: simulate the model, refit the simulation with the default "
-                        "estimator and with the recursion's likelihood, and say which parameters "
-                        "come back (exit 0 iff the default estimator recovers them all)")
+                   help="instead: simulate the model --runs times, read each simulation as the "
+                        "model's data were read (its tracking noise added), refit it with both "
+                        "estimators, and print each parameter's coverage (the runs whose 95%% "
+                        "interval holds the simulated value); exit 0 iff the default estimator "
+                        "(the recursion's likelihood) covers each in at least 85%% of the runs, "
+                        "to a binomial 1%% tolerance")
     p.add_argument("--noise", choices=("iid", "markov"), default="iid",
                    help="with --refit: the drive of the simulation (default iid)")
     p.add_argument("--steps", type=int, default=None,
                    help="with --refit: simulated steps (default the model's data length)")
-    p.add_argument("--seed", type=int, default=0, help="with --refit: the simulation's seed")
+    p.add_argument("--seed", type=int, default=0, help="with --refit: the first simulation's seed")
+    p.add_argument("--runs", type=int, default=10,
+                   help="with --refit: simulations (default 10; seeds SEED, SEED+1, …)")
     p.set_defaults(func=run)
 
 
 def _refit(args) -> int:
+    from ..checks import integer
     from ..model import load_model
-    from ..report.refit import refit_check, refit_lines
+    from ..report.refit import refit_check, refit_lines, refit_passes
 
     result = refit_check(load_model(args.refit), steps=args.steps, seed=args.seed,
-                         noise=args.noise)
+                         noise=args.noise, runs=integer(args.runs, "--runs", 1))
     if args.json:
         from ..report.results import jsonable
         print(json.dumps(jsonable(result), indent=2))
     else:
         print("\n".join(refit_lines(result)))
-    return 0 if all(x for x in result["recovered"]["paper"].values()) else 1
+    return 0 if refit_passes(result) else 1
 
 
 def run(args) -> int:

@@ -2,9 +2,10 @@
 matrix Θ (:mod:`~symfall.learning.library`), its moments corrected for the tracking noise
 (:mod:`~symfall.learning.moments`), the L1-penalised fit with cvxpy
 (:mod:`~symfall.learning.lasso`), the intervals (:mod:`~symfall.learning.intervals`), the
-recursion's likelihood (:mod:`~symfall.learning.recursion`), the stationarity diagnostic
-(:mod:`~symfall.learning.stationarity`) and :func:`estimate`, the one core of every fit, which
-turns a :class:`~symfall.series.Series` into a :class:`~symfall.model.Model`
+recursion's likelihood, the default model (:mod:`~symfall.learning.likelihood`,
+:mod:`~symfall.learning.likelihood_fit`, :mod:`~symfall.learning.estimators`), the stationarity
+diagnostic (:mod:`~symfall.learning.stationarity`) and :func:`estimate`, the one core of every
+fit, which turns a :class:`~symfall.series.Series` into a :class:`~symfall.model.Model`
 (:mod:`~symfall.learning.estimator`).
 
 The estimator's names are re-exported here, imported on first use (PEP 562): the estimator

@@ -99,8 +99,9 @@ MIN_SAMPLES = 16
 BAND = 0.25
 #: The derived quantities, in the order of :func:`derived_function`'s output.
 DERIVED: tuple[str, ...] = ("epsilon", "omega2", "lam", "s", "phi1", "phi2", "sigma_u2",
-                            "noise_variance", "gamma0", "k2", "a", "lam_data")
+                            "noise_variance", "gamma0", "k2", "a", "lam_data", "kappa", "r")
 _STAT_BOUND = 1e-9  # |a| ≤ 1 − this: strictly stationary
+_KAPPA_BOUND = 5.0  # |atanh κ| ≤ this: |κ| ≤ 0.9999
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -249,9 +250,9 @@ def spectral_data(pieces, dt: float, measurement: str) -> SpectralData:
 #: recursion's band as 1/0, u = 2 − 2 cos ω), then these scalars.
 _SCALARS = ("dv2", "var", "s00", "s11", "V", "Lam", "Sig", "C", "held")
 _VECTORS = 8
-#: The working variables: log ε, s/Λ, log σ_u²/V, σ²/Σ, and the noise band's signal c₁, c₂, c₃
-#: (over C).
-_NX = 7
+#: The working variables: log ε, s/Λ, log σ_u²/V, σ²/Σ, the noise band's signal c₁, c₂, c₃
+#: (over C), and the drive's memory: atanh κ and r.
+_NX = 9
 
 
 def _quantities(x, p, M: int, disc: str) -> dict:
@@ -280,9 +281,15 @@ def _quantities(x, p, M: int, disc: str) -> dict:
     g = (1 - phi2) / ((1 + phi2) * ((1 - phi2) ** 2 - phi1**2))  # γ(0)/σ_u² of the AR(2)
     lam_data = ca.sqrt(ca.fmax((sc["dv2"] - noise * sc["s11"])
                                / (sc["var"] - noise * sc["s00"]), 0.0))
+    kappa, r = ca.tanh(x[7]), x[8]
+    # the drive's memory ρ_η(h) = r κ^h adds 2 r Σ_h κ^h γ_AR(h) to γ(0)/σ_u² (the AR(2)'s γ
+    # summed in closed form: S(1 − φ1κ − φ2κ²) = κγ(1) + φ2κ²γ(0))
+    memory = 1 + 2 * r * (kappa * phi1 / (1 - phi2) + phi2 * kappa**2) / (
+        1 - phi1 * kappa - phi2 * kappa**2)
     return {"epsilon": eps, "omega2": omega2, "lam": lam, "s": 1 - a, "phi1": phi1,
             "phi2": phi2, "sigma_u2": sigma_u2, "noise_variance": noise,
-            "gamma0": sigma_u2 * g, "k2": 1 / (psi1**2 * g), "a": a, "lam_data": lam_data,
+            "gamma0": sigma_u2 * g * memory, "k2": 1 / (psi1**2 * g * memory), "a": a,
+            "lam_data": lam_data, "kappa": kappa, "r": r,
             "c": [sc["C"] * x[4 + j] for j in range(3)]}
 
 
@@ -295,7 +302,9 @@ def _objective(x, p, M: int, disc: str):
     phi1, phi2 = q["phi1"], q["phi2"]
     A = 1 + phi1**2 + phi2**2 - 2 * phi1 * (1 - phi2) * c1 - 2 * phi2 * c2
     rough = q["c"][0] / u**2 + q["c"][1] / u**3 + q["c"][2] / u**4  # the noise band's signal
-    signal = low * (q["sigma_u2"] * F / A) + (1 - low) * rough
+    kappa, r = q["kappa"], q["r"]
+    drive = (1 - r) + r * (1 - kappa**2) / (1 + kappa**2 - 2 * kappa * c1)  # η's shape
+    signal = low * (q["sigma_u2"] * drive * F / A) + (1 - low) * rough
     held = p[_VECTORS * M + _SCALARS.index("held")]  # 1: the level held, the noise band out
     f = (signal + q["noise_variance"] * N + (1 - low) * held) / (2 * math.pi)
     return ca.dot(W, ca.log(f) + I / f), q
@@ -380,13 +389,15 @@ class Optimum:
     values: dict
     constrained: bool
     noise_free: bool = True
+    memory: bool = False
 
     @property
     def ok(self) -> bool:
         return self.status in _CONVERGED
 
 
-def _starts(data: SpectralData, noise: tuple[str, float]) -> list[np.ndarray]:
+def _starts(data: SpectralData, noise: tuple[str, float],
+            memory: bool = False) -> list[np.ndarray]:
     """Starting points: the recursion's band's lag-1 and lag-2 autocorrelations read as an
     AR(2) (Yule–Walker), the noise band by non-negative least squares, at two noise levels
     when the level is free."""
@@ -401,15 +412,20 @@ def _starts(data: SpectralData, noise: tuple[str, float]) -> list[np.ndarray]:
     sol, _ = _high_band_fit(data)
     c = list(sol[:3] / sc["C"])
     levels = {"free": (1.0, 0.1), "fixed": (noise[1] / sc["Sig"],)}[noise[0]]
-    return [np.array([math.log(max(eps, 1e-6)), s / sc["Lam"], math.log(0.1), lv, *c])
+    base = [np.array([math.log(max(eps, 1e-6)), s / sc["Lam"], math.log(0.1), lv, *c, 0.0, 0.0])
             for lv in levels]
+    if not memory:
+        return base
+    return [np.r_[base[0][:7], math.atanh(k), 0.3] for k in (0.3, 0.7, 0.95)]
 
 
 def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: bool,
-          omega2_fixed: float | None = None, start: np.ndarray | None = None) -> Optimum:
+          omega2_fixed: float | None = None, start: np.ndarray | None = None,
+          memory: bool = False) -> Optimum:
     """The optimum of ℓ: ``noise`` = ("free", 0) or ("fixed", σ²); ``constrained``: ω² ≥ ω²_min
     (:data:`OMEGA2_FLOOR`); ``omega2_fixed``: ω² held at that value (the profile likelihood);
-    ``start``: the working variables to start from (else :func:`_starts`' best)."""
+    ``start``: the working variables to start from (else :func:`_starts`' best); ``memory``:
+    the drive's memory (κ, r) free (else the paper's iid drive, r = 0)."""
     solver, _, dfun = _functions(data.w.size, disc)
     free = noise[0] == "free"
     p = _parameters(data, free)
@@ -420,13 +436,15 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
     if omega2_fixed is not None:
         lbg[1] = ubg[1] = omega2_fixed
     cap = data.noise_cap() / sc["Sig"]
-    lbx = [-30.0, -np.inf, -60.0, 0.0, 0.0, 0.0, 0.0]
-    ubx = [5.0, np.inf, 30.0, cap, np.inf, np.inf, np.inf]
+    lbx = [-30.0, -np.inf, -60.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # regimes persist: κ ≥ 0
+    ubx = [5.0, np.inf, 30.0, cap, np.inf, np.inf, np.inf, _KAPPA_BOUND, 1.0 - 1e-6]
     if not free:  # the level held: the noise band drops out, its signal with it
         lbx[3] = ubx[3] = min(noise[1] / sc["Sig"], cap)
-        lbx[4:] = ubx[4:] = [0.0, 0.0, 0.0]
+        lbx[4:7] = ubx[4:7] = [0.0, 0.0, 0.0]
+    if not memory:
+        lbx[7:] = ubx[7:] = [0.0, 0.0]
     best = None
-    starts = ([start] if start is not None else []) + _starts(data, noise)
+    starts = ([start] if start is not None else []) + _starts(data, noise, memory)
     for i, x0 in enumerate(starts):
         if start is not None and i == 1 and best is not None and best[2] in _CONVERGED:
             break  # the start given converged: the default starts are the fallback only
@@ -440,7 +458,8 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
     x, nll, status, _ = best
     values = dict(zip(DERIVED, np.array(dfun(x, p)[0], dtype=float).ravel()))
     return Optimum(x=x, nll=nll, status=status, values={k: float(v) for k, v in values.items()},
-                   constrained=constrained or omega2_fixed is not None, noise_free=free)
+                   constrained=constrained or omega2_fixed is not None, noise_free=free,
+                   memory=memory)
 
 
 def value_gradient_hessian(data: SpectralData, disc: str, x: np.ndarray,

@@ -15,9 +15,15 @@ fit is repeated on :data:`BATCHES` contiguous stretches (or groups of trajectori
 spread of their estimates over √B (batch means) is the alternative: each quantity's standard
 error is the larger.  The information is right for a linear process with iid innovations (the
 paper's drive); a drive with memory or regimes is not one, and its fourth-order cumulants add
-variance to σ_u² that the batches see.  Intervals are estimate ± 1.96 se, except ω² (and k²) on
-the boundary, whose interval is the profile likelihood's: the ω² ≥ ω²_min at which ℓ exceeds the
-constrained optimum by at most ½χ²₁(0.95) = 1.92, [ω²_min, ω²_hi], and k² ≥ k²(ω²_hi).
+variance to σ_u² that the batches see.  Intervals are estimate ± 1.96 se (for the positive,
+skewed k², σ_u² and γ(0) on the log scale), except ω² (and k²) on the boundary, whose interval is
+the profile likelihood's: the ω² ≥ ω²_min at which ℓ exceeds the constrained optimum by at most
+½χ²₁(0.95) = 1.92, [ω²_min, ω²_hi], and k² ≥ k²(ω²_hi).
+
+**The drive.**  The paper's η is iid; a drive with memory (the regime chain's, §7: ρ_η(h) = rκ^h,
+spectrum (1 − r) + r(1 − κ²)/|1 − κe^{−iω}|²) is fitted beside it, and taken when the data ask
+for it (the likelihood ratio above :data:`MEMORY_LR`); k² and γ(0) are then the drive's
+(``drive`` in the record says which, and why).
 
 **Determined.**  As for the paper's estimator (:mod:`symfall.learning.intervals`): a quantity
 whose interval is wider than its own value is not determined; ω² and k² on the boundary are not
@@ -41,9 +47,11 @@ __all__ = ["BATCHES", "BATCH_SAMPLES", "LikelihoodFit", "fit_likelihood", "fit_s
 #: Stretches of the batch-means standard errors, and the samples each needs at least.
 BATCHES, BATCH_SAMPLES = 8, 2000
 #: The quantities with intervals, in the order tables show them.
-REPORTED: tuple[str, ...] = ("epsilon", "s", "omega2", "k2", "lam", "lam_data", "phi1", "phi2", "sigma_u2",
-                             "noise_variance", "noise_sigma", "gamma0")
+REPORTED: tuple[str, ...] = ("epsilon", "s", "omega2", "k2", "lam", "lam_data", "phi1", "phi2",
+                             "sigma_u2", "noise_variance", "noise_sigma", "gamma0", "kappa", "r")
 _CHI2_95 = 3.841458820694124  # χ²₁'s 95 % quantile
+#: Positive quantities whose intervals are taken on the log scale.
+_POSITIVE = ("k2", "sigma_u2", "gamma0")
 _Z95 = 1.959963984540054
 
 
@@ -74,6 +82,7 @@ class LikelihoodFit:
     omega2_floor: float
     se_method: str
     status: dict = field(default_factory=dict)
+    drive: dict = field(default_factory=dict)
 
     @property
     def contains(self) -> bool:
@@ -106,7 +115,7 @@ class LikelihoodFit:
                 "unconstrained": dict(self.unconstrained), "at_boundary": self.at_boundary,
                 "omega2_floor": self.omega2_floor, "likelihood_ratio": self.lr,
                 "p_contained": self.p, "contains": self.contains, "finding": self.finding(),
-                "nll": dict(self.nll), "status": dict(self.status)}
+                "nll": dict(self.nll), "status": dict(self.status), "drive": dict(self.drive)}
 
 
 def _named(values: dict) -> dict:
@@ -119,9 +128,11 @@ def _named(values: dict) -> dict:
 def _free_coordinates(opt: Optimum, data: SpectralData, noise_mode: str) -> list[int]:
     """The working coordinates that move: the noise level and the noise band's signal drop out
     when the level is held, and each of them at its bound 0."""
-    if noise_mode == "fixed":
-        return [0, 1, 2]
-    return [0, 1, 2] + [j for j in range(3, NX) if opt.x[j] > 1e-9]
+    free = [0, 1, 2] if noise_mode == "fixed" else \
+        [0, 1, 2] + [j for j in range(3, 7) if opt.x[j] > 1e-9]
+    if opt.x[8] > 1e-6:  # the drive's memory: κ is a direction only where r > 0
+        free += [7, 8]
+    return free
 
 
 def _covariance(data: SpectralData, disc: str, opt: Optimum, noise_mode: str,
@@ -174,10 +185,10 @@ def batch_bounds(lengths: list[int]) -> list[list[tuple[int, int, int]]] | None:
 
 
 def _batch_se(batches: list[SpectralData], disc: str, noise, constrained: bool,
-              start: np.ndarray) -> dict | None:
+              start: np.ndarray, memory: bool) -> dict | None:
     est = []
     for data in batches:
-        opt = solve(data, disc, noise, constrained, start=start)
+        opt = solve(data, disc, noise, constrained, start=start, memory=memory)
         if not opt.ok:
             return None
         est.append(_named(opt.values))
@@ -192,7 +203,8 @@ def _profile_upper(data: SpectralData, disc: str, noise, opt: Optimum, se_guess:
     floor = floor_of(data)
 
     def excess(omega2: float) -> float:
-        return solve(data, disc, noise, True, omega2_fixed=omega2, start=opt.x).nll - target
+        return solve(data, disc, noise, True, omega2_fixed=omega2, start=opt.x,
+                     memory=opt.memory).nll - target
 
     hi = floor + max(se_guess, 10 * floor)
     for _ in range(40):
@@ -224,12 +236,12 @@ def fit_spectral(data: SpectralData, batches: list[SpectralData] | None, noise,
     """The likelihood fit of the spectral ``data`` (and of each of the ``batches``, for the
     batch-means errors; None: the information's alone) under the noise model ``noise``."""
     mode = ("free", 0.0) if noise.method == "estimated" else ("fixed", float(noise.variance))
-    free = solve(data, discretisation, mode, False)
+    free, memory = _free_optimum(data, discretisation, mode)
     floor = floor_of(data)
     if free.ok and free.values["omega2"] >= floor:  # admissible: it is the constrained optimum
         con = replace(free, constrained=True)
     else:
-        con = solve(data, discretisation, mode, True)
+        con = solve(data, discretisation, mode, True, memory=memory["memory"])
     if not con.ok:
         raise SymfallError(f"the recursion's likelihood did not converge ({con.status})")
     active = con.values["omega2"] <= floor * (1 + 1e-6)
@@ -239,7 +251,7 @@ def fit_spectral(data: SpectralData, batches: list[SpectralData] | None, noise,
                                                          active))
     method = "observed information (exact Hessian)"
     if batches is not None:
-        spread = _batch_se(batches, discretisation, mode, True, con.x)
+        spread = _batch_se(batches, discretisation, mode, True, con.x, memory["memory"])
         if spread is not None:
             se = {k: max(v, spread.get(k, 0.0)) if math.isfinite(v) else spread.get(k, v)
                   for k, v in se.items()}
@@ -252,7 +264,32 @@ def fit_spectral(data: SpectralData, batches: list[SpectralData] | None, noise,
                          measurement=data.measurement, noise_mode=mode[0],
                          discretisation=discretisation, n=data.n, omega2_floor=floor,
                          se_method=method, status={"constrained": con.status,
-                                                   "unconstrained": free.status})
+                                                   "unconstrained": free.status},
+                         drive=memory)
+
+
+#: The drive's memory is taken when Akaike's criterion prefers it: its two parameters must
+#: raise the log-likelihood by more than 2 (a likelihood ratio above 4).  (Under the iid drive
+#: κ is not identified, so no χ² law calibrates a test; and a hard test level makes a weak but
+#: real memory, as the benchmark's, LR ≈ 9–10, flip in and out between readings of one motion.)
+MEMORY_LR = 4.0
+
+
+def _free_optimum(data: SpectralData, disc: str, mode) -> tuple[Optimum, dict]:
+    """The unconstrained optimum with the paper's iid drive, or with the drive's memory when
+    the data ask for it (:data:`MEMORY_LR`), and the record of that choice."""
+    iid = solve(data, disc, mode, False)
+    mem = solve(data, disc, mode, False, memory=True)
+    lr = 2.0 * (iid.nll - mem.nll) if mem.ok and iid.ok else 0.0
+    use = bool(lr > MEMORY_LR)
+    record = {"memory": use, "likelihood_ratio": max(lr, 0.0),
+              "p": math.exp(-max(lr, 0.0) / 2.0),  # P(χ²₂ > LR)
+              "kappa": mem.values["kappa"] if use else 0.0, "r": mem.values["r"] if use else 0.0,
+              "why": ("the drive has memory: its likelihood ratio to the paper's iid drive is "
+                      f"{lr:.4g} (above {MEMORY_LR:.3g}: Akaike's criterion prefers it)") if use else
+                     ("the paper's iid drive: a drive with memory raises the likelihood by "
+                      f"{max(lr, 0.0):.3g} only (at most {MEMORY_LR:.3g})")}
+    return (mem if use else iid), record
 
 
 def _chi2_sf(x: float) -> float:
@@ -262,9 +299,16 @@ def _chi2_sf(x: float) -> float:
 def _intervals(values, se, active, data, disc, mode, con) -> tuple[dict, list]:
     out = {k: (values[k] - _Z95 * se[k], values[k] + _Z95 * se[k]) for k in REPORTED
            if k in se and math.isfinite(se[k])}
+    for k in _POSITIVE:  # positive and skewed: the interval on the log scale (delta method)
+        if k in out and values[k] > 0:
+            half = _Z95 * se[k] / values[k]
+            out[k] = (values[k] * math.exp(-half), values[k] * math.exp(half))
     if "noise_variance" in out:
         out["noise_variance"] = (max(0.0, out["noise_variance"][0]), out["noise_variance"][1])
         out["noise_sigma"] = tuple(math.sqrt(v) for v in out["noise_variance"])
+    for key, lo, hi in (("r", 0.0, 1.0), ("kappa", -1.0, 1.0)):  # the drive's memory's range
+        if key in out:
+            out[key] = (max(lo, out[key][0]), min(hi, out[key][1]))
     undetermined = []
     if active:
         hi = _profile_upper(data, disc, mode, con, max(se.get("s", 0.0), 1e-12))
@@ -284,4 +328,5 @@ def _intervals(values, se, active, data, disc, mode, con) -> tuple[dict, list]:
 def _k2_at(data, disc, mode, con, omega2: float) -> float:
     if not math.isfinite(omega2):
         return 0.0
-    return solve(data, disc, mode, True, omega2_fixed=omega2, start=con.x).values["k2"]
+    return solve(data, disc, mode, True, omega2_fixed=omega2, start=con.x,
+                 memory=con.memory).values["k2"]

@@ -190,19 +190,30 @@ def _fits_compared(fits: list, unit: str) -> list[str]:
 
 
 def _parameters_section(r: Mapping, unit: str) -> list[str]:
-    """Section 2: v̄, σ², λ [1/step], ω² [1/step²], c, d, k², and the stationarity diagnostic."""
+    """Section 2: the model's v̄, σ², λ [1/step], ω² [1/step²], k², ε (c, d for the paper's
+    estimator; s, φ and σ_u² for the likelihood's), and the stationarity diagnostic."""
     p, dt = r["params"], r["data"]["dt"]
+    lik = r.get("estimator") == "likelihood"
+    rows = [["v̄ (mean velocity)", p["vbar"], unit, "—"],
+            ["σ² (variance: the recursion's γ(0))" if lik else "σ² (variance)", p["sigma2"],
+             squared_unit(unit), "—"],
+            ["λ (the recursion's own, (1 − ρ(2))/2)" if lik else
+             "λ = sqrt(E v'² / E (v − v̄)²)", p["lam"], "1/step", _g(p["lam"] / dt) + " 1/s"],
+            ["ω²" + (" = s − ελ" if lik else ""), p["omega2"], "1/step²",
+             _g(p["omega2"] / dt**2) + " 1/s²"]]
+    if lik:
+        rows += [["s = ω² + ελ", p.get("s"), "1/step²", "—"],
+                 ["k² (the variance identity at ε)", p["k2"], "1", "—"],
+                 ["ε", p.get("epsilon"), "1", "—"], ["φ1, φ2", f"{_g(p.get('phi1'))}, "
+                                                      f"{_g(p.get('phi2'))}", "1", "—"],
+                 ["σ_u² (innovation variance)", p.get("sigma_u2"), squared_unit(unit), "—"],
+                 ["c, d", "not identified by the recursion (the paper's: §1)", "—", "—"]]
+    else:
+        rows += [["c", p["c"], unit, "—"], ["d", p["d"], "1", "—"],
+                 ["k² = (σ² + 2v̄c(1−d))/σ² (data moments)", p["k2"], "1", "—"]]
     return [
-        "## 2. Derived parameters", "",
-        _table(["parameter", "value", "unit", "per second"], [
-            ["v̄ (mean velocity)", p["vbar"], unit, "—"],
-            ["σ² (variance)", p["sigma2"], squared_unit(unit), "—"],
-            ["λ = sqrt(E v'² / E (v − v̄)²)", p["lam"], "1/step", _g(p["lam"] / dt) + " 1/s"],
-            ["ω²", p["omega2"], "1/step²", _g(p["omega2"] / dt**2) + " 1/s²"],
-            ["c", p["c"], unit, "—"],
-            ["d", p["d"], "1", "—"],
-            ["k² = (σ² + 2v̄c(1−d))/σ² (data moments)", p["k2"], "1", "—"],
-        ]), "",
+        "## 2. Derived parameters" + (" (the model's)" if lik else ""), "",
+        _table(["parameter", "value", "unit", "per second"], rows), "",
         f"Stationarity diagnostic: {'stationary' if r['stationary'] else '**NOT stationary**'} "
         "(drift test between halves and an augmented Dickey–Fuller test; `symfall show`)."
         + ("" if r["stationary"] else " The soft-Lasso model assumes a stationary regime: read "
@@ -259,10 +270,17 @@ def _superpositions_section(r: Mapping) -> list[str]:
     """Section 4: the six superpositions and the roots of the ε equation (epsilonequation)."""
     return [
         "## 4. The six superpositions and ε (the ε equation)", "",
-        "v̄ and σ_η² are the superposition's mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² with "
-        "the fit's c and d (docs/paper.md §3); every root of the ε equation is listed with its "
-        "admissibility (ε > 0, 0 < ω² + ελ < 2) and the spectral radius ρ of the AR(2) "
-        "recursion; the admissible root with the smallest ρ is selected. The model files are "
+        (("v̄ and σ_η² are the superposition's mean and variance; ε is the model's, held (the "
+          "recursion's likelihood fixed it from the motion's dynamics), and k² is the one the "
+          "variance identity, the ε equation read for k², gives at that ε (docs/paper.md §9), so "
+          "the simulated variance is σ_η²; every root of the ε equation with that k² is listed "
+          "with its admissibility and the spectral radius ρ of the AR(2) recursion, the model's ε "
+          "is the one selected. ") if r.get("estimator") == "likelihood" else
+         ("v̄ and σ_η² are the superposition's mean and variance, k² = (σ_η² + 2v̄c(1−d))/σ_η² "
+          "with the fit's c and d (docs/paper.md §3); every root of the ε equation is listed "
+          "with its admissibility (ε > 0, 0 < ω² + ελ < 2) and the spectral radius ρ of the "
+          "AR(2) recursion; the admissible root with the smallest ρ is selected. ")) +
+        "The model files are "
         f"in `{r['models_dir']}/`" + (f", their simulator as C in `{r['models_dir']}/c/`."
                                       if r.get("exported_c") else
                                       " (the simulator of any one as standalone C: `symfall "

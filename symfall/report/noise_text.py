@@ -82,16 +82,16 @@ def refit_section(r: Mapping) -> list[str]:
     ref = r.get("refit")
     if not ref:
         return []
-    paper, rec = ref["recovered"]["paper"], ref["recovered"]["recursion"]
-    t, e = ref["truth"], ref["recursion"]["estimate"]
-    return ["### Does the estimator recover its own model?", "",
-            f"The model `{ref['model']}` simulated for {ref['steps']} steps and refitted "
-            f"(`symfall check --refit`): the paper's estimator, the one this report uses, "
-            f"recovers {sum(bool(x) for x in paper.values())} of {len(paper)} parameters "
-            "within their 95 % intervals (its own recursion's λ is not the data's, and c, d enter "
-            "the recursion only through k²: docs/paper.md §8); the recursion's likelihood, with "
-            f"λ held, recovers {sum(bool(x) for x in rec.values())} of {len(rec)} "
-            f"(ω² {_g(e.get('omega2'))} for {_g(t['omega2'])}, ε {_g(e.get('epsilon'))} for "
-            f"{_g(t['epsilon'])}, k² {_g(e.get('k2'))} for {_g(t['k2'])}). Read the report's "
-            "ω², c, d and ε as the paper's estimator's, not as parameters a refit would return.",
-            ""]
+    paper, rec = ref["recovered"]["paper"], ref["recovered"].get("likelihood") or {}
+    t, e = ref["truth"], (ref.get("likelihood") or {}).get("estimate") or {}
+    return ["### Does each estimator recover its own model?", "",
+            f"The model `{ref['model']}` simulated for {ref['steps']} steps, read as the data "
+            f"were (as {ref.get('read_as')}, with the model's tracking noise) and refitted "
+            f"(`symfall check --refit` counts it over many runs): the recursion's likelihood, "
+            f"the model's estimator, holds {sum(bool(x) for x in rec.values())} of {len(rec)} "
+            f"of its parameters within their 95 % intervals (ε {_g(e.get('epsilon'))} for "
+            f"{_g(t['epsilon'])}, noise σ {_g(e.get('noise_sigma'))} for "
+            f"{_g(t['noise_sigma'])}); the paper's estimator {sum(bool(x) for x in paper.values())}"
+            f" of {len(paper)} (its λ is the output's statistic and c, d enter the recursion only "
+            "through k²: docs/paper.md §8). The paper's ω², c, d and ε of §1 are its estimator's, "
+            "not parameters a refit would return.", ""]

@@ -1,15 +1,16 @@
-r"""Self-consistency: simulate a fitted model, refit the simulation, and see what comes back.
+r"""Self-consistency: simulate a fitted model, observe it as the data were, refit, and count.
 
 :func:`refit_check` simulates the model's recursion (newmain) under its mixture (iid or the
-regime-switching drive), fits the simulated velocity with the default method
-(:class:`~symfall.learning.options.FitOptions`: the paper's estimator with the tracking-noise
-correction) and with the recursion's own likelihood (:mod:`symfall.learning.recursion`, λ held
-at the model's), and compares each with the parameters the simulation used: ω², λ, c, d from the
-model, ε and k² from its mixture, the AR coefficients (φ1, φ2) they give.  A parameter is
-recovered when its 95 % interval holds the true value.  docs/paper.md §8 derives why the paper's
-estimator cannot be consistent for its own recursion (the recursion's λ is not the data's, and
-c, d enter it only through k²); the recursion's likelihood recovers what the recursion
-identifies (ε, ω² given λ, k², φ1, φ2).
+regime-switching drive) ``runs`` times, reads each simulation the way the model's data were read
+(its measurement model: white noise of the model's level on the velocities, or on positions
+integrated from the simulated velocity and differenced as a tracker's), fits it with both
+estimators (:mod:`symfall.learning.estimators`: the recursion's likelihood, the default model,
+and the paper's estimator) and counts, for each parameter, the runs whose 95 % interval holds
+the value the simulation used: ε, ω², k², λ and the noise level from the model and its mixture,
+c and d from the model (the paper's estimator only: the recursion does not identify them).
+docs/paper.md §8–9 derives why the paper's estimator cannot be consistent for its own recursion
+(its λ is the output's statistic, and c, d enter the recursion only through k²) while the
+likelihood, whose λ is the recursion's own, is.
 """
 
 from __future__ import annotations
@@ -23,7 +24,10 @@ from ..errors import SymfallError
 __all__ = ["REFIT_PARAMETERS", "refit_check", "refit_lines"]
 
 #: The parameters compared, in order.
-REFIT_PARAMETERS: tuple[str, ...] = ("omega2", "c", "d", "k2", "lam", "epsilon", "phi1", "phi2")
+REFIT_PARAMETERS: tuple[str, ...] = ("epsilon", "omega2", "k2", "lam", "c", "d", "noise_sigma")
+#: What each estimator identifies of them.
+IDENTIFIED = {"likelihood": ("epsilon", "omega2", "k2", "lam", "noise_sigma"),
+              "paper": ("epsilon", "omega2", "k2", "lam", "c", "d")}
 
 
 def _with_mixture(model, noise: str, family: str, kappa: float | None = None):
@@ -38,56 +42,65 @@ def _with_mixture(model, noise: str, family: str, kappa: float | None = None):
     return mixture_for_model(model, fam, noise=noise, kappa=kappa, where="the model")
 
 
+def _noise_of(model) -> tuple[str, float]:
+    """(measurement, σ) of the model's tracking noise: the likelihood's where it has one."""
+    tn = model.extra.get("tracking_noise") or {}
+    lik = tn.get("likelihood") if isinstance(tn.get("likelihood"), dict) else None
+    src = lik or tn
+    return str(src.get("observed") or "velocity"), float(src.get("sigma") or 0.0)
+
+
 def _truth(model) -> dict:
-    """The parameters the simulation runs with, and its AR coefficients (derived step)."""
-    from ..symbolic.expressions import ar2_coefficients_function
-
+    """The values the simulation runs with (None where the model has none)."""
     p, mix = model.params, model.mixture
-    eps, k2 = float(mix["epsilon"]["selected"]), float(mix["k2"])
-    phi1, phi2, _, _ = (float(x) for x in ar2_coefficients_function(model.discretisation)(
-        eps, p["omega2"], p["lam"], mix["mean"], math.sqrt(k2)))
-    return {"omega2": p["omega2"], "c": p["c"], "d": p["d"], "k2": k2, "lam": p["lam"],
-            "epsilon": eps, "phi1": phi1, "phi2": phi2}
+    return {"epsilon": float(mix["epsilon"]["selected"]), "omega2": p["omega2"],
+            "k2": float(mix["k2"]), "lam": p["lam"], "c": p.get("c"), "d": p.get("d"),
+            "noise_sigma": _noise_of(model)[1]}
 
 
-def _paper_row(fit_model) -> dict:
-    """The default fit's estimates and 95 % intervals (and its AR coefficients)."""
-    from ..symbolic.expressions import ar2_coefficients_function
+def _observe(model, v: np.ndarray, seed: int, run: int, dt: float):
+    """The series a simulation's velocities ``v`` give when read as the model's data were
+    (:func:`symfall.simulation.observation.observe`), and how to read it."""
+    from ..series.arrays import series_from_arrays
+    from ..simulation.observation import observe
 
-    p, iv = fit_model.params, fit_model.extra.get("intervals") or {}
-    est = {k: p.get(k) for k in ("omega2", "c", "d", "k2", "lam", "epsilon")}
-    inter = {k: iv.get(k) for k in est}
-    if all(est[k] is not None for k in ("omega2", "lam", "epsilon", "k2")):
-        phi = ar2_coefficients_function(fit_model.discretisation)(
-            est["epsilon"], est["omega2"], est["lam"], p["vbar"], math.sqrt(est["k2"]))
-        est["phi1"], est["phi2"] = float(phi[0]), float(phi[1])
-    return {"estimate": est, "interval": inter}
-
-
-def _recursion_row(series, model, noise: str) -> dict:
-    from ..learning.recursion import fit_recursion
-    from ..series.noise import noise_model
-
-    chain = (model.mixture or {}).get("chain") or {}
-    kr = {"kappa": float(chain.get("kappa", 0.0)), "r": float(chain.get("r", 0.0))}
-    rec = fit_recursion(series, noise_model(series, "auto"), lam=model.params["lam"],
-                        drive=noise, discretisation=model.discretisation, **kr)
-    est = {k: rec.params.get(k) for k in REFIT_PARAMETERS if k in rec.params and k != "lam"}
-    return {"estimate": est, "interval": {k: list(rec.intervals[k]) for k in est
-                                          if k in rec.intervals}, "fit": rec.to_dict()}
+    measurement, sigma = _noise_of(model)
+    unit = (model.data.get("units") or {}).get("velocity", "unknown")
+    y = observe(v, measurement, sigma, dt, seed, run)
+    series = series_from_arrays(np.arange(y.size) * dt, y, sign="keep", velocity_unit=unit)
+    return series, ("positions" if measurement == "position" else "measured")
 
 
-def refit_check(model, *, steps: int | None = None, seed: int = 0, noise: str = "iid",
-                family: str = "uniform", kappa: float | None = None) -> dict:
-    """Simulate ``model`` (``steps`` samples, default the data's; ``noise`` ``"iid"`` or
-    ``"markov"``, with the fit's κ or ``kappa``; the model's mixture, else ``family``
-    moment-matched), refit it both ways and compare (module docstring):
-    ``{"truth", "paper", "recursion", "recovered", ...}``."""
+def _rows(series, velocity_from: str, seed: int) -> dict:
+    """Each estimator's estimates and 95 % intervals of the parameters on ``series``."""
     import warnings
 
     from ..learning.estimator import estimate
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = estimate(series, seed=seed, chain="none", velocity_from=velocity_from)
+    est = fit.model.extra["estimators"]
+    lik, paper = est["likelihood"], est["paper"]
+    rows = {"paper": {"estimate": {k: paper["params"].get(k) for k in IDENTIFIED["paper"]},
+                      "interval": {k: (paper.get("intervals") or {}).get(k)
+                                   for k in IDENTIFIED["paper"]}}}
+    if not lik.get("error"):
+        rows["likelihood"] = {"estimate": {k: lik["values"].get(k)
+                                           for k in IDENTIFIED["likelihood"]},
+                              "interval": {k: lik["intervals"].get(k)
+                                           for k in IDENTIFIED["likelihood"]},
+                              "at_boundary": lik["at_boundary"]}
+    return rows
+
+
+def refit_check(model, *, steps: int | None = None, seed: int = 0, noise: str = "iid",
+                family: str = "uniform", kappa: float | None = None, runs: int = 1) -> dict:
+    """Simulate ``model`` ``runs`` times (``steps`` samples each, default the data's;
+    ``noise`` ``"iid"`` or ``"markov"``, with the fit's κ or ``kappa``; the model's mixture,
+    else ``family`` moment-matched), observe, refit both ways and count (module docstring):
+    ``{"truth", "runs", "coverage", "last", ...}``."""
     from ..patterns.fused import simulate
-    from ..series.arrays import series_from_arrays
 
     if noise not in ("iid", "markov"):
         raise SymfallError(f"--noise takes iid or markov, got {noise!r}")
@@ -95,22 +108,29 @@ def refit_check(model, *, steps: int | None = None, seed: int = 0, noise: str = 
     n = int(steps if steps is not None else model.data.get("n") or 40_000)
     if n < 1000:
         raise SymfallError(f"the refit needs at least 1000 steps, got {n}")
+    seed = _integer(seed)
     dt = float(model.data["dt"])
-    v = np.asarray(simulate(model, steps=n, seed=seed, burn_in=2000))
-    series = series_from_arrays(np.arange(n) * dt, v, sign="keep",
-                                velocity_unit=(model.data.get("units") or {}).get("velocity",
-                                                                                  "unknown"))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        paper = _paper_row(estimate(series, seed=_integer(seed)).model)
-    rows = {"paper": paper, "recursion": _recursion_row(series, model, noise)}
     truth = _truth(model)
-    recovered = {which: {k: _covers(rows[which]["interval"].get(k), truth[k])
-                         for k in REFIT_PARAMETERS if k in rows[which]["estimate"]}
-                 for which in rows}
-    return {"truth": truth, **rows, "recovered": recovered, "steps": n, "seed": _integer(seed),
-            "noise": noise, "family": model.mixture.get("family"),
-            "not_identified_by_the_recursion": ["c", "d"]}
+    counts: dict = {}
+    last = None
+    for run in range(int(runs)):
+        v = np.asarray(simulate(model, steps=n, seed=seed + run, burn_in=2000)).ravel()
+        series, read_as = _observe(model, v, seed, run, dt)
+        last = _rows(series, read_as, seed + run)
+        for which, row in last.items():
+            for k, iv in row["interval"].items():
+                slot = counts.setdefault(which, {}).setdefault(k, [0, 0])
+                ok = _covers(iv, truth[k])
+                if ok is not None:
+                    slot[0] += ok
+                    slot[1] += 1
+    coverage = {which: {k: {"covered": c, "runs": r} for k, (c, r) in ks.items()}
+                for which, ks in counts.items()}
+    recovered = {which: {k: _covers(row["interval"].get(k), truth[k])
+                         for k in row["interval"]} for which, row in last.items()}
+    return {"truth": truth, **last, "recovered": recovered, "coverage": coverage, "runs": runs,
+            "steps": n, "seed": seed, "noise": noise, "family": model.mixture.get("family"),
+            "read_as": read_as, "not_identified_by_the_recursion": ["c", "d"]}
 
 
 def _integer(seed) -> int:
@@ -123,33 +143,48 @@ def _integer(seed) -> int:
 def _covers(interval, value) -> bool | None:
     if not interval or interval[0] is None or value is None:
         return None
-    return bool(interval[0] <= value <= interval[1])
+    hi = math.inf if interval[1] is None else interval[1]
+    return bool(interval[0] <= value <= hi)
 
 
 def refit_lines(result: dict) -> list[str]:
-    """The table ``symfall check --refit`` prints."""
-    def cell(which, k):
-        e = result[which]["estimate"].get(k)
-        iv = result[which]["interval"].get(k)
-        if e is None:
-            return "-"
-        ok = result["recovered"][which].get(k)
-        mark = {True: "yes", False: "NO", None: "?"}[ok]
-        span = f" [{iv[0]:.4g}, {iv[1]:.4g}]" if iv else ""
-        return f"{e:.5g}{span} {mark}"
+    """The table ``symfall check --refit`` prints: per parameter and estimator, the runs whose
+    95 % interval holds the simulation's value."""
+    cov = result["coverage"]
+    head = f"{'parameter':<12}{'true':>12}  {'recursion likelihood (default)':<32}{'paper estimator':<32}"
+    lines = [f"refit of {result['runs']} simulations of {result['steps']} steps "
+             f"({result['noise']} noise, {result['family']} mixture, read as "
+             f"{result['read_as']} with the model's noise, seeds {result['seed']}..): the runs "
+             "whose 95 % interval holds the true value", head, "-" * len(head)]
 
-    head = f"{'parameter':<10}{'true':>12}  {'paper estimator (default)':<40}{'recursion likelihood':<40}"
-    lines = [f"refit of {result['steps']} simulated steps ({result['noise']} noise, "
-             f"{result['family']} mixture, seed {result['seed']}): estimate [95% interval] "
-             "recovered?", head, "-" * len(head)]
+    def cell(which, k):
+        if k not in IDENTIFIED[which]:
+            return "not identified"
+        c = (cov.get(which) or {}).get(k)
+        if not c or not c["runs"]:
+            return "-"
+        return f"{c['covered']} of {c['runs']} ({100 * c['covered'] / c['runs']:.0f} %)"
+
     for k in REFIT_PARAMETERS:
-        rec = ("not identified (enters only via k2)" if k in
-               result["not_identified_by_the_recursion"] else
-               "held at the model's (the data's statistic)" if k == "lam" else cell("recursion", k))
-        lines.append(f"{k:<10}{result['truth'][k]:>12.5g}  {cell('paper', k):<40}{rec:<40}")
-    n_paper = sum(bool(x) for x in result["recovered"]["paper"].values())
-    n_rec = sum(bool(x) for x in result["recovered"]["recursion"].values())
-    lines.append(f"recovered: paper estimator {n_paper} of {len(result['recovered']['paper'])}, "
-                 f"recursion likelihood {n_rec} of {len(result['recovered']['recursion'])} "
-                 "(docs/paper.md section 8 says why)")
+        true = result["truth"].get(k)
+        shown = "-" if true is None else f"{true:.5g}"
+        lines.append(f"{k:<12}{shown:>12}  {cell('likelihood', k):<32}{cell('paper', k):<32}")
     return lines
+
+
+def refit_passes(result: dict, share: float = 0.85) -> bool:
+    """Whether the default estimator (the likelihood) covers each parameter it identifies in
+    at least ``share`` of the runs, within the binomial 1 % tolerance of that many runs."""
+    from scipy.stats import binom
+
+    cov = result["coverage"].get("likelihood") or {}
+    for k in IDENTIFIED["likelihood"]:
+        c = cov.get(k)
+        if not c or not c["runs"]:
+            return False
+        if c["covered"] < binom.ppf(0.01, c["runs"], share):
+            return False
+    return True
+
+
+__all__ += ["refit_passes", "IDENTIFIED"]

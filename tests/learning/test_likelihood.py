@@ -15,54 +15,13 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.signal import lfilter
 from scipy.stats import binom
 
-from symfall.learning.estimator import estimate
+from _recursions import DT, INTERIOR, OUTSIDE, _fit, _generating_model, _lik, _recursion
 from symfall.learning.likelihood import floor_of, spectral_data
 from symfall.series.arrays import series_from_arrays
 
-DT = 0.02
 
-
-def _truth(eps: float, s: float) -> dict:
-    """The recursion's quantities of (ε, s) (paper discretisation): φ, its own λ, ω², k²."""
-    from symfall.symbolic.epsilon import k2_for_epsilon
-
-    phi1, phi2 = 2 * (1 - s) / (1 + eps), -(1 - eps) / (1 + eps)
-    rho1 = phi1 / (1 - phi2)
-    lam = math.sqrt((1 - (phi1 * rho1 + phi2)) / 2)
-    omega2 = s - eps * lam
-    out = {"epsilon": eps, "s": s, "phi1": phi1, "phi2": phi2, "lam": lam, "omega2": omega2}
-    if omega2 > 0:
-        out["k2"] = k2_for_epsilon(eps, omega2, lam)
-    return out
-
-
-def _recursion(eps: float, s: float, n: int, noise_sd: float, seed: int,
-               sigma_u: float = 0.1, vbar: float = 2.0):
-    """A series of the recursion (Gaussian drive of sd ``sigma_u``) observed with white noise
-    of sd ``noise_sd`` [cm/s], and its truth."""
-    t = _truth(eps, s)
-    rng = np.random.Generator(np.random.PCG64(seed))
-    x = lfilter([1.0], [1.0, -t["phi1"], -t["phi2"]], sigma_u * rng.standard_normal(n + 2000))
-    v = vbar + x[2000:] + noise_sd * rng.standard_normal(n)
-    series = series_from_arrays(np.arange(n) * DT, v, velocity_unit="cm/s", sign="keep")
-    return series, {**t, "sigma_u2": sigma_u**2, "noise_sigma": noise_sd}
-
-
-def _fit(series, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return estimate(series, replicates=0, chain="none", **options)
-
-
-def _lik(model) -> dict:
-    return model.extra["estimators"]["likelihood"]
-
-
-INTERIOR = (0.1, 0.04)  # ε, s: ω² = 0.0102 > 0, the paper's family holds it
-OUTSIDE = (0.09, 0.006)  # the benchmark's: ω² = −0.0037 < 0
 
 
 @pytest.mark.parametrize("noise_sd", [0.0, 0.02, 0.05])
@@ -262,17 +221,6 @@ def test_the_floor_is_far_below_what_the_data_resolve():
 
 
 # ---- coverage of the generating values of a fitted model (item 5) ----------------------------
-def _generating_model(noise: str):
-    """A fitted model inside the region (the interior recursion's fit) with its mixture: the
-    paper's iid drive, or the two-state chain over the parts (κ = 0.6)."""
-    from symfall.mixtures.matching import mixture_for_model
-
-    series, _ = _recursion(*INTERIOR, 40_000, 0.02, 11, sigma_u=0.3)
-    model = _fit(series).model
-    return mixture_for_model(model, "uniform", noise=noise,
-                             kappa=0.6 if noise == "markov" else None)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("noise", ["iid", "markov"])
 @pytest.mark.parametrize("level", [0.05, 0.15])

@@ -53,7 +53,8 @@ def test_report_html_sits_beside_report_md_in_the_manifest(drops_report):
     md = (out / "report.md").read_text()
     for heading in re.findall(r"^## (.+)$", md, flags=re.M):  # every section, in order
         assert inline_html(heading) in page
-    assert page.index("1. The fitted ADE") < page.index("9. Figures")
+    assert page.index("The model the data determine") < page.index("1. The paper's estimator")
+    assert page.index("1. The paper's estimator") < page.index("9. Figures")
     assert result["data"]["read"].replace("'", "&#x27;") in page or result["data"]["read"] in page
 
 

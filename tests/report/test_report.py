@@ -206,9 +206,12 @@ def test_the_reports_fit_is_the_default_fit_and_shows_the_uncorrected_one(small_
     assert ours["k2_formula"] == pytest.approx(ours["xi2_over_eta2_measured"], rel=1e-2)
     fit = estimate(read_series(benchmark_path()), replicates=small_settings["replicates"],
                    seed=r["seed"]).model
-    for key in ("omega2", "c", "d", "k2", "lam", "epsilon"):
+    for key in ("omega2", "c", "d", "k2", "lam", "epsilon", "s"):  # the model: the likelihood's
         assert r["params"][key] == fit.params[key], key
-    assert r["intervals"]["rows"]["omega2"]["lo"] == fit.extra["intervals"]["omega2"][0]
+    assert r["estimator"] == "likelihood" and r["estimators"] == fit.extra["estimators"]
+    paper = fit.extra["estimators"]["paper"]  # §1's table: the paper's estimator's intervals
+    assert r["intervals"]["rows"]["omega2"]["lo"] == paper["intervals"]["omega2"][0]
+    assert ours["omega2"] == paper["params"]["omega2"]
     md = (out / "report.md").read_text()
     assert "### The tracking noise" in md and "constrained to E ζ = 0" in md
     assert "no tracking-noise correction" in md and "σ̂² + 1 s.e." in md

@@ -72,9 +72,9 @@ def test_the_readme_trackpy_example_reads_the_drops_apart(tmp_path, capsys):
     words = line.split()
     shutil.copy(tv.FILE, tmp_path / "tracks.csv")
     words = [str(tmp_path / w) if w in ("tracks.csv", "model.json") else w for w in words[1:]]
-    rc = main(words)  # three drops of 300 frames: the tracking noise is 90 % of E v''², so the
-    err = capsys.readouterr().err  # noise-corrected fit may be inadmissible (exit 3, written)
-    assert rc == 0 or (rc == 3 and "not admissible" in err), err
+    rc = main(words)  # three drops of 300 frames: the tracking noise is 90 % of E v''²; the
+    err = capsys.readouterr().err  # default model, the likelihood's, is admissible all the same
+    assert rc == 0, err
     read = next(x for x in err.splitlines() if x.startswith("symfall: read"))
     assert "group 'particle' (3 trajectories: 0, 1, 2" in read and "trim auto" in read
     import json
@@ -290,3 +290,22 @@ def test_the_tracking_noise_of_a_real_trackpy_video_is_estimated_on_its_position
     sigma_px, se_px = m.sigma / tv.SCALE_CM, m.sigma_se / tv.SCALE_CM
     assert abs(sigma_px - sigma_true) < 3 * se_px, (sigma_px, se_px, sigma_true)
 
+
+
+@pytest.mark.slow
+def test_the_report_of_a_tracked_file_is_made_whatever_the_papers_estimator_says(tmp_path):
+    """The issue's case: a tracker export of three drops, read as positions with the release
+    transients trimmed, was refused (exit 3) when the paper's estimator was inadmissible.  The
+    report is made: its headline says which estimator made the model and whether the paper's
+    family holds the dynamics; the paper's estimator's section says if it is inadmissible."""
+    shutil.copy(tv.FILE, tmp_path / "tracks.csv")
+    out = tmp_path / "rep"
+    rc = main(["report", "--data", str(tmp_path / "tracks.csv"), "--position-col", "y",
+               "--fps", str(tv.FPS), "--scale", f"{tv.SCALE_CM}cm", "--trim", "auto",
+               "--replicates", "20", "--stats-steps", "2000", "--stats-runs", "2",
+               "--figures", "1,3", "-o", str(out), "--quiet"])
+    assert rc == 0
+    md = (out / "report.md").read_text()
+    head = md.split("## The model the data determine")[1].split("## 1.")[0]
+    assert "read as positions" in head and "Estimator: the recursion (newmain)" in head
+    assert "The paper's estimator" in head and ("admissible" in head)
