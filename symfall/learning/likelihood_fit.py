@@ -83,6 +83,7 @@ class LikelihoodFit:
     se_method: str
     status: dict = field(default_factory=dict)
     drive: dict = field(default_factory=dict)
+    variance: dict = field(default_factory=dict)
 
     @property
     def contains(self) -> bool:
@@ -115,7 +116,8 @@ class LikelihoodFit:
                 "unconstrained": dict(self.unconstrained), "at_boundary": self.at_boundary,
                 "omega2_floor": self.omega2_floor, "likelihood_ratio": self.lr,
                 "p_contained": self.p, "contains": self.contains, "finding": self.finding(),
-                "nll": dict(self.nll), "status": dict(self.status), "drive": dict(self.drive)}
+                "nll": dict(self.nll), "status": dict(self.status), "drive": dict(self.drive),
+                "variance_identity": dict(self.variance)}
 
 
 def _named(values: dict) -> dict:
@@ -265,7 +267,7 @@ def fit_spectral(data: SpectralData, batches: list[SpectralData] | None, noise,
                          discretisation=discretisation, n=data.n, omega2_floor=floor,
                          se_method=method, status={"constrained": con.status,
                                                    "unconstrained": free.status},
-                         drive=memory)
+                         drive=memory, variance=_variance_check(data, values, se))
 
 
 #: The drive's memory is taken when Akaike's criterion prefers it: its two parameters must
@@ -290,6 +292,17 @@ def _free_optimum(data: SpectralData, disc: str, mode) -> tuple[Optimum, dict]:
                      ("the paper's iid drive: a drive with memory raises the likelihood by "
                       f"{max(lr, 0.0):.3g} only (at most {MEMORY_LR:.3g})")}
     return (mem if use else iid), record
+
+
+def _variance_check(data: SpectralData, values: dict, se: dict) -> dict:
+    """The variance identity the ε equation is, as a check: the recursion's γ(0) against the
+    data's own signal variance (the observed less the fitted noise's, σ² S_vv)."""
+    signal = data.var - values["noise_variance"] * data.s00
+    ratio = values["gamma0"] / signal if signal > 0 else math.nan
+    z = (values["gamma0"] - signal) / se["gamma0"] if se.get("gamma0") else math.nan
+    return {"gamma0": values["gamma0"], "data": signal,
+            "ratio": ratio if math.isfinite(ratio) else None,
+            "z": z if math.isfinite(z) else None}
 
 
 def _chi2_sf(x: float) -> float:

@@ -53,6 +53,16 @@ def _likelihood_lines(rec: Mapping, vunit: str, chosen: bool) -> list[str]:
             "beside     the recursion's likelihood (not the model: --estimator likelihood)")
     lines = [head, *(f"           {c}" for c in cells)]
     lines.append(f"           {rec.get('measurement_why')}")
+    drive = rec.get("drive") or {}
+    if drive.get("why"):
+        lines.append(f"           drive: {drive['why']}"
+                     + (f" (kappa = {_num(values.get('kappa'))}, r = {_num(values.get('r'))})"
+                        if drive.get("memory") else ""))
+    check = rec.get("variance_identity") or {}
+    if is_finite_number(check.get("ratio")):
+        lines.append(f"           variance identity: gamma(0) = {_num(check.get('gamma0'))} "
+                     f"against the data's {_num(check.get('data'))} (ratio "
+                     f"{_num(check.get('ratio'))})")
     if rec.get("finding"):
         lines.append(f"finding    {rec['finding']}")
     return lines

@@ -45,6 +45,11 @@ def _likelihood_rows(lik: Mapping, unit: str, vbar) -> list[list]:
                        ("noise_sigma", f"tracking noise σ [{noise_unit}]"),
                        ("sigma_u2", f"innovation variance σ_u² [({unit})²]")):
         rows.append([label, _g(values.get(key)), _iv(iv.get(key)), mark(key)])
+    drive = lik.get("drive") or {}
+    if drive.get("memory"):
+        for key, label in (("kappa", "the drive's memory κ (the likelihood's)"),
+                           ("r", "the drive's persistent share r (the likelihood's)")):
+            rows.append([label, _g(values.get(key)), _iv(iv.get(key)), mark(key)])
     return rows
 
 
@@ -56,7 +61,8 @@ def _kappa_row(r: Mapping) -> list | None:
     iv = [k - 1.96 * se, k + 1.96 * se] if isinstance(se, (int, float)) and math.isfinite(se) \
         else None
     det = chain.get("determined")
-    return ["κ (the regime chain's persistence, beyond the paper)", _g(k), _iv(iv),
+    return ["κ of the regime chain over the parts (beyond the paper; EM on the innovations)",
+            _g(k), _iv(iv),
             "yes" if det else f"no: {chain.get('why')}" if det is False else "—"]
 
 
@@ -106,6 +112,10 @@ def headline_section(r: Mapping, unit: str, table: Callable) -> list[str]:
                 rows + ([kappa] if kappa else [])), ""]
     if lik.get("finding"):
         L += [f"**Finding: {lik['finding']}.**", ""]
+    if (lik.get("drive") or {}).get("why"):
+        L += [f"The drive: {lik['drive']['why']}" + (
+            "; `symfall match --noise iid` (the paper's drive) simulates the recursion without "
+            "that memory." if lik["drive"].get("memory") else "."), ""]
     L += [_paper_line(paper, chosen == "paper"), ""]
     if r.get("estimator_note"):
         L += [r["estimator_note"], ""]

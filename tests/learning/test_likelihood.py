@@ -228,13 +228,14 @@ def test_the_intervals_cover_the_generating_values(noise, level):
     """A fitted model simulated 20 times (20 000 steps, symfall's simulator, the iid or the
     regime drive), white noise of ``level`` cm/s added, refitted with the default: each of
     ε, ω², k² and the noise level is covered by its 95 % interval in at least 13 of 20 runs
-    (the 1 % lower tail of Bin(20, 0.85): a coverage below 85 % fails).  Measured coverage is
-    printed (tests -s)."""
+    (the 1 % lower tail of Bin(20, 0.85): a coverage below 85 % fails).  Measured (ε, ω², k²,
+    σ): iid drive 18, 18, 18, 20 of 20 at 0.05 cm/s and 18, 17, 18, 19 at 0.15; regime drive
+    20, 20, 20, 20 and 20, 20, 20, 19 (printed with tests -s)."""
     import symfall
 
     gen = _generating_model(noise)
-    p = gen.params
-    truth = {"epsilon": p["epsilon"], "omega2": p["omega2"], "k2": p["k2"],
+    p, mix = gen.params, gen.mixture  # k²: the simulated drive's (its variance identity's)
+    truth = {"epsilon": mix["epsilon"]["selected"], "omega2": p["omega2"], "k2": mix["k2"],
              "noise_sigma": level}
     need = int(binom.ppf(0.01, 20, 0.85))
     cover = {k: 0 for k in truth}

@@ -21,13 +21,12 @@ def model():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("noise, kappa", [("iid", None), ("markov", 0.9)])
-def test_the_likelihood_recovers_a_likelihood_model_and_the_paper_estimator_its_own_not(
+def test_check_refit_counts_the_likelihoods_coverage_of_a_likelihood_model(
         noise, kappa, tmp_path):
     """A likelihood model fitted to the recursion (inside the region), simulated 12 times for
     20 000 steps (iid or the regime drive), read with its tracking noise: the likelihood's 95 %
     intervals hold ε, ω², k², λ and the noise level in at least 9 of 12 runs (the 1 % lower tail
-    of Bin(12, 0.85); measured 11–12 of 12 for the iid drive), and the paper's estimator, refitted
-    on the same runs, never recovers λ (it reads the output's statistic, docs/paper.md §8)."""
+    of Bin(12, 0.85); measured 11–12 of 12 for the iid drive, 12 of 12 for the regime drive)."""
     from _recursions import _generating_model
 
     gen = _generating_model("iid")
