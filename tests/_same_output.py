@@ -15,6 +15,9 @@ one rounding apart.  What that can change, and so what we compare:
 
   - sums, moments, least squares and closed forms: rounding ε = 2.2e-16 times the condition
     of the problem (the normal equations' cond(G) ≲ 10⁴ on the benchmark): ≲ 10⁻¹¹;
+  - the recursion's likelihood (the model): ipopt stopped at a tolerance of 1e-11 with exact
+    derivatives, its profile bound by Brent's method to 1e-9: measured ≤ 3·10⁻¹⁰ between
+    OpenBLAS kernels;
   - standard errors from central second differences of a log-likelihood ℓ with step h (the
     regime chain's information, h = 3·10⁻³): the rounding of ℓ, ε|ℓ|, over h²|ℓ''|, with
     |ℓ| ≈ 4·10⁴ and |ℓ''| ≳ 50 for the chain's switching rates: ≈ 2·10⁻⁸ relative;

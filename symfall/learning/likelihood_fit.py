@@ -315,7 +315,8 @@ def _intervals(values, se, active, data, disc, mode, con) -> tuple[dict, list]:
     for k in _POSITIVE:  # positive and skewed: the interval on the log scale (delta method)
         if k in out and values[k] > 0:
             half = _Z95 * se[k] / values[k]
-            out[k] = (values[k] * math.exp(-half), values[k] * math.exp(half))
+            out[k] = (values[k] * math.exp(-half), values[k] * math.exp(half)) if half < 700 \
+                else (0.0, math.inf)  # an error beyond the doubles: the interval is all of it
     if "noise_variance" in out:
         out["noise_variance"] = (max(0.0, out["noise_variance"][0]), out["noise_variance"][1])
         out["noise_sigma"] = tuple(math.sqrt(v) for v in out["noise_variance"])

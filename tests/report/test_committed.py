@@ -49,26 +49,41 @@ def _mutated_report(tmp_path, monkeypatch, patch) -> list[str]:
     return same.report_differences(COMMITTED, out, COMMITTED_MODELS, models)
 
 
-@pytest.mark.slow
-def test_the_comparison_catches_a_change_of_one_part_in_ten_thousand(tmp_path, monkeypatch):
-    """A mutation of the code: the tracking-noise variance estimated 1e-4 higher (relative).
-    Every number downstream moves by about that; the comparison must see it in the numbers
-    (not only in a hash or a label)."""
+def _inflated_band_noise(mp):
+    """The paper's estimator's noise level (the band estimate) 1e-4 higher (relative)."""
     import symfall.series.noise as noise
 
     real = noise.estimate_level
 
-    def patch(mp):
-        def inflated(series):
-            est = dict(real(series))
-            est["variance"] *= 1.0 + 1e-4
-            return est
-        mp.setattr(noise, "estimate_level", inflated)
+    def inflated(series):
+        est = dict(real(series))
+        est["variance"] *= 1.0 + 1e-4
+        return est
+    mp.setattr(noise, "estimate_level", inflated)
 
+
+def _raised_floor(mp):
+    """The likelihood model's boundary ω²_min 1e-4 higher (relative): the benchmark's model
+    lies on it, so its ω² and k² move by about that."""
+    import symfall.learning.likelihood as likelihood
+
+    mp.setattr(likelihood, "OMEGA2_FLOOR", likelihood.OMEGA2_FLOOR * (1.0 + 1e-4))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("patch, where", [
+    (_inflated_band_noise, ("report.json.estimators.paper.params.",
+                            "report.json.fit.tracking_noise")),
+    (_raised_floor, ("report.json.params.omega2", "report.json.params.k2")),
+])
+def test_the_comparison_catches_a_change_of_one_part_in_ten_thousand(tmp_path, monkeypatch,
+                                                                      patch, where):
+    """Mutations of the code: the paper's noise level, or the likelihood's boundary, 1e-4 higher
+    (relative).  The numbers downstream move by about that; the comparison must see it in the
+    numbers (not only in a hash or a label)."""
     bad = _mutated_report(tmp_path, monkeypatch, patch)
-    numeric = [d for d in bad if d.startswith("report.json.params.")]
-    assert numeric, "a 1e-4 change of the noise level went unseen:\n" + "\n".join(bad[:10])
-    assert any(d.startswith("report.json.fit.tracking_noise") for d in bad)
+    for prefix in where:
+        assert any(d.startswith(prefix) for d in bad), (prefix, bad[:10])
 
 
 @pytest.mark.slow
