@@ -251,12 +251,12 @@ def _pack(phi, mu, s2, p, q) -> np.ndarray:
 
 def _step(data, noise_ac, theta):
     """One EM step in the working coordinates: (the next θ, the E-step's log-likelihood), or
-    None where the M-step fails."""
-    phi, mu, s2, p, q = _unpack(theta)
-    gamma, trans, ll = _e_step(data, phi, mu, s2, p, q)
-    try:
+    None where the step fails (the M-step, or a θ whose rates cannot be unpacked)."""
+    try:  # (SQUAREM's extrapolation may land where a logit overflows or a rate is 0 or 1)
+        phi, mu, s2, p, q = _unpack(theta)
+        gamma, trans, ll = _e_step(data, phi, mu, s2, p, q)
         return _pack(*_m_step(data, gamma, trans, s2, noise_ac)), ll
-    except np.linalg.LinAlgError:
+    except (np.linalg.LinAlgError, OverflowError, ValueError, ZeroDivisionError):
         return None
 
 
