@@ -31,24 +31,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SymfallError
-from .io import (MARKER, TEMP_PREFIX, check_not_package, current_command, current_umask,
-                 file_sha256, forget_live, input_paths, make_temp_dir, remove_file,
-                 remove_temp_dir)
+from .io import (MARKER, check_not_package, current_command, current_umask, file_sha256,
+                 forget_live, input_paths, make_temp_dir, remove_file, remove_temp_dir)
+from .ownership import (KINDS, MANIFEST, MANIFEST_SCHEMA, describe_kind, disown,
+                        enclosing_folder, own, temp_name)
 
-__all__ = ["MANIFEST", "MANIFEST_SCHEMA", "KINDS", "check_output_folder", "write_manifest",
-           "OutputFolder"]
+__all__ = ["check_output_folder", "write_manifest", "OutputFolder"]
 
-#: The manifest file of every folder symfall writes.
-MANIFEST = ".symfall-manifest.json"
-#: The schema tag of the manifest.
-MANIFEST_SCHEMA = "symfall.manifest/1"
-#: The kinds of folder output, as messages name them.  A folder is replaced only by its kind.
-KINDS = {
-    "report": "a report folder (symfall report -o)",
-    "models": "a models folder (symfall report --models)",
-    "c-export": "a standalone C export (symfall codegen -o)",
-    "folder": "a folder of symfall's Python API",
-}
 #: How the kind of a manifest that does not record one is read off the files it lists.
 _OLD_KINDS = (("report.json", "report"), ("fit.json", "models"), ("symfall_kernel.c", "c-export"))
 
@@ -149,21 +138,25 @@ def _foreign_entry(folder: Path, listed: _Manifest | None) -> str | None:
 
 def _owner(target: Path) -> str | None:
     """Why ``target`` belongs to a symfall folder around it (None when it does not): it is
-    listed in that folder's manifest, or that folder holds one of the command's inputs."""
+    listed in that folder's manifest, that folder holds one of the command's inputs, or it
+    merely lies inside it (no command writes into another's folder:
+    :func:`symfall.ownership.enclosing_folder`)."""
+    found = enclosing_folder(target)
+    if found is None:
+        return None
+    above, kind = found
+    listed = _read_manifest(above)
+    what = describe_kind(kind)
+    rel = Path(os.path.realpath(target.parent), target.name).relative_to(above).as_posix()
+    if listed is not None and (rel in (listed.dirs or ())
+                               or any(k.startswith(rel + "/") for k in listed.files)):
+        return f"it is part of {above}, {what}"
     inputs = [Path(os.path.realpath(p)) for p in input_paths()]
-    for above in target.parents:
-        listed = _read_manifest(above)
-        if listed is None:
-            continue
-        rel = target.relative_to(above).as_posix()
-        what = KINDS.get(listed.kind or "", "a folder symfall wrote")
-        if rel in (listed.dirs or ()) or any(k.startswith(rel + "/") for k in listed.files):
-            return f"it is part of {above}, {what}"
-        real = above.resolve()
-        held = next((p for p in inputs if real in p.parents), None)
-        if held is not None:
-            return f"it is inside {above}, {what} that holds this command's input {held}"
-    return None
+    held = next((p for p in inputs if above in p.parents), None)
+    if held is not None:
+        return f"it is inside {above}, {what} that holds this command's input {held}"
+    return (f"it is inside {above}, {what} (symfall writes into a folder only as the command "
+            "that owns it)")
 
 
 def _resolve(given: Path, flag: str, label: str) -> Path:
@@ -221,7 +214,7 @@ def _check_replaceable(target: Path, flag: str, label: str, kind: str) -> None:
         raise SymfallError(f"{flag} {label} holds other files: {foreign}; symfall replaces only "
                            "a folder it wrote, unchanged: name a new or empty folder")
     if listed is not None and listed.kind != kind:
-        theirs = KINDS.get(listed.kind or "", "a symfall folder of unknown kind")
+        theirs = describe_kind(listed.kind)
         raise SymfallError(f"cannot write {flag} {label}: it is {theirs}, not {KINDS[kind]}; "
                            "symfall replaces a folder only with the same kind of output: name "
                            "a new folder")
@@ -285,6 +278,7 @@ class OutputFolder:
         except SymfallError as exc:
             raise self._cannot(exc) from None
         self._building[self.staging] = self
+        own(self.staging)  # (what is built inside it is this output's)
         return self.staging
 
     def __exit__(self, exc_type, exc, tb) -> bool:
@@ -292,6 +286,7 @@ class OutputFolder:
         if staging is None:
             return False
         self._building.pop(staging, None)
+        disown(staging)
         if exc_type is not None:
             remove_temp_dir(staging)
             if isinstance(exc, OSError) and not isinstance(exc, (BrokenPipeError,)):
@@ -319,9 +314,7 @@ class OutputFolder:
         check_output_folder(self.target, self.flag, self.kind)  # nothing changed meanwhile
         old = None
         if self.target.exists():
-            old = self.target.with_name(f".{TEMP_PREFIX}old-{self.target.name}-{os.getpid()}")
-            if old.exists():
-                shutil.rmtree(old, ignore_errors=True)
+            old = self.target.with_name(temp_name(f"old-{self.target.name}", ""))
             os.replace(self.target, old)
             with contextlib.suppress(OSError):  # cleaned up later if this process is killed now
                 (old / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")

@@ -14,11 +14,19 @@ importable from here as before).
 Package.  Nothing inside the installed symfall package (its modules, the shipped data, the C
 sources) is ever an output: :func:`check_not_package`.
 
-Temporaries.  Staging folders are named ``.symfall-tmp-*`` (beside the output), temporary
-folders ``symfall-tmp-*`` (in the system's temporary directory) and the temporary file of an
-atomic write ``.symfall-tmp-<name>.*.tmp``; each folder holds a marker file, and the next run that
-creates one removes those a killed process left more than a day ago
-(:func:`remove_stale_temporaries`).
+Other commands' folders.  No file output lies inside a folder another command wrote (a report,
+a campaign: a folder holding a symfall manifest, :func:`symfall.ownership.enclosing_folder`),
+unless this process owns that folder.
+
+Temporaries.  Staging folders are named ``.symfall-tmp-<name>-<seal>`` (beside the output),
+temporary folders ``symfall-tmp-<purpose>-<seal>`` (in the system's temporary directory) and
+the temporary file of an atomic write ``.symfall-tmp-<name>-<seal>.tmp``, where the seal is a
+random nonce and a checksum of the name and the nonce
+(:func:`symfall.ownership.temp_name`), so that symfall recognises its own temporaries by their
+names (:func:`symfall.ownership.is_temporary`) and never takes a user's file that happens to
+look like one; each folder also holds a marker file, and the next run that creates one removes
+those a killed process left more than a day ago (:func:`remove_stale_temporaries`).  Each step
+of an atomic write is a kill point (:func:`symfall.ownership.kill_point`).
 
 Inputs.  The command line runs each command inside :func:`command_inputs`; readers call
 :func:`note_input` on the files they read, and every output refuses to replace one of them.
@@ -39,18 +47,18 @@ from pathlib import Path
 from typing import Any, Callable, IO, Iterable, Iterator
 
 from .errors import SymfallError
+from .ownership import (TEMP_PREFIX, describe_kind, enclosing_folder, is_temporary, kill_point,
+                        temp_name)
 
 __all__ = ["atomic_write", "atomic_write_text", "atomic_write_bytes", "atomic_write_json",
            "check_memory", "file_sha256", "check_output_file", "check_not_package",
-           "TEMP_PREFIX", "STALE_AFTER_S", "MARKER", "PACKAGE_DIR", "command_inputs",
+           "STALE_AFTER_S", "MARKER", "PACKAGE_DIR", "command_inputs",
            "current_command", "note_input", "input_paths", "input_file", "read_input",
            "make_temp_dir", "remove_temp_dir", "remove_stale_temporaries", "remove_live",
-           "forget_live", "remove_file", "new_file_mode", "current_umask"]
+           "forget_live", "remove_file", "new_file_mode", "current_umask", "check_not_inside"]
 
 #: The installed package's own folder: none of its files (modules, data, C sources) is an output.
 PACKAGE_DIR = Path(__file__).resolve().parent
-#: Prefix of every temporary and staging folder (staging folders beside an output add a dot).
-TEMP_PREFIX = "symfall-tmp-"
 #: The marker file inside each temporary folder (only marked folders are ever cleaned up).
 MARKER = ".symfall-tmp"
 #: Age (s) after which a temporary folder left by a killed process is removed.
@@ -200,6 +208,7 @@ def check_output_file(path: str | os.PathLike,
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
     directory = target.parent if str(target.parent) else Path(".")
     check_not_package(target, str(path))
+    check_not_inside(target, str(path))
     try:
         st = os.stat(target)
     except FileNotFoundError:
@@ -220,6 +229,19 @@ def check_output_file(path: str | os.PathLike,
         raise SymfallError(f"cannot write {path}: it is this command's input {same}; name "
                            "another output file")
     return target, stat.S_IMODE(st.st_mode)
+
+
+def check_not_inside(path: str | os.PathLike, label: str) -> None:
+    """Refuse (one line, naming ``label``) an output inside a folder another command wrote (one
+    that holds a symfall manifest: a report, a models folder, a C export, a campaign), unless
+    this process owns it (:func:`symfall.ownership.enclosing_folder`): a folder's files are its
+    command's, and a file added or replaced in it would make its command refuse it."""
+    found = enclosing_folder(path)
+    if found is not None:
+        folder, kind = found
+        raise SymfallError(f"cannot write {label}: it is inside {folder}, {describe_kind(kind)}; "
+                           "symfall writes into a folder only as the command that owns it: name "
+                           "an output outside it")
 
 
 def check_not_package(path: str | os.PathLike, label: str) -> None:
@@ -283,18 +305,20 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
     directory = target.parent if str(target.parent) else Path(".")
     remove_stale_temporaries(directory, "." + TEMP_PREFIX)  # what killed writers left here
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{TEMP_PREFIX}{target.name}.", suffix=".tmp",
-                                   dir=directory)
+        fd, tmp = _new_temp_file(directory, target.name)
     except OSError as exc:
         raise _cannot_write(path, exc.strerror or str(exc)) from None
     _LIVE.add(tmp)
     try:
+        kill_point(f"write {target.name}: temporary made")
         with os.fdopen(fd, "wb") as fh:
             os.fchmod(fh.fileno(), mode)
             writer(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        kill_point(f"write {target.name}: temporary whole")
         os.replace(tmp, target)
+        kill_point(f"write {target.name}: renamed")
     except OSError as exc:
         why = _write_failure(exc, tmp)
         remove_file(tmp)
@@ -305,6 +329,17 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
     finally:
         _LIVE.discard(tmp)
     return target
+
+
+def _new_temp_file(directory: Path, base: str) -> tuple[int, str]:
+    """(descriptor, path) of a new temporary file (:func:`temp_name`) in ``directory``."""
+    for _ in range(100):
+        path = os.path.join(directory, temp_name(base))
+        try:
+            return os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o600), path
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name in {directory}")
 
 
 def remove_file(tmp: str | os.PathLike) -> None:
@@ -357,10 +392,11 @@ def remove_live() -> None:
 def remove_stale_temporaries(parent: str | os.PathLike, prefix: str = TEMP_PREFIX,
                              max_age_s: float = STALE_AFTER_S) -> list[Path]:
     """Remove what killed processes left in ``parent``: folders ``prefix*`` holding symfall's
-    marker file and files ``prefix*.tmp``, unchanged for more than ``max_age_s`` seconds.
+    marker file and files ``prefix*.tmp``, their names sealed (:func:`is_temporary`), unchanged
+    for more than ``max_age_s`` seconds.
 
-    Returns those removed.  Only marked folders and ``.tmp`` files are touched, so a user's
-    folder that happens to share the prefix stays.  Never raises.
+    Returns those removed.  Only sealed names are touched (folders with the marker, ``.tmp``
+    files), so a user's file or folder that happens to share the prefix stays.  Never raises.
     """
     removed = []
     now = time.time()
@@ -369,7 +405,7 @@ def remove_stale_temporaries(parent: str | os.PathLike, prefix: str = TEMP_PREFI
     except OSError:
         return removed
     for entry in entries:
-        if not entry.name.startswith(prefix):
+        if not entry.name.startswith(prefix) or not is_temporary(entry.name):
             continue
         try:
             if entry.is_dir(follow_symlinks=False):
@@ -388,14 +424,14 @@ def remove_stale_temporaries(parent: str | os.PathLike, prefix: str = TEMP_PREFI
 
 def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
                   hidden: bool = False) -> Path:
-    """A new marked temporary folder ``[.]symfall-tmp-<purpose>-XXXX`` in ``parent`` (default
-    the system's temporary directory), after removing stale ones there."""
+    """A new marked temporary folder ``[.]symfall-tmp-<purpose>-<seal>`` (:func:`temp_name`) in
+    ``parent`` (default the system's temporary directory), after removing stale ones there."""
     parent = Path(parent) if parent is not None else Path(tempfile.gettempdir())
     prefix = ("." if hidden else "") + TEMP_PREFIX
     remove_stale_temporaries(parent, prefix)
     path = None
     try:
-        path = Path(tempfile.mkdtemp(prefix=f"{prefix}{purpose}-", dir=parent))
+        path = _new_temp_dir(parent, purpose, hidden)
         _LIVE.add(str(path))  # until the caller removes it, or commits it as an OutputFolder
         (path / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
     except OSError as exc:
@@ -406,6 +442,17 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
         err.reason = exc.strerror or str(exc)  # the cause alone, for an output's own message
         raise err from None
     return path
+
+
+def _new_temp_dir(parent: Path, purpose: str, hidden: bool) -> Path:
+    for _ in range(100):
+        path = parent / temp_name(purpose, "", hidden)
+        try:
+            path.mkdir(mode=0o700)
+            return path
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name in {parent}")
 
 
 def _remove_tree(path: str | os.PathLike) -> None:

@@ -94,7 +94,7 @@ def run_campaign(spec, output: str | os.PathLike, *, client=None, scheduler: str
     campaign = spec if isinstance(spec, CampaignSpec) else load_spec(spec)
     workers = _check_options(client, scheduler, workers)
     stream = sys.stderr if progress is True else (progress or None)
-    with CampaignFolder(output) as folder:
+    with CampaignFolder(output, keys=[r.key for r in campaign.runs]) as folder:
         records = folder.records()
         pending = pending_runs(campaign, records)
         if stream is not None and len(pending) < len(campaign.runs):
@@ -161,8 +161,8 @@ def _drive(client, pending: list[Run], folder: CampaignFolder, records: dict, nt
             submit()
             record = result if isinstance(result, dict) and "row" in result else \
                 _lost(run, result, one_line)
-            folder.write_record(run.key, record["row"], record.get("model"))
-            records[run.key] = {"row": record["row"], "model": record.get("model")}
+            record = _write(folder, run, record, one_line)
+            records[run.key] = record
             done += 1
             failed += record["row"]["status"] == "failed"
             if on_row is not None:
@@ -173,6 +173,20 @@ def _drive(client, pending: list[Run], folder: CampaignFolder, records: dict, nt
         if bar is not None:
             bar.finish(done, 0, failed)
     return done
+
+
+def _write(folder: CampaignFolder, run: Run, record: dict, one_line) -> dict:
+    """Write the run's record; one that cannot be written as it is (a model JSON cannot hold) is
+    written as a ``failed`` record saying why, so that every run that ends has a record."""
+    from .folder import plain_row
+    from .task import failed_record
+
+    try:
+        folder.write_record(run.key, record["row"], record.get("model"))
+    except (ValueError, TypeError, RecursionError) as exc:
+        record = failed_record(run, f"its record cannot be written: {one_line(exc)}")
+        folder.write_record(run.key, record["row"], None)
+    return {"row": plain_row(record["row"]), "model": record.get("model")}
 
 
 def _lost(run: Run, result, one_line) -> dict:

@@ -64,7 +64,8 @@ def run(args) -> int:
         integer(args.workers, "--workers", 1)
     spec = load_spec(args.spec)
     if args.dry_run:  # (a folder that does not exist is not created)
-        with CampaignFolder(args.output) as folder:
+        with CampaignFolder(args.output, keys=[r.key for r in spec.runs],
+                            write=False) as folder:
             todo = len(pending_runs(spec, folder.records()))
         print(f"{len(spec.runs)} runs: {len(spec.runs) - todo} done in {args.output}, "
               f"{todo} to run")

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from ..errors import SymfallError
-from ..io import check_not_package
+from ..io import check_not_inside, check_not_package
 from .rows import COLUMN_NAMES, COLUMNS, clean_row, dedupe, one_line
 from .spec import SCHEMA
 
@@ -272,6 +272,7 @@ def open_store(path: str | os.PathLike) -> Store:
     p = Path(path)
     lower = p.name.lower()
     check_not_package(p, str(p))
+    check_not_inside(p, str(p))
     try:
         os.stat(p)
     except FileNotFoundError:

@@ -16,6 +16,7 @@ from symfall.campaign.folder import CampaignFolder, record_bytes
 from symfall.campaign.products import read_table
 from symfall.campaign.spec import load_spec
 from symfall.cli import main
+from symfall.ownership import temp_name
 
 OK, INADMISSIBLE = "ball3.5mm-40mM.csv", "ball3mm-80mM.csv"
 FILES = [OK, "ball2.5mm-60mM.csv", INADMISSIBLE]
@@ -175,6 +176,32 @@ def test_only_missing_and_failed_runs_run_again(example, client, tmp_path):
     assert len(list((tmp_path / "out" / "runs").iterdir())) == 3
 
 
+def test_a_run_with_nan_statistics_and_a_failing_run_both_get_records(client, tmp_path, capsys):
+    """The first 311 rows of the benchmark (NaN out-of-sample gap distances) and a file that
+    cannot be fitted: the command finishes (exit 1), each run has its record, the report lists
+    the failed one; a rerun retries the failed run once and keeps its reason."""
+    from symfall.series.synthetic import benchmark_path
+
+    lines = benchmark_path().read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line[:1].isdigit())
+    (tmp_path / "short.csv").write_text("\n".join(lines[:first + 311]) + "\n")
+    (tmp_path / "broken.csv").write_text("t,v\n0,1\n0.02,2\n")
+    (tmp_path / "c.toml").write_text(spec_text([]) + '[[run]]\ndata = "short.csv"\n\n'
+                                     '[[run]]\ndata = "broken.csv"\n')
+    out = tmp_path / "out"
+    argv = ["campaign", str(tmp_path / "c.toml"), "-o", str(out), "--no-progress"]
+    assert main(argv) == 1
+    assert capsys.readouterr().err.strip().splitlines()[-1].startswith("symfall: 1 of 2 runs")
+    table = read_table(out).set_index("name")
+    assert table.loc["short", "status"] == "ok" and table.loc["broken", "status"] == "failed"
+    assert table.loc["short", ["oos_gaps_w1_iid"]].isna().all()
+    assert "| broken | broken.csv | failed |" in (out / "campaign.md").read_text()
+    why = table.loc["broken", "error"]
+    again = run_campaign(tmp_path / "c.toml", out, client=client, progress=False)
+    assert (again.ran, again.skipped, again.failed) == (1, 1, 1)
+    assert read_table(out).set_index("name").loc["broken", "error"] == why
+
+
 def test_the_command_exits_1_when_a_run_has_no_fitted_model(done, capsys):
     d, _ = done
     assert main(["campaign", str(d / "c.toml"), "-o", str(d / "out")]) == 1
@@ -231,10 +258,11 @@ def test_a_record_written_before_a_kill_and_a_leftover_temporary_are_kept_and_cl
     rel = next(k for k in manifest["files"] if k.startswith("runs/"))
     del manifest["files"][rel]  # the kill came between the record and the manifest
     (out / ".symfall-manifest.json").write_text(json.dumps(manifest))
-    (out / "runs" / ".symfall-tmp-x.json.abc.tmp").write_text("{")
+    leftover = out / "runs" / temp_name("x.json")  # a sealed temporary of a killed writer
+    leftover.write_text("{")
     with CampaignFolder(out) as folder:
         assert rel in folder.files and len(folder.records()) == 3
-    assert not (out / "runs" / ".symfall-tmp-x.json.abc.tmp").exists()
+    assert not leftover.exists()
     record = json.loads((out / rel).read_text())
     record["row"]["omega2"] = 1.0  # an edited record no longer vouches for itself
     (out / rel).write_text(json.dumps(record))  # (the manifest still does not list it)

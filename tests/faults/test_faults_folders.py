@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from symfall.cli import main
-from symfall.folders import MANIFEST
+from symfall.ownership import MANIFEST
 from symfall.io import PACKAGE_DIR
 
 REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--quiet",

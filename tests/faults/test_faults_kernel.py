@@ -26,6 +26,7 @@ import pytest
 
 from _sim_models import make_model  # noqa: E402
 
+from symfall.ownership import temp_name
 from symfall.simulation import build  # noqa: E402
 from symfall.simulation import kernel as ckernel  # noqa: E402
 from symfall.patterns.fused import simulate  # noqa: E402
@@ -248,13 +249,15 @@ def test_a_cache_write_killed_midway_is_cleaned_by_the_next_build(tiny_cache):
     """A temporary file of an atomic write left in the cache a day ago goes; a fresh one stays."""
     tiny_cache.mkdir(parents=True, exist_ok=True)
     old = time.time() - 25 * 3600
-    stale = tiny_cache / ".symfall-tmp-libtiny.so.abc123.tmp"
-    fresh = tiny_cache / ".symfall-tmp-libtiny.so.def456.tmp"
-    for p in (stale, fresh):
+    stale = tiny_cache / temp_name("libtiny.so")
+    fresh = tiny_cache / temp_name("libtiny.so")
+    lookalike = tiny_cache / ".symfall-tmp-libtiny.so.abc123.tmp"  # a user's: not sealed
+    for p in (stale, fresh, lookalike):
         p.write_bytes(b"half")
     os.utime(stale, (old, old))
+    os.utime(lookalike, (old, old))
     _tiny_build()
-    assert not stale.exists() and fresh.exists()
+    assert not stale.exists() and fresh.exists() and lookalike.exists()
 
 
 @needs_cc
@@ -262,7 +265,7 @@ def test_build_folder_has_the_prefix_and_sweeps_stale_ones(tiny_cache, tmp_path,
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(tmp))
-    stale = tmp / "symfall-tmp-build-crashed"
+    stale = tmp / temp_name("build-crashed", "", hidden=False)
     stale.mkdir()
     (stale / ".symfall-tmp").write_text("1\n")  # the marker of symfall.io.make_temp_dir
     old = time.time() - 2 * 86400

@@ -19,8 +19,9 @@ from pathlib import Path
 import pytest
 
 from symfall.cli import main
-from symfall.folders import MANIFEST, OutputFolder
+from symfall.folders import OutputFolder
 from symfall.io import remove_stale_temporaries
+from symfall.ownership import MANIFEST, temp_name
 
 #: A report that is quick to make: the folder rules do not need the figures and statistics.
 REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--figures",
@@ -342,20 +343,36 @@ def _temp(parent: Path, name: str, marked: bool, age_s: float) -> Path:
 
 
 def test_stale_staging_folders_are_removed_by_the_next_run(tmp_path, model_file):
-    stale = _temp(tmp_path, ".symfall-tmp-c-abc123", True, 2 * 86400)
-    young = _temp(tmp_path, ".symfall-tmp-c-def456", True, 60)
+    stale = _temp(tmp_path, temp_name("c", ""), True, 2 * 86400)
+    young = _temp(tmp_path, temp_name("c", ""), True, 60)
     foreign = _temp(tmp_path, ".symfall-tmp-mine", False, 0)
+    lookalike = _temp(tmp_path, ".symfall-tmp-c-abc123", True, 2 * 86400)  # not sealed
     os.utime(foreign, (0, 0))
     assert main(["codegen", str(model_file), "-o", str(tmp_path / "c")]) == 0
-    assert not stale.exists() and young.exists() and foreign.exists()
+    assert not stale.exists() and young.exists() and foreign.exists() and lookalike.exists()
 
 
 def test_remove_stale_temporaries_only_takes_marked_old_folders(tmp_path):
-    old = _temp(tmp_path, "symfall-tmp-build-1", True, 90000)
-    new = _temp(tmp_path, "symfall-tmp-build-2", True, 10)
+    old = _temp(tmp_path, temp_name("build", "", hidden=False), True, 90000)
+    new = _temp(tmp_path, temp_name("build", "", hidden=False), True, 10)
     other = _temp(tmp_path, "symfall-report", True, 90000)  # a user's report, not ours
+    lookalike = _temp(tmp_path, "symfall-tmp-build-1", True, 90000)  # named so, not sealed
     assert remove_stale_temporaries(tmp_path) == [old]
-    assert new.exists() and other.exists()
+    assert new.exists() and other.exists() and lookalike.exists()
+
+
+def test_a_users_files_named_like_temporaries_are_never_removed(tmp_path, model_file):
+    """Old, prefixed, ``.tmp``: a user's ``.symfall-tmp-mythesis.tex.tmp`` beside an output
+    (and every other look-alike of a temporary's name) stays; only sealed names go."""
+    names = [".symfall-tmp-mythesis.tex.tmp", ".symfall-tmp-m.json-0123456789abcdef.tmp",
+             ".symfall-tmp-m.json.abcdefgh.tmp", "symfall-tmp-x.tmp"]
+    for name in names:
+        (tmp_path / name).write_text("mine\n")
+        os.utime(tmp_path / name, (0, 0))
+    assert main(["simulate", str(model_file), "--steps", "100", "-o", str(tmp_path / "t.npy")]) \
+        == 0
+    assert remove_stale_temporaries(tmp_path, ".symfall-tmp-") == []
+    assert all((tmp_path / name).read_text() == "mine\n" for name in names)
 
 
 # --------------------------------------------------------------------------------------------
