@@ -26,6 +26,7 @@ __all__ = [
     "DELIMITER_NAMES",
     "TIME_UNITS",
     "split_fields",
+    "NUMBER",
     "parses_as_number",
     "detect_delimiter",
     "table_lines",
@@ -96,13 +97,26 @@ def split_fields(line: str, delimiter: str | None) -> list[str]:
     return [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
 
 
+#: A number as a data file may write it (docs/input-format.md, "Numbers"): an optional sign,
+#: ASCII digits with an optional decimal point and exponent, or nan / inf / infinity; what
+#: numpy's and pyarrow's readers take, and nothing more of Python's float() (no ``1_000``, no
+#: other scripts' digits, no surrounding space inside a field).
+NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|nan|inf(?:inity)?)",
+                    re.ASCII | re.IGNORECASE)
+
+
 def parses_as_number(text: str) -> bool:
-    """True when ``float(text)`` reads the field as a number."""
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+    """True when the field is a number of the data files' format (:data:`NUMBER`)."""
+    return NUMBER.fullmatch(text) is not None
+
+
+def _number(text: str) -> float:
+    """A field of a numeric column: a number of :data:`NUMBER`, or empty (NaN)."""
+    if text == "":
+        return math.nan
+    if NUMBER.fullmatch(text) is None:
+        raise ValueError(text)
+    return float(text)
 
 
 def detect_delimiter(sample: Sequence[str]) -> str | None:
@@ -278,7 +292,7 @@ def _parse_rows(rows: list[list[str]], ncols: int):
     for j in range(ncols):
         raw = [r[j] for r in rows]
         try:
-            columns.append(np.array([float(x) if x != "" else math.nan for x in raw]))
+            columns.append(np.array([_number(x) for x in raw], dtype=float))
             numeric.append(True)
         except ValueError:
             columns.append(np.array(raw, dtype=object))

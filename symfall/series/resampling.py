@@ -49,7 +49,7 @@ def check_max_gap(max_gap) -> float:
         return float(MAX_GAP_STEPS)
     try:
         value = float(max_gap)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # (an integer beyond the doubles)
         value = math.nan
     if isinstance(max_gap, bool) or not value > 0:
         raise SymfallError(f"max_gap (--max-gap) must be a number of time steps > 0, got {max_gap!r}")

@@ -49,7 +49,7 @@ def parse_trim(trim) -> str | float | None:
     text = trim.strip().rstrip("s").strip() if isinstance(trim, str) else trim
     try:
         value = float(text)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # (an integer beyond the doubles)
         value = math.nan
     if isinstance(trim, bool) or not (math.isfinite(value) and value >= 0):
         raise SymfallError(f"--trim takes auto or a number of seconds >= 0, got {trim!r}")

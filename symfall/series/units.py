@@ -95,7 +95,7 @@ def parse_fps(fps) -> float | None:
         return None
     try:
         value = float(fps)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # (an integer beyond the doubles)
         value = math.nan
     if isinstance(fps, bool) or not (math.isfinite(value) and value > 0):
         raise SymfallError(f"--fps must be a number of frames per second > 0, got {fps!r}")
