@@ -23,8 +23,10 @@ _MAX_POINTS = 20000
 
 
 def _unit(model) -> str:
+    from ..series.text import literal_label
+
     unit = (model.data.get("units") or {}).get("velocity")
-    return unit if unit and unit != "unknown" else "velocity units"
+    return literal_label(unit) if unit and unit != "unknown" else "velocity units"
 
 
 def _colours(count: int) -> list:
@@ -40,10 +42,12 @@ def _colours(count: int) -> list:
 
 def _draw_series(ax, series, unit: str) -> None:
     """v(t) of every trajectory, each its own line and colour (a legend up to 12 drops)."""
+    from ..series.text import literal_label
+
     segments = series.segments()
     colours = _colours(len(segments))
     for k, seg in enumerate(segments):
-        label = f"drop {series.groups[k]}" if series.groups else "data"
+        label = f"drop {literal_label(series.groups[k])}" if series.groups else "data"
         ax.plot(series.t[seg], series.v[seg], lw=0.5, color=colours[k],
                 label=label if len(segments) <= 12 else None)
     if len(segments) <= 12:

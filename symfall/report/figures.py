@@ -38,6 +38,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import SymfallError
+from ..series.text import literal_label
 from .figure_layout import frame
 from .settings import stream
 
@@ -104,7 +105,7 @@ def mixture_label(mixture: Mapping, digits: int = 4) -> str:
 def velocity_unit(model) -> str:
     """The velocity unit recorded in the model file (``"velocity units"`` when unknown)."""
     unit = (model.data.get("units") or {}).get("velocity")
-    return unit if unit and unit != "unknown" else "velocity units"
+    return literal_label(unit) if unit and unit != "unknown" else "velocity units"
 
 
 def squared_unit(unit: str) -> str:
@@ -195,8 +196,9 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     if several:
         for t0 in t_all[np.isnan(v_all)]:
             top.axvline(t0, color=_GREY, lw=0.6, ls=":")
-    column = (series.columns or {}).get("group") or "group"  # legend: "drop 1", "particle 0"
-    names = list(series.groups) or [str(k + 1) for k in range(len(segments))]
+    column = literal_label((series.columns or {}).get("group") or "group")  # "drop 1", …
+    names = [literal_label(g) for g in series.groups] or [str(k + 1)
+                                                          for k in range(len(segments))]
     for k, (t, v) in enumerate(segments):
         sel = t <= zoom_s
         bottom.plot(t[sel], v[sel], lw=0.8,

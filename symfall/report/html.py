@@ -22,6 +22,8 @@ import re
 from pathlib import Path
 from typing import Callable, Mapping
 
+from .quoting import markdown_text, unescape_markdown, visible
+
 __all__ = ["report_html", "html_page", "markdown_html", "inline_html"]
 
 _CSS = """
@@ -45,22 +47,25 @@ p.read{font-size:.9em;color:#3a3a3a;background:#f5f7fa;padding:.5em .8em;border-
 # --------------------------------------------------------------------------------------------
 # Inline markup
 # --------------------------------------------------------------------------------------------
-_CODE = re.compile(r"`([^`]+)`")
+#: A backslash-escaped ASCII punctuation character, or a code span (whichever comes first).
+_VERBATIM = re.compile(r"\\([!-/:-@\[-`{-~])|`([^`]+)`")
 _LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
 _STRONG = re.compile(r"\*\*(\S(?:.*?\S)?)\*\*")
 _EMPHASIS = re.compile(r"(?<![\w*])\*(\S(?:[^*\n]*?\S)?)\*(?![\w*])")
 
 
 def inline_html(text: str) -> str:
-    """One line or paragraph of Markdown as HTML: escaped, with code spans (verbatim), links,
-    ``**strong**`` and ``*emphasis*``."""
+    """One line or paragraph of Markdown as HTML: escaped, with backslash escapes (the character
+    itself, as text), code spans (verbatim), links, ``**strong**`` and ``*emphasis*``; control
+    and bidirectional characters shown escaped (:func:`symfall.report.quoting.visible`)."""
     codes: list[str] = []
 
     def keep(m: re.Match) -> str:
-        codes.append(f"<code>{html.escape(m.group(1))}</code>")
+        codes.append(html.escape(m.group(1)) if m.group(1) is not None
+                     else f"<code>{html.escape(m.group(2))}</code>")
         return f"\x00{len(codes) - 1}\x00"
 
-    out = html.escape(_CODE.sub(keep, text), quote=False)
+    out = html.escape(_VERBATIM.sub(keep, visible(text, newlines=True)), quote=False)
     out = _LINK.sub(lambda m: f'<a href="{html.escape(m.group(2))}">{m.group(1)}</a>', out)
     out = _STRONG.sub(r"<strong>\1</strong>", out)
     out = _EMPHASIS.sub(r"<em>\1</em>", out)
@@ -70,7 +75,7 @@ def inline_html(text: str) -> str:
 # --------------------------------------------------------------------------------------------
 # Blocks
 # --------------------------------------------------------------------------------------------
-_IMAGE = re.compile(r"^!\[([^\]]*)\]\(([^)\s]+)\)$")
+_IMAGE = re.compile(r"^!\[((?:\\.|[^\]\\])*)\]\(([^)\s]+)\)$")
 _HEADING = re.compile(r"^(#{1,6})\s+(.*)$")
 
 
@@ -100,7 +105,7 @@ def _is_table_start(lines: list[str], i: int) -> bool:
 
 
 def _image(alt: str, src: str, image_uri: Callable[[str], str | None]) -> str:
-    uri = image_uri(src)
+    uri, alt = image_uri(src), visible(unescape_markdown(alt))
     if uri is None:
         return f'<p class="missing">[{html.escape(alt)}: {html.escape(src)} was not drawn]</p>'
     return f'<figure><img src="{uri}" alt="{html.escape(alt)}"></figure>'
@@ -111,7 +116,7 @@ def _block(lines: list[str], i: int, image_uri) -> tuple[str, int]:
     line = lines[i]
     if line.startswith("```"):
         end = next((j for j in range(i + 1, len(lines)) if lines[j].startswith("```")), len(lines))
-        code = html.escape("\n".join(lines[i + 1:end]))
+        code = html.escape(visible("\n".join(lines[i + 1:end]), newlines=True))
         return f"<pre><code>{code}</code></pre>", end + 1
     m = _HEADING.match(line)
     if m:
@@ -202,8 +207,8 @@ def report_html(result: Mapping, markdown: str, folder: str | Path) -> str:
     ``result`` (``report.json``'s content) under the title; no external resource."""
     body = markdown_html(markdown, _png_uri(Path(folder)))
     read = (result.get("data") or {}).get("read")
-    if read and f"Read: {read}" not in markdown:
-        line = f'<p class="read"><strong>Read:</strong> {html.escape(read)}</p>'
+    if read and f"Read: {markdown_text(read)}" not in markdown:
+        line = f'<p class="read"><strong>Read:</strong> {html.escape(visible(read))}</p>'
         body = body.replace("</h1>", "</h1>\n" + line, 1)
     title = (result.get("data") or {}).get("label") or "symfall report"
     return html_page(f"symfall report: {title}", body)
@@ -214,5 +219,6 @@ def html_page(title: str, body: str) -> str:
     (text) its title; nothing fetched from anywhere."""
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            f"<title>{html.escape(title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
+            f"<title>{html.escape(visible(title))}</title>\n<style>{_CSS}</style>\n</head>\n"
+            "<body>\n"
             f"{body}\n</body>\n</html>\n")

@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .burst_text import bursts_section
+from .quoting import markdown_text, visible
 from .figures import squared_unit
 from .noise_text import noise_description, noise_section, refit_section
 from .findings import findings
@@ -88,18 +89,18 @@ def _table(header: list[str], rows: list[list[Any]]) -> str:
 def report_markdown(r: Mapping) -> str:
     """The whole ``report.md`` from ``report.json``'s content ``r``."""
     unit = (r["data"].get("units") or {}).get("velocity")
-    unit = unit if unit and unit != "unknown" else "velocity units"
+    unit = markdown_text(unit) if unit and unit != "unknown" else "velocity units"
     L = [*_title(r, unit), *_fit_section(r, unit), *_parameters_section(r, unit),
          *_parts_section(r, unit), *_superpositions_section(r), *_matching_section(r),
          *_patterns_section(r, unit), *_findings_section(r),
          *bursts_section(r, 8, unit, squared_unit(unit)), *_figures_section(r),
          *_reproduce_section(r)]
-    return "\n".join(L)
+    return visible("\n".join(L), newlines=True)
 
 
 def _title(r: Mapping, unit: str) -> list[str]:
     """The title, the data (synthetic or the file and its hash) and how the report was made."""
-    L = ["# symfall report: the soft-Lasso model on " + r["data"]["label"], ""]
+    L = ["# symfall report: the soft-Lasso model on " + markdown_text(r["data"]["label"]), ""]
     if r["data"]["synthetic"]:
         L.append("> **The data is synthetic.** The paper's measured series is not published "
                  "(docs/paper.md §6); this report runs the method on symfall's benchmark series, "
@@ -109,12 +110,14 @@ def _title(r: Mapping, unit: str) -> list[str]:
     else:
         groups = r["data"].get("groups") or []
         column = (r["data"].get("columns") or {}).get("group")
-        L.append(f"Data: `{r['data']['path']}` (sha256 `{r['data']['sha256'][:16]}…`)"
-                 + (f", {len(groups)} groups (column `{column}`): one fit over all of them (each "
+        L.append(f"Data: {markdown_text(r['data']['path'])} (sha256 "
+                 f"`{r['data']['sha256'][:16]}…`)"
+                 + (f", {len(groups)} groups (column {markdown_text(column)}): one fit over all "
+                    "of them (each "
                     "group's derivatives and lags taken within it), each group drawn on its own, "
                     "never joined to the next" if len(groups) > 1 else "") + ".")
         if r["data"].get("read"):
-            L += ["", f"Read: {r['data']['read']}."]
+            L += ["", f"Read: {markdown_text(r['data']['read'])}."]
     L.append("")
     L.append(f"symfall {r['symfall_version']}, seed {r['seed']}, {r['data']['n']} samples at "
              f"dt = {r['data']['dt']:.4g} s; velocities in {unit}, time in steps (one step = one "
@@ -440,13 +443,20 @@ def _read_words(options: Mapping) -> list[str]:
     return words
 
 
+def _shell(word) -> str:
+    """A word of the reproducing command as a shell reads it, control characters shown."""
+    import shlex
+
+    return visible(shlex.quote(str(word)))
+
+
 def _data_options(r: Mapping) -> str:
     """The options that read this report's series again (none for the shipped benchmark)."""
     d = r["data"]
     if d["synthetic"]:
         return ""
-    words = ["--data", str(d["path"]), *_read_words(d.get("read_options") or {})]
+    words = ["--data", d["path"], *_read_words(d.get("read_options") or {})]
     rot = r.get("rule_of_thumb") or {}
     if rot.get("source") == "given":
         words += ["--supports", ",".join(f"{x:g}" for pair in rot["supports"] for x in pair)]
-    return "".join(f" {w}" for w in words)
+    return "".join(f" {_shell(w)}" for w in words)

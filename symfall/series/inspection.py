@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import SymfallError
 from ..io import atomic_write
+from .text import literal_label
 
 __all__ = ["Inspection", "inspect", "plot_format", "PLOT_FORMATS"]
 
@@ -250,19 +251,20 @@ def _figure(info: Inspection, legend_max: int):
     from matplotlib.figure import Figure
 
     s = info.series
-    unit = s.velocity_unit
+    unit = literal_label(s.velocity_unit)
     fig = Figure(figsize=(8.0, 3.2), dpi=100, layout="constrained")
     line, hist = fig.subplots(1, 2, width_ratios=(3, 1))
     many = info.n_groups > legend_max
     colours = _colours(info.n_groups)
     for k, (row, seg) in enumerate(zip(info.trajectories, s.segments())):
-        label = None if many and k >= legend_max else (
+        label = None if many and k >= legend_max else literal_label(
             f"{info.columns['group'] or 'trajectory'} {row['group']}"
             if row["group"] is not None else "velocity")
         line.plot(s.t[seg], s.v[seg], lw=0.7, color=colours[k] if label else "0.6", label=label)
     line.set_xlabel("t [s] (as read)")
     line.set_ylabel(f"v [{unit}]")
-    line.set_title(f"{os.path.basename(s.path or 'arrays')}: {s.n} samples, dt = {s.dt:g} s, "
+    line.set_title(f"{literal_label(os.path.basename(s.path or 'arrays'))}: {s.n} samples, "
+                   f"dt = {s.dt:g} s, "
                    f"{info.n_groups} trajectory(ies)", fontsize=9)
     line.legend(fontsize=7, loc="best", ncol=2 if info.n_groups > 4 else 1,
                 title=f"first {legend_max} of {info.n_groups}" if many else None)

@@ -1,4 +1,5 @@
-"""A table file's bytes as text: missing, empty, wide (UTF-16/32) and binary files refused.
+"""A table file's bytes as text: missing, empty, wide (UTF-16/32) and binary files refused; and
+a user's text as a figure's label (:func:`literal_label`).
 
 :func:`file_bytes` reads the file (noted as a command input, :func:`symfall.io.read_input`);
 :func:`decoded_text` decodes it as UTF-8 (a byte-order mark dropped), else Latin-1, and refuses
@@ -12,7 +13,7 @@ from pathlib import Path
 from ..errors import SymfallError
 from ..io import read_input
 
-__all__ = ["wide_text_encoding", "file_bytes", "decoded_text"]
+__all__ = ["wide_text_encoding", "file_bytes", "decoded_text", "literal_label"]
 
 _BINARY_PROBE = 8192
 
@@ -63,3 +64,10 @@ def decoded_text(raw: bytes, spath: str) -> str:
     if printable < 0.95 * min(len(text), _BINARY_PROBE):
         raise SymfallError(f"{spath} is not a text table (binary data)")
     return text
+
+
+def literal_label(text) -> str:
+    """A user's text (a column name, a group label, a unit, a file name) as a figure's label
+    draws it literally: matplotlib reads ``$…$`` as math, and a label holding two ``$`` that do
+    not make a formula (``$x^{2$``) fails the whole figure."""
+    return str(text).replace("$", r"\$")
