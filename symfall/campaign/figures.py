@@ -89,6 +89,17 @@ def _panel(ax, rows: Sequence[Mapping], xs, name: str, label: str, interval: tup
     ax.grid(True, lw=0.3, alpha=0.5)
 
 
+def _short(text: str, most: int) -> str:
+    """A label as drawn: control characters shown escaped, cut to ``most`` characters (the
+    table holds the whole value; a figure's layout time grows with its labels' length), its
+    ``$`` escaped (matplotlib reads ``$…$`` as math, and an unbalanced one fails)."""
+    from ..report.quoting import visible
+    from ..series.text import literal_label
+
+    text = visible(text)
+    return literal_label(text if len(text) <= most else text[:most - 1] + "…")
+
+
 def condition_figure(rows: Sequence[Mapping], condition: str, unit: str | None = None) -> bytes:
     """The PNG of the panels (:data:`PANELS`) against ``condition`` (module docstring)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -105,11 +116,12 @@ def condition_figure(rows: Sequence[Mapping], condition: str, unit: str | None =
     for ax, (name, label, interval) in zip(axes.ravel(), PANELS):
         _panel(ax, rows, xs, name, label, interval)
         if labels is not None:
-            ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right", fontsize=7)
+            ax.set_xticks(range(len(labels)), [_short(x, 24) for x in labels], rotation=30,
+                          ha="right", fontsize=7)
             ax.set_xlim(-0.6, len(labels) - 0.4)
-    fig.supxlabel(condition + (f" [{unit}]" if unit else ""), fontsize=10)
-    fig.suptitle(f"Parameters against {condition} (95 % intervals; hollow: not admissible)",
-                 fontsize=10)
+    fig.supxlabel(_short(condition, 80) + (f" [{unit}]" if unit else ""), fontsize=10)
+    fig.suptitle(f"Parameters against {_short(condition, 60)} (95 % intervals; hollow: not "
+                 "admissible)", fontsize=10)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     return buf.getvalue()

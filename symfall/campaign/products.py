@@ -18,7 +18,8 @@ import json
 from typing import Any, Mapping, Sequence
 
 from .rows import clean_value, condition_column, table_columns
-from .spec import SCHEMA, CampaignSpec, file_label
+from .labels import file_label
+from .spec import SCHEMA, CampaignSpec
 
 __all__ = ["PRODUCTS", "table_rows", "parquet_bytes", "csv_bytes", "read_table",
            "write_products"]

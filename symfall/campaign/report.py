@@ -14,9 +14,12 @@ from __future__ import annotations
 import base64
 from typing import Mapping, Sequence
 
+from ..report.quoting import markdown_text as _q
+from ..report.quoting import visible
 from .figures import condition_figure, varied_conditions
 from .rows import condition_column
-from .spec import CampaignSpec, file_label
+from .labels import figure_name
+from .spec import CampaignSpec
 
 __all__ = ["campaign_markdown", "report_files"]
 
@@ -32,7 +35,9 @@ def _g(x, digits: int = 4) -> str:
 
 
 def _cell(text: str) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    """A table cell: numbers and words of the report as they are, the user's text already
+    quoted (:func:`symfall.report.quoting.markdown_text`, which escapes ``|`` too)."""
+    return str(text).replace("\n", " ")
 
 
 def _interval(row: Mapping, name: str) -> str:
@@ -48,12 +53,12 @@ def _table(head: Sequence[str], body: Sequence[Sequence[str]]) -> list[str]:
 
 
 def _runs_section(rows, conds: Sequence[str]) -> list[str]:
-    head = ["run", *conds, "samples", "noise σ̂", "ω² [1/step²]", "d", "k²", "ε", "κ",
+    head = ["run", *map(_q, conds), "samples", "noise σ̂", "ω² [1/step²]", "d", "k²", "ε", "κ",
             "admissible"]
     body = []
     for r in rows:
-        noise = f"{_g(r.get('noise_sigma'), 3)} {r.get('noise_unit') or ''}".strip()
-        body.append([r["name"], *(_g(r.get(c)) for c in conds), _g(r.get("samples")),
+        noise = f"{_g(r.get('noise_sigma'), 3)} {_q(r.get('noise_unit') or '')}".strip()
+        body.append([_q(r["name"]), *(_q(_g(r.get(c))) for c in conds), _g(r.get("samples")),
                      noise if r.get("noise_sigma") is not None else "–",
                      _interval(r, "omega2"), _interval(r, "d"), _interval(r, "k2"),
                      _interval(r, "epsilon"), _g(r.get("kappa")),
@@ -69,12 +74,9 @@ def _conditions_section(rows, varied: Sequence[str]) -> list[str]:
     if not varied:
         return out + ["No condition varies among the fitted runs.", ""]
     for c in varied:
-        out += [f"### {c}", "", f"![Parameters against {c}](figures/{_figure_name(c)})", ""]
+        out += [f"### {_q(c)}", "", f"![Parameters against {_q(c)}](figures/{figure_name(c)})",
+                ""]
     return out
-
-
-def _figure_name(condition: str) -> str:
-    return f"condition-{file_label(condition)}.png"
 
 
 def _bursts_section(rows) -> list[str]:
@@ -86,8 +88,8 @@ def _bursts_section(rows) -> list[str]:
         if r["status"] != "ok":
             continue
         acf = (", ".join(_g(r.get(f"oos_acf_20_50_{w}")) for w in ("iid", "markov", "semi_markov"))
-               if r.get("oos_error") is None else r["oos_error"])
-        body.append([r["name"], *(_g(r.get(f"burst_{w}_excursion_rate_per_1000_steps"))
+               if r.get("oos_error") is None else _q(r["oos_error"]))
+        body.append([_q(r["name"]), *(_g(r.get(f"burst_{w}_excursion_rate_per_1000_steps"))
                                   for w in ("data", "iid", "markov")),
                      *(_g(r.get(f"burst_{w}_excursion_mean_duration_steps"))
                        for w in ("data", "iid", "markov")), acf,
@@ -108,7 +110,7 @@ def _failed_section(rows) -> list[str]:
     out = ["## 4. Runs that failed or are not admissible", ""]
     if not bad:
         return out + ["None: every run was fitted, matched and simulated.", ""]
-    body = [[r["name"], r["data"], r["status"], r.get("error") or "–"] for r in bad]
+    body = [[_q(r["name"]), _q(r["data"]), r["status"], _q(r.get("error") or "–")] for r in bad]
     return out + _table(["run", "data", "status", "why"], body)
 
 
@@ -133,12 +135,12 @@ def campaign_markdown(campaign: CampaignSpec,
                                for k, _ in r.conditions))
     varied = varied_conditions(rows, conds)
     n = {s: sum(r["status"] == s for r in rows) for s in ("ok", "inadmissible", "failed")}
-    lines = [f"# Campaign: {campaign.title}", "",
-             f"{len(rows)} runs from {campaign.source}: {n['ok']} fitted, matched and "
+    lines = [f"# Campaign: {_q(campaign.title)}", "",
+             f"{len(rows)} runs from {_q(campaign.source)}: {n['ok']} fitted, matched and "
              f"simulated; {n['inadmissible']} not admissible; {n['failed']} failed.", "",
              *_runs_section(rows, conds), *_conditions_section(rows, varied),
              *_bursts_section(rows), *_failed_section(rows), *_method_section(campaign)]
-    return "\n".join(lines), varied
+    return visible("\n".join(lines), newlines=True), varied
 
 
 def report_files(campaign: CampaignSpec, rows: Sequence[Mapping],
@@ -153,7 +155,7 @@ def report_files(campaign: CampaignSpec, rows: Sequence[Mapping],
                                          pure=False))
     else:
         drawn = [condition_figure(rows, c) for c in varied]
-    figures = {f"figures/{_figure_name(c)}": png for c, png in zip(varied, drawn)}
+    figures = {f"figures/{figure_name(c)}": png for c, png in zip(varied, drawn)}
 
     def uri(src: str) -> str | None:
         data = figures.get(src)

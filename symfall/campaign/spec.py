@@ -26,17 +26,18 @@ import hashlib
 import json
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from ..checks import integer, is_number
+from ..checks import is_finite_number
 from ..errors import SymfallError
 from ..vocabulary import DEFAULT_REPLICATES, DEFAULT_SEED, FAMILIES
+from .limits import (SETTING_RANGES, checked_integer, checked_name, checked_positive,
+                     checked_text, shown)
 
 __all__ = ["SCHEMA", "READ_KEYS", "SETTINGS", "Run", "CampaignSpec", "parse_runs",
-           "load_spec", "campaign_from_table", "file_label"]
+           "load_spec", "campaign_from_table"]
 
 #: Schema tag of a campaign's run keys, rows and folder.
 SCHEMA = "symfall.campaign/1"
@@ -54,7 +55,6 @@ _TEXT_KEYS = ("time_col", "velocity_col", "position_col", "group_col", "group", 
 SETTINGS: dict[str, Any] = {"family": "uniform", "steps": 100_000, "seed": DEFAULT_SEED,
                             "burst_steps": 100_000, "burst_runs": 8,
                             "replicates": DEFAULT_REPLICATES}
-_LEAST = {"steps": 1000, "seed": 0, "burst_steps": 1000, "burst_runs": 2, "replicates": 0}
 #: Keys that are neither reading options, settings nor conditions.
 _OWN = ("data", "name", "tracking_noise")
 _KNOWN = (*_OWN, *READ_KEYS, *SETTINGS)
@@ -110,49 +110,62 @@ class CampaignSpec:
 
 
 def _key(inputs: Mapping) -> str:
+    def canonical(value):  # (max_gap = inf is the one infinite number a spec may give)
+        return "inf" if isinstance(value, float) and value == math.inf else value
+
+    inputs = {**inputs, "read": {k: canonical(v) for k, v in inputs["read"].items()}}
     text = json.dumps(inputs, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 # --------------------------------------------------------------------------------------------
-# The values
+# The values (their bounds: symfall.campaign.limits)
 # --------------------------------------------------------------------------------------------
 def _read_value(name: str, value, where: str):
     """A reading option's value, checked as ``symfall fit`` would check it."""
+    from ..series.columns import table_delimiter
     from ..series.trimming import parse_trim
-    from ..series.units import parse_fps, parse_scale
+    from ..series.units import parse_scale
 
+    what = f"{where}: {name}"
     if name in _BOOL_KEYS:
         if not isinstance(value, bool):
-            raise SymfallError(f"{where}: {name} must be true or false, got {value!r}")
+            raise SymfallError(f"{what} must be true or false, got {shown(value)}")
         return value
     if name in _TEXT_KEYS:
-        if not isinstance(value, (str, int)) or isinstance(value, bool):
-            raise SymfallError(f"{where}: {name} must be a column name, got {value!r}")
-        return str(value)
+        if isinstance(value, int) and not isinstance(value, bool):
+            value = str(checked_integer(value, what, 1, 10**6))  # a 1-based column number
+        if not isinstance(value, str) or not value:
+            raise SymfallError(f"{what} must be a column name, got {shown(value)}")
+        checked_text(value, what)
+        if name == "delimiter":
+            table_delimiter((), (), value)  # (refuses an unknown one)
+        return value
     if name == "sign":
         if value not in ("auto", "keep", "flip"):
-            raise SymfallError(f"{where}: sign must be auto, keep or flip, got {value!r}")
+            raise SymfallError(f"{what} must be auto, keep or flip, got {shown(value)}")
         return value
     if name in ("fps", "max_gap"):
-        if not is_number(value) or not float(value) > 0 or \
-                (name == "fps" and not math.isfinite(float(value))):
-            raise SymfallError(f"{where}: {name} must be a number > 0, got {value!r}")
-        return parse_fps(float(value)) if name == "fps" else float(value)
-    if name == "scale":
-        parse_scale(value)
-        return value if isinstance(value, str) else float(value)
-    parse_trim(value)  # trim
+        return checked_positive(value, what, infinite=name == "max_gap")
+    if isinstance(value, str):
+        checked_text(value, what)
+    elif not is_finite_number(value):
+        kind = "a length with its unit" if name == "scale" else "auto or a number of seconds"
+        raise SymfallError(f"{what} must be {kind}, got {shown(value)}")
+    try:
+        parse_scale(value) if name == "scale" else parse_trim(value)
+    except SymfallError as exc:
+        raise SymfallError(f"{where}: {exc}") from None
     return value if isinstance(value, str) else float(value)
 
 
 def _setting(name: str, value, where: str):
     if name == "family":
-        if value not in FAMILIES:
+        if not isinstance(value, str) or value not in FAMILIES:
             raise SymfallError(f"{where}: family must be one of {', '.join(FAMILIES)}, "
-                               f"got {value!r}")
+                               f"got {shown(value)}")
         return value
-    n = integer(value, f"{where}: {name}", _LEAST[name])
+    n = checked_integer(value, f"{where}: {name}", *SETTING_RANGES[name])
     if name == "replicates" and 0 < n < 20:
         raise SymfallError(f"{where}: replicates must be 0 or at least 20, got {n}")
     return n
@@ -160,23 +173,35 @@ def _setting(name: str, value, where: str):
 
 def _condition(name: str, value, where: str):
     """A condition's value: a string, number or boolean (a TOML date as its ISO text)."""
+    checked_name(name, f"{where}: the condition name {shown(name)}")
     close = difflib.get_close_matches(name, _KNOWN, n=1, cutoff=0.8)
     if close and name not in _KNOWN:
-        raise SymfallError(f"{where}: unknown key {name!r}: did you mean {close[0]!r}? (a "
+        raise SymfallError(f"{where}: unknown key {shown(name)}: did you mean {close[0]!r}? (a "
                            "condition may not be named so like an option)")
+    what = f"{where}: condition {name}"
     if isinstance(value, (datetime.date, datetime.time)):
         return value.isoformat()
-    if isinstance(value, float) and not math.isfinite(value):
-        raise SymfallError(f"{where}: condition {name} must be finite, got {value!r}")
-    if isinstance(value, (str, bool, int, float)):
+    if isinstance(value, str):
+        return checked_text(value, what)
+    if isinstance(value, bool):
         return value
-    raise SymfallError(f"{where}: condition {name} must be a string, a number or a boolean, "
+    if isinstance(value, int):
+        return checked_integer(value, what)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise SymfallError(f"{what} must be finite, got {value!r}")
+        return value
+    raise SymfallError(f"{what} must be a string, a number or a boolean, "
                        f"got {type(value).__name__}")
 
 
 def _noise_text(value, where: str) -> str:
     from ..series.noise import parse_tracking_noise
 
+    if not isinstance(value, str):  # (the API's bare number is in no unit a spec can say)
+        raise SymfallError(f"{where}: tracking_noise takes auto, none or a level with its unit "
+                           f"(\"0.3px\", \"0.004cm\", \"0.08cm/s\"), got {shown(value)}")
+    checked_text(value, f"{where}: tracking_noise")
     try:
         return parse_tracking_noise(value).text()
     except SymfallError as exc:
@@ -191,12 +216,15 @@ def _data_file(value, where: str, base: Path) -> tuple[str, Path, str]:
     from ..io import file_sha256, input_file
 
     if not isinstance(value, (str, os.PathLike)) or not str(value):
-        raise SymfallError(f"{where}: data must be a file name, got {value!r}")
+        raise SymfallError(f"{where}: data must be a file name, got {shown(value)}")
+    value = checked_text(os.fspath(value), f"{where}: data")
+    if "\x00" in value:
+        raise SymfallError(f"{where}: data must be a file name, got {shown(value)}")
     path = Path(os.path.abspath(Path(base) / value))  # (workers may run elsewhere)
-    input_file(path, "data file", f"{where}: data {value}")
     try:
-        return str(value), path, file_sha256(path)
-    except OSError as exc:
+        input_file(path, "data file", f"{where}: data {value}")
+        return value, path, file_sha256(path)
+    except OSError as exc:  # (a name too long, a loop of links, an unreadable file)
         raise SymfallError(f"{where}: cannot read data {value}: {exc.strerror or exc}") from None
 
 
@@ -223,18 +251,23 @@ def _run(point: Mapping[str, Any], where: str, base: Path) -> Run:
         raise SymfallError(f"{where}: group and group_col disagree; give one")
     if "position_col" in read and "velocity_col" in read:
         raise SymfallError(f"{where}: give velocity_col or position_col, not both")
-    name = point.get("name", _default_name(data))
-    if not isinstance(name, str) or not name.strip():
-        raise SymfallError(f"{where}: name must be a non-empty string, got {name!r}")
-    run = Run(name=name.strip(), data=data, path=str(path), data_sha256=sha,
+    given = "name" in point
+    name = checked_name(point["name"] if given else _default_name(data),
+                        f"{where}: name" if given else f"{where}: its name (its data's path; "
+                        "give it a name = \"…\")")
+    run = Run(name=name, data=data, path=str(path), data_sha256=sha,
               read=tuple(sorted(read.items())),
               tracking_noise=_noise_text(point.get("tracking_noise", "auto"), where),
               settings=tuple(sorted(settings.items())), conditions=tuple(conditions))
     return Run(**{**run.__dict__, "key": _key(run.inputs())})
 
 
-def _distinct(runs: Iterable[Run], wheres: list[str]) -> None:
-    """Refuse two runs with one key (the same file read the same way) or one name."""
+def _distinct(runs: list[Run], wheres: list[str]) -> None:
+    """Refuse two runs with one key (the same file read the same way), one name or one file
+    name (:func:`symfall.campaign.labels.check_labels`), and two conditions with one column
+    or one figure."""
+    from .labels import check_labels
+
     keys: dict[str, str] = {}
     names: dict[str, str] = {}
     for run, where in zip(runs, wheres):
@@ -242,9 +275,21 @@ def _distinct(runs: Iterable[Run], wheres: list[str]) -> None:
             raise SymfallError(f"{where} is {keys[run.key]} again (the same data read with the "
                                "same options and settings); list it once")
         if run.name in names:
-            raise SymfallError(f"{where} has the name {run.name!r} of {names[run.name]}; give "
+            raise SymfallError(f"{where} has the name {shown(run.name)} of {names[run.name]}; give "
                                "each run its own name")
         keys[run.key], names[run.name] = where, where
+    check_labels(((w, r.name) for r, w in zip(runs, wheres)), "run name")
+    firsts: dict[str, str] = {}
+    for run, where in zip(runs, wheres):
+        for name, _ in run.conditions:
+            firsts.setdefault(name, where)
+    check_labels(((w, n) for n, w in firsts.items()), "condition")
+    both = next((n for n in firsts if n.startswith("condition_") and
+                 n.removeprefix("condition_") in firsts), None)
+    if both is not None:
+        raise SymfallError(f"{firsts[both]}: the conditions {both.removeprefix('condition_')!r} "
+                           f"and {both!r} could be one column (a condition named like a column "
+                           "of the table is condition_NAME); rename one")
 
 
 def parse_runs(points: Iterable[Mapping[str, Any]], defaults: Mapping[str, Any], base: Path,
@@ -266,7 +311,10 @@ def parse_runs(points: Iterable[Mapping[str, Any]], defaults: Mapping[str, Any],
     if not runs:
         raise SymfallError(f"{source}: no runs ([[run]] tables, each with data = \"FILE\")")
     _distinct(runs, wheres)
-    return CampaignSpec(source=source, runs=tuple(runs), title=title or Path(source).stem)
+    if title is not None and not isinstance(title, str):
+        raise SymfallError(f"{source}: title must be a string, got {shown(title)}")
+    return CampaignSpec(source=source, runs=tuple(runs),
+                        title=checked_text(title or Path(source).stem, f"{source}: title"))
 
 
 def load_spec(path: str | os.PathLike) -> CampaignSpec:
@@ -277,14 +325,16 @@ def load_spec(path: str | os.PathLike) -> CampaignSpec:
     doc = read_toml(p, "campaign spec")
     unknown = sorted(set(doc) - {"defaults", "run", "title"})
     if unknown:
-        raise SymfallError(f"{p}: unknown top-level key {unknown[0]!r} (a spec holds [defaults], "
-                           "[[run]] tables and a title)")
+        raise SymfallError(f"{p}: unknown top-level key {shown(unknown[0])} (a spec holds "
+                           "[defaults], [[run]] tables and a title)")
     runs = doc.get("run", [])
     if not isinstance(runs, list):
         raise SymfallError(f"{p}: run must be an array of tables ([[run]])")
     title = doc.get("title")
     if title is not None and not isinstance(title, str):
         raise SymfallError(f"{p}: title must be a string")
+    if title is not None:
+        checked_text(title, f"{p}: title")
     return parse_runs(runs, doc.get("defaults", {}), p.parent, str(p), title)
 
 
@@ -312,8 +362,3 @@ def _plain(value):
     """A numpy or pandas scalar as the Python value it holds."""
     item = getattr(value, "item", None)
     return item() if callable(item) and not isinstance(value, (str, bytes)) else value
-
-
-def file_label(name: str) -> str:
-    """A run's name as a file name (what is not a letter, digit, dot or dash becomes ``_``)."""
-    return re.sub(r"[^\w.-]+", "_", name).strip("._") or "run"
