@@ -69,3 +69,59 @@ def test_an_interrupted_campaign_resumes_with_each_row_once(example, tmp_path):
     assert table["key"].is_unique and len(list((tmp_path / "out" / "runs").iterdir())) == len(files)
     after = {p.name: p.read_bytes() for p in (tmp_path / "out" / "runs").iterdir()}
     assert all(after[name] == data for name, data in before.items())
+
+
+def _command(argv, cwd, env):
+    """``python -m symfall campaign ARGV`` in a session of its own, waited for; then every
+    process left in its group (the local cluster's workers of a killed command) killed."""
+    proc = subprocess.Popen([sys.executable, "-m", "symfall", "campaign", *map(str, argv),
+                             "--workers", "1", "--no-progress"], cwd=cwd, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=300)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    return proc.returncode, err
+
+
+def test_the_command_killed_at_each_step_of_its_writes_resumes_with_each_row_once(example,
+                                                                                  tmp_path):
+    """The resume race, deterministically: ``SYMFALL_KILL_AT=k`` kills ``symfall campaign``
+    (SIGKILL) at its k-th write step: the folder made, the first manifest, ``runs/``, the first
+    record's temporary and its rename (where the folder used to be left with a record and no
+    manifest, refused ever after), the products' pending manifest, a product, the last step.
+    Each time the next command resumes: every run has its row once, the records written before
+    the kill are kept byte for byte."""
+    files = sorted(p.name for p in example.glob("ball*.csv"))[:3]
+    for f in files:
+        shutil.copy(example / f, tmp_path / f)
+    (tmp_path / "c.toml").write_text(spec_text(files))
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    rc, err = _command(["c.toml", "-o", "ref"], tmp_path,
+                       {**env, "SYMFALL_KILL_TRACE": str(tmp_path / "trace")})
+    assert rc in (0, 1), err
+    names = [line.split("\t", 1)[1] for line in (tmp_path / "trace").read_text().splitlines()]
+    first_record = next(i for i, n in enumerate(names) if n.startswith("write ") and
+                        n.endswith(".json: renamed") and "manifest" not in n)
+    first_product = next(i for i, n in enumerate(names) if "campaign.parquet" in n)
+    steps = sorted({names.index("campaign folder made"),
+                    names.index("write .symfall-manifest.json: renamed"),
+                    names.index("campaign runs/ made"), first_record - 2, first_record,
+                    first_product - 1, first_product + 2, len(names) - 1})
+    for i in steps:
+        out = f"out{i + 1}"
+        rc, err = _command(["c.toml", "-o", out], tmp_path,
+                           {**env, "SYMFALL_KILL_AT": str(i + 1)})
+        assert rc == -signal.SIGKILL, (names[i], rc, err)
+        runs = tmp_path / out / "runs"
+        before = {p.name: p.read_bytes() for p in runs.glob("*.json")} if runs.is_dir() else {}
+        rc, err = _command(["c.toml", "-o", out], tmp_path, env)
+        assert rc in (0, 1) and "Traceback" not in err, (names[i], err)
+        table = read_table(tmp_path / out)
+        assert sorted(table["name"]) == sorted(f.removesuffix(".csv") for f in files), names[i]
+        assert table["key"].is_unique and len(list(runs.glob("*.json"))) == len(files)
+        assert all((runs / name).read_bytes() == data for name, data in before.items())
