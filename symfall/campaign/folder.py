@@ -165,6 +165,15 @@ class CampaignFolder:
         Whatever would refuse a write (the package, another command's folder, permissions) is
         refused here, before any run."""
         where = f"{self.flag} {self.label}"
+        try:
+            os.stat(self.path)
+        except FileNotFoundError:
+            if self.path.is_symlink():  # (a dangling link: the folder would be made elsewhere)
+                raise SymfallError(f"cannot write {where}: it is a symbolic link to "
+                                   f"{os.readlink(self.path)}, which does not exist; name a "
+                                   "folder") from None
+        except OSError as exc:  # (a loop of links, a path through a file)
+            raise SymfallError(f"cannot write {where}: {exc.strerror or exc}") from None
         if self.path.exists() and not self.path.is_dir():
             raise SymfallError(f"cannot write {where}: it exists and is not a directory")
         if not self.path.parent.is_dir():

@@ -111,3 +111,20 @@ def test_symfall_removes_only_the_folders_it_made(tmp_path):
     (out / "figures" / "mine").rmdir()
     write_sequence(out, range(2), figures=False)
     assert not (out / "figures").exists() and (out / "runs").is_dir()
+
+
+@pytest.mark.parametrize("link", ["dangling", "loop"])
+def test_a_link_to_no_folder_is_refused_before_any_run(tmp_path, capsys, link, monkeypatch):
+    """A campaign's folder grows where it is: a link to nowhere (or a loop) would be made into
+    a folder elsewhere, after every run; it is refused at once."""
+    import symfall.sweep.driver as driver
+
+    monkeypatch.setattr(driver, "connect", lambda *a, **k: pytest.fail("a run was started"))
+    (tmp_path / "d.csv").write_text("t,v\n0,1\n0.02,2\n")
+    (tmp_path / "s.toml").write_text('[[run]]\ndata = "d.csv"\n')
+    out = tmp_path / "out"
+    out.symlink_to("nowhere" if link == "dangling" else "out")
+    assert main(["campaign", str(tmp_path / "s.toml"), "-o", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write -o" in err[0], err
+    assert out.is_symlink() and not (tmp_path / "nowhere").exists()

@@ -20,7 +20,13 @@ sandbox), a command, and a fault:
   Ctrl-C does);
 * ``cache``: the kernel cache entry is damaged (FIFO, link to /dev/zero, folder, loop, socket,
   truncation, flipped bits, a bad record) before a run as its own process, and the run after it
-  must be silent.
+  must be silent;
+* ``spec``: the campaign spec is a hostile one (:mod:`_soak_specs`: names that would collide as
+  files, long, multi-line, HTML, bidirectional controls, ``$…$``; numbers beyond 64 bits,
+  infinite, out of range, unitless; data paths missing or special; misspelt keys) for
+  ``symfall campaign`` (``--dry-run`` mostly: the check is all that runs before anything is
+  written), and a campaign that runs must give each run its row and each fitted run its own
+  model file.
 
 Most cases run ``symfall.cli.main`` in this process (a 30 s alarm catches a hang); ``signal``
 and ``cache`` cases run ``python -m symfall`` (a 30 s timeout).  Every case checks: the status is
@@ -43,7 +49,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from _soak_faults import DAMAGES, FILE_REFUSES, FOLDER_REFUSES, corrupt_input, put_output
+from _soak_faults import (CAMPAIGN_REFUSES, DAMAGES, FILE_REFUSES, FOLDER_REFUSES, corrupt_input,
+                          put_output)
+from _soak_specs import hostile_spec, spec_text, valid_runs
 
 ROOT = Path(__file__).resolve().parents[2]
 #: A run longer than this is a hang (the quiet time of every case is under 10 s).
@@ -84,6 +92,9 @@ def build_world(root: Path) -> Path:
     (w / "thesis.tex").write_text("\\chapter{Falling balls}\nMy thesis.\n")
     (w / "notes" / "empty").mkdir(parents=True)
     (w / "notes" / "ideas.md").write_text("- a ball\n")
+    (w / "campaign.toml").write_text(spec_text(valid_runs(2)))
+    assert _quiet_main(["campaign", p("campaign.toml"), "-o", p("campout"), "--workers", "1",
+                        "--no-progress"]) in (0, 1)
     return w
 
 
@@ -160,6 +171,11 @@ COMMANDS = [
     Command("bench", (), None,
             lambda i, o, r: ["bench", "simulate", "--steps", r.choice(["20000", "5"]),
                              "--repeat", "1"], 0.3, quick=False),
+    Command("campaign", ("campaign.toml", "data.csv"), "folder:camp",
+            lambda i, o, r: ["campaign", i[0], "-o", o, "--workers", "1", "--no-progress"],
+            0.5, quick=False),
+    Command("campaign-dry", ("campaign.toml", "data.csv"), "folder:camp",
+            lambda i, o, r: ["campaign", i[0], "-o", o, "--dry-run", "--no-progress"], 0.5),
 ]
 
 
@@ -177,26 +193,41 @@ class Case:
     must_refuse: bool = False  # an output fault that must end in exit status 2
 
 
-#: The faults and their weights (per 100 cases).
-FAULTS = {"output": 31, "input": 28, "args": 11, "none": 17, "signal": 9, "cache": 3}
+#: The faults and their weights (per 110 cases).
+FAULTS = {"output": 31, "input": 28, "args": 11, "none": 17, "signal": 9, "cache": 3,
+          "spec": 11}
+
+
+def _applies(command: Command, fault: str) -> bool:
+    """Whether ``fault`` is drawn with ``command`` (a slow command only where it applies)."""
+    if fault == "signal":
+        return True
+    if fault == "cache":
+        return command.name in ("simulate", "stats-only", "patterns")
+    if fault == "spec":
+        return command.name.startswith("campaign")
+    return command.quick or (fault == "output" and command.output is not None) or (
+        fault == "input" and bool(command.inputs))
 
 
 def fault_of(seed: int, index: int) -> str:
-    """The fault of case ``index`` (the first draw of its random source)."""
-    return random.Random(f"{seed}:{index}").choices(list(FAULTS), list(FAULTS.values()))[0]
+    """The fault of case ``index`` (the first draw of its random source; the first cases, one
+    a command, take a signal where their draw does not apply to their command)."""
+    fault = random.Random(f"{seed}:{index}").choices(list(FAULTS), list(FAULTS.values()))[0]
+    if index < len(COMMANDS) and not _applies(COMMANDS[index], fault):
+        return "signal"
+    return fault
 
 
 def draw_case(seed: int, index: int, sandbox: Path) -> Case:
     """Case ``index``: its command and fault, drawn and prepared in ``sandbox``."""
     rng = random.Random(f"{seed}:{index}")
-    fault = rng.choices(list(FAULTS), list(FAULTS.values()))[0]
-    pool = COMMANDS if fault == "signal" else [  # a slow command only where the fault applies
-        c for c in COMMANDS if c.quick or (fault == "output" and c.output is not None)
-        or (fault == "input" and c.inputs)]
-    if fault == "cache":
-        pool = [c for c in COMMANDS if c.name in ("simulate", "stats-only", "patterns")]
-    command = rng.choices(pool, weights=[c.weight for c in pool])[0]
-    if index < len(COMMANDS) and COMMANDS[index] in pool:  # the first cases: each command once
+    rng.choices(list(FAULTS), list(FAULTS.values()))  # (the draw fault_of reads)
+    fault = fault_of(seed, index)
+    pool = [c for c in COMMANDS if _applies(c, fault)]
+    weights = [c.weight * (3 if fault == "spec" and c.quick else 1) for c in pool]
+    command = rng.choices(pool, weights=weights)[0]
+    if index < len(COMMANDS):  # the first cases: each command once
         command = COMMANDS[index]
     case = Case(index, command, fault)
     inputs = [str(sandbox / name) for name in command.inputs]
@@ -204,12 +235,15 @@ def draw_case(seed: int, index: int, sandbox: Path) -> Case:
     if fault == "output" and command.output is not None and \
             not command.output.startswith("inplace"):
         out, case.detail = put_output(rng, sandbox, command, out)
-        refuses = FOLDER_REFUSES if command.output.startswith("folder") else FILE_REFUSES
+        refuses = (CAMPAIGN_REFUSES if command.name.startswith("campaign") else FOLDER_REFUSES
+                   if command.output.startswith("folder") else FILE_REFUSES)
         case.must_refuse = case.detail in refuses
     elif fault == "input" and command.inputs:
         case.detail = corrupt_input(rng, sandbox, command.inputs)
     elif fault == "cache":
         case.detail = rng.choice(DAMAGES)
+    elif fault == "spec":
+        case.detail = hostile_spec(rng, sandbox)
     case.argv = command.argv(inputs, out, rng)
     if fault == "args":
         case.detail = _bad_argument(rng, case.argv)

@@ -38,17 +38,21 @@ def make_socket(path: Path) -> None:
 # --------------------------------------------------------------------------------------------
 _OUTPUTS = ["fifo", "socket", "user-folder", "empty-folder", "nested-empty", "manifest-dir",
             "link-thesis", "link-input", "link-devnull", "loop", "dangling", "input-itself",
-            "other-kind", "inside-report", "package", "existing", "missing-parent", "thesis"]
+            "other-kind", "inside-report", "inside-campaign", "package", "existing",
+            "missing-parent", "thesis"]
 
 
 #: The output faults a file output must refuse (exit 2); the others replace what is there by
-#: design (a regular file, through a link to one, or a new file where a link dangles).
+#: design (a regular file, through a link to one, or a new file where a link dangles).  No
+#: command writes into another's folder (a report's, a campaign's).
 FILE_REFUSES = {"fifo", "socket", "user-folder", "empty-folder", "nested-empty", "manifest-dir",
                 "link-input", "link-devnull", "loop", "input-itself", "other-kind", "package",
-                "missing-parent"}
+                "missing-parent", "inside-report", "inside-campaign"}
 #: The output faults a folder output must refuse; it may replace an empty folder, its own
-#: kind's earlier output, or create one where a link dangles.
+#: kind's earlier output, or create one where a link dangles (a campaign's folder, which grows
+#: where it is, does not follow a dangling link: refused too).
 FOLDER_REFUSES = set(_OUTPUTS) - {"empty-folder", "dangling", "existing"}
+CAMPAIGN_REFUSES = FOLDER_REFUSES | {"dangling"}
 
 
 def put_output(rng: random.Random, sandbox: Path, command, out: str) -> tuple[str, str]:
@@ -82,9 +86,13 @@ def put_output(rng: random.Random, sandbox: Path, command, out: str) -> tuple[st
     elif kind == "input-itself":
         target = inputs[-1]
     elif kind == "other-kind":
-        target = sandbox / ("rep" if command.name == "codegen" else "export")
+        target = sandbox / ("rep" if command.name in ("codegen", "campaign") else
+                            "campout" if command.name == "report" and rng.random() < 0.5
+                            else "export")
     elif kind == "inside-report":
         target = sandbox / "rep" / ("models/c/mm-uniform" if folder else "report.json")
+    elif kind == "inside-campaign":
+        target = sandbox / "campout" / ("models/mine" if folder else "campaign.csv")
     elif kind == "package":
         target = PACKAGE_DIR / ("simulation/csrc" if folder else "data/benchmark.csv")
     elif kind == "existing":
@@ -99,7 +107,7 @@ def put_output(rng: random.Random, sandbox: Path, command, out: str) -> tuple[st
 def _existing(sandbox: Path, command, target: Path, folder: bool) -> Path:
     """An earlier output of the same kind at the output's place (replaced by design)."""
     if folder:
-        return sandbox / ("rep" if command.name == "report" else "export")
+        return sandbox / {"report": "rep", "campaign": "campout"}.get(command.name, "export")
     target.write_bytes(b"an earlier output\n")
     return target
 
@@ -210,7 +218,7 @@ def _tamper_csv(rng: random.Random, path: Path) -> str:
 
 def _tamper_toml(rng: random.Random, path: Path) -> str:
     text = path.read_text()
-    kind = rng.choice(["huge-steps", "negative", "deep", "unknown-key", "no-model"])
+    kind = rng.choice(["huge-steps", "negative", "deep", "unknown-key", "no-model", "no-data"])
     if kind == "huge-steps":
         text = text.replace("steps = 1000", "steps = 1" + "0" * 30)
     elif kind == "negative":
@@ -219,8 +227,10 @@ def _tamper_toml(rng: random.Random, path: Path) -> str:
         text += "x = " + "[" * 600 + "]" * 600 + "\n"
     elif kind == "unknown-key":
         text += "[extra]\nflavour = 1\n"
-    else:
+    elif kind == "no-model":
         text = text.replace("model.json", "no-such-model.json")
+    else:
+        text = text.replace("data.csv", "no-such-data.csv")
     path.write_text(text)
     return kind
 

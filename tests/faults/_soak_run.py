@@ -28,6 +28,8 @@ from _soak_faults import damage_cache, fresh_cache
 from symfall.io import PACKAGE_DIR
 
 STATUSES = (0, 2, 3, 130)
+#: A campaign also exits 1: some run failed or is not admissible (its row says why).
+CAMPAIGN_STATUSES = (0, 1, 2, 130)
 
 
 @dataclass
@@ -176,9 +178,37 @@ def _owned_now(case: Case, status: int | None) -> list[str]:
     wrote its inadmissible model (status 3, by design), when a Ctrl-C came after the output
     was in place (130: whole, checked apart), and a sweep's rows (whole rows, always)."""
     if status in (0, 130) or case.command.name == "sweep" or (
-            status == 3 and case.command.name == "fit"):
+            status == 3 and case.command.name == "fit") or (
+            status == 1 and case.command.name.startswith("campaign")):
         return case.owned
     return []
+
+
+def _campaign_problems(case: Case, outcome: Outcome, sandbox: Path) -> list[str]:
+    """A campaign that ran: one row a run of its spec, a model file for each fitted run (no two
+    runs' names one file), a folder its next command accepts."""
+    import csv
+
+    from symfall.campaign.folder import CampaignFolder
+    from symfall.campaign.spec import load_spec
+
+    if case.command.name != "campaign" or outcome.status not in (0, 1):
+        return []
+    out = Path(case.argv[case.argv.index("-o") + 1])
+    spec = load_spec(case.argv[1])
+    with open(out / "campaign.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    bad = [] if len(rows) == len(spec.runs) else [f"{len(rows)} rows of {len(spec.runs)} runs"]
+    fitted = sum(r["status"] != "failed" for r in rows)
+    models = len(list((out / "models").glob("*.json"))) if (out / "models").is_dir() else 0
+    if models != fitted:
+        bad.append(f"{models} model files of {fitted} fitted runs")
+    try:
+        with CampaignFolder(out, keys=[r.key for r in spec.runs], write=False):
+            pass
+    except Exception as exc:  # noqa: BLE001 - what the next command would say
+        bad.append(f"the next command refuses the folder: {exc}")
+    return bad
 
 
 def problems(case: Case, outcome: Outcome, before: dict, after: dict,
@@ -189,12 +219,17 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict,
         bad.append(f"hang (over {HANG_S:.0f} s)")
     elif outcome.crash is not None:
         bad.append("traceback: " + outcome.crash.strip().splitlines()[-1])
-    if outcome.status is not None and outcome.status not in STATUSES:
+    allowed = CAMPAIGN_STATUSES if case.command.name.startswith("campaign") else STATUSES
+    if outcome.status is not None and outcome.status not in allowed:
         bad.append(f"exit status {outcome.status}")
     if "Traceback" in outcome.stderr:
         bad.append("a traceback on stderr")
-    if outcome.status not in (None, 0):
-        lines = outcome.stderr.strip().splitlines()
+    lines = outcome.stderr.strip().splitlines()
+    if outcome.status == 1 and case.command.name == "campaign":  # runs without a fitted model
+        if any(line.startswith("symfall: error:") for line in lines) or not lines or \
+                "have no fitted model" not in lines[-1]:
+            bad.append(f"exit 1 without its last line: {lines[-3:]}")
+    elif outcome.status not in (None, 0):
         errors = [line for line in lines if line.startswith("symfall: error:")]
         if len(errors) != 1 or not lines or lines[-1] != errors[0]:
             bad.append(f"not one error line: {lines[-3:]}")
@@ -206,6 +241,8 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict,
         bad.append(f"output fault {case.detail!r} not refused (status {outcome.status})")
     owned = _owned_now(case, outcome.status)
     bad += changes(before, after, owned)
+    if sandbox is not None and not bad:
+        bad += _campaign_problems(case, outcome, sandbox)
     if sandbox is not None and outcome.status == 130:  # a Ctrl-C after the output was in place
         bad += [f"not whole: {rel}" for rel in owned if before.get(rel) != after.get(rel)
                 and not _whole(sandbox / rel, case.command.name)]

@@ -3,8 +3,9 @@
 200 cases in CI; ``SYMFALL_SOAK=10000`` for the long run (``SYMFALL_SOAK_SEED`` another seed,
 ``SYMFALL_SOAK_CASE=i`` case i alone, ``SYMFALL_SOAK_LOG=FILE`` progress and the summary there).
 Asserted over all of them: no file lost or changed outside what a command owns, no traceback,
-no hang over 30 s, every exit status 0, 2, 3 or 130 (the campaign: ``_soak.py``, its faults
-``_soak_faults.py``, its runner and checks ``_soak_run.py``).
+no hang over 30 s, every exit status 0, 2, 3 or 130 (1 too for a campaign with runs that
+failed), a campaign's rows and model files one a run (the soak: ``_soak.py``, its faults
+``_soak_faults.py`` and ``_soak_specs.py``, its runner and checks ``_soak_run.py``).
 """
 
 from __future__ import annotations
@@ -42,4 +43,5 @@ def test_soak(tmp_path):
     if only is None and CASES >= 20:  # every command had its cases
         assert set(summary.commands) >= {"fit", "show", "match", "simulate", "codegen",
                                          "patterns", "data", "epsilon", "report", "sweep",
-                                         "check", "bench"}, summary.commands
+                                         "check", "bench", "campaign", "campaign-dry"}, \
+            summary.commands
