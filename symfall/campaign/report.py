@@ -21,7 +21,7 @@ from .rows import condition_column
 from .labels import figure_name
 from .spec import CampaignSpec
 
-__all__ = ["campaign_markdown", "report_files"]
+__all__ = ["campaign_markdown", "drawn_figure", "report_files"]
 
 
 def _g(x, digits: int = 4) -> str:
@@ -143,6 +143,17 @@ def campaign_markdown(campaign: CampaignSpec,
     return visible("\n".join(lines), newlines=True), varied
 
 
+def drawn_figure(rows: Sequence[Mapping], condition: str) -> bytes | str:
+    """:func:`~symfall.campaign.figures.condition_figure`'s PNG, or why it could not be drawn
+    (one line: every run already has its record, and the report says what is missing)."""
+    from ..sweep.rows import one_line
+
+    try:
+        return condition_figure(rows, condition)
+    except Exception as exc:  # noqa: BLE001 - the report says why
+        return one_line(exc)
+
+
 def report_files(campaign: CampaignSpec, rows: Sequence[Mapping],
                  client=None) -> dict[str, bytes]:
     """``campaign.md``, ``campaign.html`` and ``figures/*.png`` (relative path → bytes); the
@@ -151,11 +162,17 @@ def report_files(campaign: CampaignSpec, rows: Sequence[Mapping],
 
     markdown, varied = campaign_markdown(campaign, rows)
     if client is not None and varied:
-        drawn = client.gather(client.map(condition_figure, [list(rows)] * len(varied), varied,
+        drawn = client.gather(client.map(drawn_figure, [list(rows)] * len(varied), varied,
                                          pure=False))
     else:
-        drawn = [condition_figure(rows, c) for c in varied]
-    figures = {f"figures/{figure_name(c)}": png for c, png in zip(varied, drawn)}
+        drawn = [drawn_figure(rows, c) for c in varied]
+    figures = {f"figures/{figure_name(c)}": png for c, png in zip(varied, drawn)
+               if isinstance(png, bytes)}
+    for c, why in zip(varied, drawn):  # (a figure that fails is said, never the report)
+        if isinstance(why, str):
+            markdown = markdown.replace(f"![Parameters against {_q(c)}](figures/"
+                                        f"{figure_name(c)})", f"The figure was not drawn: "
+                                        f"{_q(why)}.")
 
     def uri(src: str) -> str | None:
         data = figures.get(src)

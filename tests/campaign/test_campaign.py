@@ -176,7 +176,7 @@ def test_only_missing_and_failed_runs_run_again(example, client, tmp_path):
     assert len(list((tmp_path / "out" / "runs").iterdir())) == 3
 
 
-def test_a_run_with_nan_statistics_and_a_failing_run_both_get_records(client, tmp_path, capsys):
+def test_a_run_with_nan_statistics_and_a_failing_run_both_get_records(client, tmp_path):
     """The first 311 rows of the benchmark (NaN out-of-sample gap distances) and a file that
     cannot be fitted: the command finishes (exit 1), each run has its record, the report lists
     the failed one; a rerun retries the failed run once and keeps its reason."""
@@ -189,9 +189,8 @@ def test_a_run_with_nan_statistics_and_a_failing_run_both_get_records(client, tm
     (tmp_path / "c.toml").write_text(spec_text([]) + '[[run]]\ndata = "short.csv"\n\n'
                                      '[[run]]\ndata = "broken.csv"\n')
     out = tmp_path / "out"
-    argv = ["campaign", str(tmp_path / "c.toml"), "-o", str(out), "--no-progress"]
-    assert main(argv) == 1
-    assert capsys.readouterr().err.strip().splitlines()[-1].startswith("symfall: 1 of 2 runs")
+    first = run_campaign(tmp_path / "c.toml", out, client=client, progress=False)
+    assert (first.ran, first.failed) == (2, 1)  # (the command's exit status 1: the next test)
     table = read_table(out).set_index("name")
     assert table.loc["short", "status"] == "ok" and table.loc["broken", "status"] == "failed"
     assert table.loc["short", ["oos_gaps_w1_iid"]].isna().all()

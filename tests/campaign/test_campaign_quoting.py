@@ -90,3 +90,17 @@ def test_a_report_at_the_specs_bounds_is_written_at_once(tmp_path):
     files = report_files(spec, _rows(spec, ("ok", "ok")))
     assert len([f for f in files if f.startswith("figures/")]) == 2
     assert _raw_markup(files["campaign.md"].decode()) == []
+
+
+def test_a_figure_that_cannot_be_drawn_is_said_in_the_report_not_raised(tmp_path, monkeypatch):
+    import symfall.campaign.report as report
+
+    def broken(rows, condition):
+        raise RuntimeError("the canvas is gone")
+
+    monkeypatch.setattr(report, "condition_figure", broken)
+    spec = _spec(tmp_path, "p")
+    files = report_files(spec, _rows(spec, ("ok", "ok")))
+    md = files["campaign.md"].decode()
+    assert not [f for f in files if f.startswith("figures/")]
+    assert md.count("The figure was not drawn: RuntimeError: the canvas is gone.") == 2
