@@ -54,8 +54,16 @@ from _soak_faults import (CAMPAIGN_REFUSES, DAMAGES, FILE_REFUSES, FOLDER_REFUSE
 from _soak_specs import hostile_spec, spec_text, valid_runs
 
 ROOT = Path(__file__).resolve().parents[2]
-#: A run longer than this is a hang (the quiet time of every case is under 10 s).
+#: A run longer than this is a hang (the quiet time of every case is under 10 s; a campaign
+#: that runs, a local cluster started and its runs fitted, gets CAMPAIGN_HANG_S: 27 s were seen
+#: on the shared 2-core machine under load).
 HANG_S = 30.0
+CAMPAIGN_HANG_S = 90.0
+
+
+def hang_s(command_name: str) -> float:
+    """How long a case of ``command_name`` may run before it is a hang."""
+    return CAMPAIGN_HANG_S if command_name == "campaign" else HANG_S
 FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--quiet",
         "--figures", "1"]
 

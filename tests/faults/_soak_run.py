@@ -21,8 +21,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from _soak import (HANG_S, ROOT, Case, build_world, changes, draw_case, fault_of, relocate,
-                   snapshot)
+from _soak import (HANG_S, ROOT, Case, build_world, changes, draw_case, fault_of, hang_s,
+                   relocate, snapshot)
 from _soak_faults import damage_cache, fresh_cache
 
 from symfall.io import PACKAGE_DIR
@@ -49,13 +49,13 @@ def _alarm(signum, frame):
     raise _Hang
 
 
-def run_here(argv: list[str]) -> Outcome:
+def run_here(argv: list[str], limit_s: float = HANG_S) -> Outcome:
     """``symfall.cli.main(argv)`` in this process, output captured, with a hang alarm."""
     from symfall.cli import main
 
     out, err = io.StringIO(), io.StringIO()
     old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, HANG_S)
+    signal.setitimer(signal.ITIMER_REAL, limit_s)
     t0 = time.perf_counter()
     status, crash = None, None
     try:
@@ -99,7 +99,8 @@ def startup_ticks() -> int:
     return int(cpu * os.sysconf("SC_CLK_TCK") * 1.5) + 3
 
 
-def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) -> Outcome:
+def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None,
+                limit_s: float = HANG_S) -> Outcome:
     """``python -m symfall ARGV`` in its own session; ``interrupt`` = (CPU ticks, to the whole
     group): SIGINT once the process has used that much CPU (or never, if it ends before)."""
     t0 = time.perf_counter()
@@ -108,7 +109,7 @@ def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) 
                             start_new_session=True)
     if interrupt is not None:
         ticks, group = interrupt
-        while proc.poll() is None and time.perf_counter() - t0 < HANG_S:
+        while proc.poll() is None and time.perf_counter() - t0 < limit_s:
             used = _cpu_ticks(proc.pid)
             if used is not None and used >= ticks:
                 with contextlib.suppress(ProcessLookupError):
@@ -117,7 +118,7 @@ def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) 
                 break
             time.sleep(0.002)
     try:
-        out, err = proc.communicate(timeout=max(1.0, HANG_S - (time.perf_counter() - t0)))
+        out, err = proc.communicate(timeout=max(1.0, limit_s - (time.perf_counter() - t0)))
         crash = None
     except subprocess.TimeoutExpired:
         with contextlib.suppress(ProcessLookupError):
@@ -216,7 +217,7 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict,
     """What is wrong with a case's outcome (empty: nothing)."""
     bad = []
     if outcome.crash == "hang":
-        bad.append(f"hang (over {HANG_S:.0f} s)")
+        bad.append(f"hang (over {hang_s(case.command.name):.0f} s)")
     elif outcome.crash is not None:
         bad.append("traceback: " + outcome.crash.strip().splitlines()[-1])
     allowed = CAMPAIGN_STATUSES if case.command.name.startswith("campaign") else STATUSES
@@ -316,10 +317,11 @@ class Campaign:
         if case.fault == "signal":
             rng = random.Random(f"{self.seed}:{case.index}:signal")
             ticks = self.ticks + rng.randint(0, rng.choice([30, 150]))
-            return run_process(case.argv, _env(self.cache_home, tmp), (ticks, rng.random() < 0.3))
+            return run_process(case.argv, _env(self.cache_home, tmp), (ticks, rng.random() < 0.3),
+                               hang_s(case.command.name))
         if case.fault == "cache":
             return self._cache_case(case, tmp)
-        return run_here(case.argv)
+        return run_here(case.argv, hang_s(case.command.name))
 
     def _cache_case(self, case: Case, tmp: Path) -> Outcome:
         """Damage a copy of the warm cache; the run must succeed with at most one warning, and

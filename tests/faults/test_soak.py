@@ -3,9 +3,10 @@
 200 cases in CI; ``SYMFALL_SOAK=10000`` for the long run (``SYMFALL_SOAK_SEED`` another seed,
 ``SYMFALL_SOAK_CASE=i`` case i alone, ``SYMFALL_SOAK_LOG=FILE`` progress and the summary there).
 Asserted over all of them: no file lost or changed outside what a command owns, no traceback,
-no hang over 30 s, every exit status 0, 2, 3 or 130 (1 too for a campaign with runs that
-failed), a campaign's rows and model files one a run (the soak: ``_soak.py``, its faults
-``_soak_faults.py`` and ``_soak_specs.py``, its runner and checks ``_soak_run.py``).
+no hang over 30 s (90 s for a campaign that runs), every exit status 0, 2, 3 or 130 (1 too for
+a campaign with runs that failed), a campaign's rows and model files one a run (the soak:
+``_soak.py``, its faults ``_soak_faults.py`` and ``_soak_specs.py``, its runner and checks
+``_soak_run.py``).
 """
 
 from __future__ import annotations
