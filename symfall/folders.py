@@ -1,15 +1,16 @@
 """Folder outputs (a report, a models folder, a standalone C export): owned by what wrote them.
 
-A folder symfall writes holds a manifest, :data:`MANIFEST`, that records which kind of output
-it is (:data:`KINDS`: ``report``, ``models``, ``c-export``), the command that wrote it, every
-folder in it and every file with its SHA-256.  symfall replaces a folder only when
+A folder symfall writes holds a manifest, :data:`symfall.ownership.MANIFEST`, that records which
+kind of output it is (:data:`symfall.ownership.KINDS`: ``report``, ``models``, ``c-export``; a
+campaign's folder, :mod:`symfall.campaign.folder`, has its own), the command that wrote it,
+every folder in it and every file with its SHA-256.  symfall replaces a folder only when
 
 * it does not exist or is empty (no file and no folder in it), or it holds exactly what its
   manifest lists, unchanged, and the manifest is of the same kind as the new output (a report
   never replaces a C export, nor the other way round);
-* it is not part of another symfall folder (a C export inside a report is the report's);
-* it holds none of the command's inputs (:func:`symfall.io.note_input`), and it does not lie in a
-  symfall folder that holds one;
+* it does not lie inside another symfall folder (a C export inside a report is the report's; no
+  command writes into another command's folder: :func:`symfall.ownership.enclosing_folder`);
+* it holds none of the command's inputs (:func:`symfall.io.note_input`);
 * it is not inside the installed symfall package (:func:`symfall.io.check_not_package`).
 
 Anything else — a file the manifest does not list, a folder symfall did not write (an empty one

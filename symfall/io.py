@@ -308,7 +308,6 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
         fd, tmp = _new_temp_file(directory, target.name)
     except OSError as exc:
         raise _cannot_write(path, exc.strerror or str(exc)) from None
-    _LIVE.add(tmp)
     try:
         kill_point(f"write {target.name}: temporary made")
         with os.fdopen(fd, "wb") as fh:
@@ -332,12 +331,15 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[bytes]], None], *
 
 
 def _new_temp_file(directory: Path, base: str) -> tuple[int, str]:
-    """(descriptor, path) of a new temporary file (:func:`temp_name`) in ``directory``."""
+    """(descriptor, path) of a new temporary file (:func:`temp_name`) in ``directory``, known
+    to :func:`remove_live` before it exists (a Ctrl-C between the two leaves nothing)."""
     for _ in range(100):
         path = os.path.join(directory, temp_name(base))
+        _LIVE.add(path)
         try:
             return os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o600), path
         except FileExistsError:
+            _LIVE.discard(path)
             continue
     raise FileExistsError(f"no free temporary name in {directory}")
 
@@ -431,8 +433,8 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
     remove_stale_temporaries(parent, prefix)
     path = None
     try:
-        path = _new_temp_dir(parent, purpose, hidden)
-        _LIVE.add(str(path))  # until the caller removes it, or commits it as an OutputFolder
+        path = _new_temp_dir(parent, purpose, hidden)  # (in _LIVE until the caller removes it,
+        # or commits it as an OutputFolder)
         (path / MARKER).write_text(f"{os.getpid()}\n", encoding="ascii")
     except OSError as exc:
         if path is not None:
@@ -445,12 +447,16 @@ def make_temp_dir(purpose: str, parent: str | os.PathLike | None = None,
 
 
 def _new_temp_dir(parent: Path, purpose: str, hidden: bool) -> Path:
+    """A new folder :func:`temp_name` in ``parent``, known to :func:`remove_live` before it
+    exists (a Ctrl-C between the two leaves nothing)."""
     for _ in range(100):
         path = parent / temp_name(purpose, "", hidden)
+        _LIVE.add(str(path))
         try:
             path.mkdir(mode=0o700)
             return path
         except FileExistsError:
+            _LIVE.discard(str(path))
             continue
     raise FileExistsError(f"no free temporary name in {parent}")
 

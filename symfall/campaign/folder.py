@@ -39,6 +39,7 @@ import json
 import math
 import os
 import re
+import time
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -56,6 +57,8 @@ KIND = SCHEMA
 RUNS = "runs"
 _RECORD = re.compile(r"runs/([0-9a-f]{64})\.json")
 _RECORD_BYTES = 256 << 20  # a larger file is not a record
+#: Seconds a held lock is waited for before the folder is refused (see CampaignFolder._lock).
+LOCK_WAIT_S = 2.0
 
 
 def _digest(record: Mapping) -> str:
@@ -231,16 +234,27 @@ class CampaignFolder:
             kill_point(f"campaign {rel}/ made")
 
     def _lock(self) -> None:
+        """The folder's exclusive lock (``flock``), waited for up to :data:`LOCK_WAIT_S`: a
+        process another thread of this one is starting holds a copy of every descriptor for
+        an instant (between its fork and its exec), and with it the lock just released; a
+        campaign that is writing the folder holds it for good, and is refused."""
         fd = os.open(self.path, os.O_RDONLY)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
-            os.close(fd)
-            if exc.errno in (errno.EWOULDBLOCK, errno.EACCES):
-                raise SymfallError(f"{self.flag} {self.label} is being written by another "
-                                   "symfall campaign; wait for it, or name another folder") \
-                    from None
-            raise
+        deadline = time.monotonic() + LOCK_WAIT_S
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError as exc:
+                if exc.errno in (errno.EWOULDBLOCK, errno.EACCES) and \
+                        time.monotonic() < deadline:
+                    time.sleep(0.05)
+                    continue
+                os.close(fd)
+                if exc.errno in (errno.EWOULDBLOCK, errno.EACCES):
+                    raise SymfallError(f"{self.flag} {self.label} is being written by another "
+                                       "symfall campaign; wait for it, or name another "
+                                       "folder") from None
+                raise
         self._lock_fd = fd
         own(self.path)
 

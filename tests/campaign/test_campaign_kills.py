@@ -158,3 +158,29 @@ def test_a_dry_run_removes_nothing_not_even_a_killed_writers_temporary(tmp_path)
     with CampaignFolder(out, keys=KEYS):
         pass
     assert not leftover.exists()
+
+
+def test_a_lock_held_for_an_instant_is_waited_for_and_a_held_one_refused(tmp_path):
+    """A process another thread is starting holds a copy of the lock between its fork and its
+    exec (the soak's 1 case in 10⁴: "being written by another symfall campaign" just after a
+    campaign had ended): the next command waits for it; a campaign writing the folder holds it
+    for good and the next one is refused."""
+    import fcntl
+    import time
+
+    out = tmp_path / "out"
+    write_sequence(out, range(1))
+    ready_r, ready_w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        fd = os.open(out, os.O_RDONLY)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        os.write(ready_w, b"x")
+        time.sleep(0.4)
+        os._exit(0)
+    os.read(ready_r, 1)
+    with CampaignFolder(out, keys=KEYS) as folder:  # (waits the 0.4 s out)
+        assert len(folder.records()) == 1
+        with pytest.raises(SymfallError, match="being written by another symfall campaign"):
+            CampaignFolder(out, keys=KEYS).open()
+    os.waitpid(pid, 0)

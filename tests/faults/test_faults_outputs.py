@@ -406,3 +406,32 @@ def test_sweep_refuses_a_parquet_folder_holding_other_files(tmp_path, capsys, mo
     assert main(["sweep", str(spec), "-o", str(out)]) == 2
     _one_error(capsys.readouterr().err, "notes.txt", "did not write")
     assert _snapshot(tmp_path) == before
+
+
+def test_a_temporary_is_known_to_the_ctrl_c_cleanup_before_it_exists(tmp_path, monkeypatch):
+    """A Ctrl-C the moment after a temporary folder or file is made (before symfall had noted
+    it: the soak's ``bench`` left ``symfall-tmp-build-…`` in $TMPDIR) leaves nothing once the
+    Ctrl-C cleanup (:func:`symfall.io.remove_live`) has run."""
+    import symfall.io as sio
+
+    real_mkdir, real_open = Path.mkdir, os.open
+
+    def mkdir_then_ctrl_c(self, *args, **kwargs):
+        real_mkdir(self, *args, **kwargs)
+        raise KeyboardInterrupt
+
+    def open_then_ctrl_c(path, flags, *args):
+        real_open(path, flags, *args)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Path, "mkdir", mkdir_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        sio.make_temp_dir("build", tmp_path)
+    monkeypatch.setattr(Path, "mkdir", real_mkdir)
+    monkeypatch.setattr(os, "open", open_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        sio.atomic_write_text(tmp_path / "out.txt", "x\n")
+    monkeypatch.setattr(os, "open", real_open)
+    assert len(os.listdir(tmp_path)) == 2  # a folder and a file, both made
+    sio.remove_live()
+    assert os.listdir(tmp_path) == []
