@@ -18,6 +18,7 @@ from symfall.campaign.folder import CampaignFolder, record_bytes
 from symfall.campaign.products import read_table
 from symfall.campaign.spec import load_spec
 from symfall.cli import main
+from symfall.ownership import temp_name
 
 OK, INADMISSIBLE = "ball3.5mm-40mM.csv", "ball3mm-80mM.csv"
 FILES = [OK, "ball2.5mm-60mM.csv", INADMISSIBLE]
@@ -201,6 +202,31 @@ def test_only_missing_and_failed_runs_run_again(example, client, tmp_path):
     assert len(list((tmp_path / "out" / "runs").iterdir())) == 3
 
 
+def test_a_run_with_nan_statistics_and_a_failing_run_both_get_records(client, tmp_path):
+    """The first 311 rows of the benchmark (NaN out-of-sample gap distances) and a file that
+    cannot be fitted: the command finishes (exit 1), each run has its record, the report lists
+    the failed one; a rerun retries the failed run once and keeps its reason."""
+    from symfall.series.synthetic import benchmark_path
+
+    lines = benchmark_path().read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line[:1].isdigit())
+    (tmp_path / "short.csv").write_text("\n".join(lines[:first + 311]) + "\n")
+    (tmp_path / "broken.csv").write_text("t,v\n0,1\n0.02,2\n")
+    (tmp_path / "c.toml").write_text(spec_text([]) + '[[run]]\ndata = "short.csv"\n\n'
+                                     '[[run]]\ndata = "broken.csv"\n')
+    out = tmp_path / "out"
+    first = run_campaign(tmp_path / "c.toml", out, client=client, progress=False)
+    assert (first.ran, first.failed) == (2, 1)  # (the command's exit status 1: the next test)
+    table = read_table(out).set_index("name")
+    assert table.loc["short", "status"] == "ok" and table.loc["broken", "status"] == "failed"
+    assert table.loc["short", ["oos_gaps_w1_iid"]].isna().all()
+    assert "| broken | broken.csv | failed |" in (out / "campaign.md").read_text()
+    why = table.loc["broken", "error"]
+    again = run_campaign(tmp_path / "c.toml", out, client=client, progress=False)
+    assert (again.ran, again.skipped, again.failed) == (1, 1, 1)
+    assert read_table(out).set_index("name").loc["broken", "error"] == why
+
+
 def test_the_command_exits_0_when_every_run_has_a_fitted_model(done, capsys):
     """Every run of the example has a model (the likelihood's, admissible on each file: the
     paper's estimator is not on ball3mm-80mM); a run without one makes the command exit 1
@@ -260,10 +286,11 @@ def test_a_record_written_before_a_kill_and_a_leftover_temporary_are_kept_and_cl
     rel = next(k for k in manifest["files"] if k.startswith("runs/"))
     del manifest["files"][rel]  # the kill came between the record and the manifest
     (out / ".symfall-manifest.json").write_text(json.dumps(manifest))
-    (out / "runs" / ".symfall-tmp-x.json.abc.tmp").write_text("{")
+    leftover = out / "runs" / temp_name("x.json")  # a sealed temporary of a killed writer
+    leftover.write_text("{")
     with CampaignFolder(out) as folder:
         assert rel in folder.files and len(folder.records()) == 3
-    assert not (out / "runs" / ".symfall-tmp-x.json.abc.tmp").exists()
+    assert not leftover.exists()
     record = json.loads((out / rel).read_text())
     record["row"]["omega2"] = 1.0  # an edited record no longer vouches for itself
     (out / rel).write_text(json.dumps(record))  # (the manifest still does not list it)

@@ -21,13 +21,15 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from _soak import (HANG_S, ROOT, Case, build_world, changes, draw_case, fault_of, relocate,
-                   snapshot)
+from _soak import (HANG_S, ROOT, Case, build_world, changes, draw_case, fault_of, hang_s,
+                   relocate, snapshot)
 from _soak_faults import damage_cache, fresh_cache
 
 from symfall.io import PACKAGE_DIR
 
 STATUSES = (0, 2, 3, 130)
+#: A campaign also exits 1: some run failed or is not admissible (its row says why).
+CAMPAIGN_STATUSES = (0, 1, 2, 130)
 
 
 @dataclass
@@ -47,13 +49,13 @@ def _alarm(signum, frame):
     raise _Hang
 
 
-def run_here(argv: list[str]) -> Outcome:
+def run_here(argv: list[str], limit_s: float = HANG_S) -> Outcome:
     """``symfall.cli.main(argv)`` in this process, output captured, with a hang alarm."""
     from symfall.cli import main
 
     out, err = io.StringIO(), io.StringIO()
     old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, HANG_S)
+    signal.setitimer(signal.ITIMER_REAL, limit_s)
     t0 = time.perf_counter()
     status, crash = None, None
     try:
@@ -97,7 +99,8 @@ def startup_ticks() -> int:
     return int(cpu * os.sysconf("SC_CLK_TCK") * 1.5) + 3
 
 
-def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) -> Outcome:
+def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None,
+                limit_s: float = HANG_S) -> Outcome:
     """``python -m symfall ARGV`` in its own session; ``interrupt`` = (CPU ticks, to the whole
     group): SIGINT once the process has used that much CPU (or never, if it ends before)."""
     t0 = time.perf_counter()
@@ -106,7 +109,7 @@ def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) 
                             start_new_session=True)
     if interrupt is not None:
         ticks, group = interrupt
-        while proc.poll() is None and time.perf_counter() - t0 < HANG_S:
+        while proc.poll() is None and time.perf_counter() - t0 < limit_s:
             used = _cpu_ticks(proc.pid)
             if used is not None and used >= ticks:
                 with contextlib.suppress(ProcessLookupError):
@@ -115,7 +118,7 @@ def run_process(argv: list[str], env: dict, interrupt: tuple[int, bool] | None) 
                 break
             time.sleep(0.002)
     try:
-        out, err = proc.communicate(timeout=max(1.0, HANG_S - (time.perf_counter() - t0)))
+        out, err = proc.communicate(timeout=max(1.0, limit_s - (time.perf_counter() - t0)))
         crash = None
     except subprocess.TimeoutExpired:
         with contextlib.suppress(ProcessLookupError):
@@ -176,9 +179,37 @@ def _owned_now(case: Case, status: int | None) -> list[str]:
     wrote its inadmissible model (status 3, by design), when a Ctrl-C came after the output
     was in place (130: whole, checked apart), and a sweep's rows (whole rows, always)."""
     if status in (0, 130) or case.command.name == "sweep" or (
-            status == 3 and case.command.name == "fit"):
+            status == 3 and case.command.name == "fit") or (
+            status == 1 and case.command.name.startswith("campaign")):
         return case.owned
     return []
+
+
+def _campaign_problems(case: Case, outcome: Outcome, sandbox: Path) -> list[str]:
+    """A campaign that ran: one row a run of its spec, a model file for each fitted run (no two
+    runs' names one file), a folder its next command accepts."""
+    import csv
+
+    from symfall.campaign.folder import CampaignFolder
+    from symfall.campaign.spec import load_spec
+
+    if case.command.name != "campaign" or outcome.status not in (0, 1):
+        return []
+    out = Path(case.argv[case.argv.index("-o") + 1])
+    spec = load_spec(case.argv[1])
+    with open(out / "campaign.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    bad = [] if len(rows) == len(spec.runs) else [f"{len(rows)} rows of {len(spec.runs)} runs"]
+    fitted = sum(r["status"] != "failed" for r in rows)
+    models = len(list((out / "models").glob("*.json"))) if (out / "models").is_dir() else 0
+    if models != fitted:
+        bad.append(f"{models} model files of {fitted} fitted runs")
+    try:
+        with CampaignFolder(out, keys=[r.key for r in spec.runs], write=False):
+            pass
+    except Exception as exc:  # noqa: BLE001 - what the next command would say
+        bad.append(f"the next command refuses the folder: {exc}")
+    return bad
 
 
 def problems(case: Case, outcome: Outcome, before: dict, after: dict,
@@ -186,15 +217,20 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict,
     """What is wrong with a case's outcome (empty: nothing)."""
     bad = []
     if outcome.crash == "hang":
-        bad.append(f"hang (over {HANG_S:.0f} s)")
+        bad.append(f"hang (over {hang_s(case.command.name):.0f} s)")
     elif outcome.crash is not None:
         bad.append("traceback: " + outcome.crash.strip().splitlines()[-1])
-    if outcome.status is not None and outcome.status not in STATUSES:
+    allowed = CAMPAIGN_STATUSES if case.command.name.startswith("campaign") else STATUSES
+    if outcome.status is not None and outcome.status not in allowed:
         bad.append(f"exit status {outcome.status}")
     if "Traceback" in outcome.stderr:
         bad.append("a traceback on stderr")
-    if outcome.status not in (None, 0):
-        lines = outcome.stderr.strip().splitlines()
+    lines = outcome.stderr.strip().splitlines()
+    if outcome.status == 1 and case.command.name == "campaign":  # runs without a fitted model
+        if any(line.startswith("symfall: error:") for line in lines) or not lines or \
+                "have no fitted model" not in lines[-1]:
+            bad.append(f"exit 1 without its last line: {lines[-3:]}")
+    elif outcome.status not in (None, 0):
         errors = [line for line in lines if line.startswith("symfall: error:")]
         if len(errors) != 1 or not lines or lines[-1] != errors[0]:
             bad.append(f"not one error line: {lines[-3:]}")
@@ -206,6 +242,8 @@ def problems(case: Case, outcome: Outcome, before: dict, after: dict,
         bad.append(f"output fault {case.detail!r} not refused (status {outcome.status})")
     owned = _owned_now(case, outcome.status)
     bad += changes(before, after, owned)
+    if sandbox is not None and not bad:
+        bad += _campaign_problems(case, outcome, sandbox)
     if sandbox is not None and outcome.status == 130:  # a Ctrl-C after the output was in place
         bad += [f"not whole: {rel}" for rel in owned if before.get(rel) != after.get(rel)
                 and not _whole(sandbox / rel, case.command.name)]
@@ -279,10 +317,11 @@ class Campaign:
         if case.fault == "signal":
             rng = random.Random(f"{self.seed}:{case.index}:signal")
             ticks = self.ticks + rng.randint(0, rng.choice([30, 150]))
-            return run_process(case.argv, _env(self.cache_home, tmp), (ticks, rng.random() < 0.3))
+            return run_process(case.argv, _env(self.cache_home, tmp), (ticks, rng.random() < 0.3),
+                               hang_s(case.command.name))
         if case.fault == "cache":
             return self._cache_case(case, tmp)
-        return run_here(case.argv)
+        return run_here(case.argv, hang_s(case.command.name))
 
     def _cache_case(self, case: Case, tmp: Path) -> Outcome:
         """Damage a copy of the warm cache; the run must succeed with at most one warning, and

@@ -19,8 +19,9 @@ from pathlib import Path
 import pytest
 
 from symfall.cli import main
-from symfall.folders import MANIFEST, OutputFolder
+from symfall.folders import OutputFolder
 from symfall.io import remove_stale_temporaries
+from symfall.ownership import MANIFEST, temp_name
 
 #: A report that is quick to make: the folder rules do not need the figures and statistics.
 REPORT_FAST = ["--replicates", "99", "--stats-steps", "1000", "--stats-runs", "2", "--figures",
@@ -342,20 +343,36 @@ def _temp(parent: Path, name: str, marked: bool, age_s: float) -> Path:
 
 
 def test_stale_staging_folders_are_removed_by_the_next_run(tmp_path, model_file):
-    stale = _temp(tmp_path, ".symfall-tmp-c-abc123", True, 2 * 86400)
-    young = _temp(tmp_path, ".symfall-tmp-c-def456", True, 60)
+    stale = _temp(tmp_path, temp_name("c", ""), True, 2 * 86400)
+    young = _temp(tmp_path, temp_name("c", ""), True, 60)
     foreign = _temp(tmp_path, ".symfall-tmp-mine", False, 0)
+    lookalike = _temp(tmp_path, ".symfall-tmp-c-abc123", True, 2 * 86400)  # not sealed
     os.utime(foreign, (0, 0))
     assert main(["codegen", str(model_file), "-o", str(tmp_path / "c")]) == 0
-    assert not stale.exists() and young.exists() and foreign.exists()
+    assert not stale.exists() and young.exists() and foreign.exists() and lookalike.exists()
 
 
 def test_remove_stale_temporaries_only_takes_marked_old_folders(tmp_path):
-    old = _temp(tmp_path, "symfall-tmp-build-1", True, 90000)
-    new = _temp(tmp_path, "symfall-tmp-build-2", True, 10)
+    old = _temp(tmp_path, temp_name("build", "", hidden=False), True, 90000)
+    new = _temp(tmp_path, temp_name("build", "", hidden=False), True, 10)
     other = _temp(tmp_path, "symfall-report", True, 90000)  # a user's report, not ours
+    lookalike = _temp(tmp_path, "symfall-tmp-build-1", True, 90000)  # named so, not sealed
     assert remove_stale_temporaries(tmp_path) == [old]
-    assert new.exists() and other.exists()
+    assert new.exists() and other.exists() and lookalike.exists()
+
+
+def test_a_users_files_named_like_temporaries_are_never_removed(tmp_path, model_file):
+    """Old, prefixed, ``.tmp``: a user's ``.symfall-tmp-mythesis.tex.tmp`` beside an output
+    (and every other look-alike of a temporary's name) stays; only sealed names go."""
+    names = [".symfall-tmp-mythesis.tex.tmp", ".symfall-tmp-m.json-0123456789abcdef.tmp",
+             ".symfall-tmp-m.json.abcdefgh.tmp", "symfall-tmp-x.tmp"]
+    for name in names:
+        (tmp_path / name).write_text("mine\n")
+        os.utime(tmp_path / name, (0, 0))
+    assert main(["simulate", str(model_file), "--steps", "100", "-o", str(tmp_path / "t.npy")]) \
+        == 0
+    assert remove_stale_temporaries(tmp_path, ".symfall-tmp-") == []
+    assert all((tmp_path / name).read_text() == "mine\n" for name in names)
 
 
 # --------------------------------------------------------------------------------------------
@@ -389,3 +406,32 @@ def test_sweep_refuses_a_parquet_folder_holding_other_files(tmp_path, capsys, mo
     assert main(["sweep", str(spec), "-o", str(out)]) == 2
     _one_error(capsys.readouterr().err, "notes.txt", "did not write")
     assert _snapshot(tmp_path) == before
+
+
+def test_a_temporary_is_known_to_the_ctrl_c_cleanup_before_it_exists(tmp_path, monkeypatch):
+    """A Ctrl-C the moment after a temporary folder or file is made (before symfall had noted
+    it: the soak's ``bench`` left ``symfall-tmp-build-…`` in $TMPDIR) leaves nothing once the
+    Ctrl-C cleanup (:func:`symfall.io.remove_live`) has run."""
+    import symfall.io as sio
+
+    real_mkdir, real_open = Path.mkdir, os.open
+
+    def mkdir_then_ctrl_c(self, *args, **kwargs):
+        real_mkdir(self, *args, **kwargs)
+        raise KeyboardInterrupt
+
+    def open_then_ctrl_c(path, flags, *args):
+        real_open(path, flags, *args)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Path, "mkdir", mkdir_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        sio.make_temp_dir("build", tmp_path)
+    monkeypatch.setattr(Path, "mkdir", real_mkdir)
+    monkeypatch.setattr(os, "open", open_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        sio.atomic_write_text(tmp_path / "out.txt", "x\n")
+    monkeypatch.setattr(os, "open", real_open)
+    assert len(os.listdir(tmp_path)) == 2  # a folder and a file, both made
+    sio.remove_live()
+    assert os.listdir(tmp_path) == []
