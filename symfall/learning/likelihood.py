@@ -60,6 +60,12 @@ k² from the variance identity that the ε equation (epsilonequation) is, γ(0) 
 separately not at all.  The ε equation then holds on the fitted parameters by construction; the
 check that can fail is γ(0) of the fit against the data's own signal variance.
 
+**The recursion's own region.**  Every fit keeps the recursion slower than the frame rate: no
+characteristic root on the negative real axis (ε ≤ 1, i.e. φ2 ≤ 0, and a ≥ 0, i.e. φ1 ≥ 0), a
+root there being an oscillation at the Nyquist frequency that the recursion's band (ω ≤ π/4)
+cannot see and would otherwise trade for a constant; and a drive with memory is the slow part
+(κ beyond the recursion's roots), else the two exchange their poles.
+
 **The admissible region and its boundary.**  The paper's simulator needs ε > 0, |a| < 1
 (stationarity) and ω² > 0 (the reformulation's ω² = β6/(2β9), and the sign of the drive,
 ψ ∝ ω²k).  The fit is made twice: without the last condition (any stationary recursion) and
@@ -318,7 +324,11 @@ def _functions(M: int, disc: str):
 
     x, p = ca.MX.sym("x", _NX), ca.MX.sym("p", _VECTORS * M + len(_SCALARS))
     L, q = _objective(x, p, M, disc)
-    g = ca.vertcat(q["a"], q["omega2"])
+    # the drive's memory is the slow part: κ beyond the recursion's roots (κ² − φ1κ − φ2 ≥ 0,
+    # κ ≥ φ1/2), else the recursion's roots and κ trade places and both spectra are the same
+    kappa, r, phi1, phi2 = q["kappa"], q["r"], q["phi1"], q["phi2"]
+    g = ca.vertcat(q["a"], q["omega2"], r * (kappa**2 - phi1 * kappa - phi2),
+                   r * (kappa - phi1 / 2))
     solver = ca.nlpsol(f"whittle_{M}_{disc}", "ipopt", {"x": x, "p": p, "f": L, "g": g},
                        {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
                         "show_eval_warnings": False,
@@ -431,13 +441,13 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
     p = _parameters(data, free)
     sc = _scales(data)
     floor = floor_of(data)
-    lbg = [-1 + _STAT_BOUND, floor if constrained else -np.inf]
-    ubg = [1 - _STAT_BOUND, np.inf]
+    lbg = [0.0, floor if constrained else -np.inf, 0.0, 0.0]  # a ≥ 0: no root below 0
+    ubg = [1 - _STAT_BOUND, np.inf, np.inf, np.inf]
     if omega2_fixed is not None:
         lbg[1] = ubg[1] = omega2_fixed
     cap = data.noise_cap() / sc["Sig"]
     lbx = [-30.0, -np.inf, -60.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # regimes persist: κ ≥ 0
-    ubx = [5.0, np.inf, 30.0, cap, np.inf, np.inf, np.inf, _KAPPA_BOUND, 1.0 - 1e-6]
+    ubx = [0.0, np.inf, 30.0, cap, np.inf, np.inf, np.inf, _KAPPA_BOUND, 1.0 - 1e-6]  # ε ≤ 1
     if not free:  # the level held: the noise band drops out, its signal with it
         lbx[3] = ubx[3] = min(noise[1] / sc["Sig"], cap)
         lbx[4:7] = ubx[4:7] = [0.0, 0.0, 0.0]

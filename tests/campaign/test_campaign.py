@@ -122,13 +122,17 @@ def test_the_out_of_sample_columns_are_the_reports_section_8_for_the_file(done, 
     for statistic, stem, distance in VALIDATION_STATISTICS:
         r = rows[statistic]
         if not distance:
-            assert row[f"oos_{stem}_data"] == pytest.approx(r["data"], rel=1e-12), stem
+            got = row[f"oos_{stem}_data"]
+            assert (r["data"] is None and (got is None or math.isnan(got))) or \
+                got == pytest.approx(r["data"], rel=1e-12), stem
         for who in ("iid", "markov", "semi-markov"):  # semi-markov: None without sojourns
             want = (r.get(who) or {}).get("mean")
             got = row[f"oos_{stem}_{who.replace('-', '_')}"]
-            assert (want is None and (got is None or math.isnan(got))) or \
+            blank = want is None or (isinstance(want, float) and math.isnan(want))
+            assert (blank and (got is None or math.isnan(got))) or \
                 got == pytest.approx(want, rel=1e-9), (stem, who)
-        assert row[f"oos_{stem}_closer"] == r["closer"], stem
+        closer = row[f"oos_{stem}_closer"]  # an empty cell where no model is closer
+        assert closer == r["closer"] or (r["closer"] is None and closer != closer), stem
 
 
 def test_the_parquet_and_csv_tables_hold_one_row_a_run_with_the_same_numbers(done):
@@ -203,14 +207,14 @@ def test_only_missing_and_failed_runs_run_again(example, client, tmp_path):
 
 
 def test_a_run_with_nan_statistics_and_a_failing_run_both_get_records(client, tmp_path):
-    """The first 311 rows of the benchmark (NaN out-of-sample gap distances) and a file that
+    """The first 400 rows of the benchmark (NaN out-of-sample gap distances) and a file that
     cannot be fitted: the command finishes (exit 1), each run has its record, the report lists
     the failed one; a rerun retries the failed run once and keeps its reason."""
     from symfall.series.synthetic import benchmark_path
 
     lines = benchmark_path().read_text().splitlines()
     first = next(i for i, line in enumerate(lines) if line[:1].isdigit())
-    (tmp_path / "short.csv").write_text("\n".join(lines[:first + 311]) + "\n")
+    (tmp_path / "short.csv").write_text("\n".join(lines[:first + 400]) + "\n")
     (tmp_path / "broken.csv").write_text("t,v\n0,1\n0.02,2\n")
     (tmp_path / "c.toml").write_text(spec_text([]) + '[[run]]\ndata = "short.csv"\n\n'
                                      '[[run]]\ndata = "broken.csv"\n')
@@ -359,7 +363,7 @@ def test_campaign_html_renders_in_headless_chromium(done):
     for alt, complete, width, height, src in seen["images"]:
         assert complete and width > 600 and height > 300 and src == "data:image/png;base64,", alt
     assert page.requests[0] == url and all(u.startswith("data:") for u in page.requests[1:])
-    assert page.failed == [] and seen["loaders"] == 0 and seen["tables"] == 3
+    assert page.failed == [] and seen["loaders"] == 0 and seen["tables"] == 2  # (no failed run)
     assert seen["title"] == "symfall campaign: test campaign"
     assert "Runs that failed or are not admissible" in seen["text"]
     assert "ball3mm-80mM.csv\tinadmissible\tk2 = " in seen["text"] or \
