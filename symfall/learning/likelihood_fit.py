@@ -243,7 +243,7 @@ def fit_spectral(data: SpectralData, batches: list[SpectralData] | None, noise,
     if free.ok and free.values["omega2"] >= floor:  # admissible: it is the constrained optimum
         con = replace(free, constrained=True)
     else:
-        con = solve(data, discretisation, mode, True, memory=memory["memory"])
+        con = _constrained_optimum(data, discretisation, mode, free, memory["memory"])
     if not con.ok:
         raise SymfallError(f"the recursion's likelihood did not converge ({con.status})")
     active = con.values["omega2"] <= floor * (1 + 1e-6)
@@ -292,6 +292,19 @@ def _free_optimum(data: SpectralData, disc: str, mode) -> tuple[Optimum, dict]:
                      ("the paper's iid drive: a drive with memory raises the likelihood by "
                       f"{max(lr, 0.0):.3g} only (at most {MEMORY_LR:.3g})")}
     return (mem if use else iid), record
+
+
+def _constrained_optimum(data: SpectralData, disc: str, mode, free: Optimum,
+                         memory: bool) -> Optimum:
+    """The constrained optimum, the better of the default starts' and the one started from
+    the unconstrained optimum: the boundary's likelihood has a second, degenerate optimum at
+    ε → 0 (a near unit root, λ → 0) that the default starts can fall into when the data
+    drift (three tracked drops, their release trimmed: ℓ −5142 there against −5235 from the
+    unconstrained optimum)."""
+    tries = [solve(data, disc, mode, True, memory=memory)]
+    if free.ok:
+        tries.append(solve(data, disc, mode, True, start=free.x, memory=memory))
+    return min(tries, key=lambda o: (not o.ok, o.nll if math.isfinite(o.nll) else math.inf))
 
 
 def _variance_check(data: SpectralData, values: dict, se: dict) -> dict:

@@ -179,8 +179,11 @@ def _burst_explanation(sims: Mapping, data: Mapping) -> str:
 def _initial_values_finding(sims: Mapping, data: Mapping, runs: int) -> str | None:
     """The initial-value test (Figure 10): z over the first L steps and after the transient."""
     tests = {n: d["initial_values"] for n, d in sims.items() if d.get("initial_values")}
+    skipped = {n: t["skipped"] for n, t in tests.items() if "skipped" in t}
+    tests = {n: t for n, t in tests.items() if "skipped" not in t}
+    untested = "".join(f" {n}: {why}." for n, why in skipped.items())
     if not tests:
-        return None
+        return f"Initial values (Figure 10):{untested}" if skipped else None
     t0 = next(iter(tests.values()))
     first = [t["first"] for t in tests.values()]
     after = [t["after"] for t in tests.values()]
@@ -206,4 +209,5 @@ def _initial_values_finding(sims: Mapping, data: Mapping, runs: int) -> str | No
         f"both): {verdict(first)}; the starts' exact effect on that mean, from the "
         f"recursion's deterministic response, is at most {max(shifts):.3g} (an expected |z| "
         f"of at most {max(exp_z, default=math.nan):.2f}). After the transient (steps L to "
-        f"2L − 1): max |z| = {max(w['z_max'] for w in after):.2f}, {verdict(after)}.")
+        f"2L − 1): max |z| = {max(w['z_max'] for w in after):.2f}, {verdict(after)}."
+        + untested)

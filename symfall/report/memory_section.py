@@ -12,6 +12,8 @@ from the stationary law (v0, v1 drawn from the mixture, then ceil(20/(1 − ρ))
 dropped, ρ^burn-in ≤ e⁻²⁰), all 2L steps long with L = ceil(5/(1 − ρ)) the transient (ρ the
 spectral radius).  The windows compared are the first L steps and the next L (after the
 transient); the streams are the report's ``initial_values`` (:data:`symfall.report.settings.STREAMS`).
+A recursion whose memory is longer than :data:`MAX_TRANSIENT_STEPS` (ρ within 5·10⁻⁵ of 1: a
+near unit root, as a fit to data that drift gives) is not tested: the record says so and why.
 Time in steps, velocities in the data's unit.
 """
 
@@ -26,13 +28,16 @@ from ..patterns.memory import (ar2_integrated_time, ar2_start_response, envelope
                                initial_value_test, sokal_integrated_time,
                                transient_length)
 
-__all__ = ["START_QUANTILES", "RUNS_PER_START", "correlation_time", "initial_value_comparison",
+__all__ = ["MAX_TRANSIENT_STEPS", "START_QUANTILES", "RUNS_PER_START", "correlation_time", "initial_value_comparison",
            "mixture_starts"]
 
 #: Quantiles of the mixture at which the started runs begin (v0 = v1), the support's ends included.
 START_QUANTILES = tuple(j / 8 for j in range(9))
 #: Runs from each start (the stationary group has as many runs as the started one).
 RUNS_PER_START = 32
+#: The longest transient L the initial-value test runs: its 2·9·32 runs of 2L steps are then
+#: 1.2·10⁸ samples (0.9 GiB, a few seconds); a longer memory is reported untested.
+MAX_TRANSIENT_STEPS = 100_000
 
 
 def correlation_time(traj, model: Any) -> dict:
@@ -81,6 +86,11 @@ def initial_value_comparison(model: Any, seed: int, index: tuple[int, ...],
     setup = setup_from_model(model)
     rho = setup.spectral_radius
     length = int(horizon) if horizon is not None else transient_length(rho)
+    if length > MAX_TRANSIENT_STEPS:
+        return {"spectral_radius": rho, "transient_steps": length,
+                "skipped": (f"not run: the recursion's memory, L = ceil(5/(1 − ρ)) = {length:.3g} "
+                            f"steps (ρ = {rho:.12g}), is longer than the {MAX_TRANSIENT_STEPS} "
+                            "steps the test runs; such a model is all but a unit root")}
     starts = [float(x) for x in (mixture_starts(model) if starts is None else starts)]
     started = np.vstack([
         simulate(model, steps=2 * length, trajectories=runs_per_start, v0=x, v1=x,

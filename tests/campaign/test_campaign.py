@@ -366,5 +366,4 @@ def test_campaign_html_renders_in_headless_chromium(done):
     assert page.failed == [] and seen["loaders"] == 0 and seen["tables"] == 2  # (no failed run)
     assert seen["title"] == "symfall campaign: test campaign"
     assert "Runs that failed or are not admissible" in seen["text"]
-    assert "ball3mm-80mM.csv\tinadmissible\tk2 = " in seen["text"] or \
-        "ball3mm-80mM.csv\tinadmissible\tomega2 = " in seen["text"], seen["text"]
+    assert "None: every run was fitted, matched and simulated." in seen["text"], seen["text"]

@@ -251,3 +251,29 @@ def test_the_intervals_cover_the_generating_values(noise, level):
             cover[key] += lo <= value <= (math.inf if hi is None else hi)
     print(f"coverage over 20 ({noise}, noise {level}):", cover)
     assert min(cover.values()) >= need, cover
+
+
+def test_the_boundarys_optimum_is_not_the_degenerate_unit_root():
+    """Three tracked drops, their release trimmed, lie outside the paper's region; the
+    constrained likelihood has a second optimum at ε → 0 (λ → 0, a near unit root of
+    variance 10¹⁶) into which the default starts fell (ℓ −5142).  The model is the better
+    optimum, started from the unconstrained one (ℓ −5235, ε 0.059 with λ near the data's):
+    no other start finds a lower ℓ on the boundary."""
+    from symfall.learning.estimators import spectral_of
+    from symfall.learning.likelihood import solve
+    from symfall.series import read_series
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "series" / "data" / "drops-ms.csv"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        series = read_series(path, trim="auto")
+        lik = _lik(_fit(series).model)
+    assert lik["at_boundary"]
+    v = lik["values"]
+    assert 0.02 < v["epsilon"] < 0.2 and abs(v["lam"] / v["lam_data"] - 1) < 0.25
+    assert v["gamma0"] < 100 * series.v.var()
+    data, _ = spectral_of(series, "velocity")
+    others = [solve(data, "paper", ("free", 0.0), True, start=x0)
+              for x0 in (None,)]
+    assert all(o.nll >= lik["nll"]["constrained"] - 1e-6 * abs(o.nll) for o in others)

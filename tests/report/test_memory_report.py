@@ -93,3 +93,22 @@ def test_the_findings_are_computed_from_the_numbers(short_report):
     assert iv2 != iv and bursts2 != bursts and tau2 != tau
     assert "9.99" in bursts2 and "77.7" in bursts2 and "9.25" in tau2 + bursts2
     assert "77.7" in tau2
+
+
+def test_a_near_unit_root_is_reported_untested_not_run_for_ever():
+    """A recursion with ρ within 5·10⁻⁵ of 1 needs L = ceil(5/(1 − ρ)) > 10⁵ steps: the
+    test is not run (a CI run once asked for 32 runs of 9·10¹³ steps) and says why; the
+    finding carries the reason; a memory just short of the cap is still tested."""
+    from symfall.report.findings import _initial_values_finding
+    from symfall.report.memory_section import MAX_TRANSIENT_STEPS
+
+    slow = _sim_models.make_model("uniform", omega2=1e-8, lam=1e-8)
+    iv = initial_value_comparison(slow, 2, (99,))
+    assert iv["transient_steps"] > MAX_TRANSIENT_STEPS and iv["spectral_radius"] < 1
+    assert set(iv) == {"spectral_radius", "transient_steps", "skipped"}
+    assert "not run" in iv["skipped"] and f"{MAX_TRANSIENT_STEPS}" in iv["skipped"]
+    line = _initial_values_finding({"m": {"initial_values": iv}}, {}, 2)
+    assert line.startswith("Initial values (Figure 10): m: not run")
+    tested = initial_value_comparison(slow, 2, (99,), horizon=MAX_TRANSIENT_STEPS // 10 ** 4,
+                                      runs_per_start=2)
+    assert "skipped" not in tested and "first" in tested

@@ -447,3 +447,40 @@ def test_bundles_hold_about_four_million_steps_and_keep_the_workers_balanced(mod
     assert sw.bundle_size(tasks(20, 10**5), nthreads=2, batch=7) == 7
     rows = sw.run_tasks(tasks(3, 100))
     assert [r["seed"] for r in rows] == [0, 1, 2] and {r["status"] for r in rows} == {"ok"}
+
+
+# ---- a model of the recursion's likelihood (the default fit) --------------------------------
+@pytest.fixture(scope="module")
+def likelihood_models(tmp_path_factory):
+    """A directory with a likelihood model (the default fit of a series of the recursion) and
+    its uniform mixture matched (``symfall match``)."""
+    from _recursions import _generating_model
+
+    d = tmp_path_factory.mktemp("likelihood")
+    (d / "lik.json").write_text(json.dumps(_generating_model("iid").to_dict()))
+    return d
+
+
+def test_a_likelihood_models_task_holds_its_epsilon_and_simulates_as_simulate(likelihood_models):
+    """The sweep simulates the model symfall fits by default: ε the likelihood's (held), k² its
+    variance identity's, the row the same numbers as ``symfall.simulate`` of that model; an
+    override of ω² keeps ε and takes k² from the identity at the new ω²; c and d, which the
+    recursion does not identify, are refused as overrides in the task's row."""
+    from symfall.model import load_model
+
+    model = load_model(likelihood_models / "lik.json")
+    doc = {"task": [{"model": "lik.json", "superposition": "model", "seed": 3, "steps": 4000}]}
+    (task,) = sw.parse_spec(doc, likelihood_models).tasks
+    row = sw.run_task(task)
+    assert row["status"] == "ok", row["error"]
+    assert row["epsilon"] == model.params["epsilon"] and row["epsilon_source"] == "likelihood"
+    assert row["k2"] == pytest.approx(model.mixture["k2"], rel=1e-9)
+    v = simulate(model, steps=4000, seed=3)
+    assert row["mean"] == pytest.approx(float(np.mean(v)), rel=1e-12)
+    moved = sw.run_task(sw.parse_spec({"task": [{**doc["task"][0], "omega2": 0.02}]},
+                                      likelihood_models).tasks[0])
+    assert moved["status"] == "ok" and moved["epsilon"] == model.params["epsilon"]
+    assert moved["k2"] != pytest.approx(row["k2"], rel=1e-3)
+    bad = sw.run_task(sw.parse_spec({"task": [{**doc["task"][0], "c": 1.0}]},
+                                    likelihood_models).tasks[0])
+    assert bad["status"] == "failed" and "does not identify c and d" in bad["error"]
