@@ -1,4 +1,4 @@
-"""Benchmark: how long after Ctrl-C (SIGINT) a command has ended, the README's "within a second".
+"""Benchmark: how long after Ctrl-C (SIGINT) a command has ended, docs/outputs.md's "within a second".
 
 The fault tests (tests/faults/test_faults_interrupt.py, test_faults_kernel.py) check that an
 interrupted command exits with status 130, one error line and nothing half-written, with a

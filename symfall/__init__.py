@@ -2,7 +2,8 @@
 
 A data-driven, symbolic, stochastic toolkit: learn a sparse quadric ADE from a velocity series
 (cvxpy), reformulate it by completing the square, solve the soft-Lasso ε equation (CasADi), and
-simulate the recursion (newmain) with generated C.  See README.md for a tour.
+simulate the recursion (newmain) with generated C.  See README.md, and the documentation site
+built from docs/, for a tour.
 
 The package is laid out by the method's stages, each importing only from those before it:
 :mod:`symfall.symbolic` → :mod:`symfall.series` → :mod:`symfall.model` → :mod:`symfall.learning`

@@ -44,8 +44,8 @@ SCHEMA = "symfall.campaign/1"
 
 #: The reading options a run may give, as ``symfall fit`` names them (read_series's keywords).
 READ_KEYS: tuple[str, ...] = (
-    "time_col", "velocity_col", "position_col", "group_col", "group", "fps", "scale", "trim",
-    "delimiter", "drop_nonfinite", "resample", "sign", "max_gap", "split_gaps")
+    "time_col", "velocity_col", "position_col", "group_col", "group", "fps", "scale", "mpp",
+    "trim", "delimiter", "drop_nonfinite", "resample", "sign", "max_gap", "split_gaps")
 _BOOL_KEYS = ("drop_nonfinite", "resample", "split_gaps")
 _TEXT_KEYS = ("time_col", "velocity_col", "position_col", "group_col", "group", "delimiter")
 
@@ -147,6 +147,8 @@ def _read_value(name: str, value, where: str):
         return value
     if name in ("fps", "max_gap"):
         return checked_positive(value, what, infinite=name == "max_gap")
+    if name == "mpp":  # trackpy's microns per pixel, read_series's mpp=
+        return checked_positive(value, what)
     if isinstance(value, str):
         checked_text(value, what)
     elif not is_finite_number(value):
@@ -171,10 +173,24 @@ def _setting(name: str, value, where: str):
     return n
 
 
+def _one_edit(a: str, b: str) -> bool:
+    """Whether ``a`` is ``b`` with one letter changed, added, dropped or two neighbours swapped
+    (``fsp`` for ``fps``: a misspelling too short for difflib's ratio to catch)."""
+    if a == b or abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1
+                                  and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
+    short, long_ = sorted((a, b), key=len)
+    return any(long_[:i] + long_[i + 1:] == short for i in range(len(long_)))
+
+
 def _condition(name: str, value, where: str):
     """A condition's value: a string, number or boolean (a TOML date as its ISO text)."""
     checked_name(name, f"{where}: the condition name {shown(name)}")
-    close = difflib.get_close_matches(name, _KNOWN, n=1, cutoff=0.8)
+    close = difflib.get_close_matches(name, _KNOWN, n=1, cutoff=0.8) or [
+        k for k in _KNOWN if len(name) > 2 and _one_edit(name.lower(), k)]
     if close and name not in _KNOWN:
         raise SymfallError(f"{where}: unknown key {shown(name)}: did you mean {close[0]!r}? (a "
                            "condition may not be named so like an option)")

@@ -67,6 +67,7 @@ def _fps_type(text: str) -> float:
 #: ``read_series`` keyword of each option :func:`add_input_arguments` adds (argparse ``dest``).
 _KEYWORDS = {"time_col": "time_col", "velocity_col": "velocity_col",
              "position_col": "position_col", "group": "group_col", "fps": "fps", "scale": "scale",
+             "mpp": "mpp",
              "trim": "trim", "delimiter": "delimiter", "drop_nonfinite": "drop_nonfinite",
              "no_resample": "resample", "max_gap": "max_gap", "split_gaps": "split_gaps",
              "sign": "sign"}
@@ -95,6 +96,9 @@ def _input_options() -> list[tuple[str, dict]]:
         ("--scale", dict(metavar="LENGTH", help=(
             "length of one position unit with its unit, e.g. 0.0125cm (one pixel is 0.0125 "
             "cm), 1mm, 2.5e-4m; the velocity is then in cm/s, mm/s, m/s"))),
+        ("--mpp", dict(metavar="MICRONS", help=(
+            "trackpy's microns per pixel (its mpp=): --scale in um, e.g. --mpp 125 is --scale "
+            "125um; positions from column 'y' unless --position-col names one"))),
         ("--trim", dict(metavar="auto|SECONDS", help=(
             "drop the start of each group: SECONDS, or auto (until the running median of the "
             "velocity enters its steady band; see docs/input-format.md)"))),
@@ -134,13 +138,18 @@ def read_options(args) -> dict:
     parsed arguments (checked here, before any file is read: a bad value is one
     ``symfall: error:`` line)."""
     from ..series.trimming import parse_trim
-    from ..series.units import parse_scale
+    from ..series.units import mpp_scale, parse_scale
 
     out = {}
     for dest, keyword in _KEYWORDS.items():
         if hasattr(args, dest):
             value = getattr(args, dest)
             out[keyword] = (not value) if dest == "no_resample" else value
+    mpp = out.pop("mpp", None)
+    if mpp is not None:  # trackpy's microns per pixel: the scale in um, positions from y
+        out["scale"] = mpp_scale(mpp, out.get("scale"))
+        if out.get("position_col") is None and out.get("velocity_col") is None:
+            out["position_col"] = "y"
     parse_scale(out.get("scale"))
     parse_trim(out.get("trim"))
     return out

@@ -67,17 +67,24 @@ def run(args) -> int:
         with CampaignFolder(args.output, keys=[r.key for r in spec.runs],
                             write=False) as folder:
             todo = len(pending_runs(spec, folder.records()))
-        print(f"{len(spec.runs)} runs: {len(spec.runs) - todo} done in {args.output}, "
+        print(f"{_runs(len(spec.runs))}: {len(spec.runs) - todo} done in {args.output}, "
               f"{todo} to run")
         return 0
     result = run_campaign(spec, args.output, scheduler=args.scheduler, workers=args.workers,
                           progress=not args.no_progress)
     if not args.no_progress:
-        print(f"symfall campaign: {result.total} runs, {result.ran} run now, "
-              f"{result.failed} failed, {result.inadmissible} not admissible "
+        earlier = result.skipped
+        print(f"symfall campaign: {_runs(result.total)}: {result.ran} made now"
+              + (f", {earlier} found done" if earlier else "")
+              + f"; {result.failed} failed, {result.inadmissible} not admissible "
               f"({result.wall_s:.1f} s); report {args.output}/campaign.html", file=sys.stderr)
     if result.failed or result.inadmissible:
         print(f"symfall: {result.failed + result.inadmissible} of {result.total} runs have no "
               f"fitted model (why: {args.output}/campaign.md, section 4)", file=sys.stderr)
         return 1
     return 0
+
+
+def _runs(n: int) -> str:
+    """``1 run``, ``2 runs``."""
+    return f"{n} run{'' if n == 1 else 's'}"

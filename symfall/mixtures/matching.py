@@ -68,7 +68,7 @@ def _rootfinder(family: str) -> ca.Function:
     standard units: parameters θ = m + σ ξ, where ξ solves E V(ξ) = 0, var V(ξ) = 1 [and
     (ξ_a + ξ_b)/2 = p with p = (h − m)/σ].  The residuals are the family's CasADi mean and
     variance expressions evaluated at ξ; solving at m = 0, σ = 1 avoids the cancellation that
-    E V(m + σξ) − m suffers when |m| ≫ σ.  p is empty for the uniform and Wigner families.
+    E V(m + σξ) − m suffers when abs(m) ≫ σ.  p is empty for the uniform and Wigner families.
     """
     e = family_expressions(family)
     k = len(e.params)
@@ -89,7 +89,7 @@ def _rootfinder(family: str) -> ca.Function:
 def _standard_problem(family: str, m: float, s: float, midpoint) -> tuple[list[float], list[float]]:
     """(ξ0, p): the neutral start and the rootfinder's parameter p = ((h − m)/σ) in standard units.
 
-    For the triangular family the midpoint h (velocity) is required and |m − h| ≤ σ/√2 (the mode
+    For the triangular family the midpoint h (velocity) is required and abs(m − h) ≤ σ/√2 (the mode
     in [a, b], docs/paper.md §5) is checked; for the others a midpoint is refused.
     """
     if family == "triangular":
@@ -157,11 +157,11 @@ def match_moments(family: str, mean: float, var: float, midpoint: float | None =
     ------
     SymfallError
         Unknown family, non-finite input, σ² ≤ 0, a missing (or superfluous) midpoint, a mode that
-        would fall outside [a, b] (|m − h| > σ/√2), or a failed solve; the message names it.
+        would fall outside [a, b] (abs(m − h) > σ/√2), or a failed solve; the message names it.
     InadmissibleError
         The request cannot be represented in double precision: rounding the parameters to doubles
-        could move σ² by more than 1 % (σ/|m| below ~1e-14), or the result misses the moments by
-        more than the attainable precision (see :func:`_check_moments`).  When σ/|m| is small
+        could move σ² by more than 1 % (σ/abs(m) below ~1e-14), or the result misses the moments by
+        more than the attainable precision (see :func:`_check_moments`).  When σ/abs(m) is small
         enough that only a precision worse than a relative 1e-9 is attainable, the result comes
         with a warning naming it.
     """
@@ -220,10 +220,10 @@ def _check_moments(family: str, dist, m: float, s: float, s2: float,
                    allowance: tuple[float, float]) -> None:
     """Guard: the solution reproduces the requested moments to the attainable precision.
 
-    Tolerances: 64 ulps (64 eps) of max(|m|, σ) for the mean, 64 eps σ² for the variance (the
+    Tolerances: 64 ulps (64 eps) of max(abs(m), σ) for the mean, 64 eps σ² for the variance (the
     standardised Newton solve stops at 1e-14), each plus 4 times the rounding allowance of the
     parameters.  A miss is an :class:`InadmissibleError`; a result within tolerance but worse than a
-    relative 1e-9 (|m| ≫ σ) is returned with a warning that names the precision reached.
+    relative 1e-9 (abs(m) ≫ σ) is returned with a warning that names the precision reached.
     """
     eps = np.finfo(float).eps
     dm, dv = abs(dist.mean - m), abs(dist.variance - s2)

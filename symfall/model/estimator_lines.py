@@ -8,15 +8,9 @@ import math
 from typing import Mapping
 
 from ..checks import is_finite_number
+from .headline import TITLE, headline_rows, text_table
 
 __all__ = ["estimator_lines", "interval_text"]
-
-#: The likelihood's quantities in the summary, with their labels and units ("v" the velocity).
-_ROWS = (("epsilon", "eps", ""), ("s", "omega2+eps*lam", "/step²"), ("omega2", "omega2", "/step²"),
-         ("k2", "k2", ""), ("lam", "lam", "/step"), ("lam_data", "lam (the data's)", "/step"),
-         ("noise_sigma", "noise sigma", "NOISE"),
-         ("sigma_u2", "sigma_u2", "v²"), ("phi1", "phi1", ""), ("phi2", "phi2", ""))
-
 
 _READ = {"velocity": "velocities", "position": "positions"}
 
@@ -36,31 +30,28 @@ def interval_text(iv) -> str:
     return f"[{_num(iv[0])}, {'∞' if iv[1] is None else _num(iv[1])}]"
 
 
-def _likelihood_lines(rec: Mapping, vunit: str, chosen: bool) -> list[str]:
+def _likelihood_lines(d: Mapping, rec: Mapping, chosen: bool) -> list[str]:
+    """The headline's table (:mod:`symfall.model.headline`), then φ1, φ2, how the motion was
+    read, the drive, the variance identity and the finding."""
     values, iv = rec.get("values") or {}, rec.get("intervals") or {}
-    und = set(rec.get("undetermined") or [])
-    noise_unit = vunit if rec.get("measurement") == "velocity" else vunit.split("/")[0]
-    cells = []
-    for key, label, unit in _ROWS:
-        if key not in values:
-            continue
-        unit = {"NOISE": noise_unit, "v²": f"({vunit})²"}.get(unit, unit)
-        flag = " (not determined)" if key in und else ""
-        cells.append(f"{label} = {_num(values[key])} {interval_text(iv.get(key))}"
-                     f"{(' ' + unit) if unit else ''}{flag}")
-    head = ("model      the recursion fitted by its likelihood (Whittle, the tracking noise in it; "
-            f"read as {_READ.get(rec.get('measurement'), '?')})" if chosen else
-            "beside     the recursion's likelihood (not the model: --estimator likelihood)")
-    lines = [head, *(f"           {c}" for c in cells)]
+    how = f"read as {_READ.get(rec.get('measurement'), '?')}"
+    head = (f"headline   {TITLE}: the recursion fitted by its likelihood (Whittle, the tracking "
+            f"noise in it; {how})" if chosen else
+            f"beside     the recursion's likelihood (not the model: --estimator likelihood; {how})")
+    lines = [head, *text_table(headline_rows(d), indent=" " * 11)]
+    phis = [f"{name} = {_num(values[key])} {interval_text(iv.get(key))}"
+            for key, name in (("phi1", "φ1"), ("phi2", "φ2")) if key in values]
+    if phis:
+        lines.append(f"           the AR(2) coefficients: {', '.join(phis)}")
     lines.append(f"           {rec.get('measurement_why')}")
     drive = rec.get("drive") or {}
     if drive.get("why"):
         lines.append(f"           drive: {drive['why']}"
-                     + (f" (kappa = {_num(values.get('kappa'))}, r = {_num(values.get('r'))})"
+                     + (f" (κ = {_num(values.get('kappa'))}, r = {_num(values.get('r'))})"
                         if drive.get("memory") else ""))
     check = rec.get("variance_identity") or {}
     if is_finite_number(check.get("ratio")):
-        lines.append(f"           variance identity: gamma(0) = {_num(check.get('gamma0'))} "
+        lines.append(f"           variance identity: γ(0) = {_num(check.get('gamma0'))} "
                      f"against the data's {_num(check.get('data'))} (ratio "
                      f"{_num(check.get('ratio'))})")
     if rec.get("finding"):
@@ -71,14 +62,15 @@ def _likelihood_lines(rec: Mapping, vunit: str, chosen: bool) -> list[str]:
 def _paper_lines(rec: Mapping, chosen: bool) -> list[str]:
     p, iv = rec.get("params") or {}, rec.get("intervals") or {}
     und = set(iv.get("undetermined") or [])
-    cells = [f"{k} = {_num(p.get(k))} {interval_text(iv.get(k))}"
+    cells = [f"{name} = {_num(p.get(k))} {interval_text(iv.get(k))}"
              + (" (not determined)" if k in und else "")
-             for k in ("omega2", "c", "d", "k2", "epsilon")]
+             for k, name in (("omega2", "ω²"), ("c", "c"), ("d", "d"), ("k2", "k²"),
+                             ("epsilon", "ε"))]
     adm = "admissible" if rec.get("admissible") else f"NOT admissible: {rec.get('reason')}"
-    head = ("model      the paper's estimator (ADE, E zeta = 0, the completed square, the "
-            "epsilon equation)" if chosen else
-            "beside     the paper's estimator (ADE, E zeta = 0, the completed square, the "
-            "epsilon equation; --estimator paper makes it the model)")
+    head = ("model      the paper's estimator (ADE, E ζ = 0, the completed square, the "
+            "ε equation)" if chosen else
+            "beside     the paper's estimator (ADE, E ζ = 0, the completed square, the "
+            "ε equation; --estimator paper makes it the model)")
     return [head, f"           {', '.join(cells[:3])}", f"           {', '.join(cells[3:])}; {adm}"]
 
 
@@ -87,14 +79,13 @@ def estimator_lines(d: Mapping) -> list[str]:
     est = d.get("estimators")
     if not isinstance(est, Mapping):
         return []
-    vunit = (d.get("data", {}).get("units") or {}).get("velocity", "?")
     chosen = d.get("estimator")
     lik, paper = est.get("likelihood"), est.get("paper")
     lines: list[str] = []
     if isinstance(lik, Mapping) and lik.get("error"):
         lines.append(f"beside     the recursion's likelihood could not be fitted: {lik['error']}")
     elif isinstance(lik, Mapping):
-        lines += _likelihood_lines(lik, vunit, chosen == "likelihood")
+        lines += _likelihood_lines(d, lik, chosen == "likelihood")
     if isinstance(paper, Mapping):
         lines += _paper_lines(paper, chosen == "paper")
     return lines
@@ -105,7 +96,7 @@ def noise_agreement(tn: Mapping) -> str | None:
     lik = tn.get("likelihood")
     if not isinstance(lik, Mapping) or not is_finite_number(lik.get("sigma")):
         return None
-    return (f"the likelihood's sigma = {_num(lik['sigma'])} ± {_num(lik.get('sigma_se'), 2)} "
+    return (f"the likelihood's σ = {_num(lik['sigma'])} ± {_num(lik.get('sigma_se'), 2)} "
             f"{lik.get('unit', '')} on the {_READ.get(lik.get('observed'), '?')}")
 
 

@@ -14,6 +14,7 @@ from typing import Mapping
 from ..checks import is_finite_number
 from ..symbolic.expressions import PAPER_TERMS, TERM_NAMES, paper_betas
 from .estimator_lines import estimator_lines, noise_agreement
+from .headline import what_would_determine
 
 __all__ = ["summary_text", "number_text", "paper_refit_line", "repr_text", "html_table"]
 
@@ -28,7 +29,7 @@ def summary_text(d: Mapping, path: str | None = None, unsimulable: str | None = 
              *_summary_noise(d.get("tracking_noise")),
              *_summary_params(d["params"], d["parts"], vunit),
              *(_coefficient_lines(((d.get("estimators") or {}).get("paper") or {}).get("intervals"))
-               if d.get("estimators") else _summary_intervals(d.get("intervals"), d["params"])),
+               if d.get("estimators") else _summary_intervals(d.get("intervals"), d["params"], d)),
              *_summary_diagnostics(d["diagnostics"]), *_summary_admissibility(d),
              *_summary_mixture(d)]
     if unsimulable is not None and d["admissible"]:
@@ -72,6 +73,7 @@ def _summary_source(d: Mapping, path: str | None) -> list[str]:
     if groups:
         src.append(f"{len(groups)} trajectories ({', '.join(map(str, groups))})")
     src.append(f"dt = {_num(data.get('dt'))} s")
+    src.append(f"velocities in {(data.get('units') or {}).get('velocity', '?')}")
     if data.get("resampled"):
         src.append("resampled onto the median step")
     if data.get("sign") == "flipped":
@@ -86,13 +88,13 @@ def _summary_fit(fit: Mapping) -> list[str]:
     """The ``fit`` lines: α (and its rule), the terms, the residual (1/2n)‖Θb‖², the support."""
     rule = f"  ({fit['alpha_rule']})" if fit.get("alpha_rule") else ""
     extras = [f"terms: {'paper (4)' if len(fit.get('terms', [])) == 4 else 'all nine'}",
-              f"residual (1/2n)|Theta b|^2 = {_num(fit.get('residual'))}"]
+              f"residual (1/2n)‖Θb‖² = {_num(fit.get('residual'))}"]
     if fit.get("standardize"):
         extras.append("standardized")
     if fit.get("debias"):
         extras.append("debiased")
     if fit.get("constraint", "none") != "none":
-        extras.append(f"constraint {fit['constraint']} (E Theta b = 0)")
+        extras.append(f"constraint {fit['constraint']} (E Θb = 0)")
     return [f"fit        alpha = {_num(fit['alpha'])}{rule}", "           " + ", ".join(extras),
             f"           support: {', '.join(fit.get('support') or []) or '(none)'}"]
 
@@ -164,10 +166,10 @@ def _chain_line(chain, label: str) -> list[str]:
 def _lines_params(params: Mapping, parts: Mapping, vunit: str, lam, om) -> list[str]:
     """The ``params`` and ``parts`` lines proper (see :func:`_summary_params`)."""
     return [
-        f"params     vbar = {_num(params.get('vbar'))} {vunit}, sigma2 = {_num(params.get('sigma2'))} ({vunit})², "
-        f"lam = {_num(lam)} /step ({_num(params.get('lam_per_s'))} /s)",
-        f"           omega2 = {_num(om)} /step² ({_num(params.get('omega2_per_s2'))} /s²), "
-        f"c = {_num(params.get('c'))} {vunit}, d = {_num(params.get('d'))}, k2 = {_num(params.get('k2'))}",
+        f"params     v̄ = {_num(params.get('vbar'))} {vunit}, σ² = {_num(params.get('sigma2'))} ({vunit})², "
+        f"λ = {_num(lam)} /step ({_num(params.get('lam_per_s'))} /s)",
+        f"           ω² = {_num(om)} /step² ({_num(params.get('omega2_per_s2'))} /s²), "
+        f"c = {_num(params.get('c'))} {vunit}, d = {_num(params.get('d'))}, k² = {_num(params.get('k2'))}",
         f"parts      threshold {_num(parts.get('threshold'))} {vunit}: w = {_num(parts.get('weight'), 4)}, "
         f"low (m1, var1) = ({_num(parts.get('m1'))}, {_num(parts.get('var1'))}), "
         f"high (m2, var2) = ({_num(parts.get('m2'))}, {_num(parts.get('var2'))})"]
@@ -211,15 +213,15 @@ def _summary_noise(tn) -> list[str]:
     share = f"; {_num(100 * share, 3)} % of the raw E v''²" if isinstance(share, float) else ""
     lik = noise_agreement(tn)
     return [f"noise      white tracking noise on the {where}, {tn.get('method')}: "
-            f"sigma = {_num(tn.get('sigma'), 4)}{pm} {tn.get('unit', '')}{share}; the moments are "
+            f"σ = {_num(tn.get('sigma'), 4)}{pm} {tn.get('unit', '')}{share}; the moments are "
             "corrected for it" + (f" (the model-free band estimate); {lik}" if lik else "")]
 
 
-_INTERVAL_KEYS = (("omega2", "omega2"), ("c", "c"), ("d", "d"), ("k2", "k2"), ("lam", "lam"),
-                  ("epsilon", "eps"))
+_INTERVAL_KEYS = (("omega2", "ω²"), ("c", "c"), ("d", "d"), ("k2", "k²"), ("lam", "λ"),
+                  ("epsilon", "ε"))
 
 
-def _summary_intervals(iv, params: Mapping) -> list[str]:
+def _summary_intervals(iv, params: Mapping, d: Mapping) -> list[str]:
     """The ``95%`` lines: each parameter's interval, and what the data do not determine."""
     if not isinstance(iv, Mapping):
         return []
@@ -231,11 +233,10 @@ def _summary_intervals(iv, params: Mapping) -> list[str]:
     lines = [f"95%        {', '.join(cells[:3])}", f"           {', '.join(cells[3:])}"
              f"  ({iv.get('replicates')} bootstrap replicates, the noise level's error included)"]
     lines += _coefficient_lines(iv)
-    und = iv.get("undetermined") or []
+    und = [dict(_INTERVAL_KEYS).get(k, k) for k in iv.get("undetermined") or []]
     if und:
         lines.append(f"NOT DETERMINED by these data: {', '.join(und)} (each 95% interval is wider "
-                     "than its value: give the tracking noise measured on a still ball, "
-                     "--tracking-noise LEVEL)")
+                     f"than its value: {what_would_determine(d.get('tracking_noise'))})")
     return lines
 
 
@@ -300,7 +301,7 @@ def _summary_mixture(d: Mapping) -> list[str]:
         f"mixture    {mix.get('family')} ({mix.get('source')}), w = {_num(mix.get('weight'), 4)}, "
         f"components {' '.join(desc)}",
         f"           mean = {_num(mix.get('mean'))}, variance = {_num(mix.get('variance'))}, "
-        f"k2 = {_num(mix.get('k2'))}",
+        f"k² = {_num(mix.get('k2'))}",
         *(_chain_line(mix.get("chain"), "noise") if mix.get("noise") == "markov" else []),
         *(_dwell_line(mix.get("chain"), "noise") if mix.get("noise") == "semi-markov" else []),
         *_summary_epsilon(mix.get("epsilon"), d.get("discretisation"))]

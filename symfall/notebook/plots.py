@@ -14,6 +14,7 @@ import textwrap
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..series.trajectory_style import trajectory_colours, trajectory_label, trajectory_word
 from ..symbolic.expressions import paper_betas
 
 __all__ = ["fit_figure"]
@@ -29,33 +30,22 @@ def _unit(model) -> str:
     return literal_label(unit) if unit and unit != "unknown" else "velocity units"
 
 
-def _colours(count: int) -> list:
-    """One distinct colour per trajectory (tab10, then tab20 and a continuous map beyond)."""
-    from matplotlib import colormaps
-
-    if count <= 10:
-        return [colormaps["tab10"](i) for i in range(count)]
-    if count <= 20:
-        return [colormaps["tab20"](i) for i in range(count)]
-    return [colormaps["viridis"](i / max(count - 1, 1)) for i in range(count)]
-
-
 def _draw_series(ax, series, unit: str) -> None:
     """v(t) of every trajectory, each its own line and colour (a legend up to 12 drops)."""
-    from ..series.text import literal_label
-
     segments = series.segments()
-    colours = _colours(len(segments))
+    colours = trajectory_colours(len(segments))
+    column = (series.columns or {}).get("group")
     for k, seg in enumerate(segments):
-        label = f"drop {literal_label(series.groups[k])}" if series.groups else "data"
+        label = trajectory_label(column, series.groups[k]) if series.groups else "data"
         ax.plot(series.t[seg], series.v[seg], lw=0.5, color=colours[k],
                 label=label if len(segments) <= 12 else None)
     if len(segments) <= 12:
         ax.legend(fontsize=7, loc="upper right", ncols=min(len(segments), 4))
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"v [{unit}]")
-    ax.set_title(f"data ({series.n} samples, {series.n_groups} trajector"
-                 f"{'y' if series.n_groups == 1 else 'ies'})", fontsize=9, loc="left")
+    word = trajectory_word(column if series.groups else None)
+    ax.set_title(f"data ({series.n} samples, {series.n_groups} {word}"
+                 f"{'' if series.n_groups == 1 else 's'})", fontsize=9, loc="left")
 
 
 def _draw_curve(ax, model, derivatives, unit: str) -> None:

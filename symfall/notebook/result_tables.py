@@ -1,27 +1,33 @@
 r"""``SoftLasso.summary()``: the fit as a table in the manner of statsmodels, and the pandas views.
 
 Blocks between rules of ``=``: the data and the fit (two columns of ``label: value``), the
-tracking-noise model, the coefficients b_j of the fitted terms with the paper's β
+headline (:mod:`symfall.model.headline`: the quantities the data determine, with their 95 %
+intervals, as ``symfall show`` and the report print them), the tracking-noise model, the coefficients b_j of the fitted terms with the paper's β
 (β9 v''² + β6 v''v − β3 v'' − β1 v = 0, model-equation, normalised β9 = 1) and their 95 %
 intervals, then the derived parameters v̄, σ², λ, ω², c, d, k², ε of (newmainresult) with their
 units and intervals; notes last (what the data do not determine among them).  :class:`Summary`
-holds it, with ``as_text()``, ``as_html()`` and a notebook display; pandas is imported only by
+holds it, with ``as_text()``, ``as_html()`` (the same blocks as HTML tables, one
+``<table class="simpletable">`` a block, as statsmodels writes them) and a notebook display; pandas is imported only by
 the views that return pandas objects (:func:`as_series`, :func:`as_frame`,
 :func:`velocity_frame`).
 """
 
 from __future__ import annotations
 
+import html
 import math
 import textwrap
-from typing import Mapping
+import unicodedata
+from typing import Mapping, NamedTuple
 
 from ..model import Model
+from ..model.headline import TITLE, headline_rows, what_would_determine
 from ..model.summary import number_text
 from ..series.trimming import trim_line
 from ..symbolic.expressions import PAPER_TERMS, PAPER_TERM_SIGNS
 
-__all__ = ["WIDTH", "PARAMETER_NAMES", "Summary", "summary_table", "as_series", "as_frame",
+__all__ = ["WIDTH", "PARAMETER_NAMES", "Summary", "summary_table", "summary_html", "as_series",
+           "as_frame",
            "velocity_frame", "estimator_html"]
 
 #: Width of the table in characters.
@@ -31,22 +37,54 @@ _BETA_OF_TERM = {term: beta for beta, term in PAPER_TERMS.items()}
 _PARAMETERS = (("vbar", "v̄", "{v}"), ("sigma2", "σ²", "({v})²"), ("lam", "λ", "1/step"),
                ("omega2", "ω²", "1/step²"), ("c", "c", "{v}"), ("d", "d", "1"),
                ("k2", "k²", "1"), ("epsilon", "ε", "1"))
+_SYMBOLS = {key: symbol for key, symbol, _ in _PARAMETERS}
+_READ = {"velocity": "velocities", "position": "positions"}
 #: The parameters of ``params_`` (model file ``params``), in order.
 PARAMETER_NAMES: tuple[str, ...] = tuple(p[0] for p in _PARAMETERS)
 
 
-def _pairs(left: list[tuple[str, str]], right: list[tuple[str, str]]) -> list[str]:
+class _Pairs(NamedTuple):
+    """A block of two columns of ``label: value`` pairs (statsmodels' top table)."""
+
+    left: list
+    right: list
+
+
+class _Table(NamedTuple):
+    """A block of a header row, rows of cells (``widths``: each column's text width, the first
+    left-aligned, the others right-aligned), an optional caption and lines under it."""
+
+    header: list
+    rows: list
+    widths: tuple
+    caption: str = ""
+    after: tuple = ()
+
+
+def _pairs_text(block: _Pairs) -> list[str]:
     """Two columns of ``label: value`` lines, values right-aligned in each half."""
     half = WIDTH // 2
     lines = []
-    for (la, va), (lb, vb) in zip(left, right):
+    for (la, va), (lb, vb) in zip(block.left, block.right):
         a = f"{la + ':':<18}{va:>{half - 20}}  "
         b = f"{lb + ':':<18}{vb:>{WIDTH - half - 18}}"
         lines.append(a + b)
     return lines
 
 
-def _header(model: Model, series) -> list[str]:
+def _table_text(block: _Table) -> list[str]:
+    def pad(text: str, width: int, left: bool) -> str:
+        fill = " " * max(0, width - sum(not unicodedata.combining(ch) for ch in text))
+        return text + fill if left else fill + text
+
+    def line(cells) -> str:
+        return "".join(pad(c, w, i == 0) for i, (c, w) in enumerate(zip(cells, block.widths)))
+
+    return [*([block.caption] if block.caption else []), line(block.header), "-" * WIDTH,
+            *map(line, block.rows), *block.after]
+
+
+def _header(model: Model, series) -> _Pairs:
     """The data and fit block."""
     fit, data = model.fit, model.data
     source = data.get("path") or (data.get("input") or {}).get("source") or "arrays"
@@ -64,7 +102,27 @@ def _header(model: Model, series) -> list[str]:
               + (f" ({rule.split(':')[0][:10]})" if rule else "")),
              ("Residual", number_text(fit.get("residual"), 4)),
              ("Admissible", "yes" if model.admissible else "NO")]
-    return _pairs(left, right)
+    return _Pairs(left, right)
+
+
+def _headline(model: Model) -> _Table | None:
+    """The headline (:mod:`symfall.model.headline`): the quantities the data determine, with
+    their 95 % intervals; a long reason for one that is not determined goes under the table."""
+    rows = headline_rows(model.to_dict())
+    if not rows:
+        return None
+    cells, after = [], []
+    for row in rows:
+        det = row.determined
+        if len(det) > 9:
+            after.append(textwrap.fill(f"† {row.symbol}: not determined: "
+                                       f"{det.split(': ', 1)[-1]}", WIDTH,
+                                       subsequent_indent="  "))
+            det = "no †"
+        cells.append([row.symbol, row.estimate, row.interval, det])
+    return _Table(["quantity", "estimate", "95 % interval", "determined"], cells,
+                  (26, 12, 26, 14), caption=f"{TITLE} (the recursion's likelihood)",
+                  after=tuple(after))
 
 
 def _interval(rows: Mapping | None, name: str) -> tuple[str, str, str]:
@@ -75,48 +133,46 @@ def _interval(rows: Mapping | None, name: str) -> tuple[str, str, str]:
     return number_text(r["lo"], 5), number_text(r["hi"], 5), number_text(r["se"], 4)
 
 
-def _coefficients(model: Model, rows: Mapping | None) -> list[str]:
+def _coefficients(model: Model, rows: Mapping | None) -> _Table:
     """The coefficient block: term, b_j, the paper's β it gives (β = ±b_j) and β's intervals."""
     refit = model.diagnostics.get("paper_refit")
     coefs = model.fit["coefficients"]
     source = refit["coefficients"] if refit else coefs  # where the β and parameters come from
-    out = [f"{'term':<10}{'coef':>12}{'beta':>6}{'value':>14}{'[0.025':>12}{'0.975]':>12}"
-           f"{'s.e.':>12}", "-" * WIDTH]
+    out = []
     for term in model.fit["terms"]:
         beta = _BETA_OF_TERM.get(term)
         sign = PAPER_TERM_SIGNS.get(beta, 1.0)
         fixed = " (fixed)" if beta == "beta9" else ""
         value = number_text(sign * source.get(term, 0.0), 6) if beta else ""
         lo, hi, se = _interval(rows, beta) if beta else ("", "", "")  # intervals of β
-        out.append(f"{term:<10}{number_text(coefs[term], 6):>12}"
-                   f"{(beta or '').replace('beta', 'β'):>6}{value + fixed:>14}"
-                   f"{lo:>12}{hi:>12}{se:>12}")
-    if refit:
-        out.append("(β, its intervals and the parameters below: the least-squares refit on the "
-                   "paper's four terms)")
-    return out
+        out.append([term, number_text(coefs[term], 6), (beta or "").replace("beta", "β"),
+                    value + fixed, lo, hi, se])
+    after = (("(β, its intervals and the parameters below: the least-squares refit on the "
+              "paper's four terms)",) if refit else ())
+    return _Table(["term", "coef", "beta", "value", "[0.025", "0.975]", "s.e."], out,
+                  (10, 12, 6, 14, 12, 12, 12), after=after)
 
 
-def _parameters(model: Model, rows: Mapping | None) -> list[str]:
+def _parameters(model: Model, rows: Mapping | None) -> _Table:
     """The parameter block: name, symbol, value, unit, and the intervals of ω², c, d."""
     unit = str((model.data.get("units") or {}).get("velocity") or "unknown")
-    out = [f"{'parameter':<10}{'symbol':>7}{'value':>13}{'unit':>12}{'[0.025':>12}"
-           f"{'0.975]':>12}{'s.e.':>12}", "-" * WIDTH]
+    out = []
     for key, symbol, u in _PARAMETERS:
         lo, hi, se = _interval(rows, key)
-        out.append(f"{key:<10}{symbol:>7}{number_text(model.params.get(key), 6):>13}"
-                   f"{u.format(v=unit):>12}{lo:>12}{hi:>12}{se:>12}")
+        out.append([key, symbol, number_text(model.params.get(key), 6), u.format(v=unit),
+                    lo, hi, se])
     per_s = model.params.get("lam_per_s"), model.params.get("omega2_per_s2")
-    out.append(f"{'':<18}(λ = {number_text(per_s[0], 5)} /s, ω² = {number_text(per_s[1], 5)} "
-               "/s²)")
-    return out
+    after = (f"{'':<18}(λ = {number_text(per_s[0], 5)} /s, ω² = {number_text(per_s[1], 5)} "
+             "/s²)",)
+    return _Table(["parameter", "symbol", "value", "unit", "[0.025", "0.975]", "s.e."], out,
+                  (10, 7, 13, 12, 12, 12, 12), after=after)
 
 
-def _noise(model: Model) -> list[str]:
+def _noise(model: Model) -> _Pairs | None:
     """The tracking-noise block: where the noise enters, its level and s.e., its share of E v''²."""
     tn = model.extra.get("tracking_noise") or {}
     if not tn:
-        return []
+        return None
     level = f"{number_text(tn.get('sigma'), 4)} {tn.get('unit', '')}".strip()
     if tn.get("method") == "estimated":
         level += f" ± {number_text(tn.get('sigma_se'), 3)}"
@@ -126,18 +182,18 @@ def _noise(model: Model) -> list[str]:
             ("Noise level σ", level)]
     right = [("Share of E v''²", "-" if share is None else f"{100 * share:.0f} %"),
              ("Model", "white, Gaussian")]
-    return _pairs(left, right)
+    return _Pairs(left, right)
 
 
 def _notes(model: Model) -> list[str]:
-    """Numbered notes: normalisation, intervals' method, what is undetermined, non-stationarity,
-    inadmissibility."""
+    """The notes (numbered when shown): normalisation, intervals' method, what is
+    undetermined, non-stationarity, inadmissibility."""
     notes = ["The equation is normalised by β9 = 1 (the ddv^2 coefficient)."]
     iv = model.extra.get("intervals")
     lik = (model.extra.get("estimators") or {}).get("likelihood") or {}
     if model.extra.get("estimator") == "likelihood":
         notes.append("The parameters are the recursion's, fitted by its likelihood with the "
-                     f"tracking noise in it (read as {lik.get('measurement')}s: "
+                     f"tracking noise in it (read as {_READ.get(lik.get('measurement'), '?')}: "
                      f"{lik.get('measurement_why')}); the coefficients are the paper's ADE "
                      "fit's, beside it.")
         if lik.get("finding"):
@@ -147,13 +203,13 @@ def _notes(model: Model) -> list[str]:
                f"seed {iv.get('seed', 0)}" if iv.get("replicates") else "")
         notes.append(f"Intervals: {iv['method']}{how}.")
         if iv.get("undetermined"):
-            notes.append("NOT DETERMINED by these data: " + ", ".join(iv["undetermined"])
-                         + (" (omega2 lies on the boundary of the paper's admissible region: "
-                            "only omega2*k is determined; c and d are the paper's ADE's alone)"
+            notes.append("NOT DETERMINED by these data: " + ", ".join(
+                _SYMBOLS.get(k, k) for k in iv["undetermined"])
+                         + (" (ω² lies on the boundary of the paper's admissible region: "
+                            "only ω²k is determined; c and d are the paper's ADE's alone)"
                             if iv.get("at_boundary") else
-                            " (each interval is wider than the value: a longer series, or the "
-                            "tracking noise's level measured on a still ball, --tracking-noise, "
-                            "would narrow them; or take the intervals as the answer)") + ".")
+                            " (each interval is wider than the value: " + what_would_determine(
+                                model.extra.get("tracking_noise"), python=True) + ")") + ".")
     trim = (model.data.get("input") or {}).get("trim")
     if trim:
         notes.append(trim_line(trim) + ".")
@@ -165,12 +221,11 @@ def _notes(model: Model) -> list[str]:
                      f"assumes a stationary regime; {advice}.")
     if not model.admissible:
         notes.append(f"Not admissible: {model.reason}.")
-    return [textwrap.fill(f"[{i}] {text}", WIDTH, subsequent_indent="    ")
-            for i, text in enumerate(notes, 1)]
+    return notes
 
 
-def summary_table(model: Model, series) -> str:
-    """The text of :meth:`symfall.SoftLasso.summary` (the intervals are the model's own)."""
+def _blocks(model: Model, series) -> tuple[list, list[str]]:
+    """The summary's blocks, in order, and its notes (the one source of the text and HTML)."""
     from ..learning.intervals import rows as interval_rows
 
     rows = interval_rows(model.extra.get("intervals"), model.params)
@@ -178,17 +233,54 @@ def summary_table(model: Model, series) -> str:
     if isinstance(paper, Mapping) and paper.get("intervals"):  # the coefficients' β are the ADE's
         paper_rows = interval_rows(paper["intervals"], paper.get("params") or {})
         rows = {**rows, **{k: v for k, v in paper_rows.items() if k.startswith("beta")}}
+    blocks = [_header(model, series), _headline(model), _noise(model),
+              _coefficients(model, rows), _parameters(model, rows)]
+    return [b for b in blocks if b is not None], _notes(model)
+
+
+def summary_table(model: Model, series) -> str:
+    """The text of :meth:`symfall.SoftLasso.summary` (the intervals are the model's own)."""
+    blocks, notes = _blocks(model, series)
     rule = "=" * WIDTH
-    noise = _noise(model)
-    lines = ["SoftLasso results".center(WIDTH).rstrip(), rule, *_header(model, series), rule,
-             *([*noise, rule] if noise else []), *_coefficients(model, rows), rule,
-             *_parameters(model, rows), rule, *_notes(model)]
+    lines = ["SoftLasso results".center(WIDTH).rstrip(), rule]
+    for block in blocks:
+        lines += [*(_pairs_text(block) if isinstance(block, _Pairs) else _table_text(block)),
+                  rule]
+    lines += [textwrap.fill(f"[{i}] {text}", WIDTH, subsequent_indent="    ")
+              for i, text in enumerate(notes, 1)]
     return "\n".join(line.rstrip() for block in lines for line in block.splitlines())
+
+
+def _html_block(block) -> str:
+    """One block as statsmodels' ``SimpleTable.as_html()`` writes it: a ``simpletable``."""
+    esc = html.escape
+    if isinstance(block, _Pairs):
+        body = "".join(f"<tr><th>{esc(la)}:</th><td>{esc(va)}</td><th>{esc(lb)}:</th>"
+                       f"<td>{esc(vb)}</td></tr>"
+                       for (la, va), (lb, vb) in zip(block.left, block.right))
+        return f'<table class="simpletable">{body}</table>'
+    caption = f"<caption>{esc(block.caption)}</caption>" if block.caption else ""
+    head = "<tr>" + "".join(f"<th>{esc(c)}</th>" for c in block.header) + "</tr>"
+    body = "".join("<tr>" + f"<th>{esc(first)}</th>" + "".join(f"<td>{esc(c)}</td>" for c in rest)
+                   + "</tr>" for first, *rest in block.rows)
+    after = "".join(f"<p>{esc(text.strip())}</p>" for text in block.after)
+    return f'<table class="simpletable">{caption}{head}{body}</table>{after}'
+
+
+def summary_html(model: Model, series) -> str:
+    """:meth:`Summary.as_html`: the summary's blocks as HTML tables, its notes as paragraphs,
+    every text escaped."""
+    blocks, notes = _blocks(model, series)
+    tables = "\n".join(_html_block(b) for b in blocks)
+    items = "".join(f"<br/>[{i}] {html.escape(text)}" for i, text in enumerate(notes, 1))
+    return (f'<div class="symfall-summary"><h4>SoftLasso results</h4>\n{tables}\n'
+            f"<p>Notes:{items}</p></div>")
 
 
 class Summary:
     """A fit's summary: ``str()``/``as_text()`` the table, ``as_html()`` (and a notebook's
-    display) the same table as HTML, every text escaped."""
+    display) the same blocks as HTML tables in the manner of statsmodels' ``Summary``
+    (``<table class="simpletable">`` a block), every text escaped."""
 
     def __init__(self, model: Model, series):
         self.model, self.series = model, series
@@ -203,10 +295,7 @@ class Summary:
         return self.as_text()
 
     def as_html(self) -> str:
-        import html
-
-        return ('<pre class="symfall-summary" style="font-family: monospace">'
-                + html.escape(self.as_text()) + "</pre>")
+        return summary_html(self.model, self.series)
 
     def _repr_html_(self) -> str:
         return self.as_html()
@@ -221,9 +310,13 @@ def _pandas(what: str):
 
 
 def as_series(values: Mapping, name: str):
-    """A pandas Series of ``values`` (a dict when pandas is not installed)."""
+    """A pandas Series of float ``values``, NaN for a value the fit has none of (a dict when
+    pandas is not installed, None kept)."""
     pd = _pandas(name)
-    return dict(values) if pd is None else pd.Series(dict(values), name=name, dtype=object)
+    if pd is None:
+        return dict(values)
+    floats = {k: math.nan if v is None else float(v) for k, v in values.items()}
+    return pd.Series(floats, name=name, dtype="float64")
 
 
 def as_frame(intervals: Mapping):
@@ -251,8 +344,6 @@ def velocity_frame(series):
 
 def estimator_html(est) -> str:
     """A SoftLasso in a notebook: its repr, and its summary once fitted."""
-    import html
-
     head = f"<p><code>{html.escape(repr(est))}</code></p>"
     if "model_" not in est.__dict__:
         return head + "<p>not fitted</p>"

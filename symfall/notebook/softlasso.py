@@ -61,13 +61,14 @@ class SoftLasso:
         (the paper's four terms by least squares with E ζ = 0, the tracking noise estimated
         from the series, 200 bootstrap replicates of the intervals, seed 0).
 
-    Attributes (after :meth:`fit`)
-    ------------------------------
+    Attributes
+    ----------
     coef_ : dict
         Coefficient b_j of each fitted term in Σ b_j θ_j = 0 (β9 = b(``ddv^2``) = 1).
     params_ : pandas.Series
         v̄ [velocity], σ² [velocity²], λ [1/step], ω² [1/step²], c [velocity], d [1], k² [1],
-        ε [1] (None when the fit is not admissible); a dict without pandas.
+        ε [1], of dtype float64 (NaN for a parameter the fit has none of, as c and d on the
+        admissible boundary); a dict (None for those) without pandas.
     intervals_ : dict or None
         The model file's ``intervals`` (95 %, carrying the noise level's uncertainty).
     tracking_noise_ : dict
@@ -200,7 +201,7 @@ class SoftLasso:
 
     @property
     def params_(self):
-        """The parameters as a pandas Series (a dict when pandas is not installed)."""
+        """The parameters as a float pandas Series (a dict when pandas is not installed)."""
         self._check_fitted("params_")
         from .result_tables import PARAMETER_NAMES, as_series
 
@@ -372,22 +373,16 @@ def _check_replaceable(path: Path, overwrite: bool) -> None:
 
 
 def _reading(reading: dict) -> dict:
-    """The reading options (:data:`~symfall.learning.options.READING_OPTIONS`), trackpy's
-    ``mpp`` (microns per pixel) as ``scale`` in µm; an unknown name is refused."""
+    """The reading options (:data:`~symfall.learning.options.READING_OPTIONS` and trackpy's
+    ``mpp``, microns per pixel); an unknown name is refused."""
     reading = dict(reading)
     mpp = reading.pop("mpp", None)
     unknown = sorted(set(reading) - set(READING_OPTIONS))
     if unknown:
         raise SymfallError(f"fit: unknown reading option {unknown[0]!r}; the reading options are "
                            f"{', '.join(READING_OPTIONS + ('mpp',))}")
-    if mpp is not None:
-        if reading.get("scale") is not None:
-            raise SymfallError("give mpp (microns per pixel) or scale, not both")
-        if isinstance(mpp, bool) or not isinstance(mpp, (int, float)) or not mpp > 0:
-            raise SymfallError(f"mpp must be a number of microns per pixel > 0, got {mpp!r}")
-        reading["scale"] = f"{float(mpp)!r}um"
-        if reading.get("velocity_col") is None and reading.get("position_col") is None:
-            reading["position_col"] = "y"
+    if mpp is not None:  # read by the one reading door (symfall.series.frames.series_for_fit)
+        reading["mpp"] = mpp
     return reading
 
 

@@ -45,8 +45,9 @@ def figure_bursts(bursts: Mapping, unit: str) -> Figure:
     for ax, key in zip(left, ("data", "iid", "markov")):
         v = np.asarray(stretch[key], dtype=float)
         t = np.arange(v.size) * float(stretch["dt"])
-        ax.plot(t, v, lw=0.6, color=_COLOURS[key])
-        ax.axhline(thr, color=_RED, lw=0.8, ls="--")
+        ax.plot(t, v, lw=0.6, color=_COLOURS[key], label=labels[key])
+        ax.axhline(thr, color=_RED, lw=0.8, ls="--", label=f"split threshold {thr:.3g} {unit}")
+        ax.legend(fontsize=6, loc="upper right")
         ax.set_ylabel(f"v [{unit}]", fontsize=8)
         ax.set_title(labels[key], fontsize=8, loc="left")
         ax.tick_params(labelsize=7)

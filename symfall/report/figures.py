@@ -39,25 +39,14 @@ from matplotlib.figure import Figure
 
 from ..errors import SymfallError
 from ..series.text import literal_label
+from ..series.trajectory_style import trajectory_colours, trajectory_label
 from .figure_layout import frame
 from .settings import stream
 
-__all__ = [
-    "FAMILY_LABELS",
-    "SIMULATION_FIGURES",
-    "mixture_label",
-    "velocity_unit",
-    "squared_unit",
-    "series_for_model",
-    "series_segments",
-    "figure_series",
-    "figure_scatter",
-    "figure_histogram",
-    "figure_simulations",
-    "figure_initial_values",
-    "figure_long_time",
-    "figure_patterns",
-]
+__all__ = ["FAMILY_LABELS", "SIMULATION_FIGURES", "mixture_label", "velocity_unit", "squared_unit",
+           "series_for_model", "series_segments", "figure_series", "figure_scatter",
+           "figure_histogram", "figure_simulations", "figure_initial_values", "figure_long_time",
+           "figure_patterns"]
 
 #: The paper's symbols of the superpositions.
 FAMILY_LABELS: dict[str, str] = {"wigner": "F_W2", "uniform": "F_u2", "triangular": "F_t2"}
@@ -75,9 +64,6 @@ SIMULATION_FIGURES: tuple[tuple[int, str, str], ...] = (
 _DPI = 96  # (a lighter resolution: a quarter fewer pixels to draw and compress than 110)
 _BLUE, _RED, _GREY = "#1f5fa8", "#c0392b", "#7f7f7f"
 _FAMILY_COLOURS = {"wigner": "#1f77b4", "uniform": "#2ca02c", "triangular": "#d62728"}
-#: Lines of their own colour (Figure 1's groups, 12's simulations): no red, the data's colour.
-_LINE_COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#17becf", "#bcbd22", "#e377c2",
-                 "#7f7f7f", "#ff7f0e", "#393b79")
 _LEGEND_GROUPS = 10  # Figure 1's lower panel names the first ten groups in its legend
 
 
@@ -192,18 +178,23 @@ def figure_series(series, model, zoom_s: float = 60.0) -> Figure:
     fig = frame(8.0, 4.6, _DPI, top=0.3, hspace=0.5)
     top, bottom = fig.subplots(2, 1)
     t_all, v_all = _end_to_end(segments, series.dt)
-    top.plot(t_all, v_all, lw=0.4, color=_BLUE)
+    colours = trajectory_colours(len(segments))  # one look a trajectory (inspect, plot(), here)
     if several:
-        for t0 in t_all[np.isnan(v_all)]:
+        ends = np.flatnonzero(np.isnan(v_all))
+        for k, piece in enumerate(np.split(np.arange(t_all.size), ends)):
+            piece = piece[np.isfinite(v_all[piece])]
+            top.plot(t_all[piece], v_all[piece], lw=0.4, color=colours[k])
+        for t0 in t_all[ends]:
             top.axvline(t0, color=_GREY, lw=0.6, ls=":")
-    column = literal_label((series.columns or {}).get("group") or "group")  # "drop 1", …
-    names = [literal_label(g) for g in series.groups] or [str(k + 1)
-                                                          for k in range(len(segments))]
+    else:
+        top.plot(t_all, v_all, lw=0.4, color=colours[0], label="data")
+    column = (series.columns or {}).get("group")  # legend: "drop 1", "particle 0"
+    names = list(series.groups) or [str(k + 1) for k in range(len(segments))]
     for k, (t, v) in enumerate(segments):
         sel = t <= zoom_s
-        bottom.plot(t[sel], v[sel], lw=0.8,
-                    label=f"{column} {names[k]}" if several and k < _LEGEND_GROUPS else None,
-                    color=_BLUE if not several else _LINE_COLOURS[k % len(_LINE_COLOURS)])
+        bottom.plot(t[sel], v[sel], lw=0.8, color=colours[k],
+                    label=trajectory_label(column, names[k])
+                    if several and k < _LEGEND_GROUPS else None)
     for ax in (top, bottom):
         if thr is not None:
             ax.axhline(thr, color=_RED, lw=0.8, ls="--", label=f"split threshold {thr:.3g} {unit}")
@@ -245,7 +236,7 @@ def figure_scatter(series, model, max_points: int = 20000, seed: int = 0, *,
     unit = velocity_unit(model)
     rng = np.random.Generator(np.random.PCG64(stream(seed, "scatter")))
     idx = np.arange(d.n) if d.n <= max_points else rng.choice(d.n, max_points, replace=False)
-    fig = frame(6.4, 4.4, _DPI, top=0.3)
+    fig = frame(6.4, 4.4, _DPI, top=0.5)  # (a title of two lines: it fits the width)
     ax = fig.subplots()
     ax.scatter(d.ddv[idx], d.v[idx], s=2, color=_GREY, alpha=0.35, lw=0, label="data")
     lo, hi = np.quantile(d.ddv, [0.002, 0.998])
@@ -261,7 +252,7 @@ def figure_scatter(series, model, max_points: int = 20000, seed: int = 0, *,
     ax.set_ylim(vlo - pad, vhi + pad)
     ax.set_xlabel(f"v'' [{unit} per step²]")
     ax.set_ylabel(f"v [{unit}]")
-    ax.set_title("Figure 2. The data of (v, v'') and the fitted ADE "
+    ax.set_title("Figure 2. The data of (v, v'') and the fitted ADE\n"
                  f"(β9 = {b['beta9']:.3g}, β6 = {b['beta6']:.3g}, β3 = {b['beta3']:.3g}, "
                  f"β1 = {b['beta1']:.3g})", fontsize=9)
     ax.legend(loc="upper right", fontsize=8)
@@ -333,9 +324,11 @@ def figure_simulations(model, figure: int, seed: int, steps: int = 2000, runs: i
     fig = frame(9.0, 5.4, _DPI, top=0.5, wspace=0.05, hspace=0.15)
     axes = fig.subplots(2, 2, sharex=True, sharey=True).ravel()
     for ax, row in zip(axes, traj):
-        ax.plot(np.arange(steps), row, lw=0.5, color=_BLUE)
+        ax.plot(np.arange(steps), row, lw=0.5, color=_BLUE, label="simulated v")
         if thr is not None:
-            ax.axhline(thr, color=_RED, lw=0.7, ls="--")
+            ax.axhline(thr, color=_RED, lw=0.7, ls="--",
+                       label=f"the parts' split threshold {thr:.3g} {unit}")
+    axes[0].legend(loc="upper right", fontsize=7)
     for ax in axes[2:]:
         ax.set_xlabel("step n")
     for ax in axes[::2]:
@@ -375,10 +368,12 @@ def figure_initial_values(model, seed: int, steps: int = 1000, count: int = 9) -
     for j, (ax, x0) in enumerate(zip(axes, starts)):
         row = simulate(model, steps=steps, seed=stream(seed, "figure", 10, j), v0=float(x0),
                        v1=float(x0))
-        ax.plot(np.arange(steps + 2), np.concatenate([[x0, x0], row]), lw=0.5, color=_BLUE)
-        ax.plot([0, 1], [x0, x0], "o", color=_RED, ms=3)
+        ax.plot(np.arange(steps + 2), np.concatenate([[x0, x0], row]), lw=0.5, color=_BLUE,
+                label="simulated v")
+        ax.plot([0, 1], [x0, x0], "o", color=_RED, ms=3, label="v0 = v1, the start")
         ax.text(0.98, 0.95, f"v0 = v1 = {x0:.3g}", transform=ax.transAxes, ha="right",
                 va="top", fontsize=7)
+    axes[0].legend(loc="lower right", fontsize=6)
     for ax in axes[6:]:
         ax.set_xlabel("step n")
     for ax in axes[::3]:
@@ -407,12 +402,15 @@ def figure_long_time(model, seed: int, steps: int = 6500, windows: int = 9) -> F
             ax.set_visible(False)
             continue
         n = np.arange(edges[k], edges[k + 1])
-        ax.plot(n, row[n], lw=0.5, color=_BLUE)
+        ax.plot(n, row[n], lw=0.5, color=_BLUE, label="simulated v (one run)" if k == 0 else None)
         ax.set_xlim(n[0], n[-1])
         ax.tick_params(labelsize=7)
     for ax in axes[::side]:
         ax.set_ylabel(f"v [{unit}]")
+    for ax in axes[windows - side:windows]:
+        ax.set_xlabel("step n", fontsize=8)
     _panel_letters(axes[:windows])
+    axes[0].legend(loc="upper right", fontsize=6)
     fig.suptitle(f"Figure 11. One run of {steps} iterations in {windows} windows, "
                  f"{mixture_label(mix)}", fontsize=9)
     return fig
@@ -468,9 +466,8 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
     axes[0].legend(fontsize=7)
     ax = axes[6]
     lags = np.arange(len(data_stats["acf"]))
-    for k, n in enumerate(names):
-        ax.plot(lags, simulations[n]["acf"], lw=0.8, marker=".", ms=3, label=n,
-                color=_LINE_COLOURS[k % len(_LINE_COLOURS)])
+    for n, colour in zip(names, trajectory_colours(len(names))):  # (no red: the data's)
+        ax.plot(lags, simulations[n]["acf"], lw=0.8, marker=".", ms=3, label=n, color=colour)
     ax.plot(lags, data_stats["acf"], color=_RED, lw=1.6, ls="--", label="data")
     ax.set_xlabel("lag [steps]")
     ax.set_title("autocorrelation", fontsize=8)
@@ -478,16 +475,18 @@ def figure_patterns(data_stats: Mapping, simulations: Mapping[str, Mapping], uni
     ax.legend(fontsize=5.5, ncol=2, loc="lower left")
     ax = axes[7]
     w1 = [simulations[n].get("w1") for n in names]
-    ax.bar(x, [np.nan if w is None else w for w in w1], color=_BLUE)
+    ax.bar(x, [np.nan if w is None else w for w in w1], color=_BLUE, label="simulations")
+    ax.legend(fontsize=6)
     ax.set_xticks(x, names, rotation=60, fontsize=6.5, ha="right")
     ax.set_title(f"W1 distance to the data's distribution [{unit}]", fontsize=8)
     ax.tick_params(axis="y", labelsize=7)
     ax = axes[8]
     ws = [(simulations[n].get("window_spread") or {}).get("mean", np.nan) for n in names]
-    ax.bar(x, ws, color=_BLUE)
+    ax.bar(x, ws, color=_BLUE, label="simulations")
     d_ws = (data_stats.get("window_spread") or {}).get("mean")
     if d_ws is not None:
-        ax.axhline(d_ws, color=_RED, lw=1.0, ls="--")
+        ax.axhline(d_ws, color=_RED, lw=1.0, ls="--", label="data")
+    ax.legend(fontsize=6)
     ax.set_xticks(x, names, rotation=60, fontsize=6.5, ha="right")
     ax.set_title(f"std of the mean over 9 windows [{unit}]", fontsize=8)
     ax.tick_params(axis="y", labelsize=7)

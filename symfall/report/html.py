@@ -6,7 +6,7 @@ writes: headings, paragraphs, block quotes, bullet lists, tables, fenced code, i
 ``data:image/png;base64`` URI, the style sheet in the page, and no script, font, style sheet or
 image fetched from anywhere: the page is the whole report, to mail, archive or open offline.
 The read line (what was read from the data, :meth:`symfall.series.Series.describe`) is shown
-under the title.
+after the headline, so that the first screen is the title and what the data determine.
 
 Section 1, the fit, is rendered from ``report.md`` as it is written, whatever it holds: the noise
 model of the fit (its own subsection, "The tracking noise") appears there as written; the
@@ -204,12 +204,15 @@ def _png_uri(folder: Path) -> Callable[[str], str | None]:
 def report_html(result: Mapping, markdown: str, folder: str | Path) -> str:
     """The whole ``report.html``: ``markdown`` (``report.md``) rendered, the figures of
     ``folder`` (the report's folder, holding ``figures/``) inlined, the read line of
-    ``result`` (``report.json``'s content) under the title; no external resource."""
+    ``result`` (``report.json``'s content) after the headline, before section 1 (under the
+    title when there is no section 1); no external resource."""
     body = markdown_html(markdown, _png_uri(Path(folder)))
     read = (result.get("data") or {}).get("read")
-    if read and f"Read: {markdown_text(read)}" not in markdown:
+    if read and f"Read: {markdown_text(read)}" not in markdown:  # after the headline
         line = f'<p class="read"><strong>Read:</strong> {html.escape(visible(read))}</p>'
-        body = body.replace("</h1>", "</h1>\n" + line, 1)
+        marker = "<!-- symfall: section 1"
+        body = (body.replace(marker, line + "\n" + marker, 1) if marker in body else
+                body.replace("</h1>", "</h1>\n" + line, 1))
     title = (result.get("data") or {}).get("label") or "symfall report"
     return html_page(f"symfall report: {title}", body)
 

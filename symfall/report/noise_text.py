@@ -71,9 +71,12 @@ def noise_section(r: Mapping, unit: str, table) -> list[str]:
         lines += [f"**Not determined by these data: {', '.join(und)}.** Their 95 % intervals are "
                   "wider than their values, or more than 5 % of the bootstrap replicates give no "
                   "admissible model: the tracking noise is too large a part of v'' for its "
-                  "level to be told from the ball's own roughness at the frame rate. Measure the "
-                  "tracker's static error on a still ball and give it (`--tracking-noise 0.3px`), "
-                  "or read the intervals, not the point values.", ""]
+                  "level to be told from the ball's own roughness at the frame rate. "
+                  + ("The level is given already: a longer series would narrow them; "
+                     if tn.get("method") == "given" else
+                     "Measure the tracker's static error on a still ball and give it "
+                     "(`--tracking-noise 0.3px`), ")
+                  + "or read the intervals, not the point values.", ""]
     return lines
 
 

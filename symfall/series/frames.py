@@ -47,6 +47,7 @@ from .trimming import trim_series
 from .units import (
     TimeColumn,
     frame_like,
+    mpp_scale,
     parse_fps,
     parse_scale,
     time_column,
@@ -179,7 +180,7 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
                           "value": names[v_idx], "group": getattr(given, "name", None)}}
     if g_idx is None and t_idx is not None:
         g_idx = default_group(names, cols, [j for j in groupish if j not in (t_idx, v_idx)],
-                              where, option="groups=")
+                              where, option="group_col=")
         by_default = g_idx is not None
     likely = None if g_idx is not None or t_idx is None else likely_group(
         names, cols, times, [j for j in range(len(names)) if j not in (t_idx, v_idx)])
@@ -230,7 +231,7 @@ def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Se
     vname = names["value"] or ("y" if position else "v")
     columns = {"time": names["time"] or "t", "group": names["group"],
                "velocity": f"d({vname})/dt" if position else vname}
-    advice = {"likely_group": tab.get("likely_group"), "group_option": "groups="}
+    advice = {"likely_group": tab.get("likely_group"), "group_option": "group_col="}
     col = value_column(vname, {}, position=position, scale=scale, fps=fps, path=where,
                        unit=unit, named=tab["named"])
     if position:
@@ -272,7 +273,8 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
     dt : float, optional
         Time step [s per sample] when there is no time (arrays, or a table without ``t``).
     groups : array-like or str, optional
-        A trajectory label per sample (arrays), or the group column's name.
+        A trajectory label per sample (arrays), or the group column's name (``group_col=``,
+        the fit's name for it, is the same).
     position : bool
         The values are positions; the velocity is their central difference (module docstring).
     scale : str or (float, str), optional
@@ -289,6 +291,11 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
         ``drop_nonfinite``, ``resample``, ``sign``, ``max_gap``, ``split_gaps`` (and for a file
         ``delimiter``) as for :func:`~symfall.series.read_series`.
     """
+    group_col = reading.pop("group_col", None)
+    if group_col is not None:
+        if groups is not None and not (isinstance(groups, str) and groups == group_col):
+            raise SymfallError("give groups= or group_col= (the same option), not both")
+        groups = group_col
     if data is None or isinstance(data, (bool, int, float, complex, bytes)):
         raise SymfallError(f"fit takes a file path, arrays ((t, v) or v with dt=…) or a "
                            f"DataFrame, got {type(data).__name__}")
@@ -312,7 +319,16 @@ def series_for_fit(data, v=None, *, dt=None, groups=None, position: bool = False
     ``options`` (``fps``, ``scale``, ``unit``, ``trim``, ``drop_nonfinite``, ``resample``,
     ``sign``, ``max_gap``, ``split_gaps``) as for :func:`series_from_data`.  A
     :class:`~symfall.series.Series` (:func:`~symfall.series.read_series`'s) is fitted as it
-    was read, ``trim`` the one option that still applies."""
+    was read, ``trim`` the one option that still applies.  ``mpp`` (trackpy's microns per
+    pixel) is ``scale`` in µm, the positions read from column ``y`` unless a column is named."""
+    mpp = options.pop("mpp", None)
+    if mpp is not None and isinstance(data, Series):
+        options["mpp"] = mpp  # refused as every reading option of a series read already
+    elif mpp is not None:
+        options["scale"] = mpp_scale(mpp, options.get("scale"))
+        table = isinstance(data, (str, os.PathLike, Mapping)) or hasattr(data, "columns")
+        if table and position_col is None and velocity_col is None:
+            position_col = "y"
     if isinstance(data, Series):
         return _read_already(data, v=v, dt=dt, groups=groups, position=position,
                              time_col=time_col, velocity_col=velocity_col, group_col=group_col,

@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import SymfallError
 from ..io import atomic_write
 from .text import literal_label
+from .trajectory_style import trajectory_colours, trajectory_label, trajectory_word
 
 __all__ = ["Inspection", "inspect", "plot_format", "PLOT_FORMATS"]
 
@@ -136,8 +137,10 @@ def _notes(series, trajectories: list) -> list[str]:
     notes = []
     if series.resampled:
         filled = sum(r["missing"] or 0 for r in trajectories)
-        notes.append(f"resampled linearly onto the median step {series.dt:g} s "
-                     f"(jitter {100 * series.jitter:.3g} %, {filled} missing sample(s) filled)")
+        whole = filled > 0 and abs(series.jitter - round(series.jitter)) <= 0.01
+        why = (f"{filled} missing frame(s) filled" if whole else
+               f"jitter {100 * series.jitter:.3g} %, {filled} missing sample(s) filled")
+        notes.append(f"resampled linearly onto the median step {series.dt:g} s ({why})")
     for cut in rec.get("gap_splits") or []:
         who = f"trajectory {cut['group']!r}" if cut["group"] is not None else "the series"
         notes.append(f"{who} cut at {len(cut['gaps_s'])} gap(s) longer than --max-gap into "
@@ -255,31 +258,25 @@ def _figure(info: Inspection, legend_max: int):
     fig = Figure(figsize=(8.0, 3.2), dpi=100, layout="constrained")
     line, hist = fig.subplots(1, 2, width_ratios=(3, 1))
     many = info.n_groups > legend_max
-    colours = _colours(info.n_groups)
+    colours = trajectory_colours(info.n_groups)
     for k, (row, seg) in enumerate(zip(info.trajectories, s.segments())):
-        label = None if many and k >= legend_max else literal_label(
-            f"{info.columns['group'] or 'trajectory'} {row['group']}"
-            if row["group"] is not None else "velocity")
+        label = None if many and k >= legend_max else (
+            trajectory_label(info.columns["group"], row["group"])
+            if row["group"] is not None else "data")
         line.plot(s.t[seg], s.v[seg], lw=0.7, color=colours[k] if label else "0.6", label=label)
     line.set_xlabel("t [s] (as read)")
     line.set_ylabel(f"v [{unit}]")
+    count = (f"{info.n_groups} {trajectory_word(info.columns['group'])}"
+             f"{'' if info.n_groups == 1 else 's'}")
     line.set_title(f"{literal_label(os.path.basename(s.path or 'arrays'))}: {s.n} samples, "
-                   f"dt = {s.dt:g} s, "
-                   f"{info.n_groups} trajectory(ies)", fontsize=9)
+                   f"dt = {s.dt:g} s, {literal_label(count)}", fontsize=9)
     line.legend(fontsize=7, loc="best", ncol=2 if info.n_groups > 4 else 1,
                 title=f"first {legend_max} of {info.n_groups}" if many else None)
-    hist.hist(s.v, bins=min(80, max(10, s.n // 20)), color="#4c72b0", edgecolor="none")
+    hist.hist(s.v, bins=min(80, max(10, s.n // 20)), color="0.55", edgecolor="none",
+              label="all trajectories")
     hist.set_xlabel(f"v [{unit}]")
+    hist.set_ylabel("samples")
     hist.set_title("histogram", fontsize=9)
+    hist.legend(fontsize=7, loc="upper right")
     hist.tick_params(labelsize=7)
     return fig
-
-
-def _colours(n: int) -> list:
-    """``n`` distinct colours: tab10 for up to ten, else evenly spaced on a wide colour map."""
-    from matplotlib import colormaps
-
-    if n <= 10:
-        return [colormaps["tab10"](k) for k in range(n)]
-    cmap = colormaps["turbo"]
-    return [cmap(0.05 + 0.9 * k / (n - 1)) for k in range(n)]

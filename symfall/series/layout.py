@@ -110,7 +110,8 @@ def default_group(names: Sequence[str], columns: Sequence, candidates: Sequence[
     time goes back (trackpy counts frames on across a video: drops one after another never
     restart the time).  A column with a distinct value on every row numbers the rows, it does
     not label trajectories, and is passed over.  The warning names up to ``values`` labels, and
-    the option as ``option`` spells it (``"groups="``; default ``--group``)."""
+    the option as ``option`` spells it (``"group_col="``; default ``--group`` with its
+    Python name, a file being read by both doors)."""
     for j in candidates:
         col = np.asarray(columns[j]).ravel()
         seen = _labels_in_order(col)
@@ -119,7 +120,8 @@ def default_group(names: Sequence[str], columns: Sequence, candidates: Sequence[
             continue
         name = names[j]
         shown = ", ".join(seen[:values]) + (f", … ({count} in all)" if count > values else "")
-        how = f"--group {name}" if option is None else f"{option}{name!r}"
+        how = (f"--group {name} (group_col={name!r} in Python)" if option is None else
+               f"{option}{name!r}")
         warnings.warn(f"{path}: taking column {name!r} as the group, one trajectory per value "
                       f"({shown}; pass {how} to say so)", stacklevel=4)
         return j
@@ -151,9 +153,11 @@ def likely_group(names: Sequence[str], columns: Sequence, t: np.ndarray,
 
 def group_hint(name: str | None, option: str | None = None) -> str:
     """``; column NAME … pass --group NAME`` for :func:`likely_group`'s column ('' for None);
-    ``option`` (``"groups="``) names the option as Python does."""
+    ``option`` (``"group_col="``) names the option as Python does (default: both names, a
+    file being read by both doors)."""
     if name is None:
         return ""
-    how = f"--group {name}" if option is None else f"{option}{name!r}"
+    how = (f"--group {name} (group_col={name!r} in Python)" if option is None else
+           f"{option}{name!r}")
     return (f"; column {name!r} is constant on each run of increasing time and changes where "
             f"the time restarts: if it labels the trajectories (drops, runs), pass {how}")

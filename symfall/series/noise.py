@@ -58,8 +58,8 @@ MIN_COVER, MIN_SEGMENTS = 0.75, 8
 #: Powers of u = 2 − 2cos ω of the signal's part of the second differences' spectrum.
 SIGNAL_POWERS: dict[str, tuple[int, ...]] = {"velocity": (-1, 0, 1), "position": (-2, -1, 0)}
 #: The estimator's name, as the model file records it.
-METHOD = ("second-difference spectrum on w in [0.3 pi, pi]: signal c_-1/u + c_0 + c_1 u in the "
-          "velocity's terms, white noise sigma^2 u^2 (u = 2 - 2 cos w), Hann segments of 64")
+METHOD = ("second-difference spectrum on ω in [0.3π, π]: signal c₋₁/u + c₀ + c₁u in the "
+          "velocity's terms, white noise σ²u² (u = 2 − 2 cos ω), Hann segments of 64")
 
 _LENGTH_M = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
 _LEVEL = re.compile(r"^\s*(?P<value>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*(?P<unit>\S+)?\s*$")
@@ -83,8 +83,8 @@ class NoiseSpec:
 
 def parse_tracking_noise(spec) -> NoiseSpec:
     """``--tracking-noise``: ``auto`` (also None), ``none``, a level with its unit (``0.3px``,
-    ``0.004cm``, ``0.08cm/s``, ``(0.3, "px")``) or, in the API, a bare number ≥ 0 in the
-    observations' unit.  A level of 0 is ``none``."""
+    ``0.004cm``, ``0.08cm/s``, ``(0.3, "px")``) or a bare number ≥ 0 (``0.08``, the text or
+    the number) in the observations' unit, whatever that unit is.  A level of 0 is ``none``."""
     if spec is None or isinstance(spec, NoiseSpec):
         return spec or NoiseSpec("auto")
     if isinstance(spec, str) and spec.strip().lower() in MODES:
@@ -99,9 +99,12 @@ def parse_tracking_noise(spec) -> NoiseSpec:
         raise SymfallError(f"--tracking-noise takes auto, none or a level with its unit (0.3px, "
                            f"0.004cm, 0.08cm/s), got {spec!r}")
     m = _LEVEL.match(text)
-    if m is None or m.group("unit") is None:
-        raise SymfallError(f"--tracking-noise takes auto, none or a level with its unit, such as "
-                           f"0.3px, 0.004cm or 0.08cm/s, got {text!r}")
+    if m is None:
+        raise SymfallError(f"--tracking-noise takes auto, none, a level with its unit, such as "
+                           f"0.3px, 0.004cm or 0.08cm/s, or a bare level in the data's own unit, "
+                           f"got {text!r}")
+    if m.group("unit") is None:  # a bare level: in the observations' unit, as in the API
+        return _given(float(m.group("value")), None, text)
     return _given(float(m.group("value")), _unit(m.group("unit"), text), text)
 
 
@@ -303,7 +306,8 @@ def given_sigma(spec: NoiseSpec, series, observed: str) -> tuple[float, str]:
                            "velocity (such as 0.08cm/s); a length applies to --position-col input")
     if vunit == "unknown":
         raise SymfallError(f"--tracking-noise {text}: the velocity's unit is not stated; state it "
-                           "(a name such as v_cm_s, or a '# units:' line) or give a bare level")
+                           "(a name such as v_cm_s, or a '# units:' line) or give a bare level "
+                           f"in the data's own unit (--tracking-noise {spec.value:g})")
     num = spec.unit.split("/")[0]
     return spec.value * _length_factor(num, vunit.split("/")[0], series, text), vunit
 

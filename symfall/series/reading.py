@@ -25,7 +25,7 @@ from .positions import series_from_positions, warn_if_position_like
 from .tables import table_columns
 from .text import decoded_text, file_bytes
 from .trimming import parse_trim, trim_series
-from .units import parse_fps, parse_scale
+from .units import mpp_scale, parse_fps, parse_scale
 
 __all__ = ["read_series"]
 
@@ -35,7 +35,8 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
                 delimiter: str | None = None, drop_nonfinite: bool = False,
                 resample: bool = True, sign: str = "auto", max_gap: float | None = None,
                 position_col: str | None = None, fps: float | None = None, scale=None,
-                trim=None, group: str | None = None, split_gaps: bool = False) -> Series:
+                trim=None, group: str | None = None, split_gaps: bool = False,
+                mpp: float | None = None) -> Series:
     """Read a velocity (or position) series from a text table and validate it.
 
     The rules (columns, units, groups, frames, positions, metadata lines, gaps, trimming) are in
@@ -44,7 +45,8 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
     Parameters
     ----------
     path : str or path-like
-        The table (comma, semicolon, tab or whitespace; ``#`` comments; optional header).
+        The table (comma, semicolon, tab or whitespace, or ``delimiter`` forced to ``","``,
+        ``";"``, ``"\\t"`` or ``"whitespace"``; ``#`` comments; optional header).
     time_col, velocity_col, position_col : str, optional
         Column names or 1-based positions.  Time in seconds or the unit its name or a
         ``# units:`` line states.  ``position_col`` reads positions instead of a velocity: the
@@ -52,8 +54,6 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
     group_col, group : str, optional
         Column labelling each row's trajectory (synonyms); default a ``particle``/``drop``-like
         column with several values (warned).  Derivatives never cross two trajectories.
-    delimiter : str, optional
-        Force ``","``, ``";"``, ``"\\t"`` or ``"whitespace"``.
     drop_nonfinite, resample, max_gap
         Drop NaN/inf rows instead of refusing; resample jitter or missing frames (> 1 %) onto
         the median step (False: refuse); longest gap filled, in median steps (default
@@ -64,24 +64,26 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
         ``auto`` fits the speed −v of a mostly negative series (image y pointing up).
     fps : float, optional
         Frames per second [1/s]: the time column counts frames (t = frame / fps).
-    scale : str or (float, str), optional
-        Length of one position unit (``"0.0125cm"``, ``"1mm"``, ``(2.5e-4, "m")``); the velocity
-        is then in that unit per second (:mod:`symfall.series.units`).
+    scale, mpp : str or (float, str); float, optional
+        Length of one position unit (``"0.0125cm"``, ``"1mm"``, ``(2.5e-4, "m")``), the velocity
+        then in that unit per second (:mod:`symfall.series.units`); or trackpy's microns per
+        pixel ``mpp`` (``scale`` in µm, the positions from ``y`` unless a column is named).
     trim : ``"auto"`` or float, optional
-        Drop the start of each trajectory: that many seconds, or the release transient
-        (:mod:`symfall.series.trimming`).
+        Drop the start of each trajectory: that many seconds, or the release transient.
 
     Returns
     -------
     Series
-        With :attr:`Series.input` recording the columns, units and trim chosen.  Every problem
-        with the file, its content or an option raises :class:`SymfallError` (one line).
+        With :attr:`Series.input` recording the columns, units and trim chosen; any problem
+        raises :class:`SymfallError` (one line).
     """
     if group is not None and group_col is not None and group != group_col:
         raise SymfallError(f"group={group!r} and group_col={group_col!r} disagree; give one")
     if position_col is not None and velocity_col is not None:
         raise SymfallError("give a velocity column (--velocity-col) or a position column "
                            "(--position-col), not both")
+    if mpp is not None:  # (positions from y unless a column is named)
+        scale, position_col = mpp_scale(mpp, scale), position_col or (None if velocity_col else "y")
     options = {"delimiter": delimiter, "time_col": time_col, "velocity_col": velocity_col,
                "position_col": position_col, "group_col": group_col or group,
                "fps": parse_fps(fps), "scale": parse_scale(scale),

@@ -214,6 +214,19 @@ def _jitter_text(where: str, jitter: float, dt: float) -> str:
             f"median step {dt:g} s, more than {100 * JITTER_TOLERANCE:g}%)")
 
 
+def _uneven_text(where: str, steps, dt: float, jitter: float) -> str:
+    """What is uneven in the sampling: frames missing (every step a whole number of median
+    steps, within 1 %) or a jitter (:func:`_jitter_text`)."""
+    d = np.concatenate([np.asarray(x, dtype=float) for x in steps]) / dt if len(steps) else \
+        np.zeros(0)
+    whole = np.round(d)
+    if d.size and np.all(whole >= 1) and np.all(np.abs(d - whole) <= JITTER_TOLERANCE):
+        missing, gaps = int(np.sum(whole - 1)), int(np.sum(whole > 1))
+        return (f"{where}: {missing} frame(s) missing in {gaps} gap(s) (the longest "
+                f"{int(whole.max())} steps of the median step {dt:g} s)")
+    return _jitter_text(where, jitter, dt)
+
+
 def _resample_onto(t, v, segs, dt, where):
     """Each trajectory interpolated linearly onto t₀ + dt·i: (t, v, trajectory index)."""
     spans = [float(np.floor((t[s][-1] - t[s][0]) / dt * (1 + 1e-12))) + 1 for s in segs]
@@ -239,13 +252,12 @@ def resample_jittered(t, v, gidx, *, steps, rows, segs, groups, dt: float, jitte
     a gap is longer than ``max_gap`` steps).  The warning names the caller's caller."""
     if not jitter > JITTER_TOLERANCE:
         return t, v, gidx, False
+    what = _uneven_text(where, steps, dt, jitter)
     if not resample:
-        raise SymfallError(f"{_jitter_text(where, jitter, dt)}; drop --no-resample to resample it")
+        raise SymfallError(f"{what}; drop --no-resample to resample it")
     check_gaps(where, steps, rows, segs, groups, dt, max_gap, tname)
+    before = t.size
     t, v, gidx = _resample_onto(t, v, segs, dt, where)
-    warnings.warn(
-        f"{_jitter_text(where, jitter, dt)}: resampled linearly onto the median step "
-        f"({t.size} samples)",
-        stacklevel=3,
-    )
+    warnings.warn(f"{what}: resampled linearly onto the median step ({t.size - before} "
+                  "sample(s) filled in)", stacklevel=3)
     return t, v, gidx, True

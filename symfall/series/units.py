@@ -63,6 +63,27 @@ _SCALE = re.compile(r"^\s*(?P<value>[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)\s*"
                     r"(?P<unit>[A-Za-z\u00b5\u03bc]+)?\s*(/\s*(px|pix|pixel))?\s*$")
 
 
+def mpp_scale(mpp, scale=None):
+    """trackpy's ``mpp`` (microns per pixel, ``--mpp``) as a ``scale`` (``"125.0um"``): one
+    pixel's length in µm, so the velocity is in µm/s; None for None.  Refused: a number that is
+    not > 0, or ``mpp`` with ``scale`` (both say one pixel's length)."""
+    if mpp is None:
+        return scale
+    if scale is not None:
+        raise SymfallError("give --mpp (microns per pixel, mpp=) or --scale (scale=), not both: "
+                           "each says one pixel's length")
+    value = float("nan")
+    if not isinstance(mpp, bool):
+        try:
+            value = float(mpp)
+        except (TypeError, ValueError):
+            pass
+    if not (math.isfinite(value) and value > 0):
+        raise SymfallError(f"--mpp (mpp=) takes a number of microns per pixel > 0, such as "
+                           f"0.5, got {mpp!r}")
+    return f"{value!r}um"
+
+
 def parse_scale(scale) -> tuple[float, str] | None:
     """``--scale`` (``"0.0125cm"``, ``"1 mm"``, ``"2.5e-4m/px"``, or a ``(value, unit)`` pair) as
     (value > 0, canonical length unit); None for None.  A number without a unit is refused."""

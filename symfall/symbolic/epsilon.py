@@ -80,7 +80,7 @@ class EpsilonSolution:
     roots : real roots ε of (epsilonequation), ascending.
     admissible : for each root, whether ε > 0 and 0 < ω² + ελ < 2 (ω²/2 for the consistent
         discretisation), decided exactly for the true root: the recursion is stationary (ρ < 1).
-    spectral_radius : for each root, ρ = max |z| over the roots of z² − φ1 z − φ2; for an
+    spectral_radius : for each root, ρ = max abs(z) over the roots of z² − φ1 z − φ2; for an
         admissible root 1 − (1 − ρ) with the gap 1 − ρ free of cancellation (it may round to 1).
     conditions : for each root, the stationarity condition it fails ("" if admissible).
     selected : the admissible root with the smallest ρ (None when none is admissible).

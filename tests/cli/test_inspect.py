@@ -13,6 +13,7 @@ import pytest
 
 import symfall
 from symfall.cli import main
+from symfall.errors import SymfallError
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "series"))
 import _trackpy_video as tv  # noqa: E402
@@ -91,11 +92,47 @@ def test_inspect_json_is_the_api_inspection(capsys):
 def test_inspect_of_a_dataframe_names_the_same_drops():
     import pandas as pd
     df = pd.read_csv(tv.FILE, index_col=0)
-    with pytest.warns(UserWarning, match="groups='particle'"):
+    with pytest.warns(UserWarning, match="group_col='particle'"):
         info = symfall.inspect(df, time_col="frame", position_col="y", fps=tv.FPS,
                                scale=f"{tv.SCALE_CM}cm")
     assert [r["group"] for r in info.trajectories] == ["0", "1", "2"]
     assert [r["samples"] for r in info.trajectories] == [tv.FRAMES - 2] * 3
+    # what the warning suggests works: the same drops, and trackpy's mpp= is the same scale
+    said = symfall.inspect(df, time_col="frame", position_col="y", fps=tv.FPS,
+                           group_col="particle", mpp=tv.SCALE_CM * 1e4)
+    assert [r["samples"] for r in said.trajectories] == [tv.FRAMES - 2] * 3
+    assert said.series.velocity_unit == "um/s"
+    np.testing.assert_allclose(said.series.v, info.series.v * 1e4, rtol=1e-12)
+
+
+def test_mpp_is_one_option_in_the_cli_python_and_a_campaign_spec(tmp_path, capsys):
+    """--mpp on the command line, mpp= in Python and mpp in a campaign spec: the same scale
+    (microns per pixel), positions from y; with --scale too it is refused in one line."""
+    import json
+
+    from symfall.campaign.spec import load_spec
+    from symfall.series.reading import read_series
+
+    csv = tmp_path / "tracks.csv"
+    csv.write_text(tv.FILE.read_text())
+    out = tmp_path / "inspect.json"
+    assert main(["--quiet", "inspect", str(csv), "--fps", "50", "--mpp", "125", "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    py = symfall.inspect(str(csv), fps=50, mpp=125)
+    assert cli["trajectories"] == py.to_dict()["trajectories"]
+    assert py.series.velocity_unit == "um/s" and py.series.input["position_column"] == "y"
+    assert read_series(csv, fps=50, mpp=125).v.tolist() == py.series.v.tolist()
+    assert main(["inspect", str(csv), "--fps", "50", "--mpp", "125", "--scale", "1cm"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not both" in err[0], err
+    spec = tmp_path / "campaign.toml"
+    spec.write_text('[[run]]\ndata = "tracks.csv"\nfps = 50\nmpp = 125\nball_mm = 3\n')
+    run, = load_spec(spec).runs
+    assert run.read_options() == {"fps": 50.0, "mpp": 125.0}  # an option, not a condition
+    assert dict(run.conditions) == {"ball_mm": 3}
+    spec.write_text('[[run]]\ndata = "tracks.csv"\nfsp = 50\n')
+    with pytest.raises(SymfallError, match="did you mean 'fps'"):
+        load_spec(spec)
 
 
 def test_inspect_shows_gaps_missing_frames_and_the_tracker_file(capsys):

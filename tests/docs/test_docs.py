@@ -1,6 +1,6 @@
-"""The documentation inside the repository: the API reference is the docstrings' (never stale),
-the tutorial runs, the interpretation guide and the citation are there and cite nothing outside
-the repository."""
+"""The documentation inside the repository: the tutorial runs, the interpretation guide and the
+citation are there and cite nothing outside the repository (the site and its API reference:
+test_site.py)."""
 
 from __future__ import annotations
 
@@ -20,33 +20,6 @@ def _load(name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-def test_api_reference_is_what_the_script_writes():
-    """docs/api.md is generated from the docstrings: regenerate with python docs/build_api.py."""
-    build = _load("build_api")
-    assert (DOCS / "api.md").read_text(encoding="utf-8") == build.render(), (
-        "docs/api.md is out of date: run python docs/build_api.py")
-
-
-def test_api_reference_covers_the_public_api():
-    import symfall
-
-    text = (DOCS / "api.md").read_text(encoding="utf-8")
-    names = [n for n in symfall.__all__ if not n.startswith("_")]
-    assert "SoftLasso" in names
-    for name in names:
-        assert f"## `symfall.{name}" in text, name
-    assert " at 0x" not in text  # no memory addresses: the same text on every machine
-
-
-def test_api_check_mode_reports_a_stale_file(tmp_path, monkeypatch):
-    build = _load("build_api")
-    stale = tmp_path / "api.md"
-    stale.write_text("# old\n")
-    monkeypatch.setattr(build, "API_PATH", stale)
-    assert build.main(["--check"]) == 1
-    assert build.main([]) == 0 and build.main(["--check"]) == 0
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")

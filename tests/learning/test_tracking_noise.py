@@ -252,7 +252,7 @@ def test_every_way_in_fits_the_same_way_by_default(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--tracking-noise", "0.3"], "with its unit"),
+    (["--tracking-noise", "lots"], "or a bare level"),
     (["--tracking-noise", "0.3px"], "noise is a velocity"),
     (["--tracking-noise", "3px/s"], "needs the pixel"),
     (["--smooth", "7,2"], "do not combine"),
@@ -268,3 +268,29 @@ def test_bad_fit_options_are_one_line(tmp_path, capsys, argv, words):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("symfall: error:") and words in err[0], err
     assert not out.exists()
+
+
+def test_a_bare_noise_level_is_in_the_datas_unit_on_the_command_line_as_in_python(tmp_path,
+                                                                                    capsys):
+    """A file whose velocity states no unit: a level with a unit is refused with the advice of
+    a bare level, and that bare level then works, the same as Python's bare number."""
+    import json
+
+    import symfall
+    from symfall.cli import main
+    from symfall.series.synthetic import generate_benchmark
+
+    s = generate_benchmark(samples=3000, seed=4)
+    data = tmp_path / "plain.csv"
+    data.write_text("t,speed\n" + "".join(f"{t:.4f},{v:.6f}\n" for t, v in zip(s.t, s.v)))
+    out = tmp_path / "m.json"
+    assert main(["fit", str(data), "--velocity-col", "speed", "-o", str(out),
+                 "--tracking-noise", "0.0225cm/s", "--chain", "none", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "give a bare level" in err and "--tracking-noise 0.0225)" in err
+    assert main(["fit", str(data), "--velocity-col", "speed", "-o", str(out),
+                 "--tracking-noise", "0.0225", "--chain", "none", "-q"]) == 0
+    cli = json.loads(out.read_text())["tracking_noise"]
+    assert cli["method"] == "given" and cli["sigma"] == 0.0225
+    api = symfall.fit(str(data), velocity_col="speed", tracking_noise=0.0225, chain="none")
+    assert api.to_dict()["tracking_noise"] == cli

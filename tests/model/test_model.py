@@ -167,3 +167,22 @@ def test_model_is_frozen(model):
     with pytest.raises(AttributeError):
         model.admissible = False  # type: ignore[misc]
     assert isinstance(model, Model)
+
+
+def _undetermined_line(text: str) -> str:
+    return next(line for line in text.splitlines() if line.startswith("NOT DETERMINED"))
+
+
+def test_not_determined_names_what_would_determine_it_not_what_was_given(model):
+    """Estimated noise: the advice is a longer series or the measured noise level; a level that
+    was given already is not advised again (only the longer series)."""
+    d = model.to_dict()
+    d.pop("estimators", None)
+    d["intervals"] = {**(d.get("intervals") or {}), "omega2": [0.0, 1.0],
+                      "undetermined": ["omega2", "k2"]}
+    estimated = {**d, "tracking_noise": {"method": "estimated", "sigma": 0.05, "unit": "cm/s"}}
+    given = {**d, "tracking_noise": {"method": "given", "sigma": 0.05, "unit": "cm/s"}}
+    a = _undetermined_line(Model.from_dict(estimated).summary())
+    b = _undetermined_line(Model.from_dict(given).summary())
+    assert "ω², k²" in a and "--tracking-noise 0.3px" in a and "longer series" in a
+    assert "--tracking-noise" not in b and "given already" in b and "longer series" in b

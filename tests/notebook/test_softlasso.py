@@ -6,7 +6,9 @@ self, fitted attributes, not fitted before fit), the inputs in the command line'
 from __future__ import annotations
 
 import json
+import math
 import warnings
+from html.parser import HTMLParser
 
 import numpy as np
 import pytest
@@ -45,7 +47,10 @@ def test_fit_returns_self_and_sets_the_fitted_attributes(bench):
     keys = set(params.index) if hasattr(params, "index") else set(params)
     assert keys == {"vbar", "sigma2", "lam", "omega2", "c", "d", "k2", "epsilon"}
     assert isinstance(est.model_, symfall.Model)
-    assert all(params[k] == est.model_.params[k] for k in keys)
+    assert params.dtype == np.float64  # numbers, as statsmodels' params are
+    for k in keys:  # NaN where the model has no value (c and d on the admissible boundary)
+        want = est.model_.params[k]
+        assert (math.isnan(params[k]) if want is None else params[k] == want), k
     assert est.tracking_noise_["method"] == "estimated" and est.intervals_["omega2"]
     assert est.parts_ == est.model_.parts and est.diagnostics_ == est.model_.diagnostics
     assert est.admissible_ is est.model_.admissible is True
@@ -216,8 +221,8 @@ def test_a_series_read_already_fits_as_it_was_read(fitted, csv_file):
 def test_summary_is_a_table_of_the_terms_and_parameters(fitted):
     summary = fitted.summary()
     text = summary.as_text()
-    assert str(summary) == text and "<pre" in summary._repr_html_()
-    assert "&lt;" not in text and summary.as_html().count("<pre") == 1
+    assert str(summary) == text and summary._repr_html_() == summary.as_html()
+    assert "&lt;" not in text
     assert text.splitlines()[0].strip() == "SoftLasso results"
     for term in fitted.coef_:
         assert any(line.split()[:1] == [term] for line in text.splitlines()), term
@@ -225,6 +230,75 @@ def test_summary_is_a_table_of_the_terms_and_parameters(fitted):
         assert name in text
     assert "[0.025" in text and "Admissible:" in text
     assert max(len(line) for line in text.splitlines()) <= 80
+
+
+class _Tables(HTMLParser):
+    """The tables of an HTML text: each a list of rows of cell texts, with its caption."""
+
+    def __init__(self):
+        super().__init__()
+        self.tables, self.captions, self._cell, self._in_caption = [], [], None, False
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "table":
+            assert dict(attrs).get("class") == "simpletable"
+            self.tables.append([])
+            self.captions.append("")
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self._cell = ""
+        elif tag == "caption":
+            self._in_caption = True
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th"):
+            self.tables[-1][-1].append(self._cell)
+            self._cell = None
+        elif tag == "caption":
+            self._in_caption = False
+
+    def handle_data(self, data):
+        if self._in_caption:
+            self.captions[-1] += data
+        elif self._cell is not None:
+            self._cell += data
+
+
+def test_summary_as_html_is_tables_of_the_text_blocks_as_statsmodels_writes_them(fitted):
+    summary = fitted.summary()
+    page, text = summary.as_html(), summary.as_text()
+    assert "<pre" not in page and summary._repr_html_() == page
+    parsed = _Tables()
+    parsed.feed(page)
+    top, headline, *rest = parsed.tables
+    assert len(rest) >= 2  # (the noise), the coefficients, the parameters
+    assert ["Samples:", str(fitted.n_samples_)] == top[0][2:]
+    assert parsed.captions[1].startswith("The model the data determine")
+    assert headline[0] == ["quantity", "estimate", "95 % interval", "determined"]
+    eps = next(row for row in headline if row[0] == "ε")
+    lo, hi = fitted.intervals_["epsilon"]
+    assert eps[2] == f"[{lo:.4g}, {hi:.4g}]"
+    params = rest[-1]
+    assert [row[0] for row in params[1:]] == list(fitted.params_.index)
+    for row in params[1:]:  # the same numbers as the text table's row
+        line = next(x for x in text.splitlines() if x.split()[:1] == [row[0]])
+        assert line.split()[:3] == [c for c in row[:3] if c], row
+    assert "Notes:" in page and "[1] The equation is normalised" in page
+
+
+def test_summary_headline_is_the_one_symfall_show_prints(fitted):
+    from symfall.model.headline import headline_rows
+
+    text, show = fitted.summary().as_text(), fitted.model_.summary()
+    rows = headline_rows(fitted.model_.to_dict())
+    assert {"vbar", "epsilon", "s", "omega2", "k2", "noise_sigma"} <= {r.key for r in rows}
+    for row in rows:  # each quantity, with its estimate and interval, in both
+        for out in (text, show):
+            line = next(x for x in out.splitlines() if x.split()[:1] == row.symbol.split()[:1]
+                        and row.estimate in x)
+            assert row.interval in line, (row, line)
+    assert show.splitlines()[2].startswith("headline   The model the data determine")
 
 
 def test_intervals_contain_the_estimates_are_seeded_and_read_as_statsmodels_does(bench):

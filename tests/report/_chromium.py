@@ -160,3 +160,20 @@ def _load(pipe: _Pipe, url: str, expression: str, width: int, height: int,
         elif msg.get("method") == "Network.loadingFailed":
             out.failed.append(params.get("errorText"))
     return out
+
+
+def render_pages(urls: list[str], expression: str, timeout: float = 90.0) -> dict[str, Rendered]:
+    """:func:`render` of each of ``urls`` in one browser (a new tab a page): {url: what the
+    page did}."""
+    binary = chromium()
+    if binary is None:
+        raise FileNotFoundError("no Chromium on this machine")
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="symfall-chromium-") as profile:
+        pipe = _Pipe(binary, profile)
+        try:
+            for url in urls:
+                out[url] = _load(pipe, url, expression, 1200, 900, timeout)
+        finally:
+            pipe.close()
+    return out

@@ -54,6 +54,10 @@ def test_report_html_sits_beside_report_md_in_the_manifest(drops_report):
     for heading in re.findall(r"^## (.+)$", md, flags=re.M):  # every section, in order
         assert inline_html(heading) in page
     assert page.index("The model the data determine") < page.index("1. The paper's estimator")
+    body = page[page.index("<body>"):]
+    # the first screen: the title, then the headline, before how the file was read
+    assert body.index("</h1>") < body.index("The model the data determine") < body.index(
+        "Read:") < body.index("1. The paper's estimator")
     assert page.index("1. The paper's estimator") < page.index("9. Figures")
     assert result["data"]["read"].replace("'", "&#x27;") in page or result["data"]["read"] in page
 

@@ -144,12 +144,16 @@ def test_a_group_column_of_another_name_is_named_not_used(tmp_path):
     p = tmp_path / "sphere.csv"
     p.write_text(text)
     with pytest.raises(SymfallError, match="time is not increasing.*column 'sphere' is constant "
-                                           "on each run.*pass --group sphere$"):
+                                           "on each run.*pass --group sphere "
+                                           r"\(group_col='sphere' in Python\)$"):
         read_series(p)
-    with pytest.raises(SymfallError, match="--group sphere$"):
+    with pytest.raises(SymfallError, match=r"--group sphere \(group_col='sphere' in Python\)$"):
         read_series(p, position_col="v_cm_s", scale="1cm")  # (positions: the same hint)
-    with pytest.raises(SymfallError, match="pass groups='sphere'$"):
+    with pytest.raises(SymfallError, match="pass group_col='sphere'$"):
         series_from_data(_columns(text))
+    # what the message suggests works, in both spellings of the option
+    assert series_from_data(_columns(text), group_col="sphere").n_groups == 3
+    assert series_from_data(_columns(text), groups="sphere").n_groups == 3
     assert read_series(p, group="sphere").n_groups == 3
     # a column that also changes within a run of increasing time is not named
     lines = text.splitlines()

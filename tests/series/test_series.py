@@ -143,6 +143,22 @@ def test_jitter_above_one_percent_is_resampled_onto_the_median_step(tmp_path):
         read_series(p, resample=False)
 
 
+def test_missing_frames_are_called_missing_frames_not_jitter_and_counted_as_filled(tmp_path):
+    """Four frames missing in one gap: the warning and ``inspect`` say 4 frames missing (not a
+    jitter of 400 %) and count the samples filled in, not a total beside the table's."""
+    import symfall
+
+    t = np.delete(np.arange(60) * 0.02, [20, 21, 22, 23])
+    text = "t,v\n" + "\n".join(f"{a:.2f},{3.0 + b:.3f}" for a, b in zip(t, np.sin(t)))
+    p = _write(tmp_path, text)
+    with pytest.warns(UserWarning, match=r"4 frame\(s\) missing in 1 gap\(s\) \(the longest 5 "
+                                         r"steps.*resampled.*\(4 sample\(s\) filled in\)") as rec:
+        info = symfall.inspect(str(p))
+    assert not any("jitter" in str(w.message) or "400" in str(w.message) for w in rec)
+    assert any("(4 missing frame(s) filled)" in n for n in info.notes), info.notes
+    assert info.series.n == 60 and "jitter" not in info.as_text()
+
+
 def test_jitter_below_one_percent_is_not_resampled():
     t = np.arange(50) * 0.1
     t[20:] += 0.0005  # 0.5 %

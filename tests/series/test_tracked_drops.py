@@ -22,7 +22,7 @@ from symfall.series.arrays import series_from_arrays
 from symfall.series.reading import read_series
 from symfall.series.synthetic import generate_benchmark
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+OWN_DATA = Path(__file__).resolve().parents[2] / "docs" / "own-data.md"
 FIX = fx.fixtures()
 
 
@@ -66,8 +66,8 @@ def test_trackpy_video_drops_one_after_another_are_kept_apart_without_group():
     assert "group 'particle' (3 trajectories: 0, 1, 2; chosen by default)" in s.describe()
 
 
-def test_the_readme_trackpy_example_reads_the_drops_apart(tmp_path, capsys):
-    line = next(x for x in README.read_text().splitlines()
+def test_the_docs_trackpy_example_reads_the_drops_apart(tmp_path, capsys):
+    line = next(x for x in OWN_DATA.read_text().splitlines()
                 if x.startswith("symfall fit tracks.csv"))
     words = line.split()
     shutil.copy(tv.FILE, tmp_path / "tracks.csv")
