@@ -77,6 +77,11 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
         With :attr:`Series.input` recording the columns, units and trim chosen; any problem
         raises :class:`SymfallError` (one line).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise SymfallError(
+            f"read_series reads a file (a path), got a {type(path).__name__}: give a table of "
+            "rows (a DataFrame, a dict of columns, arrays) to symfall.series_from_data(data, "
+            "'t', v='v'), or to symfall.fit(data, time_col='t', velocity_col='v')")
     if group is not None and group_col is not None and group != group_col:
         raise SymfallError(f"group={group!r} and group_col={group_col!r} disagree; give one")
     if position_col is not None and velocity_col is not None:

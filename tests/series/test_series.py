@@ -260,3 +260,11 @@ def test_shipped_benchmark_declares_cm_per_s():
 
     s = read_series(benchmark_path())
     assert s.velocity_unit == "cm/s" and s.to_dict()["units"] == {"time": "s", "velocity": "cm/s"}
+
+
+@pytest.mark.parametrize("thing", [np.arange(3.0), {"t": [0.0, 0.1], "v": [1.0, 2.0]}, 3.5, None])
+def test_read_series_given_no_path_says_where_a_table_goes(thing):
+    """read_series reads files: anything else is one SymfallError naming the doors that take
+    a table (a DataFrame was a TypeError from deep inside pathlib)."""
+    with pytest.raises(SymfallError, match="reads a file .*series_from_data.*symfall.fit"):
+        read_series(thing)
