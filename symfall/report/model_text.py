@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Callable, Mapping
 
 from ..model.headline import TITLE, data_sentence, headline_rows, paper_sentence
+from .quoting import markdown_text
 
 __all__ = ["headline_section"]
 
@@ -21,11 +22,25 @@ def _paper_line(paper: Mapping, chosen: bool) -> str:
     return paper_sentence(paper, chosen, beside="runs beside it (§1)")
 
 
+def _quoted(r: Mapping) -> dict:
+    """``r`` with the user's text the headline quotes (the file's label and path, the velocity
+    unit from its header) as Markdown that shows it as it is."""
+    data = dict(r.get("data") or {})
+    for key in ("label", "path"):
+        if data.get(key):
+            data[key] = markdown_text(data[key])
+    units = dict(data.get("units") or {})
+    if units.get("velocity"):
+        units["velocity"] = markdown_text(units["velocity"])
+    return {**r, "data": {**data, "units": units}}
+
+
 def headline_section(r: Mapping, unit: str, table: Callable) -> list[str]:
     """The headline (module docstring); nothing for a report.json without ``estimators``."""
     est = r.get("estimators")
     if not isinstance(est, Mapping):
         return []
+    r = _quoted(r)
     lik, paper = est.get("likelihood") or {}, est.get("paper") or {}
     chosen = r.get("estimator")
     L = [f"## {TITLE}", "", f"Data: {data_sentence(r)}", ""]
@@ -35,7 +50,7 @@ def headline_section(r: Mapping, unit: str, table: Callable) -> list[str]:
         return L
     if chosen == "likelihood":
         L += ["Estimator: the recursion (newmain) fitted by its Whittle likelihood with the "
-              "tracking noise in it (docs/paper.md §8); ε and ω² + ελ come from the motion's "
+              "tracking noise in it (docs/paper.md §9); ε and ω² + ελ come from the motion's "
               "dynamics below a quarter of the Nyquist frequency (the noise level from above it, "
               "in the same likelihood), λ the recursion's own (the paper's λ of its output; the "
               "data's beside it), k² from the variance identity "
