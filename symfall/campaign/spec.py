@@ -212,15 +212,19 @@ def _condition(name: str, value, where: str):
 
 
 def _noise_text(value, where: str) -> str:
+    """``tracking_noise`` as ``symfall fit --tracking-noise`` takes it: auto, none, a level with
+    its unit, or a bare level (text or number) in the data's own unit."""
     from ..series.noise import parse_tracking_noise
 
-    if not isinstance(value, str):  # (the API's bare number is in no unit a spec can say)
-        raise SymfallError(f"{where}: tracking_noise takes auto, none or a level with its unit "
-                           f"(\"0.3px\", \"0.004cm\", \"0.08cm/s\"), got {shown(value)}")
-    checked_text(value, f"{where}: tracking_noise")
+    if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+        raise SymfallError(f"{where}: tracking_noise takes auto, none, a level with its unit "
+                           f"(\"0.3px\", \"0.004cm\", \"0.08cm/s\") or a bare level in the data's "
+                           f"unit, got {shown(value)}")
+    if isinstance(value, str):
+        checked_text(value, f"{where}: tracking_noise")
     try:
         return parse_tracking_noise(value).text()
-    except SymfallError as exc:
+    except (SymfallError, OverflowError) as exc:
         raise SymfallError(f"{where}: {exc}") from None
 
 

@@ -77,6 +77,20 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
         With :attr:`Series.input` recording the columns, units and trim chosen; any problem
         raises :class:`SymfallError` (one line).
     """
+    _check_arguments(path, group, group_col, position_col, velocity_col)
+    if mpp is not None:  # (positions from y unless a column is named)
+        scale, position_col = mpp_scale(mpp, scale), position_col or (None if velocity_col else "y")
+    options = {"delimiter": delimiter, "time_col": time_col, "velocity_col": velocity_col,
+               "position_col": position_col, "group_col": group_col or group,
+               "fps": parse_fps(fps), "scale": parse_scale(scale),
+               "drop_nonfinite": drop_nonfinite, "resample": resample, "max_gap": max_gap,
+               "split_gaps": bool(split_gaps)}
+    return _read_file(str(path), Path(path), options, sign, trim)
+
+
+def _check_arguments(path, group, group_col, position_col, velocity_col) -> None:
+    """A path (else one line naming the doors that take a table in memory), one group column,
+    a velocity or a position column."""
     if not isinstance(path, (str, os.PathLike)):
         raise SymfallError(
             f"read_series reads a file (a path), got a {type(path).__name__}: give a table of "
@@ -87,14 +101,6 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
     if position_col is not None and velocity_col is not None:
         raise SymfallError("give a velocity column (--velocity-col) or a position column "
                            "(--position-col), not both")
-    if mpp is not None:  # (positions from y unless a column is named)
-        scale, position_col = mpp_scale(mpp, scale), position_col or (None if velocity_col else "y")
-    options = {"delimiter": delimiter, "time_col": time_col, "velocity_col": velocity_col,
-               "position_col": position_col, "group_col": group_col or group,
-               "fps": parse_fps(fps), "scale": parse_scale(scale),
-               "drop_nonfinite": drop_nonfinite, "resample": resample, "max_gap": max_gap,
-               "split_gaps": bool(split_gaps)}
-    return _read_file(str(path), Path(path), options, sign, trim)
 
 
 def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:

@@ -53,7 +53,8 @@ BAD_FIELDS = {
     "max_gap": [0, -2, math.nan, 10**400, "x", False],
     "scale": ["3 parsecs", "0.3", 0.3, "-1cm", "x" * (MAX_TEXT + 1), math.nan, 10**400],
     "trim": ["soon", -1, math.nan, math.inf, 10**400, True],
-    "tracking_noise": [0.3, 3, "loud", "0.3", "-1px", "nan px", True, "1" * (MAX_TEXT + 1)],
+    "tracking_noise": [-0.3, math.nan, math.inf, 10**400, "loud", "-1px", "nan px", True,
+                       "1" * (MAX_TEXT + 1)],
     "sign": ["up", 1, None.__class__.__name__],
     "delimiter": ["pipe", "||", 3.5, "", "x" * (MAX_TEXT + 1)],
     "time_col": ["", 0, -1, 10**7, 2**64, 1.5, True, "c" * (MAX_TEXT + 1)],
@@ -86,9 +87,17 @@ def test_every_field_of_a_run_refuses_what_cannot_be_run_tabled_or_named(base, f
     _refused(base, point)
 
 
-def test_a_bare_number_as_the_tracking_noise_is_refused_at_the_check(base):
-    """``tracking_noise = 0.3`` passed the check and failed at run time (no unit)."""
-    _refused(base, {"tracking_noise": 0.3}, "with its unit")
+@pytest.mark.parametrize("level", [0.3, 3, "0.3"])
+def test_a_bare_level_as_the_tracking_noise_is_the_command_lines(base, level):
+    """``tracking_noise = 0.3`` (or ``"0.3"``) is a level in the data's own unit, as
+    ``symfall fit --tracking-noise 0.3`` and ``fit(..., tracking_noise=0.3)`` take it (one
+    vocabulary); a negative or non-finite one is refused at the check."""
+    from symfall.series.noise import parse_tracking_noise
+
+    spec = parse_runs([{"data": "a.csv", "tracking_noise": level}], {}, base, "spec")
+    run = spec.runs[0]
+    assert run.tracking_noise == str(level)
+    assert parse_tracking_noise(run.tracking_noise).value == float(level)
 
 
 def test_max_gap_inf_is_taken_as_symfall_fit_takes_it(base):

@@ -77,7 +77,9 @@ def test_inspect_plot_draws_one_colour_and_legend_entry_per_drop(capsys, tmp_pat
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_legend().get_texts()] == \
         ["particle 0", "particle 1", "particle 2"]
-    colours = {tuple(np.round(line.get_color(), 3)) for line in ax.get_lines()}
+    from matplotlib.colors import to_rgba
+
+    colours = {tuple(np.round(to_rgba(line.get_color()), 3)) for line in ax.get_lines()}
     assert len(ax.get_lines()) == 3 and len(colours) == 3
 
 

@@ -341,7 +341,7 @@ def test_show_prints_the_unit_the_units_comment_declares(tmp_path, capsys):
     capsys.readouterr()
     assert main(["show", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "vbar = " in text and "cm/s" in text.split("vbar = ", 1)[1].split(",", 1)[0]
+    assert "v̄ = " in text and "cm/s" in text.split("v̄ = ", 1)[1].split(",", 1)[0]
 
 
 def test_chain_none_fits_the_same_numbers_without_the_regimes(tmp_path, capsys):

@@ -178,7 +178,7 @@ def test_what_the_data_do_not_determine_is_said():
     und = auto.extra["intervals"]["undetermined"]
     assert {"omega2", "k2", "epsilon"} <= set(und) and "lam" not in und
     assert auto.extra["tracking_noise"]["share_ddv2"] > 0.5
-    assert "NOT DETERMINED by these data: omega2" in auto.summary()
+    assert "NOT DETERMINED by these data: ω²" in auto.summary()
     given_level = estimate(s, tracking_noise="0.08cm/s").model
     assert given_level.extra["intervals"]["undetermined"] == []
     assert "NOT DETERMINED" not in given_level.summary()

@@ -400,7 +400,7 @@ def test_trackpys_own_dataframe_and_names_fit_with_no_hand_editing():
     frame = est.velocity_frame()
     if hasattr(frame, "index"):
         assert list(frame.index.names) == ["group", "t"] and {"v", "position"} <= set(frame)
-    with pytest.raises(SymfallError, match="mpp .* or scale, not both"):
+    with pytest.raises(SymfallError, match="--mpp .* or --scale .*not both"):
         symfall.SoftLasso().fit(df, mpp=1.0, scale="1um", fps=tv.FPS)
     with pytest.raises(SymfallError, match="unknown reading option 'tim_col'"):
         symfall.SoftLasso().fit(df, tim_col="frame")

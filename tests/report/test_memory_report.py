@@ -98,7 +98,8 @@ def test_the_findings_are_computed_from_the_numbers(short_report):
 def test_a_near_unit_root_is_reported_untested_not_run_for_ever():
     """A recursion with ρ within 5·10⁻⁵ of 1 needs L = ceil(5/(1 − ρ)) > 10⁵ steps: the
     test is not run (a CI run once asked for 32 runs of 9·10¹³ steps) and says why; the
-    finding carries the reason; a memory just short of the cap is still tested."""
+    finding carries the reason (a memory below the cap is tested: the slow recursion above,
+    ρ = 0.9994)."""
     from symfall.report.findings import _initial_values_finding
     from symfall.report.memory_section import MAX_TRANSIENT_STEPS
 
@@ -109,6 +110,3 @@ def test_a_near_unit_root_is_reported_untested_not_run_for_ever():
     assert "not run" in iv["skipped"] and f"{MAX_TRANSIENT_STEPS}" in iv["skipped"]
     line = _initial_values_finding({"m": {"initial_values": iv}}, {}, 2)
     assert line.startswith("Initial values (Figure 10): m: not run")
-    tested = initial_value_comparison(slow, 2, (99,), horizon=MAX_TRANSIENT_STEPS // 10 ** 4,
-                                      runs_per_start=2)
-    assert "skipped" not in tested and "first" in tested

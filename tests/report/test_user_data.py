@@ -130,8 +130,12 @@ def test_figure_one_draws_each_group_on_its_own(user_report):
     series = read_series(data, group_col="drop")
     fig = figure_series(series, load_model(out / "models" / "fit.json"))
     top, bottom = fig.axes[:2]
-    t, v = (np.asarray(x, dtype=float) for x in top.lines[0].get_data())
-    assert np.isnan(v).sum() == series.n_groups - 1 == 2  # one break between two drops
+    drops = [line for line in top.lines if np.asarray(line.get_xdata()).size > 2]
+    assert len(drops) == series.n_groups == 3  # each drop its own line (and colour)
+    assert len({line.get_color() for line in drops}) == 3
+    t = np.concatenate([np.asarray(line.get_xdata(), dtype=float) for line in drops])
+    v = np.concatenate([np.asarray(line.get_ydata(), dtype=float) for line in drops])
+    assert np.isfinite(v).all() and v.size == series.n
     assert np.all(np.diff(t) > 0)  # seconds, laid end to end, never back to the start
     assert t[-1] == pytest.approx(series.n * series.dt - series.dt, rel=1e-9)
     per_group = [ln for ln in bottom.lines if len(ln.get_xdata()) > 2]

@@ -51,7 +51,7 @@ def test_the_option_reads_auto_none_and_a_level_with_its_unit(text, mode, value,
 
 
 @pytest.mark.parametrize("text, words", [
-    ("0.3", "with its unit"), ("-1px", "finite number >= 0"), ("1 parsec", "unknown unit"),
+    ("-1px", "finite number >= 0"), ("-0.3", "finite number >= 0"), ("1 parsec", "unknown unit"),
     ("0.1cm/min", "unknown unit"), ([1], "takes auto"), ("inf px", "with its unit")])
 def test_a_bad_level_is_one_line(text, words):
     with pytest.raises(SymfallError, match=words):

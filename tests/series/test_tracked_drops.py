@@ -94,7 +94,7 @@ def test_the_docs_trackpy_example_reads_the_drops_apart(tmp_path, capsys):
 def test_a_dataframe_of_trackpy_drops_is_grouped_by_its_particle_column():
     import pandas as pd
     df = pd.read_csv(tv.FILE, index_col=0)
-    with pytest.warns(UserWarning, match="taking column 'particle' as the group.*groups='particle'"):
+    with pytest.warns(UserWarning, match="taking column 'particle' as the group.*group_col='particle'"):
         s = series_from_data(df, "frame", v="y", position=True, fps=tv.FPS,
                              scale=f"{tv.SCALE_CM}cm")
     assert s.groups == ("0", "1", "2")
