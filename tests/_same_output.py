@@ -30,6 +30,11 @@ one rounding apart.  What that can change, and so what we compare:
   constrained fit, ~1e-17).  A real change of the code moves numbers by far more: the tests
   show a change of 1e-5 in one intermediate number caught.
 
+* **Arrays** (a list of at least ``ARRAY`` = 8 floats: an autocorrelation, a histogram; not a
+  short list of unlike numbers such as the ε equation's roots) at RTOL times the array's own
+  scale, max |x|: an autocorrelation near zero at lag 45 is 1 − (a sum near 1), and its
+  rounding is relative to 1, not to itself (measured: 1.4e-9 absolute at 4e-4).
+
 * **Figures: by what they plot**, ``report.json``'s ``figure_data``
   (:mod:`symfall.report.figure_data`), never by PNG bytes (fonts and anti-aliasing differ
   between machines).  Each digest number is compared at RTOL times the array's own scale
@@ -49,6 +54,9 @@ from pathlib import Path
 
 RTOL = 1e-6
 ATOL = 1e-12
+#: A list of floats this long is an array (compared at its own scale), a shorter one number by
+#: number.
+ARRAY = 8
 #: report.json keys that say where and how long, not what.
 WHERE = frozenset({"seconds", "read", "models_dir", "path"})
 _DIGEST = frozenset({"n", "nan", "min", "max", "mean", "sd", "ramp"})
@@ -80,6 +88,11 @@ def differences(a, b, where: str = "") -> list[str]:
     if isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             return [f"{where}: {len(a)} != {len(b)} items"]
+        if len(a) >= ARRAY and all(isinstance(x, float) for x in a + b):  # at its own scale
+            scale = max(max(abs(x) for x in a + b if math.isfinite(x)), 0.0) if any(
+                math.isfinite(x) for x in a + b) else None
+            return [f"{where}[{i}]: {x!r} != {y!r}" for i, (x, y) in enumerate(zip(a, b))
+                    if not _number_same(x, y, scale)]
         return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{where}[{i}]")]
     if isinstance(a, str) and isinstance(b, str):  # text: its numbers as printed
         return [] if not _line_differences(a, b) else [f"{where}: {a!r} != {b!r}"]
@@ -145,8 +158,8 @@ def report_differences(committed: Path, fresh: Path, committed_models: Path,
         bad.append(f"figures/: {figures}")
     bad += differences(load(committed / "report.json"), load(fresh / "report.json"),
                        "report.json")
-    for model in sorted(fresh_models.glob("*.json")):
-        if (committed_models / model.name).is_file():
+    for model in sorted(fresh_models.glob("*.json")):  # (not the manifest: its hashes are of
+        if not model.name.startswith(".") and (committed_models / model.name).is_file():  # bytes)
             bad += differences(load(committed_models / model.name), load(model), model.name)
 
     def text(path: Path, models: str) -> str:
@@ -154,5 +167,6 @@ def report_differences(committed: Path, fresh: Path, committed_models: Path,
         return "\n".join(line for line in lines if not line.startswith("symfall 0.1.0, seed"))
 
     bad += ["report.md " + d for d in markdown_differences(
-        text(committed / "report.md", "models"), text(fresh / "report.md", str(fresh_models)))]
+        text(committed / "report.md", str(committed_models)),
+        text(fresh / "report.md", str(fresh_models)))]
     return bad

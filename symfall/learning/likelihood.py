@@ -64,7 +64,8 @@ check that can fail is γ(0) of the fit against the data's own signal variance.
 characteristic root on the negative real axis (ε ≤ 1, i.e. φ2 ≤ 0, and a ≥ 0, i.e. φ1 ≥ 0), a
 root there being an oscillation at the Nyquist frequency that the recursion's band (ω ≤ π/4)
 cannot see and would otherwise trade for a constant; and a drive with memory is the slow part
-(κ beyond the recursion's roots), else the two exchange their poles.
+(κ beyond the recursion's roots when they are real), else the two exchange their poles; a
+complex pair cannot exchange with a real κ, and under one the drive's memory may be faster.
 
 **The admissible region and its boundary.**  The paper's simulator needs ε > 0, |a| < 1
 (stationarity) and ω² > 0 (the reformulation's ω² = β6/(2β9), and the sign of the drive,
@@ -324,11 +325,14 @@ def _functions(M: int, disc: str):
 
     x, p = ca.MX.sym("x", _NX), ca.MX.sym("p", _VECTORS * M + len(_SCALARS))
     L, q = _objective(x, p, M, disc)
-    # the drive's memory is the slow part: κ beyond the recursion's roots (κ² − φ1κ − φ2 ≥ 0,
-    # κ ≥ φ1/2), else the recursion's roots and κ trade places and both spectra are the same
+    # the drive's memory is the slow part: κ beyond the recursion's roots where they are real
+    # (κ² − φ1κ − φ2 ≥ 0 and κ ≥ φ1/2 when φ1² + 4φ2 ≥ 0), else a real root and κ trade places
+    # and both spectra are the same; a complex pair cannot trade with a real κ, and a drive
+    # faster than an oscillating recursion (κ = 0.6 under roots of modulus 0.93) is allowed
     kappa, r, phi1, phi2 = q["kappa"], q["r"], q["phi1"], q["phi2"]
+    real_roots = ca.fmax(phi1**2 + 4 * phi2, 0)
     g = ca.vertcat(q["a"], q["omega2"], r * (kappa**2 - phi1 * kappa - phi2),
-                   r * (kappa - phi1 / 2))
+                   r * (kappa - phi1 / 2) * real_roots)
     solver = ca.nlpsol(f"whittle_{M}_{disc}", "ipopt", {"x": x, "p": p, "f": L, "g": g},
                        {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
                         "show_eval_warnings": False,

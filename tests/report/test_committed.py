@@ -174,3 +174,17 @@ def test_the_figure_digest_reads_what_matplotlib_drew():
     assert kinds == {"PathCollection", "Rectangle"}
     bars = next(art for art in d["axes"][1]["artists"] if art["kind"] == "Rectangle")
     assert bars["count"] == 3 and bars["y"]["max"] == 2.0  # the tallest bar holds two values
+
+
+def test_an_array_is_compared_at_its_own_scale_a_short_list_number_by_number():
+    """An autocorrelation's lag-45 value 4.2e-4 moved 1.4e-9 by another BLAS kernel (rounding
+    relative to acf[0] = 1) is the same array; 1e-5 there is not; nor is ε moved 0.1 % in the
+    ε equation's three roots, however large the largest."""
+    acf = [1.0] + [0.5 ** k for k in range(1, 11)] + [4.2e-4]
+    near, far = list(acf), list(acf)
+    near[-1] += 1.4e-9
+    far[-1] += 1e-5
+    assert same.differences({"acf": acf}, {"acf": near}) == []
+    assert [d.split(":")[0] for d in same.differences({"acf": acf}, {"acf": far})] == [".acf[11]"]
+    roots = [-7.3e-4, 0.07, 1366.5]
+    assert same.differences({"r": roots}, {"r": [-7.3e-4, 0.07007, 1366.5]})
