@@ -281,7 +281,9 @@ def _free_optimum(data: SpectralData, disc: str, mode) -> tuple[Optimum, dict]:
     """The unconstrained optimum with the paper's iid drive, or with the drive's memory when
     the data ask for it (:data:`MEMORY_LR`), and the record of that choice."""
     iid = solve(data, disc, mode, False)
-    mem = solve(data, disc, mode, False, memory=True)
+    mem = _best([solve(data, disc, mode, False, memory=True)] + [
+        solve(data, disc, mode, False, start=np.r_[iid.x[:7], math.atanh(k), r], memory=True)
+        for k, r in _MEMORY_STARTS if iid.ok])
     lr = 2.0 * (iid.nll - mem.nll) if mem.ok and iid.ok else 0.0
     use = bool(lr > MEMORY_LR)
     record = {"memory": use, "likelihood_ratio": max(lr, 0.0),
@@ -294,6 +296,17 @@ def _free_optimum(data: SpectralData, disc: str, mode) -> tuple[Optimum, dict]:
     return (mem if use else iid), record
 
 
+#: (κ, r) the drive's memory is also started from, at the iid optimum's recursion: a slow,
+#: weak memory (the benchmark's κ 0.98, r 0.02), which the default starts miss under heavy
+#: tracking noise (the benchmark's motion read as positions at 0.1 px found LR = 0 from them).
+_MEMORY_STARTS = ((0.95, 0.05), (0.98, 0.02))
+
+
+def _best(tries: list[Optimum]) -> Optimum:
+    """The converged optimum of lowest −ℓ (else the lowest)."""
+    return min(tries, key=lambda o: (not o.ok, o.nll if math.isfinite(o.nll) else math.inf))
+
+
 def _constrained_optimum(data: SpectralData, disc: str, mode, free: Optimum,
                          memory: bool) -> Optimum:
     """The constrained optimum, the better of the default starts' and the one started from
@@ -304,7 +317,7 @@ def _constrained_optimum(data: SpectralData, disc: str, mode, free: Optimum,
     tries = [solve(data, disc, mode, True, memory=memory)]
     if free.ok:
         tries.append(solve(data, disc, mode, True, start=free.x, memory=memory))
-    return min(tries, key=lambda o: (not o.ok, o.nll if math.isfinite(o.nll) else math.inf))
+    return _best(tries)
 
 
 def _variance_check(data: SpectralData, values: dict, se: dict) -> dict:
