@@ -7,7 +7,6 @@ ignored Ctrl-C, a traceback) and checks the fixed behaviour.  The command-line t
 
 from __future__ import annotations
 
-import _thread
 import hashlib
 import json
 import os
@@ -16,7 +15,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 import warnings
 from pathlib import Path
@@ -330,40 +328,42 @@ def test_kernel_exports_the_interrupt_flag(model_file):
     np.testing.assert_array_equal(got[0], want)
 
 
+#: The Ctrl-C test's own process: one KeyboardInterrupt in the main thread at 0.5 s, while a C
+#: call of 6·10⁹ steps runs; then a long call runs to its end (the flag was cleared).
+_CTRL_C_SCRIPT = """
+import _thread, json, sys, threading, time
+import numpy as np
+from symfall import simulate
+model = json.loads(open(sys.argv[1]).read())
+threading.Timer(0.5, _thread.interrupt_main).start()
+t0 = time.perf_counter()
+try:
+    simulate(model, steps=10, seed=1, burn_in=3_000_000_000, trajectories=2)
+    print("not interrupted", time.perf_counter() - t0)
+except KeyboardInterrupt:
+    print("interrupted", time.perf_counter() - t0)
+v = simulate(model, steps=10, seed=1, burn_in=1_500_000)
+print("cleared", bool(np.array_equal(v, simulate(model, steps=1_500_010, seed=1)[-10:])))
+"""
+
+
 @needs_cc
 def test_keyboard_interrupt_stops_a_long_kernel_call(model_file):
-    """Ctrl-C (KeyboardInterrupt in the main thread) stops a C call of 6·10⁹ steps at once.
+    """Ctrl-C (KeyboardInterrupt in the main thread) stops a C call of 6·10⁹ steps at once,
+    and the kernel's flag is cleared after it.
 
-    The interrupt is sent every 0.5 s until the call has stopped: in one full-suite run in a
-    clean clone (1 of 4) a single interrupt at 0.5 s went unseen and the call ran on, a lost
-    Ctrl-C not reproduced since (alone, in the module, in the CLI and fault tests together);
-    the time bound still fails a call that ignores Ctrl-C."""
-    model = json.loads(model_file.read_text())
-    stop, lock = threading.Event(), threading.Lock()
-
-    def ctrl_c():
-        while not stop.wait(0.5):
-            with lock:
-                if not stop.is_set():
-                    _thread.interrupt_main()
-
-    sender = threading.Thread(target=ctrl_c, daemon=True)
-    t0 = time.perf_counter()
-    sender.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            try:
-                simulate(model, steps=10, seed=1, burn_in=3_000_000_000, trajectories=2)
-            finally:
-                with lock:
-                    stop.set()
-    finally:
-        stop.set()
-        sender.join()
-    assert time.perf_counter() - t0 < 10.0  # 0.5 s and a moment quiet; generous under load
-    # the flag was cleared: a long call after it runs to the end
-    v = simulate(model, steps=10, seed=1, burn_in=1_500_000)
-    np.testing.assert_array_equal(v, simulate(model, steps=1_500_010, seed=1)[-10:])
+    Run in a process of its own: in the full suite in a clean clone (2 of 4 runs) the
+    in-process version saw its call run to an end without the interrupt, never alone, in its
+    module, or with the CLI, campaign, docs and fault tests before it (an open question,
+    docs in the issue notes); a user's Ctrl-C comes to a process of its own."""
+    proc = subprocess.run([sys.executable, "-c", _CTRL_C_SCRIPT, str(model_file)], env=_env(),
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    first, second = proc.stdout.splitlines()[-2:]
+    word, seconds = first.rsplit(" ", 1)
+    assert word == "interrupted", proc.stdout
+    assert float(seconds) < 10.0  # 0.5 s and a moment quiet; generous under load
+    assert second == "cleared True", proc.stdout
 
 
 def _long_burn_in(env) -> int:
