@@ -331,9 +331,10 @@ def test_kernel_exports_the_interrupt_flag(model_file):
 #: The Ctrl-C test's own process: one KeyboardInterrupt in the main thread at 0.5 s, while a C
 #: call of 6·10⁹ steps runs; then a long call runs to its end (the flag was cleared).
 _CTRL_C_SCRIPT = """
-import _thread, json, sys, threading, time
+import _thread, json, signal, sys, threading, time
 import numpy as np
 from symfall import simulate
+signal.signal(signal.SIGINT, signal.default_int_handler)  # (see the test's docstring)
 model = json.loads(open(sys.argv[1]).read())
 threading.Timer(0.5, _thread.interrupt_main).start()
 t0 = time.perf_counter()
@@ -352,10 +353,11 @@ def test_keyboard_interrupt_stops_a_long_kernel_call(model_file):
     """Ctrl-C (KeyboardInterrupt in the main thread) stops a C call of 6·10⁹ steps at once,
     and the kernel's flag is cleared after it.
 
-    Run in a process of its own: in the full suite in a clean clone (2 of 4 runs) the
-    in-process version saw its call run to an end without the interrupt, never alone, in its
-    module, or with the CLI, campaign, docs and fault tests before it (an open question,
-    docs in the issue notes); a user's Ctrl-C comes to a process of its own."""
+    Python's own SIGINT handler is installed first, as an interactive interpreter has it: a
+    process started with SIGINT ignored (a job put in the background by a non-interactive
+    shell, as CI's may be) keeps it ignored, and ``_thread.interrupt_main`` then does nothing:
+    the call ran its 6·10⁹ steps to the end (13.6 s) in two clean-clone CI runs.  Run in a
+    process of its own, as a user's Ctrl-C comes to one."""
     proc = subprocess.run([sys.executable, "-c", _CTRL_C_SCRIPT, str(model_file)], env=_env(),
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
