@@ -224,7 +224,7 @@ def _noise_text(value, where: str) -> str:
         checked_text(value, f"{where}: tracking_noise")
     try:
         return parse_tracking_noise(value).text()
-    except (SymfallError, OverflowError) as exc:
+    except SymfallError as exc:
         raise SymfallError(f"{where}: {exc}") from None
 
 

@@ -28,8 +28,8 @@ from ..patterns.memory import (ar2_integrated_time, ar2_start_response, envelope
                                initial_value_test, sokal_integrated_time,
                                transient_length)
 
-__all__ = ["MAX_TRANSIENT_STEPS", "START_QUANTILES", "RUNS_PER_START", "correlation_time", "initial_value_comparison",
-           "mixture_starts"]
+__all__ = ["MAX_TRANSIENT_STEPS", "START_QUANTILES", "RUNS_PER_START", "correlation_time",
+           "initial_value_comparison", "mixture_starts"]
 
 #: Quantiles of the mixture at which the started runs begin (v0 = v1), the support's ends included.
 START_QUANTILES = tuple(j / 8 for j in range(9))

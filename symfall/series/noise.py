@@ -92,7 +92,11 @@ def parse_tracking_noise(spec) -> NoiseSpec:
     if isinstance(spec, (tuple, list)) and len(spec) == 2:
         text = f"{spec[0]}{spec[1]}"
     elif isinstance(spec, (int, float)) and not isinstance(spec, bool):
-        return _given(float(spec), None, repr(spec))
+        try:
+            level = float(spec)
+        except OverflowError:  # an integer beyond the doubles: refused as not finite
+            level = math.inf
+        return _given(level, None, repr(spec))
     elif isinstance(spec, str):
         text = spec
     else:

@@ -121,3 +121,10 @@ def test_a_series_too_short_for_the_estimate_says_what_to_do():
     with pytest.raises(SymfallError, match="--tracking-noise 0.3px"):
         N.noise_model(s, "auto")
     assert N.noise_model(s, "none").sigma == 0.0
+
+
+def test_a_level_beyond_the_doubles_is_one_line_not_an_overflow():
+    """An integer level too large for a float (10**400) is refused as not finite, from the
+    API as from a campaign spec, not an OverflowError."""
+    with pytest.raises(SymfallError, match="finite number >= 0"):
+        N.parse_tracking_noise(10 ** 400)
