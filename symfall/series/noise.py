@@ -114,7 +114,8 @@ def parse_tracking_noise(spec) -> NoiseSpec:
 
 def _given(value: float, unit: str | None, text: str) -> NoiseSpec:
     if not (math.isfinite(value) and value >= 0):
-        raise SymfallError(f"--tracking-noise: the level must be a finite number >= 0, got {text}")
+        shown = text if len(text) <= 40 else f"{text[:20]}… ({len(text)} characters)"
+        raise SymfallError(f"--tracking-noise: the level must be a finite number >= 0, got {shown}")
     return NoiseSpec("none") if value == 0 else NoiseSpec("given", value, unit)
 
 
