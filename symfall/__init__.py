@@ -17,6 +17,7 @@ In a notebook::
     est = symfall.SoftLasso().fit(df, time_col="t", velocity_col="v", group_col="drop")
     print(est.summary())
     v = est.simulate(2000, seed=1)
+    f = est.forecast(steps=10)   # the fitted model's Kalman forecast, (n, 10) [cm/s]
 
 The public API (``dir(symfall)``) is imported lazily, so that ``symfall --help`` stays fast.
 """
@@ -50,6 +51,8 @@ _LAZY = {
     "benchmark_path": "symfall.series.synthetic",
     "match_moments": "symfall.mixtures.matching",
     "mixture_for_model": "symfall.mixtures.matching",
+    "forecast": "symfall.learning.kalman",
+    "predict": "symfall.learning.kalman",
     "simulate": "symfall.patterns.fused",
     "setup_from_model": "symfall.simulation.setup",
     "export_c": "symfall.simulation.export",

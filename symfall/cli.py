@@ -30,7 +30,8 @@ from .io import command_inputs
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
 COMMANDS: tuple[str, ...] = (
-    "report", "check", "epsilon", "inspect", "fit", "show", "match", "simulate", "codegen",
+    "report", "check", "epsilon", "inspect", "fit", "show", "predict", "match", "simulate",
+    "codegen",
     "patterns", "data", "bench", "sweep", "campaign",
 )
 

@@ -6,7 +6,11 @@ the iid and the regime-switching simulation of the run's moment-matched superpos
 (``burst_runs`` runs of ``burst_steps`` steps from random initial values, 1000 burn-in steps
 dropped, from the report's streams ``patterns`` and ``bursts`` of that superposition and the
 run's seed, so that a campaign's numbers are ``symfall report --seed S``'s for the same file),
-and the checks of the regime-switching simulation against its own mixture (its mean and
+the bursts robust to tracking noise (:mod:`symfall.patterns.bursts`: the columns
+``burst_<who>_burst_rate_per_1000_steps`` and ``…_burst_mean_duration_steps``, the band 2 σ_e of
+the run's fitted tracking noise, the simulations read as the data were) beside the plain
+single-threshold ones (``…_excursion_*``), and the checks of the regime-switching simulation
+against its own mixture (its mean and
 variance within Monte Carlo error, :mod:`symfall.report.burst_targets`).  These are in-sample (the chain's κ is read on the
 same series the bursts are counted on).  Beside them, the report's out-of-sample checks
 (section 8, :func:`symfall.report.validation.validation_numbers`): the models fitted on the
@@ -26,7 +30,8 @@ from .spec import Run
 
 __all__ = ["burst_columns", "validation_columns", "VALIDATION_STATISTICS"]
 
-_STATS = ("excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "share_above")
+_STATS = ("burst_rate_per_1000_steps", "burst_mean_duration_steps",
+          "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "share_above")
 
 #: The out-of-sample statistics (their row in section 8 → the columns' stem ``oos_<stem>``);
 #: for a distance (W1, KS, the acf's rms difference) the data's column is left out (it is 0).
@@ -44,6 +49,7 @@ VALIDATION_STATISTICS: tuple[tuple[str, str, bool], ...] = (
 def burst_columns(series, model, iid, markov, run: Run) -> dict[str, Any]:
     """The ``burst_*`` columns of a run (module docstring); ``markov`` None: the data's and the
     iid model's only, with ``burst_error`` saying why."""
+    from ..patterns.bursts import reading_noise
     from ..report.bursts import burst_numbers
     from ..report.settings import SUPERPOSITIONS
     from ..sweep.rows import one_line
@@ -57,7 +63,8 @@ def burst_columns(series, model, iid, markov, run: Run) -> dict[str, Any]:
     index = [s[0] for s in SUPERPOSITIONS].index(name)
     try:
         numbers = burst_numbers(name, index, iid, markov, series, float(model.parts["threshold"]),
-                                run.setting("seed"), steps, runs)
+                                run.setting("seed"), steps, runs, "c", model.parts,
+                                reading_noise(model, float(series.dt)))
     except Exception as exc:  # noqa: BLE001 - the row says why there are no bursts
         return {**row, "burst_error": one_line(exc)}
     stats = numbers["statistics"]

@@ -101,13 +101,15 @@ def _bursts_section(rows) -> list[str]:
             continue
         acf = (", ".join(_g(r.get(f"oos_acf_20_50_{w}")) for w in ("iid", "markov", "semi_markov"))
                if r.get("oos_error") is None else _q(r["oos_error"]))
-        body.append([_q(r["name"]), *(_g(r.get(f"burst_{w}_excursion_rate_per_1000_steps"))
+        body.append([_q(r["name"]), *(_g(r.get(f"burst_{w}_burst_rate_per_1000_steps"))
                                   for w in ("data", "iid", "markov")),
-                     *(_g(r.get(f"burst_{w}_excursion_mean_duration_steps"))
+                     *(_g(r.get(f"burst_{w}_burst_mean_duration_steps"))
                        for w in ("data", "iid", "markov")), acf,
                      r.get("oos_acf_20_50_closer") or "–"])
     return ["## 3. Bursts", "",
-            "Bursts above the split: rate per 1000 steps and mean duration in steps, the data's "
+            "Bursts above the split, robust to tracking noise (hysteresis of band 2 σ_e about "
+            "the split and a minimum dwell of 3 steps, the simulations read as the data were; "
+            "docs/paper.md §7): rate per 1000 steps and mean duration in steps, the data's "
             "beside the iid and the regime-switching simulation of each run's moment-matched "
             "superposition (in-sample, as the report's section 8 for that file); then out of "
             "sample (the iid, the regime-switching and the semi-Markov model fitted on the first "

@@ -59,7 +59,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
       for s in STATISTICS),
     ("burst_superposition", "str"), ("burst_runs", "int"), ("burst_steps", "int"),
     *((f"burst_{who}_{s}", "float") for who in ("data", "iid", "markov")
-      for s in ("excursion_rate_per_1000_steps", "excursion_mean_duration_steps",
+      for s in ("burst_rate_per_1000_steps", "burst_mean_duration_steps",
+                "excursion_rate_per_1000_steps", "excursion_mean_duration_steps",
                 "share_above")),
     ("burst_checks", "int"), ("burst_checks_met", "int"), ("burst_checks_missed", "str"),
     ("burst_error", "str"),

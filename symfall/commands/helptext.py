@@ -28,6 +28,7 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
                 " --plot tracks.png",),
     "fit": ("symfall fit drops.csv --group drop -o model.json",),
     "show": ("symfall show model.json",),
+    "predict": ("symfall predict model.json drops.csv --group drop --steps 10 -o forecast.csv",),
     "match": ("symfall match triangular --mean 2.0431 --var 0.7461 --midpoint 2.577",
               "symfall match --model model.json --family uniform",
               "symfall match --model model.json --family uniform --noise markov"),

@@ -1,7 +1,7 @@
 """``symfall patterns``: pattern statistics of a trajectory.
 
 ``symfall patterns [TRAJ] [--json] [-o OUT.json] [--threshold V] [--model MODEL.json]
-[--windows W] [--chunk C]``
+[--noise-sd S] [--min-dwell D] [--windows W] [--chunk C]``
 
 TRAJ is a ``.npy`` (shape (N,) or (M, N), read memory-mapped in chunks) or a ``.csv`` (one
 trajectory per column, or the ``v`` column of a ``t,v`` series), e.g. written by
@@ -11,6 +11,13 @@ the rate (per 1000 steps) and mean duration (steps) of those excursions, the Was
 distance to the target distribution, and the spread across windows and across runs.  With
 ``--model``, the threshold defaults to the model's ``parts.threshold`` and the target is its
 ``mixture``; otherwise the threshold is Otsu's.
+
+The burst rate and mean duration are the statistic robust to tracking noise
+(:func:`symfall.patterns.bursts.burst_runs`): hysteresis about the threshold with the band
+2 σ_e, σ_e the sd of the velocity reading's noise (``--noise-sd``, default the model's fitted
+tracking noise, else 0), and a minimum dwell of ``--min-dwell`` steps (default 3).  The plain
+single-threshold runs, which count the noise's crossings, are printed beside them as
+*excursions*.
 """
 
 from __future__ import annotations
@@ -18,6 +25,9 @@ from __future__ import annotations
 import argparse
 
 DESCRIPTION = __doc__
+#: The default ``--min-dwell`` (:data:`symfall.patterns.bursts.MIN_DWELL`, kept here so that
+#: the parser is built without importing numpy).
+MIN_DWELL_DEFAULT = 3
 
 
 def register(subparsers) -> None:
@@ -34,6 +44,11 @@ def register(subparsers) -> None:
                    help="split threshold (velocity); default the model's parts.threshold, else Otsu's")
     p.add_argument("--model", metavar="MODEL.json",
                    help="model file: its parts.threshold and its mixture (the W1 target)")
+    p.add_argument("--noise-sd", type=float, metavar="S",
+                   help="sd of the velocity reading's tracking noise (velocity units): the bursts' "
+                        "hysteresis band is 2 S; default the model's fitted noise, else 0")
+    p.add_argument("--min-dwell", type=int, default=MIN_DWELL_DEFAULT, metavar="D",
+                   help=f"minimum dwell of a burst or a gap (steps; default {MIN_DWELL_DEFAULT})")
     p.add_argument("--windows", type=int, default=9, metavar="W",
                    help="consecutive windows per trajectory for the long-time spread (default 9)")
     p.add_argument("--chunk", type=int, default=1 << 20, metavar="C",
@@ -42,10 +57,13 @@ def register(subparsers) -> None:
 
 
 def _model_inputs(path):
+    """(threshold, W1 target, velocity noise sd σ_e) of a model file."""
     from ..errors import SymfallError
     from ..model import load_model
+    from ..patterns.bursts import velocity_noise_sd
 
     model = load_model(path)
+    sd = velocity_noise_sd(model)
     thr = model.parts.get("threshold") if isinstance(model.parts, dict) else None
     target = None
     mixture = model.mixture
@@ -55,7 +73,7 @@ def _model_inputs(path):
         target = superposition_from_dict(mixture)
     if thr is None and target is None:
         raise SymfallError(f"{path} has neither parts.threshold nor a mixture")
-    return thr, target
+    return thr, target, sd
 
 
 def format_text(stats) -> str:
@@ -72,7 +90,10 @@ def format_text(stats) -> str:
         f"acf lags 1-{len(d['acf']) - 1}: {acf}",
         f"threshold {g(d['threshold'])} ({d['threshold_rule']}): share above {g(d['share_above'])}, "
         f"{d['excursions']} excursions, {g(d['excursion_rate_per_1000_steps'])} per 1000 steps, "
-        f"mean duration {g(d['excursion_mean_duration_steps'])} steps",
+        f"mean duration {g(d['excursion_mean_duration_steps'])} steps (plain: every crossing)",
+        f"bursts (hysteresis band {g(d['burst_band'])}, minimum dwell {d['burst_min_dwell']} "
+        f"steps): {d['bursts']}, {g(d['burst_rate_per_1000_steps'])} per 1000 steps, "
+        f"mean duration {g(d['burst_mean_duration_steps'])} steps",
         f"W1 to target: {g(d['w1'])}" + ("" if d["w1"] is None
                                           else f" (grid error <= {g(2 * d['w1_bin_width'], '.2g')})"),
         f"spread over {d['windows']} windows (std): mean {g(d['window_spread']['mean'])}, "
@@ -90,6 +111,7 @@ def run(args) -> int:
     import json
 
     from ..io import atomic_write_json
+    from ..patterns.bursts import robust_band
     from ..patterns.statistics import pattern_statistics
 
     traj = args.traj
@@ -97,13 +119,16 @@ def run(args) -> int:
         from ..series.synthetic import benchmark_path
 
         traj = benchmark_path()
-    threshold, target, rule = args.threshold, None, None
+    threshold, target, rule, sd = args.threshold, None, None, args.noise_sd
     if args.model is not None:
-        model_thr, target = _model_inputs(args.model)
+        model_thr, target, model_sd = _model_inputs(args.model)
         if threshold is None and model_thr is not None:
             threshold, rule = model_thr, "model"
+        sd = model_sd if sd is None else sd
+    band = robust_band(0.0 if sd is None else sd)
     stats = pattern_statistics(traj, threshold=threshold, target=target, windows=args.windows,
-                               chunk=args.chunk, threshold_rule=rule)
+                               chunk=args.chunk, threshold_rule=rule, burst_band=band,
+                               burst_min_dwell=args.min_dwell)
     d = stats.to_dict()
     d["source"] = str(traj)
     if args.output:

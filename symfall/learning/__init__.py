@@ -4,7 +4,8 @@ matrix Θ (:mod:`~symfall.learning.library`), its moments corrected for the trac
 (:mod:`~symfall.learning.lasso`), the intervals (:mod:`~symfall.learning.intervals`), the
 recursion's likelihood, the default model (:mod:`~symfall.learning.likelihood`,
 :mod:`~symfall.learning.likelihood_fit`, :mod:`~symfall.learning.estimators`), the stationarity
-diagnostic (:mod:`~symfall.learning.stationarity`) and :func:`estimate`, the one core of every
+diagnostic (:mod:`~symfall.learning.stationarity`), the fitted model's forecast by its Kalman
+filter (:mod:`~symfall.learning.kalman`) and :func:`estimate`, the one core of every
 fit, which turns a :class:`~symfall.series.Series` into a :class:`~symfall.model.Model`
 (:mod:`~symfall.learning.estimator`).
 

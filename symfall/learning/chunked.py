@@ -97,7 +97,7 @@ def estimate_stream(stream, options: FitOptions | None = None, chunk: int = DEFA
     """The fit (:func:`symfall.learning.estimator.estimate`'s) of a
     :class:`~symfall.series.streaming.SeriesStream`, in chunks of ``chunk`` rows; its
     ``derivatives`` and ``theta`` are None (they are never in memory).  The recursion's
-    likelihood reads the stream block by block (:data:`symfall.learning.likelihood.BLOCK`)."""
+    likelihood reads the stream block by block (:data:`symfall.learning.spectral.BLOCK`)."""
     from ..checks import integer
 
     options = _checked(options, keywords)

@@ -80,10 +80,10 @@ def _noise_for(series, spec, measurement: str) -> NoiseModel:
 
 
 def spectral_of(series, measurement: str, with_batches: bool = True):
-    """(the :class:`~symfall.learning.likelihood.SpectralData` of ``series`` read as
+    """(the :class:`~symfall.learning.spectral.SpectralData` of ``series`` read as
     ``measurement``, those of its batches or None): ``series`` a Series, or the chunked fit's
     stream (one trajectory, read block by block: never all in memory)."""
-    from .likelihood import SpectralSums, blocks, spectral_data
+    from .spectral import SpectralSums, blocks, spectral_data
     from .likelihood_fit import batch_bounds
 
     if hasattr(series, "v"):

@@ -8,7 +8,7 @@ noise in it.
 with (φ1, φ2, ψ) = :func:`~symfall.symbolic.expressions.ar2_coefficients_function`
 (ε, ω², λ, v̄, k): the soft-Lasso term plus ε times the Stokes term, solved for v_{n+1}.  What is
 observed is y = x + v̄ + e, e the tracking noise, whose spectrum is σ² N(ω)/(2π) by the way the
-motion was read (:data:`MEASUREMENTS`):
+motion was read (:data:`~symfall.learning.spectral.MEASUREMENTS`):
 
 * ``"velocity"``: a measured velocity with white noise, N(ω) = 1 (σ a velocity);
 * ``"position"``: positions with white noise, differentiated by the central difference
@@ -34,10 +34,12 @@ trajectory, averaged over the W_k blocks that share ω_k), has two parts:
 
 * the recursion's band, ω ≤ :data:`BAND`·π: f(ω) = [σ_u² F(ω)/A(ω) + σ² N(ω)]/(2π),
   A(ω) = |1 − φ1 e^{−iω} − φ2 e^{−2iω}|²;
-* the noise band above it: f(ω) = [c₁/u + c₂/u² + c₃/u³ + σ² N(ω)]/(2π), u = 2 − 2 cos ω, the
+* the noise band above it: f(ω) = [c₁/u² + c₂/u³ + c₃/u⁴ + σ² N(ω)]/(2π), u = 2 − 2 cos ω, the
   motion there any velocity at most as rough as a random walk (c ≥ 0, three nuisance
   parameters; the band estimator's signal model, :mod:`symfall.series.noise`), the noise
-  white where it enters.
+  white where it enters.  The fitted c are kept in the fit's record (``noise_band``,
+  :func:`~symfall.learning.likelihood_fit.noise_band`): the forecast's filter carries their level
+  at ω = π (:mod:`symfall.learning.kalman`).
 
 The noise level σ² is one parameter of both: the noise band pins it, the recursion's band reads
 the dynamics under it.  ℓ is a CasADi expression minimised by ipopt with exact derivatives over
@@ -84,170 +86,24 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+import weakref
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import SymfallError
+from .memo import Memo, digest
+from .spectral import BAND, SpectralData
 
-__all__ = ["MEASUREMENTS", "OMEGA2_FLOOR", "MIN_SAMPLES", "BAND", "BLOCK", "SpectralData",
-           "SpectralSums", "Optimum", "blocks", "spectral_data", "solve", "derived_function",
-           "DERIVED"]
+__all__ = ["OMEGA2_FLOOR", "Optimum", "solve", "derived_function", "DERIVED"]
 
-#: The ways a motion is read, as the likelihood models their noise (module docstring).
-MEASUREMENTS: tuple[str, ...] = ("velocity", "position")
 #: ω²_min = OMEGA2_FLOOR·λ² [per step²]: the admissible boundary the constrained fit may reach.
 OMEGA2_FLOOR = 1e-4
-#: A trajectory needs this many samples to enter the likelihood.
-MIN_SAMPLES = 16
-#: The recursion's band is ω ≤ BAND·π; above it, the noise band (module docstring): below the
-#: band estimator's 0.3π, so that the noise band is the frequencies where its signal model was
-#: calibrated (tests/series), and above the motion's dynamics at any frame rate that resolves them.
-BAND = 0.25
 #: The derived quantities, in the order of :func:`derived_function`'s output.
 DERIVED: tuple[str, ...] = ("epsilon", "omega2", "lam", "s", "phi1", "phi2", "sigma_u2",
                             "noise_variance", "gamma0", "k2", "a", "lam_data", "kappa", "r")
 _STAT_BOUND = 1e-9  # |a| ≤ 1 − this: strictly stationary
 _KAPPA_BOUND = 5.0  # |atanh κ| ≤ this: |κ| ≤ 0.9999
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-
-
-#: The longest block a trajectory enters the likelihood as [samples]: a longer one is cut into
-#: P = ⌈m/BLOCK⌉ contiguous blocks of one length ⌊m/P⌋ (the last m − P⌊m/P⌋ < P samples left
-#: out), whose periodograms share their frequencies, so that the sum of their likelihoods is
-#: the likelihood of their averaged periodogram (Bartlett's) with weight P: the cost and the
-#: memory are those of one block, for a series held in memory or read in chunks alike.
-BLOCK = 1 << 16
-
-
-def blocks(m: int) -> list[tuple[int, int]]:
-    """The blocks (start, stop) of a trajectory of ``m`` samples (:data:`BLOCK`)."""
-    if m <= BLOCK:
-        return [(0, m)]
-    count = -(-m // BLOCK)
-    size = m // count
-    return [(i * size, (i + 1) * size) for i in range(count)]
-
-
-@dataclass(frozen=True, eq=False)
-class SpectralData:
-    """What the likelihood reads of a series: the periodogram ordinates ``I`` at the
-    frequencies ``w`` [rad per step] (averaged over the blocks that share them, ``W`` of them),
-    the noise shape ``N`` (per unit σ²), the signal's filter ``F`` (what reading the motion does
-    to the recursion's spectrum), and the moments of λ: ``dv2`` = E v'², ``var`` =
-    E (v − v̄)² over the blocks' interior rows [velocity², step units], with the noise shape's
-    ``s00`` = S_vv, ``s11`` = S_v'v'; ``n`` samples in ``blocks`` blocks."""
-
-    w: np.ndarray
-    I: np.ndarray
-    W: np.ndarray
-    N: np.ndarray
-    F: np.ndarray
-    dv2: float
-    var: float
-    s00: float
-    s11: float
-    measurement: str
-    n: int
-    blocks: int
-
-    @property
-    def low(self) -> np.ndarray:
-        """The recursion's band, ω ≤ BAND·π (the rest is the noise band)."""
-        return self.w <= BAND * math.pi
-
-    @property
-    def u(self) -> np.ndarray:
-        """u = 2 − 2 cos ω."""
-        return 2.0 - 2.0 * np.cos(self.w)
-
-    @property
-    def lam_raw(self) -> float:
-        """λ of the observed moments, noise included [per step]."""
-        return math.sqrt(self.dv2 / self.var)
-
-    def noise_cap(self) -> float:
-        """The largest σ² the moments allow (λ² stays finite and positive)."""
-        return 0.999 * min(self.dv2 / self.s11 if self.s11 > 0 else math.inf,
-                           self.var / self.s00 if self.s00 > 0 else math.inf)
-
-
-class SpectralSums:
-    """The sums :class:`SpectralData` is made of, block by block (:meth:`add`): for each block
-    length the summed periodogram and the count, and the λ moments' sums."""
-
-    def __init__(self):
-        self.by_length: dict[int, list] = {}
-        self.dv2 = self.dev2 = 0.0
-        self.rows = self.n = self.count = 0
-
-    def add(self, x) -> None:
-        """Add one block (velocity samples one step apart; shorter than :data:`MIN_SAMPLES`:
-        left out)."""
-        x = np.asarray(x, dtype=float)
-        if x.size < MIN_SAMPLES:
-            return
-        x = x - x.mean()
-        m = x.size
-        k = np.arange(1, (m - 1) // 2 + 1)
-        with np.errstate(over="ignore", invalid="ignore"):
-            per = np.abs(np.fft.rfft(x)[k]) ** 2 / (2.0 * np.pi * m)
-            self.dv2 += float(np.sum((0.5 * (x[2:] - x[:-2])) ** 2))
-            self.dev2 += float(np.sum(x[1:-1] ** 2))
-        slot = self.by_length.setdefault(m, [np.zeros(k.size), 0])
-        slot[0] += per
-        slot[1] += 1
-        self.rows += m - 2
-        self.n += m
-        self.count += 1
-
-    def data(self, dt: float, measurement: str) -> SpectralData:
-        """The :class:`SpectralData` of the blocks added."""
-        from ..series.noise import noise_shape
-
-        if measurement not in MEASUREMENTS:
-            raise SymfallError(f"unknown measurement {measurement!r}; choose one of "
-                               f"{', '.join(MEASUREMENTS)}")
-        if not self.by_length:
-            raise SymfallError(f"the recursion's likelihood needs a trajectory of at least "
-                               f"{MIN_SAMPLES} samples")
-        ws, Is, Ws = [], [], []
-        for m, (total, count) in sorted(self.by_length.items()):
-            ws.append(2.0 * np.pi * np.arange(1, total.size + 1) / m)
-            Is.append(total / count)
-            Ws.append(np.full(total.size, float(count)))
-        w, periodogram = np.concatenate(ws), np.concatenate(Is)
-        var, dv2 = self.dev2 / self.rows, self.dv2 / self.rows
-        if not (math.isfinite(var) and math.isfinite(dv2) and np.all(np.isfinite(periodogram))):
-            raise SymfallError("the velocity's moments overflow double precision: rescale the "
-                               "series (another unit)")
-        if not (var > 0 and dv2 > 0):
-            raise SymfallError("the velocity does not vary: the recursion's likelihood needs "
-                               "motion")
-        shape = noise_shape(measurement, dt)
-        N = np.ones_like(w) if measurement == "velocity" else np.sin(w) ** 2 / dt**2
-        F = np.ones_like(w) if measurement == "velocity" else position_filter(w)
-        return SpectralData(w=w, I=periodogram, W=np.concatenate(Ws), N=N, F=F, dv2=dv2, var=var,
-                            s00=float(shape[0, 0]), s11=float(shape[1, 1]),
-                            measurement=measurement, n=self.n, blocks=self.count)
-
-
-def position_filter(w: np.ndarray) -> np.ndarray:
-    """F(ω) = (sin ω/ω)² of a velocity read as the central difference of positions (module
-    docstring)."""
-    return np.sinc(w / np.pi) ** 2
-
-
-def spectral_data(pieces, dt: float, measurement: str) -> SpectralData:
-    """:class:`SpectralData` of the trajectories ``pieces`` (arrays of velocity samples, one
-    step apart; ``dt`` [s] the step), each cut into :func:`blocks`, read as ``measurement``
-    (:data:`MEASUREMENTS`)."""
-    sums = SpectralSums()
-    for x in pieces:
-        x = np.asarray(x, dtype=float)
-        for lo, hi in blocks(x.size):
-            sums.add(x[lo:hi])
-    return sums.data(dt, measurement)
 
 
 # --------------------------------------------------------------------------------------------
@@ -359,7 +215,18 @@ def derived_function(data: SpectralData, disc: str):
 
 def _high_band_fit(data: SpectralData) -> tuple[np.ndarray, float]:
     """(c₁, c₂, c₃, σ²) ≥ 0 by non-negative least squares of 2πI on the noise band's columns
-    (1/u, 1/u², 1/u³, N): the starting point of the noise band, and its scales."""
+    (1/u², 1/u³, 1/u⁴, N): the starting point of the noise band, and its scales (computed once
+    per data object: every solve on it reads them)."""
+    known = _HIGH_BAND.get(data)
+    if known is None:
+        known = _HIGH_BAND[data] = _high_band_nnls(data)
+    return known[0].copy(), known[1]
+
+
+_HIGH_BAND: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _high_band_nnls(data: SpectralData) -> tuple[np.ndarray, float]:
     from scipy.optimize import nnls
 
     high = ~data.low
@@ -373,6 +240,7 @@ def _high_band_fit(data: SpectralData) -> tuple[np.ndarray, float]:
 
 
 def _scales(data: SpectralData) -> dict:
+    """The problem's scales of ``data`` (V, Λ, Σ, C: the working variables' units)."""
     sol, power = _high_band_fit(data)
     sig = sol[3] if sol[3] > 0 else power / float(np.mean(data.N[~data.low])) \
         if np.any(~data.low) else data.var
@@ -439,7 +307,10 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
     """The optimum of ℓ: ``noise`` = ("free", 0) or ("fixed", σ²); ``constrained``: ω² ≥ ω²_min
     (:data:`OMEGA2_FLOOR`); ``omega2_fixed``: ω² held at that value (the profile likelihood);
     ``start``: the working variables to start from (else :func:`_starts`' best); ``memory``:
-    the drive's memory (κ, r) free (else the paper's iid drive, r = 0)."""
+    the drive's memory (κ, r) free (else the paper's iid drive, r = 0).
+
+    A problem solved before (the same data, bounds, start and options) is answered from the
+    memo of optima (:data:`_MEMO`), bit for bit what solving it again gives."""
     solver, _, dfun = _functions(data.w.size, disc)
     free = noise[0] == "free"
     p = _parameters(data, free)
@@ -457,6 +328,11 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
         lbx[4:7] = ubx[4:7] = [0.0, 0.0, 0.0]
     if not memory:
         lbx[7:] = ubx[7:] = [0.0, 0.0]
+    key = digest(p, disc, OMEGA2_FLOOR, BAND, _STAT_BOUND, _KAPPA_BOUND, _CONVERGED, lbx, ubx,
+                 lbg, ubg, start, noise, memory, constrained or omega2_fixed is not None)
+    hit = _MEMO.get(key)
+    if hit is not None:
+        return replace(hit, values=dict(hit.values))
     best = None
     starts = ([start] if start is not None else []) + _starts(data, noise, memory)
     for i, x0 in enumerate(starts):
@@ -471,9 +347,25 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
             best = (np.array(r["x"], dtype=float).ravel(), nll, status, rank)
     x, nll, status, _ = best
     values = dict(zip(DERIVED, np.array(dfun(x, p)[0], dtype=float).ravel()))
-    return Optimum(x=x, nll=nll, status=status, values={k: float(v) for k, v in values.items()},
-                   constrained=constrained or omega2_fixed is not None, noise_free=free,
-                   memory=memory)
+    x.setflags(write=False)  # shared by the memo's hits
+    opt = Optimum(x=x, nll=nll, status=status, values={k: float(v) for k, v in values.items()},
+                  constrained=constrained or omega2_fixed is not None, noise_free=free,
+                  memory=memory)
+    _MEMO.put(key, opt)
+    return replace(opt, values=dict(opt.values))
+
+
+#: The optima :func:`solve` keeps (:class:`~symfall.learning.memo.Memo`): a fit solves the same
+#: problem more than once (the choice of reading and the fit itself; a report's stages; a
+#: notebook that fits again), and ipopt from the same start on the same data gives the same
+#: optimum, so a problem seen before is answered from its record (an optimum is a few hundred
+#: bytes; the least recently used go first).
+_MEMO = Memo(1024)
+
+
+def clear_memo() -> None:
+    """Forget every optimum :func:`solve` kept."""
+    _MEMO.clear()
 
 
 def value_gradient_hessian(data: SpectralData, disc: str, x: np.ndarray,
@@ -489,6 +381,17 @@ def floor_of(data: SpectralData) -> float:
     return OMEGA2_FLOOR * data.dv2 / data.var
 
 
-__all__ += ["value_gradient_hessian", "floor_of", "NX"]
+def noise_band_signal(data: SpectralData, opt: Optimum) -> tuple[list[float], str]:
+    """(c₁, c₂, c₃) of the noise band's signal c₁/u² + c₂/u³ + c₃/u⁴ at the optimum ``opt`` on
+    ``data`` [velocity², step units], with their source: ``"likelihood"`` (the optimum's) or,
+    where the level was held and the band left out of ℓ (c held at 0), ``"least squares"``
+    (the band's non-negative least-squares fit, the likelihood's start)."""
+    if opt.noise_free:
+        scale = _scales(data)["C"]
+        return [float(scale * opt.x[4 + j]) for j in range(3)], "likelihood"
+    return [float(v) for v in _high_band_fit(data)[0][:3]], "least squares"
+
+
+__all__ += ["value_gradient_hessian", "floor_of", "NX", "clear_memo", "noise_band_signal"]
 #: The number of working variables (for the errors' Hessian).
 NX = _NX

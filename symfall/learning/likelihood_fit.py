@@ -38,8 +38,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import SymfallError
-from .likelihood import (DERIVED, NX, Optimum, SpectralData, derived_function, floor_of,
-                         solve, spectral_data, value_gradient_hessian)
+from .likelihood import (DERIVED, NX, Optimum, derived_function, floor_of, solve,
+                         value_gradient_hessian)
+from .spectral import NYQUIST, SpectralData, spectral_data
 
 __all__ = ["BATCHES", "BATCH_SAMPLES", "LikelihoodFit", "fit_likelihood", "fit_spectral",
            "batch_bounds", "REPORTED"]
@@ -64,7 +65,9 @@ class LikelihoodFit:
     not determine; ``unconstrained``: the quantities at the unconstrained optimum;
     ``at_boundary``: the constrained optimum lies on ω² = ω²_min; ``lr``, ``p``: the
     likelihood-ratio statistic and its p-value; ``nll``: ℓ at the two optima; ``measurement``,
-    ``noise_mode`` (``"free"`` or ``"fixed"``), ``discretisation``, ``n`` samples, ``se_method``."""
+    ``noise_mode`` (``"free"`` or ``"fixed"``), ``discretisation``, ``n`` samples, ``se_method``;
+    ``noise_band``: the noise band's signal c₁/u² + c₂/u³ + c₃/u⁴ (:func:`noise_band`), what the
+    forecast's filter carries above the recursion's band."""
 
     values: dict
     se: dict
@@ -84,6 +87,7 @@ class LikelihoodFit:
     status: dict = field(default_factory=dict)
     drive: dict = field(default_factory=dict)
     variance: dict = field(default_factory=dict)
+    noise_band: dict = field(default_factory=dict)
 
     @property
     def contains(self) -> bool:
@@ -117,7 +121,34 @@ class LikelihoodFit:
                 "omega2_floor": self.omega2_floor, "likelihood_ratio": self.lr,
                 "p_contained": self.p, "contains": self.contains, "finding": self.finding(),
                 "nll": dict(self.nll), "status": dict(self.status), "drive": dict(self.drive),
-                "variance_identity": dict(self.variance)}
+                "variance_identity": dict(self.variance), "noise_band": dict(self.noise_band)}
+
+
+def noise_band(data: SpectralData, opt: Optimum) -> dict:
+    """The noise band's signal of the fit ``opt`` on ``data`` (:mod:`~symfall.learning.likelihood`:
+    2πf = c₁/u² + c₂/u³ + c₃/u⁴ + σ²N(ω) above the recursion's band, u = 2 − 2 cos ω):
+    ``c`` [velocity², step units], ``nyquist`` = c₁/16 + c₂/64 + c₃/256 its value at ω = π, the
+    least the band's signal is [velocity²], and ``source``: ``"likelihood"`` (the optimum's c)
+    or, where the level was held and the band left out of the likelihood, ``"least squares"``
+    (the band's non-negative least-squares fit to the periodogram, the likelihood's start);
+    ``nyquist_level``: the data's own 2πf near π (on ω ≥ ``nyquist_from``·π, Hann-tapered:
+    :attr:`~symfall.learning.spectral.SpectralData.nyquist_level`) [velocity²], the level the
+    forecast's filter keeps its observed spectrum at there (:mod:`symfall.learning.kalman`;
+    the c extrapolated to π read the untapered periodogram's leakage as power, 10⁴ times the
+    data's on differenced positions)."""
+    from .likelihood import noise_band_signal
+
+    if not np.any(~data.low):
+        return {"c": [0.0, 0.0, 0.0], "nyquist": 0.0, "source": "none",
+                "nyquist_level": _finite(data.nyquist_level), "nyquist_from": NYQUIST}
+    c, source = noise_band_signal(data, opt)
+    c = [max(v, 0.0) for v in c]
+    return {"c": c, "nyquist": c[0] / 16 + c[1] / 64 + c[2] / 256, "source": source,
+            "nyquist_level": _finite(data.nyquist_level), "nyquist_from": NYQUIST}
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
 
 
 def _named(values: dict) -> dict:
@@ -267,7 +298,8 @@ def fit_spectral(data: SpectralData, batches: list[SpectralData] | None, noise,
                          discretisation=discretisation, n=data.n, omega2_floor=floor,
                          se_method=method, status={"constrained": con.status,
                                                    "unconstrained": free.status},
-                         drive=memory, variance=_variance_check(data, values, se))
+                         drive=memory, variance=_variance_check(data, values, se),
+                         noise_band=noise_band(data, con))
 
 
 #: The drive's memory is taken when Akaike's criterion prefers it: its two parameters must

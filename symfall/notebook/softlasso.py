@@ -14,6 +14,7 @@ learnt is in attributes whose names end in ``_``.  Before the fit they raise
 >>> est = symfall.SoftLasso().fit(df, time_col="t", velocity_col="v", group_col="drop")
 >>> print(est.summary())                                                # doctest: +SKIP
 >>> v = est.simulate(2000, seed=1)                                      # doctest: +SKIP
+>>> f = est.forecast(steps=10)                                          # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -312,6 +313,28 @@ class SoftLasso:
         out = simulate(model, steps=steps, seed=seed, backend=backend, burn_in=burn_in,
                        trajectories=None if trajectories == 1 else int(trajectories))
         return np.asarray(out)
+
+    def forecast(self, data=None, *, steps: int = 1) -> np.ndarray:
+        """The fitted model's forecast of the observed velocity, 1 … ``steps`` steps ahead of
+        every origin: shape (n, ``steps``), row i, column h − 1 the velocity h steps after
+        sample i given its trajectory up to sample i [the data's unit].  The model's Kalman
+        filter (:func:`symfall.learning.kalman.forecast`): the recursion (φ1, φ2, the drive's
+        σ_u² and memory κ, r) under the tracking noise σ, around v̄.  ``data``: the fitted
+        series (default), another :class:`~symfall.series.Series` read the same way, or
+        arrays of velocities one step (dt) apart."""
+        from ..learning.kalman import forecast
+
+        self._check_fitted("forecast()")
+        return forecast(self.model_, self.series_ if data is None else data, steps)
+
+    def predict(self, data=None, *, steps: int = 1) -> np.ndarray:
+        """The ``steps``-ahead prediction aligned with the data, as statsmodels' ``predict``:
+        element i predicts sample i from its trajectory up to sample i − ``steps`` (NaN for a
+        trajectory's first ``steps`` samples); shape (n,), the data's unit (:meth:`forecast`)."""
+        from ..learning.kalman import predict
+
+        self._check_fitted("predict()")
+        return predict(self.model_, self.series_ if data is None else data, steps)
 
     def plot(self, *, steps: int | None = None, seed: int = 0, family: str = "uniform",
              superposition: str = "moment-matched", noise: str = "iid"):

@@ -33,9 +33,9 @@ from ..errors import SymfallError
 from .accumulators import Moments
 from .cstats import (ABOVE, HIST, MOMENTS, REF_FIRST, STATS_BLOCK, TAILS, CRunAccumulator,
                      stats_library, sum_tails)
+from .otsu import otsu_from_histogram
 from .statistics import (MAX_LAG, PatternStatistics, check_options, check_span,
-                         check_threshold, otsu_from_histogram, pattern_statistics,
-                         statistics_from_accumulators)
+                         check_threshold, pattern_statistics, statistics_from_accumulators)
 from .wasserstein import fixed_edges, w1_edges, w1_from_counts
 
 __all__ = ["KEEP_STEPS", "SLICE_STEPS", "simulate_statistics"]

@@ -34,7 +34,9 @@ Time is in steps (one sample); velocities in the trajectory's units.  ``acf[k] =
 v̄, γ(0) the pooled mean and (ddof 0) variance.  An *excursion* is a maximal run of consecutive
 samples v > threshold within one trajectory (a run cut by the start or end of a trajectory counts);
 its duration is its number of samples, so the mean duration is (samples above)/(excursions).  The
-rate is excursions per 1000 steps.  W1 = ∫ |F_traj(v) − F_target(v)| dv, evaluated on a grid of
+rate is excursions per 1000 steps: the plain statistic, which counts the tracking noise's crossings;
+the *bursts* (``burst_*``) are robust to it (:func:`symfall.patterns.bursts.burst_runs`; the
+statistics fused into a simulation leave them None).  W1 = ∫ |F_traj(v) − F_target(v)| dv, on
 ``bins`` equal bins covering both distributions: F_traj is exact at the grid's edges and the
 integral's error is at most 2·(bin width).
 """
@@ -43,7 +45,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -51,6 +53,8 @@ import numpy as np
 from ..checks import finite_number
 from ..errors import SymfallError
 from .accumulators import Moments, RunAccumulator
+from .bursts import BURST_KEYS, MIN_DWELL, burst_runs
+from .otsu import otsu_from_histogram
 from .trajectories import load_trajectory
 from .wasserstein import fixed_edges, grid_tails, w1_edges, w1_from_counts
 
@@ -58,12 +62,10 @@ __all__ = [
     "MAX_LAG",
     "PatternStatistics",
     "pattern_statistics",
-    "otsu_threshold",
     "statistics_from_accumulators",
     "check_options",
     "check_span",
     "check_threshold",
-    "otsu_from_histogram",
 ]
 
 #: Largest autocorrelation lag reported (steps).
@@ -74,37 +76,6 @@ _DEFAULT_CHUNK = 1 << 20
 # --------------------------------------------------------------------------------------------
 # Small helpers
 # --------------------------------------------------------------------------------------------
-def otsu_threshold(v, bins: int | None = None) -> float:
-    """Otsu's threshold of the sample ``v`` (maximises w₁w₂(m₁ − m₂)²; low part: v ≤ threshold).
-
-    Exact on the sorted values (``bins=None``, the midpoint of the best gap between distinct
-    values, as :func:`symfall.series.parts.otsu_threshold`), or on a histogram of ``bins`` equal bins
-    (the upper edge of the best bin), for samples too large to sort.
-    """
-    x = np.asarray(v, dtype=float).ravel()
-    if x.size < 2 or not np.all(np.isfinite(x)) or x.min() == x.max():
-        raise SymfallError("Otsu's threshold needs at least two distinct finite velocities")
-    if bins is None:
-        from ..series.parts import otsu_threshold as exact_otsu
-
-        return exact_otsu(x)
-    counts, edges = np.histogram(x, bins=int(bins))
-    return otsu_from_histogram(counts, edges)
-
-
-def otsu_from_histogram(counts: np.ndarray, edges: np.ndarray) -> float:
-    """Otsu's threshold of a histogram: the upper edge of the bin that maximises w₁w₂(m₁ − m₂)²."""
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    p = counts / counts.sum()
-    w0 = np.cumsum(p)[:-1]
-    cs = np.cumsum(p * (centres - centres[0]))
-    mu0, mt = cs[:-1], cs[-1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        between = (mt * w0 - mu0) ** 2 / (w0 * (1 - w0))
-    between[~np.isfinite(between)] = -np.inf
-    return float(edges[int(np.argmax(between)) + 1])
-
-
 # --------------------------------------------------------------------------------------------
 # The result
 # --------------------------------------------------------------------------------------------
@@ -142,6 +113,8 @@ class PatternStatistics:
     window_spread : std (ddof 1) over all windows of the mean, variance and share above.
     run_means, run_variances, run_shares, run_lag1 : per-run statistics (shape (M,)).
     run_spread : std (ddof 1) across runs of those, or None for a single run.
+    robust_bursts : the bursts robust to tracking noise (:meth:`symfall.patterns.bursts.Bursts.
+        to_dict`), or None where not computed (the statistics fused into a simulation).
     """
 
     runs: int
@@ -167,6 +140,7 @@ class PatternStatistics:
     run_shares: np.ndarray = field(repr=False)
     run_lag1: np.ndarray = field(repr=False)
     run_spread: dict | None = field(repr=False)
+    robust_bursts: dict | None = field(default=None, repr=False)
 
     @property
     def std(self) -> float:
@@ -191,6 +165,7 @@ class PatternStatistics:
             "excursion_rate_per_1000_steps": _f(self.excursion_rate),
             "excursion_mean_duration_steps": _f(self.excursion_mean_duration),
             "excursions": self.excursions,
+            **(self.robust_bursts or dict.fromkeys(BURST_KEYS)),
             "w1": None if self.w1 is None else _f(self.w1),
             "w1_bin_width": None if self.w1_bin_width is None else _f(self.w1_bin_width),
             "windows": self.windows,
@@ -448,6 +423,9 @@ def pattern_statistics(
     max_lag: int = MAX_LAG,
     threshold_rule: str | None = None,
     engine: str | None = None,
+    burst_band: float = 0.0,
+    burst_min_dwell: int = MIN_DWELL,
+    observed=None,
 ) -> PatternStatistics:
     """Pattern statistics of a trajectory or an ensemble, in chunks with bounded memory.
 
@@ -460,7 +438,10 @@ def pattern_statistics(
     bins)), ``bins`` (of the W1 grid and Otsu's histogram), ``max_lag`` (steps),
     ``threshold_rule`` (the label recorded; default ``"given"`` or ``"otsu"``) and ``engine``
     (``"c"``: the streaming C pass of :mod:`symfall.patterns.cstats`; ``"python"``: the
-    reference accumulators; default C when a compiler works; the two agree to 1e-12).
+    reference accumulators; default C when a compiler works; the two agree to 1e-12),
+    ``burst_band``, ``burst_min_dwell`` (of :func:`symfall.patterns.bursts.burst_runs`) and
+    ``observed`` (``traj`` read as the data were, :func:`symfall.patterns.bursts.observe`: the
+    robust bursts are counted on it; default ``traj`` itself).
 
     Returns a :class:`PatternStatistics`; raises :class:`~symfall.errors.SymfallError` on bad
     shapes or types, non-finite values, too short a trajectory or bad options.
@@ -470,8 +451,11 @@ def pattern_statistics(
     chunk, windows, bins, max_lag = check_options(chunk, windows, bins, max_lag, M, N)
     threshold, rule, pooled, accs, w1, width = _passes(
         arr, _engine(engine), chunk, bins, threshold, threshold_rule, target, windows, max_lag)
-    return statistics_from_accumulators(pooled, accs, N, threshold, rule, windows, max_lag,
-                                        w1, width)
+    stats = statistics_from_accumulators(pooled, accs, N, threshold, rule, windows, max_lag,
+                                         w1, width)
+    read = arr if observed is None else _as_2d(observed)
+    return replace(stats, robust_bursts=burst_runs(read, threshold, burst_band, burst_min_dwell,
+                                                   chunk).to_dict())
 
 
 def statistics_from_accumulators(pooled: Moments, accs: list, N: int, threshold: float,

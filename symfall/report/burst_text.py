@@ -25,8 +25,10 @@ BURSTS_TITLE = "Persistent bursts (beyond the paper)"
 _LAGS_SHOWN = (1, 2, 5, 10, 20, 30, 50)
 _ROWS = (("mean", "mean [{u}]"), ("variance", "variance [{u2}]"),
          ("share_above", "share above the split"),
-         ("excursion_rate_per_1000_steps", "excursions per 1000 steps"),
-         ("excursion_mean_duration_steps", "mean excursion duration [steps]"),
+         ("burst_rate_per_1000_steps", "bursts per 1000 steps (robust)"),
+         ("burst_mean_duration_steps", "mean burst duration [steps] (robust)"),
+         ("excursion_rate_per_1000_steps", "plain excursions per 1000 steps"),
+         ("excursion_mean_duration_steps", "plain mean excursion duration [steps]"),
          ("w1", "W1 to the data [{u}]"))
 
 
@@ -116,6 +118,17 @@ def _chain_line(b: Mapping) -> str:
     return text
 
 
+def _robust_line(b: Mapping, unit: str) -> str:
+    """What the bursts are: the statistic robust to tracking noise, its band and dwell."""
+    noise = b.get("reading_noise") or {}
+    return (f"Bursts are counted robustly to tracking noise (docs/paper.md §7): hysteresis "
+            f"about the split with the band {_g(b.get('burst_band'))} {unit} (2 σ_e, σ_e = "
+            f"{_g(noise.get('velocity_sd'))} {unit} the fit's tracking noise on the velocity) "
+            f"and a minimum dwell of {b.get('burst_min_dwell')} steps; each simulation is read "
+            "as the data were (that noise added) before its bursts are counted; the plain "
+            "single-threshold excursions, which count the noise's crossings, are beside them.")
+
+
 def _dwell_table(b: Mapping) -> list[str]:
     """The in-sample dwell-time laws of the data and of each simulation."""
     names = {"data": "data", "iid": "iid", "markov": "regime-switching"}
@@ -154,10 +167,11 @@ def bursts_section(r: Mapping, number: int, unit: str, squared: str) -> list[str
         f"{b['stats_steps']} steps from random initial values (1000 burn-in steps dropped); the "
         f"iid runs are section 6's `{b['superposition']}` runs (backend {b['backend']['iid']}, "
         f"regime-switching: {backend}). Threshold {_g(b['threshold'])} {unit}; acf to lag "
-        f"{b['max_lag']} (γ(k)/γ(0), pairs within a run); Figure 13 shows a stretch of each.", "",
+        f"{b['max_lag']} (γ(k)/γ(0), pairs within a run); Figure 13 shows a stretch of each. "
+        f"{_robust_line(b, unit)}", "",
         *_statistics_table(b, unit, squared), "",
         _check_line(b), "",
-        "The dwell-time laws in sample (bursts above the split and the gaps between them, "
+        "The dwell-time laws in sample (the robust bursts and the gaps between them, "
         "censored runs left out; a geometric law has CV √(1 − 1/mean)):", "",
         *_dwell_table(b), "",
         *validation_lines(b, unit),

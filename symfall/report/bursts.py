@@ -20,7 +20,13 @@ Simulations (newmain, ``stats_runs`` runs of ``stats_steps`` steps from random i
 the stream ``bursts`` (i) (:data:`symfall.report.settings.STREAMS`).  The statistics are
 :func:`symfall.patterns.statistics.pattern_statistics` with ``max_lag`` = :data:`BURST_LAG`
 (its acf: γ(k)/γ(0), γ(k) the mean of the lag-k products of deviations from the pooled mean
-within each trajectory), threshold the data's split, W1 target the data's sample.
+within each trajectory), threshold the data's split, W1 target the data's sample.  The
+bursts (rate, mean duration, the dwell laws) are the ones robust to tracking noise
+(:mod:`symfall.patterns.bursts`: hysteresis of band 2 σ_e about the split, σ_e the fit's
+tracking noise on the velocity, and a minimum dwell of 3 steps), the simulations' computed in
+observation space: each simulation read as the data were (the fit's tracking noise added,
+:func:`symfall.patterns.bursts.observe`, the report's stream ``observation``).  The plain
+single-threshold excursions are kept beside them (``excursion_*``).
 
 Monte Carlo error of the regime-switching simulation's mean and variance (batch means): each run
 is cut into :data:`BATCHES_PER_RUN` consecutive batches of L = ⌊N/10⌋ steps; with m̂ the pooled
@@ -58,7 +64,9 @@ BATCHES_PER_RUN = 10
 STRETCH_STEPS = 4000
 #: The statistics kept in report.json (steps, velocity units).
 _KEEP = ("runs", "steps", "mean", "variance", "acf", "share_above",
-         "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions", "w1")
+         "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions",
+         "burst_rate_per_1000_steps", "burst_mean_duration_steps", "bursts", "burst_band",
+         "burst_min_dwell", "w1")
 _BURN_IN = 1000
 
 
@@ -132,12 +140,16 @@ def batch_errors(traj: np.ndarray, batches_per_run: int = BATCHES_PER_RUN) -> di
             "se_variance": float(c.std(ddof=1) / math.sqrt(k))}
 
 
-def _statistics(traj, threshold: float, target) -> dict:
-    """The pattern statistics to lag :data:`BURST_LAG` (the kept keys), as plain numbers."""
+def _statistics(traj, threshold: float, target, band: float, observed=None) -> dict:
+    """The pattern statistics to lag :data:`BURST_LAG` (the kept keys), as plain numbers; the
+    robust bursts (band ``band``, :data:`~symfall.patterns.bursts.MIN_DWELL`) of ``observed``
+    (the simulation read as the data were) when it is given, else of ``traj``."""
+    from ..patterns.bursts import MIN_DWELL
     from ..patterns.statistics import pattern_statistics
 
     d = pattern_statistics(traj, threshold=threshold, target=target, max_lag=BURST_LAG,
-                           threshold_rule="model").to_dict()
+                           threshold_rule="model", burst_band=band, burst_min_dwell=MIN_DWELL,
+                           observed=observed).to_dict()
     return {k: d.get(k) for k in _KEEP}
 
 
@@ -157,12 +169,19 @@ def _stretch_length(series, steps: int) -> int:
 
 def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, seed: int,
                   stats_steps: int, stats_runs: int, backend: str = "c",
-                  parts: Mapping | None = None) -> dict:
+                  parts: Mapping | None = None, noise: Mapping | None = None) -> dict:
     """The section's numbers (one job of the report): the data's, the iid and the
     regime-switching simulations' statistics, the Monte Carlo errors, the checks against the
     mixture, the fit's split and chain (from ``parts``), and the stretches of Figure 13 (module
-    docstring for the streams and the estimators)."""
-    from ..patterns.dwell import dwell_summary, dwell_times
+    docstring for the streams and the estimators).
+
+    The bursts are the ones robust to tracking noise (:mod:`symfall.patterns.bursts`), with the
+    band 2 σ_e of the fit's tracking noise ``noise`` (:func:`~symfall.patterns.bursts.
+    reading_noise`; None: no noise), the simulations' read as the data were (that noise added,
+    the report's stream ``observation`` (0 iid, 1 regime-switching; i)); the moments, acf and W1
+    are the simulations' own (the checks against the mixture need them)."""
+    from ..patterns.bursts import MIN_DWELL, burst_runs, observe, robust_band
+    from ..patterns.dwell import dwell_summary
     from .burst_targets import mixture_checks
 
     v = np.asarray(series.v, dtype=float)
@@ -171,8 +190,12 @@ def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, 
                              backend),
             "markov": _simulate(markov, stream(seed, "bursts", index), stats_steps, stats_runs,
                                 used)}
-    stats = {"data": _statistics(v, threshold, None),
-             **{k: _statistics(t, threshold, v) for k, t in runs.items()}}
+    noise = noise or {"observed": "velocity", "sigma": 0.0, "velocity_sd": 0.0}
+    band = robust_band(noise["velocity_sd"])
+    observed = {k: observe(t, noise, stream(seed, "observation", j, index))
+                for j, (k, t) in enumerate(runs.items())}
+    stats = {"data": _statistics(v, threshold, None, band),
+             **{k: _statistics(t, threshold, v, band, observed[k]) for k, t in runs.items()}}
     mc = batch_errors(runs["markov"])
     chain = dict(markov.mixture["chain"])
     tau = (1 + chain["kappa"]) / (1 - chain["kappa"])
@@ -190,9 +213,12 @@ def burst_numbers(name: str, index: int, iid, markov, series, threshold: float, 
         "max_lag": BURST_LAG, "statistics": stats, "mc_error": mc,
         "checks": mixture_checks(stats["markov"], markov.mixture, mc),
         "split": (parts or {}).get("split"), "fit_chain": (parts or {}).get("chain"),
-        "dwell": {k: {w: dwell_summary(x) for w, x in zip(("durations", "gaps"),
-                                                          dwell_times(t, threshold))}
-                  for k, t in (("data", [v[s] for s in series.segments()]), *runs.items())},
+        "burst_band": band, "burst_min_dwell": MIN_DWELL, "reading_noise": dict(noise),
+        "dwell": {k: {w: dwell_summary(getattr(b, w)) for w in ("durations", "gaps")}
+                  for k, b in (("data", burst_runs([v[s] for s in series.segments()], threshold,
+                                                   band, MIN_DWELL)),
+                               *((k, burst_runs(t, threshold, band, MIN_DWELL))
+                                 for k, t in observed.items()))},
         "stretch": {"dt": float(series.dt), "steps": n, "data": v[first][:n].copy(),
                     "iid": runs["iid"][0, :n].copy(), "markov": runs["markov"][0, :n].copy()},
     }
@@ -229,9 +255,13 @@ def burst_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int
         skipped["13"] = f"no regime-switching model: {exc}"
         return None
     index = [s[0] for s in SUPERPOSITIONS].index(name)
+    from ..patterns.bursts import reading_noise
+
     thr = float(fit_model.parts["threshold"])
+    noise = reading_noise(fit_model, float(series.dt))
     jobs.append(Job("bursts", burst_numbers, (name, index, iid, markov, series, thr, seed,
-                                              stats_steps, stats_runs, "c", fit_model.parts)))
+                                              stats_steps, stats_runs, "c", fit_model.parts,
+                                              noise)))
     jobs.append(Job("validation", validation_job, (series, fit_model, seed, stats_runs)))
     figure(13, "fig13-bursts.png", figure_bursts,
            lambda r: (r["bursts"], velocity_unit(fit_model)), needs=("bursts",))

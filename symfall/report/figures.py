@@ -424,8 +424,8 @@ _PATTERN_PANELS = (
     ("variance", "variance γ(0) [{u2}]"),
     ("lag1", "lag-1 autocorrelation"),
     ("share_above", "share of time above the threshold"),
-    ("excursion_rate", "excursions per 1000 steps"),
-    ("excursion_mean_duration", "mean excursion duration [steps]"),
+    ("burst_rate", "bursts per 1000 steps"),
+    ("burst_mean_duration", "mean burst duration [steps]"),
 )
 
 
@@ -434,9 +434,9 @@ def _stat(d: Mapping, key: str) -> tuple[float, float]:
     spread = d.get("run_spread") or {}
     if key == "lag1":
         return float(d["acf"][1]), float(spread.get("lag1", float("nan")))
-    if key in ("excursion_rate", "excursion_mean_duration"):
-        v = d.get({"excursion_rate": "excursion_rate_per_1000_steps",
-                   "excursion_mean_duration": "excursion_mean_duration_steps"}[key])
+    if key in ("burst_rate", "burst_mean_duration"):
+        v = d.get({"burst_rate": "burst_rate_per_1000_steps",
+                   "burst_mean_duration": "burst_mean_duration_steps"}[key])
         return (float("nan") if v is None else float(v)), float("nan")
     return float(d[key]), float(spread.get(key, float("nan")))
 

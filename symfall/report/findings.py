@@ -133,15 +133,16 @@ def _spread_ratio_clause(sims: Mapping, runs: int) -> str | None:
 
 
 def _bursts_finding(sims: Mapping, data: Mapping, runs: int) -> str | None:
-    """Excursions above the threshold: rate (per 1000 steps) and mean duration (steps), and
-    that duration in correlation times (the explanation, computed)."""
-    dur = [sims[n]["excursion_mean_duration_steps"] for n in sims]
-    rate = [sims[n]["excursion_rate_per_1000_steps"] for n in sims]
-    dd, dr = data["excursion_mean_duration_steps"], data["excursion_rate_per_1000_steps"]
+    """Bursts above the threshold (robust to tracking noise, :mod:`symfall.patterns.bursts`;
+    the simulations' read as the data were): rate (per 1000 steps) and mean duration (steps),
+    and that duration in correlation times (the explanation, computed)."""
+    dur = [sims[n]["burst_mean_duration_steps"] for n in sims]
+    rate = [sims[n]["burst_rate_per_1000_steps"] for n in sims]
+    dd, dr = data["burst_mean_duration_steps"], data["burst_rate_per_1000_steps"]
     if dd is None or dr is None or not all(x is not None for x in dur + rate):
         return None
     line = (f"Sudden accelerations (above {data['threshold']:.3g}): the simulations have "
-            f"{_span(rate)} excursions per 1000 steps lasting {_span(dur)} steps on average; "
+            f"{_span(rate)} bursts per 1000 steps lasting {_span(dur)} steps on average; "
             f"the data has {dr:.3g} per 1000 steps lasting {dd:.3g} steps. ")
     if (max(abs(x - dd) / dd for x in dur) < 0.5 and max(abs(x - dr) / dr for x in rate) < 0.5):
         return line + "The soft-Lasso recursion reproduces the data's bursts in rate and duration."
@@ -150,9 +151,9 @@ def _bursts_finding(sims: Mapping, data: Mapping, runs: int) -> str | None:
 
 def _burst_explanation(sims: Mapping, data: Mapping) -> str:
     """Why the bursts differ, from the durations, the correlation times and the shares above."""
-    dd, dr = data["excursion_mean_duration_steps"], data["excursion_rate_per_1000_steps"]
-    dur = [sims[n]["excursion_mean_duration_steps"] for n in sims]
-    rate = [sims[n]["excursion_rate_per_1000_steps"] for n in sims]
+    dd, dr = data["burst_mean_duration_steps"], data["burst_rate_per_1000_steps"]
+    dur = [sims[n]["burst_mean_duration_steps"] for n in sims]
+    rate = [sims[n]["burst_rate_per_1000_steps"] for n in sims]
     length = ("shorter" if max(dur) < dd else "longer" if min(dur) > dd else "as long")
     often = ("more frequent" if min(rate) > dr else "rarer" if max(rate) < dr
              else "as frequent")
@@ -160,10 +161,10 @@ def _burst_explanation(sims: Mapping, data: Mapping) -> str:
     times = _times(sims)
     tau_d = ((data.get("correlation_time") or {}).get("estimate") or {}).get("tau")
     if len(times) == len(sims) and tau_d:
-        per = [sims[n]["excursion_mean_duration_steps"] / times[n]["exact"] for n in sims]
+        per = [sims[n]["burst_mean_duration_steps"] / times[n]["exact"] for n in sims]
         taus = [t["exact"] for t in times.values()]
         about = all(2 / 3 <= q <= 1.5 for q in per) and 2 / 3 <= dd / tau_d <= 1.5
-        out += (f": with η independent from step to step, an excursion of the recursion lasts "
+        out += (f": with η independent from step to step, a burst of the recursion lasts "
                 f"{_span(per, '.2f')} of its correlation time τ = {_span(taus)} steps, the "
                 f"data's {dd / tau_d:.2f} of its τ̂ = {tau_d:.3g} steps"
                 + (" (in both about one correlation time)" if about else "")

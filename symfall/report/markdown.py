@@ -369,14 +369,14 @@ def _pattern_rows(pat: Mapping) -> list[list]:
     """The pattern-statistics rows: the data's, then one per simulation."""
     data = pat["data"]
     rows = [["data", _pm(data, "mean"), _pm(data, "variance"), _g(data["acf"][1]),
-             _pm(data, "share_above"), data["excursion_rate_per_1000_steps"],
-             data["excursion_mean_duration_steps"], "—",
+             _pm(data, "share_above"), data["burst_rate_per_1000_steps"],
+             data["burst_mean_duration_steps"], "—",
              _g((data["window_spread"] or {}).get("mean"))]]
     for name, d in pat["simulations"].items():
         rows.append([name, _pm(d, "mean"), _pm(d, "variance"),
                      _g(d["acf"][1]) + f" ± {_g((d.get('run_spread') or {}).get('lag1'), 2)}",
-                     _pm(d, "share_above"), d["excursion_rate_per_1000_steps"],
-                     d["excursion_mean_duration_steps"], d["w1"],
+                     _pm(d, "share_above"), d["burst_rate_per_1000_steps"],
+                     d["burst_mean_duration_steps"], d["w1"],
                      _g((d["window_spread"] or {}).get("mean"))])
     return rows
 
@@ -393,9 +393,12 @@ def _patterns_section(r: Mapping, unit: str) -> list[str]:
         f"accelerations. Each simulation: {pat['stats_runs']} runs of {pat['stats_steps']} steps "
         "from random initial values (1000 burn-in steps dropped); ± is the spread (std) across "
         "the runs. W1: Wasserstein-1 distance of the simulated velocity's distribution to the "
-        "data's.", "",
-        _table(["series", "mean", "variance", "lag-1 acf", "share above", "excursions /1000 steps",
-                "mean duration [steps]", "W1 to data", "window std of mean"], _pattern_rows(pat)),
+        "data's. Bursts: robust to tracking noise (hysteresis of band 2 σ_e about the split, "
+        "σ_e the fit's tracking noise on the velocity, and a minimum dwell of 3 steps; each "
+        "simulation read as the data were, the fit's tracking noise added; docs/paper.md "
+        "§7); the plain single-threshold excursions are in report.json.", "",
+        _table(["series", "mean", "variance", "lag-1 acf", "share above", "bursts /1000 steps",
+                "mean burst duration [steps]", "W1 to data", "window std of mean"], _pattern_rows(pat)),
         "",
         "Superposition names: `rot-` rule of thumb (Example 1), `mm-` moment matched (Example 2).",
         "",

@@ -14,6 +14,7 @@ from typing import Callable, Mapping
 
 from ..model.headline import TITLE, data_sentence, headline_rows, paper_sentence
 from .quoting import markdown_text
+from .validation_text import support_sentence
 
 __all__ = ["headline_section"]
 
@@ -67,6 +68,9 @@ def headline_section(r: Mapping, unit: str, table: Callable) -> list[str]:
         L += [f"The drive: {lik['drive']['why']}" + (
             "; `symfall match --noise iid` (the paper's drive) simulates the recursion without "
             "that memory." if lik["drive"].get("memory") else "."), ""]
+    support = support_sentence((r.get("bursts") or {}).get("validation"))
+    if support:
+        L += [support, ""]
     L += [_paper_line(paper, chosen == "paper"), ""]
     if r.get("estimator_note"):
         L += [r["estimator_note"], ""]

@@ -233,28 +233,44 @@ def pattern_comparison(series, fit_model, models: Mapping, seed: int = DEFAULT_S
     τ; a simulation's: the estimate and the exact τ of its recursion) and, for a simulation,
     ``initial_values`` (the initial-value test, the streams ``initial_values`` (i)).
     """
+    from ..patterns.bursts import reading_noise
+
     thr = float(fit_model.parts["threshold"])
+    noise = reading_noise(fit_model, float(series.dt))
     sims = {name: _superposition_patterns(models[name], i, series.v, thr, seed, stats_steps,
-                                          stats_runs)
+                                          stats_runs, noise)
             for i, name in enumerate(s[0] for s in SUPERPOSITIONS) if name in models}
-    return _data_patterns(series.v, thr), sims
+    return _data_patterns(series.v, thr, noise), sims
 
 
-def _data_patterns(v, threshold: float) -> dict:
-    """The data's pattern statistics and its correlation time (:func:`pattern_comparison`)."""
+def _band(noise) -> float:
+    """The robust bursts' hysteresis band of the reading ``noise`` (0 without one)."""
+    from ..patterns.bursts import robust_band
+
+    return robust_band((noise or {}).get("velocity_sd") or 0.0)
+
+
+def _data_patterns(v, threshold: float, noise=None) -> dict:
+    """The data's pattern statistics and its correlation time (:func:`pattern_comparison`);
+    the bursts robust to tracking noise with the band of the fit's ``noise``
+    (:func:`symfall.patterns.bursts.reading_noise`)."""
     from ..patterns.memory import sokal_integrated_time
     from ..patterns.statistics import pattern_statistics
 
-    stats = pattern_statistics(v, threshold=threshold, threshold_rule="model").to_dict()
+    stats = pattern_statistics(v, threshold=threshold, threshold_rule="model",
+                               burst_band=_band(noise)).to_dict()
     stats["correlation_time"] = {"estimate": sokal_integrated_time(v)}
     return stats
 
 
 def _superposition_patterns(model, i: int, v, threshold: float, seed: int, stats_steps: int,
-                            stats_runs: int) -> dict:
+                            stats_runs: int, noise=None) -> dict:
     """Superposition i's pattern statistics (:func:`pattern_comparison`; one job of
     :func:`draw_figures`): the streams ``patterns`` and ``initial_values`` of i
-    (:data:`symfall.report.settings.STREAMS`)."""
+    (:data:`symfall.report.settings.STREAMS`).  The bursts robust to tracking noise are the
+    simulation's read as the data were: the fit's ``noise`` added (stream ``observation``
+    (3, i), :func:`symfall.patterns.bursts.observe`)."""
+    from ..patterns.bursts import observe
     from ..patterns.statistics import pattern_statistics
     from ..patterns.fused import simulate
     from .memory_section import correlation_time, initial_value_comparison
@@ -262,8 +278,9 @@ def _superposition_patterns(model, i: int, v, threshold: float, seed: int, stats
     traj = simulate(model, steps=stats_steps, trajectories=stats_runs,
                     seed=stream(seed, "patterns", i),
                     random_init=True, burn_in=1000)
-    stats = pattern_statistics(traj, threshold=threshold, target=v,
-                               threshold_rule="model").to_dict()
+    observed = None if noise is None else observe(traj, noise, stream(seed, "observation", 3, i))
+    stats = pattern_statistics(traj, threshold=threshold, target=v, threshold_rule="model",
+                               burst_band=_band(noise), observed=observed).to_dict()
     stats["correlation_time"] = correlation_time(traj, model)
     stats["initial_values"] = initial_value_comparison(model, seed, (i,))
     return stats
@@ -353,13 +370,17 @@ def _statistics_jobs(jobs: list, figure, series, fit_model, models: Mapping, see
     from . import figures as F
     from .rendering import Job
 
+    from ..patterns.bursts import reading_noise
+
     thr = float(fit_model.parts["threshold"])
+    noise = reading_noise(fit_model, float(series.dt))
     keys = ["data"]
-    jobs.append(Job("data", _data_patterns, (series.v, thr)))
+    jobs.append(Job("data", _data_patterns, (series.v, thr, noise)))
     for i, (name, _family, _source, _fig) in enumerate(SUPERPOSITIONS):
         if name in models:
             jobs.append(Job(name, _superposition_patterns,
-                            (models[name], i, series.v, thr, seed, stats_steps, stats_runs)))
+                            (models[name], i, series.v, thr, seed, stats_steps, stats_runs,
+                             noise)))
             keys.append(name)
     if len(keys) > 1:
         figure(12, "fig12-patterns.png", F.figure_patterns,

@@ -29,8 +29,11 @@ fallback and why, ``long_run`` the superposition of Figures 10 and 11.
 ``bursts`` holds the section "Persistent bursts (beyond the paper)" (Figure 13; None without
 it): ``superposition``, ``family``, ``chain`` (κ, p, q, its standard error and estimator),
 ``epsilon`` (``iid``, ``markov``), ``r``, ``backend``, ``mixture`` (v̄, σ_η²), ``statistics``
-(``data``, ``iid``, ``markov``: mean, variance, acf to lag 50, share above, excursion rate per
-1000 steps and mean duration in steps, W1), ``mc_error`` (batch means: ``batch_steps``,
+(``data``, ``iid``, ``markov``: mean, variance, acf to lag 50, share above, the burst rate
+per 1000 steps and mean duration in steps robust to tracking noise (``burst_*``,
+:mod:`symfall.patterns.bursts`, the simulations' in observation space) and the plain
+single-threshold ones (``excursion_*``), W1), ``burst_band``, ``burst_min_dwell``,
+``reading_noise``, ``mc_error`` (batch means: ``batch_steps``,
 ``batches``, ``se_mean``, ``se_variance``, ``chain_tau_steps``, ``enough``) and ``targets``
 (the rows of :mod:`symfall.report.burst_targets`); :mod:`symfall.report.bursts` says how.
 
@@ -117,7 +120,9 @@ def jsonable(x):
 def _compact_stats(d: Mapping) -> dict:
     """The pattern statistics the report keeps (steps, velocity units)."""
     keep = ("runs", "steps", "threshold", "mean", "variance", "acf", "share_above",
-            "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions", "w1",
+            "excursion_rate_per_1000_steps", "excursion_mean_duration_steps", "excursions",
+            "burst_rate_per_1000_steps", "burst_mean_duration_steps", "bursts", "burst_band",
+            "burst_min_dwell", "w1",
             "w1_bin_width", "windows", "window_spread", "run_spread")
     out = {k: d.get(k) for k in keep}
     out.update({k: d[k] for k in ("correlation_time", "initial_values") if k in d})

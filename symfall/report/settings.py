@@ -38,6 +38,11 @@ STREAMS: dict[str, tuple[tuple[int, ...], str]] = {
     "validation": ((16,), "section 8's out-of-sample predictions: model k (0 iid, 1 the regime "
                           "chain, 2 the semi-Markov chain), simulated series i: (16, k, i), run "
                           "j (16, k, i, j)"),
+    "observation": ((17,), "the tracking noise added to a simulation before its burst "
+                           "statistics (observation space, symfall.patterns.bursts.observe): "
+                           "section 8's iid runs (17, 0, i), its regime-switching runs (17, 1, "
+                           "i), the validation's model k, series i (17, 2, k, i), section 6's "
+                           "superposition i (17, 3, i)"),
 }
 
 

@@ -14,8 +14,11 @@ lengths (random initial values, 1000 burn-in steps dropped; the report's stream 
 (k, i) (:data:`symfall.report.settings.STREAMS`) for model k = 0 (iid), 1 (regime-switching),
 2 (semi-Markov) and series i).
 
-The statistics (:mod:`symfall.patterns.dwell`), of the held-out data and of each simulated
-series: the burst rate (per 1000 steps), the mean burst duration, the share of time above the
+The statistics, of the held-out data and of each simulated series read as the data were (the
+training fit's tracking noise added, :func:`symfall.patterns.bursts.observe`, the report's stream
+``observation``): the burst rate (per 1000 steps) and the mean burst duration of the bursts
+robust to tracking noise (:func:`symfall.patterns.bursts.burst_runs`, band 2 σ_e of the training
+fit's noise, minimum dwell 3 steps), the share of time above the
 split, the burst-duration and gap distributions, the acf at every lag to :data:`MAX_LAG`.  A
 model's prediction of a number is the mean over its series, with its Monte Carlo error
 sd/√runs and its predictive spread sd (how much one held-out series of that length varies under
@@ -28,7 +31,8 @@ A row's verdict (``closer``) names the model closest to the data when it is clos
 other model by more than twice their Monte Carlo errors combined, else ``"tie"`` (``tied``: the
 models within that margin of the closest, the closest first); a number is also *within*
 a model's prediction when the data lie within 1.96 predictive sd of its mean.  These rows are the
-section's targets: computed, never asserted.
+section's targets: computed, never asserted.  Beside them, the training fit's own prediction of
+the held-out part against statsmodels' AutoReg (:mod:`symfall.report.forecast_check`).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from typing import Mapping
 
 import numpy as np
 
+from .forecast_check import forecast_numbers
 from .settings import BURST_FAMILIES, stream
 
 from ..errors import SymfallError
@@ -73,17 +78,23 @@ def split_series(series, share: float = TRAIN_SHARE):
     return train, held
 
 
-def series_statistics(v, threshold: float) -> dict:
-    """The validation's statistics of one series (a list of trajectories)."""
-    from ..patterns.dwell import burst_rate, dwell_times, pooled_acf
+def series_statistics(v, threshold: float, band: float = 0.0,
+                      min_dwell: int | None = None) -> dict:
+    """The validation's statistics of one series (a list of trajectories): the bursts robust
+    to tracking noise (:func:`symfall.patterns.bursts.burst_runs` with the hysteresis ``band``
+    and the minimum dwell ``min_dwell``, default :data:`~symfall.patterns.bursts.MIN_DWELL`):
+    rate, mean duration of the uncensored bursts, their durations and gaps; the share of time
+    above the split; the acf."""
+    from ..patterns.bursts import MIN_DWELL, burst_runs
+    from ..patterns.dwell import pooled_acf
 
     xs = [np.asarray(x, dtype=float) for x in v]
-    durations, gaps = dwell_times(xs, threshold)
+    b = burst_runs(xs, threshold, band, MIN_DWELL if min_dwell is None else min_dwell)
     total = sum(x.size for x in xs)
-    return {"rate": burst_rate(xs, threshold),
-            "duration": float(durations.mean()) if durations.size else math.nan,
+    return {"rate": b.rate,
+            "duration": float(b.durations.mean()) if b.durations.size else math.nan,
             "share": float(sum(int((x > threshold).sum()) for x in xs) / total),
-            "durations": durations, "gaps": gaps, "acf": pooled_acf(xs, MAX_LAG)}
+            "durations": b.durations, "gaps": b.gaps, "acf": pooled_acf(xs, MAX_LAG)}
 
 
 def _train_fit(train, full_model):
@@ -133,8 +144,12 @@ def _train_models(train, full_model):
     raise SymfallError(f"no model could be built on the training part: {last}")
 
 
-def _predict(model, lengths, key: int, seed: int, runs: int, backend: str) -> list[list]:
-    """``runs`` simulated series of the model, each with trajectories of ``lengths``."""
+def _predict(model, lengths, key: int, seed: int, runs: int, backend: str,
+             noise: Mapping | None = None) -> list[list]:
+    """``runs`` simulated series of the model, each with trajectories of ``lengths``, read as
+    the data were (``noise``: :func:`symfall.patterns.bursts.reading_noise`; the report's
+    stream ``observation`` (2, key, i))."""
+    from ..patterns.bursts import observe
     from ..patterns.fused import simulate
 
     out = []
@@ -143,6 +158,8 @@ def _predict(model, lengths, key: int, seed: int, runs: int, backend: str) -> li
         traj = simulate(model, steps=longest, trajectories=len(lengths), backend=backend,
                         seed=stream(seed, "validation", key, i),
                         random_init=True, burn_in=_BURN_IN)
+        if noise is not None:
+            traj = observe(traj, noise, stream(seed, "observation", 2, key, i))
         out.append([traj[j, :m] for j, m in enumerate(lengths)])
     return out
 
@@ -272,16 +289,25 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
         raise SymfallError("the out-of-sample validation needs at least 2 runs per model")
     train, held = split_series(series)
     fit, models, name, source, why = _train_models(train, fit_model)
+    from ..patterns.bursts import MIN_DWELL, reading_noise, robust_band
+
     thr = float(fit.parts["threshold"])
     lengths = [h.size for h in held]
-    data = series_statistics(held, thr)
-    sims = {k: [series_statistics(run, thr) for run in
-                _predict(models[k], lengths, i, seed, runs, backend)]
+    noise = reading_noise(fit, float(series.dt))
+    band = robust_band(noise["velocity_sd"])
+    data = series_statistics(held, thr, band)
+    sims = {k: [series_statistics(run, thr, band) for run in
+                _predict(models[k], lengths, i, seed, runs, backend, noise)]
             for i, k in enumerate(_MODELS) if k in models}
+    try:  # the recursion's prediction of the held-out part, against AutoReg
+        prediction = forecast_numbers(series, fit, TRAIN_SHARE)
+    except (SymfallError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        prediction = {"error": str(exc)}
     return {
-        "train_share": TRAIN_SHARE, "train_samples": int(train.n),
+        "train_share": TRAIN_SHARE, "train_samples": int(train.n), "prediction": prediction,
         "held_out_samples": int(sum(lengths)), "runs": int(runs), "superposition": name,
-        "threshold": thr, "fit": _fit_record(fit), "recursion_from": source,
+        "threshold": thr, "burst_band": band, "burst_min_dwell": MIN_DWELL,
+        "reading_noise": noise, "fit": _fit_record(fit), "recursion_from": source,
         "kappa": models["markov"].mixture["chain"]["kappa"], "semi_markov_error": why,
         "dwell_laws": _dwell_record(fit), "rows": _rows(data, sims),
         "dwell": _dwell_tables(data, sims), "max_lag": MAX_LAG,

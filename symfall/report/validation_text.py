@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-__all__ = ["validation_lines"]
+__all__ = ["validation_lines", "prediction_lines", "prediction_ratio", "support_sentence"]
 
 _NAMES = {"iid": "iid", "markov": "regime-switching", "semi-markov": "semi-Markov"}
 
@@ -164,4 +164,62 @@ def validation_lines(b: Mapping, unit: str) -> list[str]:
             "The dwell-time laws of the held-out part and of each model's predictions (a "
             "geometric law, the two-state chain's, has CV √(1 − 1/mean)):", "",
             *_dwell_table(v), "", "The acf of the held-out part and of each model's "
-            "predictions:", "", *_acf_table(v), "", _closing(v), ""]
+            "predictions:", "", *_acf_table(v), "", _closing(v), "",
+            *prediction_lines(v.get("prediction"), unit)]
+
+
+def prediction_lines(pr: Mapping | None, unit: str) -> list[str]:
+    """The held-out prediction's paragraph and table (:mod:`symfall.report.forecast_check`)."""
+    if not pr:
+        return []
+    if "rmse" not in pr:
+        return [f"**Prediction of the held-out part.** Not computed ({pr.get('error')}).", ""]
+    h = pr["steps"][-1]
+    rm, ratio = pr["rmse"], pr["ratio_to_autoreg"]
+    joins = (f" (its {pr['trajectories']} training parts concatenated)"
+             if pr.get("autoreg_joins") else "")
+    rows = [[name, _g(rm[key]["1"]), _g(rm[key][str(h)])] for key, name in (
+        ("model", "the training fit's recursion (its Kalman filter, `symfall predict`)"),
+        ("autoreg", f"AR(p) with a constant, p = {pr['autoreg_order']} by AIC, as statsmodels' "
+                    f"AutoReg{joins}"),
+        ("mean", "the training part's mean"), ("last", "the last value"))]
+    return [f"**Prediction of the held-out part.** The training fit's recursion forecasts each "
+            f"held-out sample 1 and {h} steps ahead, its Kalman filter run over the whole "
+            f"trajectory ({pr['origins']} origins), against the AR(p) of statsmodels' AutoReg (p by "
+            f"Akaike's criterion, least squares on the training part; symfall's tests check "
+            f"its p and forecasts against statsmodels' own): its error is "
+            f"{prediction_ratio(pr)}. RMSE [{unit}]:", "",
+            *_table(["predictor", "1 step", f"{h} steps"], rows), ""]
+
+
+def prediction_ratio(pr: Mapping) -> str:
+    """"0.99 and 1.02 times AutoReg's at 1 and 10 steps" of a prediction record."""
+    h = pr["steps"][-1]
+    r = pr["ratio_to_autoreg"]
+    return (f"{r['1']:.3f} and {r[str(h)]:.3f} times AutoReg's at 1 and {h} steps"
+            if r.get("1") is not None and r.get(str(h)) is not None else "not comparable")
+
+
+def support_sentence(v: Mapping | None) -> str | None:
+    """The headline's sentence of what the data support out of sample: the model closest to
+    the held-out data on most of §8's rows, where it loses, and the recursion's prediction
+    against AutoReg's (None without the validation)."""
+    if not v or "rows" not in v:
+        return None
+    rows, models = v["rows"], _models(v)
+    if not models:
+        return None
+    wins = {k: [r["statistic"] for r in rows if r.get("closer") == k] for k in models}
+    best = max(models, key=lambda k: len(wins[k]))
+    lost = [r["statistic"] for r in rows if r.get("closer") is not None
+            and best not in (r.get("tied") or [r.get("closer")])]
+    text = (f"What the data support, out of sample (§8: every model fitted on the first "
+            f"{v['train_share']:.0%} of each trajectory and judged on the rest, read as the data "
+            f"were): the {_NAMES[best]} model is the closest to the held-out data on "
+            f"{len(wins[best])} of {len(rows)} rows"
+            + (f" and loses on {'; '.join(lost)}" if lost else "") + ".")
+    pr = v.get("prediction") or {}
+    if "rmse" in pr:
+        text += (f" The recursion's forecast error on the held-out motion is "
+                 f"{prediction_ratio(pr)} (AutoReg's AR(p), p = {pr['autoreg_order']} by AIC).")
+    return text

@@ -184,6 +184,9 @@ COMMANDS = [
             0.5, quick=False),
     Command("campaign-dry", ("campaign.toml", "data.csv"), "folder:camp",
             lambda i, o, r: ["campaign", i[0], "-o", o, "--dry-run", "--no-progress"], 0.5),
+    Command("predict", ("fit.json", "data.csv"), "file:f.npy",
+            lambda i, o, r: ["predict", i[0], i[1], "--steps", r.choice(["1", "10", "0"]),
+                             "-o", o, "-q"], 0.5),
 ]
 
 

@@ -44,5 +44,5 @@ def test_soak(tmp_path):
     if only is None and CASES >= 20:  # every command had its cases
         assert set(summary.commands) >= {"fit", "show", "match", "simulate", "codegen",
                                          "patterns", "data", "epsilon", "report", "sweep",
-                                         "check", "bench", "campaign", "campaign-dry"}, \
+                                         "check", "bench", "campaign", "campaign-dry", "predict"}, \
             summary.commands

@@ -18,7 +18,8 @@ import pytest
 from scipy.stats import binom
 
 from _recursions import DT, INTERIOR, OUTSIDE, _fit, _generating_model, _lik, _recursion
-from symfall.learning.likelihood import floor_of, spectral_data
+from symfall.learning.likelihood import floor_of
+from symfall.learning.spectral import spectral_data
 from symfall.series.arrays import series_from_arrays
 
 
@@ -277,3 +278,35 @@ def test_the_boundarys_optimum_is_not_the_degenerate_unit_root():
     others = [solve(data, "paper", ("free", 0.0), True, start=x0)
               for x0 in (None,)]
     assert all(o.nll >= lik["nll"]["constrained"] - 1e-6 * abs(o.nll) for o in others)
+
+
+def test_a_problem_solved_before_is_answered_from_the_memo_bit_for_bit(monkeypatch):
+    """The memo of ``solve``: the same problem gives the very optimum solving it afresh gives
+    (the memo emptied), kept read-only; another start, bound or constant of the problem is
+    another problem (a raised ω²_min moves the constrained optimum); and a second fit of the
+    same series adds no problem to the memo."""
+    from symfall.learning import likelihood as L
+
+    series, _ = _recursion(*OUTSIDE, 8_000, 0.02, 3)
+    data = spectral_data([series.v], DT, "velocity")
+    L.clear_memo()
+    first = L.solve(data, "paper", ("free", 0.0), True)
+    assert len(L._MEMO) == 1
+    again = L.solve(data, "paper", ("free", 0.0), True)
+    assert len(L._MEMO) == 1 and again.values == first.values and again.nll == first.nll
+    assert np.array_equal(again.x, first.x) and not again.x.flags.writeable
+    again.values["epsilon"] = -1.0  # a caller's copy: the memo's record is untouched
+    assert L.solve(data, "paper", ("free", 0.0), True).values == first.values
+    L.clear_memo()
+    fresh = L.solve(data, "paper", ("free", 0.0), True)
+    assert fresh.values == first.values and fresh.nll == first.nll  # bit for bit
+    L.solve(data, "paper", ("free", 0.0), True, start=np.asarray(first.x) + 0.01)
+    assert len(L._MEMO) == 2  # another start: another problem
+    monkeypatch.setattr(L, "OMEGA2_FLOOR", 100 * L.OMEGA2_FLOOR)
+    raised = L.solve(data, "paper", ("free", 0.0), True)
+    assert len(L._MEMO) == 3 and raised.values["omega2"] > 10 * first.values["omega2"]
+    monkeypatch.undo()
+    L.clear_memo()
+    one = _fit(series).model.to_dict()
+    seen = len(L._MEMO)
+    assert seen > 0 and _fit(series).model.to_dict() == one and len(L._MEMO) == seen

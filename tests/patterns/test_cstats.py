@@ -20,6 +20,7 @@ from symfall.errors import SymfallError
 from symfall.mixtures.superposition import superposition_from_dict
 from symfall.patterns.cstats import STATS_BLOCK
 from symfall.patterns.fused import simulate_statistics
+from symfall.patterns.bursts import BURST_KEYS
 from symfall.patterns.statistics import PatternStatistics, pattern_statistics
 from symfall.simulation.kernel import states_of
 from symfall.patterns.fused import simulate
@@ -42,10 +43,21 @@ def _flat(d, path=""):
         yield path, d
 
 
-def assert_same_statistics(a: PatternStatistics, b: PatternStatistics, rel: float = REL):
-    """Every entry of the two to_dict()s: ints and None equal, floats to ``rel`` (module doc)."""
+#: The robust bursts (symfall.patterns.bursts): computed on arrays in Python, not yet by the C
+#: pass fused into a simulation, which leaves them None.
+NOT_FUSED = tuple(f".{k}" for k in BURST_KEYS)
+
+
+def assert_same_statistics(a: PatternStatistics, b: PatternStatistics, rel: float = REL,
+                           fused: bool = False):
+    """Every entry of the two to_dict()s: ints and None equal, floats to ``rel`` (module doc);
+    ``fused``: ``a`` is the fused pass's, whose robust bursts are None (:data:`NOT_FUSED`)."""
     scale = max(abs(b.mean), b.variance, 1.0)
     fa, fb = dict(_flat(a.to_dict())), dict(_flat(b.to_dict()))
+    if fused:
+        assert all(fa[k] is None for k in NOT_FUSED) and fb[NOT_FUSED[0]] is not None
+        fa = {k: x for k, x in fa.items() if k not in NOT_FUSED}
+        fb = {k: x for k, x in fb.items() if k not in NOT_FUSED}
     assert fa.keys() == fb.keys()
     for key, x in fa.items():
         y = fb[key]
@@ -164,9 +176,9 @@ def test_fused_equals_the_array_pass_of_the_trajectory(tri, keep, threshold, tar
                                 target=target, windows=4, keep=keep)
     x = simulate(model, N, seed=7, trajectories=M, burn_in=burn_in)
     c = pattern_statistics(x, threshold=threshold, target=target, windows=4, engine="c")
-    assert_same_statistics(fused, c, rel=0.0)      # the same C pass on the same blocks
+    assert_same_statistics(fused, c, rel=0.0, fused=True)  # the same C pass on the same blocks
     assert_same_statistics(fused, pattern_statistics(x, threshold=threshold, target=target,
-                                                     windows=4, engine="python"))
+                                                     windows=4, engine="python"), fused=True)
 
 
 def test_simulate_stats_true_is_the_statistics_of_simulate(tri):
@@ -179,7 +191,7 @@ def test_simulate_stats_true_is_the_statistics_of_simulate(tri):
     x = symfall.simulate(model, 20_000, seed=5, random_init=True, trajectories=2)
     ref = pattern_statistics(x, threshold=model["parts"]["threshold"], target=sp,
                              threshold_rule="model", engine="python")
-    assert_same_statistics(stats, ref)
+    assert_same_statistics(stats, ref, fused=True)
     py = symfall.simulate(model, 20_000, seed=5, stats=True, random_init=True, trajectories=2,
                           backend="python", target=None, threshold=4.0)
     assert py.w1 is None and py.threshold == 4.0

@@ -12,7 +12,8 @@ from scipy.stats import wasserstein_distance
 
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.patterns.statistics import otsu_threshold, pattern_statistics
+from symfall.patterns.otsu import otsu_threshold
+from symfall.patterns.statistics import pattern_statistics
 from symfall.patterns.trajectories import load_trajectory
 from symfall.patterns.wasserstein import wasserstein1_samples
 

@@ -85,7 +85,7 @@ def test_the_findings_are_computed_from_the_numbers(short_report):
     sim = s["patterns"]["simulations"]["mm-triangular"]
     sim["initial_values"]["after"].update(z_max=7.5, depends=True)
     sim["correlation_time"]["exact"] = 9.25
-    sim["excursion_mean_duration_steps"] = 9.99
+    sim["burst_mean_duration_steps"] = 9.99           # the robust bursts the finding reads
     s["patterns"]["data"]["correlation_time"]["estimate"]["tau"] = 77.7
     new = findings(s)
     iv2, bursts2, tau2 = (_line(new, p) for p in ("Initial values", "Sudden", "Integrated"))

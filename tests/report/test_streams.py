@@ -42,6 +42,9 @@ def _report_keys(runs: int = 8, figure_runs: int = 4) -> list[tuple[int, ...]]:
         keys += [stream_key("patterns", i, j) for j in range(runs)]
         keys += [stream_key("initial_values", i, j, r) for j in range(10) for r in range(32)]
         keys += [stream_key("bursts", i, j) for j in range(runs)]
+        # the tracking noise read onto section 8's iid and regime-switching runs, section 6's
+        keys += [stream_key("observation", w, i) for w in (0, 1, 3)]
+    keys += [stream_key("observation", 2, k, i) for k in range(3) for i in range(8)]
     return keys
 
 
@@ -49,7 +52,8 @@ def test_every_draw_of_the_report_has_its_own_stream():
     keys = _report_keys()
     assert len(keys) == len(set(keys))
     assert {name for name in STREAMS} == {"scatter", "bootstrap", "figure", "patterns",
-                                          "initial_values", "bursts", "refit", "validation"}
+                                          "initial_values", "bursts", "refit", "validation",
+                                          "observation"}
 
 
 def test_the_stream_numbers_are_the_ones_the_reports_numbers_were_drawn_with():

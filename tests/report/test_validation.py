@@ -88,9 +88,12 @@ def test_geometric_dwell_the_regime_model_predicts_the_held_out_part():
     within 3/√n (the sample CV of a geometric law has standard deviation ≈ 1/√n), the training
     part's κ̂ is within 3 standard errors of 0.97 and its test does not reject the geometric
     dwell law, and out of sample the regime-switching model wins the burst-duration and acf rows
-    against the iid model, with the held-out mean duration within its predictive range and
-    outside the iid model's; the semi-Markov model, whose laws are then near-geometric, is not
-    beaten by the regime-switching model on any of those rows."""
+    against the iid model, and the mean burst duration too, the held-out one outside the iid
+    model's predictive range; the semi-Markov model, whose laws are then near-geometric, is not
+    beaten by the regime-switching model on any of those rows.  (Counted robustly, with the
+    minimum dwell of 3 steps, the regime-switching model's bursts are shorter than the held-out
+    ones: measured 27 ± 2 steps against 42, outside its predictive range, where the iid model
+    predicts 3.4; with the plain single threshold the held-out mean lay inside it.)"""
     val = validate(T.velocity(0.97, 1, 40_000), 3)
     durations = val["dwell"]["durations"]["data"]
     assert abs(durations["cv"] - durations["geometric_cv"]) < 3 / math.sqrt(durations["n"])
@@ -103,7 +106,7 @@ def test_geometric_dwell_the_regime_model_predicts_the_held_out_part():
         assert beats(r[name], "markov", "iid"), name
         assert not beats(r[name], "markov", "semi-markov"), name
     mean = r["mean burst duration [steps]"]
-    assert mean["markov"]["within"] and not mean["iid"]["within"]
+    assert beats(mean, "markov", "iid") and not mean["iid"]["within"]
 
 
 @pytest.mark.slow
@@ -116,7 +119,9 @@ def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing(
     geometric law), and the text shows them **out**.  The training part's test rejects the
     geometric burst law, and the semi-Markov model, which draws its bursts from the estimated
     law, predicts the mean duration within two steps of 40 and is the closest model on the
-    burst-duration, gap and acf rows."""
+    burst-duration, gap and acf rows (on the gaps' KS distance within the Monte Carlo error of
+    the iid model, whose bursts are few once its 1–2-step excursions fall under the minimum
+    dwell: 0.24 per 1000 steps, its gap distances noisy, KS 0.30 ± 0.09 against 0.222 ± 0.001)."""
     val = validate(fixed_bursts(4), 5)
     durations = val["dwell"]["durations"]["data"]
     assert durations["mean"] == pytest.approx(40, abs=2)
@@ -130,7 +135,8 @@ def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing(
     assert r["mean burst duration [steps]"]["semi-markov"]["mean"] == pytest.approx(40, abs=2)
     for name in ("burst durations W1 [steps]", "burst durations KS", "gaps between bursts KS",
                  "acf rms difference, lags 1–50", "acf rms difference, lags 20–50"):
-        assert r[name]["closer"] == "semi-markov", name
+        closest = r[name]["closer"] if r[name]["closer"] != "tie" else r[name]["tied"][0]
+        assert closest == "semi-markov", name
     text = "\n".join(validation_lines({"validation": val}, "cm/s"))
     assert "| mean burst duration [steps] |" in text and "(**out**)" in text
     assert "semi-Markov prediction" in text and "The iid model loses on" in text

@@ -11,7 +11,7 @@ from symfall import __version__
 from symfall.series import synthetic as bd
 from symfall.cli import main
 from symfall.errors import SymfallError
-from symfall.patterns.statistics import otsu_threshold
+from symfall.patterns.otsu import otsu_threshold
 
 TARGETS = bd.calibration_targets()
 
