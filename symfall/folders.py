@@ -37,7 +37,7 @@ from .io import (MARKER, check_not_package, current_command, current_umask, file
 from .ownership import (KINDS, MANIFEST, MANIFEST_SCHEMA, describe_kind, disown,
                         enclosing_folder, own, temp_name)
 
-__all__ = ["check_output_folder", "write_manifest", "OutputFolder"]
+__all__ = ["check_output_folder", "check_parent", "write_manifest", "OutputFolder"]
 
 #: How the kind of a manifest that does not record one is read off the files it lists.
 _OLD_KINDS = (("report.json", "report"), ("fit.json", "models"), ("symfall_kernel.c", "c-export"))
@@ -175,11 +175,13 @@ def _resolve(given: Path, flag: str, label: str) -> Path:
 
 
 def check_output_folder(folder: str | os.PathLike, flag: str = "-o",
-                        kind: str = "folder") -> Path:
+                        kind: str = "folder", parent: bool = True) -> Path:
     """The absolute path of an output folder of ``kind`` that symfall may build or replace.
 
-    The rules are the module's.  A symbolic link to a folder is followed.  Raises
-    :class:`SymfallError` (one line, naming the first entry that would be lost) otherwise.
+    The rules are the module's.  A symbolic link to a folder is followed.  A new folder's parent
+    must be a directory already (checked here, before a command does its work, unless ``parent``
+    is false: then :func:`check_parent` later).  Raises :class:`SymfallError` (one line, naming
+    the first entry that would be lost) otherwise.
     """
     label = str(folder)
     target = _resolve(Path(folder), flag, label)
@@ -188,7 +190,9 @@ def check_output_folder(folder: str | os.PathLike, flag: str = "-o",
         owner = _owner(target)
         if owner is not None:
             raise SymfallError(f"cannot write {flag} {label}: {owner}; name a folder of its own")
-        return target  # (its parent is checked when the folder is built)
+        if parent:
+            check_parent(target, flag, label)
+        return target
     if not target.is_dir():
         raise SymfallError(f"cannot write {flag} {label}: it exists and is not a directory")
     cwd = Path.cwd().resolve()
@@ -197,6 +201,14 @@ def check_output_folder(folder: str | os.PathLike, flag: str = "-o",
                            "folder for the output")
     _check_replaceable(target, flag, label, kind)
     return target
+
+
+def check_parent(target: Path, flag: str = "-o", label: str | None = None) -> None:
+    """Refuse a new output folder ``target`` whose parent is not an existing directory."""
+    if not target.parent.is_dir():
+        why = "is not a directory" if target.parent.exists() else "does not exist"
+        raise SymfallError(f"cannot write {flag} {label or target}: directory {target.parent} "
+                           f"{why}")
 
 
 def _check_replaceable(target: Path, flag: str, label: str, kind: str) -> None:
@@ -247,12 +259,19 @@ class OutputFolder:
     naming the output as the user gave it.  The staging folder gets the umask's mode.
     """
 
-    def __init__(self, folder: str | os.PathLike, flag: str = "-o", kind: str = "folder"):
+    def __init__(self, folder: str | os.PathLike, flag: str = "-o", kind: str = "folder",
+                 parent: bool = True):
         if kind not in KINDS:
             raise ValueError(f"unknown kind of folder output {kind!r}")
         self.label, self.flag, self.kind = str(folder), flag, kind
-        self.target = check_output_folder(folder, flag, kind)
+        self.target = check_output_folder(folder, flag, kind, parent=parent)
         self.staging: Path | None = None
+
+    def check_parent(self) -> None:
+        """Refuse the folder now if it is new and its parent is not a directory (the check
+        :func:`check_output_folder` makes unless told ``parent=False``)."""
+        if not self.target.exists():
+            check_parent(self.target, self.flag, self.label)
 
     #: The staging folders being built now (staging → its OutputFolder), so that a folder
     #: built inside another's staging (a report's C exports) is named by the user's output.
@@ -270,9 +289,7 @@ class OutputFolder:
         return SymfallError(f"cannot write {self._named()}: {why}")
 
     def __enter__(self) -> Path:
-        if not self.target.parent.is_dir():
-            raise SymfallError(f"cannot write {self.flag} {self.label}: directory "
-                               f"{self.target.parent} does not exist")
+        check_parent(self.target, self.flag, self.label)
         try:
             self.staging = make_temp_dir(self.target.name, self.target.parent, hidden=True)
             os.chmod(self.staging, 0o777 & ~current_umask())

@@ -130,14 +130,16 @@ def _check_counts(**counts: Any) -> None:
 def _output_folders(out_dir, models_dir) -> tuple[OutputFolder, OutputFolder | None]:
     """The report's and the models' output folders (checked); refused when one holds the other."""
     out_folder = OutputFolder(out_dir, "-o", kind="report")
-    models_folder = (OutputFolder(models_dir, "--models", kind="models") if models_dir is not None
-                     else None)
+    models_folder = (OutputFolder(models_dir, "--models", kind="models", parent=False)
+                     if models_dir is not None else None)
     target = out_folder.target
     models_target = models_folder.target if models_folder is not None else None
     if models_target is not None and (models_target == target or target in models_target.parents
                                       or models_target in target.parents):
         raise SymfallError(f"--models {models_dir} and -o {out_dir} must not be one inside the "
                            "other (leave --models out for DIR/models)")
+    if models_folder is not None:  # (after: "rep/m" beside a new "rep" is the error above)
+        models_folder.check_parent()
     return out_folder, models_folder
 
 

@@ -181,6 +181,29 @@ def test_report_never_replaces_what_it_did_not_write(tmp_path, monkeypatch, caps
     assert after == before  # nothing deleted, no staging folder left behind
 
 
+@pytest.mark.parametrize("flag, where, words", [
+    ("-o", "nodir/r", "nodir does not exist"),
+    ("-o", "afile/r", "afile/r: Not a directory"),
+    ("--models", "nodir/m", "nodir does not exist"),
+])
+def test_an_output_that_cannot_be_written_is_refused_before_the_fit(tmp_path, monkeypatch,
+                                                                     capsys, flag, where, words):
+    """The output folders are checked first: an unwritable one costs no fit (it cost 11.6 s)."""
+    import symfall.report.pipeline as pipeline
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("the data were read and fitted before the output was checked")
+
+    monkeypatch.setattr(pipeline, "read_and_fit", no_fit)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("x")
+    argv = ["report", "--quiet", flag, where] + (["-o", "rep"] if flag != "-o" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("symfall: error:") and words in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
 def test_progress_lines_on_a_pipe_and_a_failure_leaves_only_the_error(tmp_path, capsys):
     bad = tmp_path / "bad.csv"
     bad.write_bytes(b"garbage\x00\x01")
