@@ -4,6 +4,8 @@ observation noise, its quantities (φ, its own λ, ω², k²), the default fit o
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import warnings
 
@@ -56,12 +58,19 @@ def _lik(model) -> dict:
     return model.extra["estimators"]["likelihood"]
 
 
+@functools.lru_cache(maxsize=None)
+def _interior_fit():
+    """The interior recursion's fit (40 000 samples), made once a process."""
+    series, _ = _recursion(*INTERIOR, 40_000, 0.02, 11, sigma_u=0.3)
+    return _fit(series).model
+
+
+@functools.lru_cache(maxsize=None)
 def _generating_model(noise: str):
     """A fitted model inside the region (the interior recursion's fit) with its mixture: the
-    paper's iid drive, or the two-state chain over the parts (κ = 0.6)."""
+    paper's iid drive, or the two-state chain over the parts (κ = 0.6); made once a process
+    (read it, do not change it)."""
     from symfall.mixtures.matching import mixture_for_model
 
-    series, _ = _recursion(*INTERIOR, 40_000, 0.02, 11, sigma_u=0.3)
-    model = _fit(series).model
-    return mixture_for_model(model, "uniform", noise=noise,
+    return mixture_for_model(copy.deepcopy(_interior_fit()), "uniform", noise=noise,
                              kappa=0.6 if noise == "markov" else None)

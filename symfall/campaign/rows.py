@@ -27,7 +27,7 @@ PARAMETERS: tuple[str, ...] = ("omega2", "c", "d", "k2", "lam", "epsilon")
 #: The pattern statistics kept for each simulation (``iid_…``, ``markov_…``).
 STATISTICS: tuple[str, ...] = ("mean", "variance", "acf_1", "share_above", "excursions",
                                "excursion_rate_per_1000_steps", "excursion_mean_duration_steps",
-                               "w1")
+                               "burst_rate_per_1000_steps", "burst_mean_duration_steps", "w1")
 _STAT_KIND = {"excursions": "int"}
 
 #: The columns, in order, with their type (str, float, int, bool); every column may be empty.

@@ -14,7 +14,11 @@ see ``symfall.simulation.baselines``) instead of the soft-Lasso recursion (``sof
 ``--stats-only`` keeps no trajectory: the C loop feeds the pattern statistics as it simulates
 (``symfall.simulate(..., stats=True)``; threshold the model's ``parts.threshold``, else Otsu's;
 W1 target the model's mixture) and prints them as ``symfall patterns`` does (``--json``: the
-JSON); ``-o OUT.json`` writes the JSON, atomically.
+JSON); ``-o OUT.json`` writes the JSON, atomically.  The bursts robust to tracking noise are
+counted on the simulation read as the model's data were (its fitted tracking noise added from
+each trajectory's reading stream, the band 2 σ_e, docs/paper.md §7), so they compare with the
+report's and ``symfall patterns``'s numbers for the data; ``--as-simulated`` counts them on the
+velocities as simulated.
 """
 
 from __future__ import annotations
@@ -65,6 +69,10 @@ def register(subparsers) -> None:
                    help="soft-lasso only: the pattern statistics of the trajectories, computed "
                         "as they are simulated (none is kept)")
     p.add_argument("--json", action="store_true", help="with --stats-only: print JSON")
+    p.add_argument("--as-simulated", action="store_true",
+                   help="with --stats-only: count the robust bursts on the velocities as "
+                        "simulated (default: read as the model's data were, its fitted "
+                        "tracking noise added)")
     p.set_defaults(func=run)
 
 
@@ -195,7 +203,8 @@ def run_stats_only(args, model) -> int:
     stats = simulate(model, steps=args.steps, seed=args.seed, backend=args.backend or "c",
                      v0=args.v0, v1=args.v1, burn_in=args.burn_in,
                      trajectories=args.trajectories, random_init=args.random_init,
-                     discretisation=args.discretisation, stats=True)
+                     discretisation=args.discretisation, stats=True,
+                     observe=not args.as_simulated)
     d = stats.to_dict()
     if args.output is not None:
         atomic_write_json(args.output, d)
@@ -207,8 +216,8 @@ def run(args) -> int:
     """Run ``symfall simulate``."""
     if args.stats_only:
         return run_stats_only(args, _load(args.model_file))
-    if args.json:
-        raise SymfallError("--json is for --stats-only")
+    if args.json or args.as_simulated:
+        raise SymfallError(f"{'--json' if args.json else '--as-simulated'} is for --stats-only")
     out = args.output
     if out is not None and not out.lower().endswith((".npy", ".csv")):
         raise SymfallError(f"cannot tell the format of {out}: use a .npy or .csv extension")

@@ -5,9 +5,12 @@ In one run, each figure beside its baseline (interleaved rounds, best of ``repea
 * the sweep task's statistics fused into the simulation
   (:func:`symfall.patterns.fused.simulate_statistics` with the arguments
   :func:`symfall.sweep.task.run_task` passes: the model's threshold, the mixture as the W1
-  target on a grid fixed on its support, 9 windows: one pass, nothing kept) against the bare
-  simulation of the same steps by the same kernel (target ≤ 1.5×), and against the task as it
-  was (the simulation, then the Python statistics in chunks of 2¹⁶ samples);
+  target on a grid fixed on its support, 9 windows, the robust bursts with the model's reading:
+  one pass, nothing kept) against the bare simulation of the same steps by the same kernel
+  (target ≤ 1.5×), and against the task as it was (the simulation, then the Python statistics
+  in chunks of 2¹⁶ samples); beside it the same task with the robust bursts read through a
+  velocity noise of 2 % of the velocity's sd (the cost of observation space: the noise's
+  normals, drawn always, their logarithm taken only near the band), and without the bursts;
 * the same without a W1 target (one pass, nothing kept);
 * :func:`symfall.patterns.statistics.pattern_statistics` of an array, the C pass (target ≤ 15 ns
   per sample) against the Python reference accumulators (the statistics before the C pass),
@@ -48,8 +51,17 @@ def _functions(model: dict, steps: int, seed: int) -> dict[str, Callable[[], Any
     from .fused import simulate_statistics
     from .statistics import pattern_statistics
 
+    from .cstats import BurstReading
+    from .fused import burst_reading
+    from ..simulation.streams import observation_generators
+
     setup = setup_from_model(model)
     target = superposition_from_dict(setup.mixture_dict())
+    noise_state = tuple(int(w) for w in states_of(observation_generators(seed, 1))[0])
+    band, dwell, reading = burst_reading(model)
+    as_run = [BurstReading(band, dwell, reading, noise_state)]
+    sd = 0.02 * float(np.sqrt(setup.mixture_dict().get("variance") or 1.0))
+    read = [BurstReading(2.0 * sd, dwell, {"observed": "velocity", "sigma": sd}, noise_state)]
     parts = model.get("parts") if isinstance(model.get("parts"), dict) else {}
     thr = parts.get("threshold", setup.vbar)
     kernel = load_kernel()
@@ -65,7 +77,13 @@ def _functions(model: dict, steps: int, seed: int) -> dict[str, Callable[[], Any
                                    nthreads=1),
         "task": lambda: simulate_statistics(setup, steps, st, v, v, threshold=thr,
                                             target=target, windows=9, keep=1 << 20,
-                                            threshold_rule="model"),
+                                            threshold_rule="model", bursts=as_run),
+        "task_read": lambda: simulate_statistics(setup, steps, st, v, v, threshold=thr,
+                                                 target=target, windows=9, keep=1 << 20,
+                                                 threshold_rule="model", bursts=read),
+        "task_plain": lambda: simulate_statistics(setup, steps, st, v, v, threshold=thr,
+                                                  target=target, windows=9, keep=1 << 20,
+                                                  threshold_rule="model"),
         "task_before": lambda: pattern_statistics(
             kernel.run(setup.discretisation, setup.params, setup.family, setup.mixture_vector,
                        random_init=False, v0=v, v1=v, burn_in=0, steps=steps, states=st,
@@ -96,6 +114,9 @@ def bench_statistics(steps: int = 1_000_000, repeat: int = 5, model: Any = None,
     fig = {"bare simulation (c kernel)": ns["bare"],
            "sweep task statistics, fused": ns["task"],
            "sweep task / bare simulation": best["task"] / best["bare"],
+           "sweep task, bursts read with velocity noise (2 % sd)": ns["task_read"],
+           "bursts read with noise / bare simulation": best["task_read"] / best["bare"],
+           "sweep task without the robust bursts": ns["task_plain"],
            "sweep task before (simulate, then Python statistics in 2^16 chunks)":
                ns["task_before"],
            "sweep task before / now": best["task_before"] / best["task"],

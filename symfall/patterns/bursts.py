@@ -51,8 +51,9 @@ import numpy as np
 from ..checks import finite_number
 from ..errors import SymfallError
 
-__all__ = ["BAND_SIGMAS", "MIN_DWELL", "BURST_KEYS", "Bursts", "burst_runs", "robust_band",
-           "velocity_noise_sd", "reading_noise", "observe"]
+__all__ = ["BAND_SIGMAS", "MIN_DWELL", "BURST_KEYS", "Bursts", "burst_runs", "burst_summary",
+           "check_burst_options",
+           "robust_band", "velocity_noise_sd", "reading_noise", "observe", "observe_stream"]
 
 #: The hysteresis band in units of the velocity reading's noise sd σ_e.
 BAND_SIGMAS: float = 2.0
@@ -104,13 +105,20 @@ class Bursts:
 
     def to_dict(self) -> dict[str, Any]:
         """The keys the pattern statistics report (NaN as None)."""
-        def f(x):
-            return float(x) if math.isfinite(x) else None
+        return burst_summary(self.band, self.min_dwell, self.steps, self.count,
+                             self.burst_steps)
 
-        return {"burst_rate_per_1000_steps": f(self.rate),
-                "burst_mean_duration_steps": f(self.mean_duration),
-                "bursts": int(self.count), "burst_share": f(self.share),
-                "burst_band": float(self.band), "burst_min_dwell": int(self.min_dwell)}
+
+def burst_summary(band: float, min_dwell: int, steps: int, count: int,
+                  burst_steps: int) -> dict[str, Any]:
+    """:data:`BURST_KEYS` of ``count`` bursts holding ``burst_steps`` of ``steps`` samples
+    (rate per 1000 steps, mean duration [steps], share; None where undefined); the C pass's
+    counts (:mod:`symfall.patterns.cstats`) and :class:`Bursts` are summarised by this one
+    function."""
+    return {"burst_rate_per_1000_steps": 1000.0 * count / steps if steps else None,
+            "burst_mean_duration_steps": burst_steps / count if count else None,
+            "bursts": int(count), "burst_share": burst_steps / steps if steps else None,
+            "burst_band": float(band), "burst_min_dwell": int(min_dwell)}
 
 
 def _rows(v):
@@ -178,6 +186,19 @@ def _accepted(L: np.ndarray, U: np.ndarray, min_dwell: int) -> tuple[np.ndarray,
     return np.add.reduceat(L, starts), A[starts]
 
 
+def check_burst_options(threshold, band, min_dwell) -> tuple[float, float, int]:
+    """(u, h, d) checked: a finite threshold, a finite band ≥ 0, a dwell that is an integer
+    ≥ 1; SymfallError (one line) otherwise."""
+    threshold = finite_number(threshold, "threshold")
+    band = finite_number(band, "the burst band")
+    if band < 0:
+        raise SymfallError(f"the burst band must be >= 0, got {band!r}")
+    if isinstance(min_dwell, bool) or not isinstance(min_dwell, (int, np.integer)) \
+            or min_dwell < 1:
+        raise SymfallError(f"the minimum dwell must be an integer >= 1 step, got {min_dwell!r}")
+    return float(threshold), float(band), int(min_dwell)
+
+
 def burst_runs(v, threshold: float, band: float = 0.0, min_dwell: int = 1,
                chunk: int = _CHUNK) -> Bursts:
     """The bursts of ``v`` (one trajectory (N,), rows of (M, N), or a list of arrays) about the
@@ -189,13 +210,7 @@ def burst_runs(v, threshold: float, band: float = 0.0, min_dwell: int = 1,
     uncensored ``durations`` and ``gaps``); SymfallError for a non-finite threshold or value,
     a negative band or a dwell that is not an integer ≥ 1.
     """
-    threshold = finite_number(threshold, "threshold")
-    band = finite_number(band, "the burst band")
-    if band < 0:
-        raise SymfallError(f"the burst band must be >= 0, got {band!r}")
-    if isinstance(min_dwell, bool) or not isinstance(min_dwell, (int, np.integer)) \
-            or min_dwell < 1:
-        raise SymfallError(f"the minimum dwell must be an integer >= 1 step, got {min_dwell!r}")
+    threshold, band, min_dwell = check_burst_options(threshold, band, min_dwell)
     chunk = max(int(chunk), 1)
     steps = count = in_burst = 0
     durations, gaps = [], []
@@ -288,3 +303,46 @@ def observe(traj, noise: Mapping, seed) -> np.ndarray:
     else:
         flat = flat + sigma * rng.standard_normal(flat.shape)
     return flat.reshape(x.shape)
+
+
+def _polar_normals(gen: np.random.Generator, n: int) -> np.ndarray:
+    """n standard normals by Marsaglia's polar method on ``gen``'s doubles, pair by pair
+    (x = 2u − 1, y = 2u′ − 1, kept when 0 < q = x² + y² < 1; then x f, y f with
+    f = √(−2 ln q / q)): the C pass's normals (``symfall_stats_normal``), bit for bit up to
+    the last ulp of the logarithm."""
+    out: list[np.ndarray] = []
+    have = 0
+    while have < n:
+        k = max((n - have + 1) // 2 * 13 // 10 + 8, 16)  # pairs: 21.5 % are rejected
+        u = gen.random(2 * k).reshape(k, 2)
+        x, y = 2.0 * u[:, 0] - 1.0, 2.0 * u[:, 1] - 1.0
+        q = x * x + y * y
+        ok = (q < 1.0) & (q != 0.0)
+        x, y, q = x[ok], y[ok], q[ok]
+        f = np.sqrt(-2.0 * np.log(q) / q)
+        pairs = np.column_stack([x * f, y * f]).ravel()
+        out.append(pairs)
+        have += pairs.size
+    return np.concatenate(out)[:n]
+
+
+def observe_stream(v, noise: Mapping | None, gen: np.random.Generator) -> np.ndarray:
+    """One simulated trajectory ``v`` (N,) read as the data were, the way the C statistics read
+    it (:data:`symfall.patterns.cstats.BURSTS`): the reading noise of :func:`reading_noise`'s
+    dict ``noise`` (None or σ = 0: none) with its normals by the polar method from ``gen`` (the
+    trajectory's reading-noise stream, :func:`symfall.simulation.streams.
+    observation_generators`); white noise of sd σ, or white position noise of sd σ [length]
+    differenced centrally, (z_{n+1} − z_{n−1}) σ/(2 dt).  :func:`observe` is the same reading
+    with numpy's normals (the report's).  A call reads the stream from a trajectory's start, as
+    the C pass does (it draws ahead of what it uses: the stream is the trajectory's own)."""
+    x = np.array(v, dtype=float).ravel()
+    sigma = float((noise or {}).get("sigma") or 0.0)
+    if sigma == 0.0:
+        return x
+    if noise.get("observed") == "position":
+        dt = noise.get("dt")
+        if dt is None or not dt > 0:
+            raise SymfallError("reading a simulation as differenced positions needs dt > 0")
+        z = _polar_normals(gen, x.size + 2)
+        return x + sigma * (z[2:] - z[:-2]) * (1.0 / (2.0 * float(dt)))
+    return x + sigma * _polar_normals(gen, x.size)

@@ -20,13 +20,16 @@ from __future__ import annotations
 
 import ctypes
 import functools
+from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 
 from .accumulators import Moments
 
-__all__ = ["STATS_BLOCK", "MOMENTS", "ABOVE", "HIST", "REF_FIRST", "TAILS", "StatsState",
-           "stats_library", "CRunAccumulator", "c_range", "c_histogram"]
+__all__ = ["STATS_BLOCK", "MOMENTS", "ABOVE", "HIST", "REF_FIRST", "TAILS", "BURSTS",
+           "NOISE_KINDS", "BurstReading", "StatsState", "stats_library", "CRunAccumulator",
+           "c_range", "c_histogram"]
 
 #: Samples per inner block of the C pass (``SYMFALL_STATS_BLOCK``).
 STATS_BLOCK = 4096
@@ -36,6 +39,11 @@ HIST_COPIES = 4
 #: reference velocity of the lag sums taken from the first sample fed; with the histogram, the
 #: tails beyond its edges.
 MOMENTS, ABOVE, HIST, REF_FIRST, TAILS = 1, 2, 4, 8, 16
+#: Feed flag: the bursts robust to tracking noise (:mod:`symfall.patterns.bursts`), about the
+#: threshold, each sample read as the data were first (:class:`BurstReading`).
+BURSTS = 32
+#: The reading noise's kinds in C (``SYMFALL_NOISE_*``).
+NOISE_KINDS = {"none": 0, "velocity": 1, "position": 2}
 
 _dp = ctypes.POINTER(ctypes.c_double)
 _ip = ctypes.POINTER(ctypes.c_int64)
@@ -53,7 +61,39 @@ class StatsState(ctypes.Structure):
                 ("win_n", _ip), ("win_mean", _dp), ("win_m2", _dp), ("win_above", _ip),
                 ("hist_edges", _dp), ("hist_counts", _ip), ("hist_inv_width", _f64),
                 ("bad", _i64), ("hist_uniform", _i64), ("under_n", _i64), ("over_n", _i64),
-                ("under", _f64 * 2), ("over", _f64 * 2)]
+                ("under", _f64 * 2), ("over", _f64 * 2),
+                ("burst_band", _f64), ("burst_min_dwell", _i64), ("noise_kind", _i64),
+                ("noise_sigma", _f64), ("noise_scale", _f64), ("noise_rng", ctypes.c_uint64 * 4),
+                ("bursts", _i64), ("burst_steps", _i64), ("burst_raw", _i64),
+                ("burst_raw_len", _i64), ("burst_acc", _i64), ("burst_acc_len", _i64),
+                ("noise_z", _f64 * 2), ("noise_spare", _f64), ("noise_has_spare", _i64)]
+
+
+@dataclass(frozen=True)
+class BurstReading:
+    """How :data:`BURSTS` reads a trajectory: the band h [velocity units] and minimum dwell d
+    [steps] of :func:`symfall.patterns.bursts.burst_runs`, and the reading noise added first
+    (``noise`` as :func:`symfall.patterns.bursts.reading_noise` gives it: ``observed``
+    "velocity" or "position", ``sigma`` [velocity units or length], ``dt`` [s]; None or σ = 0:
+    none), its normals from the PCG64 state ``noise_state`` (4 uint64, as
+    :func:`symfall.simulation.kernel.states_of` gives; the polar method on pairs of doubles)."""
+
+    band: float
+    min_dwell: int
+    noise: Mapping | None = None
+    noise_state: tuple = (0, 0, 0, 1)
+
+    def kind(self) -> tuple[int, float, float]:
+        """(``SYMFALL_NOISE_*``, σ, scale) of the reading noise."""
+        sigma = float((self.noise or {}).get("sigma") or 0.0)
+        if sigma == 0.0:
+            return NOISE_KINDS["none"], 0.0, 0.0
+        if (self.noise or {}).get("observed") == "position":
+            dt = self.noise.get("dt")
+            if dt is None or not dt > 0:
+                raise ValueError("reading a simulation as differenced positions needs dt > 0")
+            return NOISE_KINDS["position"], sigma, 1.0 / (2.0 * float(dt))
+        return NOISE_KINDS["velocity"], sigma, 1.0
 
 
 @functools.lru_cache(maxsize=None)
@@ -91,7 +131,8 @@ class CRunAccumulator:
     """
 
     def __init__(self, n_total: int, threshold: float, ref: float, windows: int, max_lag: int,
-                 flags: int = MOMENTS | ABOVE, hist_edges: np.ndarray | None = None):
+                 flags: int = MOMENTS | ABOVE, hist_edges: np.ndarray | None = None,
+                 bursts: BurstReading | None = None):
         L = max_lag + 1
         self.max_lag = max_lag
         self._lag, self._head, self._tail = np.zeros(2 * L), np.zeros(2 * L), np.zeros(2 * L)
@@ -108,7 +149,23 @@ class CRunAccumulator:
             _ptr(self.edges, _ip), _ptr(self._win_n, _ip), _ptr(self._win_mean, _dp),
             _ptr(self._win_m2, _dp), _ptr(self.win_above, _ip), None, None, 0.0, -1, -1)
         self._set_histogram(hist_edges)
+        self.bursts = bursts
+        self._set_bursts()
         self._lib = stats_library()
+
+    def _set_bursts(self) -> None:
+        """The robust bursts' settings and a fresh state (their noise from its first draw)."""
+        s = self.state
+        if self.bursts is None:
+            s.flags &= ~BURSTS
+            return
+        kind, sigma, scale = self.bursts.kind()
+        s.burst_band, s.burst_min_dwell = float(self.bursts.band), int(self.bursts.min_dwell)
+        s.noise_kind, s.noise_sigma, s.noise_scale = kind, sigma, scale
+        for i, word in enumerate(self.bursts.noise_state):
+            s.noise_rng[i] = int(word)
+        s.bursts = s.burst_steps = s.burst_raw = s.burst_raw_len = 0
+        s.burst_acc = s.burst_acc_len = s.noise_has_spare = 0
 
     def _set_histogram(self, hist_edges) -> None:
         """Count on ``hist_edges`` from now on (None: no histogram)."""
@@ -140,6 +197,20 @@ class CRunAccumulator:
         if threshold is not None:
             s.threshold = float(threshold)
         self._set_histogram(hist_edges)
+        if flags & BURSTS:
+            self._set_bursts()
+
+    @property
+    def robust_bursts(self) -> tuple[int, int, int]:
+        """(samples, bursts, samples in bursts) of the robust bursts (:data:`BURSTS`), the open
+        run closed: censored bursts counted, as :func:`symfall.patterns.bursts.burst_runs`."""
+        s = self.state
+        if not s.n:
+            return 0, 0, 0
+        open_burst = int(s.burst_acc) == 1
+        return (int(s.n), int(s.bursts) + open_burst,
+                int(s.burst_steps) + (int(s.burst_acc_len + s.burst_raw_len) if open_burst
+                                      else 0))
 
     @property
     def tails(self) -> tuple[int, float, int, float]:
@@ -284,4 +355,21 @@ def sum_tails(tails) -> tuple[int, float, int, float]:
     return nl, sl, nh, sh
 
 
-__all__ += ["c_value_range", "c_histogram_all", "c_accumulate", "sum_tails"]
+def c_bursts(arr, chunk: int, threshold: float, band: float, min_dwell: int) -> dict:
+    """The robust bursts (:func:`symfall.patterns.bursts.burst_runs`'s
+    :meth:`~symfall.patterns.bursts.Bursts.to_dict`) of the rows of ``arr`` (M, N), as read
+    (no noise added), in the C pass: one scalar pass a row, the same counts."""
+    from .bursts import burst_summary
+
+    steps = count = in_burst = 0
+    reading = BurstReading(band, min_dwell)
+    for r in range(arr.shape[0]):
+        acc = CRunAccumulator(arr.shape[1], threshold, 0.0, 1, 0, BURSTS, None, reading)
+        for _, block in _blocks(arr[r], chunk):
+            acc.feed(block)
+        a, b, c = acc.robust_bursts
+        steps, count, in_burst = steps + a, count + b, in_burst + c
+    return burst_summary(band, min_dwell, steps, count, in_burst)
+
+
+__all__ += ["c_value_range", "c_histogram_all", "c_accumulate", "sum_tails", "c_bursts"]

@@ -25,20 +25,22 @@ Units: time in steps (one sample); velocities in the model's velocity unit.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import math
 
 import numpy as np
 
 from ..errors import SymfallError
 from .accumulators import Moments
-from .cstats import (ABOVE, HIST, MOMENTS, REF_FIRST, STATS_BLOCK, TAILS, CRunAccumulator,
-                     stats_library, sum_tails)
+from .bursts import MIN_DWELL, burst_summary, reading_noise, robust_band
+from .cstats import (ABOVE, BURSTS, HIST, MOMENTS, REF_FIRST, STATS_BLOCK, TAILS, BurstReading,
+                     CRunAccumulator, stats_library, sum_tails)
 from .otsu import otsu_from_histogram
 from .statistics import (MAX_LAG, PatternStatistics, check_options, check_span,
                          check_threshold, pattern_statistics, statistics_from_accumulators)
 from .wasserstein import fixed_edges, w1_edges, w1_from_counts
 
-__all__ = ["KEEP_STEPS", "SLICE_STEPS", "simulate_statistics"]
+__all__ = ["KEEP_STEPS", "SLICE_STEPS", "simulate_statistics", "burst_reading"]
 
 #: Trajectories of at most this many samples in all are simulated into memory (8 bytes each)
 #: when a statistic needs their range first; longer ones are simulated again instead.
@@ -104,16 +106,19 @@ def _check(accs, N: int) -> tuple[float, float]:
 
 
 def _passes(runs: list[_Run], N: int, threshold, rule, target, windows: int, bins: int,
-            max_lag: int):
-    """The passes over the simulated runs (module doc); (threshold, rule, accs, w1, width)."""
+            max_lag: int, bursts: list[BurstReading] | None = None):
+    """The passes over the simulated runs (module doc); (threshold, rule, accs, w1, width).
+    ``bursts`` (one per run): the robust bursts are counted with the threshold counts."""
     fixed = None if target is None else fixed_edges(target, bins)  # W1 in the first pass
-    flags = MOMENTS | REF_FIRST | (ABOVE if threshold is not None else 0) | \
+    robust = BURSTS if bursts is not None else 0
+    flags = MOMENTS | REF_FIRST | (ABOVE | robust if threshold is not None else 0) | \
         (HIST | TAILS if fixed is not None else 0)
     accs = []
-    for run in runs:
+    for j, run in enumerate(runs):
         ref = accs[0].state.ref if accs else 0.0
         acc = CRunAccumulator(N, math.nan if threshold is None else threshold, ref, windows,
-                              max_lag, flags if not accs else flags & ~REF_FIRST, fixed)
+                              max_lag, flags if not accs else flags & ~REF_FIRST, fixed,
+                              None if bursts is None else bursts[j])
         run.feed(acc)
         accs.append(acc)
     lo, hi = _check(accs, N)
@@ -139,7 +144,8 @@ def _passes(runs: list[_Run], N: int, threshold, rule, target, windows: int, bin
     if edges is not None or not flags & ABOVE:
         counts = np.zeros(bins, dtype=np.int64)
         for run, acc in zip(runs, accs):
-            acc.another_pass((0 if flags & ABOVE else ABOVE) | (HIST if edges is not None else 0),
+            acc.another_pass((0 if flags & ABOVE else ABOVE | robust)
+                             | (HIST if edges is not None else 0),
                              threshold=threshold, hist_edges=edges)
             run.feed(acc)
             if edges is not None:
@@ -160,7 +166,8 @@ def simulate_statistics(setup, steps: int, states: np.ndarray, v0: float, v1: fl
                         burn_in: int = 0, random_init: bool = False, threshold=None,
                         target=None, windows: int = 9, bins: int = 4096,
                         max_lag: int = MAX_LAG, threshold_rule: str | None = None,
-                        keep: int = KEEP_STEPS) -> PatternStatistics:
+                        keep: int = KEEP_STEPS,
+                        bursts: list[BurstReading] | None = None) -> PatternStatistics:
     r"""The :class:`PatternStatistics` of the trajectories of ``setup`` without keeping them.
 
     ``setup`` a :class:`symfall.simulation.setup.SimulationSetup`; ``steps`` N per
@@ -169,8 +176,11 @@ def simulate_statistics(setup, steps: int, states: np.ndarray, v0: float, v1: fl
     (velocity; ignored with ``random_init``); ``burn_in`` dropped steps; the options of
     :func:`symfall.patterns.statistics.pattern_statistics` (threshold in velocity units,
     default Otsu's; ``target`` the W1 target); ``keep``: samples in all up to which a
-    trajectory whose statistics need its range is simulated into memory (module doc).
-    Raises :class:`~symfall.simulation.build.CompilerUnavailable` without a compiler.
+    trajectory whose statistics need its range is simulated into memory (module doc);
+    ``bursts``: one :class:`symfall.patterns.cstats.BurstReading` per trajectory (band,
+    minimum dwell, reading noise and its stream) for the bursts robust to tracking noise
+    (``robust_bursts``), counted in C on the same pass as the threshold counts; None: not
+    counted.  Raises :class:`~symfall.simulation.build.CompilerUnavailable` without a compiler.
     """
     states = np.ascontiguousarray(states, dtype=np.uint64).reshape(-1, 4)
     M = states.shape[0]
@@ -180,10 +190,17 @@ def simulate_statistics(setup, steps: int, states: np.ndarray, v0: float, v1: fl
     ranged = target is not None and fixed_edges(target, bins) is None  # W1 needs the range
     kept = (threshold is None or ranged) and M * steps <= keep
     runs = [_Run(setup, st, random_init, v0, v1, burn_in, steps, kept) for st in states]
+    if bursts is not None and len(bursts) != M:
+        raise ValueError(f"one burst reading per trajectory: {len(bursts)} for {M}")
     thr, rule, accs, w1, width = _passes(runs, steps, threshold, threshold_rule, target,
-                                         windows, bins, max_lag)
-    return statistics_from_accumulators(_pooled(accs), accs, steps, thr, rule, windows,
-                                        max_lag, w1, width)
+                                         windows, bins, max_lag, bursts)
+    stats = statistics_from_accumulators(_pooled(accs), accs, steps, thr, rule, windows,
+                                         max_lag, w1, width)
+    if bursts is None:
+        return stats
+    counts = np.sum([a.robust_bursts for a in accs], axis=0)
+    return dataclasses.replace(stats, robust_bursts=burst_summary(
+        bursts[0].band, bursts[0].min_dwell, *map(int, counts)))
 
 
 # --------------------------------------------------------------------------------------------
@@ -201,6 +218,25 @@ def _model_threshold(model, threshold):
     return (thr, "model") if thr is not None else (None, None)
 
 
+def _model_dt(model) -> float | None:
+    """The model's data time step dt [s], or None."""
+    data = model.get("data") if isinstance(model, dict) else getattr(model, "data", None)
+    dt = data.get("dt") if isinstance(data, dict) else None
+    return float(dt) if isinstance(dt, (int, float)) and dt > 0 else None
+
+
+def burst_reading(model, observe: bool = True) -> tuple[float, int, dict | None]:
+    """(band h [velocity units], minimum dwell d [steps], reading noise or None) of the robust
+    bursts of a simulation of ``model``: h = 2 σ_e of the model's fitted tracking noise (0
+    without a record), d = :data:`symfall.patterns.bursts.MIN_DWELL`, and with ``observe`` the
+    noise added as the data were read (:func:`symfall.patterns.bursts.reading_noise`), from
+    trajectory j's reading stream ``SeedSequence(seed, spawn_key=(j, 1))``
+    (:func:`symfall.simulation.streams.observation_generators`), which leaves the velocities
+    as they are: the report's numbers for the data and a simulation then mean the same."""
+    noise = reading_noise(model, _model_dt(model))
+    return robust_band(noise["velocity_sd"]), MIN_DWELL, (noise if observe else None)
+
+
 def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectories,
                        random_init, discretisation, options: dict) -> PatternStatistics:
     """The statistics of ``symfall.simulate(..., stats=True)`` (see :func:`simulate`)."""
@@ -212,7 +248,9 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
     from ..simulation.build import CompilerUnavailable
     from ..simulation.kernel import states_of
     from ..simulation.setup import initial_value, setup_from_model
-    from ..simulation.streams import trajectory_generators
+    from ..simulation.streams import (observation_generators, seed_sequence,
+                                      trajectory_generators)
+    from .bursts import observe_stream
 
     steps = integer(steps, "the number of steps N", 1)
     burn_in = integer(burn_in, "the burn-in", 0)
@@ -231,24 +269,32 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
     if isinstance(target, str) and target == "mixture":
         target = superposition_from_dict(setup.mixture_dict())
     a, b = initial_value(v0, setup.vbar, "v0"), initial_value(v1, setup.vbar, "v1")
+    seed = seed_sequence(seed)  # (read once for both streams)
     gens = trajectory_generators(seed, m)
+    band, dwell, noise = burst_reading(model, options.pop("observe"))
+    readers = observation_generators(seed, m)
     if backend == "c":
+        readings = [BurstReading(band, dwell, noise, tuple(int(w) for w in st))
+                    for st in states_of(readers)]
         try:
             return simulate_statistics(setup, steps, states_of(gens), a, b, burn_in,
-                                       random_init, thr, target, threshold_rule=rule, **options)
+                                       random_init, thr, target, threshold_rule=rule,
+                                       bursts=readings, **options)
         except CompilerUnavailable as exc:
             warnings.warn(f"{exc.summary}; using the casadi backend")
             backend = "casadi"
     x = backends.simulate_velocities(model, steps, seed, backend, v0, v1, burn_in,
                                      trajectories, random_init, discretisation)
-    return pattern_statistics(x, threshold=thr, target=target, threshold_rule=rule, **options)
+    read = np.array([observe_stream(row, noise, g) for row, g in zip(np.atleast_2d(x), readers)])
+    return pattern_statistics(x, threshold=thr, target=target, threshold_rule=rule,
+                              burst_band=band, burst_min_dwell=dwell, observed=read, **options)
 
 
 def simulate(model, steps: int, seed=None, backend: str = "c", v0: float | None = None,
              v1: float | None = None, burn_in: int = 0, trajectories: int | None = None,
              random_init: bool = False, discretisation: str | None = None, stats: bool = False,
              threshold: float | None = None, target="mixture", windows: int = 9,
-             bins: int = 4096, max_lag: int = MAX_LAG):
+             bins: int = 4096, max_lag: int = MAX_LAG, observe: bool = True):
     r"""Simulate the soft-Lasso recursion (newmain) of a model with a mixture: the velocities,
     or with ``stats=True`` their :class:`PatternStatistics` without keeping the trajectory.
 
@@ -266,10 +312,9 @@ def simulate(model, steps: int, seed=None, backend: str = "c", v0: float | None 
         same numbers for the same seed (to rounding).
     v0, v1 : float, optional
         Initial values v_0, v_1 (velocity units); default v̄ each.
-    burn_in : int
-        Steps after v_1 that are simulated and dropped before the N returned ones.
-    trajectories : int, optional
-        M ≥ 1 independent trajectories; the velocities then have shape (M, N).
+    burn_in, trajectories : int
+        Steps after v_1 simulated and dropped before the N returned ones; M ≥ 1 independent
+        trajectories (optional; the velocities then have shape (M, N)).
     random_init : bool
         Draw v_0 and v_1 from the mixture (from each trajectory's stream, before the noise).
     discretisation : {"paper", "consistent"}, optional
@@ -277,33 +322,34 @@ def simulate(model, steps: int, seed=None, backend: str = "c", v0: float | None 
     stats : bool
         Return the trajectories' pattern statistics instead: the c backend feeds the C
         statistics block by block (:func:`simulate_statistics`), the others summarise after.
-    threshold, target, windows, bins, max_lag
+    threshold, target, windows, bins, max_lag, observe
         With ``stats``, the options of :func:`symfall.patterns.statistics.pattern_statistics`:
         ``threshold`` (velocity units; default the model's ``parts.threshold``, else Otsu's),
         ``target`` (the W1 target; default ``"mixture"``, the model's mixture; None for no
-        W1), ``windows``, ``bins``, ``max_lag`` (steps).
+        W1), ``windows``, ``bins``, ``max_lag`` (steps); ``observe``: the robust bursts
+        (``burst_*``, :func:`burst_reading`) counted on the trajectories read as the model's
+        data were (True) or as simulated (False).
 
     Returns
     -------
     numpy.ndarray or PatternStatistics
-        The velocities v_2 … (after burn-in), shape (N,), or (M, N) with ``trajectories``; with
-        ``stats``, their statistics.
+        The velocities v_2 … (after burn-in), shape (N,) or (M, N); or their statistics.
 
     Raises
     ------
     SymfallError
         Bad input: no mixture, an inadmissible ε, non-finite parameters, N < 1, an unknown
-        backend, ``random_init`` together with v0/v1, a non-finite trajectory.
+        backend, ``random_init`` with v0/v1, a non-finite trajectory.
     """
     if not stats:
         from ..simulation.backends import simulate_velocities
 
         return simulate_velocities(model, steps, seed, backend, v0, v1, burn_in, trajectories,
                                    random_init, discretisation)
-    options = {"threshold": threshold, "target": target, "windows": windows, "bins": bins,
-               "max_lag": max_lag}
     return _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectories,
-                              random_init, discretisation, options)
+                              random_init, discretisation, {
+                                  "threshold": threshold, "target": target, "windows": windows,
+                                  "bins": bins, "max_lag": max_lag, "observe": bool(observe)})
 
 
 __all__ += ["simulate"]

@@ -53,7 +53,7 @@ import numpy as np
 from ..checks import finite_number
 from ..errors import SymfallError
 from .accumulators import Moments, RunAccumulator
-from .bursts import BURST_KEYS, MIN_DWELL, burst_runs
+from .bursts import BURST_KEYS, MIN_DWELL, burst_runs, check_burst_options
 from .otsu import otsu_from_histogram
 from .trajectories import load_trajectory
 from .wasserstein import fixed_edges, grid_tails, w1_edges, w1_from_counts
@@ -454,8 +454,16 @@ def pattern_statistics(
     stats = statistics_from_accumulators(pooled, accs, N, threshold, rule, windows, max_lag,
                                          w1, width)
     read = arr if observed is None else _as_2d(observed)
-    return replace(stats, robust_bursts=burst_runs(read, threshold, burst_band, burst_min_dwell,
-                                                   chunk).to_dict())
+    if _engine(engine) == "python":
+        robust = burst_runs(read, threshold, burst_band, burst_min_dwell, chunk).to_dict()
+    else:  # the same counts from the C pass (tests/patterns/test_cbursts.py)
+        from .cstats import c_bursts, c_value_range
+
+        u, h, d = check_burst_options(threshold, burst_band, burst_min_dwell)
+        if observed is not None:
+            c_value_range(read, chunk)  # (one line at the first non-finite value)
+        robust = c_bursts(read, chunk, u, h, d)
+    return replace(stats, robust_bursts=robust)
 
 
 def statistics_from_accumulators(pooled: Moments, accs: list, N: int, threshold: float,

@@ -20,6 +20,12 @@ stationary law.  So a sampler of the chain carries that part from one call to th
 backend takes a fresh :func:`sampler` for each trajectory.  The explicit-duration chain
 (``noise = "semi-markov"``, :mod:`symfall.mixtures.semi_markov`) reads the stream the same way,
 u0 against its tables given the previous draw's (part, age) state, which its sampler carries.
+
+The reading noise.  Where a simulation is read as the data were (the tracking noise of the
+model's fit added before the robust bursts are counted, :mod:`symfall.patterns.bursts`), the
+noise of trajectory j reads a stream of its own,
+``PCG64(SeedSequence(seed, spawn_key=(j, OBSERVATION)))`` (:func:`observation_generators`), so
+that reading a simulation never changes its velocities.
 """
 
 from __future__ import annotations
@@ -35,7 +41,12 @@ from ..errors import SymfallError
 if TYPE_CHECKING:
     from .setup import SimulationSetup
 
-__all__ = ["trajectory_generators", "sampler", "noise_chunks", "CHUNK"]
+__all__ = ["trajectory_generators", "observation_generators", "OBSERVATION", "seed_sequence",
+           "sampler",
+           "noise_chunks", "CHUNK"]
+
+#: The last spawn-key word of a trajectory's reading-noise stream (after its index j).
+OBSERVATION = 1
 
 #: Draws per numpy sampling call (bounded memory for long runs).
 CHUNK = 1 << 15
@@ -70,6 +81,24 @@ def trajectory_generators(seed: Any, trajectories: int) -> list[np.random.Genera
     entropy, prefix = _entropy(seed)
     return [np.random.Generator(np.random.PCG64(
         np.random.SeedSequence(entropy, spawn_key=(*prefix, j)))) for j in range(trajectories)]
+
+
+def seed_sequence(seed: Any) -> np.random.SeedSequence:
+    """The seed as one SeedSequence (its entropy and spawn key), read once: a Generator is drawn
+    from once, None takes fresh entropy once, so that the trajectories' and the reading noise's
+    streams of one call come from the same root."""
+    entropy, prefix = _entropy(seed)
+    return np.random.SeedSequence(entropy, spawn_key=prefix)
+
+
+def observation_generators(seed: Any, trajectories: int) -> list[np.random.Generator]:
+    """The reading-noise streams of trajectories 0 … M−1:
+    PCG64(SeedSequence(seed, spawn_key=(j, :data:`OBSERVATION`))), the seed read as
+    :func:`trajectory_generators` reads it."""
+    entropy, prefix = _entropy(seed)
+    return [np.random.Generator(np.random.PCG64(
+        np.random.SeedSequence(entropy, spawn_key=(*prefix, j, OBSERVATION))))
+        for j in range(trajectories)]
 
 
 # --------------------------------------------------------------------------------------------

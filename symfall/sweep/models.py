@@ -36,6 +36,9 @@ class ModelInfo:
     parts : the model's ``parts`` (moment matching, Example 2).
     mixture : the model's ``mixture`` (``symfall match``), or None.
     discretisation : the model's discretisation.
+    reading : how the model's data were read and how noisy
+        (:func:`symfall.patterns.bursts.reading_noise`: observed, σ, σ_e, dt), for the bursts
+        robust to tracking noise counted on a simulation read as the data were.
     """
 
     path: str
@@ -50,6 +53,7 @@ class ModelInfo:
     mixture: dict | None
     discretisation: str
     epsilon_held: float | None = None
+    reading: dict | None = None
 
 
 def load_model_info(path_text: str, base: Path) -> ModelInfo:
@@ -71,10 +75,17 @@ def load_model_info(path_text: str, base: Path) -> ModelInfo:
         values[name] = float(v)
     thr = model.parts.get("threshold")
     thr = float(thr) if is_finite_number(thr) else None
+    from ..patterns.bursts import reading_noise
+
     digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    dt = (model.data or {}).get("dt") if isinstance(model.data, dict) else None
+    try:
+        reading = reading_noise(model, float(dt) if is_finite_number(dt) and dt > 0 else None)
+    except SymfallError as exc:
+        raise SymfallError(f"model {path_text}: {exc}") from None
     return ModelInfo(path_text, str(file), digest, values["omega2"], values["lam"], values["c"],
                      values["d"], thr, dict(model.parts), model.mixture, model.discretisation,
-                     values.get("epsilon") if held else None)
+                     values.get("epsilon") if held else None, reading)
 
 
 def build_mixture(family: str, superposition: str, parts: Mapping[str, Any] | None = None,

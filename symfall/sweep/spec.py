@@ -39,7 +39,7 @@ from .values import DEFAULTS, MAX_TASKS, OVERRIDES, axis_values, single_value
 __all__ = ["SCHEMA", "Task", "Sweep", "task_inputs", "task_key", "parse_spec", "read_toml", "load_spec"]
 
 #: Schema tag of a sweep's task keys and results.
-SCHEMA = "symfall.sweep/1"
+SCHEMA = "symfall.sweep/2"
 
 
 def _fmt_pair(p) -> str | None:
@@ -77,6 +77,9 @@ class Task:
     windows : windows of the long-time spread.
     noise : "iid" (the paper's) or "markov" (the regime-switching noise, beyond the paper).
     kappa : the chain's persistence κ for "markov" (dimensionless), None for "iid".
+    reading : the model's reading noise (:attr:`symfall.sweep.models.ModelInfo.reading`;
+        derived from the model file, so not an input of the key): the simulation is read as
+        the data were before its robust bursts are counted.
     """
 
     key: str
@@ -102,6 +105,7 @@ class Task:
     model_params: dict = field(repr=False)
     noise: str = "iid"
     kappa: float | None = None
+    reading: dict | None = field(default=None, repr=False)
 
     def inputs(self) -> dict:
         """The canonical inputs that define the key (defaults resolved; JSON-ready)."""
@@ -311,7 +315,7 @@ def _resolve(point: Mapping[str, Any], where: str, base: Path,
         windows=p["windows"], mixture=mixture,
         model_params={"omega2": info.omega2, "lam": info.lam, "c": info.c, "d": info.d,
                       "threshold": info.threshold, "epsilon_held": info.epsilon_held},
-        noise=noise, kappa=kappa,
+        noise=noise, kappa=kappa, reading=info.reading,
     )
 
 

@@ -100,8 +100,11 @@ class ParquetStore(Store):
                 raise SymfallError(f"{part} is not a readable Parquet file ({one_line(exc)})") \
                     from None
             meta = table.schema.metadata or {}
-            if meta.get(b"symfall.sweep") != SCHEMA.encode() or \
-                    tuple(table.column_names) != COLUMN_NAMES:
+            tag = meta.get(b"symfall.sweep", b"").decode("utf-8", "replace")
+            if tag.startswith("symfall.sweep/") and tag != SCHEMA:
+                raise SymfallError(f"{part} was written by another symfall version ({tag}; this "
+                                   f"one writes {SCHEMA}): run the sweep into a new folder")
+            if tag != SCHEMA or tuple(table.column_names) != COLUMN_NAMES:
                 raise SymfallError(f"{part} was not written by symfall sweep ({SCHEMA})")
             rows.extend(table.to_pylist())
         return rows

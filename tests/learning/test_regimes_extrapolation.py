@@ -6,8 +6,6 @@ that fails (None), and the EM goes on with its plain step."""
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -15,6 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from symfall.learning.regimes import _lags, _step
+from symfall.series.campaign_data import FIRST_SEED, campaign_conditions, condition_parameters
+from symfall.series.synthetic import benchmark_csv_text, generate_benchmark
 
 #: A short switching AR(2) series: two trajectories of 400 samples.
 _RNG = np.random.default_rng(5)
@@ -50,14 +50,27 @@ def test_the_logit_that_overflowed_is_a_failed_step_not_an_exception(logit):
     assert out is None or out[0].shape == (8,)
 
 
-@pytest.mark.slow
-def test_every_series_of_the_shipped_example_campaign_fits_without_a_traceback(tmp_path):
-    """``symfall data campaign``'s twelve series of 40 000 samples, each ``symfall fit FILE``:
-    exit 0 (fitted) or 3 (not admissible, the model written), never a traceback."""
-    from symfall.series.campaign_data import write_campaign_example
+_CONDITIONS = [None, *campaign_conditions()]  # None: the shipped benchmark itself
 
-    write_campaign_example(tmp_path / "ex", 40_000)
-    for f in sorted((tmp_path / "ex").glob("*.csv")):
-        r = subprocess.run([sys.executable, "-m", "symfall", "fit", str(f), "-o",
-                            str(tmp_path / "m.json"), "-q"], capture_output=True, text=True)
-        assert r.returncode in (0, 3) and "Traceback" not in r.stderr, (f.name, r.stderr)
+
+@pytest.mark.slow
+@pytest.mark.parametrize("condition", _CONDITIONS,
+                         ids=["benchmark" if c is None else f"{c[0]:g}mm-{c[1]}mM"
+                              for c in _CONDITIONS])
+def test_every_series_of_the_shipped_example_campaign_fits_without_a_traceback(tmp_path,
+                                                                                condition):
+    """``symfall data campaign``'s twelve series of 40 000 samples (the benchmark and eleven
+    generated with the example's seeds), each ``symfall fit FILE`` (in this process: an
+    exception out of the command is a traceback): exit 0 (fitted) or 3 (not admissible, the
+    model written), never an exception; one test a series, so that they run side by side."""
+    from symfall.cli import main
+    from symfall.series.synthetic import benchmark_path
+
+    f = tmp_path / "series.csv"
+    if condition is None:
+        f.write_bytes(benchmark_path().read_bytes())
+    else:
+        i = campaign_conditions().index(condition)
+        f.write_text(benchmark_csv_text(generate_benchmark(
+            40_000, seed=FIRST_SEED + i, params=condition_parameters(*condition))))
+    assert main(["fit", str(f), "-o", str(tmp_path / "m.json"), "-q"]) in (0, 3), condition

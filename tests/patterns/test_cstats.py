@@ -43,8 +43,8 @@ def _flat(d, path=""):
         yield path, d
 
 
-#: The robust bursts (symfall.patterns.bursts): computed on arrays in Python, not yet by the C
-#: pass fused into a simulation, which leaves them None.
+#: The robust bursts (symfall.patterns.bursts): computed by the C pass fused into a simulation
+#: only when it is given their reading (``bursts=``, as symfall.simulate gives it); else None.
 NOT_FUSED = tuple(f".{k}" for k in BURST_KEYS)
 
 
@@ -191,7 +191,8 @@ def test_simulate_stats_true_is_the_statistics_of_simulate(tri):
     x = symfall.simulate(model, 20_000, seed=5, random_init=True, trajectories=2)
     ref = pattern_statistics(x, threshold=model["parts"]["threshold"], target=sp,
                              threshold_rule="model", engine="python")
-    assert_same_statistics(stats, ref, fused=True)
+    assert_same_statistics(stats, ref)  # the robust bursts too (no noise record: h = 0, d = 3)
+    assert stats.robust_bursts["burst_min_dwell"] == 3 and stats.robust_bursts["bursts"] > 0
     py = symfall.simulate(model, 20_000, seed=5, stats=True, random_init=True, trajectories=2,
                           backend="python", target=None, threshold=4.0)
     assert py.w1 is None and py.threshold == 4.0

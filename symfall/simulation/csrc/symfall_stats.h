@@ -21,7 +21,16 @@
  *                grid, exactly, so that the grid need not cover the trajectory's range), taken
  *                where the histogram's vector loop hands a sample outside the grid to the
  *                scalar one (symfall_stats_hist_one);
- *   range        the smallest and largest value.
+ *   range        the smallest and largest value;
+ *   bursts       (SYMFALL_STATS_BURSTS) the bursts robust to tracking noise, exactly as
+ *                symfall.patterns.bursts.burst_runs defines them: each sample first read as the
+ *                data were (y = v + the reading noise: none; white noise of sd sigma; or white
+ *                position noise of sd sigma differenced centrally, (m_{n+1} - m_{n-1})/(2 dt)),
+ *                its normals by the polar method from the noise's own PCG64 stream; then the
+ *                hysteresis state about threshold +- band and the minimum dwell, as a state
+ *                machine whose open runs are carried across blocks and calls (one scalar pass:
+ *                a change of state is accepted once the new raw state has held min_dwell
+ *                samples, and dated back to its first sample).
  * Each part is its own tight loop over the block (vectorised where the compiler has vector
  * extensions; the lag products four-lane with AVX2 where the processor has it, the same sums).
  * Sums inside a block use four independent partial sums; the block's sums are added to the
@@ -34,6 +43,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include "symfall_pcg64.h"
 
 /* Two doubles per operation (SSE2, NEON) where the compiler has vector extensions (GCC, clang);
  * plain C otherwise.  Each partial sum is a fixed set of the block's samples, so with vector
@@ -71,6 +81,12 @@ static inline symfall_v2d symfall_vmax(symfall_v2d a, symfall_v2d b)
 #define SYMFALL_STATS_HIST 4    /* the histogram on the given edges */
 #define SYMFALL_STATS_REF_FIRST 8 /* ref := the first sample fed (then the flag is cleared) */
 #define SYMFALL_STATS_TAILS 16  /* with the histogram: the tails beyond its edges */
+#define SYMFALL_STATS_BURSTS 32 /* the bursts robust to tracking noise (about the threshold) */
+
+/* The reading noise of SYMFALL_STATS_BURSTS (noise_kind). */
+#define SYMFALL_NOISE_NONE 0     /* y = v */
+#define SYMFALL_NOISE_VELOCITY 1 /* y_n = v_n + sigma z_n */
+#define SYMFALL_NOISE_POSITION 2 /* y_n = v_n + sigma (z_{n+1} - z_{n-1}) scale, scale 1/(2 dt) */
 
 /* The state of one trajectory's accumulator; the arrays belong to the caller.  Field order and
  * types are mirrored by symfall/patterns/cstats.py (ctypes): every field is 8 bytes. */
@@ -98,6 +114,22 @@ typedef struct {
     int64_t hist_uniform;     /* symfall_stats_uniform of the edges; -1: not yet known */
     int64_t under_n, over_n;  /* samples below edges[0], above edges[bins] (SYMFALL_STATS_TAILS) */
     double under[2], over[2]; /* sums of edges[0] - v and v - edges[bins] (sum, compensation) */
+    /* SYMFALL_STATS_BURSTS: the settings (set by the caller), then the state (zero at start) */
+    double burst_band;        /* h >= 0 [velocity units] */
+    int64_t burst_min_dwell;  /* d >= 1 [samples] */
+    int64_t noise_kind;       /* SYMFALL_NOISE_* */
+    double noise_sigma;       /* sigma: velocity units (VELOCITY) or length (POSITION) */
+    double noise_scale;       /* POSITION: 1 / (2 dt) [1/s] */
+    uint64_t noise_rng[4];    /* the noise's PCG64 state (state_hi, state_lo, inc_hi, inc_lo) */
+    int64_t bursts;           /* accepted burst runs closed so far */
+    int64_t burst_steps;      /* the samples in them */
+    int64_t burst_raw;        /* the raw (hysteresis) state of the last sample */
+    int64_t burst_raw_len;    /* the length of its run so far */
+    int64_t burst_acc;        /* the accepted state */
+    int64_t burst_acc_len;    /* the accepted run's samples before the raw run */
+    double noise_z[2];        /* POSITION: z_{n-1}, z_n (the last two position normals) */
+    double noise_spare;       /* the polar method's second normal, when noise_has_spare */
+    int64_t noise_has_spare;
 } symfall_stats;
 
 /* total += x with Neumaier's compensation (sum in t[0], compensation in t[1]). */
@@ -762,6 +794,160 @@ static void symfall_stats_block(symfall_stats *s, const double *x, int64_t n, in
     }
 }
 
+/* One normal of the reading noise, drawn by Marsaglia's polar method on pairs of doubles of
+ * numpy's Generator.random() (x = 2u - 1, y = 2u' - 1, rejected unless 0 < q = x^2 + y^2 < 1;
+ * then x f and y f, f = sqrt(-2 ln q / q)) and evaluated lazily: the stream is read in order
+ * at once, the logarithm taken only when a decision needs the value.  b2 bounds its square
+ * from above without the logarithm (-ln q <= (1 - q)/q, so (c f)^2 <= 2 c^2 (1 - q)/q^2; a
+ * relative slack of 1e-6 covers the rounding); once known, b2 is its square. */
+typedef struct {
+    double c, q, b2, z;
+    int known;
+} symfall_normal;
+
+static inline double symfall_normal_value(symfall_normal *n)
+{
+    if (!n->known) {
+        n->z = n->c * sqrt(-2.0 * log(n->q) / n->q);
+        n->b2 = n->z * n->z;
+        n->known = 1;
+    }
+    return n->z;
+}
+
+static inline symfall_normal symfall_normal_known(double z)
+{
+    symfall_normal n;
+    n.c = z;
+    n.q = 0.5;
+    n.z = z;
+    n.b2 = z * z;
+    n.known = 1;
+    return n;
+}
+
+/* The next normal of the stream r (the pair's second kept in *spare). */
+static inline symfall_normal symfall_normal_draw(symfall_pcg64 *r, symfall_normal *spare,
+                                                 int *has_spare)
+{
+    symfall_normal a;
+    double x, y, q, w;
+    if (*has_spare) {
+        *has_spare = 0;
+        return *spare;
+    }
+    do {
+        x = 2.0 * symfall_pcg64_double(r) - 1.0;
+        y = 2.0 * symfall_pcg64_double(r) - 1.0;
+        q = x * x + y * y;
+    } while (q >= 1.0 || q == 0.0);
+    w = 2.000002 * (1.0 - q) / (q * q);
+    a.c = x;
+    a.q = q;
+    a.b2 = x * x * w;
+    a.known = 0;
+    spare->c = y;
+    spare->q = q;
+    spare->b2 = y * y * w;
+    spare->known = 0;
+    *has_spare = 1;
+    return a;
+}
+
+/* The robust bursts of the next n samples (SYMFALL_STATS_BURSTS; the header's definition).
+ * A sample whose distance to both edges of the band exceeds the bound of its noise is decided
+ * on v itself (the noise cannot carry it across either edge); the others on y exactly. */
+static void symfall_stats_bursts(symfall_stats *s, const double *x, int64_t n)
+{
+    const double u = s->threshold, up = u + s->burst_band, down = u - s->burst_band;
+    const double sigma = s->noise_sigma, scale = s->noise_scale;
+    const double g2 = s->noise_kind == SYMFALL_NOISE_POSITION ? sigma * sigma * scale * scale
+                                                              : sigma * sigma;
+    const int64_t dwell = s->burst_min_dwell, kind = s->noise_kind;
+    const int64_t first = s->n == 0; /* (the block loop advances s->n after this pass) */
+    int64_t i, raw = s->burst_raw, raw_len = s->burst_raw_len, acc = s->burst_acc;
+    int64_t acc_len = s->burst_acc_len;
+    int has_spare = (int)s->noise_has_spare;
+    symfall_normal spare = symfall_normal_known(s->noise_spare), za, zb, zc;
+    symfall_pcg64 r;
+    r.state_hi = s->noise_rng[0];
+    r.state_lo = s->noise_rng[1];
+    r.inc_hi = s->noise_rng[2];
+    r.inc_lo = s->noise_rng[3];
+    za = symfall_normal_known(s->noise_z[0]);
+    zb = symfall_normal_known(s->noise_z[1]);
+    for (i = 0; i < n; ++i) {
+        const double v = x[i];
+        double y = v, e2 = 0.0;
+        int64_t now;
+        if (kind == SYMFALL_NOISE_VELOCITY) {
+            zc = symfall_normal_draw(&r, &spare, &has_spare);
+            e2 = g2 * zc.b2;
+        } else if (kind == SYMFALL_NOISE_POSITION) {
+            if (first && i == 0) { /* z_{-1}, z_0 at the trajectory's first sample */
+                za = symfall_normal_draw(&r, &spare, &has_spare);
+                zb = symfall_normal_draw(&r, &spare, &has_spare);
+            }
+            zc = symfall_normal_draw(&r, &spare, &has_spare);
+            e2 = g2 * 2.0 * (za.b2 + zc.b2);
+        }
+        if (first && i == 0) { /* the first sample: its side of the threshold, accepted */
+            if (kind == SYMFALL_NOISE_VELOCITY) {
+                y = v + sigma * symfall_normal_value(&zc);
+            } else if (kind == SYMFALL_NOISE_POSITION) {
+                y = v + sigma * (symfall_normal_value(&zc) - symfall_normal_value(&za)) * scale;
+            }
+            raw = acc = y > u;
+            raw_len = 1;
+            acc_len = 0;
+        } else {
+            const double mu = v - up, md = v - down;
+            if (kind != SYMFALL_NOISE_NONE && !(mu * mu > e2 && md * md > e2)) {
+                if (kind == SYMFALL_NOISE_VELOCITY) {
+                    y = v + sigma * symfall_normal_value(&zc);
+                } else {
+                    y = v + sigma * (symfall_normal_value(&zc) - symfall_normal_value(&za))
+                            * scale;
+                }
+            } /* else: the noise cannot move y across up or down: decided on v */
+            now = y > up ? 1 : (y <= down ? 0 : raw);
+            if (now == raw) {
+                ++raw_len;
+            } else { /* the raw run ends: it belongs to the accepted run (held or too short) */
+                acc_len += raw_len;
+                raw = now;
+                raw_len = 1;
+            }
+            if (raw != acc && raw_len >= dwell) { /* accepted, dated from the run's start */
+                if (acc) {
+                    ++s->bursts;
+                    s->burst_steps += acc_len;
+                }
+                acc = raw;
+                acc_len = 0;
+            }
+        }
+        if (kind == SYMFALL_NOISE_POSITION) {
+            za = zb;
+            zb = zc;
+        }
+    }
+    s->burst_raw = raw;
+    s->burst_raw_len = raw_len;
+    s->burst_acc = acc;
+    s->burst_acc_len = acc_len;
+    s->noise_rng[0] = r.state_hi;
+    s->noise_rng[1] = r.state_lo;
+    if (kind == SYMFALL_NOISE_POSITION && n > 0) { /* carried as values */
+        s->noise_z[0] = symfall_normal_value(&za);
+        s->noise_z[1] = symfall_normal_value(&zb);
+    }
+    s->noise_has_spare = has_spare;
+    if (has_spare) {
+        s->noise_spare = symfall_normal_value(&spare);
+    }
+}
+
 /* Feed the next n samples of the trajectory; they are cut at the window edges and into blocks.
  * Returns 0, or -1 when the samples run past the last window edge. */
 int symfall_stats_feed(symfall_stats *s, const double *x, int64_t n)
@@ -770,6 +956,12 @@ int symfall_stats_feed(symfall_stats *s, const double *x, int64_t n)
     if (n > 0 && (s->flags & SYMFALL_STATS_REF_FIRST)) {
         s->ref = x[0];
         s->flags &= ~(int64_t)SYMFALL_STATS_REF_FIRST;
+    }
+    if (n > 0 && (s->flags & SYMFALL_STATS_BURSTS)) {
+        if (s->n + n > (s->windows > 0 ? s->win_edges[s->windows] : 0)) {
+            return -1;
+        }
+        symfall_stats_bursts(s, x, n);
     }
     while (n > 0) {
         int64_t take, end;
