@@ -41,6 +41,7 @@ VALIDATION_STATISTICS: tuple[tuple[str, str, bool], ...] = (
     ("share of time above the split", "share", False),
     ("burst durations W1 [steps]", "durations_w1", True),
     ("gaps between bursts W1 [steps]", "gaps_w1", True),
+    ("velocity distribution W1 / sd", "velocity_w1", True),
     ("acf rms difference, lags 1–50", "acf_1_50", True),
     ("acf rms difference, lags 20–50", "acf_20_50", True),
 )

@@ -19,7 +19,9 @@ training fit's tracking noise added, :func:`symfall.patterns.bursts.observe`, th
 ``observation``): the burst rate (per 1000 steps) and the mean burst duration of the bursts
 robust to tracking noise (:func:`symfall.patterns.bursts.burst_runs`, band 2 σ_e of the training
 fit's noise, minimum dwell 3 steps), the share of time above the
-split, the burst-duration and gap distributions, the acf at every lag to :data:`MAX_LAG`.  A
+split, the burst-duration and gap distributions, the velocity distribution (its
+Wasserstein-1 distance from the held-out data's, in units of their sd), the acf at every lag to
+:data:`MAX_LAG`.  A
 model's prediction of a number is the mean over its series, with its Monte Carlo error
 sd/√runs and its predictive spread sd (how much one held-out series of that length varies under
 the model).  A distribution's prediction is the model's durations (gaps) pooled over its series;
@@ -94,7 +96,8 @@ def series_statistics(v, threshold: float, band: float = 0.0,
     return {"rate": b.rate,
             "duration": float(b.durations.mean()) if b.durations.size else math.nan,
             "share": float(sum(int((x > threshold).sum()) for x in xs) / total),
-            "durations": b.durations, "gaps": b.gaps, "acf": pooled_acf(xs, MAX_LAG)}
+            "durations": b.durations, "gaps": b.gaps, "acf": pooled_acf(xs, MAX_LAG),
+            "values": np.concatenate(xs) if xs else np.zeros(0)}
 
 
 def _train_fit(train, full_model):
@@ -219,6 +222,23 @@ def _acf_rows(data: np.ndarray, preds: Mapping[str, list]) -> list[dict]:
     return rows
 
 
+def _velocity_row(data: np.ndarray, preds: Mapping[str, list]) -> dict:
+    """The velocity distribution's row: the Wasserstein-1 distance of each model's velocities
+    (its series pooled, read as the data were) from the held-out data's, in units of the
+    held-out data's sd (the section's target: at most 0.1), with a jackknife error over the
+    series."""
+    from scipy.stats import wasserstein_distance
+
+    sd = float(np.std(data)) if data.size else math.nan
+    row = {"statistic": "velocity distribution W1 / sd", "data": 0.0, "distance": True}
+    for key, samples in preds.items():
+        d, err = _jackknife(samples, lambda s: float(wasserstein_distance(np.concatenate(s),
+                                                                          data)) / sd
+                            if sd > 0 and sum(x.size for x in s) else None)
+        row[key] = {"mean": d, "mc_error": err, "error": d}
+    return _verdict(row, "error")
+
+
 def _verdict(row: dict, key: str) -> dict:
     """``closer``: the model nearest the data, when it is nearer than every other by more than
     twice their combined Monte Carlo errors, else ``"tie"``, with ``tied`` the models within
@@ -258,6 +278,8 @@ def _rows(data: Mapping, sims: Mapping[str, list]) -> list[dict]:
     for what, label in (("durations", "burst durations"), ("gaps", "gaps between bursts")):
         rows += _distribution_rows(label, data[what], {k: [s[what] for s in runs]
                                                        for k, runs in sims.items()})
+    rows.append(_velocity_row(data["values"], {k: [s["values"] for s in runs]
+                                               for k, runs in sims.items()}))
     return rows + _acf_rows(data["acf"], {k: [s["acf"] for s in runs] for k, runs in sims.items()})
 
 

@@ -2,8 +2,11 @@ r"""What a sweep shows: a progress line while it runs, a summary table when it e
 
 :class:`symfall.sweep.progress.Progress` draws the progress line (done, running, failed,
 remaining, the rate and the ETA); :func:`summary_table` groups the tasks by configuration
-(every input but the seed) and gives, over the seeds of each, mean ± sd of the share of time above the threshold, of the excursion
-rate (per 1000 steps) and of W1 (velocity), and the mean wall time per task (seconds).
+(every input but the seed) and gives, over the seeds of each, mean ± sd of the share of time
+above the threshold, of the burst rate (per 1000 steps) and mean burst duration (steps), the
+bursts robust to tracking noise that the report counts for the data
+(:mod:`symfall.patterns.bursts`), and of W1 (velocity), and the mean wall time per task
+(seconds).
 """
 
 from __future__ import annotations
@@ -24,8 +27,8 @@ _CONFIG_COLUMNS = ("model", "family", "superposition", "supports", "modes", "mid
                    "epsilon_override", "v0", "v1", "random_init", "steps", "burn_in",
                    "threshold_rule", "windows", "noise", "kappa")
 
-_HEADER = ("configuration", "tasks", "ok", "failed", "share above", "exc/1000 steps", "W1",
-           "wall/task")
+_HEADER = ("configuration", "tasks", "ok", "failed", "share above", "bursts/1000 steps",
+           "burst steps", "W1", "wall/task")
 
 
 def _probe(task: Task) -> dict:
@@ -34,10 +37,12 @@ def _probe(task: Task) -> dict:
 
 
 def _config_label(task: Task, varying: Sequence[str], common: Mapping[str, str]) -> str:
-    """The configuration of a task: the inputs that vary in the sweep, less the usual values."""
+    """The configuration of a task: the inputs that vary in the sweep, less the usual values;
+    the configuration of the usual values alone is labelled by them (never by nothing, which
+    would read as "all tasks"); "all tasks" when nothing varies."""
     row = task.input_row()
     row["epsilon_override"] = dict(task.overrides).get("epsilon")
-    parts = []
+    parts, usual = [], []
     for name in varying:
         v = row.get(name)
         if v is None or v == "":
@@ -45,13 +50,12 @@ def _config_label(task: Task, varying: Sequence[str], common: Mapping[str, str])
         if name in ("model", "family", "superposition"):
             parts.append(str(v))
             continue
-        if common.get(name) == json.dumps(v, default=str):  # the usual value: not shown
-            continue
         if name == "epsilon_override":
-            parts.append(f"epsilon={v:g}")
+            text = f"epsilon={v:g}"
         else:
-            parts.append(f"{name}={v:g}" if isinstance(v, float) else f"{name}={v}")
-    return " ".join(parts) or "all tasks"
+            text = f"{name}={v:g}" if isinstance(v, float) else f"{name}={v}"
+        (usual if common.get(name) == json.dumps(v, default=str) else parts).append(text)
+    return " ".join(parts) or " ".join(usual) or "all tasks"
 
 
 def _mean_sd(values: Sequence[float]) -> str:
@@ -85,7 +89,8 @@ def _group_line(label: str, ts: Sequence[Task], rows: Mapping[str, Mapping]):
     walls = [r["wall_s"] for r in rs if r.get("wall_s") is not None]
     line = (label, str(len(ts)), str(len(ok)), str(failed),
             _mean_sd([r["share_above"] for r in ok]),
-            _mean_sd([r["excursion_rate_per_1000_steps"] for r in ok]),
+            _mean_sd([r.get("burst_rate_per_1000_steps") for r in ok]),
+            _mean_sd([r.get("burst_mean_duration_steps") for r in ok]),
             _mean_sd([r["w1"] for r in ok]),
             f"{np.mean(walls):.3g} s" if walls else "n/a")
     return line, ok, failed, walls
@@ -112,8 +117,8 @@ def summary_table(tasks: Sequence[Task], rows: Mapping[str, Mapping], max_groups
     """A table of the sweep's results, one line per configuration (every input but the seed).
 
     Columns: tasks, ok, failed, and over the seeds of a configuration mean ± sd of the share of
-    time above the threshold, of the excursion rate (per 1000 steps) and of W1 (velocity), and
-    the mean wall time per task (s).  ``rows`` maps key → row (deduplicated results).
+    time above the threshold, of the robust burst rate (per 1000 steps) and mean duration
+    (steps), and of W1 (velocity), and the mean wall time per task (s).  ``rows`` maps key → row (deduplicated results).
     """
     varying, common = _varying(tasks)
     groups: dict[str, list[Task]] = {}
@@ -129,6 +134,6 @@ def summary_table(tasks: Sequence[Task], rows: Mapping[str, Mapping], max_groups
         walls_all.extend(walls)
         lines.append(line)
     shown = lines[:max_groups]
-    total = ("total", str(len(tasks)), str(total_ok), str(total_failed), "", "", "",
+    total = ("total", str(len(tasks)), str(total_ok), str(total_failed), "", "", "", "",
              f"{np.mean(walls_all):.3g} s" if walls_all else "n/a")
     return _layout(shown, len(lines) - len(shown), total)

@@ -41,7 +41,7 @@ def test_the_report_has_the_section_and_its_figure(bursts_report):
     assert len(b["statistics"]["markov"]["acf"]) == BURST_LAG + 1
     assert b["split"]["method"] == "gaussian-mixture"
     assert b["fit_chain"]["estimator"] == "markov-switching-recursion"
-    assert "**Out of sample.**" in md and len(b["validation"]["rows"]) == 9
+    assert "**Out of sample.**" in md and len(b["validation"]["rows"]) == 10
 
 
 def test_the_iid_runs_are_section_6s(bursts_report):
@@ -94,7 +94,7 @@ def test_the_checks_and_the_out_of_sample_rows_are_in_the_text(bursts_report):
     wins = {k: sum(r["closer"] == k for r in b["validation"]["rows"])
             for k in ("iid", "markov", "semi-markov")}
     assert (f"the iid one on {wins['iid']}, the regime-switching one on {wins['markov']}, the "
-            f"semi-Markov one on {wins['semi-markov']} of 9 rows") in md
+            f"semi-Markov one on {wins['semi-markov']} of 10 rows") in md
     kappa = b["fit_chain"]["kappa_estimate"]
     assert f"κ̂ = {kappa:.4g}" in md
 
