@@ -60,7 +60,8 @@ class SoftLasso:
     discretisation, solver, replicates, seed
         The fit's options, with the defaults of :class:`~symfall.learning.options.FitOptions`
         (the paper's four terms by least squares with E ζ = 0, the tracking noise estimated
-        from the series, 200 bootstrap replicates of the intervals, seed 0).
+        from the series, :data:`~symfall.vocabulary.DEFAULT_REPLICATES` bootstrap replicates
+        of the intervals, seed :data:`~symfall.vocabulary.DEFAULT_SEED`).
 
     Attributes
     ----------

@@ -83,15 +83,12 @@ def demo_model(family: str = "uniform") -> dict:
     from .. import symbolic as sym
     from ..mixtures.superposition import superposition_from_dict
     from ..symbolic.epsilon import solve_epsilon
+    from ..vocabulary import EXAMPLE2_TABLE, PAPER_WEIGHT
 
-    comps = {
-        "uniform": [{"a": 0.5470, "b": 3.5392}, {"a": 5.4610, "b": 8.5577}],
-        "wigner": [{"a": 0.3155, "b": 3.7706}, {"a": 5.2216, "b": 8.7973}],
-        "triangular": [{"a": 0.6740, "mode": 0.9752, "b": 4.4800},
-                       {"a": 5.1118, "mode": 6.5112, "b": 9.4053}],
-    }[family]
+    keys = ("a", "mode", "b") if family == "triangular" else ("a", "b")
+    comps = [dict(zip(keys, row)) for row in EXAMPLE2_TABLE[family]]
     omega2, lam, c, d = 0.05, 0.1, 1.0, 0.9
-    mixture: dict[str, Any] = {"family": family, "weight": 0.9683, "components": comps}
+    mixture: dict[str, Any] = {"family": family, "weight": PAPER_WEIGHT, "components": comps}
     sp = superposition_from_dict(mixture)
     mean, var = float(sp.mean), float(sp.variance)
     k2 = float(sym.k2_expression(var, mean, c, d))
