@@ -1,0 +1,124 @@
+"""docs/report.md quotes the committed default report's numbers; each one is read back from
+``reports/default/report.json`` (which tests/report/test_committed.py holds to what the code
+writes), so a page that says a number the report no longer says fails here.
+
+Each entry: a pattern of the page with one group a number, and the report's value it states;
+the number must be the value rounded to the digits the page prints (half a unit of its last
+digit).  A number the page states that is not the report's (the paper's, the tests' own
+measurements) is not listed here.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PAGE = (ROOT / "docs" / "report.md").read_text(encoding="utf-8")
+REPORT = json.loads((ROOT / "reports" / "default" / "report.json").read_text(encoding="utf-8"))
+
+
+def _lik(key, i=None):
+    def get(r):
+        lik = r["estimators"]["likelihood"]
+        return lik["values"][key] if i is None else lik["intervals"][key][i]
+    return get
+
+
+def _row(statistic, who, what="mean"):
+    def get(r):
+        row = next(x for x in r["bursts"]["validation"]["rows"] if x["statistic"] == statistic)
+        return row["data"] if who == "data" else row[who][what]
+    return get
+
+
+def _rmse_ratio(who, steps):
+    def get(r):
+        rmse = r["bursts"]["validation"]["prediction"]["rmse"]
+        return rmse[who][steps] / rmse["autoreg"][steps]
+    return get
+
+
+_RATE, _DURATION = "bursts per 1000 steps", "mean burst duration [steps]"
+_W1, _ACF = "velocity distribution W1 / sd", "acf rms difference, lags 1–50"
+_N = r"(−?\d+(?:\.\d+)?)"
+
+#: (the page's words, with one number as a group; the report's value of that number).
+CLAIMS = [
+    (rf"ε = {_N} \[", _lik("epsilon")),
+    (rf"ε = [\d.]+ \[{_N},", _lik("epsilon", 0)),
+    (rf"ε = [\d.]+ \[[\d.]+, {_N}\]", _lik("epsilon", 1)),
+    (rf"ω² \+ ελ = {_N} \[", _lik("s")),
+    (rf"ω² \+ ελ = [\d.]+ \[{_N},", _lik("s", 0)),
+    (rf"ω² \+ ελ = [\d.]+ \[[\d.]+, {_N}\]", _lik("s", 1)),
+    (rf"noise σ = {_N} \[", _lik("noise_sigma")),
+    (rf"noise σ = [\d.]+ \[{_N},", _lik("noise_sigma", 0)),
+    (rf"noise σ = [\d.]+ \[[\d.]+, {_N}\] cm/s", _lik("noise_sigma", 1)),
+    (rf"memory κ = {_N} \[", _lik("kappa")),
+    (rf"memory κ = [\d.]+ \[{_N},", _lik("kappa", 0)),
+    (rf"memory κ = [\d.]+ \[[\d.]+, {_N}\]", _lik("kappa", 1)),
+    (rf"share r = {_N} of it", _lik("r")),
+    (rf"unconstrained optimum has ω² = {_N} < 0",
+     lambda r: r["estimators"]["likelihood"]["unconstrained"]["omega2"]),
+    (rf"likelihood ratio {_N},", lambda r: r["estimators"]["likelihood"]["likelihood_ratio"]),
+    (rf"\(ω² = {_N}, interval", lambda r: r["estimators"]["paper"]["params"]["omega2"]),
+    (rf"interval \[{_N}, [\d.]+\]\)", lambda r: r["estimators"]["paper"]["intervals"]["omega2"][0]),
+    (rf"interval \[[\d.]+, {_N}\]\)", lambda r: r["estimators"]["paper"]["intervals"]["omega2"][1]),
+    (rf"tracking noise is {_N} % of the innovations'",
+     lambda r: 100 * r["parts"]["chain"]["noise_share"]),
+    (rf"simulated, last {_N} steps against the data's",
+     lambda r: r["parts"]["chain"]["sojourns"]["model"]["burst_mean"]),
+    (rf"held-out bursts: {_N} bursts per 1000 steps", _row(_RATE, "data")),
+    (rf"per 1000 steps lasting {_N} steps against", _row(_DURATION, "data")),
+    (rf"regime-switching model's {_N} ± [\d.]+ lasting", _row(_RATE, "markov")),
+    (rf"regime-switching model's [\d.]+ ± [\d.]+ lasting {_N}", _row(_DURATION, "markov")),
+    (rf"the iid model's {_N} ± [\d.]+ lasting", _row(_RATE, "iid")),
+    (rf"the iid model's [\d.]+ ± [\d.]+ lasting {_N}\.", _row(_DURATION, "iid")),
+    (rf"bursts' CV is {_N}",
+     lambda r: r["bursts"]["validation"]["dwell_laws"]["bursts"]["cv"]),
+    (rf"the gaps' {_N};", lambda r: r["bursts"]["validation"]["dwell_laws"]["gaps"]["cv"]),
+    (rf"predicts {_N} ± [\d.]+ bursts per 1000", _row(_RATE, "semi-markov")),
+    (rf"predicts [\d.]+ ± {_N} bursts per 1000", _row(_RATE, "semi-markov", "mc_error")),
+    (rf"steps lasting {_N} ± [\d.]+, and is", _row(_DURATION, "semi-markov")),
+    (rf"lags 1–50 {_N} ± [\d.]+ against", _row(_ACF, "semi-markov")),
+    (rf"regime-switching model's {_N} ± [\d.]+ and the iid", _row(_ACF, "markov")),
+    (rf"and the iid model's {_N} ± [\d.]+\)", _row(_ACF, "iid")),
+    (rf"data's, {_N} of their sd", _row(_W1, "semi-markov")),
+    (rf"of their sd against {_N} and", _row(_W1, "markov")),
+    (rf"of their sd against [\d.]+ and {_N};", _row(_W1, "iid")),
+    (rf"AIC: {_N} and [\d.]+ times AutoReg's", _rmse_ratio("model", "1")),
+    (rf"AIC: [\d.]+ and {_N} times AutoReg's", _rmse_ratio("model", "10")),
+    (rf"last value is {_N} and", _rmse_ratio("last", "1")),
+    (rf"last value is [\d.]+ and {_N} times", _rmse_ratio("last", "10")),
+]
+
+
+def _page_number(pattern: str) -> str:
+    """The one number ``pattern`` finds on the page, its line breaks read as spaces."""
+    found = re.findall(pattern, re.sub(r"\s+", " ", PAGE))
+    assert len(found) == 1, (pattern, found)
+    return found[0]
+
+
+def _label(pattern: str) -> str:
+    """A claim's test id: its words, # for the number checked, … for the others."""
+    text = pattern.replace(_N, "#").replace(r"[\d.]+", "…")
+    return re.sub(r"\\(.)", r"\1", text)[:60]
+
+
+@pytest.mark.parametrize("pattern, value", CLAIMS, ids=[_label(c[0]) for c in CLAIMS])
+def test_each_number_the_page_quotes_is_the_reports(pattern, value):
+    shown = _page_number(pattern)
+    decimals = len(shown.split(".")[1]) if "." in shown else 0
+    actual = float(value(REPORT))
+    assert abs(float(shown.replace("−", "-")) - actual) <= 0.5 * 10 ** -decimals + 1e-12, \
+        f"docs/report.md says {shown} where the report says {actual:.6g} ({pattern!r})"
+
+
+def test_the_rows_the_semi_markov_model_is_closest_on_are_the_reports():
+    rows = REPORT["bursts"]["validation"]["rows"]
+    wins = sum(r["closer"] == "semi-markov" for r in rows)
+    assert f"closest of the three on {wins} of the {len(rows)} rows" in re.sub(r"\s+", " ", PAGE)
