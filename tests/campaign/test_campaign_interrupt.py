@@ -95,8 +95,9 @@ def test_the_command_killed_at_each_step_of_its_writes_resumes_with_each_row_onc
     record's temporary and its rename (where the folder used to be left with a record and no
     manifest, refused ever after), the products' pending manifest, a product, the last step.
     Each time the next command resumes: every run has its row once, the records written before
-    the kill are kept byte for byte."""
-    files = sorted(p.name for p in example.glob("ball*.csv"))[:3]
+    the kill are kept byte for byte.  Two runs: the second's record is written after the
+    first's, so every step has a record before it or after it, as with more runs."""
+    files = sorted(p.name for p in example.glob("ball*.csv"))[:2]
     for f in files:
         shutil.copy(example / f, tmp_path / f)
     (tmp_path / "c.toml").write_text(spec_text(files))
