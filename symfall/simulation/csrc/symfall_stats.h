@@ -854,6 +854,20 @@ static inline symfall_normal symfall_normal_draw(symfall_pcg64 *r, symfall_norma
     return a;
 }
 
+/* A raw run that differs from the accepted state and has held dwell samples is accepted,
+ * dated from its start: the accepted run before it closes (a burst when it was one). */
+#define SYMFALL_BURST_ACCEPT() \
+    do { \
+        if (raw != acc && raw_len >= dwell) { \
+            if (acc) { \
+                ++s->bursts; \
+                s->burst_steps += acc_len; \
+            } \
+            acc = raw; \
+            acc_len = 0; \
+        } \
+    } while (0)
+
 /* The robust bursts of the next n samples (SYMFALL_STATS_BURSTS; the header's definition).
  * A sample whose distance to both edges of the band exceeds the bound of its noise is decided
  * on v itself (the noise cannot carry it across either edge); the others on y exactly. */
@@ -876,7 +890,42 @@ static void symfall_stats_bursts(symfall_stats *s, const double *x, int64_t n)
     r.inc_lo = s->noise_rng[3];
     za = symfall_normal_known(s->noise_z[0]);
     zb = symfall_normal_known(s->noise_z[1]);
-    for (i = 0; i < n; ++i) {
+    if (kind == SYMFALL_NOISE_NONE) {
+        /* no reading noise: scan each raw run to the sample that ends it (in state 1 one at or
+         * below down, in state 0 one above up; a NaN keeps the state, as sample by sample),
+         * then take the change; a run is accepted once it has held dwell samples: the same
+         * counts as the loop below, without a branch a sample */
+        i = 0;
+        if (first && n > 0) {
+            raw = acc = x[0] > u;
+            raw_len = 1;
+            acc_len = 0;
+            i = 1;
+        }
+        while (i < n) {
+            int64_t j = i;
+            if (raw) {
+                while (j < n && !(x[j] <= down)) {
+                    ++j;
+                }
+            } else {
+                while (j < n && !(x[j] > up)) {
+                    ++j;
+                }
+            }
+            raw_len += j - i;
+            SYMFALL_BURST_ACCEPT();
+            if (j == n) {
+                break;
+            }
+            acc_len += raw_len; /* x[j] ends the raw run: it belongs to the accepted run */
+            raw = !raw;
+            raw_len = 1;
+            SYMFALL_BURST_ACCEPT();
+            i = j + 1;
+        }
+    }
+    for (i = 0; kind != SYMFALL_NOISE_NONE && i < n; ++i) {
         const double v = x[i];
         double y = v, e2 = 0.0;
         int64_t now;
@@ -918,14 +967,7 @@ static void symfall_stats_bursts(symfall_stats *s, const double *x, int64_t n)
                 raw = now;
                 raw_len = 1;
             }
-            if (raw != acc && raw_len >= dwell) { /* accepted, dated from the run's start */
-                if (acc) {
-                    ++s->bursts;
-                    s->burst_steps += acc_len;
-                }
-                acc = raw;
-                acc_len = 0;
-            }
+            SYMFALL_BURST_ACCEPT();
         }
         if (kind == SYMFALL_NOISE_POSITION) {
             za = zb;
