@@ -51,17 +51,16 @@ def _functions(model: dict, steps: int, seed: int) -> dict[str, Callable[[], Any
     from .fused import simulate_statistics
     from .statistics import pattern_statistics
 
-    from .cstats import BurstReading
-    from .fused import burst_reading
+    from .bursts import reading_noise
+    from .fused import burst_readings
     from ..simulation.streams import observation_generators
 
     setup = setup_from_model(model)
     target = superposition_from_dict(setup.mixture_dict())
-    noise_state = tuple(int(w) for w in states_of(observation_generators(seed, 1))[0])
-    band, dwell, reading = burst_reading(model)
-    as_run = [BurstReading(band, dwell, reading, noise_state)]
+    as_run = burst_readings(reading_noise(model), observation_generators(seed, 1))
     sd = 0.02 * float(np.sqrt(setup.mixture_dict().get("variance") or 1.0))
-    read = [BurstReading(2.0 * sd, dwell, {"observed": "velocity", "sigma": sd}, noise_state)]
+    read = burst_readings({"observed": "velocity", "sigma": sd, "velocity_sd": sd},
+                          observation_generators(seed, 1))
     parts = model.get("parts") if isinstance(model.get("parts"), dict) else {}
     thr = parts.get("threshold", setup.vbar)
     kernel = load_kernel()

@@ -53,7 +53,8 @@ from ..errors import SymfallError
 
 __all__ = ["BAND_SIGMAS", "MIN_DWELL", "BURST_KEYS", "Bursts", "burst_runs", "burst_summary",
            "check_burst_options",
-           "robust_band", "velocity_noise_sd", "reading_noise", "observe", "observe_stream"]
+           "robust_band", "velocity_noise_sd", "reading_noise", "reading_scale", "observe",
+           "observe_stream"]
 
 #: The hysteresis band in units of the velocity reading's noise sd σ_e.
 BAND_SIGMAS: float = 2.0
@@ -336,13 +337,25 @@ def observe_stream(v, noise: Mapping | None, gen: np.random.Generator) -> np.nda
     with numpy's normals (the report's).  A call reads the stream from a trajectory's start, as
     the C pass does (it draws ahead of what it uses: the stream is the trajectory's own)."""
     x = np.array(v, dtype=float).ravel()
+    observed, sigma, scale = reading_scale(noise)
+    if observed == "position":
+        z = _polar_normals(gen, x.size + 2)
+        return x + sigma * (z[2:] - z[:-2]) * scale
+    if observed == "velocity":
+        return x + sigma * _polar_normals(gen, x.size)
+    return x
+
+
+def reading_scale(noise: Mapping | None) -> tuple[str | None, float, float]:
+    """(how the noise enters: "velocity", "position" or None for no noise, σ, the scale of a
+    position noise's central difference 1/(2 dt) [1/s], else 1) of :func:`reading_noise`'s dict
+    ``noise``; SymfallError for differenced positions without dt > 0."""
     sigma = float((noise or {}).get("sigma") or 0.0)
     if sigma == 0.0:
-        return x
+        return None, 0.0, 0.0
     if noise.get("observed") == "position":
         dt = noise.get("dt")
         if dt is None or not dt > 0:
             raise SymfallError("reading a simulation as differenced positions needs dt > 0")
-        z = _polar_normals(gen, x.size + 2)
-        return x + sigma * (z[2:] - z[:-2]) * (1.0 / (2.0 * float(dt)))
-    return x + sigma * _polar_normals(gen, x.size)
+        return "position", sigma, 1.0 / (2.0 * float(dt))
+    return "velocity", sigma, 1.0

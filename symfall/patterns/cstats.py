@@ -84,16 +84,12 @@ class BurstReading:
     noise_state: tuple = (0, 0, 0, 1)
 
     def kind(self) -> tuple[int, float, float]:
-        """(``SYMFALL_NOISE_*``, σ, scale) of the reading noise."""
-        sigma = float((self.noise or {}).get("sigma") or 0.0)
-        if sigma == 0.0:
-            return NOISE_KINDS["none"], 0.0, 0.0
-        if (self.noise or {}).get("observed") == "position":
-            dt = self.noise.get("dt")
-            if dt is None or not dt > 0:
-                raise ValueError("reading a simulation as differenced positions needs dt > 0")
-            return NOISE_KINDS["position"], sigma, 1.0 / (2.0 * float(dt))
-        return NOISE_KINDS["velocity"], sigma, 1.0
+        """(``SYMFALL_NOISE_*``, σ, scale) of the reading noise
+        (:func:`symfall.patterns.bursts.reading_scale`)."""
+        from .bursts import reading_scale
+
+        observed, sigma, scale = reading_scale(self.noise)
+        return NOISE_KINDS[observed or "none"], sigma, scale
 
 
 @functools.lru_cache(maxsize=None)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import math
+from typing import Mapping
 
 import numpy as np
 
@@ -40,7 +41,7 @@ from .statistics import (MAX_LAG, PatternStatistics, check_options, check_span,
                          check_threshold, pattern_statistics, statistics_from_accumulators)
 from .wasserstein import fixed_edges, w1_edges, w1_from_counts
 
-__all__ = ["KEEP_STEPS", "SLICE_STEPS", "simulate_statistics", "burst_reading"]
+__all__ = ["KEEP_STEPS", "SLICE_STEPS", "simulate_statistics", "burst_readings"]
 
 #: Trajectories of at most this many samples in all are simulated into memory (8 bytes each)
 #: when a statistic needs their range first; longer ones are simulated again instead.
@@ -225,16 +226,21 @@ def _model_dt(model) -> float | None:
     return float(dt) if isinstance(dt, (int, float)) and dt > 0 else None
 
 
-def burst_reading(model, observe: bool = True) -> tuple[float, int, dict | None]:
-    """(band h [velocity units], minimum dwell d [steps], reading noise or None) of the robust
-    bursts of a simulation of ``model``: h = 2 σ_e of the model's fitted tracking noise (0
-    without a record), d = :data:`symfall.patterns.bursts.MIN_DWELL`, and with ``observe`` the
-    noise added as the data were read (:func:`symfall.patterns.bursts.reading_noise`), from
-    trajectory j's reading stream ``SeedSequence(seed, spawn_key=(j, 1))``
-    (:func:`symfall.simulation.streams.observation_generators`), which leaves the velocities
-    as they are: the report's numbers for the data and a simulation then mean the same."""
-    noise = reading_noise(model, _model_dt(model))
-    return robust_band(noise["velocity_sd"]), MIN_DWELL, (noise if observe else None)
+def burst_readings(noise: Mapping | None, readers, observe: bool = True) -> list[BurstReading]:
+    """One :class:`~symfall.patterns.cstats.BurstReading` per trajectory for the robust bursts
+    of a simulation: the band h = 2 σ_e of the reading noise ``noise``
+    (:func:`symfall.patterns.bursts.reading_noise`'s dict; None or σ = 0: h = 0), the minimum
+    dwell :data:`symfall.patterns.bursts.MIN_DWELL`, and with ``observe`` that noise added as
+    the data were read, from trajectory j's generator ``readers[j]`` (its reading stream
+    ``SeedSequence(seed, spawn_key=(j, 1))``,
+    :func:`symfall.simulation.streams.observation_generators`), which leaves the velocities as
+    they are: the report's numbers for the data and a simulation then mean the same."""
+    from ..simulation.kernel import states_of
+
+    band = robust_band(float((noise or {}).get("velocity_sd") or 0.0))
+    kept = (noise or None) if observe else None
+    return [BurstReading(band, MIN_DWELL, kept, tuple(int(w) for w in st))
+            for st in states_of(readers)]
 
 
 def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectories,
@@ -271,11 +277,10 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
     a, b = initial_value(v0, setup.vbar, "v0"), initial_value(v1, setup.vbar, "v1")
     seed = seed_sequence(seed)  # (read once for both streams)
     gens = trajectory_generators(seed, m)
-    band, dwell, noise = burst_reading(model, options.pop("observe"))
     readers = observation_generators(seed, m)
+    readings = burst_readings(reading_noise(model, _model_dt(model)), readers,
+                              options.pop("observe"))
     if backend == "c":
-        readings = [BurstReading(band, dwell, noise, tuple(int(w) for w in st))
-                    for st in states_of(readers)]
         try:
             return simulate_statistics(setup, steps, states_of(gens), a, b, burn_in,
                                        random_init, thr, target, threshold_rule=rule,
@@ -285,9 +290,11 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
             backend = "casadi"
     x = backends.simulate_velocities(model, steps, seed, backend, v0, v1, burn_in,
                                      trajectories, random_init, discretisation)
-    read = np.array([observe_stream(row, noise, g) for row, g in zip(np.atleast_2d(x), readers)])
+    read = np.array([observe_stream(row, readings[0].noise, g)
+                     for row, g in zip(np.atleast_2d(x), readers)])
     return pattern_statistics(x, threshold=thr, target=target, threshold_rule=rule,
-                              burst_band=band, burst_min_dwell=dwell, observed=read, **options)
+                              burst_band=readings[0].band, burst_min_dwell=readings[0].min_dwell,
+                              observed=read, **options)
 
 
 def simulate(model, steps: int, seed=None, backend: str = "c", v0: float | None = None,
@@ -327,7 +334,7 @@ def simulate(model, steps: int, seed=None, backend: str = "c", v0: float | None 
         ``threshold`` (velocity units; default the model's ``parts.threshold``, else Otsu's),
         ``target`` (the W1 target; default ``"mixture"``, the model's mixture; None for no
         W1), ``windows``, ``bins``, ``max_lag`` (steps); ``observe``: the robust bursts
-        (``burst_*``, :func:`burst_reading`) counted on the trajectories read as the model's
+        (``burst_*``, :func:`burst_readings`) counted on the trajectories read as the model's
         data were (True) or as simulated (False).
 
     Returns

@@ -294,16 +294,11 @@ def _statistics(task: Task, setup, v0: float, v1: float, sp, chunk: int):
     ``sp``), fused into its simulation (:func:`symfall.patterns.fused.simulate_statistics`):
     kept in memory only when the statistics need its range and it has at most ``chunk``
     steps, else simulated again for each pass; no trajectory is written anywhere."""
-    from ..patterns.bursts import MIN_DWELL, robust_band
-    from ..patterns.cstats import BurstReading
-    from ..patterns.fused import simulate_statistics
+    from ..patterns.fused import burst_readings, simulate_statistics
     from ..simulation.kernel import states_of
     from ..simulation.streams import observation_generators, trajectory_generators
 
-    reading = task.reading or {}
-    noise_state = tuple(int(w) for w in states_of(observation_generators(task.seed, 1))[0])
-    bursts = [BurstReading(robust_band(float(reading.get("velocity_sd") or 0.0)), MIN_DWELL,
-                           reading or None, noise_state)]
+    bursts = burst_readings(task.reading, observation_generators(task.seed, 1))
     if isinstance(task.threshold, str):
         thr = task.model_params["threshold"] if task.threshold == "model" else None
     else:
