@@ -46,20 +46,20 @@ _RATE, _DURATION = "bursts per 1000 steps", "mean burst duration [steps]"
 _W1, _ACF = "velocity distribution W1 / sd", "acf rms difference, lags 1–50"
 _N = r"(−?\d+(?:\.\d+)?)"
 
+def _with_interval(words: str, key: str, unit: str = "") -> list[tuple]:
+    """The three claims of "WORDS = estimate [lo, hi]UNIT": the likelihood's value of ``key``
+    and its 95 % interval."""
+    return [(rf"{words} = {_N} \[", _lik(key)),
+            (rf"{words} = [\d.]+ \[{_N},", _lik(key, 0)),
+            (rf"{words} = [\d.]+ \[[\d.]+, {_N}\]{unit}", _lik(key, 1))]
+
+
 #: (the page's words, with one number as a group; the report's value of that number).
 CLAIMS = [
-    (rf"ε = {_N} \[", _lik("epsilon")),
-    (rf"ε = [\d.]+ \[{_N},", _lik("epsilon", 0)),
-    (rf"ε = [\d.]+ \[[\d.]+, {_N}\]", _lik("epsilon", 1)),
-    (rf"ω² \+ ελ = {_N} \[", _lik("s")),
-    (rf"ω² \+ ελ = [\d.]+ \[{_N},", _lik("s", 0)),
-    (rf"ω² \+ ελ = [\d.]+ \[[\d.]+, {_N}\]", _lik("s", 1)),
-    (rf"noise σ = {_N} \[", _lik("noise_sigma")),
-    (rf"noise σ = [\d.]+ \[{_N},", _lik("noise_sigma", 0)),
-    (rf"noise σ = [\d.]+ \[[\d.]+, {_N}\] cm/s", _lik("noise_sigma", 1)),
-    (rf"memory κ = {_N} \[", _lik("kappa")),
-    (rf"memory κ = [\d.]+ \[{_N},", _lik("kappa", 0)),
-    (rf"memory κ = [\d.]+ \[[\d.]+, {_N}\]", _lik("kappa", 1)),
+    *_with_interval("ε", "epsilon"),
+    *_with_interval(r"ω² \+ ελ", "s"),
+    *_with_interval("noise σ", "noise_sigma", " cm/s"),
+    *_with_interval("memory κ", "kappa"),
     (rf"share r = {_N} of it", _lik("r")),
     (rf"unconstrained optimum has ω² = {_N} < 0",
      lambda r: r["estimators"]["likelihood"]["unconstrained"]["omega2"]),
