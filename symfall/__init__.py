@@ -37,7 +37,7 @@ _LAZY = {
     "EpsilonSolution": "symfall.symbolic.epsilon",
     "check_identities": "symfall.symbolic.identities",
     "read_series": "symfall.series.reading",
-    "inspect": "symfall.series.inspection",
+    "inspect_series": "symfall.series.inspection",
     "Inspection": "symfall.series.inspection",
     "Series": "symfall.series.arrays",
     "load_model": "symfall.model",
@@ -63,10 +63,21 @@ _LAZY = {
 
 __all__ = ["__version__", *_LAZY]
 
+#: Old names kept for one release (each warns): old → new.  Not in ``__all__``, so that
+#: ``from symfall import *`` does not shadow the standard library's ``inspect``.
+_RENAMED = {"inspect": "inspect_series"}
+
 
 def __getattr__(name: str):
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
+    if name in _RENAMED:
+        import warnings
+
+        new = _RENAMED[name]
+        warnings.warn(f"symfall.{name} is deprecated and will be removed in the next release; "
+                      f"use symfall.{new}", FutureWarning, stacklevel=2)
+        return __getattr__(new)
     raise AttributeError(f"module 'symfall' has no attribute {name!r}")
 
 

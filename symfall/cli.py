@@ -26,7 +26,7 @@ from . import __version__
 from .errors import SymfallError
 from .commands.arguments import Parser
 from .commands.helptext import polish_parser
-from .io import command_inputs
+from .inputs import command_inputs
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
 COMMANDS: tuple[str, ...] = (
@@ -163,7 +163,7 @@ def _watchdog() -> None:
     that swallowed the KeyboardInterrupt, a long call without a check), remove this process's
     temporaries and staging folders and exit with status 130, the error line printed once."""
     time.sleep(INTERRUPT_GRACE_S)
-    from .io import remove_live
+    from .temporaries import remove_live
 
     with _EXIT_LOCK:
         remove_live()
@@ -219,7 +219,7 @@ def _leave(status: int) -> None:
 def exit_interrupted() -> None:
     """End the process at once with status 130, the error line printed once, after removing
     this process's temporaries (a later Ctrl-C is ignored meanwhile)."""
-    from .io import remove_live
+    from .temporaries import remove_live
 
     with contextlib.suppress(ValueError):  # (not in the main thread: it is ending anyway)
         signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -10,7 +10,7 @@ every folder in it and every file with its SHA-256.  symfall replaces a folder o
   never replaces a C export, nor the other way round);
 * it does not lie inside another symfall folder (a C export inside a report is the report's; no
   command writes into another command's folder: :func:`symfall.ownership.enclosing_folder`);
-* it holds none of the command's inputs (:func:`symfall.io.note_input`);
+* it holds none of the command's inputs (:func:`symfall.inputs.note_input`);
 * it is not inside the installed symfall package (:func:`symfall.io.check_not_package`).
 
 Anything else — a file the manifest does not list, a folder symfall did not write (an empty one
@@ -32,8 +32,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SymfallError
-from .io import (MARKER, check_not_package, current_command, current_umask, file_sha256,
-                 forget_live, input_paths, make_temp_dir, remove_file, remove_temp_dir)
+from .io import check_not_package, current_umask, remove_file
+from .inputs import current_command, file_sha256, input_paths
+from .temporaries import MARKER, forget_live, make_temp_dir, remove_temp_dir
 from .ownership import (KINDS, MANIFEST, MANIFEST_SCHEMA, describe_kind, disown,
                         enclosing_folder, own, temp_name)
 

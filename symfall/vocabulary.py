@@ -6,7 +6,7 @@ The numbers are the paper's as printed; velocities are in the paper's unit (cm/s
 
 from __future__ import annotations
 
-__all__ = ["MAX_GAP_STEPS", "DEFAULT_SEED", "DEFAULT_REPLICATES", "FAMILIES", "DISCRETISATIONS", "PAPER_WEIGHT", "EXAMPLE1_SUPPORTS", "EXAMPLE1_MODES",
+__all__ = ["MAX_GAP_STEPS", "DEFAULT_SEED", "DEFAULT_REPLICATES", "FAMILIES", "DRIVES", "DEFAULT_ALPHA_RATIO", "PATH_POINTS", "PATH_RATIO", "DISCRETISATIONS", "PAPER_WEIGHT", "EXAMPLE1_SUPPORTS", "EXAMPLE1_MODES",
            "EXAMPLE2_PARTS", "EXAMPLE2_TABLE", "EXAMPLE2_MIDPOINTS"]
 
 #: Longest gap between two samples (in median time steps) that the series reader's resampler fills
@@ -18,8 +18,21 @@ DEFAULT_SEED: int = 2026
 #: The default bootstrap replicates of the fit's 95 % intervals.
 DEFAULT_REPLICATES: int = 200
 
+#: The nine-term fit's default L1 weight α as a fraction of α_max (the smallest α that zeroes
+#: every free coefficient; ``symfall fit --alpha``), and ``--alpha path``'s grid: PATH_POINTS
+#: values log-spaced from α_max down to PATH_RATIO·α_max.  Here, not in
+#: :mod:`symfall.learning.lasso`, so that the command line's help needs no numpy.
+DEFAULT_ALPHA_RATIO: float = 1e-3
+PATH_POINTS: int = 31
+PATH_RATIO: float = 1e-6
+
 #: The distribution families of a part of the velocity (Section 3.1 of the paper).
 FAMILIES: tuple[str, ...] = ("uniform", "wigner", "triangular")
+
+#: The drive's time structures (``symfall match --drive``, a model file's ``mixture.noise``): the
+#: paper's iid draw of the part, the two-state (regime-switching) chain over the parts, the
+#: explicit-duration (semi-Markov) chain; the last two are beyond the paper (docs/paper.md §7).
+DRIVES: tuple[str, ...] = ("iid", "markov", "semi-markov")
 
 #: The soft-Lasso discretisations: as printed (2ω² in the soft-Lasso term), or consistent with
 #: the plain second difference (ω²); docs/paper.md §3.

@@ -43,7 +43,7 @@ from scipy.linalg import expm, solve_continuous_lyapunov
 from scipy.signal import lfilter
 
 import _generators
-from symfall.series.synthetic import DEFAULT_SEED, BenchmarkParameters, generate_benchmark
+from symfall.series.synthetic import BENCHMARK_SEED, BenchmarkParameters, generate_benchmark
 
 #: Frame rate [frames/s] (the tracking tests' 50 frames/s, time step ``_generators.DT``).
 FPS = 1.0 / _generators.DT
@@ -156,7 +156,7 @@ def _sub_grid(frames: int, fps: float, substeps: int) -> tuple[int, float]:
 # ---------------------------------------------------------------------------------------------
 # (a) The benchmark's own model on the sub-grid
 # ---------------------------------------------------------------------------------------------
-def benchmark_motion(seed: int = DEFAULT_SEED, frames: int = FRAMES, fps: float = FPS,
+def benchmark_motion(seed: int = BENCHMARK_SEED, frames: int = FRAMES, fps: float = FPS,
                      substeps: int = SUBSTEPS,
                      params: BenchmarkParameters | None = None) -> Motion:
     r"""The shipped benchmark's model (micellar-wake-structure/1) as a motion with positions.

@@ -71,7 +71,7 @@ import symfall
 reading = dict(position_col="y", fps=FPS, scale=f"{SCALE_CM}cm", trim="auto")
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")       # the index column and the sign, said on stderr
-    seen = symfall.inspect(str(csv), **reading)
+    seen = symfall.inspect_series(str(csv), **reading)
 print(seen.as_text())
 seen.figure()
 

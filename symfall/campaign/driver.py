@@ -24,9 +24,10 @@ from typing import Any, Callable
 
 from ..errors import SymfallError
 from .folder import CampaignFolder
+from .rows import COLUMNS_DIGEST
 from .spec import CampaignSpec, Run, load_spec
 
-__all__ = ["CampaignResult", "run_campaign", "pending_runs"]
+__all__ = ["CampaignResult", "run_campaign", "pending_runs", "stale_runs"]
 
 
 @dataclass(frozen=True)
@@ -61,9 +62,18 @@ def _plugin():
 
 
 def pending_runs(campaign: CampaignSpec, records: dict) -> list[Run]:
-    """The runs without a row, or whose row is ``failed``."""
+    """The runs without a row, or whose row is ``failed``, or whose record was written by a
+    symfall of other columns (:func:`stale_runs`)."""
     return [r for r in campaign.runs
-            if records.get(r.key) is None or records[r.key]["row"].get("status") == "failed"]
+            if records.get(r.key) is None or records[r.key]["row"].get("status") == "failed"
+            or records[r.key].get("columns") != COLUMNS_DIGEST]
+
+
+def stale_runs(campaign: CampaignSpec, records: dict) -> list[Run]:
+    """The runs whose record a symfall of other columns wrote (no digest, or another one):
+    they are run again, their records replaced, so that the table's rows have one meaning."""
+    return [r for r in campaign.runs if records.get(r.key) is not None
+            and records[r.key].get("columns") != COLUMNS_DIGEST]
 
 
 def _check_options(client, scheduler, workers):
@@ -97,6 +107,10 @@ def run_campaign(spec, output: str | os.PathLike, *, client=None, scheduler: str
     with CampaignFolder(output, keys=[r.key for r in campaign.runs]) as folder:
         records = folder.records()
         pending = pending_runs(campaign, records)
+        stale = stale_runs(campaign, records)
+        if stream is not None and stale:
+            stream.write(f"symfall campaign: {len(stale)} run{'s' if len(stale) != 1 else ''} "
+                         f"recorded by a symfall of other columns, run again\n")
         if stream is not None and len(pending) < len(campaign.runs):
             stream.write(f"symfall campaign: {len(campaign.runs) - len(pending)} of "
                          f"{len(campaign.runs)} runs already in {output}, skipped\n")
@@ -186,7 +200,8 @@ def _write(folder: CampaignFolder, run: Run, record: dict, one_line) -> dict:
     except (ValueError, TypeError, RecursionError) as exc:
         record = failed_record(run, f"its record cannot be written: {one_line(exc)}")
         folder.write_record(run.key, record["row"], None)
-    return {"row": plain_row(record["row"]), "model": record.get("model")}
+    return {"row": plain_row(record["row"]), "model": record.get("model"),
+            "columns": COLUMNS_DIGEST}
 
 
 def _lost(run: Run, result, one_line) -> dict:

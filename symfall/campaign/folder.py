@@ -44,9 +44,11 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from ..errors import SymfallError
-from ..io import atomic_write_bytes, atomic_write_text, check_not_package, file_sha256
+from ..io import atomic_write_bytes, atomic_write_text, check_not_package
+from ..inputs import file_sha256
 from ..ownership import (MANIFEST, MANIFEST_SCHEMA, describe_kind, disown, enclosing_folder,
                          is_temporary, kill_point, own)
+from .rows import COLUMNS_DIGEST
 from .spec import SCHEMA
 
 __all__ = ["KIND", "RUNS", "CampaignFolder", "record_bytes", "plain_row"]
@@ -63,6 +65,8 @@ LOCK_WAIT_S = 2.0
 
 def _digest(record: Mapping) -> str:
     body = {k: record[k] for k in ("key", "row", "model")}
+    if "columns" in record:  # (records before the columns' digest existed have none)
+        body["columns"] = record["columns"]
     text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -91,9 +95,11 @@ def plain_row(row: Mapping) -> dict:
 
 
 def record_bytes(key: str, row: Mapping, model: Mapping | None) -> bytes:
-    """A run's record file: schema, key, row (:func:`plain_row`), model and the SHA-256 of
-    those (self-checking).  Raises ValueError or TypeError for a model JSON cannot hold."""
-    record = {"schema": SCHEMA, "key": key, "row": plain_row(row), "model": model}
+    """A run's record file: schema, key, row (:func:`plain_row`), model, the columns' digest
+    (:data:`~symfall.campaign.rows.COLUMNS_DIGEST`) and the SHA-256 of those (self-checking).
+    Raises ValueError or TypeError for a model JSON cannot hold."""
+    record = {"schema": SCHEMA, "key": key, "row": plain_row(row), "model": model,
+              "columns": COLUMNS_DIGEST}
     record["sha256"] = _digest(record)
     return (json.dumps(record, indent=1, allow_nan=False) + "\n").encode("utf-8")
 

@@ -136,7 +136,7 @@ def _method_section(campaign: CampaignSpec) -> list[str]:
             "recursion fitted by its likelihood with the tracking noise in it, within the "
             "paper's admissible region; the paper's estimator beside it, its four terms with "
             "E ζ = 0, in the `paper_*` columns); `symfall match --model MODEL --family F`, with the iid and the "
-            "regime-switching noise (`--noise markov`); `symfall simulate MODEL --steps N --seed "
+            "regime-switching noise (`--drive markov`); `symfall simulate MODEL --steps N --seed "
             "S --stats-only` for both; the bursts as `symfall report --seed S` counts them.", "",
             f"Settings of the first run: family {s['family']}, {s['steps']} steps, seed "
             f"{s['seed']}, bursts from {s['burst_runs']} runs × {s['burst_steps']} steps, "

@@ -14,12 +14,13 @@ rates per 1000 steps; ``noise_sigma`` in ``noise_unit``; ``wall_s`` in seconds.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from typing import Any, Mapping, Sequence
 
 from .bursts import VALIDATION_STATISTICS
 
-__all__ = ["PARAMETERS", "STATISTICS", "COLUMNS", "table_columns", "condition_column",
+__all__ = ["PARAMETERS", "STATISTICS", "COLUMNS", "COLUMNS_DIGEST", "table_columns", "condition_column",
            "clean_value", "not_determined"]
 
 #: The parameters with 95 % intervals, in the model file's order.
@@ -73,6 +74,11 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("symfall_version", "str"),
 )
 _AFTER = COLUMNS.index(("data_sha256", "str")) + 1
+#: The columns' names and types, digested (16 hex digits): each run record carries it, so that a
+#: record written by a symfall of other columns is known as such and its run made again (a
+#: table's rows then all have the same columns, each meaning the same).
+COLUMNS_DIGEST: str = hashlib.sha256(
+    ";".join(f"{n}:{k}" for n, k in COLUMNS).encode("utf-8")).hexdigest()[:16]
 
 
 def _kind_of(values: Sequence[Any]) -> str:

@@ -233,7 +233,7 @@ def _noise_text(value, where: str) -> str:
 # --------------------------------------------------------------------------------------------
 def _data_file(value, where: str, base: Path) -> tuple[str, Path, str]:
     """(the path as written, the file, its SHA-256); a missing or unreadable file is refused."""
-    from ..io import file_sha256, input_file
+    from ..inputs import file_sha256, input_file
 
     if not isinstance(value, (str, os.PathLike)) or not str(value):
         raise SymfallError(f"{where}: data must be a file name, got {shown(value)}")

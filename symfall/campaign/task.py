@@ -6,7 +6,7 @@ defaults and the run's seed S:
 1. ``symfall fit FILE [reading options] --seed S [--tracking-noise LEVEL]``: the default method
    (the paper's four terms, E ζ = 0, the moments corrected for the tracking noise, estimated
    unless given) with its 95 % intervals (:func:`symfall.learning.estimator.estimate`);
-2. ``symfall match --model MODEL --family F`` and ``… --noise markov``: the moment-matched
+2. ``symfall match --model MODEL --family F`` and ``… --drive markov``: the moment-matched
    superposition with its ε, for the iid and the regime-switching noise (κ the fit's);
 3. ``symfall simulate MODEL --steps N --seed S --stats-only`` for both: the pattern statistics
    computed in the C loop (threshold the fit's split, W1 to the mixture);

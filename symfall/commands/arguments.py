@@ -10,7 +10,7 @@ import argparse
 
 from ..errors import SymfallError
 
-__all__ = ["Parser", "max_gap_type", "add_max_gap_argument", "add_cluster_arguments",
+__all__ = ["Parser", "DeprecatedAlias", "add_drive_argument", "max_gap_type", "add_max_gap_argument", "add_cluster_arguments",
            "add_input_arguments",
            "read_options", "input_keywords", "print_input_line"]
 
@@ -20,6 +20,36 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         raise SymfallError(message)
+
+
+class DeprecatedAlias(argparse.Action):
+    """An option with an old spelling kept for one release: the old one (``deprecated``, a
+    tuple of option strings) works and warns ``… is deprecated; use …``."""
+
+    def __init__(self, option_strings, dest, deprecated=(), **kwargs):
+        self.deprecated = tuple(deprecated)
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if option_string in self.deprecated:
+            import warnings
+
+            new = next(o for o in self.option_strings if o not in self.deprecated)
+            warnings.warn(f"{option_string} is deprecated and will be removed in the next "
+                          f"release; use {new}", FutureWarning, stacklevel=2)
+        setattr(namespace, self.dest, values)
+
+
+def add_drive_argument(p, help: str, choices: tuple[str, ...] | None = None,
+                       default=None) -> None:
+    """``--drive {iid,markov,semi-markov}`` (:data:`symfall.vocabulary.DRIVES`, or ``choices``),
+    the drive's time structure (``--noise``, its old name, is a deprecated alias: "noise" is the
+    tracking noise everywhere else)."""
+    from ..vocabulary import DRIVES
+
+    choices = DRIVES if choices is None else choices
+    p.add_argument("--drive", "--noise", dest="drive", choices=choices, default=default,
+                   action=DeprecatedAlias, deprecated=("--noise",), help=help)
 
 
 def max_gap_type(text: str) -> float:
@@ -88,9 +118,10 @@ def _input_options() -> list[tuple[str, dict]]:
         ("--position-col", dict(metavar="NAME", help=(
             "read positions from this column instead; the velocity is their central "
             "difference, per group (needs a length: --scale, or a name such as y_mm or y_px)"))),
-        ("--group", dict(metavar="NAME", help=(
+        ("--group", dict(metavar="NAME", aliases=("--group-col",), help=(
             "column labelling trajectories (default: a 'particle'/'drop'/'track'-like column "
-            "with more than one value)"))),
+            "with more than one value); --group-col, Python's name (group_col=), is the same "
+            "option"))),
         ("--fps", dict(metavar="F", type=_fps_type, default=None, help=(
             "frames per second: the time column counts frames (such as 'frame')"))),
         ("--scale", dict(metavar="LENGTH", help=(
@@ -124,7 +155,7 @@ def add_input_arguments(parser, *, title: str = "reading the data") -> None:
     g = parser.add_argument_group(title)
     for option, keywords in _input_options():
         if option not in have:
-            g.add_argument(option, **keywords)
+            g.add_argument(option, *keywords.pop("aliases", ()), **keywords)
     if "--max-gap" not in have:
         add_max_gap_argument(g)
     if "--split-gaps" not in have:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from .arguments import add_drive_argument
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -28,8 +30,9 @@ def register(subparsers) -> None:
                         "interval holds the simulated value); exit 0 iff the default estimator "
                         "(the recursion's likelihood) covers each in at least 85%% of the runs, "
                         "to a binomial 1%% tolerance")
-    p.add_argument("--noise", choices=("iid", "markov"), default="iid",
-                   help="with --refit: the drive of the simulation (default iid)")
+    add_drive_argument(p, help="with --refit: the drive of the simulation (default iid; "
+                       "--noise is its deprecated old name)", choices=("iid", "markov"),
+                       default="iid")
     p.add_argument("--steps", type=int, default=None,
                    help="with --refit: simulated steps (default the model's data length)")
     p.add_argument("--seed", type=int, default=0, help="with --refit: the first simulation's seed")
@@ -44,7 +47,7 @@ def _refit(args) -> int:
     from ..report.refit import refit_check, refit_lines, refit_passes
 
     result = refit_check(load_model(args.refit), steps=args.steps, seed=args.seed,
-                         noise=args.noise, runs=integer(args.runs, "--runs", 1))
+                         noise=args.drive, runs=integer(args.runs, "--runs", 1))
     if args.json:
         from ..report.results import jsonable
         print(json.dumps(jsonable(result), indent=2))

@@ -62,7 +62,7 @@ def run_missing(args) -> int:
 def run_benchmark(args) -> int:
     from ..series import synthetic as bd
 
-    seed = bd.DEFAULT_SEED if args.seed is None else args.seed
+    seed = bd.BENCHMARK_SEED if args.seed is None else args.seed
     samples = bd.DEFAULT_SAMPLES if args.samples is None else args.samples
     path = bd.write_benchmark(args.output, samples=samples, seed=seed)
     print(f"wrote {path} ({samples} samples, seed {seed}; SYNTHETIC micellar settling series)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..vocabulary import DEFAULT_ALPHA_RATIO, PATH_POINTS, PATH_RATIO
 from .arguments import add_input_arguments, print_input_line, read_options
 
 DESCRIPTION = """\
@@ -27,16 +28,16 @@ determine.  Two estimators run on the same data (docs/paper.md sections 8 and 9)
 The velocity distribution is split in two parts, stationarity tested.
 """
 
-EPILOG = """\
+EPILOG = f"""\
 tracking noise: auto (estimated from the high-frequency spectrum of the positions, or of the
 velocities, with its standard error carried into every interval), none (the plain estimator),
 or a level measured on a recording of a still ball with its unit: 0.3px or 0.004cm for
 positions (--position-col), 0.08cm/s for velocities.  Parameters the data do not determine
 (the tracking noise swamps v'') are named in the output.
 terms all: the nine-term L1 fit (cvxpy) with the adaptive penalty alpha sum |b_j|/|b_j(LS)|
-(units-free); alpha: a number >= 0, 'path' (31 values from alpha_max down to 1e-6 alpha_max,
-minimum BIC), or the default 1e-3 alpha_max.  The selected model's coefficients are then refitted
-by least squares on the selected support (--debias, the default for a penalised fit: the penalty
+(units-free); alpha: a number >= 0, 'path' ({PATH_POINTS} values from alpha_max down to
+{PATH_RATIO:g} alpha_max, minimum BIC), or the default {DEFAULT_ALPHA_RATIO:g} alpha_max.  The
+selected model's coefficients are then refitted by least squares on the selected support (--debias, the default for a penalised fit: the penalty
 selects, the refit estimates; on a series of a known ADE the penalised coefficients are 39-64% of
 the true ones, the refit's within 0.11%), with 95% intervals (intervals.coefficients, the block
 bootstrap's replicates, conditional on the support); --no-debias keeps the penalised ones.  A
@@ -91,7 +92,7 @@ def add_fit_arguments(p) -> None:
                    help="soft-Lasso discretisation recorded for the epsilon solve (default: paper)")
     add("--chain", choices=CHAINS, default=d.chain,
                    help="the regimes' chains recorded: markov the two-state one (parts.chain), "
-                        "semi-markov also the parts' dwell laws (parts.dwell, for match --noise "
+                        "semi-markov also the parts' dwell laws (parts.dwell, for match --drive "
                         "semi-markov), none neither (the paper's method alone, about 3x faster; "
                         f"default {d.chain})")
     add("--estimator", choices=ESTIMATORS, default=d.estimator,

@@ -31,7 +31,7 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "predict": ("symfall predict model.json drops.csv --group drop --steps 10 -o forecast.csv",),
     "match": ("symfall match triangular --mean 2.0431 --var 0.7461 --midpoint 2.577",
               "symfall match --model model.json --family uniform",
-              "symfall match --model model.json --family uniform --noise markov"),
+              "symfall match --model model.json --family uniform --drive markov"),
     "simulate": ("symfall simulate model.json --steps 2000 --seed 1 -o run.npy",),
     "codegen": ("symfall codegen model.json -o c-model && make -C c-model",),
     "patterns": ("symfall patterns run.npy --model model.json",),

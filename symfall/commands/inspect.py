@@ -3,7 +3,7 @@
 The columns used and their units, the file's other columns, each trajectory (group) with its
 rows, samples, time span, gaps and velocity range, and the read line; ``--plot FILE`` draws the
 velocity against the time as read, one colour and legend entry per trajectory
-(:mod:`symfall.series.inspection`, the same as ``symfall.inspect(...)`` in Python).  The
+(:mod:`symfall.series.inspection`, the same as ``symfall.inspect_series(...)`` in Python).  The
 reading options are ``symfall fit``'s, with the same refusals: a file ``inspect`` cannot read,
 the fit cannot either.
 """
@@ -55,11 +55,11 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Read the data, print what was read, draw the plot when asked."""
-    from ..series.inspection import inspect, plot_format
+    from ..series.inspection import inspect_series, plot_format
 
     if args.plot:
         plot_format(args.plot)  # a plot that cannot be written is refused before the reading
-    info = inspect(args.data, **read_options(args))
+    info = inspect_series(args.data, **read_options(args))
     if args.plot:
         info.save_plot(args.plot)
     if args.json:

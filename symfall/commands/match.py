@@ -13,13 +13,15 @@ Two forms:
   writes the ``mixture`` object (docs/model-file.md) into the model file, atomically.  No
   admissible ε: exit status 3 and the model file is left unchanged.
 
-  ``--noise markov`` (beyond the paper, docs/paper.md §7): the noise's part follows a two-state Markov
+  ``--drive markov`` (beyond the paper, docs/paper.md §7): the noise's part follows a two-state Markov
   chain with the fit's persistence κ (``parts.chain.kappa``, or ``--kappa K``); the mixture gains
   ``noise`` and ``chain`` and ε solves the generalised ε equation γ(0) = σ_η² for κ and the
-  persistent share r of σ_η².  ``--noise semi-markov``: the explicit-duration chain whose
+  persistent share r of σ_η².  ``--drive semi-markov``: the explicit-duration chain whose
   sojourns follow the fit's dwell laws (``parts.dwell``, written by ``symfall fit --chain
   semi-markov``); the weight is the chain's stationary share of the low part and ε solves
-  γ(0) = σ_η² for the chain's autocovariance.  ``--noise iid`` (default) is the paper's model.
+  γ(0) = σ_η² for the chain's autocovariance.  ``--drive iid`` (default) is the paper's model.
+  ``--noise``, the option's old name, still works and warns (one release): "noise" is the
+  tracking noise everywhere else.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import sys
 
 from ..checks import number_list
 from ..errors import SymfallError
+from .arguments import add_drive_argument
 
 DESCRIPTION = __doc__
 
@@ -67,12 +70,12 @@ def register(subparsers) -> None:
     p.add_argument("--discretisation", choices=("paper", "consistent"), default=None,
                    help="with --model: the soft-Lasso discretisation ε is solved for (default the "
                         "model's)")
-    p.add_argument("--noise", choices=("iid", "markov", "semi-markov"), default=None,
-                   help="with --model: the paper's iid noise (default), the regime-switching "
-                        "chain over the parts, or the explicit-duration chain of the fit's "
-                        "dwell laws (both beyond the paper)")
+    add_drive_argument(p, help="with --model: the drive's time structure: the paper's iid "
+                       "draws (default), the regime-switching chain over the parts, or the "
+                       "explicit-duration chain of the fit's dwell laws (both beyond the paper; "
+                       "--noise is its deprecated old name)")
     p.add_argument("--kappa", type=float, metavar="K",
-                   help="with --noise markov: the chain's persistence κ (default the fit's "
+                   help="with --drive markov: the chain's persistence κ (default the fit's "
                         "parts.chain.kappa)")
     p.set_defaults(func=run)
 
@@ -93,7 +96,7 @@ def run(args) -> int:
     for flag, value in (("--family", args.family_opt), ("--rule-of-thumb", args.rule_of_thumb),
                         ("--modes", args.modes), ("--midpoints", args.midpoints),
                         ("--weight", args.weight), ("--discretisation", args.discretisation),
-                        ("--noise", args.noise), ("--kappa", args.kappa)):
+                        ("--drive", args.drive), ("--kappa", args.kappa)):
         if value is not None:
             raise SymfallError(f"{flag} needs --model")
     if args.family is None:
@@ -145,7 +148,7 @@ def _run_model(args) -> int:
         modes=number_list(args.modes, 2, "--modes") if args.modes is not None else None,
         midpoints=number_list(args.midpoints, 2, "--midpoints") if args.midpoints is not None else None,
         weight=args.weight, discretisation=args.discretisation, where=str(path),
-        noise=args.noise or "iid", kappa=args.kappa,
+        noise=args.drive or "iid", kappa=args.kappa,
     )
     save_model(updated, path, replace_input=True)  # the mixture is written into the model file
     mixture = updated.mixture

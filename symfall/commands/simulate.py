@@ -164,7 +164,7 @@ def check_sizes(args) -> None:
     the Python backends and the baselines, one trajectory with its burn-in) must fit in this
     machine's memory.
     """
-    from ..io import check_memory
+    from ..inputs import check_memory
     from ..sweep.values import MAX_STEPS
 
     if not check_caps(args):

@@ -48,11 +48,9 @@ import numpy as np
 from ..errors import SymfallError
 from ..model import CONSTRAINTS
 from .library import FIXED_TERM
+from ..vocabulary import DEFAULT_ALPHA_RATIO, PATH_POINTS, PATH_RATIO  # defined once, there
 
 __all__ = [
-    "DEFAULT_ALPHA_RATIO",
-    "PATH_POINTS",
-    "PATH_RATIO",
     "WorkingScale",
     "LassoFit",
     "alpha_mode",
@@ -66,11 +64,6 @@ __all__ = [
     "penalized_fit",
 ]
 
-#: Default α as a fraction of α_max (the smallest α that zeroes every free coefficient).
-DEFAULT_ALPHA_RATIO: float = 1e-3
-#: Number of α values of ``alpha="path"``, log-spaced from α_max down to PATH_RATIO·α_max.
-PATH_POINTS: int = 31
-PATH_RATIO: float = 1e-6
 
 
 def alpha_mode(alpha) -> str | float:

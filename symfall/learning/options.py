@@ -86,7 +86,7 @@ class FitOptions:
         The regimes' chains the fit records: ``"markov"`` the two-state chain (``parts.chain``);
         ``"semi-markov"`` that and each part's dwell law from the split's labels, with the test
         of the geometric law against it (``parts.dwell``, :mod:`symfall.learning.dwell_laws`),
-        for ``symfall match --noise semi-markov``; ``"none"`` neither (the paper's method alone,
+        for ``symfall match --drive semi-markov``; ``"none"`` neither (the paper's method alone,
         for fits that need no regimes: the joint chain is most of a fit's time, about 5 s of
         7.5 on 40 000 samples; the report's §8 is then left out, with the reason).
         The default is ``"semi-markov"``: out of sample (the report's §8) the semi-Markov model

@@ -371,7 +371,7 @@ def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | N
     if noise not in ("iid", "markov", "semi-markov"):
         raise SymfallError(f"unknown noise {noise!r} (iid, markov or semi-markov)")
     if noise != "markov" and kappa is not None:
-        raise SymfallError("a chain persistence κ applies to --noise markov only")
+        raise SymfallError("a chain persistence κ applies to --drive markov only")
     if noise == "iid":
         return None
     if noise == "semi-markov":

@@ -1,11 +1,11 @@
 """Validation of the regime-switching keys of a model file (beyond the paper; docs/model-file.md).
 
 ``parts.chain`` (written by ``symfall fit``) and ``mixture.noise`` / ``mixture.chain`` (written by
-``symfall match --noise markov``): the chain's persistence κ, admissible for the weight w it goes
+``symfall match --drive markov``): the chain's persistence κ, admissible for the weight w it goes
 with (max(−w/(1−w), −(1−w)/w) ≤ κ < 1), p = (1 − w)(1 − κ) and q = w(1 − κ) probabilities
 [per step], an estimator name.  A file without these keys is the paper's iid model.
 
-The explicit-duration chain (``mixture.noise`` "semi-markov", ``symfall match --noise
+The explicit-duration chain (``mixture.noise`` "semi-markov", ``symfall match --drive
 semi-markov``; the fit's laws in ``parts.dwell``, ``symfall fit --chain semi-markov``):
 ``gaps`` and ``bursts``, each a dwell law, ``pmf`` (P(D = d) for d = 1 … L − 1 [steps]: 1 to
 65535 probabilities summing to at most 1, the last > 0 when they sum to 1) and ``tail_ratio``
@@ -20,12 +20,13 @@ from typing import Any, Mapping
 
 from ..checks import is_finite_number
 from ..errors import SymfallError
+from ..vocabulary import DRIVES
 
 __all__ = ["NOISES", "check_chain_keys"]
 
 #: ``mixture.noise``: the paper's iid draw, the two-state chain over the parts, or the
-#: explicit-duration chain.
-NOISES = ("iid", "markov", "semi-markov")
+#: explicit-duration chain (:data:`symfall.vocabulary.DRIVES`).
+NOISES = DRIVES
 #: The longest pmf of a dwell law (entries; the chain's 2(len + 1) states at most 2^17).
 MAX_PMF = (1 << 16) - 1
 

@@ -24,7 +24,8 @@ from typing import Any, Mapping
 
 from ..checks import is_finite_number
 from ..errors import SymfallError
-from ..io import atomic_write_json, read_input
+from ..io import atomic_write_json
+from ..inputs import read_input
 from ..symbolic.expressions import TERM_NAMES
 from ..vocabulary import DISCRETISATIONS
 from .chain_keys import check_chain_keys

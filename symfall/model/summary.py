@@ -144,7 +144,7 @@ def _dwell_line(dwell, label: str) -> list[str]:
         laws.append(f"{key}: pmf to {len(pmf)} steps, tail ratio "
                     f"{_num(law.get('tail_ratio'), 4)}{p}")
     verdict = {False: "; the geometric law (the two-state chain's) is rejected: symfall match "
-                      "--noise semi-markov draws from these laws",
+                      "--drive semi-markov draws from these laws",
                True: "; the geometric law is not rejected"}.get(dwell.get("geometric"), "")
     return [f"{label:<11}dwell laws (semi-Markov, beyond the paper): " + "; ".join(laws)
             + verdict]

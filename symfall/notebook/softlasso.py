@@ -28,10 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SymfallError
-from ..io import command_inputs, note_input
+from ..inputs import command_inputs, note_input
 from ..learning.options import FitOptions, READING_OPTIONS, split_options
 from ..model import SCHEMA, Model, save_model
 from ..series.frames import series_for_fit
+from ..vocabulary import DRIVES
 
 __all__ = ["SoftLasso", "NotFittedError", "FITTED_ATTRIBUTES", "SUPERPOSITIONS", "fit"]
 
@@ -259,45 +260,48 @@ class SoftLasso:
         return velocity_frame(self.series_)
 
     def matched(self, family: str = "uniform", superposition: str = "moment-matched",
-                supports=None, noise: str = "iid", kappa: float | None = None) -> Model:
+                supports=None, drive: str = "iid", kappa: float | None = None, *,
+                noise: str | None = None) -> Model:
         """The model with its ``mixture`` (what ``symfall match`` writes): the two-part
         superposition of ``family`` matched to the data's parts (``"moment-matched"``,
         Example 2) or on fixed supports (``"rule-of-thumb"``, Example 1; ``supports`` default
         the parts' observed ranges ``range1``, ``range2``), and its ε (epsilonequation).
 
-        ``noise="markov"`` (beyond the paper, docs/paper.md §7): the part of each draw follows
+        ``drive="markov"`` (beyond the paper, docs/paper.md §7): the part of each draw follows
         the two-state chain of persistence κ (dimensionless; default the fit's
         ``parts_["chain"]["kappa"]``, estimated from the data), ε from the generalised ε
         equation; ``"semi-markov"``: the explicit-duration chain of the fit's dwell laws
         ``parts_["dwell"]`` (the weight its stationary share); ``"iid"`` (default) is the paper's
-        model (``kappa`` is the two-state chain's only)."""
+        model (``kappa`` is the two-state chain's only).  ``noise=``, the keyword's old name,
+        still works and warns (one release)."""
         from ..mixtures.matching import mixture_for_model
 
         self._check_fitted("matched()")
+        drive = _drive(drive, noise)
         if superposition not in SUPERPOSITIONS:
             raise SymfallError(f"unknown superposition {superposition!r}; choose one of "
                                f"{', '.join(SUPERPOSITIONS)}")
         if superposition == "rule-of-thumb" and supports is None:
             supports = (tuple(self.parts_["range1"]), tuple(self.parts_["range2"]))
-        if noise not in ("iid", "markov", "semi-markov"):
-            raise SymfallError(f"unknown noise {noise!r}; choose iid, markov or semi-markov")
-        if noise != "markov" and kappa is not None:
-            raise SymfallError("kappa is the regime-switching noise's: give noise=\"markov\"")
+        if drive not in DRIVES:
+            raise SymfallError(f"unknown drive {drive!r}; choose iid, markov or semi-markov")
+        if drive != "markov" and kappa is not None:
+            raise SymfallError("kappa is the regime-switching drive's: give drive=\"markov\"")
         key = (family, superposition, None if supports is None else
-               tuple(tuple(float(x) for x in s) for s in supports), noise,
+               tuple(tuple(float(x) for x in s) for s in supports), drive,
                None if kappa is None else float(kappa))
         if key not in self._mixtures:
             self._mixtures[key] = mixture_for_model(self.model_, family, supports=supports,
-                                                    where="the fit", noise=noise, kappa=kappa)
+                                                    where="the fit", noise=drive, kappa=kappa)
         return self._mixtures[key]
 
     def simulate(self, steps: int, *, seed, family: str = "uniform",
                  superposition: str = "moment-matched", trajectories: int = 1, supports=None,
-                 burn_in: int = 0, backend: str = "c", noise: str = "iid",
-                 kappa: float | None = None) -> np.ndarray:
+                 burn_in: int = 0, backend: str = "c", drive: str = "iid",
+                 kappa: float | None = None, noise: str | None = None) -> np.ndarray:
         """Simulate the recursion (newmain) of the fitted model under a matched mixture.
 
-        The mixture is :meth:`matched` (``family``, ``superposition``, ``supports``, ``noise``:
+        The mixture is :meth:`matched` (``family``, ``superposition``, ``supports``, ``drive``:
         ``"iid"``, the paper's, ``"markov"``, the regime-switching noise whose chain is the
         fit's ``parts_["chain"]`` unless ``kappa`` is given, or ``"semi-markov"``, the
         explicit-duration chain of the fit's ``parts_["dwell"]``); then :func:`symfall.simulate`.
@@ -310,7 +314,8 @@ class SoftLasso:
         self._check_fitted("simulate()")
         if not (isinstance(trajectories, (int, np.integer)) and trajectories >= 1):
             raise SymfallError(f"trajectories must be an integer >= 1, got {trajectories!r}")
-        model = self.matched(family, superposition, supports, noise=noise, kappa=kappa)
+        model = self.matched(family, superposition, supports, drive=_drive(drive, noise),
+                             kappa=kappa)
         out = simulate(model, steps=steps, seed=seed, backend=backend, burn_in=burn_in,
                        trajectories=None if trajectories == 1 else int(trajectories))
         return np.asarray(out)
@@ -338,47 +343,63 @@ class SoftLasso:
         return predict(self.model_, self.series_ if data is None else data, steps)
 
     def plot(self, *, steps: int | None = None, seed: int = 0, family: str = "uniform",
-             superposition: str = "moment-matched", noise: str = "iid"):
+             superposition: str = "moment-matched", drive: str = "iid",
+             noise: str | None = None):
         """A matplotlib Figure: the data (one colour per drop, with a legend) above a simulation
-        on the same time axis [s] (``noise``: ``"iid"``, the paper's, or ``"markov"``, the
+        on the same time axis [s] (``drive``: ``"iid"``, the paper's, or ``"markov"``, the
         regime-switching drive) and both histograms, when the fit is simulable; else the data
         and the fitted (v, v'') curve.  Nothing touches pyplot's state (safe under Agg)."""
         from .plots import fit_figure
 
         self._check_fitted("plot()")
+        drive = _drive(drive, noise)
         simulation, why = None, None
         if self.admissible_:
             try:
                 n = int(steps) if steps is not None else min(self.n_samples_, 20000)
                 simulation = self.simulate(n, seed=seed, family=family,
-                                           superposition=superposition, noise=noise)
+                                           superposition=superposition, drive=drive)
             except SymfallError as exc:
                 why = str(exc)
         else:
             why = self.model_.reason
         return fit_figure(self.series_, self.model_, self._fit_result.derivatives, simulation,
-                          why, noise)
+                          why, drive)
 
     def save(self, path: str | os.PathLike, *, family: str | None = None,
              superposition: str = "moment-matched", overwrite: bool = False,
-             noise: str = "iid", kappa: float | None = None) -> Path:
+             drive: str = "iid", kappa: float | None = None,
+             noise: str | None = None) -> Path:
         """Write the model file (symfall.model/1) through :func:`symfall.model.save_model`.
 
-        With ``family`` the model is saved with its mixture (:meth:`matched`, with ``noise`` and
+        With ``family`` the model is saved with its mixture (:meth:`matched`, with ``drive`` and
         ``kappa`` as there), ready for ``symfall simulate``.  As the command line does, the fitted data file is never
         replaced, nor a directory or special file; and an existing file that is not a symfall
         model file is refused unless ``overwrite=True``.  Returns the path written.
         """
         self._check_fitted("save()")
-        if family is None and (noise != "iid" or kappa is not None):
-            raise SymfallError("noise and kappa choose the mixture's noise: give family= too")
+        drive = _drive(drive, noise)
+        if family is None and (drive != "iid" or kappa is not None):
+            raise SymfallError("drive and kappa choose the mixture's drive: give family= too")
         model = self.model_ if family is None else self.matched(family, superposition,
-                                                                noise=noise, kappa=kappa)
+                                                                drive=drive, kappa=kappa)
         _check_replaceable(Path(path), overwrite)
         with command_inputs():
             if self.series_.path:
                 note_input(self.series_.path)
             return save_model(model, path)
+
+
+def _drive(drive: str, noise: str | None) -> str:
+    """``drive``, or the deprecated keyword ``noise`` (its old name) with a FutureWarning."""
+    if noise is None:
+        return drive
+    import warnings
+
+    warnings.warn("noise= is deprecated and will be removed in the next release; use drive= "
+                  "(\"noise\" is the tracking noise everywhere else)", FutureWarning,
+                  stacklevel=3)
+    return noise
 
 
 def _check_replaceable(path: Path, overwrite: bool) -> None:

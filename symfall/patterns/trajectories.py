@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SymfallError
-from ..io import input_file
+from ..inputs import input_file
 
 __all__ = ["load_trajectory"]
 

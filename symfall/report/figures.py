@@ -107,7 +107,7 @@ def series_for_model(model, data: str | Path | None = None):
     moved between machines).  Raises :class:`SymfallError` when the data cannot be found.
     """
     from ..series.synthetic import benchmark_path
-    from ..io import file_sha256
+    from ..inputs import file_sha256
     from ..series.reading import read_series
 
     d = model.data

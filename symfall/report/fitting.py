@@ -21,7 +21,7 @@ def _read(data, columns: Mapping[str, str | None]) -> tuple[Any, bool, str]:
     from ..series.synthetic import benchmark_path
     from ..series.reading import read_series
 
-    from ..io import file_sha256
+    from ..inputs import file_sha256
 
     path = Path(data) if data is not None else benchmark_path()
     series = read_series(path, **columns)  # its sha256 is the file's, hashed as it was read

@@ -66,7 +66,7 @@ def headline_section(r: Mapping, unit: str, table: Callable) -> list[str]:
         L += [f"**Finding: {lik['finding']}.**", ""]
     if (lik.get("drive") or {}).get("why"):
         L += [f"The drive: {lik['drive']['why']}" + (
-            "; `symfall match --noise iid` (the paper's drive) simulates the recursion without "
+            "; `symfall match --drive iid` (the paper's drive) simulates the recursion without "
             "that memory." if lik["drive"].get("memory") else "."), ""]
     support = support_sentence((r.get("bursts") or {}).get("validation"))
     if support:

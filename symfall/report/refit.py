@@ -103,7 +103,7 @@ def refit_check(model, *, steps: int | None = None, seed: int = 0, noise: str = 
     from ..patterns.fused import simulate
 
     if noise not in ("iid", "markov"):
-        raise SymfallError(f"--noise takes iid or markov, got {noise!r}")
+        raise SymfallError(f"--drive takes iid or markov, got {noise!r}")
     model = _with_mixture(model, noise, family, kappa)
     n = int(steps if steps is not None else model.data.get("n") or 40_000)
     if n < 1000:

@@ -54,7 +54,7 @@ from .units import (
     value_column,
 )
 
-__all__ = ["series_from_data", "series_for_fit", "describe_data"]
+__all__ = ["series_from_columns", "series_from_data", "series_for_fit", "describe_data"]
 
 
 def describe_data(data: Any) -> str:
@@ -132,8 +132,28 @@ def _velocity_only(names, numeric, v, groups, where) -> tuple[int, int | None]:
     return free[0], g_idx
 
 
-def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
-    """Time [s], values, labels and names of a DataFrame (duck-typed) or mapping of columns."""
+def _choose(names, numeric, t, v, groups, dt, fps, position: bool, where: str,
+            groupish) -> tuple[int | None, int, int | None]:
+    """(time, value, group) column indices of a table: without a time column when ``dt``, or
+    ``fps`` with neither ``t`` nor a frame-like column, is given; else by a file's rules."""
+    frames_named = any(frame_like(n) for n in names)  # trackpy's 'frame': the time, in frames
+    if t is None and (dt is not None or (fps is not None and "t" not in names
+                                         and not frames_named)):
+        v_idx, g_idx = _velocity_only(names, numeric, v, groups, where)
+        return None, v_idx, g_idx
+    try:
+        return choose_columns(names, numeric, t, v, groups, where, avoid=set(groupish),
+                              what="position" if position else "velocity")
+    except SymfallError as exc:  # in the words of fit(): t=, v=, and dt= for no time
+        text = str(exc).replace("--time-col", "t=…").replace("--velocity-col", "v=…")
+        raise SymfallError(text + ("; without a time column give dt=… (seconds)"
+                                   if "time" in text and t is None else "")) from None
+
+
+def _table(frame, t, v, groups, dt, fps, position: bool, where: str | None = None) -> dict:
+    """Time [s], values, labels and names of a DataFrame (duck-typed) or mapping of columns;
+    ``where`` (a file's path, read by its format's reader) names it in messages, which then
+    name the command line's options as a text file's do."""
     keys = list(frame.columns) if hasattr(frame, "columns") else list(frame)
     names = [str(k) for k in keys]
     given = None
@@ -149,20 +169,10 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
         names.insert(0, str(index.name))  # a named index (df.set_index("t")) is a column too
         cols.insert(0, index)
     numeric = [_is_numeric(c) for c in cols]
-    where, groupish = describe_data(frame), group_like(names)
-    frames_named = any(frame_like(n) for n in names)  # trackpy's 'frame': the time, in frames
-    if t is None and (dt is not None or (fps is not None and "t" not in names
-                                         and not frames_named)):
-        (v_idx, g_idx), t_idx = _velocity_only(names, numeric, v, groups, where), None
-    else:
-        try:
-            t_idx, v_idx, g_idx = choose_columns(names, numeric, t, v, groups, where,
-                                                 avoid=set(groupish),
-                                                 what="position" if position else "velocity")
-        except SymfallError as exc:  # in the words of fit(): t=, v=, and dt= for no time
-            text = str(exc).replace("--time-col", "t=…").replace("--velocity-col", "v=…")
-            raise SymfallError(text + ("; without a time column give dt=… (seconds)"
-                                       if "time" in text and t is None else "")) from None
+    option = "group_col=" if where is None else None
+    where, groupish = where or describe_data(frame), group_like(names)
+    t_idx, v_idx, g_idx = _choose(names, numeric, t, v, groups, dt, fps, position, where,
+                                  groupish)
     for idx, what in ((t_idx, "time"), (v_idx, "position" if position else "velocity")):
         if idx is not None and not numeric[idx]:
             raise SymfallError(f"{where}: {what} column {names[idx]!r} is not numeric")
@@ -180,7 +190,7 @@ def _table(frame, t, v, groups, dt, fps, position: bool) -> dict:
                           "value": names[v_idx], "group": getattr(given, "name", None)}}
     if g_idx is None and t_idx is not None:
         g_idx = default_group(names, cols, [j for j in groupish if j not in (t_idx, v_idx)],
-                              where, option="group_col=")
+                              where, option=option)
         by_default = g_idx is not None
     likely = None if g_idx is not None or t_idx is None else likely_group(
         names, cols, times, [j for j in range(len(names)) if j not in (t_idx, v_idx)])
@@ -307,6 +317,17 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
     else:
         tab = _arrays(data, t, v, dt, groups, fps, position)
     return trim_series(_to_series(tab, position, scale, fps, unit, reading), trim)
+
+
+def series_from_columns(columns: Mapping, source: str, t=None, *, v=None, groups=None,
+                        position: bool = False, scale=None, fps=None, **reading) -> Series:
+    """The Series of a file's columns (``columns``: name → array) read by its format's reader
+    (:data:`symfall.series.reading.FORMATS`), by the rules of a table (:func:`series_from_data`);
+    ``source``, the file's path, names it in messages.  ``t``, ``v``, ``groups`` name columns;
+    ``reading``: ``drop_nonfinite``, ``resample``, ``sign``, ``max_gap``, ``split_gaps``."""
+    scale, fps = parse_scale(scale), parse_fps(fps)
+    tab = _table(columns, t, v, groups, None, fps, position, where=source)
+    return _to_series(tab, position, scale, fps, None, reading)
 
 
 def series_for_fit(data, v=None, *, dt=None, groups=None, position: bool = False, time_col=None,

@@ -1,4 +1,4 @@
-r"""What a file would be read as, without a fit: ``symfall inspect`` and :func:`inspect`.
+r"""What a file would be read as, without a fit: ``symfall inspect`` and :func:`inspect_series`.
 
 :func:`inspect` reads the data exactly as the fit would (the same options, the same refusals,
 :func:`~symfall.series.read_series` for a file) and returns an :class:`Inspection`: the columns
@@ -27,7 +27,7 @@ from ..io import atomic_write
 from .text import literal_label
 from .trajectory_style import trajectory_colours, trajectory_label, trajectory_word
 
-__all__ = ["Inspection", "inspect", "plot_format", "PLOT_FORMATS"]
+__all__ = ["Inspection", "inspect_series", "plot_format", "PLOT_FORMATS"]
 
 #: The file types :meth:`Inspection.save_plot` writes, by the output's suffix.
 PLOT_FORMATS = ("png", "svg", "pdf")
@@ -154,7 +154,7 @@ def _notes(series, trajectories: list) -> list[str]:
     return notes
 
 
-def inspect(data, v=None, **options) -> Inspection:
+def inspect_series(data, v=None, **options) -> Inspection:
     """What the fit would read from ``data``, without fitting: an :class:`Inspection`.
 
     ``data`` and the options are those of :func:`symfall.fit`'s reading: a file path with the
@@ -162,10 +162,12 @@ def inspect(data, v=None, **options) -> Inspection:
     ``position_col``, ``group_col``, ``fps``, ``scale``, ``trim``, ``max_gap``,
     ``split_gaps``, …; the ``symfall inspect`` options of those names), or a DataFrame (the
     same keywords name its columns), or arrays ``(t, v)`` / ``(v, dt=…)``.  Bad input raises
-    :class:`~symfall.errors.SymfallError`, as the fit would.
+    :class:`~symfall.errors.SymfallError`, as the fit would.  (Named so that it does not shadow
+    the standard library's :mod:`inspect` in a notebook; ``symfall.inspect``, its old name,
+    still works and warns for one release.)
 
     >>> import symfall
-    >>> info = symfall.inspect("tracks.csv", position_col="y", fps=50, scale="0.0125cm")  # doctest: +SKIP
+    >>> info = symfall.inspect_series("tracks.csv", position_col="y", fps=50, scale="0.0125cm")  # doctest: +SKIP
     >>> print(info)  # doctest: +SKIP
     >>> info.save_plot("tracks.png")  # doctest: +SKIP
     """

@@ -1,7 +1,8 @@
 r"""Reading a velocity series from a file: the first stage of symfall's pipeline.
 
 :func:`read_series` reads a text table (CSV and friends: the delimiter detected, ``#``
-comments, an optional header) with a time column, a velocity (or position) column and
+comments, an optional header), or a file of another format by its own reader (:data:`FORMATS`:
+Parquet, :mod:`~symfall.series.parquet`), with a time column, a velocity (or position) column and
 optionally a group column, one trajectory per drop.  The table's layout comes from
 :mod:`~symfall.series.tables`, the units from :mod:`~symfall.series.units`, and the values'
 checks (finite, time increasing within each trajectory, jitter resampled, gaps refused or
@@ -27,7 +28,16 @@ from .text import decoded_text, file_bytes
 from .trimming import parse_trim, trim_series
 from .units import mpp_scale, parse_fps, parse_scale
 
-__all__ = ["read_series"]
+__all__ = ["read_series", "FORMATS", "read_options_record"]
+
+#: The formats read by a module of their own, by file suffix (lower case): the module's
+#: ``read_<name>(spath, path, options, sign, trim)`` returns the Series.  Any other file is a
+#: text table (CSV and friends).  Adding a format is a module, a line here, its test and its
+#: page in docs/input-format.md.
+FORMATS: dict[str, tuple[str, str]] = {
+    ".parquet": ("symfall.series.parquet", "read_parquet"),
+    ".pq": ("symfall.series.parquet", "read_parquet"),
+}
 
 
 def read_series(path: str | os.PathLike, *, time_col: str | None = None,
@@ -85,7 +95,21 @@ def read_series(path: str | os.PathLike, *, time_col: str | None = None,
                "fps": parse_fps(fps), "scale": parse_scale(scale),
                "drop_nonfinite": drop_nonfinite, "resample": resample, "max_gap": max_gap,
                "split_gaps": bool(split_gaps)}
+    reader = _format_reader(Path(path))
+    if reader is not None:
+        return reader(str(path), Path(path), options, sign, trim)
     return _read_file(str(path), Path(path), options, sign, trim)
+
+
+def _format_reader(path: Path):
+    """The reader of ``path``'s format (:data:`FORMATS`), or None for a text table."""
+    entry = FORMATS.get(path.suffix.lower())
+    if entry is None:
+        return None
+    import importlib
+
+    module, name = entry
+    return getattr(importlib.import_module(module), name)
 
 
 def _check_arguments(path, group, group_col, position_col, velocity_col) -> None:
@@ -121,13 +145,14 @@ def _read_file(spath: str, p: Path, options: dict, sign: str, trim) -> Series:
         series = series_from_arrays(t, values, **common, **table)
         warn_if_position_like(series, record["velocity_column"], options["velocity_col"] is None,
                               stated_unit=col.unit, scaled=options["scale"] is not None)
-    record["read_options"] = _read_options(series, record, options, trim)
+    record["read_options"] = read_options_record(series, record, options, trim)
     series = dataclasses.replace(series, input={**series.input, **record})
     return trim_series(series, trim)
 
 
-def _read_options(series: Series, record: dict, options: dict, trim) -> dict:
-    """The keywords of :func:`read_series` that read the file again as it was read."""
+def read_options_record(series: Series, record: dict, options: dict, trim) -> dict:
+    """The keywords of :func:`read_series` that read the file again as it was read (``record``:
+    the Series' ``input`` as read; ``options``: :func:`read_series`'s, checked)."""
     scale = options["scale"]
     return {"time_col": record["time_column"], "velocity_col": record["velocity_column"],
             "position_col": record["position_column"], "group_col": record["group_column"],

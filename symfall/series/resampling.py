@@ -19,7 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import SymfallError
-from ..io import check_memory
+from ..inputs import check_memory
 from ..vocabulary import MAX_GAP_STEPS
 from .columns import group_advice
 

@@ -102,7 +102,7 @@ class SeriesStream:
 
     def close(self) -> None:
         """Remove the temporary files."""
-        from ..io import remove_temp_dir
+        from ..temporaries import remove_temp_dir
 
         remove_temp_dir(self.folder)
 
@@ -330,11 +330,17 @@ def open_stream(path: str | os.PathLike, *, time_col=None, velocity_col=None, de
                 max_gap=None, **unsupported) -> SeriesStream:
     """Read the series of ``path`` once into temporary files (module docstring); the keywords
     are :func:`symfall.series.read_series`'s (those the stream cannot honour are refused)."""
-    from ..io import file_sha256, input_file, make_temp_dir, remove_temp_dir
+    from ..inputs import file_sha256, input_file
+    from ..temporaries import make_temp_dir, remove_temp_dir
     from .units import parse_fps, parse_scale
+
+    from .reading import FORMATS
 
     spath = str(path)
     p = input_file(path, "data file", spath)
+    if p.suffix.lower() in FORMATS:
+        raise SymfallError(f"{spath}: the chunked fit (--chunk) reads text tables; a "
+                           f"{p.suffix[1:]} file is read whole (leave out --chunk)")
     options = {"delimiter": delimiter, "time_col": time_col, "velocity_col": velocity_col,
                "position_col": None, "group_col": None, "fps": parse_fps(fps),
                "scale": parse_scale(scale), "resample": resample, "max_gap": max_gap}

@@ -37,7 +37,7 @@ threshold of the velocity histogram, match the paper's (w = 0.9683, (m1, σ1²) 
 (m2, σ2²) = (7.0094, 0.7991); see :func:`calibration_targets`), and the four-term fit
 (v, v'', v v'', v''²) on it is admissible with an admissible ε for every family.  The fast part
 holds only ~3% of the samples, which is close to the limit where Otsu's criterion still separates
-it: for 5 of the seeds 0–11 Otsu instead cuts the low part in two.  The default seed (3) is
+it: for 5 of the seeds 0–11 Otsu instead cuts the low part in two.  The default seed (:data:`BENCHMARK_SEED`, 3) is
 the realisation, among seeds 0–11, whose parts lie closest to the paper's; this choice is stated
 in the file's header.
 """
@@ -56,7 +56,7 @@ from ..errors import SymfallError
 
 __all__ = [
     "MODEL_NAME",
-    "DEFAULT_SEED",
+    "BENCHMARK_SEED",
     "DEFAULT_SAMPLES",
     "BenchmarkParameters",
     "BenchmarkSeries",
@@ -70,8 +70,9 @@ __all__ = [
 
 #: Name of the generating model, written into the header.
 MODEL_NAME = "micellar-wake-structure/1"
-#: Seed of the shipped series.
-DEFAULT_SEED = 3
+#: Seed of the shipped series (the generator's own default; not symfall's DEFAULT_SEED, the seed
+#: of the fit's intervals and the report's simulations).
+BENCHMARK_SEED = 3
 #: Number of samples of the shipped series (800 s at 50 frames/s).
 DEFAULT_SAMPLES = 40_000
 
@@ -161,7 +162,7 @@ def _check_count(samples) -> int:
     n = integer(samples, "--samples")
     if n < 100:
         raise SymfallError(f"the benchmark needs at least 100 samples, got {samples}")
-    from ..io import check_memory
+    from ..inputs import check_memory
 
     check_memory(64 * n, f"a benchmark series of {n} samples")  # a few float arrays of n
     return n
@@ -171,7 +172,7 @@ def _check_seed(seed) -> int:
     return integer(seed, "--seed", 0)
 
 
-def generate_benchmark(samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,
+def generate_benchmark(samples: int = DEFAULT_SAMPLES, seed: int = BENCHMARK_SEED,
                        params: BenchmarkParameters | None = None) -> BenchmarkSeries:
     """Generate the synthetic micellar settling series (module docstring has the model).
 
@@ -246,7 +247,7 @@ def _header_lines(series: BenchmarkSeries) -> list[str]:
         "#   oscillation with log-normal amplitude and tanh saturation; white tracking noise sigma_m",
         f"# parameters: {params}",
         f"# seed: {series.seed}; samples: {series.v.size}; frame rate: {P.fps:g} frames/s (dt = {P.dt:g} s)",
-        f"# the default seed ({DEFAULT_SEED}) is, among seeds 0-11, the one whose Otsu parts lie closest to the paper's (7 of 12 are within tolerance)",
+        f"# the default seed ({BENCHMARK_SEED}) is, among seeds 0-11, the one whose Otsu parts lie closest to the paper's (7 of 12 are within tolerance)",
         "# units: t in s, v in cm/s (downward positive)",
         f"# symfall version: {__version__}",
     ]
@@ -260,7 +261,7 @@ def benchmark_csv_text(series: BenchmarkSeries) -> str:
     return "\n".join(lines + rows) + "\n"
 
 
-def write_benchmark(path, samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,
+def write_benchmark(path, samples: int = DEFAULT_SAMPLES, seed: int = BENCHMARK_SEED,
                     params: BenchmarkParameters | None = None) -> Path:
     """Generate the series and write it atomically as CSV to ``path``; returns the path."""
     from ..io import atomic_write_text

@@ -1,7 +1,7 @@
 """A table file's bytes as text: missing, empty, wide (UTF-16/32) and binary files refused; and
 a user's text as a figure's label (:func:`literal_label`).
 
-:func:`file_bytes` reads the file (noted as a command input, :func:`symfall.io.read_input`);
+:func:`file_bytes` reads the file (noted as a command input, :func:`symfall.inputs.read_input`);
 :func:`decoded_text` decodes it as UTF-8 (a byte-order mark dropped), else Latin-1, and refuses
 UTF-16 or UTF-32 text (with how to save it as UTF-8) and binary data, each in one line.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import SymfallError
-from ..io import read_input
+from ..inputs import read_input
 
 __all__ = ["wide_text_encoding", "file_bytes", "decoded_text", "literal_label"]
 

@@ -139,7 +139,7 @@ def _run_sizes(backend: str, steps: Any, burn_in: Any, trajectories: Any) -> tup
     steps = integer(steps, "the number of steps N", 1)
     burn_in = integer(burn_in, "the burn-in", 0)
     m = 1 if trajectories is None else integer(trajectories, "the number of trajectories M", 1)
-    from ..io import check_memory
+    from ..inputs import check_memory
 
     check_memory(8 * m * steps, f"{m} trajector{'y' if m == 1 else 'ies'} of {steps} steps")
     return steps, burn_in, m

@@ -42,7 +42,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..io import make_temp_dir, remove_temp_dir
+from ..temporaries import make_temp_dir, remove_temp_dir
 
 __all__ = ["BenchResult", "BENCHMARKS", "bench_simulate", "demo_model", "interleaved_best",
            "load_note", "run_benchmarks"]

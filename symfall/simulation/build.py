@@ -11,7 +11,7 @@ cache directory (``$XDG_CACHE_HOME/symfall`` or ``~/.cache/symfall``).  A cache 
   library's file name>, "sha256": <full SHA-256 of its bytes>, "cc": [...], "flags": [...]}``.
 
 The compiler runs in a temporary folder ``symfall-tmp-build-*`` of :func:`tempfile.gettempdir`
-(:func:`symfall.io.make_temp_dir`: stale ones a killed run left are removed then); the library,
+(:func:`symfall.temporaries.make_temp_dir`: stale ones a killed run left are removed then); the library,
 then its record, are written atomically (:func:`symfall.io.atomic_write_bytes`), so a record only
 ever describes a complete library and concurrent processes never see a half-written file.  The
 files get mode ``0o666 & ~umask``.  Before loading, the record must parse, name this entry's
@@ -49,7 +49,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import SymfallError
-from ..io import atomic_write_bytes, make_temp_dir, remove_temp_dir
+from ..io import atomic_write_bytes
+from ..temporaries import make_temp_dir, remove_temp_dir
 
 __all__ = ["CompilerUnavailable", "CFLAGS", "RECORD_LIMIT", "LIBRARY_LIMIT", "compiler_command",
            "cache_dir", "BuildInfo", "compile_shared"]
@@ -297,7 +298,7 @@ def _entry_stem(sources: dict[str, str], main: str, tag: str, cc: list[str],
 def _build_folder() -> Path:
     """A temporary build folder (CompilerUnavailable, not the compiler's fault, if none)."""
     try:
-        return make_temp_dir("build")  # (stale ones removed; symfall.io)
+        return make_temp_dir("build")  # (stale ones removed; symfall.temporaries)
     except SymfallError as exc:
         raise CompilerUnavailable(str(exc), compiler=False) from None
 

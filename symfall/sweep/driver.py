@@ -49,7 +49,7 @@ from ..errors import SymfallError
 from .rows import failed_row, one_line
 from .spec import Sweep, Task, load_spec
 from .store import CsvStore, INSTALL_HINT, Store, open_store
-from ..io import make_temp_dir, remove_temp_dir
+from ..temporaries import make_temp_dir, remove_temp_dir
 from .progress import Progress
 from .results_table import summary_table
 from .task import DEFAULT_CHUNK, bundle_size, kernel_error, run_tasks, warm_kernel
@@ -104,7 +104,7 @@ def local_cluster(workers: int | None = None, scratch: str | os.PathLike | None 
     """The local cluster of a sweep: ``workers`` (default: the cores) single-threaded processes.
 
     Dask's ``temporary-directory`` (where workers keep their ``dask-scratch-space``) is a
-    symfall temporary folder (:func:`symfall.io.make_temp_dir`): ``scratch``, which the caller
+    symfall temporary folder (:func:`symfall.temporaries.make_temp_dir`): ``scratch``, which the caller
     removes after closing the cluster, or else one of the cluster's own, removed when the
     cluster object goes (at the latest when the process exits), so that no sweep leaves
     ``dask-scratch-space`` behind in ``$TMPDIR``.
@@ -167,13 +167,40 @@ def _deaf_to_ctrl_c(folder: Path):
 
 
 class _Scratch:
-    """A sweep's Dask scratch folder, closed (removed) like the cluster it serves."""
+    """A sweep's Dask scratch folder, closed (removed) like the cluster it serves.
+
+    Closed after the cluster, it first ends the worker processes started since it was made that
+    are still alive: a Ctrl-C in the cluster's start-up leaves workers starting (they ignore
+    SIGINT, :func:`_deaf_to_ctrl_c`) that would create their ``dask-scratch-space`` in the
+    folder again after it was removed, and leave it in ``$TMPDIR``.
+    """
 
     def __init__(self):
+        import multiprocessing
+
+        self._before = set(multiprocessing.active_children())
         self.path = make_temp_dir("dask")
 
     def close(self) -> None:
+        _end_children(self._before)
         remove_temp_dir(self.path)
+
+
+def _end_children(keep: set, grace_s: float = 10.0) -> None:
+    """SIGTERM this process's multiprocessing children not in ``keep``, wait up to ``grace_s``
+    for them, SIGKILL the ones left and reap them."""
+    import multiprocessing
+
+    left = [p for p in multiprocessing.active_children() if p not in keep]
+    for proc in left:
+        proc.terminate()
+    deadline = time.monotonic() + grace_s
+    for proc in left:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in left:
+        if proc.is_alive():
+            proc.kill()
+            proc.join(5.0)
 
 
 @dataclass(frozen=True)

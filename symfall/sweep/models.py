@@ -136,7 +136,7 @@ def markov_mixture(sp, kappa: float) -> dict:
     :func:`symfall.mixtures.chain.chain_parameters`, which refuses a κ outside
     [max(−w/(1−w), −(1−w)/w), 1) for the superposition's w) and r, the persistent share of
     σ_η² (:func:`symfall.mixtures.chain.persistent_share`, the generalised ε equation's), as
-    ``symfall match --noise markov`` writes it into a model file (docs/model-file.md); the
+    ``symfall match --drive markov`` writes it into a model file (docs/model-file.md); the
     simulator reads noise, weight and chain.kappa.
     """
     from ..mixtures.chain import chain_parameters, persistent_share

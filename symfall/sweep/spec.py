@@ -392,7 +392,7 @@ def read_toml(path: str | os.PathLike, what: str) -> dict:
     """The TOML document of the spec at ``path`` (``what``: "sweep spec", "campaign spec"),
     read as an input (an output may not replace it, :mod:`symfall.io`); one line for a file that
     is not TOML or is nested too deeply for :mod:`tomllib`."""
-    from ..io import read_input
+    from ..inputs import read_input
 
     p = Path(path)
     raw = read_input(p, what)

@@ -2,7 +2,7 @@
 
 1. A stage imports only from the stages before it: symbolic → series → model → learning →
    mixtures → simulation → patterns → report / sweep / notebook → campaign → commands and the
-   command line; the foundation (errors, ownership, io, folders, checks, vocabulary) comes before
+   command line; the foundation (errors, ownership, inputs, temporaries, io, folders, checks, vocabulary) comes before
    all of them.
 2. No module over 500 lines, no function over 60 lines.
 3. No module imports a ``_private`` name from another module.
@@ -20,7 +20,8 @@ PACKAGE = Path(__file__).resolve().parents[2] / "symfall"
 
 #: Stage of each top-level part of the package, in the method's order.
 STAGES = {
-    "errors": 0, "ownership": 0, "io": 0, "folders": 0, "checks": 0, "vocabulary": 0,
+    "errors": 0, "ownership": 0, "inputs": 0, "temporaries": 0, "io": 0, "folders": 0,
+    "checks": 0, "vocabulary": 0,
     "symbolic": 1, "series": 2, "model": 3, "learning": 4, "mixtures": 5, "simulation": 6,
     "patterns": 7, "report": 8, "sweep": 8, "notebook": 8, "campaign": 8.5, "commands": 9,
     "cli": 9, "__main__": 9,

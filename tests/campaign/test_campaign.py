@@ -4,6 +4,7 @@ alone; the table (Parquet and CSV), the folder's rule, resuming, failures, the r
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import re
@@ -43,7 +44,7 @@ def _cli_numbers(data: Path, tmp: Path) -> dict:
                  "--replicates", str(s["replicates"]), "-q"]) == 0
     shutil.copy(m, mk)
     assert main(["match", "--model", str(m), "--family", "uniform", "--json"]) == 0
-    assert main(["match", "--model", str(mk), "--family", "uniform", "--noise", "markov",
+    assert main(["match", "--model", str(mk), "--family", "uniform", "--drive", "markov",
                  "--json"]) == 0
     out = {"model": json.loads(m.read_text()), "markov": json.loads(mk.read_text())}
     for name, path in (("iid", m), ("markov_stats", mk)):
@@ -300,6 +301,40 @@ def test_a_record_written_before_a_kill_and_a_leftover_temporary_are_kept_and_cl
     (out / rel).write_text(json.dumps(record))  # (the manifest still does not list it)
     with pytest.raises(Exception, match="not written by symfall"):
         CampaignFolder(out).open()
+
+
+def test_a_run_recorded_by_a_symfall_of_other_columns_is_run_again(done, client, tmp_path):
+    """A record without the columns' digest (as symfall wrote them before it existed, with
+    fewer columns) is adopted, and its run made again: every row of the table then has the
+    same columns (before, the new columns were silently empty for the old runs)."""
+    import hashlib
+
+    d, _ = done
+    out = _copy_out(done, tmp_path)
+    manifest = json.loads((out / ".symfall-manifest.json").read_text())
+    rel = next(k for k in sorted(manifest["files"]) if k.startswith("runs/"))
+    record = json.loads((out / rel).read_text())
+    assert len(record["columns"]) == 16
+    old = {"schema": record["schema"], "key": record["key"], "model": record["model"],
+           "row": {k: v for k, v in record["row"].items() if not k.startswith("oos_")}}
+    body = json.dumps({k: old[k] for k in ("key", "row", "model")}, sort_keys=True,
+                      separators=(",", ":"), allow_nan=False)
+    old["sha256"] = hashlib.sha256(body.encode("utf-8")).hexdigest()
+    (out / rel).write_text(json.dumps(old))
+    del manifest["files"][rel]  # (written by that symfall's own manifest: listed unlike this)
+    (out / ".symfall-manifest.json").write_text(json.dumps(manifest))
+    stream = io.StringIO()
+    again = run_campaign(d / "c.toml", out, client=client, progress=stream)
+    assert "1 run recorded by a symfall of other columns, run again" in stream.getvalue()
+    assert (again.ran, again.skipped) == (1, 2)
+    made = json.loads((out / rel).read_text())  # made again: the same numbers, every column
+    volatile = ("wall_s", "worker", "finished_at")
+    assert made["columns"] == record["columns"] and made["model"] == record["model"]
+    assert {k: v for k, v in made["row"].items() if k not in volatile} == \
+        {k: v for k, v in record["row"].items() if k not in volatile}
+    from symfall.campaign.driver import stale_runs
+    with CampaignFolder(out) as folder:
+        assert stale_runs(load_spec(d / "c.toml"), folder.records()) == []
 
 
 def test_two_campaigns_cannot_write_one_folder(done, tmp_path):

@@ -1,4 +1,4 @@
-"""``symfall inspect`` and ``symfall.inspect``: what would be read, without a fit, on the
+"""``symfall.inspect_series`` and ``symfall.inspect``: what would be read, without a fit, on the
 trackpy video and the Tracker export of tests/series."""
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def test_inspect_plot_draws_one_colour_and_legend_entry_per_drop(capsys, tmp_pat
 
     pixels = image.imread(out_png)
     assert pixels.shape[0] > 200 and pixels.shape[1] > 600 and pixels.std() > 0.05
-    fig = symfall.inspect(tv.FILE, position_col="y", fps=tv.FPS,
+    fig = symfall.inspect_series(tv.FILE, position_col="y", fps=tv.FPS,
                           scale=f"{tv.SCALE_CM}cm").figure()
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_legend().get_texts()] == \
@@ -86,7 +86,7 @@ def test_inspect_plot_draws_one_colour_and_legend_entry_per_drop(capsys, tmp_pat
 def test_inspect_json_is_the_api_inspection(capsys):
     status, out, _ = _run(capsys, "inspect", tv.FILE, *VIDEO, "--json")
     assert status == 0
-    info = symfall.inspect(tv.FILE, position_col="y", fps=tv.FPS, scale=f"{tv.SCALE_CM}cm")
+    info = symfall.inspect_series(tv.FILE, position_col="y", fps=tv.FPS, scale=f"{tv.SCALE_CM}cm")
     assert json.loads(out) == json.loads(json.dumps(info.to_dict()))
     assert info.n_groups == 3 and info.series.groups == ("0", "1", "2")
 
@@ -95,12 +95,12 @@ def test_inspect_of_a_dataframe_names_the_same_drops():
     import pandas as pd
     df = pd.read_csv(tv.FILE, index_col=0)
     with pytest.warns(UserWarning, match="group_col='particle'"):
-        info = symfall.inspect(df, time_col="frame", position_col="y", fps=tv.FPS,
+        info = symfall.inspect_series(df, time_col="frame", position_col="y", fps=tv.FPS,
                                scale=f"{tv.SCALE_CM}cm")
     assert [r["group"] for r in info.trajectories] == ["0", "1", "2"]
     assert [r["samples"] for r in info.trajectories] == [tv.FRAMES - 2] * 3
     # what the warning suggests works: the same drops, and trackpy's mpp= is the same scale
-    said = symfall.inspect(df, time_col="frame", position_col="y", fps=tv.FPS,
+    said = symfall.inspect_series(df, time_col="frame", position_col="y", fps=tv.FPS,
                            group_col="particle", mpp=tv.SCALE_CM * 1e4)
     assert [r["samples"] for r in said.trajectories] == [tv.FRAMES - 2] * 3
     assert said.series.velocity_unit == "um/s"
@@ -120,7 +120,7 @@ def test_mpp_is_one_option_in_the_cli_python_and_a_campaign_spec(tmp_path, capsy
     out = tmp_path / "inspect.json"
     assert main(["--quiet", "inspect", str(csv), "--fps", "50", "--mpp", "125", "--json"]) == 0
     cli = json.loads(capsys.readouterr().out)
-    py = symfall.inspect(str(csv), fps=50, mpp=125)
+    py = symfall.inspect_series(str(csv), fps=50, mpp=125)
     assert cli["trajectories"] == py.to_dict()["trajectories"]
     assert py.series.velocity_unit == "um/s" and py.series.input["position_column"] == "y"
     assert read_series(csv, fps=50, mpp=125).v.tolist() == py.series.v.tolist()
@@ -173,3 +173,23 @@ def test_the_plot_never_replaces_the_data_it_reads(capsys, tmp_path):
     status, _, err = _run(capsys, "inspect", data, *VIDEO, "--plot", data)
     assert status == 2 and "this command's input" in err
     assert data.read_bytes() == before
+
+
+def test_the_old_name_symfall_inspect_warns_and_a_star_import_keeps_the_standard_inspect():
+    with pytest.warns(FutureWarning, match=r"symfall\.inspect is deprecated.*inspect_series"):
+        old = symfall.inspect
+    assert old is symfall.inspect_series
+    assert "inspect" not in symfall.__all__ and "inspect_series" in symfall.__all__
+    space: dict = {}
+    exec("import inspect\nfrom symfall import *", space)
+    import inspect as stdlib_inspect
+    assert space["inspect"] is stdlib_inspect
+
+
+def test_group_col_is_the_command_lines_name_for_group_too(capsys):
+    outs = []
+    for flag in ("--group", "--group-col"):
+        assert main(["inspect", str(tv.FILE), "--position-col", "y", "--fps", str(tv.FPS),
+                     "--scale", f"{tv.SCALE_CM}cm", flag, "particle", "--json"]) == 0
+        outs.append(json.loads(capsys.readouterr().out))
+    assert outs[0] == outs[1] and outs[0]["columns"]["group"] == "particle"

@@ -265,7 +265,7 @@ def test_build_folder_has_the_prefix_and_sweeps_stale_ones(tiny_cache, tmp_path,
     monkeypatch.setattr(tempfile, "tempdir", str(tmp))
     stale = tmp / temp_name("build-crashed", "", hidden=False)
     stale.mkdir()
-    (stale / ".symfall-tmp").write_text("1\n")  # the marker of symfall.io.make_temp_dir
+    (stale / ".symfall-tmp").write_text("1\n")  # the marker of symfall.temporaries.make_temp_dir
     old = time.time() - 2 * 86400
     os.utime(stale / ".symfall-tmp", (old, old))
     seen = []

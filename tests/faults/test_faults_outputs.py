@@ -20,7 +20,7 @@ import pytest
 
 from symfall.cli import main
 from symfall.folders import OutputFolder
-from symfall.io import remove_stale_temporaries
+from symfall.temporaries import remove_stale_temporaries
 from symfall.ownership import MANIFEST, temp_name
 
 #: A report that is quick to make: the folder rules do not need the figures and statistics.
@@ -411,8 +411,9 @@ def test_sweep_refuses_a_parquet_folder_holding_other_files(tmp_path, capsys, mo
 def test_a_temporary_is_known_to_the_ctrl_c_cleanup_before_it_exists(tmp_path, monkeypatch):
     """A Ctrl-C the moment after a temporary folder or file is made (before symfall had noted
     it: the soak's ``bench`` left ``symfall-tmp-build-…`` in $TMPDIR) leaves nothing once the
-    Ctrl-C cleanup (:func:`symfall.io.remove_live`) has run."""
+    Ctrl-C cleanup (:func:`symfall.temporaries.remove_live`) has run."""
     import symfall.io as sio
+    import symfall.temporaries as temporaries
 
     real_mkdir, real_open = Path.mkdir, os.open
 
@@ -426,12 +427,12 @@ def test_a_temporary_is_known_to_the_ctrl_c_cleanup_before_it_exists(tmp_path, m
 
     monkeypatch.setattr(Path, "mkdir", mkdir_then_ctrl_c)
     with pytest.raises(KeyboardInterrupt):
-        sio.make_temp_dir("build", tmp_path)
+        temporaries.make_temp_dir("build", tmp_path)
     monkeypatch.setattr(Path, "mkdir", real_mkdir)
     monkeypatch.setattr(os, "open", open_then_ctrl_c)
     with pytest.raises(KeyboardInterrupt):
         sio.atomic_write_text(tmp_path / "out.txt", "x\n")
     monkeypatch.setattr(os, "open", real_open)
     assert len(os.listdir(tmp_path)) == 2  # a folder and a file, both made
-    sio.remove_live()
+    temporaries.remove_live()
     assert os.listdir(tmp_path) == []

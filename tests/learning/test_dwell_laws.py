@@ -1,5 +1,5 @@
 """The fit's dwell laws (parts.dwell, symfall.learning.dwell_laws) and the command line's way from
-them to a simulated semi-Markov model: fit, match --noise semi-markov, simulate."""
+them to a simulated semi-Markov model: fit, match --drive semi-markov, simulate."""
 
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ def test_match_and_simulate_the_semi_markov_model(fitted, tmp_path, capsys):
     model = tmp_path / "m.json"
     model.write_text((fitted / "fit.json").read_text())
     assert main(["match", "--model", str(model), "--family", "uniform",
-                 "--noise", "semi-markov"]) == 0
+                 "--drive", "semi-markov"]) == 0
     assert "semi-Markov noise" in capsys.readouterr().out
     mix = json.loads(model.read_text())["mixture"]
     assert mix["noise"] == "semi-markov" and mix["weight"] == pytest.approx(
@@ -60,7 +60,7 @@ def test_match_without_dwell_laws_is_one_line(fitted, tmp_path, capsys):
     del m["parts"]["dwell"]
     model.write_text(json.dumps(m))
     assert main(["match", "--model", str(model), "--family", "uniform",
-                 "--noise", "semi-markov"]) == 2
+                 "--drive", "semi-markov"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("symfall: error: ") and "\n" not in err and "parts.dwell" in err
 

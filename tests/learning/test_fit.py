@@ -375,7 +375,7 @@ def test_chain_none_fits_the_same_numbers_without_the_regimes(tmp_path, capsys):
     capsys.readouterr()
     before = out.read_bytes()
     for noise in ("markov", "semi-markov"):
-        assert main(["match", "--model", str(out), "--family", "uniform", "--noise",
+        assert main(["match", "--model", str(out), "--family", "uniform", "--drive",
                      noise]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("symfall: error:"), err

@@ -1,5 +1,5 @@
 """The regime-switching noise: the reference draw, the derived moments against long simulations,
-`symfall match --noise markov` and the model file's chain keys."""
+`symfall match --drive markov` and the model file's chain keys."""
 
 import json
 import shutil
@@ -127,7 +127,7 @@ def _model(tmp_path, chain=True):
 
 def test_match_noise_markov_writes_the_chain_and_the_generalised_epsilon(tmp_path, capsys):
     path = _model(tmp_path)
-    assert main(["match", "--model", str(path), "--family", "uniform", "--noise", "markov",
+    assert main(["match", "--model", str(path), "--family", "uniform", "--drive", "markov",
                  "--json"]) == 0
     mixture = json.loads(capsys.readouterr().out)
     assert mixture["noise"] == "markov" and mixture["chain"]["kappa"] == 0.95
@@ -144,11 +144,23 @@ def test_match_noise_markov_writes_the_chain_and_the_generalised_epsilon(tmp_pat
     assert "noise" not in load_model(path).mixture  # the default is the paper's iid noise
 
 
+def test_the_old_option_name_noise_still_works_and_warns(tmp_path, capsys):
+    (tmp_path / "new").mkdir(), (tmp_path / "old").mkdir()
+    new, old = _model(tmp_path / "new"), _model(tmp_path / "old")
+    assert main(["match", "--model", str(new), "--family", "uniform", "--drive", "markov"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert main(["match", "--model", str(old), "--family", "uniform", "--noise", "markov"]) == 0
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert err == ["symfall: warning: --noise is deprecated and will be removed in the next "
+                   "release; use --drive"]
+    assert new.read_bytes() == old.read_bytes()
+
+
 def test_match_noise_markov_needs_a_chain(tmp_path, capsys):
     path = _model(tmp_path, chain=False)
-    assert main(["match", "--model", str(path), "--family", "uniform", "--noise", "markov"]) == 2
+    assert main(["match", "--model", str(path), "--family", "uniform", "--drive", "markov"]) == 2
     assert "parts.chain" in capsys.readouterr().err
-    assert main(["match", "--model", str(path), "--family", "wigner", "--noise", "markov",
+    assert main(["match", "--model", str(path), "--family", "wigner", "--drive", "markov",
                  "--kappa", "0.5"]) == 0
     assert load_model(path).mixture["chain"]["estimator"] == "given"
 
@@ -162,7 +174,7 @@ def test_match_noise_markov_needs_a_chain(tmp_path, capsys):
 ])
 def test_the_loader_validates_the_chain_keys(tmp_path, edit, words):
     path = _model(tmp_path)
-    assert main(["match", "--model", str(path), "--family", "uniform", "--noise", "markov"]) == 0
+    assert main(["match", "--model", str(path), "--family", "uniform", "--drive", "markov"]) == 0
     obj = json.loads(path.read_text())
     edit(obj)
     path.write_text(json.dumps(obj))

@@ -101,7 +101,7 @@ def drawn():
     series = F.series_for_model(model)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        info = symfall.inspect(str(TRACKS), fps=50, position_col="y", scale="0.0125cm")
+        info = symfall.inspect_series(str(TRACKS), fps=50, position_col="y", scale="0.0125cm")
         est = symfall.SoftLasso(replicates=0, chain="none").fit(
             str(TRACKS), fps=50, position_col="y", scale="0.0125cm")
         plot = est.plot()

@@ -56,7 +56,7 @@ def test_shipped_header_says_synthetic_model_parameters_seed_and_version():
     assert bd.MODEL_NAME in text
     for name in bd.BenchmarkParameters().to_dict():
         assert f"{name}=" in text, name
-    assert f"seed: {bd.DEFAULT_SEED}" in text
+    assert f"seed: {bd.BENCHMARK_SEED}" in text
     assert f"symfall version: {__version__}" in text
     assert "50 frames/s" in text and "cm/s" in text
     assert columns == "t,v"

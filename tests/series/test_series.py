@@ -153,7 +153,7 @@ def test_missing_frames_are_called_missing_frames_not_jitter_and_counted_as_fill
     p = _write(tmp_path, text)
     with pytest.warns(UserWarning, match=r"4 frame\(s\) missing in 1 gap\(s\) \(the longest 5 "
                                          r"steps.*resampled.*\(4 sample\(s\) filled in\)") as rec:
-        info = symfall.inspect(str(p))
+        info = symfall.inspect_series(str(p))
     assert not any("jitter" in str(w.message) or "400" in str(w.message) for w in rec)
     assert any("(4 missing frame(s) filled)" in n for n in info.notes), info.notes
     assert info.series.n == 60 and "jitter" not in info.as_text()
