@@ -8,8 +8,9 @@ the example campaign in turn) with small settings (``--steps``, 20 bootstrap rep
 burst runs), so that the campaign's own cost shows.
 
 Printed for each (runs, workers): the wall time, the runs' own time (the sum of the table's
-``wall_s``: each run's fit, matching and simulations on its worker) and the share of the
-workers' time that is not the runs' own.  The per-run overhead is the slope: the extra wall
+``wall_s``: each run's fit, matching and simulations on its worker), the share of the
+workers' time that is not the runs' own, and where that went (:func:`phases`: the start-up
+before the first run, a worker's idle time between its runs, the products after the last).  The per-run overhead is the slope: the extra wall
 time of a run, ``(T(N₂) − T(N₁)) / (N₂ − N₁)``, between the two largest campaigns, times the
 workers, over the mean run's own time, minus one (target ≤ 10 %).  The fixed part (start-up
 and the products at the end) is the intercept.  ``--figure PNG`` draws wall time against runs,
@@ -30,6 +31,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 #: The target: a run's overhead beyond its own work at most this share of it.
 TARGET = 0.10
@@ -60,19 +63,42 @@ def write_campaign(folder: Path, runs: int, samples: int, steps: int) -> Path:
     return spec
 
 
-def run_campaign(spec: Path, out: Path, workers: int) -> tuple[float, float, int]:
-    """(wall seconds, the runs' own seconds, rows ok) of one ``symfall campaign``."""
+def phases(table, started: float, ended: float) -> dict[str, float]:
+    """Where a campaign's wall time went, from its table's ``finished_at`` and ``wall_s``
+    [s]: ``start`` (the command's start to the first run's start: interpreter, imports, the
+    cluster), ``idle`` (the workers' time between their runs, summed over workers, per worker
+    on average), ``end`` (the last run's end to the command's end: the table, the models, the
+    report)."""
     import pandas as pd
 
+    end = pd.to_datetime(table["finished_at"], utc=True).map(lambda x: x.timestamp()).to_numpy()
+    begin = end - table["wall_s"].to_numpy()
+    idle = []
+    for worker in sorted(set(table["worker"])):
+        mask = (table["worker"] == worker).to_numpy()
+        b, e = np.sort(begin[mask]), np.sort(end[mask])
+        idle.append(float(np.clip(b[1:] - e[:-1], 0, None).sum()))
+    return {"start": float(begin.min() - started), "idle": float(np.mean(idle)),
+            "end": float(ended - end.max())}
+
+
+def run_campaign(spec: Path, out: Path, workers: int) -> tuple[float, float, int, dict]:
+    """(wall seconds, the runs' own seconds, rows ok, :func:`phases`) of one ``symfall
+    campaign``."""
+    import pandas as pd
+
+    started = time.time()
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "symfall", "campaign", str(spec), "-o", str(out),
                            "--workers", str(workers), "--no-progress"], capture_output=True,
                           text=True)
     took = time.perf_counter() - t0
+    ended = time.time()
     if proc.returncode not in (0, 1):  # 1: a run without a fitted model, still a campaign
         raise SystemExit(f"symfall campaign failed ({proc.returncode}):\n{proc.stderr}")
     table = pd.read_parquet(out / "campaign.parquet")
-    return took, float(table["wall_s"].sum()), int((table["status"] == "ok").sum())
+    return (took, float(table["wall_s"].sum()), int((table["status"] == "ok").sum()),
+            phases(table, started, ended))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"symfall campaign scaling: runs {runs}, workers {args.workers}, {args.samples} "
           f"samples and {args.steps} steps a run; {len(os.sched_getaffinity(0))} usable cores")
     print(f"{'runs':>6} {'workers':>7} {'wall s':>9} {'runs own s':>10} {'own/run s':>9} "
-          f"{'not own':>8} {'load':>5}")
+          f"{'not own':>8} {'start s':>7} {'idle s':>7} {'end s':>6} {'load':>5}")
     with tempfile.TemporaryDirectory(prefix="bench-campaign-scaling-") as tmp:
         data = Path(tmp) / "data"
         for n in runs:
@@ -98,14 +124,15 @@ def main(argv: list[str] | None = None) -> int:
                 load = os.getloadavg()[0]
                 res = run_campaign(spec, Path(tmp) / f"out-{n}-{w}", w)
                 results[n, w] = res
-                wall, own, ok = res
+                wall, own, ok, ph = res
                 print(f"{n:>6} {w:>7} {wall:>9.2f} {own:>10.2f} {own / n:>9.3f} "
-                      f"{1 - own / (wall * w):>8.1%} {load:>5.2f}  ({ok} ok)", flush=True)
+                      f"{1 - own / (wall * w):>8.1%} {ph['start']:>7.1f} {ph['idle']:>7.1f} "
+                      f"{ph['end']:>6.1f} {load:>5.2f}  ({ok} ok)", flush=True)
     verdicts = []
     if len(runs) >= 2:
         n1, n2 = runs[-2], runs[-1]
         for w in args.workers:
-            (t1, o1, _), (t2, o2, _) = results[n1, w], results[n2, w]
+            (t1, o1, _, _), (t2, o2, _, _) = results[n1, w], results[n2, w]
             slope = (t2 - t1) / (n2 - n1)
             own = (o2 - o1) / (n2 - n1)
             overhead = slope * w / own - 1

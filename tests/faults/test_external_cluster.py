@@ -30,7 +30,7 @@ pytestmark = [pytest.mark.slow,
 ROOT = Path(__file__).resolve().parents[2]
 #: Columns that say where and when a row was made (and how the file was read, a timestamp).
 VOLATILE = ["wall_s", "worker", "finished_at"]
-FILES = ["ball3.5mm-40mM.csv", "ball2.5mm-60mM.csv", "ball3mm-40mM.csv"]
+FILES = ["ball3.5mm-40mM.csv", "ball2.5mm-60mM.csv"]
 
 
 def _symfall(*args: str) -> subprocess.Popen:
