@@ -27,6 +27,7 @@ from .errors import SymfallError
 from .commands.arguments import Parser
 from .commands.helptext import polish_parser
 from .inputs import command_inputs
+from .temporaries import remove_live  # (imported now: a Ctrl-C path must not wait on an import)
 
 #: Sub-command modules, in the order ``symfall --help`` lists them.
 COMMANDS: tuple[str, ...] = (
@@ -163,8 +164,6 @@ def _watchdog() -> None:
     that swallowed the KeyboardInterrupt, a long call without a check), remove this process's
     temporaries and staging folders and exit with status 130, the error line printed once."""
     time.sleep(INTERRUPT_GRACE_S)
-    from .temporaries import remove_live
-
     with _EXIT_LOCK:
         remove_live()
         if not _ERROR_PRINTED.is_set():
@@ -219,8 +218,6 @@ def _leave(status: int) -> None:
 def exit_interrupted() -> None:
     """End the process at once with status 130, the error line printed once, after removing
     this process's temporaries (a later Ctrl-C is ignored meanwhile)."""
-    from .temporaries import remove_live
-
     with contextlib.suppress(ValueError):  # (not in the main thread: it is ending anyway)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     with _EXIT_LOCK:
@@ -247,10 +244,13 @@ def console_main() -> None:
     # options from here: after a Ctrl-C it still unlinks what the workers left, without a
     # "leaked semaphore objects" line after the error line
     sys.warnoptions.append("ignore::UserWarning:multiprocessing.resource_tracker")
+    status = 130
     try:
         status = main()
     except KeyboardInterrupt:  # after the command, while its warnings were printed
-        status = _error("interrupted", 130)
+        pass
+    finally:  # first (a C call, where no pending Ctrl-C is raised): record, do not raise, one
+        signal.signal(signal.SIGINT, _note_sigint)  # that comes from here on (see _leave)
     _leave(status)
 
 

@@ -163,7 +163,7 @@ def inspect_series(data, v=None, **options) -> Inspection:
     ``split_gaps``, …; the ``symfall inspect`` options of those names), or a DataFrame (the
     same keywords name its columns), or arrays ``(t, v)`` / ``(v, dt=…)``.  Bad input raises
     :class:`~symfall.errors.SymfallError`, as the fit would.  (Named so that it does not shadow
-    the standard library's :mod:`inspect` in a notebook; ``symfall.inspect``, its old name,
+    the standard library's :mod:`inspect` in a notebook; its old name, ``inspect``,
     still works and warns for one release.)
 
     >>> import symfall
