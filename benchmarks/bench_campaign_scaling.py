@@ -97,6 +97,8 @@ def run_campaign(spec: Path, out: Path, workers: int) -> tuple[float, float, int
     if proc.returncode not in (0, 1):  # 1: a run without a fitted model, still a campaign
         raise SystemExit(f"symfall campaign failed ({proc.returncode}):\n{proc.stderr}")
     table = pd.read_parquet(out / "campaign.parquet")
+    for _, row in table[table["status"] == "failed"].iterrows():  # what a lost run says
+        print(f"    failed: {row['name']}: {str(row['error'])[:160]}", flush=True)
     return (took, float(table["wall_s"].sum()), int((table["status"] == "ok").sum()),
             phases(table, started, ended))
 
