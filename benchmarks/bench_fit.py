@@ -1,16 +1,22 @@
 """Benchmark: ``symfall fit`` on 10⁶ samples, end to end, against a plain scikit-learn Lasso.
 
-Both sides start from the same CSV file (t, v) and solve the same problem: with the library
-columns θ_j of (model-equation) (step-unit derivatives v' = (v_{n+1} − v_{n−1})/2,
-v'' = v_{n+1} − 2v_n + v_{n−1}) and b9 = 1,
+Both sides start from the same CSV file (t, v).  The time compared is the *default* fit's
+(``symfall fit FILE``, everything its model file holds) against scikit-learn's Lasso of the
+library.  The coefficients are compared on one problem both solve (symfall with
+:data:`LIKE_FOR_LIKE`, run once more): with the library columns θ_j of (model-equation)
+(step-unit derivatives v' = (v_{n+1} − v_{n−1})/2, v'' = v_{n+1} − 2v_n + v_{n−1}), their RMS s_j
+and b9 = 1,
 
-    minimise (1/(2n)) ‖Θ b‖² + α Σ_{j≠9} |b_j|
-        = scikit-learn's Lasso objective (1/(2n)) ‖y − X w‖² + α ‖w‖₁, y = −θ9, X = the other 8,
+    minimise (1/(2n)) ‖Θ b‖² + α Σ_{j≠9} s_j |b_j|
+        = scikit-learn's Lasso objective (1/(2n)) ‖y − X w‖² + α ‖w‖₁, y = −θ9,
+          X = the other 8 over their RMS, b_j = w_j / s_j,
 
 at the same α (fit_intercept=False).  Each side runs as its own process, timed from start to
 end (interpreter start, imports and CSV reading included); the best of ``--repeat`` runs is
-reported.  symfall also does everything else its model file holds (derived parameters, the
-two-part split, the stationarity diagnostic, the SHA-256 of the data).
+reported.  symfall also does everything else its model file holds (the recursion's likelihood,
+the intervals, the two-part split and the regimes' chain, the stationarity diagnostic, the
+SHA-256 of the data); it keeps the penalised coefficients (``--no-debias``) so that both sides
+report the same minimiser.
 
 Prints both times and the largest relative coefficient difference (target 1e-4).  The reference
 scikit-learn script runs coordinate descent to ``tol=1e-12`` (a script that must agree with
@@ -31,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -55,11 +62,17 @@ ddv = v[2:] - 2.0 * v[1:-1] + v[:-2]
 v = v[1:-1]
 X = np.column_stack([v, dv, ddv, v * dv, v * ddv, dv * ddv, v * v, dv * dv])
 y = -(ddv * ddv)
-model = Lasso(alpha=alpha, fit_intercept=False, **options).fit(X, y)
-print(json.dumps({"coef": model.coef_.tolist(), "n_iter": int(model.n_iter_)}))
+rms = np.sqrt(np.mean(X * X, axis=0))  # unit-RMS columns: symfall's --standardize scale
+model = Lasso(alpha=alpha, fit_intercept=False, **options).fit(X / rms, y)
+print(json.dumps({"coef": (model.coef_ / rms).tolist(), "n_iter": int(model.n_iter_)}))
 '''
 
 NAMES = ("v", "dv", "ddv", "v*dv", "v*ddv", "dv*ddv", "v^2", "dv^2")
+#: symfall's options that make its problem scikit-learn's: all nine terms, no tracking-noise
+#: correction of the moments, no E ζ = 0 constraint, the unit-RMS penalty scale (not the
+#: adaptive weights), the penalised coefficients kept (not refitted on their support).
+LIKE_FOR_LIKE = ("--terms", "all", "--tracking-noise", "none", "--constraint", "none",
+                 "--standardize", "--no-debias")
 
 
 def make_series(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -72,13 +85,15 @@ def make_series(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def alpha_for(v: np.ndarray, ratio: float) -> float:
-    """ratio × α_max, α_max = max_j |(1/n) θ_jᵀ θ9| (the smallest α giving an empty support)."""
+    """ratio × α_max on the unit-RMS scale, α_max = max_j |(1/n) θ_jᵀ θ9| / rms(θ_j) (the
+    smallest α giving an empty support)."""
     dv = 0.5 * (v[2:] - v[:-2])
     ddv = v[2:] - 2.0 * v[1:-1] + v[:-2]
     w = v[1:-1]
     cols = [w, dv, ddv, w * dv, w * ddv, dv * ddv, w * w, dv * dv]
     t9 = ddv * ddv
-    return ratio * max(abs(float(c @ t9)) / t9.size for c in cols)
+    return ratio * max(abs(float(c @ t9)) / t9.size / math.sqrt(float(c @ c) / c.size)
+                       for c in cols)
 
 
 def relative_difference(ours: np.ndarray, theirs: np.ndarray) -> tuple[float, float]:
@@ -130,8 +145,12 @@ def main(argv=None) -> int:
         (tmp / "plain.csv").write_text(csv.read_text().split("\n", 1)[1])  # sklearn: no comment line
         env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
         model_path = tmp / "model.json"
-        sym_cmd = [sys.executable, "-m", "symfall", "fit", str(csv), "-o", str(model_path),
-                   "--alpha", repr(alpha), "-q"]
+        # timed: the default fit, everything its model file holds; checked against
+        # scikit-learn's minimiser: the same objective (LIKE_FOR_LIKE), run once, untimed
+        sym_cmd = [sys.executable, "-m", "symfall", "fit", str(csv), "-o",
+                   str(tmp / "default.json"), "-q"]
+        same_cmd = [sys.executable, "-m", "symfall", "fit", str(csv), "-o", str(model_path),
+                    "--alpha", repr(alpha), *LIKE_FOR_LIKE, "-q"]
         skl_cmd = [sys.executable, str(script), str(tmp / "plain.csv"), repr(alpha)]
         variants = {} if args.no_variants else {
             "sklearn defaults (tol 1e-4)": {},
@@ -147,6 +166,7 @@ def main(argv=None) -> int:
             for name, opts in variants.items():
                 dt_v, var_out[name] = timed(skl_cmd + [json.dumps(opts)])
                 var_times[name].append(dt_v)
+        same_time, _ = timed(same_cmd, env)
         skl = json.loads(out)
         model = json.loads(model_path.read_text())
         ours = np.array([model["fit"]["coefficients"][k] for k in NAMES])
@@ -154,8 +174,10 @@ def main(argv=None) -> int:
         rel, norm_rel = relative_difference(ours, theirs)
 
     print(f"samples            {args.n}   (CSV {csv.name}, alpha = {alpha:.6g} = {args.alpha_ratio:g} alpha_max)")
-    print(f"symfall fit        {min(sym_times):.3f} s  (best of {args.repeat}: "
+    print(f"symfall fit        {min(sym_times):.3f} s  (the default fit, best of {args.repeat}: "
           f"{', '.join(f'{x:.3f}' for x in sym_times)})")
+    print(f"  like for like    {same_time:.3f} s  (symfall fit --alpha A {' '.join(LIKE_FOR_LIKE)}, "
+          "once: the coefficients below)")
     print(f"scikit-learn Lasso {min(skl_times):.3f} s  (best of {args.repeat}: "
           f"{', '.join(f'{x:.3f}' for x in skl_times)}; {skl['n_iter']} coordinate-descent sweeps)")
     print(f"speed-up           {min(skl_times) / min(sym_times):.2f}x")

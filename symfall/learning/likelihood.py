@@ -205,7 +205,7 @@ def _functions(M: int, disc: str):
 def derived_function(data: SpectralData, disc: str):
     """``x ↦ (derived values, their Jacobian in x)`` (:data:`DERIVED`) for ``data``."""
     _, _, dfun = _functions(data.w.size, disc)
-    p = _parameters(data)
+    p, _ = _parameters(data)
 
     def evaluate(x):
         values, jac = dfun(x, p)
@@ -249,15 +249,29 @@ def _scales(data: SpectralData) -> dict:
                      1e-300)}
 
 
-def _parameters(data: SpectralData, noise_free: bool = True) -> np.ndarray:
-    """The problem's parameter vector; ``noise_free``: the noise level is a parameter (else the
-    noise band carries no information on the recursion and is left out: weight 0)."""
-    sc = _scales(data)
-    weight = data.W if noise_free else data.W * data.low
-    return np.concatenate([data.I, weight, np.cos(data.w), np.cos(2 * data.w), data.N, data.F,
-                           data.low.astype(float), data.u,
-                           [data.dv2, data.var, data.s00, data.s11, sc["V"], sc["Lam"],
-                            sc["Sig"], sc["C"], 0.0 if noise_free else 1.0]])
+def _parameters(data: SpectralData, noise_free: bool = True):
+    """The problem's parameter vector as CasADi takes it (a ``DM``; ``noise_free``: the noise
+    level is a parameter, else the noise band carries no information on the recursion and is
+    left out: weight 0), and its digest (:func:`~symfall.learning.memo.digest`).
+
+    Made once per data object and reading: CasADi converts a numpy vector element by element
+    (about 0.1 µs each: 0.4 s for the 4·10⁶ entries of 10⁶ samples, more than the function
+    evaluates in), so every solve and derivative on the same data reuses the one ``DM``."""
+    known = _PARAMETERS.setdefault(data, {})
+    if noise_free not in known:
+        import casadi as ca
+
+        sc = _scales(data)
+        weight = data.W if noise_free else data.W * data.low
+        vec = np.concatenate([data.I, weight, np.cos(data.w), np.cos(2 * data.w), data.N, data.F,
+                              data.low.astype(float), data.u,
+                              [data.dv2, data.var, data.s00, data.s11, sc["V"], sc["Lam"],
+                               sc["Sig"], sc["C"], 0.0 if noise_free else 1.0]])
+        known[noise_free] = (ca.DM(vec.tolist()), digest(vec))  # a list converts fastest
+    return known[noise_free]
+
+
+_PARAMETERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 @dataclass(frozen=True)
@@ -313,7 +327,7 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
     memo of optima (:data:`_MEMO`), bit for bit what solving it again gives."""
     solver, _, dfun = _functions(data.w.size, disc)
     free = noise[0] == "free"
-    p = _parameters(data, free)
+    p, p_digest = _parameters(data, free)
     sc = _scales(data)
     floor = floor_of(data)
     lbg = [0.0, floor if constrained else -np.inf, 0.0, 0.0]  # a ≥ 0: no root below 0
@@ -328,7 +342,7 @@ def solve(data: SpectralData, disc: str, noise: tuple[str, float], constrained: 
         lbx[4:7] = ubx[4:7] = [0.0, 0.0, 0.0]
     if not memory:
         lbx[7:] = ubx[7:] = [0.0, 0.0]
-    key = digest(p, disc, OMEGA2_FLOOR, BAND, _STAT_BOUND, _KAPPA_BOUND, _CONVERGED, lbx, ubx,
+    key = digest(p_digest, disc, OMEGA2_FLOOR, BAND, _STAT_BOUND, _KAPPA_BOUND, _CONVERGED, lbx, ubx,
                  lbg, ubg, start, noise, memory, constrained or omega2_fixed is not None)
     hit = _MEMO.get(key)
     if hit is not None:
@@ -372,7 +386,7 @@ def value_gradient_hessian(data: SpectralData, disc: str, x: np.ndarray,
                            noise_free: bool = True):
     """(ℓ, ∇ℓ, ∇²ℓ) at the working variables ``x`` (exact, CasADi's algorithmic derivatives)."""
     _, vgh, _ = _functions(data.w.size, disc)
-    L, g, h = vgh(x, _parameters(data, noise_free))
+    L, g, h = vgh(x, _parameters(data, noise_free)[0])
     return float(L), np.array(g, dtype=float).ravel(), np.array(h, dtype=float)
 
 

@@ -96,7 +96,7 @@ class BurstReading:
 def stats_library():
     """The kernel library (compiled and cached on first use) with the statistics' signatures.
 
-    Raises :class:`symfall.simulation.build.CompilerUnavailable` without a working compiler.
+    Raises :class:`symfall.compiling.CompilerUnavailable` without a working compiler.
     """
     from ..simulation.kernel import load_kernel
 

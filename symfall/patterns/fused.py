@@ -181,7 +181,7 @@ def simulate_statistics(setup, steps: int, states: np.ndarray, v0: float, v1: fl
     ``bursts``: one :class:`symfall.patterns.cstats.BurstReading` per trajectory (band,
     minimum dwell, reading noise and its stream) for the bursts robust to tracking noise
     (``robust_bursts``), counted in C on the same pass as the threshold counts; None: not
-    counted.  Raises :class:`~symfall.simulation.build.CompilerUnavailable` without a compiler.
+    counted.  Raises :class:`~symfall.compiling.CompilerUnavailable` without a compiler.
     """
     states = np.ascontiguousarray(states, dtype=np.uint64).reshape(-1, 4)
     M = states.shape[0]
@@ -251,7 +251,7 @@ def _statistics_of_run(model, steps, seed, backend, v0, v1, burn_in, trajectorie
     from ..checks import integer
     from ..mixtures.superposition import superposition_from_dict
     from ..simulation import backends
-    from ..simulation.build import CompilerUnavailable
+    from ..compiling import CompilerUnavailable
     from ..simulation.kernel import states_of
     from ..simulation.setup import initial_value, setup_from_model
     from ..simulation.streams import (observation_generators, seed_sequence,

@@ -333,7 +333,7 @@ def _engine(engine: str | None) -> str:
         raise SymfallError(f"engine must be 'c' or 'python', got {engine!r}")
     if engine == "python":
         return engine
-    from ..simulation.build import CompilerUnavailable
+    from ..compiling import CompilerUnavailable
     from .cstats import stats_library
 
     try:

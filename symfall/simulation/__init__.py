@@ -2,7 +2,7 @@
 (:mod:`~symfall.simulation.setup`), the random streams (:mod:`~symfall.simulation.streams`), the
 three backends (:mod:`~symfall.simulation.backends`; the entry point is :func:`symfall.simulate`),
 the generated C kernel (:mod:`~symfall.simulation.kernel`, built and cached by
-:mod:`~symfall.simulation.build`), the standalone C export (:mod:`~symfall.simulation.export`),
+:mod:`symfall.compiling`), the standalone C export (:mod:`~symfall.simulation.export`),
 the paper's baselines (:mod:`~symfall.simulation.baselines`) and the simulator benchmarks
 (:mod:`~symfall.simulation.bench`).
 """

@@ -149,7 +149,7 @@ def _run_backend(backend: str, setup: SimulationSetup, gens, steps: int, burn_in
                  random_init: bool, v0: float, v1: float) -> np.ndarray:
     """(M, N) velocities by ``backend``; ``c`` falls back to ``casadi`` without a compiler."""
     if backend == "c":
-        from .build import CompilerUnavailable
+        from ..compiling import CompilerUnavailable
 
         try:
             return _run_c(setup, gens, steps, burn_in, random_init, v0, v1)

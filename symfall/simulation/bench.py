@@ -231,7 +231,7 @@ def _plain_kernel():
     import ctypes
 
     from ..errors import SymfallError
-    from .build import CompilerUnavailable, compile_shared
+    from ..compiling import CompilerUnavailable, compile_shared
 
     src = resources.files("symfall.simulation").joinpath("csrc", "bench_plain.c").read_text()
     try:
@@ -253,7 +253,7 @@ def _require_compiler() -> None:
     """The c backend and the plain C loop are half of this benchmark: without a working compiler
     it cannot run (one error line naming $CC, not a traceback or figures without them)."""
     from ..errors import SymfallError
-    from .build import CompilerUnavailable
+    from ..compiling import CompilerUnavailable
     from .kernel import load_kernel
 
     try:
@@ -268,7 +268,7 @@ def _require_compiler() -> None:
 def _compile_figures(repeat: int, fig: dict, units: dict, notes: list) -> None:
     """The first compile + load and a cached load of the kernel (ms), each in a fresh
     interpreter with an empty / a filled cache directory."""
-    from .build import compiler_command
+    from ..compiling import compiler_command
 
     tmp = make_temp_dir("bench-cache")
     try:

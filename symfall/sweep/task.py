@@ -62,7 +62,7 @@ def warm_kernel():
     not raised, so that the worker starts and its tasks fail with the reason.
     """
     if _KERNEL["kernel"] is None and _KERNEL["error"] is None:
-        from ..simulation.build import CompilerUnavailable
+        from ..compiling import CompilerUnavailable
         from ..simulation.kernel import load_kernel
 
         for module in WARMED_MODULES:  # imported before the first task

@@ -21,7 +21,7 @@ PACKAGE = Path(__file__).resolve().parents[2] / "symfall"
 #: Stage of each top-level part of the package, in the method's order.
 STAGES = {
     "errors": 0, "ownership": 0, "inputs": 0, "temporaries": 0, "io": 0, "folders": 0,
-    "checks": 0, "vocabulary": 0,
+    "checks": 0, "vocabulary": 0, "compiling": 0,
     "symbolic": 1, "series": 2, "model": 3, "learning": 4, "mixtures": 5, "simulation": 6,
     "patterns": 7, "report": 8, "sweep": 8, "notebook": 8, "campaign": 8.5, "commands": 9,
     "cli": 9, "__main__": 9,

@@ -23,7 +23,7 @@ import pytest
 
 from _sim_models import make_model
 
-from symfall.simulation import build
+from symfall import compiling as build
 from symfall.simulation import kernel as ckernel
 
 ROOT = Path(__file__).resolve().parents[2]

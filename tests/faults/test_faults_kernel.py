@@ -25,7 +25,7 @@ import pytest
 from _sim_models import make_model  # noqa: E402
 
 from symfall.ownership import temp_name
-from symfall.simulation import build  # noqa: E402
+from symfall import compiling as build  # noqa: E402
 from symfall.simulation import kernel as ckernel  # noqa: E402
 from symfall.patterns.fused import simulate  # noqa: E402
 

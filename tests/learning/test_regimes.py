@@ -281,11 +281,12 @@ def test_the_parts_chain_of_the_fit_is_the_joint_models():
     Model.from_dict(fit.model.to_dict())  # the loader's checks pass
 
 
-def test_forward_backward_matches_a_plain_loop():
+@pytest.mark.parametrize("compiled", [True, False], ids=["c", "numpy"])
+def test_forward_backward_matches_a_plain_loop(compiled):
     rng = np.random.default_rng(4)
     log_e = rng.normal(size=(2, 257))
     p, q = 0.07, 0.3
-    gamma, trans, ll = forward_backward(log_e, p, q)
+    gamma, trans, ll = forward_backward(log_e, p, q, compiled=compiled)
     e, P, w = np.exp(log_e), np.array([[1 - p, p], [q, 1 - q]]), q / (p + q)
     alpha = np.zeros_like(e)
     alpha[:, 0] = np.array([w, 1 - w]) * e[:, 0]

@@ -20,7 +20,7 @@ from _sim_models import make_model
 from symfall.patterns.bursts import MIN_DWELL, burst_runs, observe_stream, robust_band
 from symfall.patterns.cstats import ABOVE, BURSTS, MOMENTS, BurstReading, CRunAccumulator
 from symfall.patterns.fused import simulate
-from symfall.simulation import build
+from symfall import compiling as build
 from symfall.simulation.kernel import load_kernel, states_of
 from symfall.simulation.streams import observation_generators
 

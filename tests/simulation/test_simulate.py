@@ -13,7 +13,7 @@ import pytest
 
 from _sim_models import make_model  # noqa: E402
 
-from symfall.simulation import build  # noqa: E402
+from symfall import compiling as build  # noqa: E402
 from symfall.simulation import kernel as ckernel  # noqa: E402
 from symfall import symbolic as sym  # noqa: E402
 from symfall.cli import main  # noqa: E402

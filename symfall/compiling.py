@@ -1,5 +1,5 @@
 r"""Compile C sources once into a cached shared library (the kernel of :mod:`symfall.simulation.kernel`,
-the benchmark's plain loop).
+the chain's forward–backward of :mod:`symfall.series.label_hmm`, the benchmark's plain loop).
 
 Build and cache.  The library is compiled with ``$CC`` (default ``cc``) at ``-O3`` into the user's
 cache directory (``$XDG_CACHE_HOME/symfall`` or ``~/.cache/symfall``).  A cache entry is two files:
@@ -48,9 +48,9 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import SymfallError
-from ..io import atomic_write_bytes
-from ..temporaries import make_temp_dir, remove_temp_dir
+from .errors import SymfallError
+from .io import atomic_write_bytes
+from .temporaries import make_temp_dir, remove_temp_dir
 
 __all__ = ["CompilerUnavailable", "CFLAGS", "RECORD_LIMIT", "LIBRARY_LIMIT", "compiler_command",
            "cache_dir", "BuildInfo", "compile_shared"]
