@@ -286,7 +286,7 @@ def _c_library():
     dp = ctypes.POINTER(ctypes.c_double)
     lib.symfall_forward_backward.restype = ctypes.c_int
     lib.symfall_forward_backward.argtypes = [ctypes.c_int64, dp, dp, ctypes.c_double,
-                                             ctypes.c_double, dp, dp, dp, dp]
+                                             ctypes.c_double, dp, dp, dp, dp, dp, dp]
     return lib
 
 
@@ -294,17 +294,17 @@ def _c_library():
 _CFLAGS = ("-std=c99", "-O3", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-shared")
 
 
-def _forward_backward_c(lib, e: np.ndarray, p: float, q: float):
-    """(γ, transitions, log-likelihood of the scaled emissions) from the C library, or None
-    where a sum there is not a positive finite number."""
+def _forward_backward_c(lib, log_e: np.ndarray, p: float, q: float):
+    """(γ, transitions, log-likelihood) from the C library (the emissions scaled there as below),
+    or None where a sum there is not a positive finite number."""
     dp = ctypes.POINTER(ctypes.c_double)
-    e = np.ascontiguousarray(e)
-    gamma = np.empty_like(e)
+    log_e = np.ascontiguousarray(log_e, dtype=float)
+    e, gamma = np.empty_like(log_e), np.empty_like(log_e)
     xi, ll = np.empty(4), np.empty(1)
     status = lib.symfall_forward_backward(
-        e.shape[1], e[0].ctypes.data_as(dp), e[1].ctypes.data_as(dp), float(p), float(q),
-        gamma[0].ctypes.data_as(dp), gamma[1].ctypes.data_as(dp), xi.ctypes.data_as(dp),
-        ll.ctypes.data_as(dp))
+        log_e.shape[1], log_e[0].ctypes.data_as(dp), log_e[1].ctypes.data_as(dp), float(p),
+        float(q), e[0].ctypes.data_as(dp), e[1].ctypes.data_as(dp), gamma[0].ctypes.data_as(dp),
+        gamma[1].ctypes.data_as(dp), xi.ctypes.data_as(dp), ll.ctypes.data_as(dp))
     return None if status else (gamma, xi.reshape(2, 2), float(ll[0]))
 
 
@@ -319,19 +319,19 @@ def forward_backward(log_e: np.ndarray, p: float, q: float,
     α_n ∝ A_n ⋯ A_1 α_0 (A_n = diag(e_n) Pᵀ) and backward vectors β_n ∝ A_{n+1}ᵀ ⋯ A_{T−1}ᵀ 1
     are prefix products (:func:`_prefix`): no Python loop over the samples.  With ``compiled``
     (the default) and a working C compiler the same recursions run in C (``csrc/label_hmm.c``,
-    the scaled forward and backward passes: about 3 ns a sample against the prefix products'
-    ~100), equal to this numpy reference to rounding; ``compiled=False`` is the reference.
+    the scaled forward and backward passes: about 25 ns a sample, the emissions' scaling
+    included, against the prefix products' 300), equal to this numpy reference to rounding; ``compiled=False`` is the reference.
     """
     log_e = np.asarray(log_e, dtype=float)
     t_len = log_e.shape[1]
     if t_len < 2:
         raise SymfallError("the chain's smoothing needs at least 2 samples")
+    lib = _c_library() if compiled else None
+    done = None if lib is None else _forward_backward_c(lib, log_e, p, q)
+    if done is not None:
+        return done
     top = log_e.max(axis=0)
     e = np.maximum(np.exp(log_e - top), 1e-280)  # no label impossible: the products stay > 0
-    lib = _c_library() if compiled else None
-    done = None if lib is None else _forward_backward_c(lib, e, p, q)
-    if done is not None:
-        return done[0], done[1], done[2] + float(top.sum())
     w = q / (p + q)
     trans = np.array([[1 - p, p], [q, 1 - q]])
     a = np.stack([e[0] * trans[0, 0], e[0] * trans[1, 0], e[1] * trans[0, 1], e[1] * trans[1, 1]])

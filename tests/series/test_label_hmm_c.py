@@ -30,10 +30,13 @@ def test_c_equals_the_numpy_reference(t_len, p, q):
     g_c, x_c, l_c = forward_backward(log_e, p, q)
     g_n, x_n, l_n = forward_backward(log_e, p, q, compiled=False)
     # both are the same recursions in doubles; the numpy one multiplies in another order (prefix
-    # products): γ agrees to a few ulps per 1e5 steps, ℓ (a sum of 2e5 logs) to 1e-13 relative
+    # products): γ agrees to a few ulps per 1e5 steps.  ℓ is a sum of T per-sample maxima and T
+    # logs, added in another order on each side: its rounding is about √T ulps of the sum of
+    # the terms' sizes (a random walk of T roundings), four times that allowed
     np.testing.assert_allclose(g_c, g_n, rtol=0, atol=1e-13)
     np.testing.assert_allclose(x_c, x_n, rtol=1e-11, atol=1e-12)
-    assert l_c == pytest.approx(l_n, rel=1e-13, abs=1e-9)
+    size = float(np.abs(log_e.max(axis=0)).sum()) + abs(l_n)
+    assert abs(l_c - l_n) <= 4 * np.sqrt(t_len) * np.finfo(float).eps * size
     assert x_c.sum() == pytest.approx(t_len - 1, rel=1e-12)
 
 

@@ -1,9 +1,9 @@
 /* The two-state chain's forward-backward (symfall.series.label_hmm.forward_backward) in C.
  *
- * One trajectory of T samples; e0[n], e1[n] > 0 are the emission densities of sample n under
- * the low (0) and high (1) label, each scaled by a common factor per sample (the caller's
- * exp(log_e - max)); p = P(low -> high), q = P(high -> low), the first label from the
- * stationary law w = q / (p + q).
+ * One trajectory of T samples; l0[n], l1[n] are the log emission densities of sample n under
+ * the low (0) and high (1) label, scaled per sample to e_n = exp(l_n - max) (floored at 1e-280);
+ * p = P(low -> high), q = P(high -> low), the first label from the stationary law
+ * w = q / (p + q).
  *
  * Scaled recursions (Rabiner 1989, section V.A), the vectors known up to a factor:
  *   forward   a_0 ~ (w e0_0, (1 - w) e1_0),  a_n ~ e_n * (P^T a_{n-1}),  log-likelihood =
@@ -17,8 +17,8 @@
 #include <math.h>
 #include <stdint.h>
 
-int symfall_forward_backward(int64_t T, const double *e0, const double *e1, double p, double q,
-                             double *gamma0, double *gamma1, double *xi, double *loglik)
+static int forward_backward(int64_t T, const double *e0, const double *e1, double p, double q,
+                            double *gamma0, double *gamma1, double *xi, double *loglik)
 {
     const double stay0 = 1.0 - p, stay1 = 1.0 - q, w = q / (p + q);
     double a0 = w * e0[0], a1 = (1.0 - w) * e1[0], c = a0 + a1, ll = 0.0, r;
@@ -85,4 +85,29 @@ int symfall_forward_backward(int64_t T, const double *e0, const double *e1, doub
     xi[0] = s00; xi[1] = s01; xi[2] = s10; xi[3] = s11;
     *loglik = ll;
     return 0;
+}
+
+/* From the log emissions l0[n], l1[n]: e_n = max(exp(l_n - max(l0[n], l1[n])), 1e-280) into the
+ * scratch e0, e1 (as the numpy reference scales them: no label impossible), then the recursions;
+ * the log-likelihood includes the sum of the per-sample maxima. */
+int symfall_forward_backward(int64_t T, const double *l0, const double *l1, double p, double q,
+                             double *e0, double *e1, double *gamma0, double *gamma1, double *xi,
+                             double *loglik)
+{
+    double top_sum = 0.0, carry = 0.0;  /* Neumaier's compensated sum of the maxima */
+    int64_t n;
+    int status;
+    for (n = 0; n < T; ++n) {
+        const double top = l0[n] > l1[n] ? l0[n] : l1[n];
+        const double x0 = exp(l0[n] - top), x1 = exp(l1[n] - top);
+        const double t = top_sum + top;
+        if (!isfinite(top)) return 1;
+        e0[n] = x0 > 1e-280 ? x0 : 1e-280;
+        e1[n] = x1 > 1e-280 ? x1 : 1e-280;
+        carry += fabs(top_sum) >= fabs(top) ? (top_sum - t) + top : (top - t) + top_sum;
+        top_sum = t;
+    }
+    status = forward_backward(T, e0, e1, p, q, gamma0, gamma1, xi, loglik);
+    if (status == 0) *loglik += top_sum + carry;
+    return status;
 }
