@@ -206,8 +206,7 @@ def _write(folder: CampaignFolder, run: Run, record: dict, one_line) -> dict:
 
 def _lost(run: Run, result, one_line) -> dict:
     """The record of a run whose task did not come back (KilledWorker, a lost future, …)."""
+    from ..sweep.rows import task_error
     from .task import failed_record
 
-    exc = result if isinstance(result, BaseException) else \
-        RuntimeError(f"unexpected result {type(result).__name__}")
-    return failed_record(run, one_line(exc))
+    return failed_record(run, one_line(task_error(result)))

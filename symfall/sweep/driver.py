@@ -46,7 +46,7 @@ from typing import Any, Callable, Sequence
 
 from ..checks import integer
 from ..errors import SymfallError
-from .rows import failed_row, one_line
+from .rows import failed_row, one_line, task_error
 from .spec import Sweep, Task, load_spec
 from .store import CsvStore, INSTALL_HINT, Store, open_store
 from ..temporaries import make_temp_dir, remove_temp_dir
@@ -423,9 +423,7 @@ def _bundle_rows(result, bundle: Sequence[Task]) -> list[dict]:
     if isinstance(result, list) and [r.get("key") for r in result] == [t.key for t in bundle]:
         return result
     # the bundle could not run: KilledWorker, a cancelled future, lost data …
-    exc = result if isinstance(result, BaseException) else \
-        RuntimeError(f"unexpected result {type(result).__name__}")
-    return [failed_row(t, one_line(exc)) for t in bundle]
+    return [failed_row(t, one_line(task_error(result))) for t in bundle]
 
 
 def _drive(client, pending: Sequence[Task], store: Store, chunk: int, nthreads: int, stream,

@@ -15,8 +15,8 @@ from typing import Any, Iterable, Mapping
 from ..errors import SymfallError
 from .values import MAX_LAG
 
-__all__ = ["COLUMNS", "COLUMN_NAMES", "clean_row", "dedupe", "one_line", "now", "failed_row",
-           "ok_row"]
+__all__ = ["COLUMNS", "COLUMN_NAMES", "clean_row", "dedupe", "one_line", "task_error", "now",
+           "failed_row", "ok_row"]
 
 #: The columns of a results row, in order, with their type (str, float, int, bool); every
 #: column may be empty (null).  Units: velocities in the model's unit, ω² per step², λ per
@@ -94,6 +94,19 @@ def one_line(exc: BaseException) -> str:
     if isinstance(exc, SymfallError):
         return text or type(exc).__name__
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def task_error(result) -> BaseException:
+    """Why a task's ``result`` (as Dask's ``as_completed(with_results=True,
+    raise_errors=False)`` yields it) is not the task's return value: an erred task comes back as
+    the triple (type, exception, traceback), a cancelled one as the CancelledError; the
+    exception itself (KilledWorker when its workers died, the task's own error), or a
+    RuntimeError naming what came back instead."""
+    if isinstance(result, BaseException):
+        return result
+    if isinstance(result, tuple) and len(result) == 3 and isinstance(result[1], BaseException):
+        return result[1]
+    return RuntimeError(f"unexpected result {type(result).__name__}")
 
 
 def now() -> str:
