@@ -6,11 +6,10 @@ the triple (type, exception, traceback); a lost run's row once said "unexpected 
 
 from __future__ import annotations
 
+import distributed
 import pytest
 
 from symfall.sweep.rows import one_line, task_error
-
-distributed = pytest.importorskip("distributed")
 
 
 def _boom(x):
