@@ -33,7 +33,12 @@ MAX_STEPS = 200_000
 
 def chain_path(n: int, p: float, q: float, rng: np.random.Generator) -> np.ndarray:
     """n labels (True: high) of the chain P(low → high) = p, P(high → low) = q from its
-    stationary law: alternating geometric dwell times of means 1/p (low) and 1/q (high)."""
+    stationary law: alternating geometric dwell times of means 1/p (low) and 1/q (high).
+
+    A dwell time is cut at n before the labels are spelled out: the path ends at n anyway, so
+    the labels are the same, but a rate near 0 (p = 1e-9: dwell times of 10⁹ steps) no longer
+    spells out gigabytes of labels to keep n of them (a campaign run of 2000 samples peaked at
+    11 GB and killed its Dask workers)."""
     if not (0 < p <= 1 and 0 < q <= 1):
         raise SymfallError(f"the chain needs 0 < p, q <= 1, got p = {p:g}, q = {q:g}")
     high = bool(rng.random() >= q / (p + q))
@@ -41,7 +46,8 @@ def chain_path(n: int, p: float, q: float, rng: np.random.Generator) -> np.ndarr
     while done < n:
         cycles = int(n / (1 / p + 1 / q)) + 8
         low_d, high_d = rng.geometric(p, cycles), rng.geometric(q, cycles)
-        pairs = np.column_stack([high_d, low_d] if high else [low_d, high_d]).ravel()
+        pairs = np.minimum(np.column_stack([high_d, low_d] if high else [low_d, high_d]).ravel(),
+                           n)
         pieces.append(np.repeat(np.tile([high, not high], cycles), pairs))
         done += int(pairs.sum())
     return np.concatenate(pieces)[:n]
