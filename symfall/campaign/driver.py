@@ -66,14 +66,18 @@ def pending_runs(campaign: CampaignSpec, records: dict) -> list[Run]:
     symfall of other columns (:func:`stale_runs`)."""
     return [r for r in campaign.runs
             if records.get(r.key) is None or records[r.key]["row"].get("status") == "failed"
-            or records[r.key].get("columns") != COLUMNS_DIGEST]
+            or _stale(records[r.key])]
 
 
 def stale_runs(campaign: CampaignSpec, records: dict) -> list[Run]:
     """The runs whose record a symfall of other columns wrote (no digest, or another one):
     they are run again, their records replaced, so that the table's rows have one meaning."""
-    return [r for r in campaign.runs if records.get(r.key) is not None
-            and records[r.key].get("columns") != COLUMNS_DIGEST]
+    return [r for r in campaign.runs if records.get(r.key) is not None and _stale(records[r.key])]
+
+
+def _stale(record: dict) -> bool:
+    """A record written by a symfall of other columns (no digest of them, or another one)."""
+    return record.get("columns") != COLUMNS_DIGEST
 
 
 def _check_options(client, scheduler, workers):

@@ -319,8 +319,9 @@ def forward_backward(log_e: np.ndarray, p: float, q: float,
     α_n ∝ A_n ⋯ A_1 α_0 (A_n = diag(e_n) Pᵀ) and backward vectors β_n ∝ A_{n+1}ᵀ ⋯ A_{T−1}ᵀ 1
     are prefix products (:func:`_prefix`): no Python loop over the samples.  With ``compiled``
     (the default) and a working C compiler the same recursions run in C (``csrc/label_hmm.c``,
-    the scaled forward and backward passes: about 25 ns a sample, the emissions' scaling
-    included, against the prefix products' 300), equal to this numpy reference to rounding; ``compiled=False`` is the reference.
+    the scaled forward and backward passes: about 35 ns a sample, the emissions' scaling
+    included, against the prefix products' 300), equal to this numpy reference to rounding;
+    ``compiled=False`` is the reference.
     """
     log_e = np.asarray(log_e, dtype=float)
     t_len = log_e.shape[1]
