@@ -76,6 +76,8 @@ def main(argv=None) -> int:
         status = symfall_main(["fit", path, "-o", str(Path(tmp, "model.json")), "-q", *extra])
         prof.disable()
         wall = time.perf_counter() - started
+    if status != 0:  # symfall said why on stderr (one line); a profile of a refusal is no figure
+        return status
     stats = pstats.Stats(prof).stats
     print(f"symfall fit {path if args.file else f'<{args.n} samples>'} {' '.join(extra)}: "
           f"status {status}, {wall:.2f} s under the profiler")
