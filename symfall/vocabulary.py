@@ -34,6 +34,16 @@ FAMILIES: tuple[str, ...] = ("uniform", "wigner", "triangular")
 #: explicit-duration (semi-Markov) chain; the last two are beyond the paper (docs/paper.md §7).
 DRIVES: tuple[str, ...] = ("iid", "markov", "semi-markov")
 
+#: The drives a model can be matched with (``symfall match --drive``, ``SoftLasso.matched``):
+#: the simulator's :data:`DRIVES` and "memory", the two-state chain whose persistence κ and
+#: persistent share r are the likelihood's drive memory, written as a "markov" mixture
+#: (:mod:`symfall.mixtures.memory_drive`, docs/paper.md §10).
+MATCH_DRIVES: tuple[str, ...] = DRIVES + ("memory",)
+
+#: The report's figures are numbered 1 … REPORT_FIGURES (docs/report.md; Figure 14, the
+#: out-of-sample comparison of §8, is the last).
+REPORT_FIGURES: int = 14
+
 #: The soft-Lasso discretisations: as printed (2ω² in the soft-Lasso term), or consistent with
 #: the plain second difference (ω²); docs/paper.md §3.
 DISCRETISATIONS: tuple[str, ...] = ("paper", "consistent")

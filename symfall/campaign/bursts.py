@@ -15,7 +15,7 @@ variance within Monte Carlo error, :mod:`symfall.report.burst_targets`).  These 
 same series the bursts are counted on).  Beside them, the report's out-of-sample checks
 (section 8, :func:`symfall.report.validation.validation_numbers`): the models fitted on the
 first half of each trajectory predict the second half, ``burst_runs`` simulated series each
-(the columns ``oos_*``: the held-out data's value, each model's (iid, markov, semi_markov) mean
+(the columns ``oos_*``: the held-out data's value, each model's (iid, markov, semi_markov, memory) mean
 prediction or distance from the data, and which model is the closest beyond twice the Monte
 Carlo errors, ``tie`` otherwise).
 
@@ -94,7 +94,7 @@ def validation_columns(series, model, run: Run) -> dict[str, Any]:
         r = rows.get(statistic) or {}
         if not distance:
             out[f"oos_{stem}_data"] = r.get("data")
-        for who in ("iid", "markov", "semi-markov"):  # the column semi_markov
+        for who in ("iid", "markov", "semi-markov", "memory"):  # the column semi_markov
             out[f"oos_{stem}_{who.replace('-', '_')}"] = (r.get(who) or {}).get("mean")
         out[f"oos_{stem}_closer"] = r.get("closer")
     return out

@@ -67,8 +67,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("burst_error", "str"),
     *((f"oos_{stem}_{who}", "str" if who == "closer" else "float")
       for _, stem, distance in VALIDATION_STATISTICS
-      for who in (("iid", "markov", "semi_markov", "closer") if distance
-                  else ("data", "iid", "markov", "semi_markov", "closer"))),
+      for who in (("iid", "markov", "semi_markov", "memory", "closer") if distance
+                  else ("data", "iid", "markov", "semi_markov", "memory", "closer"))),
     ("oos_error", "str"),
     ("warnings", "str"), ("wall_s", "float"), ("worker", "str"), ("finished_at", "str"),
     ("symfall_version", "str"),

@@ -7,7 +7,7 @@
 does (the same options and defaults: the paper's four terms, E ζ = 0, the tracking noise
 estimated), derives the parameters, builds the six superpositions of Examples 1 and 2 with their
 ε, simulates them with the generated-C backend, and writes ``DIR/report.md``, ``DIR/report.html``,
-``DIR/report.json``, Figures 1–13 in ``DIR/figures/`` and the model files in ``--models``
+``DIR/report.json``, Figures 1–14 in ``DIR/figures/`` and the model files in ``--models``
 (default ``DIR/models``; with ``--codegen`` also their simulator as C, one kernel for all, in
 ``models/c/``).  Default data: the shipped synthetic benchmark series, whose parts are
 compared with the paper's and whose rule of thumb is the paper's (supports [1, 4] and [7, 9]);
@@ -35,7 +35,7 @@ def register(subparsers) -> None:
     from .fit import add_fit_arguments
 
     p = subparsers.add_parser(
-        "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-13",
+        "report", help="the main job: fit, ε, six superpositions, simulations, Figures 1-14",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--data", metavar="CSV",
@@ -48,9 +48,10 @@ def register(subparsers) -> None:
                         "unit (default: the paper's [1, 4] and [7, 9] for the shipped benchmark, "
                         "else each part's central 95 %% of the data, rounded)")
     p.add_argument("--figures", metavar="LIST", default=None, type=_figure_list,
-                   help="the figures to draw, e.g. 1,2,12 (default all thirteen; the pattern "
+                   help="the figures to draw, e.g. 1,2,12 (default all fourteen; the pattern "
                         "statistics and what the numbers say come with Figure 12, the "
-                        "persistent bursts with Figure 13)")
+                        "persistent bursts with Figure 13, the out-of-sample comparison with "
+                        "Figure 14)")
     p.add_argument("-o", "--output", metavar="DIR", default="symfall-report",
                    help="report folder (default ./symfall-report); an existing one is replaced as a "
                         "whole only if it is empty or a previous symfall output, unchanged (its "
@@ -76,14 +77,16 @@ def register(subparsers) -> None:
 
 
 def _figure_list(text: str) -> set[int]:
-    """``--figures 1,2,12``: figure numbers from 1 to 13."""
+    """``--figures 1,2,12``: figure numbers from 1 to :data:`~symfall.vocabulary.REPORT_FIGURES`."""
+    from ..vocabulary import REPORT_FIGURES
+
     try:
         want = {int(x) for x in text.split(",") if x.strip()}
     except ValueError:
         want = set()
-    if not want or not want <= set(range(1, 14)):
-        raise argparse.ArgumentTypeError(f"must be figure numbers from 1 to 13, comma-separated, "
-                                         f"got {text!r}")
+    if not want or not want <= set(range(1, REPORT_FIGURES + 1)):
+        raise argparse.ArgumentTypeError(f"must be figure numbers from 1 to {REPORT_FIGURES}, "
+                                         f"comma-separated, got {text!r}")
     return want
 
 

@@ -37,7 +37,7 @@ from .families import FAMILY_CLASSES, Triangular
 from .superposition import Superposition
 from ..checks import is_finite_number
 from ..errors import InadmissibleError, SymfallError
-from ..vocabulary import EXAMPLE1_SUPPORTS, PAPER_WEIGHT
+from ..vocabulary import EXAMPLE1_SUPPORTS, MATCH_DRIVES, PAPER_WEIGHT
 
 __all__ = [
     "match_moments",
@@ -368,12 +368,16 @@ def build_superposition(family: str, source: str, parts: Mapping[str, Any] | Non
 def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:
     """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``; for
     "semi-markov" the fit's dwell laws ``parts.dwell`` (``symfall fit --chain semi-markov``)."""
-    if noise not in ("iid", "markov", "semi-markov"):
-        raise SymfallError(f"unknown noise {noise!r} (iid, markov or semi-markov)")
+    if noise not in MATCH_DRIVES:
+        raise SymfallError(f"unknown drive {noise!r} ({', '.join(MATCH_DRIVES)})")
     if noise != "markov" and kappa is not None:
         raise SymfallError("a chain persistence κ applies to --drive markov only")
     if noise == "iid":
         return None
+    if noise == "memory":
+        from .memory_drive import memory_chain
+
+        return memory_chain(model, where)
     if noise == "semi-markov":
         dwell = model.parts.get("dwell")
         if not isinstance(dwell, Mapping) or "gaps" not in dwell or "bursts" not in dwell:
@@ -408,7 +412,10 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     the model's discretisation (or ``discretisation``).  ``noise="markov"``: the regime-switching
     noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (the same function);
     ``noise="semi-markov"``: the explicit-duration chain of the fit's ``parts.dwell``, the
-    weight (unless given) its stationary share of the low part.
+    weight (unless given) its stationary share of the low part.  ``noise="memory"``: the
+    two-state chain of the likelihood's drive memory (κ and the persistent share r fitted with
+    the recursion and the tracking noise; :mod:`symfall.mixtures.memory_drive`), its parts the
+    drive's regimes (written as a "markov" mixture).
 
     Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
     :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
@@ -431,7 +438,17 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
         from .semi_markov import stationary_share
 
         weight = stationary_share(chain["gaps"], chain["bursts"])
-    mix = build_superposition(family, source, model.parts, supports, modes, midpoints, weight)
+    parts = model.parts
+    if noise == "memory":
+        if source != "moment-matched":
+            raise SymfallError("the drive memory's regimes are moment matched: no supports")
+        if weight is not None:
+            raise SymfallError("the drive memory's regimes keep the split's weight (their means "
+                               "are placed for it): no weight")
+        from .memory_drive import memory_parts
+
+        parts = memory_parts(model, where)
+    mix = build_superposition(family, source, parts, supports, modes, midpoints, weight)
     discretisation = discretisation or model.discretisation
     if held and discretisation != model.discretisation:
         raise SymfallError(f"{where}'s epsilon was fitted for the {model.discretisation} "

@@ -32,7 +32,7 @@ from ..inputs import command_inputs, note_input
 from ..learning.options import FitOptions, READING_OPTIONS, split_options
 from ..model import SCHEMA, Model, save_model
 from ..series.frames import series_for_fit
-from ..vocabulary import DRIVES
+from ..vocabulary import MATCH_DRIVES
 
 __all__ = ["SoftLasso", "NotFittedError", "FITTED_ATTRIBUTES", "SUPERPOSITIONS", "fit"]
 
@@ -271,7 +271,9 @@ class SoftLasso:
         the two-state chain of persistence κ (dimensionless; default the fit's
         ``parts_["chain"]["kappa"]``, estimated from the data), ε from the generalised ε
         equation; ``"semi-markov"``: the explicit-duration chain of the fit's dwell laws
-        ``parts_["dwell"]`` (the weight its stationary share); ``"iid"`` (default) is the paper's
+        ``parts_["dwell"]`` (the weight its stationary share); ``"memory"``: the two-state
+        chain of the likelihood's drive memory (κ and r fitted with the recursion and the
+        tracking noise, :mod:`symfall.mixtures.memory_drive`); ``"iid"`` (default) is the paper's
         model (``kappa`` is the two-state chain's only).  ``noise=``, the keyword's old name,
         still works and warns (one release)."""
         from ..mixtures.matching import mixture_for_model
@@ -283,8 +285,9 @@ class SoftLasso:
                                f"{', '.join(SUPERPOSITIONS)}")
         if superposition == "rule-of-thumb" and supports is None:
             supports = (tuple(self.parts_["range1"]), tuple(self.parts_["range2"]))
-        if drive not in DRIVES:
-            raise SymfallError(f"unknown drive {drive!r}; choose iid, markov or semi-markov")
+        if drive not in MATCH_DRIVES:
+            raise SymfallError(f"unknown drive {drive!r}; choose one of "
+                               f"{', '.join(MATCH_DRIVES)}")
         if drive != "markov" and kappa is not None:
             raise SymfallError("kappa is the regime-switching drive's: give drive=\"markov\"")
         key = (family, superposition, None if supports is None else

@@ -234,17 +234,26 @@ def validation_job(series, fit_model, seed: int, runs: int) -> dict:
 
 
 def public_numbers(bursts: Mapping | None) -> dict | None:
-    """The section's numbers for report.json (Figure 13's stretches left out)."""
+    """The section's numbers for report.json (Figures 13's and 14's stretches left out)."""
     if bursts is None:
         return None
-    return {k: v for k, v in bursts.items() if k != "stretch"}
+    out = {k: v for k, v in bursts.items() if k != "stretch"}
+    if isinstance(out.get("validation"), Mapping):
+        out["validation"] = {k: v for k, v in out["validation"].items() if k != "stretch"}
+    return out
 
 
 def burst_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int,
-               stats_steps: int, stats_runs: int, skipped: dict) -> str | None:
-    """Add the section's job (key ``"bursts"``) and Figure 13's, which waits for it; returns the
-    job's key, or None with ``skipped["13"]`` the reason when the section cannot be made."""
+               stats_steps: int, stats_runs: int, skipped: dict,
+               want: set[int] = frozenset({13, 14})) -> str | None:
+    """Add the section's jobs (keys ``"bursts"`` and ``"validation"``) and those of Figures 13
+    and 14 among ``want``, which wait for them; returns the section's key, or None when neither
+    figure is wanted or, with ``skipped["13"]`` (and ``["14"]``) the reason, when the section
+    cannot be made."""
+    if not want & {13, 14}:
+        return None
     from .burst_figure import figure_bursts
+    from .validation_figure import figure_validation
     from .figures import velocity_unit
     from .rendering import Job
     from .settings import SUPERPOSITIONS
@@ -252,7 +261,8 @@ def burst_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int
     try:
         name, iid, markov = burst_models(fit_model, models)
     except SymfallError as exc:
-        skipped["13"] = f"no regime-switching model: {exc}"
+        for key in sorted(want & {13, 14}):
+            skipped[str(key)] = f"no regime-switching model: {exc}"
         return None
     index = [s[0] for s in SUPERPOSITIONS].index(name)
     from ..patterns.bursts import reading_noise
@@ -263,6 +273,10 @@ def burst_jobs(jobs: list, figure, series, fit_model, models: Mapping, seed: int
                                               stats_steps, stats_runs, "c", fit_model.parts,
                                               noise)))
     jobs.append(Job("validation", validation_job, (series, fit_model, seed, stats_runs)))
-    figure(13, "fig13-bursts.png", figure_bursts,
-           lambda r: (r["bursts"], velocity_unit(fit_model)), needs=("bursts",))
+    if 13 in want:
+        figure(13, "fig13-bursts.png", figure_bursts,
+               lambda r: (r["bursts"], velocity_unit(fit_model)), needs=("bursts",))
+    if 14 in want:
+        figure(14, "fig14-out-of-sample.png", figure_validation,
+               lambda r: (r["validation"], velocity_unit(fit_model)), needs=("validation",))
     return "bursts"

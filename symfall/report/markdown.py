@@ -39,6 +39,9 @@ _FIGURE_TITLES = {
     "12": "Pattern statistics of every simulation beside the data's (not in the paper)",
     "13": "Persistent bursts: the data, the iid and the regime-switching simulations on one "
           "time axis, and their autocorrelations to lag 50 (beyond the paper)",
+    "14": "Out of sample, in observation space: the held-out data and every model's simulation "
+          "read as the data were on one time axis, their autocorrelations with the data's "
+          "band, and their bursts with the data's band (beyond the paper)",
 }
 
 

@@ -2,7 +2,7 @@ r"""``symfall report``: the whole method on one series, as figures, tables and m
 
 :func:`run_report` runs five stages (read the series and fit it as ``symfall fit`` does, with
 its 95 % intervals, the uncorrected fit beside it: :mod:`symfall.report.fitting`; the six
-superpositions with their ε; the model files; Figures 1–13 with the pattern statistics, the
+superpositions with their ε; the model files; Figures 1–14 with the pattern statistics, the
 out-of-sample validation of section 8 and the self-consistency refit, as jobs of one pool;
 ``report.md``, ``report.html`` and ``report.json``) and writes everything
 through a staging folder, so an error leaves no half-written report.  Every random draw comes
@@ -76,8 +76,8 @@ def run_report(data: str | os.PathLike | None = None, out_dir: str | os.PathLike
         Example 1's supports in the data's velocity unit (``--supports``); default the paper's
         [1, 4] and [7, 9] for the shipped benchmark, else read off the data's two parts.
     figures : set of int, optional; codegen : bool
-        The figures to draw (default all thirteen; the pattern statistics come with Figure 12,
-        the section "Persistent bursts" with Figure 13); ``codegen``: the superpositions'
+        The figures to draw (default all fourteen; the pattern statistics come with Figure 12,
+        the section "Persistent bursts" with Figure 13 or 14); ``codegen``: the superpositions
         simulator as C in ``models_dir/c/`` (one kernel, :func:`symfall.simulation.export.export_models`).
 
     Returns the ``report.json`` content.  Raises :class:`SymfallError` for bad input and
@@ -110,12 +110,16 @@ def _say_done(fitted: FittedSeries, out_dir, result: Mapping) -> None:
 
 
 def _wanted(figures) -> set[int]:
-    """The figure numbers to draw (all thirteen by default); refused outside 1–13."""
+    """The figure numbers to draw (all by default); refused outside 1 …
+    :data:`~symfall.vocabulary.REPORT_FIGURES`."""
+    from ..vocabulary import REPORT_FIGURES
+
     if figures is None:
-        return set(range(1, 14))
+        return set(range(1, REPORT_FIGURES + 1))
     want = {int(k) for k in figures}
-    if not want or not want <= set(range(1, 14)):
-        raise SymfallError(f"figures must be numbers from 1 to 13, got {sorted(figures)}")
+    if not want or not want <= set(range(1, REPORT_FIGURES + 1)):
+        raise SymfallError(f"figures must be numbers from 1 to {REPORT_FIGURES}, "
+                           f"got {sorted(figures)}")
     return want
 
 
@@ -189,7 +193,10 @@ def _figures_and_statistics(step: Progress, fitted: FittedSeries, built: Superpo
     and the self-consistency refit, as :func:`draw_figures` returns them, the figures not wanted
     listed as not requested (in worker processes, :mod:`symfall.report.rendering`; on a
     terminal "figure k of n")."""
-    which = "Figures 1–13" if len(want) == 13 else "Figures " + ", ".join(map(str, sorted(want)))
+    from ..vocabulary import REPORT_FIGURES
+
+    which = (f"Figures 1–{REPORT_FIGURES}" if len(want) == REPORT_FIGURES
+             else "Figures " + ", ".join(map(str, sorted(want))))
     with step(f"{which}, the pattern statistics ({settings.stats_runs} runs × "
               f"{settings.stats_steps} steps per superposition) and the self-consistency "
               "refit") as stage:
@@ -200,7 +207,7 @@ def _figures_and_statistics(step: Progress, fitted: FittedSeries, built: Superpo
             refit=refit_job(built.models, fitted.series.n, settings.seed),
             on_figure=lambda k, n: stage.note(f"figure {k} of {n}"))
     skipped = {**drawn.skipped, **{str(k): "not requested with --figures"
-                                   for k in sorted(set(range(1, 14)) - want)}}
+                                   for k in sorted(_wanted(None) - want)}}
     return dataclasses.replace(drawn, skipped=skipped)
 
 
@@ -293,7 +300,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
                  stats_steps: int = 100_000, stats_runs: int = 8,
                  failed: Mapping[str, str] | None = None, derivatives=None,
                  workers: int | None = None, on_figure=None, refit=None) -> Drawn:
-    """Draw Figures 1–13 (:mod:`symfall.report.figures`) into ``figdir`` as PNG files.
+    """Draw Figures 1–14 (:mod:`symfall.report.figures`) into ``figdir`` as PNG files.
 
     ``fit_model`` is the fit (no mixture needed), ``models`` maps the :data:`SUPERPOSITIONS`
     names (``rot-wigner`` … ``mm-triangular``) to models with their mixture; ``which`` limits
@@ -307,7 +314,7 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
 
     Returns a :class:`~symfall.report.stages.Drawn`: the figure files by number, the skipped
     figures with the reason, the data's and the superpositions' statistics (empty unless
-    Figure 12 is drawn), with Figure 13 the section "Persistent bursts"'s numbers
+    Figure 12 is drawn), with Figure 13 or 14 the section "Persistent bursts"'s numbers
     (:func:`symfall.report.bursts.burst_numbers`) and section 8's validation, and the refit's
     result.
     """
@@ -317,14 +324,14 @@ def draw_figures(series, fit_model, models: Mapping, figdir: str | os.PathLike,
     skipped: dict[str, str] = {}
     jobs: list = [] if refit is None else [refit]  # another job of the pool, first
 
-    want = set(range(1, 14)) if which is None else set(which)
+    want = _wanted(None) if which is None else set(which)
     figure = _figure_jobs(jobs, Path(figdir))
     stats_keys = []
     if 12 in want:  # the longest jobs first (Figure 12's skip, if any, recorded last)
         stats_keys = _statistics_jobs(jobs, figure, series, fit_model, models, seed,
                                       stats_steps, stats_runs)
-    if 13 in want:
-        burst_jobs(jobs, figure, series, fit_model, models, seed, stats_steps, stats_runs, skipped)
+    burst_jobs(jobs, figure, series, fit_model, models, seed, stats_steps, stats_runs, skipped,
+               want)  # Figures 13 and 14, when wanted
     _data_figures(figure, want, skipped, series, fit_model, models, seed, derivatives)
     _simulation_figures(figure, want, skipped, models, seed, dict(failed or {}))
     if 12 in want and len(stats_keys) < 2:

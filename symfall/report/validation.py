@@ -6,13 +6,16 @@ alone: the fit (:func:`symfall.learning.estimator.estimate`, the report's fit op
 intervals; ``chain="semi-markov"``, so that it records the parts' dwell laws too), its split
 (the threshold of every statistic below), its regimes' chain, its dwell laws, the section's
 superposition (:data:`symfall.report.settings.BURST_FAMILIES`, moment matched), its ε for the iid
-noise, for the regime-switching noise and for the semi-Markov noise (the explicit-duration chain
+noise, for the regime-switching noise, for the semi-Markov noise (the explicit-duration chain
 of the training part's dwell laws, :mod:`symfall.mixtures.semi_markov`; its weight the chain's
-stationary share; left out, with the reason, when a part has too few sojourns).  Each model then
+stationary share; left out, with the reason, when a part has too few sojourns) and for the drive
+memory's regimes (the two-state chain whose κ and persistent share r the training part's
+likelihood fitted, :mod:`symfall.mixtures.memory_drive`; left out, with the reason, when its
+drive has no memory).  Each model then
 predicts the held-out part: ``runs`` simulated series, each with the held-out trajectories'
 lengths (random initial values, 1000 burn-in steps dropped; the report's stream ``validation``
 (k, i) (:data:`symfall.report.settings.STREAMS`) for model k = 0 (iid), 1 (regime-switching),
-2 (semi-Markov) and series i).
+2 (semi-Markov), 3 (the drive memory's regimes) and series i).
 
 The statistics, of the held-out data and of each simulated series read as the data were (the
 training fit's tracking noise added, :func:`symfall.patterns.bursts.observe`, the report's stream
@@ -28,6 +31,11 @@ the model).  A distribution's prediction is the model's durations (gaps) pooled 
 its distance to the held-out one is the Wasserstein-1 [steps] and the Kolmogorov–Smirnov
 distance, with a jackknife Monte Carlo error over the series.  The acf is scored by the rms
 difference from the data's over lags 1–50 and over lags 20–50, the same way.
+
+The held-out data's own bands (:func:`data_bands`, Figure 14): each statistic ± 1.96 of its
+delete-one-batch jackknife standard error over :data:`BAND_BATCHES` contiguous batches of the
+held-out part.  Figure 14's stretch: the first :data:`STRETCH_STEPS` held-out samples and each
+model's first simulated series, read as the data were (left out of report.json).
 
 A row's verdict (``closer``) names the model closest to the data when it is closer than each
 other model by more than twice their Monte Carlo errors combined, else ``"tie"`` (``tied``: the
@@ -50,7 +58,7 @@ from .settings import BURST_FAMILIES, stream
 
 from ..errors import SymfallError
 
-__all__ = ["TRAIN_SHARE", "MAX_LAG", "split_series", "series_statistics",
+__all__ = ["TRAIN_SHARE", "MAX_LAG", "split_series", "series_statistics", "data_bands",
            "validation_numbers"]
 
 #: The share of each trajectory the models are fitted on (its first part).
@@ -58,8 +66,12 @@ TRAIN_SHARE = 0.5
 #: The acf's largest lag (steps).
 MAX_LAG = 50
 _BURN_IN = 1000
+#: The contiguous batches of the held-out part whose jackknife makes the data's bands.
+BAND_BATCHES = 8
+#: Figure 14's stretch of the held-out part (steps, at most).
+STRETCH_STEPS = 3000
 _Z = 1.959963984540054
-_MODELS = ("iid", "markov", "semi-markov")
+_MODELS = ("iid", "markov", "semi-markov", "memory")
 
 
 def split_series(series, share: float = TRAIN_SHARE):
@@ -100,6 +112,54 @@ def series_statistics(v, threshold: float, band: float = 0.0,
             "values": np.concatenate(xs) if xs else np.zeros(0)}
 
 
+def _batches(held: list[np.ndarray], count: int) -> list[list[np.ndarray]]:
+    """The held-out trajectories cut into ``count`` contiguous batches of equal length (over
+    their concatenation; a trajectory's pieces stay separate trajectories)."""
+    total = sum(h.size for h in held)
+    edges = np.linspace(0, total, count + 1).round().astype(int)
+    out: list[list[np.ndarray]] = [[] for _ in range(count)]
+    start = 0
+    for h in held:
+        for b in range(count):
+            lo, hi = max(edges[b], start), min(edges[b + 1], start + h.size)
+            if hi > lo:
+                out[b].append(h[lo - start:hi - start])
+        start += h.size
+    return out
+
+
+def data_bands(held: list[np.ndarray], threshold: float, band: float,
+               batches: int = BAND_BATCHES) -> dict:
+    """The held-out statistics' 95 % bands: each statistic ± 1.96 of its delete-one-batch
+    jackknife standard error over ``batches`` contiguous batches of the held-out part (a
+    statistic of a series with memory: the batches keep it, as a block bootstrap's blocks do).
+    Keys ``rate`` and ``duration`` ([lo, hi], per 1000 steps and steps), ``acf_lo`` and
+    ``acf_hi`` (lags 0 … :data:`MAX_LAG`), ``batches``."""
+    pieces = _batches(held, batches)
+    full = series_statistics(held, threshold, band)
+    loo = [series_statistics([x for j, p in enumerate(pieces) if j != i for x in p],
+                             threshold, band) for i in range(batches)]
+    out: dict = {"batches": batches}
+    scale = math.sqrt((batches - 1) / batches)
+    for key in ("rate", "duration"):
+        x = np.asarray([d[key] for d in loo], dtype=float)
+        se = scale * math.sqrt(np.sum((x - x.mean()) ** 2)) if np.all(np.isfinite(x)) \
+            else math.nan
+        out[key] = [full[key] - _Z * se, full[key] + _Z * se] if math.isfinite(se) else None
+    acfs = np.array([d["acf"] for d in loo])
+    se = scale * np.sqrt(np.sum((acfs - acfs.mean(axis=0)) ** 2, axis=0))
+    out["acf_lo"], out["acf_hi"] = (full["acf"] - _Z * se).tolist(), (full["acf"] + _Z * se).tolist()
+    return out
+
+
+def _stretch(held: list[np.ndarray], runs: Mapping[str, list], dt: float) -> dict:
+    """Figure 14's stretch: the first :data:`STRETCH_STEPS` (or fewer) held-out samples of the
+    first trajectory and of each model's first simulated series, read as the data were."""
+    m = min(STRETCH_STEPS, held[0].size)
+    return {"dt": dt, "steps": m, "data": held[0][:m].tolist(),
+            **{k: np.asarray(r[0][0][:m], dtype=float).tolist() for k, r in runs.items()}}
+
+
 def _train_fit(train, full_model):
     """(the training fit's model, where its recursion's ω², λ, c, d come from): the training
     fit's own, or, when that fit is not admissible, the full series' (the split, the parts and
@@ -121,8 +181,9 @@ def _train_fit(train, full_model):
 
 def _train_models(train, full_model):
     """(the training fit, its models with the section's superposition (iid, regime-switching
-    and, unless it cannot be built, semi-Markov), the superposition's name, where the recursion
-    comes from, why the semi-Markov model is missing or None)."""
+    and, unless they cannot be built, semi-Markov and the drive memory's regimes), the
+    superposition's name, where the recursion comes from, why each missing model is missing:
+    {drive: reason})."""
     from ..mixtures.matching import mixture_for_model
     from ..mixtures.superposition import triangular_midpoints
 
@@ -137,12 +198,14 @@ def _train_models(train, full_model):
         except SymfallError as exc:
             last = exc
             continue
-        models, why = {"iid": iid, "markov": markov}, None
-        try:
-            models["semi-markov"] = mixture_for_model(fit, family, noise="semi-markov",
-                                                      where="the training fit", **kw)
-        except SymfallError as exc:
-            why = str(exc)
+        models, why = {"iid": iid, "markov": markov}, {}
+        for drive in ("semi-markov", "memory"):
+            try:
+                models[drive] = mixture_for_model(fit, family, noise=drive,
+                                                  where="the training fit",
+                                                  **(kw if drive == "semi-markov" else {}))
+            except SymfallError as exc:
+                why[drive] = str(exc)
         return fit, models, f"mm-{family}", source, why
     raise SymfallError(f"no model could be built on the training part: {last}")
 
@@ -318,9 +381,9 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
     noise = reading_noise(fit, float(series.dt))
     band = robust_band(noise["velocity_sd"])
     data = series_statistics(held, thr, band)
-    sims = {k: [series_statistics(run, thr, band) for run in
-                _predict(models[k], lengths, i, seed, runs, backend, noise)]
-            for i, k in enumerate(_MODELS) if k in models}
+    predicted = {k: _predict(models[k], lengths, i, seed, runs, backend, noise)
+                 for i, k in enumerate(_MODELS) if k in models}
+    sims = {k: [series_statistics(run, thr, band) for run in r] for k, r in predicted.items()}
     try:  # the recursion's prediction of the held-out part, against AutoReg
         prediction = forecast_numbers(series, fit, TRAIN_SHARE)
     except (SymfallError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
@@ -330,9 +393,17 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
         "held_out_samples": int(sum(lengths)), "runs": int(runs), "superposition": name,
         "threshold": thr, "burst_band": band, "burst_min_dwell": MIN_DWELL,
         "reading_noise": noise, "fit": _fit_record(fit), "recursion_from": source,
-        "kappa": models["markov"].mixture["chain"]["kappa"], "semi_markov_error": why,
+        "kappa": models["markov"].mixture["chain"]["kappa"],
+        "semi_markov_error": why.get("semi-markov"), "memory_error": why.get("memory"),
+        "memory_chain": ({k: models["memory"].mixture["chain"].get(k)
+                          for k in ("kappa", "p", "q", "r", "se", "determined")}
+                         if "memory" in models else None),
         "dwell_laws": _dwell_record(fit), "rows": _rows(data, sims),
         "dwell": _dwell_tables(data, sims), "max_lag": MAX_LAG,
         "acf": {"data": data["acf"].tolist(),
                 **{k: np.mean([s["acf"] for s in r], axis=0).tolist() for k, r in sims.items()}},
+        "acf_sd": {k: np.std([s["acf"] for s in r], axis=0, ddof=1).tolist()
+                   for k, r in sims.items()},
+        "data_bands": data_bands(held, thr, band),
+        "stretch": _stretch(held, predicted, float(series.dt)),
     }

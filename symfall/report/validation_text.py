@@ -1,8 +1,8 @@
 r"""``report.md``'s out-of-sample part of §8, from report.json's ``bursts.validation``.
 
 The numbers are :func:`symfall.report.validation.validation_numbers`'s (how they are made is
-said there): the table of predictions of the held-out part by the iid, the regime-switching and
-the semi-Markov models (the data's value, each model's mean ± its Monte Carlo error, which model
+said there): the table of predictions of the held-out part by the iid, the regime-switching,
+the semi-Markov and the drive-memory models (the data's value, each model's mean ± its Monte Carlo error, which model
 is closest, or the models tied within the Monte Carlo error), the training part's dwell laws and
 their test of the geometric law, the
 dwell-time laws of the held-out data and of each model (mean, coefficient of variation beside a
@@ -17,7 +17,8 @@ from typing import Any, Mapping
 
 __all__ = ["validation_lines", "prediction_lines", "prediction_ratio", "support_sentence"]
 
-_NAMES = {"iid": "iid", "markov": "regime-switching", "semi-markov": "semi-Markov"}
+_NAMES = {"iid": "iid", "markov": "regime-switching", "semi-markov": "semi-Markov",
+          "memory": "drive-memory"}
 
 
 def _g(x: Any, digits: int = 4) -> str:
@@ -85,6 +86,24 @@ def _dwell_law_lines(v: Mapping) -> list[str]:
             "from (the empirical pmf, a geometric tail over the longest tenth): "
             + "; ".join(parts) + f". The geometric law (the regime-switching chain's) is "
             f"{verdict}.", ""]
+
+
+def _memory_lines(v: Mapping) -> list[str]:
+    """The drive memory's regimes: their chain (the training likelihood's κ and r) and the
+    dwell times it implies, or why the model is missing."""
+    ch = v.get("memory_chain")
+    if not ch:
+        if v.get("memory_error"):
+            return [f"The drive-memory model is missing: {v['memory_error']}.", ""]
+        return []
+    return [f"The drive-memory model's regimes are the training part's likelihood's drive "
+            f"memory (fitted with the recursion and the tracking noise): κ = {_g(ch['kappa'])}"
+            + (f" ± {_g(ch['se'], 2)}" if ch.get("se") is not None else "")
+            + f", a persistent share r = {_g(ch['r'], 3)} of σ_η²; its chain dwells "
+            f"{_g(1 / ch['q'] if ch.get('q') else None)} steps in the high part and "
+            f"{_g(1 / ch['p'] if ch.get('p') else None)} in the low one on average (geometric "
+            "laws). Its autocovariance is the likelihood's, so the forecast below is its "
+            "conditional mean's linear part.", ""]
 
 
 def _dwell_table(v: Mapping) -> list[str]:
@@ -160,7 +179,7 @@ def validation_lines(b: Mapping, unit: str) -> list[str]:
     if not v or "rows" not in v:
         why = (v or {}).get("error", "not computed")
         return [f"**Out of sample.** Not computed ({why}).", ""]
-    return [_intro(v, unit), "", *_dwell_law_lines(v), *_rows_table(v), "",
+    return [_intro(v, unit), "", *_dwell_law_lines(v), *_memory_lines(v), *_rows_table(v), "",
             "The dwell-time laws of the held-out part and of each model's predictions (a "
             "geometric law, the two-state chain's, has CV √(1 − 1/mean)):", "",
             *_dwell_table(v), "", "The acf of the held-out part and of each model's "

@@ -42,6 +42,10 @@ def _rmse_ratio(who, steps):
     return get
 
 
+def _memory(key):
+    return lambda r: r["bursts"]["validation"]["memory_chain"][key]
+
+
 _RATE, _DURATION = "bursts per 1000 steps", "mean burst duration [steps]"
 _W1, _ACF = "velocity distribution W1 / sd", "acf rms difference, lags 1–50"
 _N = r"(−?\d+(?:\.\d+)?)"
@@ -89,6 +93,14 @@ CLAIMS = [
     (rf"data's, {_N} of their sd", _row(_W1, "semi-markov")),
     (rf"of their sd against {_N} and", _row(_W1, "markov")),
     (rf"of their sd against [\d.]+ and {_N};", _row(_W1, "iid")),
+    (rf"κ = {_N} ± [\d.]+ and persistent share", _memory("kappa")),
+    (rf"κ = [\d.]+ ± {_N} and persistent share", _memory("se")),
+    (rf"persistent share r = {_N} are fitted", _memory("r")),
+    (rf"held-out acf \(rms difference {_N} ±", _row(_ACF, "memory")),
+    (rf"held-out acf \(rms difference [\d.]+ ± {_N},", _row(_ACF, "memory", "mc_error")),
+    (rf"velocity distribution \({_N} ± [\d.]+ of the sd", _row(_W1, "memory")),
+    (rf"misses the bursts: {_N} ± [\d.]+ per 1000", _row(_RATE, "memory")),
+    (rf"per 1000 steps lasting {_N} ± [\d.]+\. About", _row(_DURATION, "memory")),
     (rf"AIC: {_N} and [\d.]+ times AutoReg's", _rmse_ratio("model", "1")),
     (rf"AIC: [\d.]+ and {_N} times AutoReg's", _rmse_ratio("model", "10")),
     (rf"last value is {_N} and", _rmse_ratio("last", "1")),
@@ -121,4 +133,6 @@ def test_each_number_the_page_quotes_is_the_reports(pattern, value):
 def test_the_rows_the_semi_markov_model_is_closest_on_are_the_reports():
     rows = REPORT["bursts"]["validation"]["rows"]
     wins = sum(r["closer"] == "semi-markov" for r in rows)
-    assert f"closest of the three on {wins} of the {len(rows)} rows" in re.sub(r"\s+", " ", PAGE)
+    assert f"closest of the four on {wins} of the {len(rows)} rows" in re.sub(r"\s+", " ", PAGE)
+    best = [r["statistic"] for r in rows if r["closer"] == "memory"]
+    assert "velocity distribution W1 / sd" in best  # "is the closest on the velocity distribution"

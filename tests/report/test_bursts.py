@@ -92,9 +92,12 @@ def test_the_checks_and_the_out_of_sample_rows_are_in_the_text(bursts_report):
     for row in b["validation"]["rows"]:
         assert f"| {row['statistic']} |" in md
     wins = {k: sum(r["closer"] == k for r in b["validation"]["rows"])
-            for k in ("iid", "markov", "semi-markov")}
+            for k in ("iid", "markov", "semi-markov", "memory")}
     assert (f"the iid one on {wins['iid']}, the regime-switching one on {wins['markov']}, the "
-            f"semi-Markov one on {wins['semi-markov']} of 10 rows") in md
+            f"semi-Markov one on {wins['semi-markov']}, the drive-memory one on "
+            f"{wins['memory']} of 10 rows") in md
+    chain = b["validation"]["memory_chain"]
+    assert f"κ = {chain['kappa']:.4g}" in md and f"r = {chain['r']:.3g} of σ_η²" in md
     kappa = b["fit_chain"]["kappa_estimate"]
     assert f"κ̂ = {kappa:.4g}" in md
 

@@ -22,6 +22,7 @@ import symfall
 from symfall.model import load_model
 from symfall.report import figures as F
 from symfall.report.burst_figure import figure_bursts
+from symfall.report.validation_figure import figure_validation
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
@@ -94,7 +95,7 @@ def _check(fig, name: str) -> None:
 
 @pytest.fixture(scope="module")
 def drawn():
-    """Every figure: inspect's plot, SoftLasso.plot(), the report's Figures 1–13 and the
+    """Every figure: inspect's plot, SoftLasso.plot(), the report's Figures 1–14 and the
     campaign figure, drawn from the committed model files and the shipped data."""
     model = load_model(MODELS / "mm-triangular.json")
     models = [load_model(p) for p in sorted(MODELS.glob("*-*.json")) if p.name[0] != "."]
@@ -110,6 +111,10 @@ def drawn():
     rng = np.random.default_rng(0)
     stretch = {k: 2.0 + rng.normal(size=400) for k in ("data", "iid", "markov")}
     bursts = {**report["bursts"], "stretch": {**stretch, "dt": 0.02, "steps": 400}}
+    validation = report["bursts"]["validation"]
+    validation = {**validation, "stretch": {
+        **{k: 2.0 + rng.normal(size=400) for k in ("data", "iid", "markov", "semi-markov",
+                                                   "memory")}, "dt": 0.02, "steps": 400}}
     from symfall.campaign.figures import draw_condition
 
     rows = [{"status": "ok", "admissible": True, "velocity_unit": "cm/s", "noise_unit": "cm/s",
@@ -126,13 +131,14 @@ def drawn():
         "Figure 11": F.figure_long_time(model, seed=1, steps=900),
         "Figure 12": F.figure_patterns(pats["data"], pats["simulations"], "cm/s"),
         "Figure 13": figure_bursts(bursts, "cm/s"),
+        "Figure 14": figure_validation(validation, "cm/s"),
         "campaign": draw_condition(rows, "concentration_mM"),
         "_info": info, "_est": est, "_rows": rows}
 
 
 @pytest.mark.parametrize("name", ["inspect", "SoftLasso.plot", "Figure 1", "Figure 2",
                                   "Figure 3", "Figure 9", "Figure 10", "Figure 11", "Figure 12",
-                                  "Figure 13", "campaign"])
+                                  "Figure 13", "Figure 14", "campaign"])
 def test_each_figure_has_units_legends_for_its_marks_and_titles_that_fit(drawn, name):
     _check(drawn[name], name)
 

@@ -101,7 +101,7 @@ def test_parallel_report_is_byte_identical_to_the_serial_one(tmp_path, monkeypat
     outs = {"1": tmp_path / "w1", "2": small_report[0]}
     run_report(out_dir=outs["1"], progress=False, **small_settings)
     figs = sorted(p.name for p in (outs["1"] / "figures").iterdir())
-    assert len(figs) == 13
+    assert len(figs) == 14
     assert figs == sorted(p.name for p in (outs["2"] / "figures").iterdir())
     for name in figs:
         assert ((outs["1"] / "figures" / name).read_bytes()

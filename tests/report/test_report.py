@@ -14,6 +14,7 @@ from symfall.cli import main
 from symfall.model import load_model
 from symfall.report.pipeline import pattern_comparison, run_report
 from symfall.report.settings import SUPERPOSITIONS
+from symfall.vocabulary import REPORT_FIGURES
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -21,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_report_has_every_figure_and_says_the_data_is_synthetic(small_report):
     out, result = small_report
     figs = sorted(p.name for p in (out / "figures").iterdir())
-    assert len(figs) == 13 and set(result["figures"]) == {str(i) for i in range(1, 14)}
+    assert len(figs) == REPORT_FIGURES == 14
+    assert set(result["figures"]) == {str(i) for i in range(1, REPORT_FIGURES + 1)}
     assert not result["skipped_figures"]
     md = (out / "report.md").read_text()
     assert "synthetic" in md.lower()

@@ -100,7 +100,7 @@ def test_every_cited_figure_was_drawn(user_report):
     assert 10 in cited  # the initial-value finding cites the figure it drew
     for n in cited:
         assert str(n) in result["figures"] and (out / result["figures"][str(n)]).is_file()
-    assert set(result["skipped_figures"]) == {str(k) for k in range(1, 14)} - {"1", "10", "12"}
+    assert set(result["skipped_figures"]) == {str(k) for k in range(1, 15)} - {"1", "10", "12"}
 
 
 def test_a_cited_figure_that_is_missing_is_caught(user_report):
