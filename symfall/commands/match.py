@@ -19,10 +19,9 @@ Two forms:
   persistent share r of σ_η².  ``--drive semi-markov``: the explicit-duration chain whose
   sojourns follow the fit's dwell laws (``parts.dwell``, written by ``symfall fit --chain
   semi-markov``); the weight is the chain's stationary share of the low part and ε solves
-  γ(0) = σ_η² for the chain's autocovariance.  ``--drive memory``: the two-state chain of the
-  likelihood's drive memory, κ and the persistent share r fitted with the recursion and the
-  tracking noise (its parts the drive's regimes; written as ``noise`` "markov", docs/paper.md
-  §10).  ``--drive iid`` (default) is the paper's model.
+  γ(0) = σ_η² for the chain's autocovariance.  ``--drive memory``: the drive's regimes, the
+  velocity's parts read back through the fitted recursion, their chain's persistence the
+  likelihood's κ (written as ``noise`` "markov", docs/paper.md §10).  ``--drive iid`` (default) is the paper's model.
   ``--noise``, the option's old name, still works and warns (one release): "noise" is the
   tracking noise everywhere else.
 """
@@ -76,9 +75,9 @@ def register(subparsers) -> None:
                         "model's)")
     add_drive_argument(p, help="with --model: the drive's time structure: the paper's iid "
                        "draws (default), the regime-switching chain over the parts, the "
-                       "explicit-duration chain of the fit's dwell laws, or (memory) the "
-                       "two-state chain of the likelihood's drive memory (all three beyond the "
-                       "paper; --noise is its deprecated old name)", choices=MATCH_DRIVES)
+                       "explicit-duration chain of the fit's dwell laws, or (memory) the drive's "
+                       "regimes read through the recursion, with the likelihood's κ (all three "
+                       "beyond the paper; --noise is its deprecated old name)", choices=MATCH_DRIVES)
     p.add_argument("--kappa", type=float, metavar="K",
                    help="with --drive markov: the chain's persistence κ (default the fit's "
                         "parts.chain.kappa)")
@@ -172,7 +171,7 @@ def _run_model(args) -> int:
               f"({discretisation} discretisation)")
         if mixture.get("noise") == "markov":
             chain = mixture["chain"]
-            what = ("the likelihood's drive memory" if args.drive == "memory"
+            what = ("the drive's regimes (the likelihood's κ)" if args.drive == "memory"
                     else "regime-switching noise")
             print(f"{what}: κ = {chain['kappa']:.6g} (p = {chain['p']:.4g}, "
                   f"q = {chain['q']:.4g} per step), r = {chain['r']:.4g}")

@@ -1,26 +1,35 @@
-r"""The drive whose regimes the likelihood determined: the two-state chain of its drive memory.
+r"""The drive's regimes, read through the recursion: a two-state chain that the data determine.
 
-Beyond the paper (docs/paper.md §10).  The recursion's likelihood
-(:mod:`symfall.learning.likelihood`) fits, with the recursion and the tracking noise, a drive
-with memory: a share r of var η that persists with κ, ρ_η(h) = r κ^|h|.  That is the second-order
-law of §7's regime-switching drive η_n = c_n + e_n, c_n the chain's centred part mean
-(E[c_{n+1} | c_n] = κ c_n, var c = r σ_η²), e_n white of variance (1 − r) σ_η².  The velocity's
-split gives §7's chain parts the *velocity's* slow and fast parts; but the velocity is the
-recursion's smoothing of the drive, whose gain at ω = 0 (1/(1 − φ1 − φ2), some 60 on the shipped
-benchmark) turns a small persistent step of the drive into a burst: on the benchmark the velocity
-parts make r = 0.52 of σ_η², the likelihood r = 0.036.  A chain over the velocity's parts
-therefore moves the level far too much; a chain whose (κ, r) are the likelihood's has the
-likelihood's autocovariance exactly.
+Beyond the paper (docs/paper.md §10).  §7's regime-switching drive η_n = c_n + e_n has c_n the
+chain's centred part mean (E[c_{n+1} | c_n] = κ c_n, var c = r σ_η²) and e_n white of variance
+(1 − r) σ_η², so ρ_η(h) = r κ^|h|.  §7 takes the chain's parts to be the *velocity's* slow and
+fast parts; but the velocity is the recursion's smoothing of the drive, whose gain at ω = 0,
+1/(1 − φ1 − φ2), is some 60 on the shipped benchmark: a chain over the velocity's parts moves
+the level sixty times too far, and its persistent share (0.52 of σ_η² there) makes the simulated
+acf and bursts far from the data's.
 
-:func:`memory_parts` builds that drive as a two-part superposition the simulator already draws
-(``mixture.noise`` "markov"): the weight w of the low part the split's, the mean and the variance
-σ_η² those of the velocity's parts (v̄ and σ_η² as for the paper's drive), the parts' means
-m_low = v̄ − (1 − w) Δ and m_high = v̄ + w Δ with w(1 − w)Δ² = r σ_η² (so the persistent share of
-the superposition is r), and both parts of variance (1 − r) σ_η² (the white part's; its split
-between the parts is a choice the second-order law cannot make: equal).  The chain's persistence
-is the likelihood's κ, so P(low → high) = (1 − w)(1 − κ), P(high → low) = w(1 − κ): mean dwell
-times 1/q in the high part and 1/p in the low one [steps].  The triangular parts are symmetric
-(their midpoints the means).
+Here the drive's regimes are the velocity's parts read back through the recursion
+(φ1, φ2 the likelihood's, :mod:`symfall.learning.likelihood`):
+
+* the step between the regimes' drive levels is the one whose steady response is the step
+  between the velocity's parts, Δ_u = (m_high − m_low)(1 − φ1 − φ2) (the recursion x_{n+1} =
+  φ1 x_n + φ2 x_{n−1} + u_n settles at u/(1 − φ1 − φ2));
+* the white part's variance is the one whose response is the parts' own variance within them,
+  v_e = (w var_low + (1 − w) var_high)/G, G = γ(0)/σ_u² the recursion's variance gain;
+* so the persistent share is r = w(1 − w)Δ_u² / (w(1 − w)Δ_u² + v_e) (0.067 on the benchmark's
+  first 70 %, where the likelihood's own drive memory, a second-order fit, has 0.036);
+* the chain's persistence is the likelihood's κ (fitted with the recursion and the tracking
+  noise), the low share w the split's: P(low → high) = (1 − w)(1 − κ), P(high → low) = w(1 − κ).
+
+:func:`memory_parts` writes that drive as a two-part superposition the simulator already draws
+(``mixture.noise`` "markov"): the weight w, the mean and the variance σ_η² those of the
+velocity's parts (v̄ and σ_η² as for the paper's drive), the parts' means
+m_low = v̄ − (1 − w) Δ and m_high = v̄ + w Δ with w(1 − w)Δ² = r σ_η², both parts of variance
+(1 − r) σ_η² (how the white part divides between the regimes the recursion's gains cannot say:
+equally); ε is the likelihood's (held) and k² the generalised variance identity's at κ and r
+(:mod:`symfall.mixtures.held_epsilon`), so the simulated variance is σ_η² and the simulated
+autocovariance that of the recursion driven by ρ_η(h) = r κ^|h|.  The triangular parts are
+symmetric (their midpoints the means).
 """
 
 from __future__ import annotations
@@ -30,7 +39,7 @@ from typing import Any, Mapping
 
 from ..errors import SymfallError
 
-__all__ = ["memory_parts", "memory_chain"]
+__all__ = ["memory_parts", "memory_chain", "regime_share"]
 
 
 def _memory(model, where: str) -> tuple[float, float, Mapping]:
@@ -53,11 +62,32 @@ def _memory(model, where: str) -> tuple[float, float, Mapping]:
     return float(kappa), float(r), lik
 
 
+def regime_share(model, where: str = "model") -> float:
+    """r = w(1 − w)Δ_u² / (w(1 − w)Δ_u² + v_e) of the model's parts read through its recursion
+    (module docstring): Δ_u = (m_high − m_low)(1 − φ1 − φ2), v_e the parts' pooled variance
+    over the recursion's variance gain G = (1 − φ2)/((1 + φ2)((1 − φ2)² − φ1²))."""
+    _, _, lik = _memory(model, where)
+    parts = model.parts or {}
+    try:
+        phi1, phi2 = (float(lik["values"][k]) for k in ("phi1", "phi2"))
+        w, m1, v1, m2, v2 = (float(parts[k]) for k in ("weight", "m1", "var1", "m2", "var2"))
+    except (KeyError, TypeError, ValueError):
+        raise SymfallError(f"{where}: the drive's regimes need the likelihood's phi1, phi2 and "
+                           "parts weight, m1, var1, m2, var2") from None
+    gain = (1 - phi2) / ((1 + phi2) * ((1 - phi2) ** 2 - phi1 ** 2))
+    level = w * (1 - w) * ((m2 - m1) * (1 - phi1 - phi2)) ** 2
+    white = (w * v1 + (1 - w) * v2) / gain
+    if not (math.isfinite(gain) and gain > 0 and level > 0 and white > 0):
+        raise SymfallError(f"{where}: the parts cannot be read through the recursion (gain "
+                           f"{gain:.6g}, level {level:.6g}, white part {white:.6g})")
+    return level / (level + white)
+
+
 def memory_parts(model, where: str = "model") -> dict[str, Any]:
-    """The ``parts`` (weight, m1, var1, m2, var2, range1, range2) of the drive memory's
-    superposition (module docstring), from the model's ``parts`` (the split's weight and the
-    velocity's part moments) and its likelihood's κ and r."""
-    kappa, r, _ = _memory(model, where)
+    """The ``parts`` (weight, m1, var1, m2, var2, range1, range2) of the drive's regimes
+    (module docstring), from the model's ``parts`` (the split's weight and the velocity's part
+    moments) read through its likelihood's recursion (:func:`regime_share`)."""
+    r = regime_share(model, where)
     parts = model.parts or {}
     try:
         w = float(parts["weight"])
@@ -79,11 +109,13 @@ def memory_parts(model, where: str = "model") -> dict[str, Any]:
 
 
 def memory_chain(model, where: str = "model") -> dict[str, Any]:
-    """The chain of the drive memory's regimes: κ the likelihood's, with its standard error and
-    whether the likelihood determined it, for :func:`symfall.mixtures.objects.mixture_object`."""
-    kappa, _, lik = _memory(model, where)
+    """The chain of the drive's regimes: κ the likelihood's, with its standard error and
+    whether the likelihood determined it, and the likelihood's own persistent share
+    (``r_likelihood``, beside the r the parts give), for
+    :func:`symfall.mixtures.objects.mixture_object`."""
+    kappa, r, lik = _memory(model, where)
     se = (lik.get("se") or {}).get("kappa")
     undetermined = lik.get("undetermined") or []
     return {"kappa": kappa, "estimator": "likelihood drive memory",
             "se": se if isinstance(se, (int, float)) and math.isfinite(se) else None,
-            "determined": "kappa" not in undetermined}
+            "determined": "kappa" not in undetermined, "r_likelihood": r}

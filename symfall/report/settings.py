@@ -36,7 +36,7 @@ STREAMS: dict[str, tuple[tuple[int, ...], str]] = {
     "refit": ((15,), "the self-consistency refit (section 1): its simulation (15,), its "
                      "refit's intervals the integer that stream draws first"),
     "validation": ((16,), "section 8's out-of-sample predictions: model k (0 iid, 1 the regime "
-                          "chain, 2 the semi-Markov chain, 3 the drive memory's regimes), "
+                          "chain, 2 the semi-Markov chain, 3 the drive's regimes), "
                           "simulated series i: (16, k, i), run "
                           "j (16, k, i, j)"),
     "observation": ((17,), "the tracking noise added to a simulation before its burst "

@@ -9,13 +9,13 @@ superposition (:data:`symfall.report.settings.BURST_FAMILIES`, moment matched), 
 noise, for the regime-switching noise, for the semi-Markov noise (the explicit-duration chain
 of the training part's dwell laws, :mod:`symfall.mixtures.semi_markov`; its weight the chain's
 stationary share; left out, with the reason, when a part has too few sojourns) and for the drive
-memory's regimes (the two-state chain whose κ and persistent share r the training part's
-likelihood fitted, :mod:`symfall.mixtures.memory_drive`; left out, with the reason, when its
-drive has no memory).  Each model then
+drive's regimes (the training part's velocity parts read back through its recursion, the chain's
+persistence the likelihood's κ, :mod:`symfall.mixtures.memory_drive`; left out, with the
+reason, when the likelihood's drive has no memory).  Each model then
 predicts the held-out part: ``runs`` simulated series, each with the held-out trajectories'
 lengths (random initial values, 1000 burn-in steps dropped; the report's stream ``validation``
 (k, i) (:data:`symfall.report.settings.STREAMS`) for model k = 0 (iid), 1 (regime-switching),
-2 (semi-Markov), 3 (the drive memory's regimes) and series i).
+2 (semi-Markov), 3 (the drive's regimes) and series i).
 
 The statistics, of the held-out data and of each simulated series read as the data were (the
 training fit's tracking noise added, :func:`symfall.patterns.bursts.observe`, the report's stream
@@ -181,7 +181,7 @@ def _train_fit(train, full_model):
 
 def _train_models(train, full_model):
     """(the training fit, its models with the section's superposition (iid, regime-switching
-    and, unless they cannot be built, semi-Markov and the drive memory's regimes), the
+    and, unless they cannot be built, semi-Markov and the drive's regimes), the
     superposition's name, where the recursion comes from, why each missing model is missing:
     {drive: reason})."""
     from ..mixtures.matching import mixture_for_model
@@ -396,7 +396,8 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
         "kappa": models["markov"].mixture["chain"]["kappa"],
         "semi_markov_error": why.get("semi-markov"), "memory_error": why.get("memory"),
         "memory_chain": ({k: models["memory"].mixture["chain"].get(k)
-                          for k in ("kappa", "p", "q", "r", "se", "determined")}
+                          for k in ("kappa", "p", "q", "r", "r_likelihood", "se",
+                                    "determined")}
                          if "memory" in models else None),
         "dwell_laws": _dwell_record(fit), "rows": _rows(data, sims),
         "dwell": _dwell_tables(data, sims), "max_lag": MAX_LAG,

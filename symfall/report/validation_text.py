@@ -89,21 +89,22 @@ def _dwell_law_lines(v: Mapping) -> list[str]:
 
 
 def _memory_lines(v: Mapping) -> list[str]:
-    """The drive memory's regimes: their chain (the training likelihood's κ and r) and the
-    dwell times it implies, or why the model is missing."""
+    """The drive's regimes: their chain (the training likelihood's κ, the parts' r read through
+    the recursion) and the dwell times it implies, or why the model is missing."""
     ch = v.get("memory_chain")
     if not ch:
         if v.get("memory_error"):
             return [f"The drive-memory model is missing: {v['memory_error']}.", ""]
         return []
-    return [f"The drive-memory model's regimes are the training part's likelihood's drive "
-            f"memory (fitted with the recursion and the tracking noise): κ = {_g(ch['kappa'])}"
-            + (f" ± {_g(ch['se'], 2)}" if ch.get("se") is not None else "")
-            + f", a persistent share r = {_g(ch['r'], 3)} of σ_η²; its chain dwells "
-            f"{_g(1 / ch['q'] if ch.get('q') else None)} steps in the high part and "
-            f"{_g(1 / ch['p'] if ch.get('p') else None)} in the low one on average (geometric "
-            "laws). Its autocovariance is the likelihood's, so the forecast below is its "
-            "conditional mean's linear part.", ""]
+    return [f"The drive-memory model's regimes are the training part's velocity parts read "
+            f"back through its recursion (the drive's level step whose steady response is the "
+            f"parts' step, the white part whose response is their own variance): a persistent "
+            f"share r = {_g(ch['r'], 3)} of σ_η² (the likelihood's own, a second-order fit: "
+            f"{_g(ch.get('r_likelihood'), 3)}), persisting with the likelihood's κ = "
+            f"{_g(ch['kappa'])}" + (f" ± {_g(ch['se'], 2)}" if ch.get("se") is not None else "")
+            + f"; its chain dwells {_g(1 / ch['q'] if ch.get('q') else None)} steps in the high "
+            f"part and {_g(1 / ch['p'] if ch.get('p') else None)} in the low one on average "
+            "(geometric laws).", ""]
 
 
 def _dwell_table(v: Mapping) -> list[str]:

@@ -267,6 +267,38 @@ def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Se
     return dataclasses.replace(series, input={**series.input, **record})
 
 
+#: The reading options :func:`series_from_data` passes on (beside its own keywords).
+_READING = ("drop_nonfinite", "resample", "sign", "max_gap", "split_gaps", "delimiter")
+
+
+def _fit_names(reading: dict, t, v, position: bool):
+    """(t, v, position) with the fit's names for the columns taken from ``reading``
+    (``time_col`` is ``t``, ``velocity_col`` ``v``, ``position_col`` ``v`` with
+    ``position=True``); any other keyword that is not a reading option is refused, with the
+    nearest name."""
+    import difflib
+
+    for name, own in (("time_col", "t"), ("velocity_col", "v"), ("position_col", "v")):
+        if name not in reading:
+            continue
+        value = reading.pop(name)
+        given = t if own == "t" else v
+        if given is not None and given != value:
+            raise SymfallError(f"give {own}= or {name}= (the same column), not both")
+        if own == "t":
+            t = value
+        else:
+            v, position = value, position or name == "position_col"
+    unknown = sorted(set(reading) - set(_READING))
+    if unknown:
+        names = ("t", "v", "dt", "groups", "position", "scale", "fps", "unit", "trim",
+                 "time_col", "velocity_col", "position_col", "group_col", *_READING)
+        near = difflib.get_close_matches(unknown[0], names, n=1)
+        raise SymfallError(f"series_from_data has no option {unknown[0]!r}"
+                           + (f"; did you mean {near[0]!r}?" if near else ""))
+    return t, v, position
+
+
 def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bool = False,
                      scale=None, fps=None, unit: str | None = None, trim=None,
                      **reading) -> Series:
@@ -299,13 +331,17 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
         The start of every trajectory dropped: the release transient, or that many seconds.
     **reading
         ``drop_nonfinite``, ``resample``, ``sign``, ``max_gap``, ``split_gaps`` (and for a file
-        ``delimiter``) as for :func:`~symfall.series.read_series`.
+        ``delimiter``) as for :func:`~symfall.series.read_series`; the fit's names for the
+        columns, ``time_col`` (``t``), ``velocity_col`` (``v``), ``position_col`` (``v`` with
+        ``position=True``) and ``group_col`` (``groups``), are the same options.  Another
+        keyword is refused (SymfallError, with the nearest name).
     """
     group_col = reading.pop("group_col", None)
     if group_col is not None:
         if groups is not None and not (isinstance(groups, str) and groups == group_col):
             raise SymfallError("give groups= or group_col= (the same option), not both")
         groups = group_col
+    t, v, position = _fit_names(reading, t, v, position)
     if data is None or isinstance(data, (bool, int, float, complex, bytes)):
         raise SymfallError(f"fit takes a file path, arrays ((t, v) or v with dt=…) or a "
                            f"DataFrame, got {type(data).__name__}")

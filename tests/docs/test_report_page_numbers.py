@@ -93,14 +93,15 @@ CLAIMS = [
     (rf"data's, {_N} of their sd", _row(_W1, "semi-markov")),
     (rf"of their sd against {_N} and", _row(_W1, "markov")),
     (rf"of their sd against [\d.]+ and {_N};", _row(_W1, "iid")),
-    (rf"κ = {_N} ± [\d.]+ and persistent share", _memory("kappa")),
-    (rf"κ = [\d.]+ ± {_N} and persistent share", _memory("se")),
-    (rf"persistent share r = {_N} are fitted", _memory("r")),
-    (rf"held-out acf \(rms difference {_N} ±", _row(_ACF, "memory")),
-    (rf"held-out acf \(rms difference [\d.]+ ± {_N},", _row(_ACF, "memory", "mc_error")),
+    (rf"likelihood's κ = {_N} ±", _memory("kappa")),
+    (rf"likelihood's κ = [\d.]+ ± {_N},", _memory("se")),
+    (rf"persistent share r = {_N} of σ_η²", _memory("r")),
     (rf"velocity distribution \({_N} ± [\d.]+ of the sd", _row(_W1, "memory")),
-    (rf"misses the bursts: {_N} ± [\d.]+ per 1000", _row(_RATE, "memory")),
-    (rf"per 1000 steps lasting {_N} ± [\d.]+\. About", _row(_DURATION, "memory")),
+    (rf"velocity distribution \([\d.]+ ± {_N} of the sd", _row(_W1, "memory", "mc_error")),
+    (rf"on the acf \(rms difference {_N} ±", _row(_ACF, "memory")),
+    (rf"on the acf \(rms difference [\d.]+ ± {_N},", _row(_ACF, "memory", "mc_error")),
+    (rf"on the bursts: {_N} ± [\d.]+ per 1000", _row(_RATE, "memory")),
+    (rf"per 1000 steps lasting {_N} ± [\d.]+\. It loses", _row(_DURATION, "memory")),
     (rf"AIC: {_N} and [\d.]+ times AutoReg's", _rmse_ratio("model", "1")),
     (rf"AIC: [\d.]+ and {_N} times AutoReg's", _rmse_ratio("model", "10")),
     (rf"last value is {_N} and", _rmse_ratio("last", "1")),
@@ -135,4 +136,8 @@ def test_the_rows_the_semi_markov_model_is_closest_on_are_the_reports():
     wins = sum(r["closer"] == "semi-markov" for r in rows)
     assert f"closest of the four on {wins} of the {len(rows)} rows" in re.sub(r"\s+", " ", PAGE)
     best = [r["statistic"] for r in rows if r["closer"] == "memory"]
-    assert "velocity distribution W1 / sd" in best  # "is the closest on the velocity distribution"
+    # "the closest on the velocity distribution ... and on the acf ... ties ... on the bursts"
+    assert {"velocity distribution W1 / sd", "acf rms difference, lags 1–50"} <= set(best)
+    for statistic in ("bursts per 1000 steps", "mean burst duration [steps]"):
+        row = next(r for r in rows if r["statistic"] == statistic)
+        assert row["closer"] == "tie" and set(row["tied"]) == {"memory", "semi-markov"}

@@ -97,7 +97,7 @@ def test_the_checks_and_the_out_of_sample_rows_are_in_the_text(bursts_report):
             f"semi-Markov one on {wins['semi-markov']}, the drive-memory one on "
             f"{wins['memory']} of 10 rows") in md
     chain = b["validation"]["memory_chain"]
-    assert f"κ = {chain['kappa']:.4g}" in md and f"r = {chain['r']:.3g} of σ_η²" in md
+    assert f"κ = {chain['kappa']:.4g}" in md and f"share r = {chain['r']:.3g} of σ_η²" in md
     kappa = b["fit_chain"]["kappa_estimate"]
     assert f"κ̂ = {kappa:.4g}" in md
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+import symfall
 from symfall.series.differences import central_differences, derivatives, parse_smooth
 from symfall.errors import SymfallError
 from symfall.series.arrays import series_from_arrays
@@ -268,3 +269,25 @@ def test_read_series_given_no_path_says_where_a_table_goes(thing):
     a table (a DataFrame was a TypeError from deep inside pathlib)."""
     with pytest.raises(SymfallError, match="reads a file .*series_from_data.*symfall.fit"):
         read_series(thing)
+
+
+def test_series_from_data_takes_the_fits_names_for_the_columns_and_refuses_others():
+    """time_col/velocity_col/position_col/group_col are the fit's names of t/v/position/groups
+    (one vocabulary); a misspelt keyword is a SymfallError naming the nearest option, not a
+    TypeError from inside."""
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    df = pd.DataFrame({"time": np.arange(200) * 0.02, "vel": rng.normal(size=200),
+                       "y": np.cumsum(rng.normal(size=200)), "drop": np.repeat([0, 1], 100)})
+    a = symfall.series_from_data(df, "time", v="vel", groups="drop")
+    b = symfall.series_from_data(df, time_col="time", velocity_col="vel", group_col="drop")
+    np.testing.assert_array_equal(a.v, b.v)
+    np.testing.assert_array_equal(a.group_index, b.group_index)
+    p = symfall.series_from_data(df, time_col="time", position_col="y", unit="px")
+    q = symfall.series_from_data(df, "time", v="y", position=True, unit="px")
+    np.testing.assert_array_equal(p.v, q.v)
+    with pytest.raises(SymfallError, match="did you mean 'velocity_col'"):
+        symfall.series_from_data(df, time_col="time", velocty_col="vel")
+    with pytest.raises(SymfallError, match="not both"):
+        symfall.series_from_data(df, "t", time_col="time", v="vel")
