@@ -14,7 +14,7 @@ against its own mixture (its mean and
 variance within Monte Carlo error, :mod:`symfall.report.burst_targets`).  These are in-sample (the chain's κ is read on the
 same series the bursts are counted on).  Beside them, the report's out-of-sample checks
 (section 8, :func:`symfall.report.validation.validation_numbers`): the models fitted on the
-first half of each trajectory predict the second half, ``burst_runs`` simulated series each
+first 70 % of each trajectory predict the last 30 %, ``burst_runs`` simulated series each
 (the columns ``oos_*``: the held-out data's value, each model's (iid, markov, semi_markov, memory) mean
 prediction or distance from the data, and which model is the closest beyond twice the Monte
 Carlo errors, ``tie`` otherwise).

@@ -80,7 +80,9 @@ def pooled_acf(v, max_lag: int) -> np.ndarray:
     for x in xs:
         d = x - mean
         n = d.size
-        size = 1 << int(math.ceil(math.log2(2 * n)))
+        # at least 2n (no wrap-around) and max_lag + 1 (every lag; a trajectory shorter than
+        # the lags contributes to those below its length only)
+        size = 1 << int(math.ceil(math.log2(max(2 * n, max_lag + 1))))
         f = np.fft.rfft(d, size)
         full = np.fft.irfft(f * np.conj(f), size)[:max_lag + 1]
         k = np.arange(max_lag + 1)

@@ -61,8 +61,9 @@ from ..errors import SymfallError
 __all__ = ["TRAIN_SHARE", "MAX_LAG", "split_series", "series_statistics", "data_bands",
            "validation_numbers"]
 
-#: The share of each trajectory the models are fitted on (its first part).
-TRAIN_SHARE = 0.5
+#: The share of each trajectory the models are fitted on (its first part): 70 %, judged on the
+#: last 30 % (the split the out-of-sample targets are stated for, docs/paper.md §10).
+TRAIN_SHARE = 0.7
 #: The acf's largest lag (steps).
 MAX_LAG = 50
 _BURN_IN = 1000
@@ -367,12 +368,16 @@ def _fit_record(fit) -> dict:
             "chain": parts.get("chain"), "chain_error": parts.get("chain_error")}
 
 
-def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "c") -> dict:
-    """The out-of-sample numbers (module docstring): the training fit, the held-out data's
-    statistics, each model's predictions and the rows with their verdicts."""
+def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "c",
+                       share: float = TRAIN_SHARE) -> dict:
+    """The out-of-sample numbers (module docstring): the training fit on the first ``share`` of
+    each trajectory, the held-out data's statistics, each model's predictions and the rows with
+    their verdicts."""
     if runs < 2:
         raise SymfallError("the out-of-sample validation needs at least 2 runs per model")
-    train, held = split_series(series)
+    if not 0 < share < 1:
+        raise SymfallError(f"the training share must be in (0, 1), got {share!r}")
+    train, held = split_series(series, share)
     fit, models, name, source, why = _train_models(train, fit_model)
     from ..patterns.bursts import MIN_DWELL, reading_noise, robust_band
 
@@ -385,11 +390,11 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
                  for i, k in enumerate(_MODELS) if k in models}
     sims = {k: [series_statistics(run, thr, band) for run in r] for k, r in predicted.items()}
     try:  # the recursion's prediction of the held-out part, against AutoReg
-        prediction = forecast_numbers(series, fit, TRAIN_SHARE)
+        prediction = forecast_numbers(series, fit, share)
     except (SymfallError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         prediction = {"error": str(exc)}
     return {
-        "train_share": TRAIN_SHARE, "train_samples": int(train.n), "prediction": prediction,
+        "train_share": share, "train_samples": int(train.n), "prediction": prediction,
         "held_out_samples": int(sum(lengths)), "runs": int(runs), "superposition": name,
         "threshold": thr, "burst_band": band, "burst_min_dwell": MIN_DWELL,
         "reading_noise": noise, "fit": _fit_record(fit), "recursion_from": source,

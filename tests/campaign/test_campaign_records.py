@@ -48,7 +48,7 @@ def test_every_value_a_row_can_hold_reaches_its_record_and_reads_back(row):
 
 def test_a_short_series_whose_statistics_are_nan_gets_its_record(tmp_path):
     """The first 400 rows of the benchmark: its out-of-sample burst and gap distances are NaN
-    (no burst in the held-out half; with the paper's estimator the first 311 rows did it)."""
+    (no burst in the held-out 30 %; with the paper's estimator the first 311 rows did it)."""
     lines = benchmark_path().read_text().splitlines()
     first = next(i for i, line in enumerate(lines) if line[:1].isdigit())
     (tmp_path / "short.csv").write_text("\n".join(lines[:first + 400]) + "\n")

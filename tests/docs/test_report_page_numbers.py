@@ -87,6 +87,7 @@ CLAIMS = [
     (rf"predicts {_N} ± [\d.]+ bursts per 1000", _row(_RATE, "semi-markov")),
     (rf"predicts [\d.]+ ± {_N} bursts per 1000", _row(_RATE, "semi-markov", "mc_error")),
     (rf"steps lasting {_N} ± [\d.]+, and is", _row(_DURATION, "semi-markov")),
+    (rf"steps lasting [\d.]+ ± {_N}, and is", _row(_DURATION, "semi-markov", "mc_error")),
     (rf"lags 1–50 {_N} ± [\d.]+ against", _row(_ACF, "semi-markov")),
     (rf"regime-switching model's {_N} ± [\d.]+ and the iid", _row(_ACF, "markov")),
     (rf"and the iid model's {_N} ± [\d.]+\)", _row(_ACF, "iid")),
@@ -100,8 +101,8 @@ CLAIMS = [
     (rf"velocity distribution \([\d.]+ ± {_N} of the sd", _row(_W1, "memory", "mc_error")),
     (rf"on the acf \(rms difference {_N} ±", _row(_ACF, "memory")),
     (rf"on the acf \(rms difference [\d.]+ ± {_N},", _row(_ACF, "memory", "mc_error")),
-    (rf"on the bursts: {_N} ± [\d.]+ per 1000", _row(_RATE, "memory")),
-    (rf"per 1000 steps lasting {_N} ± [\d.]+\. It loses", _row(_DURATION, "memory")),
+    (rf"durations: {_N} ± [\d.]+ bursts per 1000", _row(_RATE, "memory")),
+    (rf"per 1000 steps lasting {_N} ± [\d.]+ \(\+", _row(_DURATION, "memory")),
     (rf"AIC: {_N} and [\d.]+ times AutoReg's", _rmse_ratio("model", "1")),
     (rf"AIC: [\d.]+ and {_N} times AutoReg's", _rmse_ratio("model", "10")),
     (rf"last value is {_N} and", _rmse_ratio("last", "1")),
@@ -138,6 +139,8 @@ def test_the_rows_the_semi_markov_model_is_closest_on_are_the_reports():
     best = [r["statistic"] for r in rows if r["closer"] == "memory"]
     # "the closest on the velocity distribution ... and on the acf ... ties ... on the bursts"
     assert {"velocity distribution W1 / sd", "acf rms difference, lags 1–50"} <= set(best)
-    for statistic in ("bursts per 1000 steps", "mean burst duration [steps]"):
+    for statistic in ("bursts per 1000 steps", "share of time above the split"):
         row = next(r for r in rows if r["statistic"] == statistic)
         assert row["closer"] == "tie" and set(row["tied"]) == {"memory", "semi-markov"}
+    row = next(r for r in rows if r["statistic"] == "mean burst duration [steps]")
+    assert row["closer"] == "semi-markov"  # "and loses to it on the durations"

@@ -65,9 +65,11 @@ def fixed_bursts(seed: int, steps: int = 40_000, duration: int = 40, gap: float 
 
 
 def validate(v: np.ndarray, seed: int) -> dict:
+    """§8's numbers on the first half against the second (the split these series were made
+    for: 20 000 held-out steps hold some 15 bursts of 40 steps; the report's 30 % hold 9)."""
     series = T.series(v)
     fit = estimate(series, replicates=0, tracking_noise="none")
-    return validation_numbers(series, fit.model, seed, RUNS)
+    return validation_numbers(series, fit.model, seed, RUNS, share=0.5)
 
 
 def rows(val: dict) -> dict:
@@ -118,8 +120,8 @@ def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing(
     durations are far from the held-out ones (KS at least 0.5: a point mass against any
     geometric law), and the text shows them **out**.  The training part's test rejects the
     geometric burst law, and the semi-Markov model, which draws its bursts from the estimated
-    law, predicts the mean duration within two steps of 40 and is the closest model on the
-    burst-duration, gap and acf rows (on the gaps' KS distance within the Monte Carlo error of
+    law, predicts the mean duration within two steps of 40 and is the closest of §7's three
+    models on the burst-duration, gap and acf rows (on the gaps' KS distance within the Monte Carlo error of
     the iid model, whose bursts are few once its 1–2-step excursions fall under the minimum
     dwell: 0.24 per 1000 steps, its gap distances noisy, KS 0.30 ± 0.09 against 0.222 ± 0.001)."""
     val = validate(fixed_bursts(4), 5)
@@ -135,20 +137,24 @@ def test_fixed_durations_are_measured_and_the_geometric_models_are_shown_losing(
     assert r["mean burst duration [steps]"]["semi-markov"]["mean"] == pytest.approx(40, abs=2)
     for name in ("burst durations W1 [steps]", "burst durations KS", "gaps between bursts KS",
                  "acf rms difference, lags 1–50", "acf rms difference, lags 20–50"):
-        closest = r[name]["closer"] if r[name]["closer"] != "tie" else r[name]["tied"][0]
-        assert closest == "semi-markov", name
+        # among §7's three (the drive's regimes, §10, may be closer still: on the acf rows they
+        # are, their autocorrelation being the recursion's with the fitted memory)
+        errors = {k: r[name][k]["error"] for k in ("iid", "markov", "semi-markov")}
+        assert min(errors, key=errors.get) == "semi-markov", name
     text = "\n".join(validation_lines({"validation": val}, "cm/s"))
     assert "| mean burst duration [steps] |" in text and "(**out**)" in text
     assert "semi-Markov prediction" in text and "The iid model loses on" in text
 
 
-def test_the_training_part_is_the_first_half_of_each_trajectory():
+def test_the_training_part_is_the_first_70_percent_of_each_trajectory():
     t = np.arange(10) * 0.1
     from symfall.series.arrays import series_from_arrays
 
     s = series_from_arrays(np.r_[t, t], np.r_[np.arange(10.0), 100 + np.arange(10.0)],
                            group=["a"] * 10 + ["b"] * 10, sign="keep")
     train, held = split_series(s)
-    assert train.v.tolist() == [0, 1, 2, 3, 4, 100, 101, 102, 103, 104]
-    assert [h.tolist() for h in held] == [[5, 6, 7, 8, 9], [105, 106, 107, 108, 109]]
+    assert train.v.tolist() == [0, 1, 2, 3, 4, 5, 6, 100, 101, 102, 103, 104, 105, 106]
+    assert [h.tolist() for h in held] == [[7, 8, 9], [107, 108, 109]]
     assert train.n_groups == 2
+    train, held = split_series(s, 0.5)
+    assert [h.tolist() for h in held] == [[5, 6, 7, 8, 9], [105, 106, 107, 108, 109]]
