@@ -367,7 +367,8 @@ def build_superposition(family: str, source: str, parts: Mapping[str, Any] | Non
 
 def _model_chain(model, noise: str, kappa: float | None, where: str) -> dict | None:
     """The chain for ``noise`` = "markov": κ from ``kappa`` or the fit's ``parts.chain``; for
-    "semi-markov" the fit's dwell laws ``parts.dwell`` (``symfall fit --chain semi-markov``)."""
+    "semi-markov" the fit's dwell laws ``parts.dwell`` (``symfall fit --chain semi-markov``);
+    for "memory" the likelihood's κ (:func:`symfall.mixtures.memory_drive.memory_chain`)."""
     if noise not in MATCH_DRIVES:
         raise SymfallError(f"unknown drive {noise!r} ({', '.join(MATCH_DRIVES)})")
     if noise != "markov" and kappa is not None:
@@ -412,10 +413,10 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     the model's discretisation (or ``discretisation``).  ``noise="markov"``: the regime-switching
     noise with κ = ``kappa`` or the fit's ``parts.chain.kappa`` (the same function);
     ``noise="semi-markov"``: the explicit-duration chain of the fit's ``parts.dwell``, the
-    weight (unless given) its stationary share of the low part.  ``noise="memory"``: the
-    two-state chain of the likelihood's drive memory (κ and the persistent share r fitted with
-    the recursion and the tracking noise; :mod:`symfall.mixtures.memory_drive`), its parts the
-    drive's regimes (written as a "markov" mixture).
+    weight (unless given) its stationary share of the low part.  ``noise="memory"``: the drive's
+    regimes, the velocity's parts read back through the fitted recursion, their two-state
+    chain's persistence the likelihood's κ (:mod:`symfall.mixtures.memory_drive`; written as a
+    "markov" mixture).
 
     Returns a new :class:`~symfall.model.Model` (the input is not changed).  Raises
     :class:`~symfall.errors.InadmissibleError` (exit status 3) for an inadmissible model, k² ≤ 0
@@ -441,10 +442,10 @@ def mixture_for_model(model, family: str, supports=None, modes=None, midpoints=N
     parts = model.parts
     if noise == "memory":
         if source != "moment-matched":
-            raise SymfallError("the drive memory's regimes are moment matched: no supports")
+            raise SymfallError("the drive's regimes are moment matched: no supports")
         if weight is not None:
-            raise SymfallError("the drive memory's regimes keep the split's weight (their means "
-                               "are placed for it): no weight")
+            raise SymfallError("the drive's regimes keep the split's weight (their means are "
+                               "placed for it): no weight")
         from .memory_drive import memory_parts
 
         parts = memory_parts(model, where)

@@ -46,18 +46,18 @@ def _memory(model, where: str) -> tuple[float, float, Mapping]:
     """(κ, r, the likelihood's record) of a likelihood model whose drive has memory."""
     lik = (model.extra.get("estimators") or {}).get("likelihood")
     if not isinstance(lik, Mapping) or not isinstance(lik.get("values"), Mapping):
-        raise SymfallError(f"{where} has no likelihood fit (estimators.likelihood): the drive "
-                           "memory's regimes need symfall fit's default estimator")
+        raise SymfallError(f"{where} has no likelihood fit (estimators.likelihood): the drive's "
+                           "regimes need symfall fit's default estimator")
     drive = lik.get("drive") or {}
     values = lik["values"]
     kappa, r = values.get("kappa"), values.get("r")
     if not drive.get("memory") or not all(isinstance(x, (int, float)) and math.isfinite(x)
                                           for x in (kappa, r)) or not 0 < r < 1:
         why = drive.get("why") or "the likelihood has no drive memory"
-        raise SymfallError(f"{where}: {why}; the drive memory's regimes need a drive with memory "
+        raise SymfallError(f"{where}: {why}; the drive's regimes need a drive with memory "
                            "(use --drive iid, markov or semi-markov)")
     if not 0 <= kappa < 1:
-        raise SymfallError(f"{where}: the drive memory's κ = {kappa:.6g} is not in [0, 1): an "
+        raise SymfallError(f"{where}: the drive's memory κ = {kappa:.6g} is not in [0, 1): an "
                            "alternating memory is no regime chain")
     return float(kappa), float(r), lik
 
