@@ -62,18 +62,30 @@ def _memory(model, where: str) -> tuple[float, float, Mapping]:
     return float(kappa), float(r), lik
 
 
+def _parts(model, where: str) -> tuple[float, float, float, float, float]:
+    """(w, m1, var1, m2, var2) of the model's ``parts``: the split's weight and the velocity's
+    part moments."""
+    parts = model.parts or {}
+    try:
+        w, m1, v1, m2, v2 = (float(parts[k]) for k in ("weight", "m1", "var1", "m2", "var2"))
+    except (KeyError, TypeError, ValueError):
+        raise SymfallError(f"{where}: parts needs weight, m1, var1, m2 and var2") from None
+    if not 0 < w < 1:
+        raise SymfallError(f"{where}: parts.weight must be in (0, 1), got {w!r}")
+    return w, m1, v1, m2, v2
+
+
 def regime_share(model, where: str = "model") -> float:
     """r = w(1 − w)Δ_u² / (w(1 − w)Δ_u² + v_e) of the model's parts read through its recursion
     (module docstring): Δ_u = (m_high − m_low)(1 − φ1 − φ2), v_e the parts' pooled variance
     over the recursion's variance gain G = (1 − φ2)/((1 + φ2)((1 − φ2)² − φ1²))."""
     _, _, lik = _memory(model, where)
-    parts = model.parts or {}
     try:
         phi1, phi2 = (float(lik["values"][k]) for k in ("phi1", "phi2"))
-        w, m1, v1, m2, v2 = (float(parts[k]) for k in ("weight", "m1", "var1", "m2", "var2"))
     except (KeyError, TypeError, ValueError):
-        raise SymfallError(f"{where}: the drive's regimes need the likelihood's phi1, phi2 and "
-                           "parts weight, m1, var1, m2, var2") from None
+        raise SymfallError(f"{where}: the drive's regimes need the likelihood's phi1 and "
+                           "phi2") from None
+    w, m1, v1, m2, v2 = _parts(model, where)
     gain = (1 - phi2) / ((1 + phi2) * ((1 - phi2) ** 2 - phi1 ** 2))
     level = w * (1 - w) * ((m2 - m1) * (1 - phi1 - phi2)) ** 2
     white = (w * v1 + (1 - w) * v2) / gain
@@ -88,14 +100,7 @@ def memory_parts(model, where: str = "model") -> dict[str, Any]:
     (module docstring), from the model's ``parts`` (the split's weight and the velocity's part
     moments) read through its likelihood's recursion (:func:`regime_share`)."""
     r = regime_share(model, where)
-    parts = model.parts or {}
-    try:
-        w = float(parts["weight"])
-        m1, v1, m2, v2 = (float(parts[k]) for k in ("m1", "var1", "m2", "var2"))
-    except (KeyError, TypeError, ValueError):
-        raise SymfallError(f"{where}: parts needs weight, m1, var1, m2 and var2") from None
-    if not 0 < w < 1:
-        raise SymfallError(f"{where}: parts.weight must be in (0, 1), got {w!r}")
+    w, m1, v1, m2, v2 = _parts(model, where)
     mean = w * m1 + (1 - w) * m2
     sigma2 = w * v1 + (1 - w) * v2 + w * (1 - w) * (m2 - m1) ** 2
     if not (math.isfinite(sigma2) and sigma2 > 0):
