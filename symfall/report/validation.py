@@ -8,7 +8,7 @@ intervals; ``chain="semi-markov"``, so that it records the parts' dwell laws too
 superposition (:data:`symfall.report.settings.BURST_FAMILIES`, moment matched), its ε for the iid
 noise, for the regime-switching noise, for the semi-Markov noise (the explicit-duration chain
 of the training part's dwell laws, :mod:`symfall.mixtures.semi_markov`; its weight the chain's
-stationary share; left out, with the reason, when a part has too few sojourns) and for the drive
+stationary share; left out, with the reason, when a part has too few sojourns) and for the
 drive's regimes (the training part's velocity parts read back through its recursion, the chain's
 persistence the likelihood's κ, :mod:`symfall.mixtures.memory_drive`; left out, with the
 reason, when the likelihood's drive has no memory).  Each model then
@@ -130,26 +130,25 @@ def _batches(held: list[np.ndarray], count: int) -> list[list[np.ndarray]]:
 
 
 def data_bands(held: list[np.ndarray], threshold: float, band: float,
-               batches: int = BAND_BATCHES) -> dict:
+               batches: int = BAND_BATCHES, full: Mapping | None = None) -> dict:
     """The held-out statistics' 95 % bands: each statistic ± 1.96 of its delete-one-batch
     jackknife standard error over ``batches`` contiguous batches of the held-out part (a
-    statistic of a series with memory: the batches keep it, as a block bootstrap's blocks do).
-    Keys ``rate`` and ``duration`` ([lo, hi], per 1000 steps and steps), ``acf_lo`` and
-    ``acf_hi`` (lags 0 … :data:`MAX_LAG`), ``batches``."""
+    statistic of a series with memory: the batches keep it, as a block bootstrap's blocks do);
+    ``full``: the held-out part's :func:`series_statistics`, when already computed.  Keys
+    ``rate`` and ``duration`` ([lo, hi], per 1000 steps and steps), ``acf_lo`` and ``acf_hi``
+    (lags 0 … :data:`MAX_LAG`), ``batches``."""
     pieces = _batches(held, batches)
-    full = series_statistics(held, threshold, band)
+    full = series_statistics(held, threshold, band) if full is None else full
     loo = [series_statistics([x for j, p in enumerate(pieces) if j != i for x in p],
                              threshold, band) for i in range(batches)]
     out: dict = {"batches": batches}
-    scale = math.sqrt((batches - 1) / batches)
     for key in ("rate", "duration"):
         x = np.asarray([d[key] for d in loo], dtype=float)
-        se = scale * math.sqrt(np.sum((x - x.mean()) ** 2)) if np.all(np.isfinite(x)) \
-            else math.nan
+        se = float(_jackknife_se(x)) if np.all(np.isfinite(x)) else math.nan
         out[key] = [full[key] - _Z * se, full[key] + _Z * se] if math.isfinite(se) else None
-    acfs = np.array([d["acf"] for d in loo])
-    se = scale * np.sqrt(np.sum((acfs - acfs.mean(axis=0)) ** 2, axis=0))
-    out["acf_lo"], out["acf_hi"] = (full["acf"] - _Z * se).tolist(), (full["acf"] + _Z * se).tolist()
+    se = _jackknife_se(np.array([d["acf"] for d in loo]))
+    out["acf_lo"], out["acf_hi"] = ((full["acf"] - _Z * se).tolist(),
+                                    (full["acf"] + _Z * se).tolist())
     return out
 
 
@@ -246,6 +245,13 @@ def _number_row(name: str, data: float, preds: Mapping[str, list]) -> dict:
     return _verdict(row, "error")
 
 
+def _jackknife_se(loo: np.ndarray):
+    """The jackknife standard error √((r − 1)/r Σ (θ_(i) − θ̄)²) of the r leave-one-out values
+    ``loo`` (along the first axis: a number, or one per column)."""
+    r = loo.shape[0]
+    return np.sqrt((r - 1) / r * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
+
+
 def _jackknife(values: list, stat) -> tuple[float, float]:
     """(stat of all values pooled, its jackknife standard error over the values)."""
     full = stat(values)
@@ -253,7 +259,7 @@ def _jackknife(values: list, stat) -> tuple[float, float]:
     loo = np.asarray([stat(values[:i] + values[i + 1:]) for i in range(r)], dtype=float)
     if full is None or not np.all(np.isfinite(loo)):
         return (math.nan if full is None else full), math.nan
-    return float(full), float(math.sqrt((r - 1) / r * np.sum((loo - loo.mean()) ** 2)))
+    return float(full), float(_jackknife_se(loo))
 
 
 def _distribution_rows(name: str, data: np.ndarray, preds: Mapping[str, list]) -> list[dict]:
@@ -408,8 +414,6 @@ def validation_numbers(series, fit_model, seed: int, runs: int, backend: str = "
         "dwell": _dwell_tables(data, sims), "max_lag": MAX_LAG,
         "acf": {"data": data["acf"].tolist(),
                 **{k: np.mean([s["acf"] for s in r], axis=0).tolist() for k, r in sims.items()}},
-        "acf_sd": {k: np.std([s["acf"] for s in r], axis=0, ddof=1).tolist()
-                   for k, r in sims.items()},
-        "data_bands": data_bands(held, thr, band),
+        "data_bands": data_bands(held, thr, band, full=data),
         "stretch": _stretch(held, predicted, float(series.dt)),
     }
