@@ -269,34 +269,36 @@ def _to_series(tab: dict, position: bool, scale, fps, unit, reading: dict) -> Se
 
 #: The reading options :func:`series_from_data` passes on (beside its own keywords).
 _READING = ("drop_nonfinite", "resample", "sign", "max_gap", "split_gaps", "delimiter")
+#: The fit's names of :func:`series_from_data`'s column options (name → its own keyword).
+_FIT_NAMES = {"time_col": "t", "velocity_col": "v", "position_col": "v", "group_col": "groups"}
 
 
-def _fit_names(reading: dict, t, v, position: bool):
-    """(t, v, position) with the fit's names for the columns taken from ``reading``
-    (``time_col`` is ``t``, ``velocity_col`` ``v``, ``position_col`` ``v`` with
-    ``position=True``); any other keyword that is not a reading option is refused, with the
-    nearest name."""
+def _fit_names(reading: dict, given: dict) -> dict:
+    """``given`` (t, v, groups, position) with the fit's names for the columns taken from
+    ``reading`` (``time_col`` is ``t``, ``velocity_col`` ``v``, ``position_col`` ``v`` with
+    ``position=True``, ``group_col`` ``groups``; each with its twin only when they name the
+    same column); any other keyword that is not a reading option is refused, with the nearest
+    name."""
     import difflib
+    import inspect
 
-    for name, own in (("time_col", "t"), ("velocity_col", "v"), ("position_col", "v")):
+    out = dict(given)
+    for name, own in _FIT_NAMES.items():
         if name not in reading:
             continue
         value = reading.pop(name)
-        given = t if own == "t" else v
-        if given is not None and given != value:
+        if out[own] is not None and not (isinstance(out[own], str) and out[own] == value):
             raise SymfallError(f"give {own}= or {name}= (the same column), not both")
-        if own == "t":
-            t = value
-        else:
-            v, position = value, position or name == "position_col"
+        out[own] = value
+        out["position"] = out["position"] or name == "position_col"
     unknown = sorted(set(reading) - set(_READING))
     if unknown:
-        names = ("t", "v", "dt", "groups", "position", "scale", "fps", "unit", "trim",
-                 "time_col", "velocity_col", "position_col", "group_col", *_READING)
+        own = inspect.signature(series_from_data).parameters.values()
+        names = [q.name for q in own if q.kind is not q.VAR_KEYWORD] + [*_FIT_NAMES, *_READING]
         near = difflib.get_close_matches(unknown[0], names, n=1)
         raise SymfallError(f"series_from_data has no option {unknown[0]!r}"
                            + (f"; did you mean {near[0]!r}?" if near else ""))
-    return t, v, position
+    return out
 
 
 def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bool = False,
@@ -336,12 +338,8 @@ def series_from_data(data, t=None, *, v=None, dt=None, groups=None, position: bo
         ``position=True``) and ``group_col`` (``groups``), are the same options.  Another
         keyword is refused (SymfallError, with the nearest name).
     """
-    group_col = reading.pop("group_col", None)
-    if group_col is not None:
-        if groups is not None and not (isinstance(groups, str) and groups == group_col):
-            raise SymfallError("give groups= or group_col= (the same option), not both")
-        groups = group_col
-    t, v, position = _fit_names(reading, t, v, position)
+    named = _fit_names(reading, {"t": t, "v": v, "groups": groups, "position": position})
+    t, v, groups, position = named["t"], named["v"], named["groups"], named["position"]
     if data is None or isinstance(data, (bool, int, float, complex, bytes)):
         raise SymfallError(f"fit takes a file path, arrays ((t, v) or v with dt=…) or a "
                            f"DataFrame, got {type(data).__name__}")

@@ -291,3 +291,7 @@ def test_series_from_data_takes_the_fits_names_for_the_columns_and_refuses_other
         symfall.series_from_data(df, time_col="time", velocty_col="vel")
     with pytest.raises(SymfallError, match="not both"):
         symfall.series_from_data(df, "t", time_col="time", v="vel")
+    with pytest.raises(SymfallError, match="give t= or time_col="):  # arrays beside a name
+        symfall.series_from_data(df["vel"].to_numpy(), df["time"].to_numpy(), time_col="time")
+    with pytest.raises(SymfallError, match="give groups= or group_col="):
+        symfall.series_from_data(df, "time", v="vel", groups="x", group_col="drop")
