@@ -15,12 +15,11 @@ from typing import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figure_layout import frame
+from .figure_layout import MODEL_COLOURS, frame
 
 __all__ = ["figure_bursts"]
 
 _DPI = 96  # (a lighter resolution: a quarter fewer pixels to draw and compress than 110)
-_COLOURS = {"data": "#1f5fa8", "iid": "#7f7f7f", "markov": "#2ca02c"}
 _RED = "#c0392b"
 
 
@@ -45,7 +44,7 @@ def figure_bursts(bursts: Mapping, unit: str) -> Figure:
     for ax, key in zip(left, ("data", "iid", "markov")):
         v = np.asarray(stretch[key], dtype=float)
         t = np.arange(v.size) * float(stretch["dt"])
-        ax.plot(t, v, lw=0.6, color=_COLOURS[key], label=labels[key])
+        ax.plot(t, v, lw=0.6, color=MODEL_COLOURS[key], label=labels[key])
         ax.axhline(thr, color=_RED, lw=0.8, ls="--", label=f"split threshold {thr:.3g} {unit}")
         ax.legend(fontsize=6, loc="upper right")
         ax.set_ylabel(f"v [{unit}]", fontsize=8)
@@ -56,7 +55,8 @@ def figure_bursts(bursts: Mapping, unit: str) -> Figure:
     stats = bursts["statistics"]
     lags = np.arange(len(stats["data"]["acf"]))
     for key in ("iid", "markov", "data"):
-        ax.plot(lags, stats[key]["acf"], color=_COLOURS[key], lw=1.4 if key == "data" else 1.0,
+        ax.plot(lags, stats[key]["acf"], color=MODEL_COLOURS[key],
+                lw=1.4 if key == "data" else 1.0,
                 ls="--" if key == "data" else "-", label=labels[key])
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("lag [steps]")

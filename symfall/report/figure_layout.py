@@ -3,13 +3,18 @@ r"""The report's figures' frames: fixed margins in inches, instead of a layout e
 matplotlib's constrained layout measures every tick label of every axes before it draws, which
 was half of each figure's time; the report's figures have few shapes, so each gets its margins
 and gaps written once here (:func:`frame`), and a figure is laid out in the time it is drawn.
+One model has one colour in every figure that shows it (:data:`MODEL_COLOURS`).
 """
 
 from __future__ import annotations
 
 from matplotlib.figure import Figure
 
-__all__ = ["frame"]
+__all__ = ["frame", "MODEL_COLOURS"]
+
+#: The colour of the data and of each model of §8 (Figures 13 and 14).
+MODEL_COLOURS = {"data": "#1f5fa8", "iid": "#7f7f7f", "markov": "#2ca02c",
+                 "semi-markov": "#9467bd", "memory": "#d62728"}
 
 
 def frame(width: float, height: float, dpi: float, left: float = 0.75, right: float = 0.2,

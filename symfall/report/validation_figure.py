@@ -22,16 +22,16 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from .figure_layout import frame
+from .figure_layout import MODEL_COLOURS, frame
 
 __all__ = ["figure_validation"]
 
 _DPI = 96
 _Z = 1.959963984540054
-#: One look for one model, the order of the report's tables.
-_STYLE = {"data": ("#1f5fa8", "held-out data"), "iid": ("#7f7f7f", "iid (the paper's)"),
-          "markov": ("#2ca02c", "regime-switching"), "semi-markov": ("#9467bd", "semi-Markov"),
-          "memory": ("#d62728", "drive-memory")}
+#: One look for one model (its colour that of every figure), the order of the report's tables.
+_LABELS = {"data": "held-out data", "iid": "iid (the paper's)", "markov": "regime-switching",
+           "semi-markov": "semi-Markov", "memory": "drive-memory"}
+_STYLE = {k: (MODEL_COLOURS[k], label) for k, label in _LABELS.items()}
 _RED = "#c0392b"
 
 

@@ -2,9 +2,9 @@ r"""``report.md``'s out-of-sample part of §8, from report.json's ``bursts.valid
 
 The numbers are :func:`symfall.report.validation.validation_numbers`'s (how they are made is
 said there): the table of predictions of the held-out part by the iid, the regime-switching,
-the semi-Markov and the drive-memory models (the data's value, each model's mean ± its Monte Carlo error, which model
-is closest, or the models tied within the Monte Carlo error), the training part's dwell laws and
-their test of the geometric law, the
+the semi-Markov and the drive-memory models (the data's value, each model's mean ± its Monte
+Carlo error, which model is closest, or the models tied within the Monte Carlo error), the
+training part's dwell laws and their test of the geometric law, the
 dwell-time laws of the held-out data and of each model (mean, coefficient of variation beside a
 geometric law's, quantiles), and a closing note that counts the rows each model wins and names
 those it loses.  Time in steps, velocities in the data's unit.
