@@ -6,16 +6,17 @@ parts and threshold and the tracking noise.  The drive's regimes (``symfall matc
 memory``) are then simulated here in numpy with their chain's states kept:
 x_{n+1} = φ1 x_n + φ2 x_{n−1} + u_n, u_n = c_{s_n} + e_n, c the chain's centred level (var r σ_u²),
 e white of variance (1 − r) σ_u², σ_u² such that the recursion's variance is the parts' σ_η²
-(what the model's k² makes it), Gaussian within a regime (the recursion sums many draws), read
-as the data were (the fitted tracking noise added), the bursts counted with the report's
+(what the model's k² makes it), the chain by the simulator's own ``chain_states``, Gaussian
+within a regime (the recursion sums many draws), read as the data were (the fitted tracking
+noise added), the bursts counted with the report's
 statistic (``symfall.patterns.bursts.burst_runs``, band 2 σ_e, minimum dwell 3); once with r
 the parts' read through the recursion (the model's), once with the likelihood's r, each also
 with the chain held in its low regime (no level shifts: the bursts the slow regime's own
 oscillation makes), beside the held-out data's.
 
-Measured (2 cores, seed 1, 10⁶ steps each, 10 s): held-out data 0.667 bursts per 1000 steps
-lasting 53.4 steps (sd of v 1.248 cm/s); r from the parts (0.067) 0.830 lasting 43.0 (1.231), its
-chain held low 0.213 lasting 7.6 (0.859); the likelihood's r (0.036) 1.402 lasting 27.6 (1.236),
+Measured (2 cores, seed 1, 10⁶ steps each, 14 s): held-out data 0.667 bursts per 1000 steps
+lasting 53.4 steps (sd of v 1.248 cm/s); r from the parts (0.067) 0.794 lasting 42.1 (1.212), its
+chain held low 0.213 lasting 7.6 (0.859); the likelihood's r (0.036) 1.351 lasting 27.1 (1.228),
 held low 0.707 lasting 8.4 (0.992).  With the likelihood's r half the bursts are the slow
 regime's oscillation (its sd 0.99 cm/s against the data's slow part's 0.84); with the parts' r
 a quarter.  Run::
@@ -32,18 +33,6 @@ import sys
 import numpy as np
 
 
-def _chain(n: int, w: float, kappa: float, rng) -> np.ndarray:
-    """The two-state chain's high-part indicator for n steps, from its stationary law."""
-    p, q = (1 - w) * (1 - kappa), w * (1 - kappa)
-    u = rng.random(n)
-    high = np.empty(n, dtype=bool)
-    state = rng.random() >= w
-    for i in range(n):
-        state = (u[i] >= q) if state else (u[i] < p)
-        high[i] = state
-    return high
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--split", type=float, default=0.7, help="share fitted (default 0.7)")
@@ -57,6 +46,7 @@ def main(argv=None) -> int:
     from symfall.learning.estimator import estimate
     from symfall.learning.kalman import state_space
     from symfall.learning.options import FitOptions
+    from symfall.mixtures.chain import chain_states
     from symfall.mixtures.memory_drive import memory_chain, memory_parts, regime_share
     from symfall.patterns.bursts import MIN_DWELL, burst_runs, reading_noise, robust_band
     from symfall.report.validation import split_series
@@ -89,7 +79,8 @@ def main(argv=None) -> int:
         # σ_u² as the model's k² makes it: the recursion's variance σ_η² (the variance identity)
         su2 = sigma2 / state_space(phi1, phi2, 1.0, 0.0, kappa=kappa, r=r).P0[0, 0]
         delta = math.sqrt(r * su2 / (w * (1 - w)))
-        for name, high in ((f"{which} {r:.3f}", _chain(n + burn, w, kappa, rng)),
+        chain = ~chain_states(rng.random(n + burn), w, kappa)  # high; the simulator's chain
+        for name, high in ((f"{which} {r:.3f}", chain),
                            (f"{which}, chain held low", np.zeros(n + burn, dtype=bool))):
             level = np.where(high, w * delta, -(1 - w) * delta)
             drive = level + math.sqrt((1 - r) * su2) * rng.standard_normal(n + burn)
