@@ -32,8 +32,8 @@ its distance to the held-out one is the Wasserstein-1 [steps] and the Kolmogorov
 distance, with a jackknife Monte Carlo error over the series.  The acf is scored by the rms
 difference from the data's over lags 1–50 and over lags 20–50, the same way.
 
-The held-out data's own bands (:func:`data_bands`, Figure 14): each statistic ± 1.96 of its
-delete-one-batch jackknife standard error over :data:`BAND_BATCHES` contiguous batches of the
+The held-out data's own bands (:func:`data_bands`, Figure 14): each statistic ± Student's t
+(7 degrees of freedom) times its delete-one-batch jackknife standard error over :data:`BAND_BATCHES` contiguous batches of the
 held-out part.  Figure 14's stretch: the first :data:`STRETCH_STEPS` held-out samples and each
 model's first simulated series, read as the data were (left out of report.json).
 
@@ -131,9 +131,11 @@ def _batches(held: list[np.ndarray], count: int) -> list[list[np.ndarray]]:
 
 def data_bands(held: list[np.ndarray], threshold: float, band: float,
                batches: int = BAND_BATCHES, full: Mapping | None = None) -> dict:
-    """The held-out statistics' 95 % bands: each statistic ± 1.96 of its delete-one-batch
+    """The held-out statistics' 95 % bands: each statistic ± t of its delete-one-batch
     jackknife standard error over ``batches`` contiguous batches of the held-out part (a
-    statistic of a series with memory: the batches keep it, as a block bootstrap's blocks do);
+    statistic of a series with memory: the batches keep it, as a block bootstrap's blocks do),
+    t the 97.5 % quantile of Student's t with ``batches`` − 1 degrees of freedom (2.36 for 8;
+    with 1.96 the bands covered an AR(1)'s acf 0.88–0.90 of the time, with t 0.93–0.94);
     ``full``: the held-out part's :func:`series_statistics`, when already computed.  Keys
     ``rate`` and ``duration`` ([lo, hi], per 1000 steps and steps), ``acf_lo`` and ``acf_hi``
     (lags 0 … :data:`MAX_LAG`), ``batches``."""
@@ -141,14 +143,17 @@ def data_bands(held: list[np.ndarray], threshold: float, band: float,
     full = series_statistics(held, threshold, band) if full is None else full
     loo = [series_statistics([x for j, p in enumerate(pieces) if j != i for x in p],
                              threshold, band) for i in range(batches)]
-    out: dict = {"batches": batches}
+    from scipy.stats import t as student
+
+    q = float(student.ppf(0.975, batches - 1))
+    out: dict = {"batches": batches, "quantile": q}
     for key in ("rate", "duration"):
         x = np.asarray([d[key] for d in loo], dtype=float)
         se = float(_jackknife_se(x)) if np.all(np.isfinite(x)) else math.nan
-        out[key] = [full[key] - _Z * se, full[key] + _Z * se] if math.isfinite(se) else None
+        out[key] = [full[key] - q * se, full[key] + q * se] if math.isfinite(se) else None
     se = _jackknife_se(np.array([d["acf"] for d in loo]))
-    out["acf_lo"], out["acf_hi"] = ((full["acf"] - _Z * se).tolist(),
-                                    (full["acf"] + _Z * se).tolist())
+    out["acf_lo"], out["acf_hi"] = ((full["acf"] - q * se).tolist(),
+                                    (full["acf"] + q * se).tolist())
     return out
 
 

@@ -158,3 +158,20 @@ def test_the_training_part_is_the_first_70_percent_of_each_trajectory():
     assert train.n_groups == 2
     train, held = split_series(s, 0.5)
     assert [h.tolist() for h in held] == [[5, 6, 7, 8, 9], [105, 106, 107, 108, 109]]
+
+
+def test_the_held_out_bands_cover_a_known_acf_95_percent_of_the_time():
+    """data_bands on an AR(1) of φ = 0.9 (12 000 steps, 400 seeds), whose acf is φ^k: the
+    band covers it at lags 1, 5 and 20 on at least 90 % of the seeds (measured 0.93–0.94 with
+    Student's t of 7 df; 3 binomial sd below 0.935 is 0.898).  With the normal quantile 1.96
+    the same bands covered 0.88–0.90: this test is what said so."""
+    from symfall.report.validation import data_bands
+
+    seeds, lags = 400, (1, 5, 20)
+    covered = np.zeros(len(lags))
+    for seed in range(seeds):
+        rng = np.random.default_rng(seed)
+        x = lfilter([1.0], [1.0, -0.9], rng.standard_normal(13_000))[1000:]
+        b = data_bands([x], 10.0, 0.0)
+        covered += [b["acf_lo"][k] <= 0.9 ** k <= b["acf_hi"][k] for k in lags]
+    assert np.all(covered / seeds >= 0.90), covered / seeds
